@@ -1,0 +1,1 @@
+"""The ``arcnav`` command line (typer). ``main`` is the console-script entry point."""

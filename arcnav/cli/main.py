@@ -1,0 +1,94 @@
+"""The ``arcnav`` command: parses, wires the parts, maps errors to exit codes.
+
+Exit codes (``../shared/docs/formats.md``): 0 success; 1 a well-formed problem
+with no solution (:class:`~arcnav.errors.NoSolutionError`); 2 bad input
+(:class:`~arcnav.errors.InputError`, a bad flag), always as one line on stderr
+and never a traceback.
+
+Each command group lives in its own module with a ``register(app)`` function.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+from typing import Sequence
+
+import typer
+from typer._click import exceptions as click_exc  # typer vendors click
+
+from arcnav.errors import InputError, NoSolutionError
+
+log = logging.getLogger("arcnav")
+
+
+def build_app() -> typer.Typer:
+    """A fresh Typer app with every command group registered."""
+    app = typer.Typer(
+        name="arcnav",
+        help="Plan and navigate elongate multi-legged robots that steer with body-wave arcs.",
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,
+    )
+
+    @app.callback()
+    def _root(
+        verbose: int = typer.Option(0, "--verbose", "-v", count=True, help="More log output (-v info, -vv debug)."),
+    ) -> None:
+        level = logging.WARNING - 10 * min(verbose, 2)
+        logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr, force=True)
+
+    from arcnav.cli import (  # noqa: PLC0415  (import here: keep `arcnav --help` fast)
+        calibrate_cmd, gm_cmd, map_cmd, plan_cmd, primitives_cmd,
+    )
+
+    for mod in (primitives_cmd, gm_cmd, map_cmd, plan_cmd, calibrate_cmd):
+        mod.register(app)
+    return app
+
+
+def _fail(message: str, code: int) -> int:
+    sys.stdout.flush()
+    print(f"arcnav: error: {' '.join(message.split())}", file=sys.stderr, flush=True)
+    return code
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI on ``argv``; return the exit code (never raises for user errors)."""
+    app = build_app()
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        rv = app(args=args, prog_name="arcnav", standalone_mode=False)
+    except InputError as exc:
+        return _fail(exc.one_line(), 2)
+    except NoSolutionError as exc:
+        return _fail(f"no plan: {exc.reason}", 1)
+    except click_exc.NoArgsIsHelpError as exc:  # pragma: no cover - help text
+        print(exc.ctx.get_help() if exc.ctx else "", file=sys.stderr)
+        return 2
+    except click_exc.UsageError as exc:
+        cmd = exc.ctx.command_path if exc.ctx is not None else "arcnav"
+        return _fail(f"{cmd}: {exc.format_message()} (see '{cmd} --help')", 2)
+    except click_exc.ClickException as exc:
+        return _fail(exc.format_message(), exc.exit_code or 2)
+    except typer.Abort:
+        return _fail("aborted", 130)
+    except typer.Exit as exc:
+        return int(exc.exit_code or 0)
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+    except BrokenPipeError:  # pragma: no cover
+        return 0
+    if isinstance(rv, int):
+        return rv
+    return 0
+
+
+def main() -> None:
+    """Console-script entry point."""
+    sys.exit(run())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

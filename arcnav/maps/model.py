@@ -1,0 +1,150 @@
+"""The :class:`Map` every reader returns, and the :class:`Scenario` a map may carry.
+
+Frames and grids (read this once, it holds everywhere in arcnav):
+
+* World frame: metres, x right/east, y up/north, REP-103.
+* ``occupied`` is a boolean raster ``(H, W)`` whose **row 0 is the bottom row**
+  (smallest y), column 0 the left column (smallest x). Cell ``(row, col)``
+  covers ``[x0 + col res, x0 + (col + 1) res) x [y0 + row res, y0 + (row + 1) res)``
+  with ``(x0, y0) = origin_xy_m``: its centre is at
+  ``(x0 + (col + 0.5) res, y0 + (row + 0.5) res)``. Image files store the top
+  row first; readers flip them.
+* ``unknown`` marks cells whose state the source did not know (ROS trinary
+  maps); they are already counted as ``occupied`` unless the reader was told to
+  treat unknown as free.
+* ``obstacles`` is the obstacle geometry in world metres as a shapely geometry
+  (exact polygons for vector maps; merged cell boxes for raster maps), empty
+  when there are none. Bounds outside the map count as blocked for planning.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Scenario", "Map"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A planning query: start and goal poses ``[x, y, theta]`` (m, rad) and tolerance."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    goal_tol_xy_m: float = 0.25
+    goal_tol_theta_rad: float = float(np.pi)  # default: any heading at the goal
+    name: str = ""
+    extra: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", tuple(float(v) for v in self.start))
+        object.__setattr__(self, "goal", tuple(float(v) for v in self.goal))
+        if len(self.start) != 3 or len(self.goal) != 3:
+            raise ValueError("start and goal must be [x, y, theta]")
+        if self.goal_tol_xy_m <= 0 or self.goal_tol_theta_rad <= 0:
+            raise ValueError("goal tolerances must be positive")
+        object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
+
+
+@dataclass(frozen=True)
+class Map:
+    """An occupancy map in world metres (see the module docstring for frames).
+
+    Attributes
+    ----------
+    source : str
+        The file it was read from (for messages).
+    format : str
+        ``"ros"``, ``"movingai"``, ``"geojson"`` or ``"arcnav"``.
+    resolution_m : float
+        Cell size of ``occupied`` (m per cell).
+    origin_xy_m : tuple[float, float]
+        World position of the lower-left corner of cell ``(0, 0)``.
+    occupied : ndarray of bool, shape (H, W), read-only
+        Row 0 at the bottom.
+    unknown : ndarray of bool, shape (H, W), read-only
+    obstacles : shapely geometry
+        Obstacles in world coordinates (Polygon / MultiPolygon / empty).
+    scenarios : tuple of Scenario
+        Queries shipped with the map (the first is the default).
+    meta : mapping
+        Reader-specific facts (thresholds, mode, image path, ...).
+    """
+
+    source: str
+    format: str
+    resolution_m: float
+    origin_xy_m: tuple[float, float]
+    occupied: NDArray[np.bool_]
+    unknown: NDArray[np.bool_]
+    obstacles: Any
+    scenarios: tuple[Scenario, ...] = ()
+    meta: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        occ = np.array(self.occupied, dtype=bool, copy=True)
+        unk = np.array(self.unknown, dtype=bool, copy=True)
+        if occ.ndim != 2 or occ.shape != unk.shape:
+            raise ValueError(f"occupied/unknown must be equal 2-D shapes, got {occ.shape} and {unk.shape}")
+        if not (self.resolution_m > 0):
+            raise ValueError(f"resolution_m must be positive, got {self.resolution_m}")
+        occ.setflags(write=False)
+        unk.setflags(write=False)
+        object.__setattr__(self, "occupied", occ)
+        object.__setattr__(self, "unknown", unk)
+        object.__setattr__(self, "origin_xy_m", (float(self.origin_xy_m[0]), float(self.origin_xy_m[1])))
+        object.__setattr__(self, "scenarios", tuple(self.scenarios))
+        object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
+
+    # -- geometry ---------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(H, W)`` in cells."""
+        return self.occupied.shape  # type: ignore[return-value]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, ymin, xmax, ymax)`` of the raster in world metres."""
+        h, w = self.shape
+        x0, y0 = self.origin_xy_m
+        return (x0, y0, x0 + w * self.resolution_m, y0 + h * self.resolution_m)
+
+    @property
+    def occupied_fraction(self) -> float:
+        return float(self.occupied.mean()) if self.occupied.size else 0.0
+
+    @property
+    def scenario(self) -> Scenario | None:
+        return self.scenarios[0] if self.scenarios else None
+
+    def world_to_cell(self, xy: Any) -> NDArray[np.int64]:
+        """``(..., 2)`` world points -> ``(..., 2)`` integer ``(row, col)`` (may be out of range)."""
+        p = np.asarray(xy, dtype=float)
+        x0, y0 = self.origin_xy_m
+        col = np.floor((p[..., 0] - x0) / self.resolution_m).astype(np.int64)
+        row = np.floor((p[..., 1] - y0) / self.resolution_m).astype(np.int64)
+        return np.stack([row, col], axis=-1)
+
+    def cell_center(self, row: Any, col: Any) -> NDArray[np.float64]:
+        """World ``(x, y)`` of the centre of cell(s) ``(row, col)``."""
+        x0, y0 = self.origin_xy_m
+        r = np.asarray(row, dtype=float)
+        c = np.asarray(col, dtype=float)
+        return np.stack([x0 + (c + 0.5) * self.resolution_m, y0 + (r + 0.5) * self.resolution_m], axis=-1)
+
+    def in_bounds(self, xy: Any) -> NDArray[np.bool_]:
+        p = np.asarray(xy, dtype=float)
+        xmin, ymin, xmax, ymax = self.bounds
+        return (p[..., 0] >= xmin) & (p[..., 0] < xmax) & (p[..., 1] >= ymin) & (p[..., 1] < ymax)
+
+    def is_occupied(self, xy: Any) -> NDArray[np.bool_]:
+        """Occupancy at world points; outside the map counts as occupied."""
+        rc = self.world_to_cell(xy)
+        h, w = self.shape
+        inside = (rc[..., 0] >= 0) & (rc[..., 0] < h) & (rc[..., 1] >= 0) & (rc[..., 1] < w)
+        out = np.ones(rc.shape[:-1], dtype=bool)
+        out[inside] = self.occupied[rc[..., 0][inside], rc[..., 1][inside]]
+        return out
