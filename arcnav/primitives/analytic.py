@@ -27,7 +27,9 @@ __all__ = ["arc_poses", "analytic_library", "primitive_id"]
 
 def primitive_id(direction: str, a3_deg: float, k1: float) -> str:
     """Canonical id: ``f+12.0_k0.2`` (direction letter, signed A3, k1)."""
-    return f"{direction[0]}{a3_deg:+.1f}_k{k1:.1f}"
+    a3 = round(float(a3_deg), 1) + 0.0  # no "-0.0"
+    k = round(float(k1), 1) + 0.0
+    return f"{direction[0]}{a3:+.1f}_k{k:.1f}"
 
 
 def arc_poses(arc_length_m: float, curvature_per_m: float, gamma_rad: float = 0.0, n_poses: int = 33) -> np.ndarray:
