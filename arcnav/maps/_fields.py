@@ -1,0 +1,162 @@
+"""Checked reading of the small documents map files are made of.
+
+Every helper raises :class:`~arcnav.errors.InputError` naming the file and
+the field (``where``) so that a user can fix the file from the one-line
+message alone. Nothing here builds Python objects from YAML tags: YAML goes
+through :func:`yaml.safe_load` only.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from arcnav.errors import InputError
+
+__all__ = [
+    "read_text",
+    "load_yaml",
+    "load_json",
+    "describe",
+    "get_mapping",
+    "number",
+    "positive",
+    "point",
+    "number_list",
+    "check_keys",
+]
+
+#: Largest map document read (bytes): a map description is a few kB; a
+#: multi-hundred-MB file is a mistake (or an attack on the YAML parser).
+MAX_DOCUMENT_BYTES = 64 * 1024 * 1024
+
+
+def describe(value: Any) -> str:
+    """Short ``type 'value'`` text for messages (``str 'abc'``, ``list of 2``)."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return f"bool {value!r}"
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}"
+    if isinstance(value, dict):
+        return "a mapping"
+    text = repr(value)
+    if len(text) > 40:
+        text = text[:37] + "..."
+    return f"{type(value).__name__} {text}"
+
+
+def read_text(path: Path, source: str) -> str:
+    """The file's text (UTF-8); InputError if missing, a directory, empty or not text."""
+    if not path.exists():
+        raise InputError(source, "no such file")
+    if path.is_dir():
+        raise InputError(source, "is a directory, not a map file")
+    try:
+        size = path.stat().st_size
+        if size > MAX_DOCUMENT_BYTES:
+            raise InputError(source, f"file is {size} bytes, too large for a map description")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(source, f"cannot be read ({exc.strerror or exc})") from None
+    if not data.strip():
+        raise InputError(source, "file is empty")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(source, f"is not UTF-8 text (byte {exc.start})") from None
+
+
+def _mark(exc: yaml.MarkedYAMLError) -> str:
+    mark = exc.problem_mark or exc.context_mark
+    return f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+
+
+def load_yaml(text: str, source: str) -> Any:
+    """Parse YAML with :func:`yaml.safe_load`; syntax errors and object tags -> InputError."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.constructor.ConstructorError as exc:
+        problem = exc.problem or "cannot be constructed"
+        tag = re.search(r"tag '([^']*)'", problem)
+        if tag:
+            problem = f"YAML tag {tag.group(1).replace('tag:yaml.org,2002:', '!!')} is not allowed (plain data only)"
+        raise InputError(source, f"{problem}{_mark(exc)}") from None
+    except yaml.MarkedYAMLError as exc:
+        problem = exc.problem or exc.context or "syntax error"
+        raise InputError(source, f"YAML syntax error: {problem}{_mark(exc)}") from None
+    except yaml.YAMLError as exc:
+        raise InputError(source, f"YAML error: {exc}") from None
+    except RecursionError:
+        raise InputError(source, "YAML nesting too deep") from None
+
+
+def load_json(text: str, source: str) -> Any:
+    """Parse strict JSON (no NaN/Infinity); errors -> InputError with line and column."""
+
+    def _no_constant(name: str) -> Any:
+        raise ValueError(f"{name} is not valid JSON")
+
+    try:
+        return json.loads(text, parse_constant=_no_constant)
+    except json.JSONDecodeError as exc:
+        raise InputError(source, f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})") from None
+    except (ValueError, RecursionError) as exc:
+        raise InputError(source, f"not valid JSON: {exc}") from None
+
+
+def get_mapping(doc: Any, source: str, where: str) -> Mapping[str, Any]:
+    """``doc`` as a mapping with string keys, else InputError."""
+    if not isinstance(doc, dict):
+        raise InputError(source, f"{where} must be a mapping, got {describe(doc)}")
+    for key in doc:
+        if not isinstance(key, str):
+            raise InputError(source, f"{where}: key {key!r} is not a string")
+    return doc
+
+
+def check_keys(doc: Mapping[str, Any], allowed: Sequence[str], source: str, where: str) -> None:
+    """Reject keys not in ``allowed`` (typos would otherwise be silently ignored)."""
+    unknown = [k for k in doc if k not in allowed]
+    if unknown:
+        raise InputError(
+            source, f"{where}: unknown key '{unknown[0]}' (expected one of: {', '.join(allowed)})"
+        )
+
+
+def number(value: Any, source: str, where: str) -> float:
+    """A finite real number (ints and floats; not bools, not strings)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(source, f"{where} must be a number, got {describe(value)}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise InputError(source, f"{where} must be finite, got {value!r}")
+    return out
+
+
+def positive(value: Any, source: str, where: str) -> float:
+    """A finite number > 0."""
+    out = number(value, source, where)
+    if not out > 0:
+        raise InputError(source, f"{where} must be positive, got {value!r}")
+    return out
+
+
+def number_list(value: Any, n: int | None, source: str, where: str) -> list[float]:
+    """A list of ``n`` numbers (any length if ``n`` is None)."""
+    if not isinstance(value, (list, tuple)):
+        raise InputError(source, f"{where} must be a list of {n or 'some'} numbers, got {describe(value)}")
+    if n is not None and len(value) != n:
+        raise InputError(source, f"{where} must have {n} numbers, got {len(value)}")
+    return [number(v, source, f"{where}[{i}]") for i, v in enumerate(value)]
+
+
+def point(value: Any, source: str, where: str) -> tuple[float, float]:
+    """An ``[x, y]`` pair of numbers."""
+    x, y = number_list(value, 2, source, where)
+    return (x, y)
