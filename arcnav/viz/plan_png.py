@@ -1,0 +1,141 @@
+"""A small PNG picture of a plan on its map (matplotlib, Agg; for the README and reports).
+
+:func:`plan_figure` builds the figure (no pyplot, no global state);
+:func:`render_plan_png` draws it and writes a palette PNG (typically a few
+tens of kB). The map is drawn with ``imshow(origin="lower")`` over the map's
+world bounds, so ``Map.occupied`` row 0 (the bottom row) is at the bottom and
+the axes are world metres.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Patch
+from PIL import Image
+
+from arcnav.maps.model import Map
+from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.viz.plan_geometry import geometry_rings, plan_geometry
+
+__all__ = ["plan_figure", "render_plan_png", "occupancy_display"]
+
+log = logging.getLogger(__name__)
+
+#: Grey levels (0 black .. 1 white) of free, occupied and unknown cells.
+FREE_GREY, OCCUPIED_GREY, UNKNOWN_GREY = 1.0, 0.2, 0.65
+#: Colours in the palette PNG (enough for the antialiased lines).
+PNG_COLORS = 96
+
+_C_OBST = "#a01e1e"
+_C_PATH = "#1e5adc"
+_C_FOOT = "#5a8cf0"
+_C_START = "#14aa3c"
+_C_GOAL = "#dc1e1e"
+
+
+def occupancy_display(map: Map) -> np.ndarray:
+    """``(H, W)`` grey levels in ``[0, 1]``, row 0 = ``Map.occupied`` row 0 (bottom)."""
+    img = np.full(map.shape, FREE_GREY)
+    img[map.occupied] = OCCUPIED_GREY
+    img[map.unknown] = UNKNOWN_GREY
+    return img
+
+
+def _arrow(ax: Any, pose: np.ndarray, length_m: float, color: str) -> None:
+    tip = (pose[0] + length_m * np.cos(pose[2]), pose[1] + length_m * np.sin(pose[2]))
+    ax.annotate("", xy=tip, xytext=(pose[0], pose[1]), zorder=6,
+                arrowprops=dict(arrowstyle="-|>", color=color, lw=2.0, mutation_scale=14, shrinkA=0, shrinkB=0))
+    ax.plot([pose[0]], [pose[1]], "o", color=color, ms=4, zorder=6)
+
+
+def plan_figure(
+    map: Map,
+    plan: Mapping[str, Any],
+    library: PrimitiveLibrary,
+    footprints: Mapping[str, Any] | None = None,
+    dpi: int = 100,
+    size_in: tuple[float, float] = (7.0, 6.0),
+) -> Figure:
+    """The plan picture as a matplotlib :class:`~matplotlib.figure.Figure` (Agg canvas attached).
+
+    Occupancy (grey), obstacle outlines, the body footprint at each cycle
+    start (light; the swept footprint of the step's primitive when
+    ``footprints`` maps primitive ids to shapely polygons in the start body
+    frame, else the bulk rectangle), the path with a dot at each cycle start,
+    start and goal arrows and the goal tolerance circle; axes in metres,
+    title with the cycle count and length. The one axes is ``fig.axes[0]``.
+    """
+    geo = plan_geometry(plan, library, footprints)
+    fig = Figure(figsize=size_in, dpi=dpi, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    xmin, ymin, xmax, ymax = map.bounds
+    ax.imshow(occupancy_display(map), cmap="gray", vmin=0.0, vmax=1.0, origin="lower",
+              extent=(xmin, xmax, ymin, ymax), interpolation="antialiased", zorder=0)
+    rings = geometry_rings(map.obstacles)
+    if rings:
+        ax.add_collection(LineCollection(rings, colors=_C_OBST, linewidths=0.8, zorder=2))
+    foot = [r for rs in geo.start_footprints for r in rs]
+    if foot:
+        ax.add_collection(PolyCollection(foot, facecolors=_C_FOOT, edgecolors=_C_FOOT, alpha=0.25,
+                                         linewidths=0.5, zorder=3))
+    ax.plot(geo.path[:, 0], geo.path[:, 1], "-", color=_C_PATH, lw=1.6, zorder=4)
+    if geo.n_steps:
+        ax.plot(geo.step_starts[:, 0], geo.step_starts[:, 1], "o", color=_C_PATH, ms=2.5, zorder=4)
+    arrow_m = max(0.6 * library.body_length_m, 0.03 * max(xmax - xmin, ymax - ymin))
+    _arrow(ax, geo.start, arrow_m, _C_START)
+    _arrow(ax, geo.goal, arrow_m, _C_GOAL)
+    if geo.goal_tol_xy_m > 0:
+        ax.add_patch(Circle((geo.goal[0], geo.goal[1]), geo.goal_tol_xy_m, fill=False, ec=_C_GOAL, lw=1.0,
+                            ls="--", zorder=5))
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    name = Path(str(plan.get("map") or map.source)).name
+    ax.set_title(f"{name}: {geo.cycles} cycles, {geo.length_m:.2f} m ({plan.get('planner', 'plan')})", fontsize=10)
+    handles = [
+        Patch(facecolor=str(OCCUPIED_GREY), edgecolor=_C_OBST, label="obstacle"),
+        Line2D([], [], color=_C_PATH, lw=1.6, marker="o", ms=2.5, label="path (dot: cycle start)"),
+        Patch(facecolor=_C_FOOT, edgecolor=_C_FOOT, alpha=0.4, label="body at cycle start"),
+        Line2D([], [], color=_C_START, lw=2.0, marker=">", label="start"),
+        Line2D([], [], color=_C_GOAL, lw=2.0, marker=">", label="goal"),
+        Line2D([], [], color=_C_GOAL, lw=1.0, ls="--", label=f"goal tolerance {geo.goal_tol_xy_m:g} m"),
+    ]
+    ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
+    return fig
+
+
+def render_plan_png(
+    out_path: str | Path,
+    map: Map,
+    plan: Mapping[str, Any],
+    library: PrimitiveLibrary,
+    footprints: Mapping[str, Any] | None = None,
+    dpi: int = 100,
+    size_in: tuple[float, float] = (7.0, 6.0),
+) -> Path:
+    """Write the plan picture (:func:`plan_figure`) as a palette PNG; return its path.
+
+    The image is exactly ``size_in x dpi`` pixels (no tight cropping) and is
+    quantised to ``PNG_COLORS`` colours, which keeps it small (well under
+    150 kB at the default size).
+    """
+    fig = plan_figure(map, plan, library, footprints, dpi=dpi, size_in=size_in)
+    canvas = fig.canvas
+    canvas.draw()
+    rgb = np.asarray(canvas.buffer_rgba())[..., :3]
+    img = Image.fromarray(np.ascontiguousarray(rgb)).quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT)
+    out = Path(out_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    img.save(out, format="PNG", optimize=True)
+    log.info("wrote %s (%d x %d px, %d bytes)", out, img.width, img.height, out.stat().st_size)
+    return out
