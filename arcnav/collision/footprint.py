@@ -1,0 +1,385 @@
+"""Footprints: the area a robot's body sweeps over one gait cycle.
+
+Two body models, chosen per library (``body_model``):
+
+* ``"gm"``: the real body of the geometric-mechanics chain
+  (:func:`arcnav.gm.body_shape`): per phase, one rectangle per segment
+  (``segment_length_m x segment_width_m`` around the segment centre, along
+  its heading) and one capsule per leg (hip -> foot, radius
+  ``foot_radius_m``), all in the body frame, placed at the primitive's body
+  pose for that phase.
+* ``"bulk"``: the library's bulk rectangle ``body_length_m x body_width_m``
+  (widened to ``leg_span_m`` when the robot gives one, or to
+  ``hip_width_m + 2 leg_length_m`` when it gives legs but the GM model is not
+  available), rigid, carried along the poses. This is the model for libraries
+  whose robot has no GM morphology (analytic arcs, a calibrated library of an
+  unknown robot).
+* ``"auto"`` (default): ``"gm"`` when the robot has a GM morphology and
+  :mod:`arcnav.gm` provides ``body_shape``, else ``"bulk"``.
+
+Whatever the model, the bulk rectangle at every library pose is part of the
+union, so the footprint contains it at every pose (the library contract);
+:func:`footprint_from_library` asserts it.
+
+Sweeping between samples. The library gives the body pose at ``M`` phases.
+Between two consecutive samples the pose is taken on the SE(2) geodesic
+(constant twist), the samples are refined until no body point moves more
+than ``max_step_m`` per sub-step, and every rigid part contributes the convex
+hull of its two placements at consecutive sub-steps. The hull contains the
+straight-line motion of every point of the part; the true (geodesic) motion
+leaves it by at most the sagitta ``step * tan(dtheta / 4) / 2``, which is
+added to the buffer. So the footprint contains the body at every instant of
+the cycle under the geodesic-interpolation assumption; what the body does
+between the library's samples beyond that is not known to the library.
+
+All footprints are hole-free shapely polygons in the START BODY FRAME of the
+cycle (x forward, y left, metres). A hole inside a swept area is filled:
+the planner never needs to place an obstacle there.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import Polygon
+
+from arcnav import se2
+from arcnav.primitives.library import Primitive, PrimitiveLibrary
+
+__all__ = [
+    "BODY_MODELS",
+    "DEFAULT_MARGIN_M",
+    "resolve_body_model",
+    "bulk_rectangle",
+    "bulk_half_extents",
+    "densify_poses",
+    "footprint_from_library",
+    "cycle_footprints",
+    "instantaneous_body",
+    "fill_holes",
+    "max_radius_m",
+]
+
+log = logging.getLogger(__name__)
+
+BODY_MODELS = ("auto", "gm", "bulk")
+#: Default clearance margin added around every footprint (m).
+DEFAULT_MARGIN_M = 0.02
+_DEFAULT_FOOT_RADIUS_M = 0.01
+_COVER_TOL_M = 1e-7
+
+
+# -- small geometry helpers -------------------------------------------------
+
+def fill_holes(geom: Any) -> Polygon:
+    """One hole-free polygon covering ``geom`` (the union of its parts' shells).
+
+    A MultiPolygon whose parts do not touch (which a sweep of a connected body
+    never produces) is closed by its convex hull, so the result is always a
+    single polygon that contains ``geom``.
+    """
+    parts = [p for p in shapely.get_parts(geom) if shapely.get_type_id(p) == 3 and not p.is_empty]
+    if not parts:
+        raise ValueError("footprint geometry is empty")
+    shells = shapely.union_all([Polygon(p.exterior) for p in parts])
+    if shells.geom_type == "Polygon":
+        return Polygon(shells.exterior)
+    return Polygon(shells.convex_hull.exterior)
+
+
+def max_radius_m(polygon: Polygon) -> float:
+    """Largest distance from the origin to a point of ``polygon`` (a vertex)."""
+    c = np.asarray(polygon.exterior.coords)
+    return float(np.sqrt((c**2).sum(axis=1)).max())
+
+
+def bulk_half_extents(lib: PrimitiveLibrary, widen: bool = True, body_model: str = "bulk") -> tuple[float, float]:
+    """Half length and half width (m) of the rectangle the bulk model sweeps.
+
+    ``widen``: use ``robot.leg_span_m`` as the width when present (and larger),
+    or, for the bulk model of a robot that has legs, ``hip_width_m +
+    2 leg_length_m`` (the legs' reach when the GM body is not used).
+    """
+    robot = lib.robot
+    half_l = 0.5 * lib.body_length_m
+    width = lib.body_width_m
+    if widen:
+        if robot.get("leg_span_m") is not None:
+            width = max(width, float(robot["leg_span_m"]))
+        elif body_model == "bulk" and robot.get("leg_length_m") is not None:
+            width = max(width, float(robot.get("hip_width_m", lib.body_width_m)) + 2.0 * float(robot["leg_length_m"]))
+    return half_l, 0.5 * width
+
+
+def _rect_corners(half_l: float, half_w: float) -> NDArray[np.float64]:
+    return np.array([[half_l, half_w], [-half_l, half_w], [-half_l, -half_w], [half_l, -half_w]])
+
+
+def bulk_rectangle(lib: PrimitiveLibrary, pose: Any = (0.0, 0.0, 0.0)) -> Polygon:
+    """The library's bulk rectangle ``body_length_m x body_width_m`` centred on ``pose``."""
+    c = se2.apply(np.asarray(pose, dtype=float), _rect_corners(0.5 * lib.body_length_m, 0.5 * lib.body_width_m))
+    return Polygon(c)
+
+
+def densify_poses(poses: Any, extent_m: float, max_step_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Refine a pose track on SE(2) geodesics so no body point moves more than ``max_step_m``.
+
+    Parameters
+    ----------
+    poses : array, shape (M, 3)
+        Body poses (m, rad), consecutive samples of one motion.
+    extent_m : float
+        Largest distance of a body point from the body origin.
+    max_step_m : float
+        Largest allowed displacement of any body point between two outputs.
+
+    Returns
+    -------
+    dense : ndarray, shape (M', 3)
+        The refined track; it contains every input pose.
+    u : ndarray, shape (M',)
+        Fractional sample index of each output (``u = m`` at input ``m``).
+    """
+    p = se2.as_poses(poses).reshape(-1, 3)
+    if p.shape[0] < 2:
+        return p.copy(), np.zeros(p.shape[0])
+    rel = se2.relative(p[:-1], p[1:])
+    xi = se2.log(rel)
+    # Bound on a body point's displacement along the geodesic: |v| + extent |w|.
+    move = np.hypot(xi[:, 0], xi[:, 1]) + extent_m * np.abs(xi[:, 2])
+    n_sub = np.maximum(1, np.ceil(move / max_step_m).astype(int))
+    out = [p[:1]]
+    us = [np.zeros(1)]
+    for m in range(p.shape[0] - 1):
+        t = np.arange(1, n_sub[m] + 1) / n_sub[m]
+        out.append(se2.compose(p[m], se2.exp(t[:, None] * xi[m][None, :])))
+        us.append(m + t)
+    return np.concatenate(out), np.concatenate(us)
+
+
+def _sagitta_m(dense: NDArray[np.float64], extent_m: float) -> float:
+    """Bound on how far a point on the geodesic leaves the chord between two samples."""
+    if dense.shape[0] < 2:
+        return 0.0
+    xi = se2.log(se2.relative(dense[:-1], dense[1:]))
+    step = np.hypot(xi[:, 0], xi[:, 1]) + extent_m * np.abs(xi[:, 2])
+    return float(np.max(0.5 * step * np.tan(np.minimum(np.abs(xi[:, 2]), np.pi) / 4.0)))
+
+
+def _hulls_of_consecutive(pts: NDArray[np.float64]) -> NDArray[Any]:
+    """Convex hulls of consecutive placements.
+
+    ``pts`` has shape (S, P, V, 2): S samples, P rigid parts, V vertices.
+    Returns (S - 1) * P hull geometries.
+    """
+    s, p, v, _ = pts.shape
+    if s == 1:
+        pair = pts.reshape(p, v, 2)
+    else:
+        pair = np.concatenate([pts[:-1], pts[1:]], axis=2).reshape((s - 1) * p, 2 * v, 2)
+    return shapely.convex_hull(shapely.multipoints(pair))
+
+
+# -- body models ------------------------------------------------------------
+
+def _gm_module() -> Any | None:
+    try:
+        import arcnav.gm as gm  # noqa: PLC0415
+    except ImportError:
+        return None
+    if not all(hasattr(gm, n) for n in ("body_shape", "robot_from_dict", "gait_from_dict")):
+        return None
+    return gm
+
+
+def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> str:
+    """``"gm"`` or ``"bulk"`` for ``lib`` (see the module docstring)."""
+    model = "auto" if body_model is None else body_model
+    if model not in BODY_MODELS:
+        raise ValueError(f"body_model must be one of {BODY_MODELS}, got {model!r}")
+    if model == "bulk":
+        return "bulk"
+    gm = _gm_module()
+    usable = gm is not None and lib.gait.get("leg_template") not in (None, "none")
+    if usable:
+        try:
+            gm.robot_from_dict(lib.robot)
+            gm.gait_from_dict(lib.gait)
+        except Exception as exc:  # the robot has no (valid) GM morphology: fall back
+            log.debug("library robot %r has no GM morphology (%s): bulk body model", lib.robot.get("name"), exc)
+            usable = False
+    if model == "gm" and not usable:
+        raise ValueError(f"robot {lib.robot.get('name')!r} has no GM morphology (or arcnav.gm.body_shape is missing)")
+    return "gm" if usable else "bulk"
+
+
+def _gm_body_parts(lib: PrimitiveLibrary, prim: Primitive, phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Body parts in the BODY frame at ``phases_rad``.
+
+    Returns segment rectangle corners ``(S, N, 4, 2)``, leg end points
+    ``(S, 2N, 2, 2)`` (hip, foot) and the leg (foot) radius.
+    """
+    gm = _gm_module()
+    assert gm is not None
+    robot = gm.robot_from_dict(lib.robot)
+    gait = gm.gait_from_dict(lib.gait)
+    shape = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad)
+    centers = np.asarray(shape.seg_centers, dtype=float)          # (S, N, 2)
+    heads = np.asarray(shape.seg_headings, dtype=float)           # (S, N)
+    hips = np.asarray(shape.hips, dtype=float)                    # (S, N, 2, 2)
+    feet = np.asarray(shape.feet, dtype=float)                    # (S, N, 2, 2)
+    half_l = 0.5 * float(getattr(shape, "segment_length_m", lib.robot["segment_length_m"]))
+    half_w = 0.5 * float(getattr(shape, "segment_width_m", lib.robot.get("segment_width_m", lib.body_width_m)))
+    local = _rect_corners(half_l, half_w)                          # (4, 2)
+    c, s = np.cos(heads)[..., None], np.sin(heads)[..., None]
+    rx = centers[..., None, 0] + c * local[:, 0] - s * local[:, 1]
+    ry = centers[..., None, 1] + s * local[:, 0] + c * local[:, 1]
+    rects = np.stack([rx, ry], axis=-1)                            # (S, N, 4, 2)
+    n_s, n = heads.shape
+    legs = np.stack([hips.reshape(n_s, 2 * n, 2), feet.reshape(n_s, 2 * n, 2)], axis=2)  # (S, 2N, 2, 2)
+    radius = float(lib.robot.get("foot_radius_m", _DEFAULT_FOOT_RADIUS_M))
+    return rects, legs, radius
+
+
+def _place(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Transform body-frame points ``(S, ..., 2)`` by per-sample poses ``(S, 3)``."""
+    extra = pts.ndim - 2
+    return se2.apply(pose.reshape(pose.shape[:1] + (1,) * extra + (3,)), pts)
+
+
+def _gm_sweep(lib: PrimitiveLibrary, prim: Primitive, max_step_m: float) -> tuple[Any, float]:
+    n_pose = prim.poses.shape[0]
+    extent = 0.5 * math.hypot(lib.body_length_m, lib.body_width_m) + 2.0 * float(lib.robot.get("leg_length_m", 0.0))
+    dense, u = densify_poses(prim.poses, extent, max_step_m)
+    # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
+    phases = 2.0 * np.pi * u / (n_pose - 1)
+    rects, legs, radius = _gm_body_parts(lib, prim, phases)
+    seg_hulls = _hulls_of_consecutive(_place(dense, rects))
+    leg_hulls = shapely.buffer(_hulls_of_consecutive(_place(dense, legs)), radius, quad_segs=4)
+    return shapely.union_all(np.concatenate([seg_hulls, leg_hulls])), _sagitta_m(dense, extent)
+
+
+def _rigid_sweep(corners: NDArray[np.float64], poses: NDArray[np.float64], max_step_m: float) -> tuple[Any, float]:
+    extent = float(np.sqrt((corners**2).sum(axis=1)).max())
+    dense, _ = densify_poses(poses, extent, max_step_m)
+    pts = _place(dense, np.broadcast_to(corners, (dense.shape[0], 1) + corners.shape))
+    return shapely.union_all(_hulls_of_consecutive(pts)), _sagitta_m(dense, extent)
+
+
+def footprint_from_library(
+    lib: PrimitiveLibrary,
+    primitive: Primitive | str,
+    margin_m: float = DEFAULT_MARGIN_M,
+    body_model: str | None = None,
+    max_step_m: float | None = None,
+) -> Polygon:
+    """Swept footprint of one gait cycle of ``primitive``, in its start body frame.
+
+    Parameters
+    ----------
+    lib : PrimitiveLibrary
+    primitive : Primitive or str
+        The primitive (or its id).
+    margin_m : float
+        Clearance added all round (m, >= 0).
+    body_model : {"auto", "gm", "bulk"}, optional
+        See the module docstring.
+    max_step_m : float, optional
+        Largest motion of a body point between sweep samples; default
+        ``min(0.01, body_width_m / 10)``.
+
+    Returns
+    -------
+    shapely.Polygon
+        Hole-free, in metres, start body frame of the cycle. It contains the
+        bulk rectangle at every pose of the primitive (asserted).
+    """
+    prim = lib.by_id(primitive) if isinstance(primitive, str) else primitive
+    if margin_m < 0:
+        raise ValueError(f"margin_m must be >= 0, got {margin_m}")
+    step = float(max_step_m) if max_step_m is not None else min(0.01, lib.body_width_m / 10.0)
+    model = resolve_body_model(lib, body_model)
+    half_l, half_w = bulk_half_extents(lib, widen=True, body_model=model)
+    # The bulk rectangle (widened for the bulk model) is always part of the sweep.
+    bulk, sag_b = _rigid_sweep(_rect_corners(half_l, half_w), prim.poses, step)
+    parts = [bulk]
+    sag = sag_b
+    if model == "gm":
+        body, sag_g = _gm_sweep(lib, prim, step)
+        parts.append(body)
+        sag = max(sag, sag_g)
+    union = fill_holes(shapely.union_all(parts))
+    if margin_m + sag > 0:
+        # Simplify within tol, then buffer by margin + tol: the result still
+        # contains the union (each dropped vertex is within tol of the kept
+        # chain), with far fewer vertices for FCL and shapely.
+        tol = min(0.005, 0.5 * margin_m)
+        simple = union.simplify(tol, preserve_topology=True) if tol > 0 else union
+        fp = fill_holes(simple.buffer(margin_m + sag + tol + _COVER_TOL_M, quad_segs=3))
+    else:
+        fp = union
+    if not fp.buffer(_COVER_TOL_M).covers(union):
+        raise AssertionError(f"footprint of {prim.id} does not cover the swept body")
+    _assert_contains_bulk(lib, prim, fp)
+    return fp
+
+
+def _assert_contains_bulk(lib: PrimitiveLibrary, prim: Primitive, fp: Polygon) -> None:
+    rects = shapely.polygons(se2.apply(prim.poses[:, None, :], _rect_corners(0.5 * lib.body_length_m, 0.5 * lib.body_width_m)[None]))
+    ok = shapely.covers(fp.buffer(_COVER_TOL_M), rects)
+    if not np.all(ok):
+        bad = int(np.flatnonzero(~ok)[0])
+        raise AssertionError(f"footprint of {prim.id} does not contain the bulk rectangle at pose {bad}")
+
+
+def cycle_footprints(
+    lib: PrimitiveLibrary,
+    primitives: Iterable[Primitive | str] | None = None,
+    margin_m: float = DEFAULT_MARGIN_M,
+    body_model: str | None = None,
+) -> dict[str, Polygon]:
+    """``{primitive id: footprint}`` for ``primitives`` (default: all of ``lib``)."""
+    prims = lib.primitives if primitives is None else [lib.by_id(p) if isinstance(p, str) else p for p in primitives]
+    return {p.id: footprint_from_library(lib, p, margin_m, body_model) for p in prims}
+
+
+def instantaneous_body(
+    lib: PrimitiveLibrary,
+    primitive: Primitive | str | None = None,
+    margin_m: float = DEFAULT_MARGIN_M,
+    body_model: str | None = None,
+    n_phases: int = 64,
+) -> Polygon:
+    """The body at one instant, in its own body frame, whatever the phase.
+
+    For the GM model: the union over ``n_phases`` phases (and over all
+    primitives of ``lib`` when ``primitive`` is None) of the segment
+    rectangles and leg capsules in the body frame, i.e. the phase envelope of
+    the body, plus the bulk rectangle, plus ``margin_m``. Use it to check a
+    single intermediate pose of a plan when its phase is not tracked (it is
+    conservative for every phase that was sampled; ``n_phases`` = 64 leaves at
+    most 1/128 of a cycle between a phase and a sample, covered by the
+    margin for any ordinary gait). For the bulk model: the (widened) bulk
+    rectangle plus ``margin_m``.
+    """
+    model = resolve_body_model(lib, body_model)
+    half_l, half_w = bulk_half_extents(lib, widen=True, body_model=model)
+    parts = [Polygon(_rect_corners(half_l, half_w))]
+    if model == "gm":
+        prims = lib.primitives if primitive is None else [lib.by_id(primitive) if isinstance(primitive, str) else primitive]
+        phases = np.linspace(0.0, 2.0 * np.pi, n_phases, endpoint=False)
+        for prim in prims:
+            rects, legs, radius = _gm_body_parts(lib, prim, phases)
+            parts.extend(shapely.polygons(rects.reshape(-1, 4, 2)))
+            parts.extend(shapely.buffer(shapely.linestrings(legs.reshape(-1, 2, 2)), radius, quad_segs=4))
+    body = fill_holes(shapely.union_all(parts))
+    return fill_holes(body.buffer(margin_m, quad_segs=4)) if margin_m > 0 else body
+
+
+def footprint_extents(footprints: Mapping[str, Polygon]) -> float:
+    """Largest :func:`max_radius_m` over a set of footprints."""
+    return max(max_radius_m(fp) for fp in footprints.values())

@@ -1,0 +1,421 @@
+"""A fast, conservative collision check for search: footprints rasterised per heading bin.
+
+:class:`RasterChecker` answers "is the swept footprint of primitive ``p``,
+started at pose ``(x, y, theta)``, free of obstacles?" for thousands of poses
+per call with a few numpy gathers. It may say *blocked* for a pose that is
+free (a false alarm), never *free* for a pose that collides.
+
+Why it is conservative (the construction, step by step)
+--------------------------------------------------------
+Let ``F`` be a footprint (body frame), ``res`` the cell size, and split the
+headings into ``B`` bins of width ``D = 2 pi / B``; bin ``b`` is
+``[-pi + b D, -pi + (b + 1) D)`` with centre ``t_b``. A query pose
+``(x, y, theta)`` lies in the cell with centre ``c`` (so ``|x - c_x|,
+|y - c_y| <= res / 2``) and in a bin ``b`` (so ``|theta - t_b| <= D / 2``).
+Its world footprint is ``(x, y) + R(theta) F``.
+
+1. Heading bin. ``F_0`` = union of ``R(phi) F`` for ``n + 1`` equally spaced
+   ``phi`` in ``[-D/2, D/2]``, buffered by ``rho D / (2 n)`` (``rho`` = the
+   largest radius of ``F``): a point at radius ``rho`` rotated by any angle
+   between two samples is within ``2 rho sin(D / 4n) <= rho D / (2n)`` of one
+   of them. So ``R(phi) F`` is inside ``F_0`` for every ``|phi| <= D/2``, and
+   ``R(theta) F`` is inside ``F_b = R(t_b) F_0``.
+2. Position. The world footprint is inside ``c + e + F_b`` with ``e`` in the
+   square ``S(res/2)`` of half-width ``res / 2``. A map cell with centre
+   ``c'`` (a closed square ``c' + S(res/2)``) meets it only if
+   ``c' - c`` is in ``F_b + S(res/2) + S(res/2) = F_b + S(res)``, which is
+   inside ``G_b = F_b`` buffered by ``sqrt(2) res``.
+3. So the cell offsets ``(di, dj)`` with ``(dj res, di res)`` in ``G_b``
+   (found exactly by scanlines through ``G_b``'s edges) cover every cell the
+   footprint can touch, for every pose in that cell and bin. A pose is free
+   only if none of those cells is blocked.
+4. Every polygonal buffer is taken with radius ``r / cos(pi / 4q)`` (``q``
+   segments per quarter circle) so that its chords lie outside the true
+   disc buffer of radius ``r``, plus ``1e-9 m``: the sets above are supersets.
+
+Out of the map is blocked: the raster is padded with blocked cells wider than
+any footprint, and a pose whose cell is outside the map is blocked.
+
+Speed: three tests, each sound, tried in order on each pose:
+
+* **certain hit**: the distance transform (EDT, metres between cell centres)
+  at the pose cell plus ``res / sqrt 2`` is below the inscribed radius of the
+  bulk rectangle (a disc that every footprint contains around the pose): a
+  real collision, no gather needed;
+* **disc cover**: ``F_0`` is covered by a few discs ``(q_k, r_k)`` along its
+  long axis; disc ``k`` is clear when the EDT at the cell offset
+  ``round(R(t_b) q_k / res)`` exceeds ``r_k + 1.5 sqrt(2) res`` (the pose is
+  within ``res / sqrt 2`` of its cell centre, the rounded offset within
+  ``res / sqrt 2`` of the true centre, an obstacle point within ``res / sqrt 2``
+  of its cell centre). All discs clear: free;
+* **row runs**: the rest are checked exactly against the cell set of step 3,
+  stored as runs of cells per row and summed with per-row prefix sums (two
+  gathers per run instead of one per cell).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from scipy import ndimage
+from shapely import affinity
+from shapely.geometry import Polygon
+
+from arcnav import se2
+from arcnav.maps.model import Map
+
+__all__ = ["RasterChecker", "BinSweep", "outer_buffer", "scanline_runs"]
+
+log = logging.getLogger(__name__)
+
+_EPS_M = 1e-9
+_QUAD_SEGS = 8
+_SQRT2 = math.sqrt(2.0)
+
+
+def outer_buffer(geom: Any, radius_m: float, quad_segs: int = _QUAD_SEGS) -> Any:
+    """Polygonal buffer of ``geom`` that contains its exact disc buffer of ``radius_m``.
+
+    GEOS places the round-join vertices on the circle, so the chords cut
+    inside it by up to ``r (1 - cos(pi / 4q))``; buffering by
+    ``r / cos(pi / 4q)`` puts every chord outside the true circle.
+    """
+    if radius_m <= 0:
+        return geom
+    return geom.buffer(radius_m / math.cos(math.pi / (4 * quad_segs)) + _EPS_M, quad_segs=quad_segs)
+
+
+def scanline_runs(polygon: Any, res_m: float) -> NDArray[np.int64]:
+    """Lattice points ``(dj res, di res)`` inside ``polygon`` as row runs.
+
+    Parameters
+    ----------
+    polygon : shapely Polygon or MultiPolygon
+    res_m : float
+        Lattice spacing.
+
+    Returns
+    -------
+    ndarray of int, shape (R, 3)
+        ``[di, dj0, dj1]``: row ``di``, columns ``dj0 .. dj1`` inclusive.
+        Half-open crossing rule (an edge counts for ``y1 <= y < y2``); points
+        exactly on the boundary may fall either way.
+    """
+    rings = []
+    for part in shapely.get_parts(polygon):
+        rings.append(np.asarray(part.exterior.coords))
+        rings.extend(np.asarray(r.coords) for r in part.interiors)
+    edges = np.concatenate([np.concatenate([r[:-1], r[1:]], axis=1) for r in rings])  # (E, 4)
+    x1, y1, x2, y2 = edges.T
+    ymin, ymax = float(min(y1.min(), y2.min())), float(max(y1.max(), y2.max()))
+    rows = np.arange(math.ceil(ymin / res_m), math.floor(ymax / res_m) + 1)
+    if rows.size == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    y = rows[:, None] * res_m
+    cross = ((y1 <= y) & (y < y2)) | ((y2 <= y) & (y < y1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+    xs = np.where(cross, xs, np.inf)
+    xs.sort(axis=1)
+    n_cross = cross.sum(axis=1)
+    out = []
+    for k in range(0, int(n_cross.max()), 2):
+        has = n_cross > k + 1
+        a = np.ceil(xs[has, k] / res_m).astype(np.int64)
+        b = np.floor(xs[has, k + 1] / res_m).astype(np.int64)
+        keep = a <= b
+        out.append(np.stack([rows[has][keep], a[keep], b[keep]], axis=1))
+    runs = np.concatenate(out) if out else np.zeros((0, 3), dtype=np.int64)
+    return runs[np.lexsort((runs[:, 1], runs[:, 0]))]
+
+
+@dataclass(frozen=True)
+class BinSweep:
+    """Precomputed geometry of one footprint for the heading-bin checker.
+
+    ``swept`` is ``F_0`` (the footprint rotated over one bin's half-width
+    either way, conservatively buffered), ``grown`` is ``G_0`` (``F_0``
+    grown for position quantisation), both in the bin-centre frame;
+    ``discs`` is ``(n, 3)`` ``[qx, qy, r]`` covering ``F_0``.
+    """
+
+    swept: Polygon
+    grown: Polygon
+    discs: NDArray[np.float64]
+    radius_m: float
+
+
+def _bin_sweep(fp: Polygon, half_bin_rad: float, res_m: float, n_rot: int, n_discs: int | None) -> BinSweep:
+    coords = np.asarray(fp.exterior.coords)
+    rho = float(np.sqrt((coords**2).sum(axis=1)).max())
+    angles = np.linspace(-half_bin_rad, half_bin_rad, n_rot + 1)
+    rotated = [affinity.rotate(fp, a, origin=(0.0, 0.0), use_radians=True) for a in angles]
+    step = 2.0 * half_bin_rad / n_rot
+    swept = outer_buffer(shapely.union_all(rotated), rho * step / 2.0)
+    if swept.geom_type != "Polygon":
+        swept = Polygon(swept.convex_hull.exterior)
+    grown = outer_buffer(swept, _SQRT2 * res_m)
+    # Disc cover along the long (x) axis of the swept footprint.
+    x0, y0, x1, y1 = swept.bounds
+    if n_discs is None:
+        n_discs = int(np.clip(round((x1 - x0) / max(y1 - y0, 1e-9)) + 1, 1, 8))
+    edges = np.linspace(x0, x1, n_discs + 1)
+    discs = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        piece = swept.intersection(shapely.box(a - _EPS_M, y0 - 1.0, b + _EPS_M, y1 + 1.0))
+        if piece.is_empty:
+            continue
+        px0, py0, px1, py1 = piece.bounds
+        q = np.array([(px0 + px1) / 2.0, (py0 + py1) / 2.0])
+        pts = shapely.get_coordinates(piece)
+        r = float(np.sqrt(((pts - q) ** 2).sum(axis=1)).max())
+        discs.append([q[0], q[1], r])
+    g = np.asarray(grown.exterior.coords)
+    return BinSweep(swept=swept, grown=grown, discs=np.array(discs), radius_m=float(np.sqrt((g**2).sum(axis=1)).max()))
+
+
+class RasterChecker:
+    """Conservative batched collision check of primitive footprints on a raster.
+
+    Parameters
+    ----------
+    map_ : Map
+        ``occupied`` is the blocked raster (unknown cells are already in it).
+    footprints : mapping id -> Polygon, or sequence of Polygon
+        One footprint per primitive, in the start body frame (see
+        :mod:`arcnav.collision.footprint`). Their order gives ``prim_index``.
+    n_heading_bins : int
+        Heading bins over ``[-pi, pi)`` (72 = 5 deg).
+    rotation_samples : int
+        Rotations sampled per bin to build each bin's sweep.
+    inscribed_radius_m : float, optional
+        Radius of a disc around the body origin that every footprint contains
+        (default: the largest disc around the origin inside the smallest
+        footprint, found from the footprints themselves).
+    n_discs : int, optional
+        Discs of the first-pass cover (default: by the footprint's aspect).
+    chunk : int
+        Poses per internal batch (bounds temporary memory).
+
+    Notes
+    -----
+    See the module docstring for why a pose reported free is free.
+    """
+
+    def __init__(
+        self,
+        map_: Map,
+        footprints: Mapping[str, Polygon] | Sequence[Polygon],
+        n_heading_bins: int = 72,
+        rotation_samples: int = 4,
+        inscribed_radius_m: float | None = None,
+        n_discs: int | None = None,
+        chunk: int = 32768,
+    ) -> None:
+        if isinstance(footprints, Mapping):
+            ids = tuple(str(k) for k in footprints)
+            polys = [footprints[k] for k in footprints]
+        else:
+            polys = list(footprints)
+            ids = tuple(str(i) for i in range(len(polys)))
+        if not polys:
+            raise ValueError("RasterChecker needs at least one footprint")
+        if n_heading_bins < 1 or rotation_samples < 1:
+            raise ValueError("n_heading_bins and rotation_samples must be >= 1")
+        self.map = map_
+        self.ids = ids
+        self.footprints = tuple(polys)
+        self.n_bins = int(n_heading_bins)
+        self.bin_width_rad = 2.0 * math.pi / self.n_bins
+        self.res_m = float(map_.resolution_m)
+        self.chunk = int(chunk)
+        res = self.res_m
+
+        self.sweeps = tuple(_bin_sweep(fp, self.bin_width_rad / 2.0, res, rotation_samples, n_discs) for fp in polys)
+        reach = max(s.radius_m for s in self.sweeps)
+        self.pad = int(math.ceil(reach / res)) + 2
+        h, w = map_.shape
+        pad = self.pad
+        blocked = np.ones((h + 2 * pad, w + 2 * pad), dtype=bool)
+        blocked[pad:pad + h, pad:pad + w] = map_.occupied
+        self.blocked = blocked
+        hp, wp = blocked.shape
+        self.stride = wp + 1
+        # Row prefix sums: S[i, j] = blocked cells in row i with column < j.
+        S = np.zeros((hp, wp + 1), dtype=np.int32)
+        np.cumsum(blocked, axis=1, out=S[:, 1:])
+        self._S = S.ravel()
+        self._S.setflags(write=False)
+        # EDT in metres from each cell centre to the nearest blocked cell centre.
+        dt = np.zeros((hp, wp + 1), dtype=np.float32)
+        dt[:, :wp] = ndimage.distance_transform_edt(~blocked) * res
+        self._dt = dt.ravel()
+        self._dt.setflags(write=False)
+        self.blocked.setflags(write=False)
+
+        if inscribed_radius_m is None:
+            inscribed_radius_m = min(_origin_inradius(fp) for fp in polys)
+        self.inscribed_radius_m = float(inscribed_radius_m)
+
+        centers = -math.pi + (np.arange(self.n_bins) + 0.5) * self.bin_width_rad
+        self.bin_centers_rad = centers
+        n_p = len(polys)
+        runs_per: list[list[NDArray[np.int64]]] = []
+        max_runs = 1
+        for s in self.sweeps:
+            per_bin = []
+            for t in centers:
+                g = affinity.rotate(s.grown, t, origin=(0.0, 0.0), use_radians=True)
+                r = scanline_runs(g, res)
+                per_bin.append(r)
+                max_runs = max(max_runs, r.shape[0])
+            runs_per.append(per_bin)
+        self.max_runs = max_runs
+        lo = np.zeros((n_p * self.n_bins, max_runs), dtype=np.int64)
+        hi = np.zeros((n_p * self.n_bins, max_runs), dtype=np.int64)  # dummy runs: lo == hi -> count 0
+        self._runs = tuple(tuple(r for r in per) for per in runs_per)
+        for p in range(n_p):
+            for b in range(self.n_bins):
+                r = runs_per[p][b]
+                k = p * self.n_bins + b
+                lo[k, : r.shape[0]] = r[:, 0] * self.stride + r[:, 1]
+                hi[k, : r.shape[0]] = r[:, 0] * self.stride + r[:, 2] + 1
+        self._lo, self._hi = lo, hi
+        # Disc cover per (primitive, bin): flat cell offset and threshold.
+        n_d = max(s.discs.shape[0] for s in self.sweeps)
+        doff = np.zeros((n_p * self.n_bins, n_d), dtype=np.int64)
+        dthr = np.zeros((n_p, n_d), dtype=np.float32)
+        slack = 1.5 * _SQRT2 * res + 1e-6
+        for p, s in enumerate(self.sweeps):
+            d = np.concatenate([s.discs, np.repeat(s.discs[-1:], n_d - s.discs.shape[0], axis=0)])
+            dthr[p] = d[:, 2] + slack
+            c, sn = np.cos(centers)[:, None], np.sin(centers)[:, None]
+            qx = c * d[None, :, 0] - sn * d[None, :, 1]
+            qy = sn * d[None, :, 0] + c * d[None, :, 1]
+            doff[p * self.n_bins:(p + 1) * self.n_bins] = np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)
+        self._doff, self._dthr = doff, dthr
+        self._hit_thr = np.float32(self.inscribed_radius_m - res / _SQRT2 - 1e-6)
+        for a in (self._lo, self._hi, self._doff, self._dthr):
+            a.setflags(write=False)
+        log.debug("RasterChecker: %d footprints x %d bins, pad %d cells, <= %d runs, %d discs",
+                  n_p, self.n_bins, pad, max_runs, n_d)
+
+    # -- indexing -------------------------------------------------------------
+    def index_of(self, primitive_id: str) -> int:
+        """Position of a footprint id in ``prim_index``."""
+        return self.ids.index(primitive_id)
+
+    def heading_bin(self, theta_rad: Any) -> NDArray[np.int64]:
+        """Heading bin of angles (any range): ``floor((wrap(theta) + pi) / D)``."""
+        t = np.asarray(se2.wrap_angle(np.asarray(theta_rad, dtype=float)), dtype=float)
+        return np.clip(np.floor((t + math.pi) / self.bin_width_rad).astype(np.int64), 0, self.n_bins - 1)
+
+    def _cells(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+        """Flat base index (padded layout) and in-map mask of world points."""
+        x0, y0 = self.map.origin_xy_m
+        h, w = self.map.shape
+        col = np.floor((xy[..., 0] - x0) / self.res_m)
+        row = np.floor((xy[..., 1] - y0) / self.res_m)
+        inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
+        row = np.where(inside, row, 0).astype(np.int64) + self.pad
+        col = np.where(inside, col, 0).astype(np.int64) + self.pad
+        return row * self.stride + col, inside
+
+    # -- the check --------------------------------------------------------------
+    def check(self, poses: Any, prim_index: Any = 0, stats: dict[str, int] | None = None) -> NDArray[np.bool_]:
+        """Free (True) or blocked for each cycle start pose.
+
+        Parameters
+        ----------
+        poses : array, shape (K, 3)
+            World start poses ``[x, y, theta]`` (m, rad) of the cycles.
+        prim_index : int or array of int, shape (K,)
+            Which footprint each pose uses.
+        stats : dict, optional
+            Filled with how many poses each stage decided (``outside``,
+            ``certain_hit``, ``disc_free``, ``runs``).
+
+        Returns
+        -------
+        ndarray of bool, shape (K,)
+            True only if the footprint is certainly free (see module docstring).
+        """
+        p = se2.as_poses(poses).reshape(-1, 3)
+        k_all = p.shape[0]
+        prim = np.broadcast_to(np.asarray(prim_index, dtype=np.int64), (k_all,))
+        if k_all and (prim.min() < 0 or prim.max() >= len(self.footprints)):
+            raise IndexError(f"prim_index out of range [0, {len(self.footprints)})")
+        out = np.empty(k_all, dtype=bool)
+        for s in range(0, k_all, self.chunk):
+            e = min(k_all, s + self.chunk)
+            out[s:e] = self._check_chunk(p[s:e], prim[s:e], stats)
+        return out
+
+    def _check_chunk(self, p: NDArray[np.float64], prim: NDArray[np.int64], stats: dict[str, int] | None) -> NDArray[np.bool_]:
+        base, inside = self._cells(p[:, :2])
+        pb = prim * self.n_bins + self.heading_bin(p[:, 2])
+        free = np.zeros(p.shape[0], dtype=bool)
+        d0 = self._dt[base]
+        todo = inside & (d0 >= self._hit_thr)
+        idx = np.flatnonzero(todo)
+        n_disc = 0
+        if idx.size:
+            dd = self._dt[base[idx, None] + self._doff[pb[idx]]]
+            disc_free = (dd > self._dthr[prim[idx]]).all(axis=1)
+            free[idx[disc_free]] = True
+            n_disc = int(disc_free.sum())
+            idx = idx[~disc_free]
+        if idx.size:
+            b = base[idx, None]
+            k = pb[idx]
+            S = self._S
+            hit = (S[b + self._hi[k]] != S[b + self._lo[k]]).any(axis=1)
+            free[idx[~hit]] = True
+        if stats is not None:
+            stats["outside"] = stats.get("outside", 0) + int((~inside).sum())
+            stats["certain_hit"] = stats.get("certain_hit", 0) + int((inside & ~todo).sum())
+            stats["disc_free"] = stats.get("disc_free", 0) + n_disc
+            stats["runs"] = stats.get("runs", 0) + int(idx.size)
+        return free
+
+    def check_ids(self, poses: Any, primitive_ids: Sequence[str] | str) -> NDArray[np.bool_]:
+        """:meth:`check` with footprint ids instead of indices."""
+        if isinstance(primitive_ids, str):
+            return self.check(poses, self.index_of(primitive_ids))
+        return self.check(poses, np.array([self.index_of(i) for i in primitive_ids], dtype=np.int64))
+
+    # -- inspection -------------------------------------------------------------
+    def covered_cells(self, pose: Any, prim_index: int) -> NDArray[np.int64]:
+        """Map cells ``(row, col)`` the check looks at for one pose (may be out of range)."""
+        p = se2.as_poses(pose).reshape(3)
+        rc = self.map.world_to_cell(p[:2])
+        runs = self._runs[int(prim_index)][int(self.heading_bin(p[2]))]
+        cells = [np.stack([np.full(b - a + 1, r), np.arange(a, b + 1)], axis=1) for r, a, b in runs]
+        out = np.concatenate(cells) if cells else np.zeros((0, 2), dtype=np.int64)
+        return out + rc[None, :]
+
+    def clearance_m(self, xy: Any) -> NDArray[np.float64]:
+        """Lower bound of the distance (m) from world points to the nearest blocked cell.
+
+        ``max(0, EDT(cell) - sqrt(2) res)``: the point is within ``res/sqrt 2``
+        of its cell centre and an obstacle point within ``res/sqrt 2`` of its
+        cell's centre, so the true clearance is at least this and at most
+        ``sqrt(2) res`` more. Zero outside the map. Shape ``(...,)``.
+        """
+        q = np.asarray(xy, dtype=float)
+        base, inside = self._cells(q)
+        d = self._dt[base].astype(float) - _SQRT2 * self.res_m
+        return np.where(inside, np.maximum(d, 0.0), 0.0)
+
+
+def _origin_inradius(fp: Polygon) -> float:
+    """Radius of the largest disc around the origin inside ``fp`` (0 if outside)."""
+    origin = shapely.Point(0.0, 0.0)
+    if not fp.contains(origin):
+        return 0.0
+    return float(fp.exterior.distance(origin))
