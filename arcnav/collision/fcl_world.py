@@ -1,0 +1,350 @@
+"""Exact collision checks and clearance with python-fcl.
+
+What "exact" means here. The world is 2-D; FCL is 3-D. Every 2-D shape
+becomes a prism that spans the same height band ``z in [-1, 1]``, so two
+prisms meet exactly when their 2-D shapes meet:
+
+* an axis-aligned rectangular obstacle is a solid ``fcl.Box``;
+* any other obstacle polygon (holes allowed) is a triangle mesh
+  (``fcl.BVHModel``) of its vertical walls plus its interior triangulated
+  (constrained Delaunay) at ``z = 0``;
+* the body (a footprint or an instantaneous body polygon) is a mesh of its
+  walls plus its interior at ``z = 0.5``.
+
+Mesh-mesh tests in FCL only look at surfaces, hence the interiors: if the
+outlines cross, the walls meet; if the body lies inside an obstacle, its walls
+cross the obstacle's interior at ``z = 0``; if an obstacle lies inside the
+body, its walls cross the body's interior at ``z = 0.5``. Distances between
+separate prisms are distances between walls, i.e. the 2-D distance. So the
+check is exact for the polygons given (up to floating point and touching
+contacts, which may go either way); how well the polygons describe the robot
+is the footprint module's business (:mod:`arcnav.collision.footprint`).
+
+Out of the map is blocked: four boxes surround the map's bounds.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import fcl
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+from shapely.geometry import Polygon
+
+from arcnav import se2
+from arcnav.collision.footprint import densify_poses, instantaneous_body, max_radius_m
+from arcnav.maps.model import Map
+from arcnav.primitives.library import PrimitiveLibrary
+
+__all__ = ["FclBody", "FclWorld", "PathCheck", "polygon_mesh", "step_tracks"]
+
+log = logging.getLogger(__name__)
+
+_Z_HALF = 1.0
+_OBSTACLE_SOUP_Z = 0.0
+_BODY_SOUP_Z = 0.5
+
+
+def _triangles(poly: Polygon) -> NDArray[np.float64]:
+    """Constrained Delaunay triangles of a polygon (holes respected), ``(T, 3, 2)``."""
+    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
+    if tris.size == 0:
+        return np.zeros((0, 3, 2))
+    coords = shapely.get_coordinates(tris).reshape(-1, 4, 2)[:, :3]
+    return coords
+
+
+def polygon_mesh(poly: Polygon, soup_z: float) -> fcl.BVHModel:
+    """A prism mesh of ``poly``: walls over ``z in [-1, 1]`` plus its interior at ``soup_z``."""
+    tris = _triangles(poly)
+    verts = [np.concatenate([tris.reshape(-1, 2), np.full((tris.shape[0] * 3, 1), soup_z)], axis=1)]
+    faces = [np.arange(tris.shape[0] * 3).reshape(-1, 3)]
+    n = verts[0].shape[0]
+    for ring in [poly.exterior, *poly.interiors]:
+        c = np.asarray(ring.coords)[:, :2]
+        a, b = c[:-1], c[1:]
+        e = a.shape[0]
+        quad = np.stack([
+            np.c_[a, np.full(e, -_Z_HALF)], np.c_[b, np.full(e, -_Z_HALF)],
+            np.c_[b, np.full(e, _Z_HALF)], np.c_[a, np.full(e, _Z_HALF)],
+        ], axis=1).reshape(-1, 3)
+        k = n + 4 * np.arange(e)[:, None]
+        faces.append(np.concatenate([k + np.array([0, 1, 2]), k + np.array([0, 2, 3])]))
+        verts.append(quad)
+        n += quad.shape[0]
+    v = np.concatenate(verts)
+    f = np.concatenate(faces).astype(np.int64)
+    m = fcl.BVHModel()
+    m.beginModel(v.shape[0], f.shape[0])
+    m.addSubModel(v, f)
+    m.endModel()
+    return m
+
+
+def _transform(pose: Sequence[float]) -> fcl.Transform:
+    th = float(pose[2])
+    c, s = math.cos(th), math.sin(th)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return fcl.Transform(R, np.array([float(pose[0]), float(pose[1]), 0.0]))
+
+
+class FclBody:
+    """A body polygon (its own frame) as one FCL collision object.
+
+    Build once, place many times (:meth:`FclWorld.collides` moves it).
+    """
+
+    def __init__(self, polygon: Polygon) -> None:
+        if polygon.geom_type != "Polygon" or polygon.is_empty:
+            raise ValueError(f"FclBody needs a non-empty Polygon, got {polygon.geom_type}")
+        self.polygon = polygon
+        self.radius_m = max_radius_m(polygon)
+        self.object = fcl.CollisionObject(polygon_mesh(polygon, _BODY_SOUP_Z), _transform((0.0, 0.0, 0.0)))
+
+    def place(self, pose: Sequence[float]) -> fcl.CollisionObject:
+        self.object.setTransform(_transform(pose))
+        return self.object
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """Result of :meth:`FclWorld.verify_path`.
+
+    ``poses`` ``(P, 3)`` are the world poses checked (densified);
+    ``first_collision`` indexes them (None when free); ``step_of_pose`` ``(P,)``
+    gives the plan step of each pose (-1 for a bare pose list);
+    ``min_clearance_m`` is the smallest body-obstacle distance over the poses
+    (0.0 when something collides, None when not asked for).
+    """
+
+    collision_free: bool
+    n_poses: int
+    first_collision: int | None
+    min_clearance_m: float | None
+    poses: NDArray[np.float64]
+    step_of_pose: NDArray[np.int64]
+
+    @property
+    def collision_pose(self) -> NDArray[np.float64] | None:
+        return None if self.first_collision is None else self.poses[self.first_collision]
+
+
+class FclWorld:
+    """The obstacle world of a :class:`Map` in FCL, plus the map boundary.
+
+    Parameters
+    ----------
+    map_ : Map
+    obstacles : shapely geometry, optional
+        Obstacle polygons in world metres (default ``map_.obstacles``; when
+        that is empty but cells are occupied, the occupied cells are merged
+        into boxes).
+    boundary : bool
+        Block the outside of the map (default True).
+    """
+
+    def __init__(self, map_: Map, obstacles: Any = None, boundary: bool = True) -> None:
+        self.map = map_
+        geom = map_.obstacles if obstacles is None else obstacles
+        polys = [] if geom is None or shapely.is_empty(geom) else [
+            p for p in shapely.get_parts(geom) if shapely.get_type_id(p) == 3 and not p.is_empty]
+        if not polys and obstacles is None and np.any(map_.occupied):
+            polys = list(_cell_boxes(map_))
+        self.n_boxes = 0
+        self.n_meshes = 0
+        objs: list[fcl.CollisionObject] = []
+        for p in polys:
+            objs.append(self._obstacle_object(p))
+        if boundary:
+            xmin, ymin, xmax, ymax = map_.bounds
+            t = max(xmax - xmin, ymax - ymin) + 1.0
+            for b in (shapely.box(xmin - t, ymin - t, xmin, ymax + t), shapely.box(xmax, ymin - t, xmax + t, ymax + t),
+                      shapely.box(xmin, ymin - t, xmax, ymin), shapely.box(xmin, ymax, xmax, ymax + t)):
+                objs.append(self._obstacle_object(b))
+        self._objects = objs  # keep the geometries alive
+        self.manager = fcl.DynamicAABBTreeCollisionManager()
+        if objs:
+            self.manager.registerObjects(objs)
+        self.manager.setup()
+        self._bodies: dict[int, tuple[Polygon, FclBody]] = {}
+        self._envelopes: dict[tuple[int, str | None, float, str | None], Polygon] = {}
+        log.debug("FclWorld: %d boxes, %d meshes", self.n_boxes, self.n_meshes)
+
+    def _obstacle_object(self, p: Polygon) -> fcl.CollisionObject:
+        x0, y0, x1, y1 = p.bounds
+        if not p.interiors and len(p.exterior.coords) <= 5 and abs(p.area - (x1 - x0) * (y1 - y0)) <= 1e-12 * max(1.0, p.area):
+            self.n_boxes += 1
+            return fcl.CollisionObject(fcl.Box(x1 - x0, y1 - y0, 2.0 * _Z_HALF),
+                                       fcl.Transform(np.array([(x0 + x1) / 2.0, (y0 + y1) / 2.0, 0.0])))
+        self.n_meshes += 1
+        return fcl.CollisionObject(polygon_mesh(p, _OBSTACLE_SOUP_Z), _transform((0.0, 0.0, 0.0)))
+
+    # -- bodies -----------------------------------------------------------------
+    def body(self, shape: Polygon | FclBody) -> FclBody:
+        """The :class:`FclBody` of a polygon (cached per polygon object)."""
+        if isinstance(shape, FclBody):
+            return shape
+        hit = self._bodies.get(id(shape))
+        if hit is not None and hit[0] is shape:
+            return hit[1]
+        b = FclBody(shape)
+        self._bodies[id(shape)] = (shape, b)
+        return b
+
+    # -- queries ------------------------------------------------------------------
+    def collides(self, shape: Polygon | FclBody, pose: Sequence[float]) -> bool:
+        """Whether ``shape`` (its own frame) placed at world ``pose`` meets an obstacle or the outside."""
+        obj = self.body(shape).place(pose)
+        data = fcl.CollisionData()
+        self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def collides_many(self, shape: Polygon | FclBody, poses: Any) -> NDArray[np.bool_]:
+        """:meth:`collides` for each pose of ``(K, 3)`` (a Python loop: ~20-30 us per pose)."""
+        b = self.body(shape)
+        p = se2.as_poses(poses).reshape(-1, 3)
+        out = np.empty(p.shape[0], dtype=bool)
+        for k in range(p.shape[0]):
+            obj = b.place(p[k])
+            data = fcl.CollisionData()
+            self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+            out[k] = data.result.is_collision
+        return out
+
+    def min_distance_m(self, shape: Polygon | FclBody, pose: Sequence[float]) -> float:
+        """Distance (m) from the placed shape to the nearest obstacle or the map edge (0 if touching)."""
+        obj = self.body(shape).place(pose)
+        data = fcl.DistanceData()
+        self.manager.distance(obj, data, fcl.defaultDistanceCallback)
+        d = float(data.result.min_distance)
+        if d <= 0.0 or self.collides(shape, pose):
+            return 0.0
+        return d
+
+    # -- plans --------------------------------------------------------------------
+    def _envelope(self, lib: PrimitiveLibrary, prim_id: str | None, margin_m: float, body_model: str | None) -> Polygon:
+        key = (id(lib), prim_id, float(margin_m), body_model)
+        hit = self._envelopes.get(key)
+        if hit is None:
+            hit = instantaneous_body(lib, prim_id, margin_m, body_model)
+            self._envelopes[key] = hit
+        return hit
+
+    def verify_path(
+        self,
+        lib: PrimitiveLibrary,
+        steps_or_poses: Any,
+        margin_m: float = 0.0,
+        body_model: str | None = None,
+        body: Polygon | None = None,
+        max_step_m: float | None = None,
+        clearance: bool = True,
+    ) -> PathCheck:
+        """Check the instantaneous body at every pose of a plan.
+
+        Parameters
+        ----------
+        lib : PrimitiveLibrary
+        steps_or_poses : sequence of step mappings, or array (P, 3)
+            Plan steps (``{"primitive", "start_pose", "end_pose"?}`` as in the
+            plan file) or world poses. For steps, each cycle's body track is
+            ``start_pose`` composed with the primitive's ``poses`` (corrected
+            linearly in the Lie algebra to land on ``end_pose`` when that
+            differs, e.g. an interpolated A3).
+        margin_m : float
+            Margin added to the body (m).
+        body_model : str, optional
+            See :mod:`arcnav.collision.footprint`.
+        body : Polygon, optional
+            Body to use instead of the phase envelope
+            (:func:`~arcnav.collision.footprint.instantaneous_body`: of each
+            step's primitive for steps, of the whole library for poses).
+        max_step_m : float, optional
+            The track is refined so no body point moves more than this between
+            checked poses (default: half the map resolution).
+        clearance : bool
+            Also compute the minimum clearance over the checked poses.
+        """
+        step = float(max_step_m) if max_step_m is not None else 0.5 * self.map.resolution_m
+        tracks: list[tuple[NDArray[np.float64], Polygon]] = []
+        if isinstance(steps_or_poses, np.ndarray) or (
+            isinstance(steps_or_poses, Sequence) and steps_or_poses and not isinstance(steps_or_poses[0], Mapping)
+        ):
+            poses = se2.as_poses(np.asarray(steps_or_poses, dtype=float)).reshape(-1, 3)
+            b = body if body is not None else self._envelope(lib, None, margin_m, body_model)
+            tracks.append((poses, b))
+            step_ids = [-1]
+        else:
+            step_ids = []
+            for k, (track, prim_id) in enumerate(step_tracks(lib, steps_or_poses)):
+                b = body if body is not None else self._envelope(lib, prim_id, margin_m, body_model)
+                tracks.append((track, b))
+                step_ids.append(k)
+        all_poses, owners, bodies = [], [], []
+        for (track, b), k in zip(tracks, step_ids):
+            dense, _ = densify_poses(track, max_radius_m(b), step)
+            all_poses.append(dense)
+            owners.append(np.full(dense.shape[0], k, dtype=np.int64))
+            bodies.append((dense.shape[0], b))
+        poses = np.concatenate(all_poses) if all_poses else np.zeros((0, 3))
+        owner = np.concatenate(owners) if owners else np.zeros(0, dtype=np.int64)
+        first: int | None = None
+        dmin = math.inf
+        i = 0
+        for n, b in bodies:
+            fb = self.body(b)
+            hits = self.collides_many(fb, poses[i:i + n])
+            if hits.any() and first is None:
+                first = i + int(np.flatnonzero(hits)[0])
+            if clearance:
+                if hits.any():
+                    dmin = 0.0
+                else:
+                    for k in range(n):
+                        data = fcl.DistanceData()
+                        self.manager.distance(fb.place(poses[i + k]), data, fcl.defaultDistanceCallback)
+                        dmin = min(dmin, max(0.0, float(data.result.min_distance)))
+            i += n
+        return PathCheck(
+            collision_free=first is None, n_poses=int(poses.shape[0]), first_collision=first,
+            min_clearance_m=(dmin if math.isfinite(dmin) else None) if clearance else None,
+            poses=poses, step_of_pose=owner,
+        )
+
+
+def step_tracks(lib: PrimitiveLibrary, steps: Sequence[Mapping[str, Any]]) -> list[tuple[NDArray[np.float64], str]]:
+    """World body tracks ``(M, 3)`` and primitive ids of plan steps.
+
+    ``track[m] = start * poses[m] * exp(u_m log(C))`` with ``u_m = m / (M - 1)``
+    and ``C`` the correction from ``start * displacement`` to ``end_pose``
+    (identity when ``end_pose`` is absent or already matches).
+    """
+    out = []
+    for s in steps:
+        prim = lib.by_id(str(s["primitive"]))
+        start = np.asarray(s["start_pose"], dtype=float)
+        track = se2.compose(start, prim.poses)
+        if s.get("end_pose") is not None:
+            corr = se2.log(se2.relative(track[-1], np.asarray(s["end_pose"], dtype=float)))
+            if np.abs(corr).max() > 1e-12:
+                u = np.linspace(0.0, 1.0, track.shape[0])
+                track = se2.compose(track, se2.exp(u[:, None] * corr[None, :]))
+        out.append((track, prim.id))
+    return out
+
+
+def _cell_boxes(map_: Map) -> list[Polygon]:
+    """Occupied cells merged into row runs (boxes), world metres."""
+    occ = np.asarray(map_.occupied)
+    res = map_.resolution_m
+    x0, y0 = map_.origin_xy_m
+    padded = np.zeros((occ.shape[0], occ.shape[1] + 2), dtype=np.int8)
+    padded[:, 1:-1] = occ
+    d = np.diff(padded, axis=1)
+    r, a = np.nonzero(d == 1)
+    _, b = np.nonzero(d == -1)
+    return list(shapely.box(x0 + a * res, y0 + r * res, x0 + b * res, y0 + (r + 1) * res))
