@@ -1,0 +1,150 @@
+"""Goal connection with whole gait cycles: continuous A3 shots and curve tracking.
+
+Whole cycles cannot land exactly on a goal pose, so the last cycles use a
+continuous A3 between library entries (linear interpolation, the plan
+format's rule) chosen so that the last cycle ends inside the goal tolerance:
+
+* :func:`one_shot` -- from a pose, ``n = 1 .. n_max`` cycles of one constant
+  continuous A3 (each direction allowed) that end within the tolerance;
+  vectorised over a fine A3 grid.
+* :func:`track_reference` -- follow a reference curve (an OMPL Reeds-Shepp or
+  Dubins connection, or a geometric planner's path) with whole cycles, picking
+  per cycle the continuous A3 whose end pose best matches the curve one cycle
+  ahead, and finish with :func:`one_shot`. The caller verifies the result.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arcnav import se2
+from arcnav.primitives.library import PrimitiveLibrary
+
+__all__ = ["FineTable", "one_shot", "track_reference"]
+
+Control = tuple[float, float, str]  # (a3_deg, k1, direction)
+
+
+@dataclass(frozen=True)
+class FineTable:
+    """Displacements ``(n, 3)`` of a fine A3 grid (one ``k1``, one direction)."""
+
+    direction: str
+    k1: float
+    a3_deg: NDArray[np.float64]
+    disp: NDArray[np.float64]
+
+    @classmethod
+    def build(cls, lib: PrimitiveLibrary, k1: float, direction: str, step_deg: float = 0.25) -> "FineTable":
+        sel = lib.select(k1, direction)
+        a_lo, a_hi = sel[0].a3_deg, sel[-1].a3_deg
+        n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
+        a3 = np.linspace(a_lo, a_hi, n)
+        a3 = np.unique(np.concatenate([a3, [p.a3_deg for p in sel]]))
+        entries = np.array([p.a3_deg for p in sel])
+        D = lib.displacements(sel)
+        disp = np.stack([np.interp(a3, entries, D[:, j]) for j in range(3)], axis=-1)
+        a3.setflags(write=False)
+        disp.setflags(write=False)
+        return cls(direction, float(k1), a3, disp)
+
+
+def _goal_error(ends: NDArray[np.float64], goal: Sequence[float], tol_theta_rad: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    dxy = np.hypot(ends[..., 0] - goal[0], ends[..., 1] - goal[1])
+    if tol_theta_rad >= math.pi:
+        dth = np.zeros_like(dxy)
+    else:
+        dth = np.abs(se2.angle_diff(ends[..., 2], goal[2]))
+    return dxy, dth
+
+
+def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
+             tables: Sequence[FineTable], n_max: int = 2) -> list[list[Control]]:
+    """Candidate control sequences (best first) that reach the goal tolerance.
+
+    Each candidate is ``n`` (``1 <= n <= n_max``) cycles of one continuous A3
+    in one direction; ordered by number of cycles, then by the goal error.
+    Collision is the caller's job.
+    """
+    p0 = np.asarray(pose, dtype=float)
+    out: list[tuple[int, float, list[Control]]] = []
+    for tab in tables:
+        cur = np.broadcast_to(p0, tab.disp.shape).copy()
+        for n in range(1, n_max + 1):
+            cur = se2.compose(cur, tab.disp)
+            dxy, dth = _goal_error(cur, goal, tol_theta_rad)
+            ok = np.flatnonzero((dxy <= tol_xy_m * 0.98) & (dth <= tol_theta_rad * 0.98))
+            if ok.size:
+                score = dxy[ok] / tol_xy_m + (dth[ok] / tol_theta_rad if tol_theta_rad < math.pi else 0.0)
+                order = np.argsort(score)[:3]
+                for i, sc in zip(ok[order], score[order]):
+                    out.append((n, float(sc), [(float(tab.a3_deg[i]), tab.k1, tab.direction)] * n))
+    out.sort(key=lambda t: (t[0], t[1]))
+    return [c for _, _, c in out]
+
+
+def _resample_by_length(ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    d = np.hypot(np.diff(ref[:, 0]), np.diff(ref[:, 1]))
+    cum = np.concatenate([[0.0], np.cumsum(d)])
+    return ref, cum
+
+
+def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: NDArray[np.int64],
+                    goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
+                    tables: dict[str, FineTable], n_final: int = 2, heading_weight_m: float = 0.3,
+                    max_cycles: int | None = None) -> list[Control] | None:
+    """Whole cycles that follow ``ref`` from ``start`` and end within the goal tolerance.
+
+    Parameters
+    ----------
+    start : (3,)
+        World start pose; ``ref[0]`` should be (near) it.
+    ref : ndarray (N, 3)
+        Reference curve, dense (spacing well below one cycle).
+    ref_dirs : ndarray (N,)
+        +1 where the curve is driven forward, -1 backward.
+    tables : dict direction -> FineTable
+        Continuous-A3 displacement tables of the allowed directions.
+
+    Returns the controls or ``None`` when the tracking does not reach the goal.
+    """
+    ref = np.asarray(ref, dtype=float)
+    ref, cum = _resample_by_length(ref)
+    total = float(cum[-1])
+    pose = np.asarray(start, dtype=float).copy()
+    controls: list[Control] = []
+    idx = 0
+    steps = {d: float(np.median(np.hypot(t.disp[:, 0], t.disp[:, 1]))) for d, t in tables.items()}
+    limit = max_cycles if max_cycles is not None else int(2 * total / max(1e-6, min(steps.values()))) + 10
+    for _ in range(limit):
+        shots = one_shot(pose, goal, tol_xy_m, tol_theta_rad, list(tables.values()), n_max=n_final) if \
+            math.hypot(pose[0] - goal[0], pose[1] - goal[1]) < (n_final + 0.5) * max(steps.values()) + tol_xy_m else []
+        if shots:
+            return controls + shots[0]
+        hi = min(len(ref), idx + 200)
+        win = ref[idx:hi]
+        j = idx + int(np.argmin(np.hypot(win[:, 0] - pose[0], win[:, 1] - pose[1])))
+        idx = j
+        dname = "forward" if ref_dirs[min(j, len(ref_dirs) - 1)] >= 0 else "backward"
+        if dname not in tables:
+            return None
+        tab = tables[dname]
+        # distance to the next cusp limits how far to look ahead
+        k = j
+        while k + 1 < len(ref_dirs) and ref_dirs[k + 1] == ref_dirs[j]:
+            k += 1
+        target_s = min(cum[j] + steps[dname], cum[k])
+        t = int(np.clip(np.searchsorted(cum, target_s), 0, len(ref) - 1))
+        tgt = ref[t]
+        ends = se2.compose(np.broadcast_to(pose, tab.disp.shape), tab.disp)
+        err = np.hypot(ends[:, 0] - tgt[0], ends[:, 1] - tgt[1]) ** 2 + (heading_weight_m * se2.angle_diff(ends[:, 2], tgt[2])) ** 2
+        i = int(np.argmin(err))
+        controls.append((float(tab.a3_deg[i]), tab.k1, dname))
+        pose = ends[i]
+        if cum[j] >= total - 1e-9 and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) > 3 * max(steps.values()):
+            return None
+    return None

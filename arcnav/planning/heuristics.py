@@ -1,0 +1,154 @@
+"""Search heuristics: obstacle-aware 2-D distance and Reeds-Shepp/Dubins distance.
+
+* :class:`CorridorGrid` (once per map and clearance radius): the map's cells
+  (aggregated to about 0.25 m for fine maps) marked *passable* when some point
+  inside has a clearance of at least ``radius_m`` -- an optimistic test, so a
+  path of the body centre that keeps that clearance only crosses passable
+  cells, and "no 8-connected passable path" proves the query unreachable.
+* :meth:`CorridorGrid.distance_from` (once per query): Dijkstra from the goal
+  over passable cells (``scipy.sparse.csgraph``), metres, limited to the
+  region a search can plausibly need and redone without limit when the start
+  lies outside it.
+* :class:`Heuristic`: ``max(2-D distance, curve distance) / step_m`` in gait
+  cycles, minus the goal tolerance; the curve (Reeds-Shepp with backward
+  cycles, Dubins without) at the library's minimum turning radius, computed by
+  OMPL through :mod:`arcnav.planning.ompl_adapter`, near the goal only (far
+  away the 2-D distance dominates anyway).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from arcnav.planning.collision_seam import DistanceField
+
+__all__ = ["CorridorGrid", "Heuristic"]
+
+
+@dataclass(frozen=True)
+class CorridorGrid:
+    """Passable cells for the body centre at a clearance ``radius_m`` (see module doc).
+
+    ``passable`` is ``(Hc, Wc)`` with row 0 at the bottom; cell ``(r, c)``
+    covers ``[ox + c cell_m, ...)`` with ``(ox, oy) = origin_xy_m``.
+    """
+
+    origin_xy_m: tuple[float, float]
+    cell_m: float
+    radius_m: float
+    passable: NDArray[np.bool_]
+    ids: NDArray[np.int64]
+    graph: Any
+
+    @classmethod
+    def build(cls, dfield: DistanceField, map_resolution_m: float, radius_m: float, target_cell_m: float = 0.25) -> "CorridorGrid":
+        s_map = max(1, int(round(map_resolution_m / dfield.h_m)))  # sub-cells per map cell
+        agg = max(1, int(math.floor(target_cell_m / map_resolution_m + 1e-9)))
+        b = s_map * agg
+        f = np.asarray(dfield.field)
+        H, W = f.shape[0] // b, f.shape[1] // b
+        pooled = f[: H * b, : W * b].reshape(H, b, W, b).max(axis=(1, 3))
+        upper = pooled + dfield.h_m / math.sqrt(2.0)  # clearance upper bound anywhere in the cell
+        passable = upper >= radius_m
+        ids = -np.ones((H, W), dtype=np.int64)
+        n = int(passable.sum())
+        ids[passable] = np.arange(n)
+        cell = dfield.h_m * b
+        r, c = np.nonzero(passable)
+        src, dst, wt = [], [], []
+        for dr, dc, ww in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0))):
+            r2, c2 = r + dr, c + dc
+            ok = (r2 >= 0) & (r2 < H) & (c2 >= 0) & (c2 < W)
+            ok[ok] &= passable[r2[ok], c2[ok]]
+            src.append(ids[r[ok], c[ok]])
+            dst.append(ids[r2[ok], c2[ok]])
+            wt.append(np.full(int(ok.sum()), ww * cell))
+        graph = csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))), shape=(n, n))
+        passable.setflags(write=False)
+        ids.setflags(write=False)
+        return cls(dfield.origin_xy_m, cell, float(radius_m), passable, ids, graph)
+
+    def cell_of(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        p = np.asarray(xy, dtype=float)
+        c = np.floor((p[..., 0] - self.origin_xy_m[0]) / self.cell_m).astype(np.int64)
+        r = np.floor((p[..., 1] - self.origin_xy_m[1]) / self.cell_m).astype(np.int64)
+        H, W = self.passable.shape
+        return np.clip(r, 0, H - 1), np.clip(c, 0, W - 1)
+
+    def distance_from(self, goal_xy: tuple[float, float], start_xy: tuple[float, float] | None = None) -> NDArray[np.float64]:
+        """Grid distance (m) from the goal to every cell; ``inf`` where not reached.
+
+        With ``start_xy`` the search is limited to what can matter for that
+        start (redone unlimited when the start's cell is not reached).
+        """
+        H, W = self.passable.shape
+        gr, gc = self.cell_of(np.array(goal_xy))
+        gid = int(self.ids[gr, gc])
+        out = np.full((H, W), np.inf)
+        if gid < 0:
+            return out
+        limit = np.inf
+        if start_xy is not None:
+            e = math.hypot(start_xy[0] - goal_xy[0], start_xy[1] - goal_xy[1])
+            limit = 1.6 * e + 15.0
+        d = dijkstra(self.graph, directed=False, indices=gid, limit=limit)
+        if start_xy is not None and np.isfinite(limit):
+            sr, sc = self.cell_of(np.array(start_xy))
+            sid = int(self.ids[sr, sc])
+            if sid < 0 or not np.isfinite(d[sid]):
+                d = dijkstra(self.graph, directed=False, indices=gid)
+                limit = np.inf
+        out[self.passable] = d
+        if np.isfinite(limit):
+            # cells beyond the limit are at least `limit` away: a valid lower bound
+            out[self.passable & ~np.isfinite(out)] = limit
+        return out
+
+
+class Heuristic:
+    """Cost-to-go estimate in gait cycles for poses ``(K, 3)``.
+
+    ``h = max(d2d, curve) / step_m - tol_cycles``, where ``d2d`` is the
+    corridor-grid distance from the goal (minus the grid's cell diagonal, so
+    it does not overestimate by the cell quantisation) and ``curve`` the
+    Reeds-Shepp/Dubins distance to the goal pose at the minimum radius,
+    evaluated only within ``curve_window_m`` of the goal and only when the goal
+    heading is constrained.
+    """
+
+    def __init__(self, grid: CorridorGrid, dist2d: NDArray[np.float64], goal: tuple[float, float, float],
+                 step_m: float, tol_xy_m: float, tol_theta_rad: float,
+                 curve_distance: Callable[[NDArray[np.float64], NDArray[np.float64]], float] | None,
+                 r_min_m: float, curve_window_m: float) -> None:
+        self.grid = grid
+        self.dist2d = dist2d
+        self.goal = np.asarray(goal, dtype=float)
+        self.inv_step = 1.0 / step_m
+        self.slack_m = grid.cell_m * math.sqrt(2.0) + tol_xy_m
+        self.curve = curve_distance if tol_theta_rad < math.pi else None
+        self.curve_slack_m = tol_xy_m + tol_theta_rad * r_min_m
+        self.window2 = curve_window_m ** 2
+        self._ox, self._oy = grid.origin_xy_m
+        self._inv_cell = 1.0 / grid.cell_m
+        self._H, self._W = dist2d.shape
+
+    def __call__(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
+        p = np.asarray(poses, dtype=float).reshape(-1, 3)
+        c = np.clip(((p[:, 0] - self._ox) * self._inv_cell).astype(np.int64), 0, self._W - 1)
+        r = np.clip(((p[:, 1] - self._oy) * self._inv_cell).astype(np.int64), 0, self._H - 1)
+        d = self.dist2d[r, c] - self.slack_m
+        if self.curve is not None:
+            dx = p[:, 0] - self.goal[0]
+            dy = p[:, 1] - self.goal[1]
+            near = np.flatnonzero(dx * dx + dy * dy < self.window2)
+            for i in near:
+                dc = self.curve(p[i], self.goal) - self.curve_slack_m
+                if dc > d[i]:
+                    d[i] = dc
+        return np.maximum(d, 0.0) * self.inv_step

@@ -1,0 +1,272 @@
+"""The default planner: weighted A* over whole gait cycles (a Hybrid-A*/State Lattice).
+
+Nodes carry continuous SE(2) poses; the closed set is discretised into cells
+of ``cell_m`` and ``heading_bins`` heading bins (one node per bin). A node's
+successors are the selected library primitives applied for one cycle from its
+pose (forward A3 steps, backward ones at a cost); every successor's swept
+footprint is checked with the conservative :class:`SearchChecker` in one
+batch. Cost: gait cycles (backward cycles cost ``backward_cost``), a penalty
+per forward/backward switch and a small one for turning. ``f = g + w h`` with
+the :class:`~arcnav.planning.heuristics.Heuristic` (2-D Dijkstra distance and
+Reeds-Shepp/Dubins distance, in cycles).
+
+Final approach: whenever a node is within reach of the goal, try
+:func:`~arcnav.planning.analytic.one_shot` (1-2 cycles of a continuous A3),
+and for a constrained goal heading an OMPL Reeds-Shepp/Dubins connection
+tracked with whole cycles; the first collision-free connection ends the
+search. The caller verifies the plan exactly.
+"""
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from arcnav import se2
+from arcnav.errors import NoSolutionError
+from arcnav.planning.analytic import FineTable, one_shot, track_reference
+from arcnav.planning.heuristics import Heuristic
+from arcnav.planning.problem import PlanningContext, Query
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SearchResult", "lattice_search", "build_heuristic"]
+
+Control = tuple[float, float, str]
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Controls ``[(a3_deg, k1, direction), ...]`` from the start, and statistics."""
+
+    controls: tuple[Control, ...]
+    expansions: int
+    heuristic_time_s: float
+    tree: Any = None  # (E, 2, 2) float array of expanded edges (xy from -> xy to), when requested
+
+
+def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | None) -> tuple[Heuristic, np.ndarray]:
+    """The query's heuristic and its 2-D distance map (raises NoSolutionError when unreachable)."""
+    grid = ctx.corridor
+    d2 = grid.distance_from(q.goal[:2], q.start[:2])
+    sr, sc = grid.cell_of(np.array(q.start[:2]))
+    if not np.isfinite(d2[sr, sc]):
+        gr, gc = grid.cell_of(np.array(q.goal[:2]))
+        where = "the goal" if not grid.passable[gr, gc] else ("the start" if not grid.passable[sr, sc] else "start and goal")
+        raise NoSolutionError(
+            f"goal unreachable: no corridor wide enough for the robot (clearance {grid.radius_m:.2f} m "
+            f"about the body centre) connects start and goal; {where} has no such room" if where != "start and goal"
+            else f"goal unreachable: no corridor wide enough for the robot (clearance {grid.radius_m:.2f} m about "
+                 "the body centre) connects start and goal")
+    h = Heuristic(grid, d2, q.goal, ctx.step_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
+                  ctx.r_min_m, curve_window_m=6.0 * min(ctx.r_min_m, 50.0) + 2.0)
+    return h, d2
+
+
+def _connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[FineTable]) -> list[Control] | None:
+    for cand in one_shot(pose, q.goal, q.tol_xy_m, q.tol_theta_rad, tables, n_max=ctx.opts.approach_cycles):
+        p = pose
+        ok = True
+        for a3, k1, d in cand:
+            if not ctx.check_cycle(p, a3, k1, d):
+                ok = False
+                break
+            disp = _disp(tables, a3, d)
+            p = se2.compose(p, disp)
+        if ok:
+            return cand
+    return None
+
+
+def _disp(tables: list[FineTable], a3: float, direction: str) -> np.ndarray:
+    for t in tables:
+        if t.direction == direction:
+            i = int(np.argmin(np.abs(t.a3_deg - a3)))
+            return t.disp[i]
+    raise KeyError(direction)
+
+
+def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[FineTable],
+                   curve_path: Callable | None) -> list[Control] | None:
+    if curve_path is None:
+        return None
+    ref, dirs = curve_path(pose, np.asarray(q.goal))
+    if ref is None or len(ref) < 2:
+        return None
+    ctrls = track_reference(pose, ref, dirs, q.goal, q.tol_xy_m, q.tol_theta_rad,
+                            {t.direction: t for t in tables}, n_final=ctx.opts.approach_cycles)
+    if not ctrls:
+        return None
+    p = pose
+    for a3, k1, d in ctrls:
+        if not ctx.check_cycle(p, a3, k1, d):
+            return None
+        p = se2.compose(p, _disp(tables, a3, d))
+    return ctrls
+
+
+def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = None, time_limit_s: float | None = None,
+                   curve_distance: Callable | None = None, curve_path: Callable | None = None,
+                   record_tree: bool = False, deadline: float | None = None) -> SearchResult:
+    """Weighted A* over gait cycles from ``q.start`` to the goal tolerance.
+
+    Raises :class:`NoSolutionError` (with the reason) when the goal is
+    unreachable, the search space is exhausted or the time limit passes.
+    """
+    opts = ctx.opts
+    w = float(opts.weight if weight is None else weight)
+    t0 = time.perf_counter()
+    limit = float(opts.time_limit_s if time_limit_s is None else time_limit_s)
+    t_end = deadline if deadline is not None else t0 + limit
+    h_fn, _ = build_heuristic(ctx, q, curve_distance)
+    t_h = time.perf_counter() - t0
+    tables = [FineTable.build(ctx.lib, opts.k1, "forward")]
+    if opts.backward and ctx.lib.select(opts.k1, "backward"):
+        tables.append(FineTable.build(ctx.lib, opts.k1, "backward"))
+
+    start = np.array(q.start, dtype=float)
+    if _goal(start, q):
+        return SearchResult((), 0, t_h)
+    # direct connection from the start (short queries)
+    reach_m = (opts.approach_cycles + 0.5) * ctx.step_m + q.tol_xy_m
+    D = ctx.displacements
+    Dx, Dy, Dth = D[:, 0].copy(), D[:, 1].copy(), D[:, 2].copy()
+    costs = ctx.costs
+    is_bwd = ctx.is_backward
+    dir_change = float(opts.direction_change_cost)
+    check_all = ctx.checker.check_all
+    ox, oy = ctx.dfield.origin_xy_m
+    cell = ctx.cell_m
+    inv_cell = 1.0 / cell
+    B = int(opts.heading_bins)
+    inv_bin = B / (2.0 * math.pi)
+    Wc = int(math.ceil((ctx.map.bounds[2] - ox) * inv_cell)) + 4
+    gx, gy = q.goal[0], q.goal[1]
+    tol2 = (q.tol_xy_m * 0.98) ** 2
+    theta_free = q.tol_theta_rad >= math.pi
+    heading_goal = q.goal[2]
+    curve_on = (not theta_free) and curve_path is not None
+
+    def key_of(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.ndarray:
+        ix = ((x - ox) * inv_cell).astype(np.int64)
+        iy = ((y - oy) * inv_cell).astype(np.int64)
+        ib = (((th + math.pi) * inv_bin).astype(np.int64)) % B
+        return (iy * Wc + ix) * B + ib
+
+    px: list[float] = [float(start[0])]
+    py: list[float] = [float(start[1])]
+    pth: list[float] = [float(start[2])]
+    gs: list[float] = [0.0]
+    parent: list[int] = [-1]
+    prim: list[int] = [-1]
+    bwd: list[int] = [-1]
+    k0 = int(key_of(start[0:1], start[1:2], start[2:3])[0])
+    best_g: dict[int, float] = {k0: 0.0}
+    closed: set[int] = set()
+    keys: list[int] = [k0]
+    h0 = float(h_fn(start[None, :])[0])
+    heap: list[tuple[float, int]] = [(w * h0, 0)]
+    expansions = 0
+    tree: list[tuple[float, float, float, float]] = [] if record_tree else None  # type: ignore[assignment]
+    curve_tries = 0
+    sel = ctx.successors
+    a3_of = [p.a3_deg for p in sel]
+    k1_of = [p.k1 for p in sel]
+    dir_of = [p.direction for p in sel]
+
+    def controls_to(n: int) -> list[Control]:
+        out: list[Control] = []
+        while n > 0:
+            i = prim[n]
+            out.append((a3_of[i], k1_of[i], dir_of[i]))
+            n = parent[n]
+        out.reverse()
+        return out
+
+    def done(n: int, tail: list[Control]) -> SearchResult:
+        tr = None
+        if record_tree and tree:
+            tr = np.array(tree).reshape(-1, 2, 2)
+        return SearchResult(tuple(controls_to(n) + tail), expansions, t_h, tr)
+
+    while heap:
+        _, n = heapq.heappop(heap)
+        kn = keys[n]
+        if kn in closed:
+            continue
+        closed.add(kn)
+        expansions += 1
+        if (expansions & 63) == 0:
+            if time.perf_counter() > t_end:
+                raise NoSolutionError(
+                    f"time limit {limit:g} s reached after {expansions} expansions without reaching the goal")
+            if expansions > opts.max_expansions:
+                raise NoSolutionError(f"expansion limit {opts.max_expansions} reached")
+        x, y, th = px[n], py[n], pth[n]
+        dxg, dyg = x - gx, y - gy
+        dist_goal = math.hypot(dxg, dyg)
+        pose = np.array([x, y, th])
+        if dist_goal < reach_m:
+            tail = _connect(ctx, pose, q, tables)
+            if tail is not None:
+                return done(n, tail)
+        if curve_on and dist_goal < 6.0 * ctx.r_min_m + reach_m and (curve_tries < 8 or expansions % 16 == 0):
+            curve_tries += 1
+            tail = _curve_connect(ctx, pose, q, tables, curve_path)
+            if tail is not None:
+                return done(n, tail)
+        free = check_all(pose)
+        if not free.any():
+            continue
+        c, s = math.cos(th), math.sin(th)
+        idx = np.flatnonzero(free)
+        sx = x + c * Dx[idx] - s * Dy[idx]
+        sy = y + s * Dx[idx] + c * Dy[idx]
+        sth = th + Dth[idx]
+        sth = (sth + math.pi) % (2.0 * math.pi) - math.pi
+        ks = key_of(sx, sy, sth)
+        hs = h_fn(np.stack([sx, sy, sth], axis=-1))
+        g_n = gs[n]
+        b_n = bwd[n]
+        ks_l = ks.tolist()
+        for j, i in enumerate(idx.tolist()):
+            k = ks_l[j]
+            if k in closed:
+                continue
+            g2 = g_n + costs[i]
+            b = 1 if is_bwd[i] else 0
+            if b_n >= 0 and b != b_n:
+                g2 += dir_change
+            if g2 >= best_g.get(k, math.inf):
+                continue
+            best_g[k] = g2
+            m = len(px)
+            xj, yj, tj = float(sx[j]), float(sy[j]), float(sth[j])
+            px.append(xj)
+            py.append(yj)
+            pth.append(tj)
+            gs.append(g2)
+            parent.append(n)
+            prim.append(i)
+            bwd.append(b)
+            keys.append(k)
+            if record_tree:
+                tree.append((x, y, xj, yj))
+            ddx, ddy = xj - gx, yj - gy
+            if ddx * ddx + ddy * ddy <= tol2 and (theta_free or abs(se2.angle_diff(tj, heading_goal)) <= 0.98 * q.tol_theta_rad):
+                return done(m, [])
+            heapq.heappush(heap, (g2 + w * float(hs[j]), m))
+    raise NoSolutionError(
+        f"search exhausted after {expansions} expansions: no sequence of the selected primitives reaches the goal "
+        f"(cell {cell:.2f} m, {B} heading bins)")
+
+
+def _goal(pose: np.ndarray, q: Query) -> bool:
+    if math.hypot(pose[0] - q.goal[0], pose[1] - q.goal[1]) > q.tol_xy_m:
+        return False
+    return q.tol_theta_rad >= math.pi or abs(se2.angle_diff(pose[2], q.goal[2])) <= q.tol_theta_rad

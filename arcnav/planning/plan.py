@@ -1,0 +1,296 @@
+"""The plan a planner returns: whole gait cycles, each one primitive.
+
+A :class:`Plan` is a frozen value: the query (start, goal, tolerance), the
+steps (one gait cycle each, :class:`PlanStep`), the sampled world path and the
+search statistics. :func:`plan_to_dict` writes exactly the ``arcnav.plan``
+version 1 document of ``../shared/docs/formats.md`` (plus a few extra fields);
+:func:`plan_summary` is the short text a person reads.
+
+Step poses come from :func:`step_poses`: the step's start pose composed with
+the primitive's pose track over the cycle; a continuous A3 between library
+entries interpolates the two neighbouring tracks linearly (the plan format's
+rule), so the last pose of the track is exactly the interpolated displacement.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arcnav import se2
+from arcnav.primitives.library import Primitive, PrimitiveLibrary
+
+__all__ = [
+    "PlanStep",
+    "Plan",
+    "MIN_POSES_PER_CYCLE",
+    "cycle_track",
+    "step_displacement",
+    "step_poses",
+    "make_steps",
+    "plan_path",
+    "plan_to_dict",
+    "plan_summary",
+    "rle_sequence",
+    "goal_reached",
+]
+
+MIN_POSES_PER_CYCLE = 8  # path samples per cycle required by the plan format (we write >= 9 incl. both ends)
+_A3_EXACT_TOL = 1e-6
+
+
+def _resample(track: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """Resample a pose track ``(M, 3)`` to ``n`` poses by index fraction (angles unwrapped)."""
+    t = np.asarray(track, dtype=float)
+    u_old = np.linspace(0.0, 1.0, t.shape[0])
+    u_new = np.linspace(0.0, 1.0, n)
+    th = np.unwrap(t[:, 2])
+    out = np.stack([np.interp(u_new, u_old, t[:, 0]), np.interp(u_new, u_old, t[:, 1]),
+                    np.interp(u_new, u_old, th)], axis=-1)
+    return out
+
+
+def _neighbours(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[Primitive, Primitive, float]:
+    sel = lib.select(k1, direction)
+    if not sel:
+        raise ValueError(f"no primitives with k1={k1} direction={direction}")
+    a3s = np.array([p.a3_deg for p in sel])
+    if a3_deg < a3s[0] - 1e-9 or a3_deg > a3s[-1] + 1e-9:
+        raise ValueError(f"a3_deg={a3_deg} outside [{a3s[0]}, {a3s[-1]}]")
+    if len(sel) == 1:
+        return sel[0], sel[0], 0.0
+    j = int(np.clip(np.searchsorted(a3s, a3_deg), 1, len(sel) - 1))
+    lo, hi = sel[j - 1], sel[j]
+    t = float((a3_deg - lo.a3_deg) / (hi.a3_deg - lo.a3_deg))
+    return lo, hi, min(max(t, 0.0), 1.0)
+
+
+def cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
+                n_min: int = MIN_POSES_PER_CYCLE + 1) -> tuple[NDArray[np.float64], Primitive]:
+    """Body poses ``(M, 3)`` over one cycle in its start frame, and the nearest library entry.
+
+    For an ``a3_deg`` that is a library entry, that entry's poses (resampled
+    to at least ``n_min`` when it has fewer); otherwise the linear blend of the
+    two neighbouring entries' tracks. First pose ``[0, 0, 0]``, last pose the
+    (interpolated) displacement; angles wrapped.
+    """
+    lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
+    nearest = lo if t <= 0.5 else hi
+    exact = [p for p in (lo, hi) if abs(p.a3_deg - a3_deg) < _A3_EXACT_TOL]
+    if exact:
+        p = exact[0]
+        track = np.array(p.poses, dtype=float)
+        if track.shape[0] < n_min:
+            track = _resample(track, n_min)
+        track[0] = 0.0
+        track[-1] = p.displacement
+        track[:, 2] = se2.wrap_angle(track[:, 2])
+        return track, p
+    n = max(n_min, lo.poses.shape[0], hi.poses.shape[0])
+    a = _resample(lo.poses, n)
+    b = _resample(hi.poses, n)
+    track = (1.0 - t) * a + t * b
+    track[0] = 0.0
+    track[-1] = (1.0 - t) * lo.displacement + t * hi.displacement
+    track[:, 2] = se2.wrap_angle(track[:, 2])
+    return track, nearest
+
+
+def step_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
+    """One cycle's displacement ``[dx_m, dy_m, dtheta_rad]`` at a (possibly continuous) A3."""
+    lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
+    nearest = lo if t <= 0.5 else hi
+    for p in (lo, hi):
+        if abs(p.a3_deg - a3_deg) < _A3_EXACT_TOL:
+            return p.displacement, p
+    d = (1.0 - t) * lo.displacement + t * hi.displacement
+    d[2] = se2.wrap_angle(d[2])
+    return d, nearest
+
+
+@dataclass(frozen=True)
+class PlanStep:
+    """One gait cycle: a primitive (or a continuous A3 between entries) and its world poses.
+
+    ``primitive`` is the library id (the nearest entry when ``interpolated``);
+    ``start_pose``/``end_pose`` are world ``[x, y, theta]`` (m, rad).
+    """
+
+    primitive: str
+    a3_deg: float
+    k1: float
+    direction: str
+    start_pose: tuple[float, float, float]
+    end_pose: tuple[float, float, float]
+    interpolated: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"primitive": self.primitive, "a3_deg": float(self.a3_deg), "k1": float(self.k1),
+                "direction": self.direction, "start_pose": [float(v) for v in self.start_pose],
+                "end_pose": [float(v) for v in self.end_pose], "interpolated": bool(self.interpolated)}
+
+
+def make_steps(lib: PrimitiveLibrary, start: Sequence[float],
+               controls: Sequence[tuple[float, float, str]]) -> tuple[PlanStep, ...]:
+    """Chain ``controls`` = ``[(a3_deg, k1, direction), ...]`` from ``start`` into steps.
+
+    Each end pose is its start pose composed with the cycle's displacement, so
+    the steps chain exactly.
+    """
+    pose = se2.as_poses(np.array(start, dtype=float)).copy()
+    pose[2] = se2.wrap_angle(pose[2])
+    out = []
+    for a3, k1, direction in controls:
+        d, nearest = step_displacement(lib, float(a3), float(k1), direction)
+        end = se2.compose(pose, d)
+        interp = abs(nearest.a3_deg - a3) >= _A3_EXACT_TOL
+        out.append(PlanStep(nearest.id, float(a3), float(k1), direction,
+                            tuple(float(v) for v in pose), tuple(float(v) for v in end), interp))
+        pose = end
+    return tuple(out)
+
+
+def step_poses(lib: PrimitiveLibrary, step: PlanStep) -> NDArray[np.float64]:
+    """World poses ``(M, 3)`` of one step over its cycle (``M >= 9``), start to end."""
+    track, _ = cycle_track(lib, step.a3_deg, step.k1, step.direction)
+    poses = se2.compose(np.asarray(step.start_pose, dtype=float), track)
+    poses[-1] = step.end_pose
+    return poses
+
+
+def plan_path(lib: PrimitiveLibrary, steps: Sequence[PlanStep], start: Sequence[float]) -> NDArray[np.float64]:
+    """The world path ``(N, 3)``: every step's poses, joints not repeated."""
+    if not steps:
+        return np.asarray(start, dtype=float).reshape(1, 3)
+    parts = [step_poses(lib, steps[0])]
+    for st in steps[1:]:
+        parts.append(step_poses(lib, st)[1:])
+    return np.concatenate(parts, axis=0)
+
+
+def _ro(a: Any) -> NDArray[np.float64]:
+    arr = np.array(a, dtype=float, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A solved plan (see ``formats.md``, "Plan").
+
+    ``path`` is ``(N, 3)`` world poses (read-only); ``stats`` holds extra
+    figures (minimum clearance, direction changes, heuristic time, ...).
+    """
+
+    map: str
+    library: str
+    planner: str
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    goal_tol_xy_m: float
+    goal_tol_theta_rad: float
+    steps: tuple[PlanStep, ...]
+    path: NDArray[np.float64]
+    planning_time_s: float
+    expansions: int
+    stats: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "steps", tuple(self.steps))
+        object.__setattr__(self, "path", _ro(self.path))
+        object.__setattr__(self, "start", tuple(float(v) for v in self.start))
+        object.__setattr__(self, "goal", tuple(float(v) for v in self.goal))
+        object.__setattr__(self, "stats", MappingProxyType(dict(self.stats)))
+
+    @property
+    def cycles(self) -> int:
+        return len(self.steps)
+
+    @property
+    def length_m(self) -> float:
+        """Length of the path of the body reference point (m)."""
+        d = np.diff(self.path[:, :2], axis=0)
+        return float(np.hypot(d[:, 0], d[:, 1]).sum()) if len(d) else 0.0
+
+    @property
+    def direction_changes(self) -> int:
+        dirs = [s.direction for s in self.steps]
+        return sum(1 for a, b in zip(dirs, dirs[1:]) if a != b)
+
+    def replace(self, **kw: Any) -> "Plan":
+        d = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        d.update(kw)
+        return Plan(**d)
+
+
+def plan_to_dict(plan: Plan) -> dict[str, Any]:
+    """The ``arcnav.plan`` v1 document (formats.md) of ``plan`` (JSON-ready)."""
+    out: dict[str, Any] = {
+        "format": "arcnav.plan", "version": 1, "status": "solved",
+        "map": plan.map, "library": plan.library, "planner": plan.planner,
+        "start": [float(v) for v in plan.start], "goal": [float(v) for v in plan.goal],
+        "goal_tolerance": {"xy_m": float(plan.goal_tol_xy_m), "theta_rad": float(plan.goal_tol_theta_rad)},
+        "steps": [s.as_dict() for s in plan.steps],
+        "path": [[float(v) for v in p] for p in plan.path],
+        "cycles": int(plan.cycles), "length_m": float(plan.length_m),
+        "planning_time_s": float(plan.planning_time_s), "expansions": int(plan.expansions),
+        "direction_changes": int(plan.direction_changes),
+    }
+    for k, v in plan.stats.items():
+        if k not in out:
+            out[k] = v.item() if isinstance(v, np.generic) else v
+    return out
+
+
+def _label(step: PlanStep) -> str:
+    a = step.a3_deg
+    if abs(a) < 0.05:
+        return "FWD" if step.direction == "forward" else "BWD"
+    sense = "CCW" if a > 0 else "CW"
+    mag = f"{abs(a):.0f}" if abs(abs(a) - round(abs(a))) < 0.05 else f"{abs(a):.1f}"
+    suffix = "" if step.direction == "forward" else " BWD"
+    return f"{sense} {mag}deg{suffix}"
+
+
+def rle_sequence(steps: Sequence[PlanStep]) -> str:
+    """Run-length encoded gait sequence, e.g. ``CCW 12deg x3, FWD x5, CW 20deg x2``."""
+    runs: list[list[Any]] = []
+    for st in steps:
+        lab = _label(st)
+        if runs and runs[-1][0] == lab:
+            runs[-1][1] += 1
+        else:
+            runs.append([lab, 1])
+    return ", ".join(f"{lab} x{n}" for lab, n in runs)
+
+
+def plan_summary(plan: Plan) -> str:
+    """A few lines a person reads: cycles, length, time, the RLE gait sequence."""
+    lines = [
+        f"planner {plan.planner}: {plan.cycles} cycles, {plan.length_m:.2f} m, "
+        f"planned in {plan.planning_time_s:.3f} s ({plan.expansions} expansions)",
+    ]
+    extra = []
+    if "min_clearance_m" in plan.stats and plan.stats["min_clearance_m"] is not None:
+        extra.append(f"min clearance {float(plan.stats['min_clearance_m']):.2f} m")
+    extra.append(f"direction changes {plan.direction_changes}")
+    if "risk_k" in plan.stats:
+        extra.append(f"risk {float(plan.stats['risk_k']):g} sigma (margin {float(plan.stats.get('risk_margin_m', 0.0)):.3f} m)")
+    lines.append(", ".join(extra))
+    lines.append("gaits: " + (rle_sequence(plan.steps) or "(none: start is within the goal tolerance)"))
+    return "\n".join(lines)
+
+
+def goal_reached(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float) -> bool:
+    """Whether ``pose`` is within the goal tolerance (position and heading)."""
+    dx = float(pose[0]) - float(goal[0])
+    dy = float(pose[1]) - float(goal[1])
+    if math.hypot(dx, dy) > tol_xy_m + 1e-9:
+        return False
+    if tol_theta_rad >= math.pi:
+        return True
+    return abs(float(se2.angle_diff(pose[2], goal[2]))) <= tol_theta_rad + 1e-9

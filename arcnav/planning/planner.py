@@ -1,0 +1,144 @@
+"""Run a planner on a query and return a verified :class:`~arcnav.planning.plan.Plan`.
+
+Planner names (``--planner``):
+
+* ``lattice`` (default): the weighted A* over gait cycles (:mod:`.lattice`).
+* ``ompl-rrt``, ``ompl-kpiece``, ``ompl-est`` (and ``ompl-sst`` when the
+  installed OMPL wheel binds SST): control-based planners, one library
+  primitive per control.
+* ``ompl-rrtconnect``, ``ompl-rrtstar``: geometric planners in the
+  Reeds-Shepp space (Dubins with ``--no-backward``) at the library's minimum
+  radius; the curve is converted to whole cycles by a tracking pass that picks
+  a continuous A3 per cycle.
+
+Every result is re-checked by :func:`~arcnav.planning.verify.verify_plan`
+(chaining, goal, exact python-fcl collision of every cycle's swept
+footprint); a plan that fails is never returned.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from arcnav.errors import InputError, NoSolutionError
+from arcnav.planning import ompl_adapter
+from arcnav.planning.analytic import FineTable, track_reference
+from arcnav.planning.lattice import lattice_search
+from arcnav.planning.plan import Plan, make_steps, plan_path
+from arcnav.planning.problem import PlanningContext, Query
+from arcnav.planning.verify import PlanVerificationError, verify_plan
+
+log = logging.getLogger(__name__)
+
+__all__ = ["PLANNERS", "available_planners", "plan_query"]
+
+_CONTROL = {"ompl-rrt": "RRT", "ompl-kpiece": "KPIECE1", "ompl-est": "EST", "ompl-sst": "SST"}
+_GEOMETRIC = {"ompl-rrtconnect": "RRTConnect", "ompl-rrtstar": "RRTstar"}
+PLANNERS = ("lattice",) + tuple(_CONTROL) + tuple(_GEOMETRIC)
+
+
+def available_planners() -> tuple[str, ...]:
+    """Planner names usable with the installed OMPL (SST detected at run time)."""
+    ctl = set(ompl_adapter.control_planners())
+    return ("lattice",) + tuple(n for n, c in _CONTROL.items() if c in ctl) + tuple(_GEOMETRIC)
+
+
+def _tables(ctx: PlanningContext) -> dict[str, FineTable]:
+    t = {"forward": FineTable.build(ctx.lib, ctx.opts.k1, "forward")}
+    if ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"):
+        t["backward"] = FineTable.build(ctx.lib, ctx.opts.k1, "backward")
+    return t
+
+
+def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float) -> tuple[list, dict[str, Any]]:
+    reverse = bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"))
+    dist = ompl_adapter.CurveDistance(ctx.r_min_m, reverse)
+    path = ompl_adapter.CurvePath(ctx.r_min_m, reverse)
+    try:
+        res = lattice_search(ctx, q, curve_distance=dist, curve_path=path, record_tree=record_tree, deadline=t_end)
+    finally:
+        dist.close()
+    info = {"expansions": res.expansions, "heuristic_time_s": res.heuristic_time_s}
+    if res.tree is not None:
+        info["tree"] = res.tree
+    return list(res.controls), info
+
+
+def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list, dict[str, Any]]:
+    checker = ctx.checker
+
+    def cycle_free(pose: np.ndarray, k: int) -> bool:
+        return bool(checker.check(pose[None, :], np.array([k]))[0])
+
+    res = ompl_adapter.solve_control(_CONTROL[name], ctx.map.bounds, q.start, q.goal, q.tol_xy_m, q.tol_theta_rad,
+                                     ctx.displacements, cycle_free, max(0.01, t_end - time.perf_counter()))
+    if not res.solved:
+        raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
+    sel = ctx.successors
+    return [(sel[i].a3_deg, sel[i].k1, sel[i].direction) for i in res.primitive_indices], {"expansions": 0}
+
+
+def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list, dict[str, Any]]:
+    reverse = bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"))
+    goal = np.array(q.goal, dtype=float)
+    if q.tol_theta_rad >= math.pi:  # any heading: aim along the start-goal line
+        goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
+    budget = max(0.01, t_end - time.perf_counter())
+    res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.r_min_m, reverse, ctx.map.bounds, q.start, goal,
+                                       0.5 * q.tol_xy_m, ctx.check_pose, 0.8 * budget)
+    if not res.solved or res.curve is None:
+        raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
+    ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.goal, q.tol_xy_m, q.tol_theta_rad, _tables(ctx),
+                            n_final=ctx.opts.approach_cycles)
+    if ctrls is None:
+        raise NoSolutionError(f"{name}: the curve could not be tracked with whole gait cycles to the goal")
+    pose = np.array(q.start, dtype=float)
+    steps = make_steps(ctx.lib, q.start, ctrls)
+    for st in steps:
+        if not ctx.check_cycle(st.start_pose, st.a3_deg, st.k1, st.direction):
+            raise NoSolutionError(f"{name}: the cycles tracking the curve collide (the curve passes too close)")
+    del pose
+    return ctrls, {"expansions": 0}
+
+
+def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_name: str = "",
+               record_tree: bool = False, verify: bool = True) -> Plan:
+    """Plan ``q`` with ``planner``; verified. Raises NoSolutionError / InputError."""
+    if planner not in PLANNERS:
+        raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+    if planner == "ompl-sst" and "SST" not in ompl_adapter.control_planners():
+        raise InputError("--planner", "ompl-sst: the installed OMPL wheel does not bind SST (no constructor)")
+    t0 = time.perf_counter()
+    t_end = t0 + ctx.opts.time_limit_s
+    if planner == "lattice":
+        ctrls, info = _run_lattice(ctx, q, record_tree, t_end)
+    elif planner in _CONTROL:
+        ctrls, info = _run_control(ctx, q, planner, t_end)
+    else:
+        ctrls, info = _run_geometric(ctx, q, planner, t_end)
+    steps = make_steps(ctx.lib, q.start, ctrls)
+    t_plan = time.perf_counter() - t0
+    path = plan_path(ctx.lib, steps, q.start)
+    stats: dict[str, Any] = {
+        "risk_k": float(ctx.opts.risk_k), "risk_margin_m": float(ctx.margin_m),
+        "weight": float(ctx.opts.weight) if planner == "lattice" else None,
+        "heuristic_time_s": float(info.get("heuristic_time_s", 0.0)),
+    }
+    plan = Plan(map=map_name, library=ctx.library_name, planner=planner, start=q.start, goal=q.goal,
+                goal_tol_xy_m=q.tol_xy_m, goal_tol_theta_rad=q.tol_theta_rad, steps=steps, path=path,
+                planning_time_s=t_plan, expansions=int(info.get("expansions", 0)), stats=stats)
+    if verify:
+        tv = time.perf_counter()
+        rep = verify_plan(plan, ctx)
+        if not rep.ok:
+            raise PlanVerificationError(f"{planner} produced a plan that fails verification: {'; '.join(rep.problems[:3])}")
+        stats["min_clearance_m"] = rep.min_clearance_m
+        stats["verify_time_s"] = time.perf_counter() - tv
+        plan = plan.replace(stats=stats)
+    if "tree" in info:
+        object.__setattr__(plan, "_tree", info["tree"])
+    return plan

@@ -1,0 +1,92 @@
+"""Independent re-check of a plan: chaining, goal, exact collision, clearance.
+
+:func:`verify_plan` re-derives every step from the library (its displacement
+at the step's A3, interpolated between entries when needed), checks that the
+steps chain from the start and that the last one ends within the goal
+tolerance, and checks every cycle's swept footprint exactly with python-fcl
+against the map's occupied cells (and the map edge); with ``body_poses`` it
+also checks the bare body rectangle at every path pose. Planners call it on
+every result; a failure is a bug, reported as :class:`PlanVerificationError`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from arcnav import se2
+from arcnav.errors import ArcnavError
+from arcnav.planning.plan import Plan, PlanStep, goal_reached, step_displacement, step_poses
+
+__all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
+
+CHAIN_TOL = 1e-6
+
+
+class PlanVerificationError(ArcnavError):
+    """A planner produced a plan that fails the independent re-check (a bug)."""
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    ok: bool
+    problems: tuple[str, ...] = ()
+    min_clearance_m: float | None = None
+    checked_cycles: int = 0
+    checked_poses: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _close(a: Sequence[float], b: Sequence[float], tol: float = CHAIN_TOL) -> bool:
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    d[2] = se2.wrap_angle(d[2])
+    return bool(np.abs(d).max() <= tol)
+
+
+def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
+    """Re-check ``plan`` against the library and map of ``ctx`` (a PlanningContext)."""
+    lib = ctx.lib
+    problems: list[str] = []
+    pose = np.asarray(plan.start, dtype=float)
+    for k, st in enumerate(plan.steps):
+        if not _close(st.start_pose, pose):
+            problems.append(f"step {k} starts at {list(st.start_pose)}, previous end {pose.tolist()}")
+        try:
+            d, _ = step_displacement(lib, st.a3_deg, st.k1, st.direction)
+        except ValueError as exc:
+            problems.append(f"step {k}: {exc}")
+            break
+        end = se2.compose(np.asarray(st.start_pose, dtype=float), d)
+        if not _close(st.end_pose, end):
+            problems.append(f"step {k} end {list(st.end_pose)} != start composed with displacement {end.tolist()}")
+        pose = np.asarray(st.end_pose, dtype=float)
+    if not goal_reached(pose, plan.goal, plan.goal_tol_xy_m, plan.goal_tol_theta_rad):
+        problems.append(f"last pose {pose.tolist()} is not within the goal tolerance of {list(plan.goal)}")
+    exact = ctx.exact
+    min_clear = math.inf
+    for k, st in enumerate(plan.steps):
+        fp = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+        if exact.collides(fp, st.start_pose):
+            problems.append(f"step {k} ({st.primitive}, a3 {st.a3_deg:.2f} deg) collides at {list(st.start_pose)}")
+        elif clearance:
+            min_clear = min(min_clear, exact.min_distance_m(fp, st.start_pose))
+    n_poses = 0
+    if body_poses:
+        L, W = lib.body_length_m, lib.body_width_m
+        rect = Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
+        for k, st in enumerate(plan.steps):
+            for p in step_poses(lib, st):
+                n_poses += 1
+                if exact.collides(rect, p):
+                    problems.append(f"step {k}: body rectangle collides at {p.tolist()}")
+                    break
+    if not plan.steps:
+        min_clear = exact.min_distance_m(ctx.cycle_footprint(0.0, ctx.opts.k1, "forward"), plan.start) if clearance else math.inf
+    return VerifyReport(
+        ok=not problems, problems=tuple(problems),
+        min_clearance_m=None if not math.isfinite(min_clear) else float(min_clear),
+        checked_cycles=len(plan.steps), checked_poses=n_poses,
+    )
