@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 #: Grey levels (0 black .. 1 white) of free, occupied and unknown cells.
 FREE_GREY, OCCUPIED_GREY, UNKNOWN_GREY = 1.0, 0.2, 0.65
 #: Colours in the palette PNG (enough for the antialiased lines).
-PNG_COLORS = 96
+PNG_COLORS = 256
 
 _C_OBST = "#a01e1e"
 _C_PATH = "#1e5adc"
@@ -110,7 +110,10 @@ def plan_figure(
         Line2D([], [], color=_C_GOAL, lw=2.0, marker=">", label="goal"),
         Line2D([], [], color=_C_GOAL, lw=1.0, ls="--", label=f"goal tolerance {geo.goal_tol_xy_m:g} m"),
     ]
-    ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
+    if map.unknown.any():
+        handles.insert(1, Patch(facecolor=str(UNKNOWN_GREY), edgecolor="none", label="unknown"))
+    # Below the axes: the legend never hides part of the map.
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=7, frameon=False)
     return fig
 
 

@@ -1,0 +1,83 @@
+"""The plan PNG: a valid, small image whose pixels show the map the right way up."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from shapely.geometry import Polygon
+
+from arcnav.viz.plan_png import plan_figure, render_plan_png
+from test_viz_cases import BOXES, box_map, chained_plan, library
+
+REAL_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps-real"
+
+
+@pytest.fixture(scope="module")
+def case():
+    lib = library()
+    return box_map(), chained_plan(lib), lib
+
+
+def _grey_at(png: Path, fig, xy) -> float:
+    """Grey level (0..255) of the PNG pixel showing world point ``xy`` (located via the figure's axes)."""
+    ax = fig.axes[0]
+    px, py = ax.transData.transform(xy)
+    img = np.asarray(Image.open(png).convert("L"), dtype=float)
+    row, col = int(round(img.shape[0] - py)), int(round(px))
+    return float(img[row - 1: row + 2, col - 1: col + 2].mean())
+
+
+def test_png_is_valid_small_and_of_the_requested_size(case, tmp_path):
+    m, plan, lib = case
+    out = render_plan_png(tmp_path / "sub" / "plan.png", m, plan, lib, dpi=80, size_in=(6.0, 5.0))
+    assert out == tmp_path / "sub" / "plan.png"
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with Image.open(out) as im:
+        im.verify()
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (480, 400)
+    assert out.stat().st_size < 150_000
+
+
+def test_obstacles_are_dark_and_their_mirror_images_light(case, tmp_path):
+    """Independent y-flip check: each box centre is dark, its mirror about the map's middle row is light."""
+    m, plan, lib = case
+    out = render_plan_png(tmp_path / "plan.png", m, plan, lib)
+    fig = plan_figure(m, plan, lib)
+    fig.canvas.draw()
+    with Image.open(out) as im:
+        assert im.size == (700, 600)
+    ymid = (m.bounds[1] + m.bounds[3]) / 2
+    for b in BOXES:
+        cx, cy = (b[0] + b[2]) / 2, (b[1] + b[3]) / 2
+        assert not m.is_occupied([cx, 2 * ymid - cy])  # the mirror point is free in the map
+        assert _grey_at(out, fig, (cx, cy)) < 100, f"box centre {(cx, cy)} is not dark"
+        assert _grey_at(out, fig, (cx, 2 * ymid - cy)) > 200, f"mirror of {(cx, cy)} is not light"
+
+
+def test_swept_footprints_are_drawn(case, tmp_path):
+    m, plan, lib = case
+    fp = {s["primitive"]: Polygon([(0.9, 0.4), (-0.9, 0.4), (-0.9, -0.4), (0.9, -0.4)]) for s in plan["steps"]}
+    plain = render_plan_png(tmp_path / "a.png", m, plan, lib)
+    swept = render_plan_png(tmp_path / "b.png", m, plan, lib, footprints=fp)
+    fig = plan_figure(m, plan, lib, footprints=fp)
+    fig.canvas.draw()
+    # 0.35 m left of the first cycle start: inside the wide given footprint, outside the bulk body (0.15 m).
+    x, y, _ = plan["steps"][0]["start_pose"]
+    assert _grey_at(plain, fig, (x, y + 0.35)) > 240
+    assert _grey_at(swept, fig, (x, y + 0.35)) < 235
+
+
+@pytest.mark.skipif(not (REAL_MAPS / "Berlin_0_256.map").exists(), reason="shared real maps not present")
+def test_real_street_map_png_stays_small(tmp_path):
+    from arcnav.maps.load import load_map
+
+    lib = library()
+    m = load_map(REAL_MAPS / "Berlin_0_256.map", resolution_m=0.5)
+    free = np.argwhere(~m.occupied)
+    c = m.cell_center(*free[len(free) // 2])
+    plan = chained_plan(lib, ids=["f+5.0_k0.0"] * 20, start=(c[0], c[1], 0.0))
+    out = render_plan_png(tmp_path / "berlin.png", m, plan, lib)
+    assert out.stat().st_size < 150_000
