@@ -1,0 +1,513 @@
+"""Robot morphology and gait parameters as data, the shipped robots, and file loading.
+
+A :class:`Robot` is the geometry of the chain (segments, hips, legs, markers).
+A :class:`Gait` is how it is driven: the body wave (``k0``, ``amplitude_rad``),
+the turning wave's temporal profile, and the leg coordination (template, duty
+factor, shoulder amplitude, body-leg phase offset). The leg coordination lives
+in the gait (not the robot) because the primitive library file records it in
+its ``gait`` section (``../shared/docs/formats.md``).
+
+Every number not stated in the seed paper is marked *assumed* in
+``docs/gm-analysis.md``; none is a hidden constant: all are fields here and
+are written into every library file.
+
+``robot_from_dict`` / ``gait_from_dict`` rebuild the model from a library's
+``robot`` / ``gait`` sections and raise :class:`arcnav.errors.InputError` on a
+bad field; ``load_robot_file`` reads a YAML or JSON robot (and optional gait)
+file.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from arcnav.errors import InputError
+
+__all__ = [
+    "LEG_TEMPLATES",
+    "PROFILE_KINDS",
+    "Robot",
+    "TurningProfile",
+    "Gait",
+    "ROBOTS",
+    "DEFAULT_ROBOT",
+    "get_robot",
+    "default_gait",
+    "robot_from_dict",
+    "robot_to_dict",
+    "gait_from_dict",
+    "gait_to_dict",
+    "load_robot_file",
+    "load_gait_file",
+]
+
+LEG_TEMPLATES = ("antiphase", "inphase")
+PROFILE_KINDS = ("sin", "offset-sin", "constant", "harmonic", "callable")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Geometry of an elongate multi-legged robot (metres).
+
+    Segment 1 is the head. Each segment carries one leg pair whose hips sit at
+    ``+/- hip_width_m / 2`` along the segment's left normal, and whose feet are
+    ``leg_length_m`` from the hip. The head marker is ``head_marker_offset_m``
+    ahead of segment 1's centre, the tail marker ``tail_marker_offset_m``
+    behind segment N's centre (along the segment axis).
+    """
+
+    name: str
+    n_segments: int
+    segment_length_m: float
+    segment_width_m: float
+    hip_width_m: float
+    leg_length_m: float
+    mass_kg: float = 1.0
+    head_marker_offset_m: float = 0.0
+    tail_marker_offset_m: float = 0.0
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_segments, (int, np.integer)) or isinstance(self.n_segments, bool):
+            raise ValueError(f"n_segments must be an integer, got {self.n_segments!r}")
+        if self.n_segments < 2:
+            raise ValueError(f"n_segments must be at least 2, got {self.n_segments}")
+        for name in ("segment_length_m", "segment_width_m", "hip_width_m", "leg_length_m", "mass_kg"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        for name in ("head_marker_offset_m", "tail_marker_offset_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"{name} must be a finite number, got {v!r}")
+
+    @property
+    def body_length_m(self) -> float:
+        """Length of the bulk rectangle, ``N * segment_length_m``."""
+        return self.n_segments * self.segment_length_m
+
+    @property
+    def body_width_m(self) -> float:
+        """Width of the bulk rectangle (the body, legs excluded)."""
+        return self.segment_width_m
+
+    @property
+    def n_feet(self) -> int:
+        return 2 * self.n_segments
+
+
+@dataclass(frozen=True)
+class TurningProfile:
+    """Temporal profile of the turning wave: ``w3(phi) = A3 * f(phi)``.
+
+    ``f(phi) = offset + sin_amplitude * sin(harmonic * phi + phase_rad)`` for
+    the built-in kinds, or ``func(phi)`` for ``kind == "callable"`` (then
+    ``func`` maps an array of phases to an array of values; its derivative is
+    taken by central differences). Kinds:
+
+    * ``"sin"``: ``sin(phi + phase_rad)`` (the seed's ``A3 sin(phi)`` and,
+      with ``phase_rad = pi``, ``A3 sin(phi + pi)``),
+    * ``"offset-sin"``: ``offset + sin_amplitude * sin(phi + phase_rad)``,
+    * ``"constant"``: ``offset`` (a constant turning wave),
+    * ``"harmonic"``: ``offset + sin_amplitude * sin(harmonic * phi + phase_rad)``,
+    * ``"callable"``: any function (cannot be written to a file).
+    """
+
+    kind: str = "constant"
+    offset: float = 1.0
+    sin_amplitude: float = 0.0
+    harmonic: int = 1
+    phase_rad: float = 0.0
+    func: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if self.kind not in PROFILE_KINDS:
+            raise ValueError(f"turning profile kind must be one of {PROFILE_KINDS}, got {self.kind!r}")
+        if self.kind == "callable" and not callable(self.func):
+            raise ValueError("a 'callable' turning profile needs func")
+        if self.kind == "sin":
+            object.__setattr__(self, "offset", 0.0)
+            object.__setattr__(self, "sin_amplitude", 1.0)
+            object.__setattr__(self, "harmonic", 1)
+        elif self.kind == "constant":
+            object.__setattr__(self, "sin_amplitude", 0.0)
+        elif self.kind == "offset-sin":
+            object.__setattr__(self, "harmonic", 1)
+        if not isinstance(self.harmonic, (int, np.integer)) or self.harmonic < 1:
+            raise ValueError(f"turning profile harmonic must be a positive integer, got {self.harmonic!r}")
+
+    # -- constructors -----------------------------------------------------
+    @classmethod
+    def sin(cls, phase_rad: float = 0.0) -> "TurningProfile":
+        return cls(kind="sin", phase_rad=phase_rad)
+
+    @classmethod
+    def offset_sin(cls, offset: float, sin_amplitude: float = 1.0, phase_rad: float = 0.0) -> "TurningProfile":
+        return cls(kind="offset-sin", offset=offset, sin_amplitude=sin_amplitude, phase_rad=phase_rad)
+
+    @classmethod
+    def constant(cls, offset: float = 1.0) -> "TurningProfile":
+        return cls(kind="constant", offset=offset)
+
+    @classmethod
+    def harmonic_wave(cls, harmonic: int, phase_rad: float = 0.0, offset: float = 0.0,
+                      sin_amplitude: float = 1.0) -> "TurningProfile":
+        return cls(kind="harmonic", harmonic=harmonic, phase_rad=phase_rad, offset=offset,
+                   sin_amplitude=sin_amplitude)
+
+    @classmethod
+    def from_callable(cls, func: Callable[[np.ndarray], np.ndarray], label: str = "") -> "TurningProfile":
+        return cls(kind="callable", func=func, label=label or getattr(func, "__name__", "callable"))
+
+    # -- evaluation -------------------------------------------------------
+    def value(self, phi: np.ndarray) -> np.ndarray:
+        """``f(phi)`` (dimensionless), same shape as ``phi``."""
+        phi = np.asarray(phi, dtype=float)
+        if self.kind == "callable":
+            assert self.func is not None
+            return np.broadcast_to(np.asarray(self.func(phi), dtype=float), phi.shape).copy()
+        return self.offset + self.sin_amplitude * np.sin(self.harmonic * phi + self.phase_rad)
+
+    def derivative(self, phi: np.ndarray) -> np.ndarray:
+        """``df/dphi``, same shape as ``phi``."""
+        phi = np.asarray(phi, dtype=float)
+        if self.kind == "callable":
+            h = 1e-6
+            return (self.value(phi + h) - self.value(phi - h)) / (2 * h)
+        return self.sin_amplitude * self.harmonic * np.cos(self.harmonic * phi + self.phase_rad)
+
+    def peak(self, n: int = 3600) -> float:
+        """``max |f|`` over a cycle (so that ``|w3| <= |A3| * peak``)."""
+        phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        return float(np.max(np.abs(self.value(phi))))
+
+    @property
+    def name(self) -> str:
+        """Canonical one-word name written to files (``gait.turning_profile``)."""
+        if self.kind == "callable":
+            return f"callable:{self.label}"
+        return self.kind
+
+    def describe(self) -> str:
+        """Human-readable formula, e.g. ``-1 + 0 sin(phi)``."""
+        if self.kind == "callable":
+            return f"{self.label}(phi)"
+        if self.kind == "constant":
+            return f"{self.offset:g}"
+        h = "" if self.harmonic == 1 else f"{self.harmonic} "
+        ph = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
+        amp = "" if self.sin_amplitude == 1 else f"{self.sin_amplitude:g} "
+        s = f"{amp}sin({h}phi{ph})"
+        return s if self.offset == 0 else f"{self.offset:g} + {s}"
+
+    def to_dict(self) -> dict[str, Any]:
+        if self.kind == "callable":
+            raise ValueError("a callable turning profile cannot be written to a file")
+        return {"turning_profile": self.kind, "turning_offset": float(self.offset),
+                "turning_sin_amplitude": float(self.sin_amplitude),
+                "turning_harmonic": int(self.harmonic), "turning_phase_rad": float(self.phase_rad),
+                "turning_formula": f"w3 = A3 * ({self.describe()})"}
+
+
+@dataclass(frozen=True)
+class Gait:
+    """How the robot is driven (radians, seconds).
+
+    Body wave: ``w1 = amplitude_rad cos(phi)``, ``w2 = amplitude_rad sin(phi)``
+    (``w1`` negated backward), spatial frequency ``k0``. Turning wave
+    ``w3 = A3 * profile(phi)``. Legs: leg phase ``psi_j = phase(w1, w2) -
+    2 pi leg_wave_number (j - 1)/N + body_leg_phase_rad`` (``phase(w1, w2)`` =
+    polar angle of the body-wave shape, so legs are prescribed by the shape),
+    stance iff ``psi mod 2 pi < 2 pi duty_factor``; the right leg's phase is
+    the left's + pi (``antiphase``) or equal (``inphase``).
+    ``steps_per_cycle`` is the integration resolution (at least), and
+    ``poses_per_cycle`` the number of body poses stored per primitive.
+    ``solver_eps_rel`` smooths ``|v|`` as ``sqrt(|v|^2 + eps^2)`` with ``eps``
+    relative to the instant's rms foot speed.
+    """
+
+    k0: float = 1.0
+    amplitude_rad: float = math.pi / 6
+    period_s: float = 4.0
+    leg_template: str = "antiphase"
+    turning_profile: TurningProfile = field(default_factory=TurningProfile)
+    duty_factor: float = 0.5
+    shoulder_amplitude_rad: float = math.radians(30.0)
+    body_leg_phase_rad: float = 0.0
+    leg_wave_number: float | None = None
+    poses_per_cycle: int = 33
+    steps_per_cycle: int = 360
+    solver_eps_rel: float = 1e-6
+    normal_load: str = "equal"
+
+    def __post_init__(self) -> None:
+        if self.leg_template not in LEG_TEMPLATES:
+            raise ValueError(f"leg_template must be one of {LEG_TEMPLATES}, got {self.leg_template!r}")
+        if not 0.0 < self.duty_factor < 1.0:
+            raise ValueError(f"duty_factor must be in (0, 1), got {self.duty_factor!r}")
+        for name in ("k0", "amplitude_rad", "period_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v!r}")
+        if not math.isfinite(self.shoulder_amplitude_rad) or not math.isfinite(self.body_leg_phase_rad):
+            raise ValueError("shoulder_amplitude_rad and body_leg_phase_rad must be finite")
+        if self.poses_per_cycle < 2 or self.steps_per_cycle < 8:
+            raise ValueError("poses_per_cycle must be >= 2 and steps_per_cycle >= 8")
+        if self.normal_load != "equal":
+            raise ValueError(f"normal_load must be 'equal' (the only model implemented), got {self.normal_load!r}")
+        if not (0 < self.solver_eps_rel < 1):
+            raise ValueError(f"solver_eps_rel must be in (0, 1), got {self.solver_eps_rel!r}")
+        if not isinstance(self.turning_profile, TurningProfile):
+            raise ValueError("turning_profile must be a TurningProfile")
+
+    @property
+    def leg_k(self) -> float:
+        """Leg spatial frequency (defaults to ``k0``)."""
+        return self.k0 if self.leg_wave_number is None else float(self.leg_wave_number)
+
+    def with_(self, **changes: Any) -> "Gait":
+        return replace(self, **changes)
+
+
+# -- the shipped robots -----------------------------------------------------------
+# Geometry: the seed gives N = 5 and the total lengths (robophysical model about
+# 1.2 m, Major Tom 1.8 m); widths, hip width and leg length are assumed
+# (hip width 0.5 Ls, leg length 0.6 Ls as in ../shared/docs/gm-model.md's
+# prototype). Markers: at the centres of the head and the last segment.
+ROBOTS: Mapping[str, Robot] = {
+    "robophysical": Robot(
+        name="robophysical", n_segments=5, segment_length_m=0.24, segment_width_m=0.10,
+        hip_width_m=0.12, leg_length_m=0.144, mass_kg=2.0,
+        description="5-segment robophysical model of the seed paper (about 1.2 m, 2 kg); widths and legs assumed",
+    ),
+    "major_tom": Robot(
+        name="major_tom", n_segments=5, segment_length_m=0.36, segment_width_m=0.15,
+        hip_width_m=0.18, leg_length_m=0.216, mass_kg=10.0,
+        description="Ground Control Robotics' Major Tom (5 links, 1.8 m, 10 kg); widths and legs assumed",
+    ),
+}
+DEFAULT_ROBOT = "robophysical"
+
+# The library's gait: the profile and body-leg phase chosen by `arcnav gm analyze`
+# (docs/gm-analysis.md explains the choice; rerun the analysis to re-derive them).
+_DEFAULT_GAITS: Mapping[str, Mapping[str, Any]] = {
+    "robophysical": {"period_s": 4.0},
+    "major_tom": {"period_s": 4.0},
+}
+DEFAULT_TURNING_PROFILE = TurningProfile.constant(-1.0)
+DEFAULT_BODY_LEG_PHASE_RAD = math.radians(175.0)
+
+
+def get_robot(name: str) -> Robot:
+    """A shipped robot by name (``robophysical`` or ``major_tom``)."""
+    try:
+        return ROBOTS[name]
+    except KeyError:
+        raise InputError("--robot", f"unknown robot {name!r}; shipped robots: {', '.join(ROBOTS)}") from None
+
+
+def default_gait(robot: Robot | str) -> Gait:
+    """The gait the shipped library of ``robot`` is built with."""
+    name = robot if isinstance(robot, str) else robot.name
+    extra = dict(_DEFAULT_GAITS.get(name, {}))
+    return Gait(turning_profile=DEFAULT_TURNING_PROFILE, body_leg_phase_rad=DEFAULT_BODY_LEG_PHASE_RAD, **extra)
+
+
+# -- dict conversion ---------------------------------------------------------------
+
+def robot_to_dict(robot: Robot) -> dict[str, Any]:
+    """The library file's ``robot`` section (all morphology fields)."""
+    d: dict[str, Any] = {f.name: getattr(robot, f.name) for f in fields(robot)}
+    d["n_segments"] = int(robot.n_segments)
+    d["body_length_m"] = robot.body_length_m
+    d["body_width_m"] = robot.body_width_m
+    return d
+
+
+def _get_num(src: str, d: Mapping[str, Any], key: str, default: Any = None, kind: type = float,
+             required: bool = False) -> Any:
+    if key not in d or d[key] is None:
+        if required:
+            raise InputError(src, f"'{key}' is missing")
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(src, f"'{key}' must be a number, got {v!r}")
+    if kind is int:
+        if float(v) != int(v):
+            raise InputError(src, f"'{key}' must be an integer, got {v!r}")
+        return int(v)
+    if not math.isfinite(float(v)):
+        raise InputError(src, f"'{key}' must be finite, got {v!r}")
+    return float(v)
+
+
+def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:
+    """Rebuild a :class:`Robot` from a dict (a library's ``robot`` section).
+
+    Raises :class:`InputError` naming ``source`` on a missing or bad field.
+    ``body_length_m`` / ``body_width_m`` are derived and, when present, must
+    agree with the segments.
+    """
+    if not isinstance(d, Mapping):
+        raise InputError(source, f"robot must be a mapping, got {type(d).__name__}")
+    name = d.get("name", "robot")
+    if not isinstance(name, str) or not name:
+        raise InputError(source, f"'name' must be a non-empty string, got {name!r}")
+    known = {f.name for f in fields(Robot)} | {"body_length_m", "body_width_m"}
+    kw: dict[str, Any] = {"name": name}
+    kw["n_segments"] = _get_num(source, d, "n_segments", kind=int, required=True)
+    kw["segment_length_m"] = _get_num(source, d, "segment_length_m", required=True)
+    width = _get_num(source, d, "segment_width_m", default=_get_num(source, d, "body_width_m"))
+    if width is None:
+        raise InputError(source, "'segment_width_m' (or 'body_width_m') is missing")
+    kw["segment_width_m"] = width
+    for key in ("hip_width_m", "leg_length_m"):
+        kw[key] = _get_num(source, d, key, required=True)
+    for key in ("mass_kg", "head_marker_offset_m", "tail_marker_offset_m"):
+        v = _get_num(source, d, key)
+        if v is not None:
+            kw[key] = v
+    if "description" in d:
+        kw["description"] = str(d["description"])
+    unknown = sorted(k for k in d if k not in known)
+    del unknown  # extra fields are allowed (files may carry more)
+    try:
+        robot = Robot(**kw)
+    except ValueError as exc:
+        raise InputError(source, str(exc)) from None
+    bl = _get_num(source, d, "body_length_m")
+    if bl is not None and abs(bl - robot.body_length_m) > 1e-6 * max(1.0, bl):
+        raise InputError(source, f"'body_length_m' ({bl}) must equal n_segments * segment_length_m ({robot.body_length_m})")
+    return robot
+
+
+def gait_to_dict(gait: Gait) -> dict[str, Any]:
+    """The library file's ``gait`` section (all gait fields, flat)."""
+    d: dict[str, Any] = {
+        "k0": float(gait.k0), "amplitude_rad": float(gait.amplitude_rad), "period_s": float(gait.period_s),
+        "leg_template": gait.leg_template,
+    }
+    d.update(gait.turning_profile.to_dict())
+    d.update({
+        "duty_factor": float(gait.duty_factor),
+        "shoulder_amplitude_rad": float(gait.shoulder_amplitude_rad),
+        "body_leg_phase_rad": float(gait.body_leg_phase_rad),
+        "leg_wave_number": float(gait.leg_k),
+        "poses_per_cycle": int(gait.poses_per_cycle),
+        "steps_per_cycle": int(gait.steps_per_cycle),
+        "solver_eps_rel": float(gait.solver_eps_rel),
+        "normal_load": gait.normal_load,
+        "body_wave": "w1 = +/-amplitude cos(phi) (minus: backward), w2 = amplitude sin(phi)",
+        "cw_rule": "A3 < 0: the shape variable (w1, w2, w3) of |A3| negated (the mirror gait)",
+        "s3_basis": "cos(2 pi k1 (j - N/2) / N), j = 1..N-1",
+    })
+    return d
+
+
+def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
+    """Rebuild a :class:`Gait` from a dict (a library's ``gait`` section).
+
+    Missing optional fields take the defaults; bad fields raise
+    :class:`InputError` naming ``source``.
+    """
+    if not isinstance(d, Mapping):
+        raise InputError(source, f"gait must be a mapping, got {type(d).__name__}")
+    kw: dict[str, Any] = {}
+    for key in ("k0", "amplitude_rad", "period_s", "duty_factor", "shoulder_amplitude_rad",
+                "body_leg_phase_rad", "solver_eps_rel"):
+        v = _get_num(source, d, key)
+        if v is not None:
+            kw[key] = v
+    v = _get_num(source, d, "leg_wave_number")
+    if v is not None:
+        kw["leg_wave_number"] = v
+    for key in ("poses_per_cycle", "steps_per_cycle"):
+        v = _get_num(source, d, key, kind=int)
+        if v is not None:
+            kw[key] = v
+    for key in ("leg_template", "normal_load"):
+        if key in d:
+            if not isinstance(d[key], str):
+                raise InputError(source, f"'{key}' must be a string, got {d[key]!r}")
+            kw[key] = d[key]
+    if "leg_template" in kw and kw["leg_template"] not in LEG_TEMPLATES:
+        raise InputError(source, f"'leg_template' must be one of {', '.join(LEG_TEMPLATES)}, got {kw['leg_template']!r}")
+    kind = d.get("turning_profile", "constant")
+    if not isinstance(kind, str):
+        raise InputError(source, f"'turning_profile' must be a string, got {kind!r}")
+    if kind.startswith("callable"):
+        raise InputError(source, f"'turning_profile' {kind!r} is a Python callable and cannot be read from a file")
+    if kind not in PROFILE_KINDS:
+        raise InputError(source, f"'turning_profile' must be one of {', '.join(PROFILE_KINDS[:-1])}, got {kind!r}")
+    pk: dict[str, Any] = {"kind": kind}
+    for key, name, k in (("turning_offset", "offset", float), ("turning_sin_amplitude", "sin_amplitude", float),
+                         ("turning_harmonic", "harmonic", int), ("turning_phase_rad", "phase_rad", float)):
+        v = _get_num(source, d, key, kind=k)
+        if v is not None:
+            pk[name] = v
+    try:
+        kw["turning_profile"] = TurningProfile(**pk)
+        return Gait(**kw)
+    except ValueError as exc:
+        raise InputError(source, str(exc)) from None
+
+
+# -- files ---------------------------------------------------------------------------
+
+def _read_mapping(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(p, "no such file") from None
+    except IsADirectoryError:
+        raise InputError(p, "is a directory, not a robot or gait file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(p, f"cannot read: {exc}") from None
+    if not text.strip():
+        raise InputError(p, "file is empty")
+    if p.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError(p, f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    else:
+        import yaml  # noqa: PLC0415
+
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise InputError(p, f"not valid YAML{where}") from None
+    if not isinstance(data, dict):
+        raise InputError(p, f"must contain a mapping, got {type(data).__name__}")
+    return data
+
+
+def load_robot_file(path: str | Path) -> tuple[Robot, Gait | None]:
+    """Read a YAML/JSON robot file: ``{robot: {...}, gait: {...}}`` or the robot fields alone.
+
+    Also accepts a primitive library file (its ``robot`` and ``gait``
+    sections). Returns the robot and the gait (``None`` when the file has no
+    ``gait`` section). Raises :class:`InputError` naming the file.
+    """
+    data = _read_mapping(path)
+    src = str(path)
+    robot_d = data.get("robot", data)
+    robot = robot_from_dict(robot_d, source=src)
+    gait = gait_from_dict(data["gait"], source=src) if "gait" in data else None
+    return robot, gait
+
+
+def load_gait_file(path: str | Path) -> Gait:
+    """Read a YAML/JSON gait file: ``{gait: {...}}`` or the gait fields alone."""
+    data = _read_mapping(path)
+    return gait_from_dict(data.get("gait", data), source=str(path))

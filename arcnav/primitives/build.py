@@ -1,0 +1,107 @@
+"""Build a primitive library from the geometric-mechanics simulation.
+
+One primitive per ``(a3_deg, k1, direction)``: one gait cycle simulated by
+:mod:`arcnav.gm` (every case, including ``-A3``, is simulated; nothing is
+mirrored or copied). The library records the full robot and gait and the
+model choices in its ``provenance``.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from arcnav.gm.integrate import effective_steps, simulate_three_wave
+from arcnav.gm.robot import Gait, Robot, gait_to_dict, robot_to_dict
+from arcnav.primitives.library import DIRECTIONS, Primitive, PrimitiveLibrary, arc_parameters
+
+__all__ = ["build_library", "primitive_id", "TOOL"]
+
+TOOL = "arcnav 0.1"
+
+
+def primitive_id(direction: str, a3_deg: float, k1: float) -> str:
+    """``f+12.0_k0.2`` / ``b-3.0_k0.0``: direction letter, signed A3 (1 decimal), k1."""
+    a = float(a3_deg)
+    if a == 0:
+        a = 0.0  # no "-0.0"
+    k = f"{k1:.1f}" if abs(round(k1, 1) - k1) < 1e-9 else f"{k1:g}"
+    return f"{direction[0]}{a:+.1f}_k{k}"
+
+
+def build_library(
+    robot: Robot,
+    gait: Gait,
+    a3_deg: ArrayLike = np.arange(-20, 20.5, 1),
+    k1_values: Sequence[float] = (0.0, 0.2, 0.4),
+    directions: Sequence[str] = ("forward", "backward"),
+    steps_per_cycle: int = 360,
+    poses_per_cycle: int = 33,
+    progress: Callable[[int, int], None] | None = None,
+    provenance_extra: dict | None = None,
+) -> PrimitiveLibrary:
+    """Simulate every ``(a3_deg, k1, direction)`` and return the library.
+
+    Parameters
+    ----------
+    robot, gait
+        The model (the gait's own ``steps_per_cycle`` / ``poses_per_cycle`` are
+        replaced by the arguments).
+    a3_deg : (L,) array
+        Signed turning-wave amplitudes in degrees (negative: the mirror gait).
+    k1_values, directions
+        Spatial frequencies of the turning wave and ``"forward"``/``"backward"``.
+    steps_per_cycle : int
+        Integration steps per cycle (at least; rounded up to a multiple of
+        ``poses_per_cycle - 1``).
+    poses_per_cycle : int
+        ``M`` body poses stored per primitive at ``linspace(0, 2 pi, M)``.
+    progress : callable(done, total), optional
+        Called after each ``(k1, direction)`` batch.
+
+    Returns
+    -------
+    PrimitiveLibrary
+        Provenance ``source = "gm-sim"``.
+    """
+    a3s = np.atleast_1d(np.asarray(a3_deg, dtype=float))
+    for d in directions:
+        if d not in DIRECTIONS:
+            raise ValueError(f"direction must be one of {DIRECTIONS}, got {d!r}")
+    S = effective_steps(steps_per_cycle, poses_per_cycle)
+    g = gait.with_(steps_per_cycle=S, poses_per_cycle=poses_per_cycle)
+    groups = [(k1, d) for k1 in k1_values for d in directions]
+    prims: list[Primitive] = []
+    for gi, (k1, d) in enumerate(groups):
+        cases = [(math.radians(a), float(k1), d) for a in a3s]
+        res = simulate_three_wave(robot, g, cases, steps_per_cycle=S, poses_per_cycle=poses_per_cycle)
+        for b, a in enumerate(a3s):
+            mdx, mdy, mdth = (float(v) for v in res.marker_displacement[b])
+            mr, mgam, marc = arc_parameters(mdx, mdy, mdth)
+            extra = {"a3_rad": math.radians(float(a)),
+                     "marker": {"dx_m": mdx, "dy_m": mdy, "dtheta_rad": mdth, "radius_m": mr,
+                                "gamma_rad": mgam, "arc_length_m": marc}}
+            prims.append(Primitive.from_displacement(primitive_id(d, a, k1), float(a), float(k1), d,
+                                                     res.poses[b], extra=extra))
+        if progress is not None:
+            progress(gi + 1, len(groups))
+    provenance = {
+        "source": "gm-sim",
+        "created": _dt.datetime.now(_dt.timezone.utc).date().isoformat(),
+        "tool": TOOL,
+        "model": "geometric mechanics, quasi-static isotropic Coulomb friction, equal normal loads "
+                 "(../shared/docs/gm-model.md; choices in docs/gm-analysis.md)",
+        "body_frame": "origin = mean of segment centres, heading = mean segment heading",
+        "pose_sampling": f"poses at linspace(0, 2 pi, {poses_per_cycle}) of the gait phase",
+        "steps_per_cycle": S,
+        "integration": "product of SE(2) exponentials at mid-steps",
+        "cw_rule": "A3 < 0 is the mirror gait (shape variable of |A3| negated), simulated",
+        "marker_pose": "primitive.marker: head/tail marker pose (mean position, tail->head heading) per cycle",
+    }
+    if provenance_extra:
+        provenance.update(provenance_extra)
+    return PrimitiveLibrary(robot=robot_to_dict(robot), gait=gait_to_dict(g), provenance=provenance,
+                            primitives=tuple(prims))
