@@ -57,6 +57,7 @@ __all__ = [
     "bulk_rectangle",
     "bulk_half_extents",
     "densify_poses",
+    "interpolate_poses",
     "footprint_from_library",
     "cycle_footprints",
     "instantaneous_body",
@@ -161,6 +162,21 @@ def densify_poses(poses: Any, extent_m: float, max_step_m: float) -> tuple[NDArr
     return np.concatenate(out), np.concatenate(us)
 
 
+def interpolate_poses(poses: Any, u: Any) -> NDArray[np.float64]:
+    """Poses at fractional sample indices ``u`` (SE(2) geodesic between samples).
+
+    ``poses`` (M, 3), ``u`` (K,) in ``[0, M - 1]``; returns (K, 3).
+    """
+    p = se2.as_poses(poses).reshape(-1, 3)
+    uu = np.clip(np.asarray(u, dtype=float), 0.0, p.shape[0] - 1.0)
+    m = np.clip(np.floor(uu).astype(int), 0, max(0, p.shape[0] - 2))
+    if p.shape[0] < 2:
+        return np.repeat(p, uu.size, axis=0)
+    t = uu - m
+    xi = se2.log(se2.relative(p[m], p[m + 1]))
+    return se2.compose(p[m], se2.exp(t[:, None] * xi))
+
+
 def _sagitta_m(dense: NDArray[np.float64], extent_m: float) -> float:
     """Bound on how far a point on the geodesic leaves the chord between two samples."""
     if dense.shape[0] < 2:
@@ -182,6 +198,14 @@ def _hulls_of_consecutive(pts: NDArray[np.float64]) -> NDArray[Any]:
     else:
         pair = np.concatenate([pts[:-1], pts[1:]], axis=2).reshape((s - 1) * p, 2 * v, 2)
     return shapely.convex_hull(shapely.multipoints(pair))
+
+
+def _union_strips(pts: NDArray[np.float64]) -> Any:
+    """Union of :func:`_hulls_of_consecutive`, part by part first (faster in GEOS)."""
+    hulls = _hulls_of_consecutive(pts)
+    n_parts = pts.shape[1]
+    per_part = hulls.reshape(-1, n_parts)
+    return shapely.union_all([shapely.union_all(per_part[:, k]) for k in range(n_parts)])
 
 
 # -- body models ------------------------------------------------------------
@@ -251,16 +275,45 @@ def _place(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.fl
     return se2.apply(pose.reshape(pose.shape[:1] + (1,) * extra + (3,)), pts)
 
 
+def _part_sagitta_m(pts: NDArray[np.float64], angle: NDArray[np.float64]) -> float:
+    """Sagitta bound for rigid parts moving on constant twists between samples.
+
+    ``pts`` (S, P, V, 2) placed vertices, ``angle`` (S, P) world orientation of
+    each part. A point moving on a circular arc of angle ``d`` with chord ``c``
+    stays within ``(c / 2) tan(|d| / 4)`` of the chord.
+    """
+    if pts.shape[0] < 2:
+        return 0.0
+    chord = np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(axis=-1)).max(axis=-1)       # (S-1, P)
+    turn = np.abs(se2.angle_diff(angle[1:], angle[:-1]))
+    return float(np.max(0.5 * chord * np.tan(np.minimum(turn, np.pi) / 4.0)))
+
+
 def _gm_sweep(lib: PrimitiveLibrary, prim: Primitive, max_step_m: float) -> tuple[Any, float]:
     n_pose = prim.poses.shape[0]
     extent = 0.5 * math.hypot(lib.body_length_m, lib.body_width_m) + 2.0 * float(lib.robot.get("leg_length_m", 0.0))
-    dense, u = densify_poses(prim.poses, extent, max_step_m)
     # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
-    phases = 2.0 * np.pi * u / (n_pose - 1)
-    rects, legs, radius = _gm_body_parts(lib, prim, phases)
-    seg_hulls = _hulls_of_consecutive(_place(dense, rects))
-    leg_hulls = shapely.buffer(_hulls_of_consecutive(_place(dense, legs)), radius, quad_segs=4)
-    return shapely.union_all(np.concatenate([seg_hulls, leg_hulls])), _sagitta_m(dense, extent)
+    # Pass 1: the library's grid to measure how fast body points move (pose AND shape);
+    # pass 2: each interval split so no vertex moves more than max_step_m.
+    u0 = np.linspace(0.0, n_pose - 1.0, n_pose)
+    p0 = interpolate_poses(prim.poses, u0)
+    r0, l0, _ = _gm_body_parts(lib, prim, 2.0 * np.pi * u0 / (n_pose - 1))
+    pts0 = np.concatenate([_place(p0, r0).reshape(u0.size, -1, 2), _place(p0, l0).reshape(u0.size, -1, 2)], axis=1)
+    move = np.sqrt(((pts0[1:] - pts0[:-1]) ** 2).sum(axis=-1)).max(axis=1)
+    n_sub = np.maximum(1, np.ceil(move / max_step_m).astype(int))
+    u = np.concatenate([[0.0]] + [u0[i] + (u0[i + 1] - u0[i]) * np.arange(1, n + 1) / n for i, n in enumerate(n_sub)])
+    dense = interpolate_poses(prim.poses, u)
+    rects, legs, radius = _gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
+    seg_w = _place(dense, rects)
+    leg_w = _place(dense, legs)
+    seg_angle = np.arctan2(seg_w[:, :, 0, 1] - seg_w[:, :, 1, 1], seg_w[:, :, 0, 0] - seg_w[:, :, 1, 0])
+    leg_vec = leg_w[:, :, 1] - leg_w[:, :, 0]
+    leg_angle = np.arctan2(leg_vec[..., 1], leg_vec[..., 0])
+    sag = max(_part_sagitta_m(seg_w, seg_angle), _part_sagitta_m(leg_w, leg_angle))
+    segs = _union_strips(seg_w)
+    # Buffering distributes over union: buffer the union of leg hulls once.
+    legs_swept = _union_strips(leg_w).buffer(radius, quad_segs=4)
+    return shapely.union_all([segs, legs_swept]), sag
 
 
 def _rigid_sweep(corners: NDArray[np.float64], poses: NDArray[np.float64], max_step_m: float) -> tuple[Any, float]:
@@ -289,8 +342,9 @@ def footprint_from_library(
     body_model : {"auto", "gm", "bulk"}, optional
         See the module docstring.
     max_step_m : float, optional
-        Largest motion of a body point between sweep samples; default
-        ``min(0.01, body_width_m / 10)``.
+        Largest motion of a body point between sweep samples (m); default
+        0.03. The sagitta of each part's arc between samples is added to the
+        buffer, so this trades time for a slightly larger footprint.
 
     Returns
     -------
@@ -301,7 +355,7 @@ def footprint_from_library(
     prim = lib.by_id(primitive) if isinstance(primitive, str) else primitive
     if margin_m < 0:
         raise ValueError(f"margin_m must be >= 0, got {margin_m}")
-    step = float(max_step_m) if max_step_m is not None else min(0.01, lib.body_width_m / 10.0)
+    step = float(max_step_m) if max_step_m is not None else 0.03
     model = resolve_body_model(lib, body_model)
     half_l, half_w = bulk_half_extents(lib, widen=True, body_model=model)
     # The bulk rectangle (widened for the bulk model) is always part of the sweep.
