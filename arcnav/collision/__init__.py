@@ -1,0 +1,40 @@
+"""Collision world: swept footprints, a fast conservative checker, exact FCL checks.
+
+* :mod:`~arcnav.collision.footprint`: the area the body sweeps over one gait
+  cycle (GM body chain or bulk rectangle), in the cycle's start frame.
+* :mod:`~arcnav.collision.raster`: :class:`RasterChecker`, footprints
+  rasterised per heading bin and checked in batches against the occupancy
+  raster; never says free when the footprint collides.
+* :mod:`~arcnav.collision.fcl_world`: :class:`FclWorld`, exact checks and
+  clearance with python-fcl; :meth:`FclWorld.verify_path` for finished plans.
+* :mod:`~arcnav.collision.strtree`: :class:`StrTreeChecker`, an exact batched
+  shapely check (second oracle and benchmark baseline).
+"""
+from arcnav.collision.fcl_world import FclBody, FclWorld, PathCheck, step_tracks
+from arcnav.collision.footprint import (
+    BODY_MODELS,
+    DEFAULT_MARGIN_M,
+    bulk_rectangle,
+    cycle_footprints,
+    footprint_from_library,
+    instantaneous_body,
+    resolve_body_model,
+)
+from arcnav.collision.raster import RasterChecker
+from arcnav.collision.strtree import StrTreeChecker
+
+__all__ = [
+    "BODY_MODELS",
+    "DEFAULT_MARGIN_M",
+    "bulk_rectangle",
+    "cycle_footprints",
+    "footprint_from_library",
+    "instantaneous_body",
+    "resolve_body_model",
+    "RasterChecker",
+    "FclBody",
+    "FclWorld",
+    "PathCheck",
+    "step_tracks",
+    "StrTreeChecker",
+]
