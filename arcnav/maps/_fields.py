@@ -28,6 +28,7 @@ __all__ = [
     "point",
     "number_list",
     "check_keys",
+    "check_resolution",
 ]
 
 #: Largest map document read (bytes): a map description is a few kB; a
@@ -53,17 +54,19 @@ def describe(value: Any) -> str:
 
 def read_text(path: Path, source: str) -> str:
     """The file's text (UTF-8); InputError if missing, a directory, empty or not text."""
-    if not path.exists():
-        raise InputError(source, "no such file")
-    if path.is_dir():
-        raise InputError(source, "is a directory, not a map file")
     try:
+        if not path.exists():
+            raise InputError(source, "no such file")
+        if path.is_dir():
+            raise InputError(source, "is a directory, not a map file")
         size = path.stat().st_size
         if size > MAX_DOCUMENT_BYTES:
             raise InputError(source, f"file is {size} bytes, too large for a map description")
         data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(source, f"cannot be read ({exc.strerror or exc})") from None
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(source, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
     if not data.strip():
         raise InputError(source, "file is empty")
     try:
@@ -160,3 +163,19 @@ def point(value: Any, source: str, where: str) -> tuple[float, float]:
     """An ``[x, y]`` pair of numbers."""
     x, y = number_list(value, 2, source, where)
     return (x, y)
+
+
+def check_resolution(value: Any, source: str) -> float | None:
+    """``--resolution`` (metres per cell): None, or a finite number > 0.
+
+    The message names the map file (``source``) and the flag.
+    """
+    if value is None:
+        return None
+    try:
+        res = float(value)
+    except (TypeError, ValueError):
+        raise InputError(source, f"--resolution must be a number of metres per cell, got {value!r}") from None
+    if not (math.isfinite(res) and res > 0):
+        raise InputError(source, f"--resolution must be a positive number of metres per cell, got {value!r}")
+    return res

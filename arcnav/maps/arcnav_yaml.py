@@ -36,6 +36,7 @@ from shapely import affinity
 from arcnav.errors import InputError
 from arcnav.maps import raster
 from arcnav.maps._fields import (
+    check_resolution,
     check_keys,
     describe,
     get_mapping,
@@ -217,9 +218,7 @@ def read_arcnav_map(path: str | Path, resolution_m: float | None = None, doc: An
         raise InputError(source, "missing required field 'bounds' ([xmin, ymin, xmax, ymax] in metres)")
     bounds = parse_bounds(d["bounds"], source)
     if resolution_m is not None:
-        res = float(resolution_m)
-        if not (math.isfinite(res) and res > 0):
-            raise InputError("--resolution", f"must be a positive number of metres per cell, got {resolution_m!r}")
+        res = check_resolution(resolution_m, source)
     elif d.get("resolution_m") is not None:
         res = positive(d["resolution_m"], source, "'resolution_m'")
     else:

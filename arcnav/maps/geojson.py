@@ -17,14 +17,13 @@ RFC 7946 GeoJSON is longitude/latitude; a file that declares a geographic
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
 import shapely
 
 from arcnav.errors import InputError
-from arcnav.maps._fields import describe, get_mapping, load_json, number, positive, read_text
+from arcnav.maps._fields import check_resolution, describe, get_mapping, load_json, number, positive, read_text
 from arcnav.maps.arcnav_yaml import DEFAULT_RESOLUTION_M, build_vector_map, parse_bounds
 from arcnav.maps.model import Map
 from arcnav.maps.validate import scenario_from_dict
@@ -138,9 +137,7 @@ def read_geojson_map(path: str | Path, resolution_m: float | None = None, doc: A
     else:
         raise InputError(source, "no polygons and no 'bbox': the map's extent is unknown")
     if resolution_m is not None:
-        res = float(resolution_m)
-        if not (math.isfinite(res) and res > 0):
-            raise InputError("--resolution", f"must be a positive number of metres per cell, got {resolution_m!r}")
+        res = check_resolution(resolution_m, source)
     elif d.get("resolution_m") is not None:
         res = positive(d["resolution_m"], source, "'resolution_m'")
     else:

@@ -14,12 +14,14 @@ Which reader runs:
 """
 from __future__ import annotations
 
-import math
+import logging
 from pathlib import Path
 from typing import Any
 
+import shapely
+
 from arcnav.errors import InputError
-from arcnav.maps._fields import describe, load_json, load_yaml, read_text
+from arcnav.maps._fields import check_resolution, describe, load_json, load_yaml, read_text
 from arcnav.maps.arcnav_yaml import FORMAT, read_arcnav_map
 from arcnav.maps.geojson import read_geojson_map
 from arcnav.maps.model import Map
@@ -29,20 +31,10 @@ from arcnav.maps.validate import validate_pose, validate_scenario
 
 __all__ = ["load_map", "load_scenarios", "validate_scenario", "validate_pose", "FORMATS"]
 
+log = logging.getLogger(__name__)
+
 FORMATS = ("ros", "movingai", "geojson", "arcnav")
 IMAGE_SUFFIXES = (".pgm", ".png", ".bmp", ".jpg", ".jpeg", ".gif", ".tif", ".tiff", ".ppm", ".pbm")
-
-
-def _check_resolution(resolution_m: float | None) -> float | None:
-    if resolution_m is None:
-        return None
-    try:
-        res = float(resolution_m)
-    except (TypeError, ValueError):
-        raise InputError("--resolution", f"must be a number of metres per cell, got {resolution_m!r}") from None
-    if not (math.isfinite(res) and res > 0):
-        raise InputError("--resolution", f"must be a positive number of metres per cell, got {resolution_m!r}")
-    return res
 
 
 def _yaml_map(path: Path, source: str, text: str, resolution_m: float | None, unknown_is_free: bool) -> Map:
@@ -55,9 +47,7 @@ def _yaml_map(path: Path, source: str, text: str, resolution_m: float | None, un
         return read_arcnav_map(path, resolution_m, doc=doc)
     if "image" in doc:
         if resolution_m is not None:
-            import logging  # noqa: PLC0415
-
-            logging.getLogger(__name__).warning("%s: a ROS map carries its own resolution; --resolution ignored", source)
+            log.warning("%s: a ROS map carries its own resolution; --resolution ignored", source)
         return read_ros_map(path, unknown_is_free, doc=doc)
     raise InputError(
         source, f"not a map: neither 'format: {FORMAT}' (arcnav map) nor 'image:' (ROS map_server YAML) is present"
@@ -83,8 +73,17 @@ def load_map(path: str | Path, resolution_m: float | None = None, unknown_is_fre
         With a one-line message naming the file for every way it can be wrong.
     """
     source = str(path)
-    p = Path(path)
-    res = _check_resolution(resolution_m)
+    try:
+        return _load(Path(path), source, check_resolution(resolution_m, source), unknown_is_free)
+    except InputError:
+        raise
+    except (ValueError, TypeError, KeyError, IndexError, OverflowError, MemoryError, RecursionError,
+            shapely.errors.GEOSException) as exc:  # a malformed file the checks above did not foresee
+        log.debug("unexpected error reading %s", source, exc_info=True)
+        raise InputError(source, f"cannot be read as a map ({type(exc).__name__}: {exc})") from None
+
+
+def _load(p: Path, source: str, res: float | None, unknown_is_free: bool) -> Map:
     suffix = p.suffix.lower()
     if suffix == ".scen":
         raise InputError(source, "a .scen file holds scenarios, not a map: give its .map (NAME.map.scen is read with NAME.map)")

@@ -32,7 +32,7 @@ import numpy as np
 
 from arcnav.errors import InputError
 from arcnav.maps import raster
-from arcnav.maps._fields import read_text
+from arcnav.maps._fields import check_resolution, read_text
 from arcnav.maps.model import Map, Scenario
 from arcnav.se2 import wrap_angle
 
@@ -61,12 +61,8 @@ def _header_int(value: str, key: str, source: str, line_no: int) -> int:
 def _check_resolution(resolution_m: Any, source: str) -> float:
     if resolution_m is None:
         raise InputError(source, "a Moving AI map has no cell size: give --resolution M (metres per cell)")
-    try:
-        res = float(resolution_m)
-    except (TypeError, ValueError):
-        raise InputError("--resolution", f"must be a number of metres per cell, got {resolution_m!r}") from None
-    if not (math.isfinite(res) and res > 0):
-        raise InputError("--resolution", f"must be a positive number of metres per cell, got {resolution_m!r}")
+    res = check_resolution(resolution_m, source)
+    assert res is not None
     return res
 
 

@@ -124,7 +124,7 @@ def occupancy_values(
     ndarray of int8, shape (H, W), in the image's own row order.
     """
     if mode == "raw":
-        value = np.round(shade * 255.0)
+        value = np.floor(shade * 255.0 + 0.5)  # std::round: halves away from zero
         return np.where(value <= 100, value, -1).astype(np.int8)
     if mode == "trinary" and alpha is not None:
         # map_server averages alpha in as a fourth channel in trinary mode.

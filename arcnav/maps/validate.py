@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 
 from arcnav.errors import InputError
-from arcnav.maps._fields import check_keys, describe, get_mapping, number, number_list, positive
+from arcnav.maps._fields import check_keys, describe, get_mapping, number_list, positive
 from arcnav.maps.model import Map, Scenario
 from arcnav.se2 import wrap_angle
 
