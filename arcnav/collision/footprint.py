@@ -368,12 +368,16 @@ def footprint_from_library(
         sag = max(sag, sag_g)
     union = fill_holes(shapely.union_all(parts))
     if margin_m + sag > 0:
-        # Simplify within tol, then buffer by margin + tol: the result still
-        # contains the union (each dropped vertex is within tol of the kept
-        # chain), with far fewer vertices for FCL and shapely.
+        # Simplify (far fewer vertices for FCL and shapely), measure how far the
+        # union sticks out of the simplified polygon (boundary sampled every
+        # 1 mm, + 0.5 mm for between samples), and buffer by margin + that.
         tol = min(0.005, 0.5 * margin_m)
         simple = union.simplify(tol, preserve_topology=True) if tol > 0 else union
-        fp = fill_holes(simple.buffer(margin_m + sag + tol + _COVER_TOL_M, quad_segs=3))
+        out_m = 0.0
+        if simple is not union:
+            pts = shapely.points(shapely.get_coordinates(shapely.segmentize(union.exterior, 1e-3)))
+            out_m = float(shapely.distance(simple, pts).max()) + 5e-4
+        fp = fill_holes(simple.buffer(margin_m + sag + out_m + _COVER_TOL_M, quad_segs=3))
     else:
         fp = union
     if not fp.buffer(_COVER_TOL_M).covers(union):
