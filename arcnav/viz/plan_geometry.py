@@ -129,12 +129,22 @@ def cycle_boundaries(path: NDArray[np.float64], step_ends: NDArray[np.float64]) 
     if n == 0:
         return b
     last = len(path) - 1
+    # Look a few cycles' worth of poses ahead first (keeps long plans linear).
+    window = max(16, 4 * last // n)
+
+    def cost(lo: int, hi: int, k: int) -> NDArray[np.float64]:
+        cand = path[lo:hi]
+        d = np.hypot(cand[:, 0] - step_ends[k, 0], cand[:, 1] - step_ends[k, 1])
+        dth = np.abs(np.mod(cand[:, 2] - step_ends[k, 2] + np.pi, 2.0 * np.pi) - np.pi)
+        return d + 0.1 * dth
+
     for k in range(n):
         lo = min(int(b[k]) + 1, last)
-        cand = path[lo:]
-        d = np.hypot(cand[:, 0] - step_ends[k, 0], cand[:, 1] - step_ends[k, 1])
-        d = d + 0.1 * np.abs(se2.angle_diff(cand[:, 2], step_ends[k, 2]))
+        d = cost(lo, min(lo + window, last + 1), k)
         hit = np.flatnonzero(d < 1e-6)
+        if not len(hit):
+            d = cost(lo, last + 1, k)
+            hit = np.flatnonzero(d < 1e-6)
         b[k + 1] = lo + (int(hit[0]) if len(hit) else int(np.argmin(d)))
     b[-1] = last
     return np.maximum.accumulate(b)
@@ -193,23 +203,50 @@ class PlanGeometry:
         return len(self.primitive_ids)
 
 
-def _step_arc(library: PrimitiveLibrary, prim_id: str, start: NDArray[np.float64],
-              end: NDArray[np.float64]) -> NDArray[np.float64]:
-    """World ``(M, 2)`` positions of one step's arc."""
-    rel = se2.relative(start, end)
-    n_poses = 33
-    try:
-        prim = library.by_id(prim_id)
-    except KeyError:
-        prim = None
-    if prim is not None:
-        n_poses = max(len(prim.poses), 9)
-        err = np.abs(se2.relative(prim.displacement, rel))
-        if err[:2].max() < 1e-6 * max(1.0, float(np.hypot(rel[0], rel[1]))) and err[2] < 1e-6:
-            return se2.compose(start, prim.poses)[:, :2]
-    # Interpolated A3 (or an unknown entry): the constant-twist arc start -> end.
-    u = np.linspace(0.0, 1.0, n_poses)[:, None]
-    return se2.compose(start, se2.exp(u * se2.log(rel)[None, :]))[:, :2]
+def _step_arcs(library: PrimitiveLibrary, ids: Sequence[str], starts: NDArray[np.float64],
+               ends: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    """World ``(M_k, 2)`` positions of every step's arc (batched by track length).
+
+    A step whose displacement is its named library entry's draws that entry's
+    own pose track; otherwise (interpolated A3, unknown id) the constant-twist
+    arc from start to end (the exact circle for arc-shaped cycles).
+    """
+    n = len(ids)
+    if n == 0:
+        return []
+    rel = se2.relative(starts, ends)  # (N, 3) each step's displacement
+    locals_: list[NDArray[np.float64] | None] = [None] * n
+    twist_len = np.full(n, 33)
+    prims = {}
+    for pid in set(ids):
+        try:
+            prims[pid] = library.by_id(pid)
+        except KeyError:
+            pass
+    known = np.array([i in prims for i in ids])
+    disp = np.array([prims[i].displacement if i in prims else (0.0, 0.0, 0.0) for i in ids]).reshape(n, 3)
+    err = np.abs(se2.relative(disp, rel))
+    tol = 1e-6 * np.maximum(1.0, np.hypot(rel[:, 0], rel[:, 1]))
+    exact = known & (err[:, :2].max(axis=1) < tol) & (err[:, 2] < 1e-6)
+    for k, pid in enumerate(ids):
+        if pid in prims:
+            if exact[k]:
+                locals_[k] = prims[pid].poses
+            twist_len[k] = max(len(prims[pid].poses), 9)
+    for m in np.unique(twist_len[~exact]):
+        idx = np.flatnonzero(~exact & (twist_len == m))
+        u = np.linspace(0.0, 1.0, int(m))[None, :, None]
+        tracks = se2.exp(u * se2.log(rel[idx])[:, None, :])
+        for j, k in enumerate(idx):
+            locals_[k] = tracks[j]
+    out: list[NDArray[np.float64]] = [np.empty((0, 2))] * n
+    lengths = np.array([len(t) for t in locals_])  # type: ignore[arg-type]
+    for m in np.unique(lengths):
+        idx = np.flatnonzero(lengths == m)
+        world = se2.compose(starts[idx][:, None, :], np.stack([locals_[k] for k in idx]))
+        for j, k in enumerate(idx):
+            out[k] = _ro(world[j, :, :2])
+    return out
 
 
 def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
@@ -265,23 +302,23 @@ def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
     if footprints:
         for pid, poly in footprints.items():
             fp_body[pid] = geometry_rings(poly)
-    arcs = []
+    arcs = _step_arcs(library, ids, step_starts, step_ends)
+    rects = _ro(se2.apply(path[:, None, :], body[None, :, :]))  # (P, 5, 2) bulk body at every path pose
     fps = []
     start_fps = []
     for k in range(n):
-        arcs.append(_ro(_step_arc(library, ids[k], step_starts[k], step_ends[k])))
         if ids[k] in fp_body:
-            rings = place_rings(step_starts[k], fp_body[ids[k]])
-            fps.append(tuple(_ro(r) for r in rings))
-            start_fps.append(fps[-1])
+            rings = tuple(_ro(r) for r in place_rings(step_starts[k], fp_body[ids[k]]))
+            fps.append(rings)
+            start_fps.append(rings)
+            continue
+        if len(path) > 1 and b[k + 1] > b[k]:
+            sel = np.unique(np.linspace(b[k], b[k + 1], min(MAX_BODY_POSES_PER_CYCLE, b[k + 1] - b[k] + 1))
+                            .round().astype(int))
+            fps.append(tuple(rects[sel]))
         else:
-            seg = path[b[k]: b[k + 1] + 1] if len(path) > 1 else path
-            if len(seg) < 2:
-                seg = np.stack([step_starts[k], step_ends[k]])
-            if len(seg) > MAX_BODY_POSES_PER_CYCLE:
-                seg = seg[np.unique(np.linspace(0, len(seg) - 1, MAX_BODY_POSES_PER_CYCLE).round().astype(int))]
-            fps.append(tuple(_ro(se2.apply(p, body)) for p in seg))
-            start_fps.append((_ro(se2.apply(step_starts[k], body)),))
+            fps.append((_ro(se2.apply(step_starts[k], body)), _ro(se2.apply(step_ends[k], body))))
+        start_fps.append((_ro(se2.apply(step_starts[k], body)),))
 
     if "length_m" in plan:
         length = float(plan["length_m"])

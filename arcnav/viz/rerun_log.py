@@ -47,6 +47,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
 
+from arcnav import se2
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.viz.plan_geometry import PlanGeometry, circle_ring, geometry_rings, plan_geometry, rectangle_ring
@@ -256,36 +257,41 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
                f"{plan.get('expansions', '?')} expansions; library {plan.get('library', '?')}")
     rec.log("log/plan", rr.TextLog(summary, level=rr.TextLogLevel.INFO), static=True)
 
+    # Per-cycle data as columns (one row per cycle; fast for long plans). Styles
+    # are static components; the per-cycle rows carry only the data.
+    n = geo.n_steps
     period_s = library.period_s
-    for k in range(geo.n_steps):
-        rec.set_time("cycle", sequence=k)
-        rec.set_time("time", duration=k * period_s)
-        rec.log("world/robot/footprint",
-                rr.LineStrips2D(list(geo.footprints[k]), colors=_C_FOOT, radii=_LINE, draw_order=_DRAW_FOOT))
-        o, v = _arrow(geo.step_starts[k], arrow_m)
-        rec.log("world/robot/pose", rr.Arrows2D(origins=[o], vectors=[v], colors=_C_BODY, radii=_THICK,
-                                                draw_order=_DRAW_POSE))
-        rec.log("metrics/a3_deg", rr.Scalars(float(geo.a3_deg[k])))
-        rec.log("metrics/heading_deg", rr.Scalars(float(np.degrees(geo.step_starts[k, 2]))))
-        rec.log("log/steps", rr.TextLog(
-            f"cycle {k}: {geo.primitive_ids[k]} a3 {geo.a3_deg[k]:+.2f} deg {geo.directions[k]}",
-            level=rr.TextLogLevel.DEBUG))
-    # The end pose closes the last cycle.
-    end = geo.step_ends[-1] if geo.n_steps else geo.path[-1]
-    rec.set_time("cycle", sequence=geo.n_steps)
-    rec.set_time("time", duration=geo.n_steps * period_s)
-    o, v = _arrow(end, arrow_m)
-    rec.log("world/robot/pose", rr.Arrows2D(origins=[o], vectors=[v], colors=_C_BODY, radii=_THICK,
-                                            draw_order=_DRAW_POSE))
+    k_all = np.arange(n + 1)
+    cycle_idx = [rr.TimeColumn("cycle", sequence=k_all[:n]), rr.TimeColumn("time", duration=k_all[:n] * period_s)]
+    if n:
+        rec.log("world/robot/footprint", rr.LineStrips2D.from_fields(colors=_C_FOOT, radii=_LINE,
+                                                                     draw_order=_DRAW_FOOT), static=True)
+        strips = [r for rings in geo.footprints for r in rings]
+        rec.send_columns("world/robot/footprint", indexes=cycle_idx,
+                         columns=rr.LineStrips2D.columns(strips=strips).partition(
+                             [len(rings) for rings in geo.footprints]))
+        rec.send_columns("metrics/a3_deg", indexes=cycle_idx, columns=rr.Scalars.columns(scalars=geo.a3_deg))
+        rec.send_columns("metrics/heading_deg", indexes=cycle_idx,
+                         columns=rr.Scalars.columns(scalars=np.degrees(geo.step_starts[:, 2])))
+        rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
+            text=[f"cycle {k}: {pid} a3 {a3:+.2f} deg {d}"
+                  for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions))],
+            level=[rr.TextLogLevel.DEBUG] * n))
+    # The pose arrow at every cycle start, and the end pose closing the last cycle.
+    ends = geo.step_ends[-1:] if n else geo.path[-1:]
+    poses = np.vstack([geo.step_starts, ends])
+    rec.log("world/robot/pose", rr.Arrows2D.from_fields(colors=_C_BODY, radii=_THICK, draw_order=_DRAW_POSE),
+            static=True)
+    rec.send_columns(
+        "world/robot/pose",
+        indexes=[rr.TimeColumn("cycle", sequence=k_all), rr.TimeColumn("time", duration=k_all * period_s)],
+        columns=rr.Arrows2D.columns(origins=poses[:, :2],
+                                    vectors=arrow_m * np.c_[np.cos(poses[:, 2]), np.sin(poses[:, 2])]),
+    )
 
     # Smooth playback on `time` only: the bulk rectangle at every path pose.
-    rec.reset_time()
     body = rectangle_ring(library.body_length_m, library.body_width_m)
-    c, s = np.cos(geo.path[:, 2]), np.sin(geo.path[:, 2])
-    rect_x = geo.path[:, None, 0] + c[:, None] * body[None, :, 0] - s[:, None] * body[None, :, 1]
-    rect_y = geo.path[:, None, 1] + s[:, None] * body[None, :, 0] + c[:, None] * body[None, :, 1]
-    rects = np.stack([rect_x, rect_y], axis=-1)  # (P, 5, 2)
-    # Style once (static), strips as one column: one row per path pose.
+    rects = se2.apply(geo.path[:, None, :], body[None, :, :])  # (P, 5, 2)
     rec.log("world/robot/body", rr.LineStrips2D.from_fields(colors=_C_BODY, radii=_LINE, draw_order=_DRAW_POSE),
             static=True)
     rec.send_columns(
@@ -293,7 +299,6 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
         indexes=[rr.TimeColumn("time", duration=geo.path_cycle * period_s)],
         columns=rr.LineStrips2D.columns(strips=rects),
     )
-    rec.reset_time()
 
 
 # -- public API ------------------------------------------------------------
