@@ -1,8 +1,258 @@
-"""`arcnav` commands of the calibrate group (filled in by its owner)."""
+"""`arcnav calibrate`, `arcnav calibrate-paper`, `arcnav synth-tracks`.
+
+* ``arcnav calibrate TRACKS.csv --library SIM.json --out CAL.json [--report R.json]
+  [--period-s S] [--plot PNG] [--model pchip|tanh|linear] [--physical]``:
+  measure overhead-camera marker tracks, fit the monotone odd correction of
+  the simulated library to them, write the calibrated library and a report.
+* ``arcnav calibrate-paper [--library SIM.json] [--out CAL.json] [--report R.json]
+  [--plot PNG] [--saturation-slope-ratio RHO] [--sigma-deg 1.4] [--gamma-bound-deg 4]``:
+  the shipped default, fitted to the seed paper's published statements.
+* ``arcnav synth-tracks --library LIB.json --out TRACKS.csv [...]``: SYNTHETIC
+  tracks of a known library (labelled as such), for tests and for trying the tool.
+
+See docs/calibration.md.
+"""
 from __future__ import annotations
 
+import datetime as _dt
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+import numpy as np
 import typer
+
+from arcnav.errors import InputError
+
+FORMAT = "arcnav.calibration"
+VERSION = 1
+
+
+def _parse_floats(text: str, flag: str) -> list[float]:
+    try:
+        vals = [float(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise InputError(flag, f"expected comma-separated numbers, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise InputError(flag, f"expected finite comma-separated numbers, got {text!r}")
+    return vals
+
+
+def _sim_library_path(library: Optional[Path]) -> Path:
+    from arcnav.primitives.library import default_library_path  # noqa: PLC0415
+
+    return library if library is not None else default_library_path(calibrated=False)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _write_json(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(_jsonable(data), indent=1) + "\n", encoding="utf-8")
+    tmp.replace(path)
+
+
+def _progress():
+    from rich.console import Console  # noqa: PLC0415
+    from rich.progress import Progress  # noqa: PLC0415
+
+    return Progress(console=Console(stderr=True), transient=True)
 
 
 def register(app: typer.Typer) -> None:
-    """Add this group's commands to ``app``."""
+    """Add ``calibrate``, ``calibrate-paper`` and ``synth-tracks`` to ``app``."""
+
+    @app.command("calibrate")
+    def calibrate_cmd(
+        tracks: Path = typer.Argument(..., help="Marker tracks CSV (trial, a3_deg, k1, t_s, head_x_m, head_y_m, tail_x_m, tail_y_m)."),
+        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Simulated library to calibrate (default: the shipped gm-sim library)."),
+        out: Path = typer.Option(..., "--out", "-o", help="Calibrated library to write."),
+        report: Optional[Path] = typer.Option(None, "--report", help="Calibration report JSON to write."),
+        period_s: Optional[float] = typer.Option(None, "--period-s", help="Gait period in seconds (default: the library's gait.period_s)."),
+        plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
+        model: str = typer.Option("pchip", "--model", help="Correction model: pchip (isotonic, default), tanh or linear."),
+        physical: bool = typer.Option(False, "--physical", help="Also fit the GM model's gait parameters (slow)."),
+    ) -> None:
+        """Calibrate a simulated primitive library to overhead-camera marker tracks."""
+        from arcnav.primitives.calibrate import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
+        from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
+        from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials  # noqa: PLC0415
+        from arcnav.primitives.tracks import read_tracks  # noqa: PLC0415
+
+        if model not in MODELS:
+            raise InputError("--model", f"must be one of {', '.join(MODELS)}, got {model!r}")
+        if period_s is not None and not (math.isfinite(period_s) and period_s > 0):
+            raise InputError("--period-s", f"must be a positive number of seconds, got {period_s}")
+        lib_path = _sim_library_path(library)
+        sim = load_library(lib_path)
+        trials = read_tracks(tracks)
+        T = sim.period_s if period_s is None else float(period_s)
+        with _progress() as bar:
+            task = bar.add_task("measuring trials", total=len(trials) + 2)
+            tm = []
+            for tr in trials:
+                tm.extend(measure_trials([tr], MeasureOptions(period_s=T)))
+                bar.advance(task)
+            meas = aggregate(tm)
+            if not meas:
+                reasons = sorted({f for m in tm for f in m.flags if f.startswith("too_short")})
+                raise InputError(tracks, f"no usable trial among {len(tm)} ({'; '.join(reasons[:3]) or 'all rejected'})")
+            bar.update(task, description="fitting the correction")
+            digest = hashlib.sha256(tracks.read_bytes()).hexdigest()
+            prov = {
+                "source": "calibrated",
+                "created": _dt.datetime.now(_dt.timezone.utc).date().isoformat(),
+                "tool": "arcnav 0.1 calibrate",
+                "fitted_to": {
+                    "tracks": str(tracks), "sha256": digest, "period_s": T,
+                    "n_trials_total": len(tm), "n_trials_used": int(sum(m.usable for m in tm)),
+                    "settings": [{"a3_deg": m.a3_deg, "k1": m.k1, "direction": m.direction, "n_trials": m.n_trials}
+                                 for m in meas],
+                    "synthetic": any(str(t.extra.get("source", "")).startswith("synthetic") for t in trials),
+                },
+                "simulated_library": {"path": str(lib_path), "provenance": dict(sim.provenance)},
+                "measurement_method": "paper Sec. IV: bulk = marker midpoint, heading = tail->head, circle fit "
+                                      "(Taubin + soft-L1) per trial; simulated library measured the same way "
+                                      "(docs/calibration.md)",
+            }
+            res = calibrate_library(sim, meas, prov, model=model, period_s=T, source=str(tracks))
+            bar.advance(task)
+            fit = res.fit_dict()
+            cal = res.library.with_primitives(res.library.primitives, provenance={
+                **prov, "correction_model": model, "residual_summary": fit["residual_summary"]})
+            physical_out = None
+            if physical:
+                bar.update(task, description="physical fit (GM grid search)")
+                sub = bar.add_task("physical fit", total=1)
+                physical_out = physical_fit(sim, res.measurements, plain=res,
+                                            progress=lambda d, n: bar.update(sub, completed=d, total=n))
+                fit["physical"] = physical_out
+            bar.advance(task)
+        save_library(cal, out)
+        if report is not None:
+            _write_json(report, {
+                "format": FORMAT, "version": VERSION, "tracks": str(tracks), "library": str(lib_path),
+                "calibrated_library": str(out), "period_s": T,
+                "measurements": [m.to_dict() for m in meas],
+                "trials": [m.to_dict() for m in tm],
+                "fit": fit,
+            })
+        if plot is not None:
+            from arcnav.viz.calibration_plot import plot_calibration  # noqa: PLC0415
+
+            plot_calibration(res, sim, plot, title=f"calibration of {lib_path.name} to {tracks.name}")
+        s = fit["residual_summary"]
+        n_bad = sum(not m.usable for m in tm)
+        msg = (f"wrote {out}: {len(cal)} primitives calibrated to {len(meas)} settings "
+               f"({sum(m.n_trials for m in meas)} trials used, {n_bad} flagged unusable); "
+               f"rms residual dtheta {math.degrees(s['rms_dtheta_rad'] or 0):.2f} deg/cycle")
+        if physical_out is not None:
+            msg += f"; physical fit explains better: {physical_out.get('explains_better_than_correction')}"
+        typer.echo(msg)
+
+    @app.command("calibrate-paper")
+    def calibrate_paper_cmd(
+        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Simulated library (default: primitives/robophysical.gm-sim.json)."),
+        out: Path = typer.Option(Path("primitives/robophysical.calibrated.json"), "--out", "-o", help="Calibrated library to write."),
+        report: Optional[Path] = typer.Option(None, "--report", help="Report JSON to write."),
+        plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
+        rho: float = typer.Option(0.5, "--saturation-slope-ratio", help="Slope of dtheta(A3) at 20 deg relative to its slope below 10 deg (0..1; not given by the paper)."),
+        sigma_deg: float = typer.Option(1.4, "--sigma-deg", help="One-cycle heading sigma (deg) at every A3."),
+        gamma_bound_deg: float = typer.Option(4.0, "--gamma-bound-deg", help="|gamma| bound (deg)."),
+    ) -> None:
+        """Build the calibrated default library from the seed paper's published statements."""
+        from arcnav.primitives.calibrate import paper_default_library  # noqa: PLC0415
+        from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
+
+        if not (0.0 <= rho <= 1.0):
+            raise InputError("--saturation-slope-ratio", f"must be in [0, 1], got {rho}")
+        if not (sigma_deg >= 0 and gamma_bound_deg >= 0):
+            raise InputError("--sigma-deg", "sigma and gamma bound must be non-negative")
+        lib_path = _sim_library_path(library)
+        sim = load_library(lib_path)
+        with _progress() as bar:
+            bar.add_task("fitting the paper's statements", total=None)
+            res = paper_default_library(sim, rho=rho, sigma_dtheta_deg=sigma_deg, gamma_bound_deg=gamma_bound_deg,
+                                        sim_source=str(lib_path))
+        save_library(res.library, out)
+        if report is not None:
+            _write_json(report, {
+                "format": FORMAT, "version": VERSION, "tracks": None, "library": str(lib_path),
+                "calibrated_library": str(out), "period_s": sim.period_s,
+                "measurements": [],
+                "statements": res.library.provenance["statements"],
+                "fit": {"model": "paper-constraints", "correction": res.correction.to_dict(),
+                        "checks": dict(res.checks),
+                        "simulated": [m.to_dict() for m in res.sim_at_measured],
+                        "calibrated": [m.to_dict() for m in res.cal_at_measured]},
+            })
+        if plot is not None:
+            from arcnav.viz.calibration_plot import plot_calibration  # noqa: PLC0415
+
+            plot_calibration(res, sim, plot, title=f"paper-statement calibration of {lib_path.name}",
+                             settings=[(0.0, "forward")], paper=True)
+        chk = res.checks.get("paper", {})
+        typer.echo(f"wrote {out}: {len(res.library)} primitives fitted to the paper's statements; "
+                   f"dtheta(20 deg) = {chk.get('dtheta_at_20deg_deg') or float('nan'):.2f} deg/cycle, "
+                   f"max |gamma| = {chk.get('max_abs_gamma_deg', float('nan')):.2f} deg")
+
+    @app.command("synth-tracks")
+    def synth_tracks_cmd(
+        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Known library to generate from (default: the planner's default library)."),
+        out: Path = typer.Option(..., "--out", "-o", help="Tracks CSV to write (labelled synthetic)."),
+        a3: str = typer.Option("0,5,10,15,20", "--a3", help="Comma-separated A3 values (deg)."),
+        k1: float = typer.Option(0.0, "--k1", help="k1 of the trials."),
+        direction: str = typer.Option("forward", "--direction", help="forward or backward."),
+        trials: int = typer.Option(5, "--trials", help="Trials per A3."),
+        cycles: int = typer.Option(3, "--cycles", help="Gait cycles per trial."),
+        seed: int = typer.Option(0, "--seed", help="Random seed."),
+        fps: float = typer.Option(30.0, "--fps", help="Camera frames per second."),
+        noise_m: float = typer.Option(0.002, "--noise-m", help="Marker noise (m, per coordinate)."),
+        wobble_m: float = typer.Option(0.02, "--wobble-m", help="Lateral marker wobble at the gait frequency (m)."),
+        spread_deg: float = typer.Option(1.0, "--spread-deg", help="Trial-to-trial sigma of dtheta per cycle (deg)."),
+        clean: bool = typer.Option(False, "--clean", help="No dropouts, lost markers or outliers."),
+    ) -> None:
+        """Write SYNTHETIC marker tracks of a known library (for tests and trials of the tool)."""
+        from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
+        from arcnav.primitives.synthetic_tracks import (  # noqa: PLC0415
+            TrackNoise, TrialSpread, synthetic_comment, synthetic_trials,
+        )
+        from arcnav.primitives.tracks import write_tracks  # noqa: PLC0415
+
+        if direction not in ("forward", "backward"):
+            raise InputError("--direction", f"must be forward or backward, got {direction!r}")
+        if trials < 1 or cycles < 1 or not (fps > 0):
+            raise InputError("--trials", "need --trials >= 1, --cycles >= 1 and --fps > 0")
+        lib_path = library if library is not None else default_library_path()
+        lib = load_library(lib_path)
+        a3s = _parse_floats(a3, "--a3")
+        sel = lib.select(k1, direction)
+        if not sel:
+            raise InputError(lib_path, f"has no primitives with k1={k1:g}, {direction}")
+        lo, hi = sel[0].a3_deg, sel[-1].a3_deg
+        if any(a < lo - 1e-9 or a > hi + 1e-9 for a in a3s):
+            raise InputError("--a3", f"values must lie in the library's range [{lo:g}, {hi:g}]")
+        noise = TrackNoise(marker_sigma_m=noise_m, fps=fps)
+        if clean:
+            noise = TrackNoise(marker_sigma_m=noise_m, drop_frame_prob=0, miss_marker_prob=0, lost_stretch_prob=0,
+                               outlier_prob=0, fps=fps)
+        spread = TrialSpread(dtheta_rad=math.radians(spread_deg), wobble_m=wobble_m, n_cycles=cycles)
+        tr = synthetic_trials(lib, a3s, np.random.default_rng(seed), k1=k1, direction=direction, n_trials=trials,
+                              noise=noise, spread=spread)
+        write_tracks(tr, out, comments=synthetic_comment(str(lib_path), seed, noise, spread), extra_columns=["source"])
+        typer.echo(f"wrote {out}: {len(tr)} SYNTHETIC trials of {lib_path} ({sum(t.n_frames for t in tr)} frames)")
