@@ -1,21 +1,21 @@
-# A corridor 2.6 m wide (about twice the robot's 1.2 m length) with a dog-leg:
-# CCW into the slanted section, CW out of it.
+# A Z-shaped corridor 2.8 m wide (a bit more than twice the robot's 1.2 m
+# length): east, a CCW quarter turn north, a CW quarter turn east again.
 format: arcnav.map
 version: 1
 name: narrow-corridor
 description: >
-  A corridor 2.6 m wide (2.3 m across its slanted section) that steps up
-  3 m over a 6 m slanted section (27 deg), so the robot must turn CCW then CW with arcs of about 1.5-3 m
-  radius while keeping clear of both walls.
-bounds: [0.0, 0.0, 24.0, 10.0]
+  A corridor 2.8 m wide that runs east, turns north for 7 m, and turns east
+  again; each quarter turn fits arcs of about 1-2.5 m radius with the body
+  clear of both walls, first CCW, then CW.
+bounds: [0.0, 0.0, 20.0, 12.0]
 resolution_m: 0.05
 obstacles:
   polygons:
-    # lower wall
-    - [[0.0, 0.0], [24.0, 0.0], [24.0, 5.0], [15.0, 5.0], [9.0, 2.0], [0.0, 2.0]]
-    # upper wall
-    - [[0.0, 4.6], [9.0, 4.6], [15.0, 7.6], [24.0, 7.6], [24.0, 10.0], [0.0, 10.0]]
+    # floor strip and the block right of the vertical leg
+    - [[0.0, 0.0], [20.0, 0.0], [20.0, 8.0], [10.0, 8.0], [10.0, 1.0], [0.0, 1.0]]
+    # the block left of the vertical leg and the ceiling strip
+    - [[0.0, 3.8], [7.2, 3.8], [7.2, 10.8], [20.0, 10.8], [20.0, 12.0], [0.0, 12.0]]
 scenario:
-  start: [1.5, 3.3, 0.0]
-  goal: [22.5, 6.3, 0.0]
+  start: [1.5, 2.4, 0.0]
+  goal: [18.5, 9.4, 0.0]
   goal_tolerance: {xy_m: 0.4, theta_deg: 30}

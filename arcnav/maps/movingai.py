@@ -84,6 +84,7 @@ def read_movingai_map(path: str | Path, resolution_m: float | None, attach_scena
     res = _check_resolution(resolution_m, source)
     lines = text.splitlines()
     header: dict[str, str] = {}
+    header_line: dict[str, int] = {}
     i = 0
     while i < len(lines):
         line = lines[i].strip()
@@ -99,13 +100,14 @@ def read_movingai_map(path: str | Path, resolution_m: float | None, attach_scena
         if key in header:
             raise InputError(source, f"line {i}: '{key}' given twice")
         header[key] = value.strip()
+        header_line[key] = i
     else:
         raise InputError(source, "no 'map' line: not a Moving AI .map file (it starts 'type octile', 'height', 'width', 'map')")
     for key in ("type", "height", "width"):
         if key not in header:
             raise InputError(source, f"header has no '{key}' line")
-    h = _header_int(header["height"], "height", source, 0)
-    w = _header_int(header["width"], "width", source, 0)
+    h = _header_int(header["height"], "height", source, header_line["height"])
+    w = _header_int(header["width"], "width", source, header_line["width"])
     rows = lines[i:]
     while rows and not rows[-1].strip():
         rows.pop()
@@ -136,7 +138,10 @@ def read_movingai_map(path: str | Path, resolution_m: float | None, attach_scena
     if attach_scenarios:
         for cand in (p.with_name(p.name + ".scen"), p.with_suffix(".scen")):
             if cand.is_file():
-                scen = load_scenarios(cand, m)
+                try:
+                    scen = load_scenarios(cand, m)
+                except InputError as exc:
+                    raise InputError(exc.source, f"{exc.message} (the scenarios of {source})") from None
                 meta["scenario_file"] = str(cand)
                 return Map(source, "movingai", res, (0.0, 0.0), occupied, unknown, obstacles, scen, meta)
     return m

@@ -74,7 +74,7 @@ def draw_map(ax: Any, map_: Any, n_scenarios: int = 1, outlines: bool = True) ->
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     if map_.scenarios and n_scenarios > 0:
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+        ax.legend(loc="best", fontsize="small", framealpha=0.8)
 
 
 def save_map_png(map_: Any, path: str | Path, n_scenarios: int = 1, dpi: int = 150) -> None:
