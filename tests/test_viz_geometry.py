@@ -6,7 +6,6 @@ import pytest
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 
-from arcnav import se2
 from arcnav.viz.plan_geometry import cycle_boundaries, geometry_rings, plan_geometry
 from test_viz_cases import chained_plan, library
 

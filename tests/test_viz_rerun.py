@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from datetime import timedelta
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ from rerun.chunk import RrdReader
 from shapely.geometry import Polygon
 
 from arcnav import se2
-from arcnav.viz.rerun_log import OCCUPIED_U8, log_map_recording, log_plan_recording, occupancy_image
+from arcnav.viz.rerun_log import OCCUPIED_U8, UNKNOWN_U8, log_map_recording, log_plan_recording, occupancy_image
 from test_viz_cases import BOXES, box_map, chained_plan, library
 
 STATIC_PLAN_ENTITIES = {
@@ -102,6 +102,19 @@ def test_time_timeline_is_cycle_times_period(case, plan_rrd):
     strips = rec.column("/world/robot/body", "LineStrips2D:strips")
     centres = np.array([np.asarray(s[0])[:4].mean(axis=0) for s in strips])
     assert np.allclose(centres, np.asarray(plan["path"])[:, :2], atol=1e-5)
+
+
+def test_metrics_are_the_steps_a3_and_unwrapped_heading(case, tmp_path):
+    m, _, lib = case
+    # Twenty cycles of the sharpest CCW turn: the heading passes +180 deg.
+    plan = chained_plan(lib, ids=["f+20.0_k0.0"] * 20, start=(4.0, 1.0, 2.5))
+    log_plan_recording(tmp_path / "turn.rrd", m, plan, lib)
+    rec = Recording(tmp_path / "turn.rrd")
+    a3 = [v[0] for v in rec.column("/metrics/a3_deg", "Scalars:scalars", static=False)]
+    assert a3 == [s["a3_deg"] for s in plan["steps"]]
+    heading = np.array([v[0] for v in rec.column("/metrics/heading_deg", "Scalars:scalars", static=False)])
+    assert np.allclose(np.diff(heading), 20.0)  # 1 deg of heading per deg of A3, no wrap jump
+    assert np.isclose(heading[0], np.degrees(2.5))
 
 
 def test_occupancy_image_placement_maps_cells_to_world(case, plan_rrd):
@@ -266,3 +279,24 @@ def test_rerun_cli_verifies_the_file(plan_rrd):
     out = subprocess.run(["rerun", "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "verified without error" in out.stdout + out.stderr
+
+
+REAL_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps-real"
+
+
+@pytest.mark.skipif(not (REAL_MAPS / "warehouse.yaml").exists(), reason="shared real maps not present")
+def test_real_ros_map_recording_keeps_every_cell(tmp_path):
+    """The Nav2 warehouse map (1006 x 1674, with unknown cells): the image is the raster, cell for cell."""
+    from arcnav.maps.load import load_map
+
+    m = load_map(REAL_MAPS / "warehouse.yaml")
+    log_map_recording(tmp_path / "w.rrd", m)
+    rec = Recording(tmp_path / "w.rrd")
+    fmt = rec.column("/world/map/occupancy", "Image:format")[0][0]
+    img = np.asarray(rec.column("/world/map/occupancy", "Image:buffer")[0][0], dtype=np.uint8)
+    img = img.reshape(fmt["height"], fmt["width"])
+    assert img.shape == m.shape
+    assert int((img == UNKNOWN_U8).sum()) == int(m.unknown.sum()) > 0
+    assert int((img == OCCUPIED_U8).sum()) == int((m.occupied & ~m.unknown).sum())
+    (tx, ty, _), = rec.column("/world/map/occupancy", "Transform3D:translation")[0]
+    assert np.allclose([tx, ty], m.origin_xy_m, atol=1e-6)

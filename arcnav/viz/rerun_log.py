@@ -250,7 +250,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
         _log_tree(rec, tree)
 
     rec.log("metrics/a3_deg", rr.SeriesLines(names="A3 (deg)", colors=_C_ARC_CCW), static=True)
-    rec.log("metrics/heading_deg", rr.SeriesLines(names="heading at cycle start (deg)", colors=_C_PATH),
+    rec.log("metrics/heading_deg", rr.SeriesLines(names="heading at cycle start (deg, unwrapped)", colors=_C_PATH),
             static=True)
     summary = (f"{plan.get('status', '?')} by {plan.get('planner', '?')}: {geo.cycles} cycles, "
                f"{geo.length_m:.2f} m, planning {float(plan.get('planning_time_s', float('nan'))):.3f} s, "
@@ -272,7 +272,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
                              [len(rings) for rings in geo.footprints]))
         rec.send_columns("metrics/a3_deg", indexes=cycle_idx, columns=rr.Scalars.columns(scalars=geo.a3_deg))
         rec.send_columns("metrics/heading_deg", indexes=cycle_idx,
-                         columns=rr.Scalars.columns(scalars=np.degrees(geo.step_starts[:, 2])))
+                         columns=rr.Scalars.columns(scalars=np.degrees(np.unwrap(geo.step_starts[:, 2]))))
         rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
             text=[f"cycle {k}: {pid} a3 {a3:+.2f} deg {d}"
                   for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions))],
