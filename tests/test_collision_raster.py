@@ -10,7 +10,7 @@ from shapely import affinity
 
 from arcnav import se2
 from arcnav.collision.footprint import cycle_footprints
-from arcnav.collision.raster import RasterChecker, outer_buffer, scanline_runs
+from arcnav.collision.raster import RasterChecker, _rotate_runs_90, outer_buffer, scanline_runs, square_dilation_runs
 from arcnav.maps.model import Map
 from arcnav.maps.raster import cells_to_geometry, rasterize
 from arcnav.primitives.analytic import analytic_library
@@ -93,7 +93,27 @@ def test_outer_buffer_contains_the_exact_disc_buffer():
     assert not poly.buffer(r, quad_segs=2).covers(shapely.MultiPoint(on_circle))  # the naive buffer would not
 
 
-@pytest.mark.parametrize("n_bins", [8, 72])
+def test_square_dilation_runs_match_box_intersection_and_rotate_exactly():
+    rng = np.random.default_rng(10)
+    for _ in range(15):
+        pts = rng.uniform(-1, 1, (10, 2))
+        poly = shapely.concave_hull(shapely.multipoints(pts), ratio=0.2)
+        if poly.geom_type != "Polygon" or poly.area < 0.05:
+            continue
+        res = 0.06
+        runs = square_dilation_runs(poly, res, res)
+        got = {(int(r), int(c)) for r, a, b in runs for c in range(a, b + 1)}
+        x0, y0, x1, y1 = poly.bounds
+        C, R = np.meshgrid(np.arange(math.floor(x0 / res) - 3, math.ceil(x1 / res) + 4),
+                           np.arange(math.floor(y0 / res) - 3, math.ceil(y1 / res) + 4))
+        C, R = C.ravel(), R.ravel()
+        hit = shapely.intersects(shapely.box((C - 1) * res, (R - 1) * res, (C + 1) * res, (R + 1) * res), poly)
+        assert got == set(zip(R[hit].tolist(), C[hit].tolist()))
+        turned = square_dilation_runs(affinity.rotate(poly, 90, origin=(0, 0)), res, res)
+        np.testing.assert_array_equal(_rotate_runs_90(runs), turned)
+
+
+@pytest.mark.parametrize("n_bins", [10, 72])
 def test_covered_cells_contain_every_touched_cell_incl_bin_edges(lib, fps, n_bins):
     m = make_map(np.zeros((200, 200), dtype=bool))
     rc = RasterChecker(m, fps, n_heading_bins=n_bins)
@@ -102,7 +122,7 @@ def test_covered_cells_contain_every_touched_cell_incl_bin_edges(lib, fps, n_bin
     width = 2 * math.pi / n_bins
     x0, y0 = m.origin_xy_m
     checked = 0
-    n_trials = 30 if n_bins == 8 else 24
+    n_trials = 30 if n_bins == 10 else 24
     for trial in range(n_trials):
         p = int(rng.integers(len(fps)))
         b = int(rng.integers(n_bins))

@@ -23,15 +23,21 @@ Its world footprint is ``(x, y) + R(theta) F``.
 2. Position. The world footprint is inside ``c + e + F_b`` with ``e`` in the
    square ``S(res/2)`` of half-width ``res / 2``. A map cell with centre
    ``c'`` (a closed square ``c' + S(res/2)``) meets it only if
-   ``c' - c`` is in ``F_b + S(res/2) + S(res/2) = F_b + S(res)``, which is
-   inside ``G_b = F_b`` buffered by ``sqrt(2) res``.
+   ``c' - c`` is in ``G_b = F_b + S(res/2) + S(res/2) = F_b + S(res)``
+   (Minkowski sums), i.e. only if the square of half-width ``res`` around
+   the lattice point ``c' - c`` meets ``F_b``.
 3. So the cell offsets ``(di, dj)`` with ``(dj res, di res)`` in ``G_b``
-   (found exactly by scanlines through ``G_b``'s edges) cover every cell the
-   footprint can touch, for every pose in that cell and bin. A pose is free
-   only if none of those cells is blocked.
+   cover every cell the footprint can touch, for every pose in that cell and
+   bin. They are found exactly, row by row: the band ``|y - di res| <= res``
+   is cut out of ``F_b``, each connected piece projected onto x and grown by
+   ``res`` (:func:`square_dilation_runs`). A pose is free only if none of
+   those cells is blocked. With ``B`` divisible by 4, bin ``b + B/4`` is bin
+   ``b`` turned by exactly 90 degrees, as are the square and the lattice, so
+   its cells are bin ``b``'s cells turned (no rounding involved).
 4. Every polygonal buffer is taken with radius ``r / cos(pi / 4q)`` (``q``
    segments per quarter circle) so that its chords lie outside the true
-   disc buffer of radius ``r``, plus ``1e-9 m``: the sets above are supersets.
+   disc buffer of radius ``r``, plus ``1e-9 m``; the bands and projections
+   are grown by ``1e-9 m`` too: the sets above are supersets.
 
 Out of the map is blocked: the raster is padded with blocked cells wider than
 any footprint, and a pose whose cell is outside the map is blocked.
@@ -69,7 +75,7 @@ from shapely.geometry import Polygon
 from arcnav import se2
 from arcnav.maps.model import Map
 
-__all__ = ["RasterChecker", "BinSweep", "outer_buffer", "scanline_runs"]
+__all__ = ["RasterChecker", "BinSweep", "outer_buffer", "scanline_runs", "square_dilation_runs"]
 
 log = logging.getLogger(__name__)
 
@@ -134,13 +140,68 @@ def scanline_runs(polygon: Any, res_m: float) -> NDArray[np.int64]:
     return runs[np.lexsort((runs[:, 1], runs[:, 0]))]
 
 
+def square_dilation_runs(polygon: Any, res_m: float, half_width_m: float) -> NDArray[np.int64]:
+    """Lattice points ``q = (dj res, di res)`` whose square ``q + S(h)`` meets ``polygon``, as row runs.
+
+    That is ``polygon + S(h)`` (Minkowski sum with the closed axis-aligned
+    square of half-width ``h``), exactly: for lattice row ``di`` the band
+    ``|y - di res| <= h`` is cut out of the polygon, each connected piece is
+    projected onto x and the projection is grown by ``h`` on both sides.
+    Grown by ``1e-9 m`` more, so boundary cases fall inside.
+
+    Returns ``(R, 3)`` ``[di, dj0, dj1]`` like :func:`scanline_runs`.
+    """
+    h = float(half_width_m) + _EPS_M
+    x0, y0, x1, y1 = polygon.bounds
+    rows = np.arange(math.floor((y0 - h) / res_m), math.ceil((y1 + h) / res_m) + 1)
+    bands = shapely.box(x0 - 1.0, rows * res_m - h, x1 + 1.0, rows * res_m + h)
+    pieces = shapely.intersection(polygon, bands)
+    parts, owner = shapely.get_parts(pieces, return_index=True)
+    keep = ~shapely.is_empty(parts)
+    parts, owner = parts[keep], owner[keep]
+    if parts.size == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    b = shapely.bounds(parts)
+    a = np.ceil((b[:, 0] - h) / res_m).astype(np.int64)
+    e = np.floor((b[:, 2] + h) / res_m).astype(np.int64)
+    return _merge_runs(np.stack([rows[owner].astype(np.int64), a, e], axis=1))
+
+
+def _merge_runs(runs: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Sort runs ``[row, c0, c1]`` and merge overlapping or adjacent ones of the same row."""
+    if runs.shape[0] == 0:
+        return runs.reshape(0, 3)
+    runs = runs[np.lexsort((runs[:, 1], runs[:, 0]))]
+    big = np.int64(1) << 32
+    start = runs[:, 0] * big + runs[:, 1]
+    end = runs[:, 0] * big + runs[:, 2]
+    prev_end = np.maximum.accumulate(end)
+    new = np.ones(runs.shape[0], dtype=bool)
+    new[1:] = start[1:] > prev_end[:-1] + 1
+    first = np.flatnonzero(new)
+    last_end = np.maximum.reduceat(end, first) - runs[first, 0] * big
+    return np.stack([runs[first, 0], runs[first, 1], last_end], axis=1)
+
+
+def _rotate_runs_90(runs: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Runs of the lattice cell set rotated by +90 deg: ``(di, dj) -> (dj, -di)``."""
+    if runs.shape[0] == 0:
+        return runs
+    counts = runs[:, 2] - runs[:, 1] + 1
+    di = np.repeat(runs[:, 0], counts)
+    dj = np.concatenate([np.arange(a, b + 1) for a, b in runs[:, 1:]])
+    cells = np.stack([dj, -di], axis=1)
+    return _merge_runs(np.stack([cells[:, 0], cells[:, 1], cells[:, 1]], axis=1))
+
+
 @dataclass(frozen=True)
 class BinSweep:
     """Precomputed geometry of one footprint for the heading-bin checker.
 
     ``swept`` is ``F_0`` (the footprint rotated over one bin's half-width
-    either way, conservatively buffered), ``grown`` is ``G_0`` (``F_0``
-    grown for position quantisation), both in the bin-centre frame;
+    either way, conservatively buffered), ``grown`` is ``F_0`` buffered by
+    ``sqrt(2) res`` (a superset of ``G_0``, used for the raster padding),
+    both in the bin-centre frame;
     ``discs`` is ``(n, 3)`` ``[qx, qy, r]`` covering ``F_0``.
     """
 
@@ -267,13 +328,17 @@ class RasterChecker:
         n_p = len(polys)
         runs_per: list[list[NDArray[np.int64]]] = []
         max_runs = 1
+        quarter = self.n_bins // 4 if self.n_bins % 4 == 0 else self.n_bins
         for s in self.sweeps:
-            per_bin = []
-            for t in centers:
-                g = affinity.rotate(s.grown, t, origin=(0.0, 0.0), use_radians=True)
-                r = scanline_runs(g, res)
-                per_bin.append(r)
-                max_runs = max(max_runs, r.shape[0])
+            per_bin: list[NDArray[np.int64]] = []
+            for t in centers[:quarter]:
+                f_b = affinity.rotate(s.swept, t, origin=(0.0, 0.0), use_radians=True)
+                per_bin.append(square_dilation_runs(f_b, res, res))
+            # Bin b + B/4 is bin b turned by exactly 90 deg, and so are the
+            # square and the lattice: rotate the cell sets instead of recomputing.
+            while len(per_bin) < self.n_bins:
+                per_bin.append(_rotate_runs_90(per_bin[len(per_bin) - quarter]))
+            max_runs = max(max_runs, max(r.shape[0] for r in per_bin))
             runs_per.append(per_bin)
         self.max_runs = max_runs
         lo = np.zeros((n_p * self.n_bins, max_runs), dtype=np.int64)
