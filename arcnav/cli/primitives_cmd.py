@@ -26,12 +26,16 @@ def _parse_floats(text: str, flag: str) -> list[float]:
 
 def _resolve_robot(robot: str, gait_file: Optional[Path]):
     from arcnav.gm import default_gait, get_robot, load_gait_file, load_robot_file  # noqa: PLC0415
+    from arcnav.gm.calibrate import aligned_gait  # noqa: PLC0415
 
     p = Path(robot)
     if p.suffix.lower() in (".yaml", ".yml", ".json") or p.exists():
         rob, gait = load_robot_file(p)
-        if gait is None:
-            gait = default_gait(rob)
+        if gait is None:  # the shipped gait, with the cycle start re-derived for this geometry
+            try:
+                gait = aligned_gait(rob, default_gait(rob))
+            except ValueError as exc:
+                raise InputError(p, f"cannot align the cycle start for this robot: {exc}") from None
     else:
         rob = get_robot(robot)
         gait = default_gait(rob)

@@ -15,6 +15,8 @@ problem stays exactly rate independent: ``xi(c u) = c xi(u)`` for ``c > 0``.
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,9 +30,9 @@ _STEPS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.0)
 
 @dataclass(frozen=True)
 class SolveInfo:
-    """Diagnostics of a batched solve: max relative wrench residual and Newton iterations."""
+    """Diagnostics of a batched solve: largest last Newton step (relative to the twist) and iterations."""
 
-    max_residual: float
+    max_step: float
     iterations: int
 
 
@@ -115,7 +117,7 @@ def _viscous_start_t(px, py, ux, uy, w):
 
 def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: NDArray[np.float64],
                         eps_rel: float = 1e-6, iters_per_eps: int = 2, final_iters: int = 4,
-                        return_info: bool = False):
+                        return_info: bool = False, block: int = 4096, workers: int | None = None):
     """Body twist minimising the dissipated power, for ``K`` instants at once.
 
     Parameters
@@ -133,12 +135,43 @@ def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: 
         (fixed counts: every instant gets the same arithmetic).
     return_info : bool
         Also return :class:`SolveInfo`.
+    block : int
+        Instants per block (blocks stay in cache); the result does not depend on it.
+    workers : int, optional
+        Threads working on blocks (numpy releases the GIL); default
+        ``min(2, os.cpu_count())``.
 
     Returns
     -------
     xi : (K, 3)
         ``(v_x, v_y, omega)`` in the body frame, in the units of ``u``.
     """
+    p = np.asarray(p, dtype=float)
+    u = np.asarray(u, dtype=float)
+    weight = np.asarray(weight, dtype=float)
+    K = p.shape[0]
+    kw = dict(eps_rel=eps_rel, iters_per_eps=iters_per_eps, final_iters=final_iters)
+    if K <= block:
+        xi, info = _solve_block(p, u, weight, **kw)
+    else:
+        starts = list(range(0, K, block))
+        nw = workers if workers is not None else min(2, os.cpu_count() or 1)
+
+        def run(i0: int):
+            return _solve_block(p[i0:i0 + block], u[i0:i0 + block], weight[i0:i0 + block], **kw)
+
+        if nw > 1:
+            with ThreadPoolExecutor(max_workers=nw) as pool:
+                parts = list(pool.map(run, starts))
+        else:
+            parts = [run(i0) for i0 in starts]
+        xi = np.concatenate([x for x, _ in parts])
+        info = SolveInfo(max_step=max(i.max_step for _, i in parts), iterations=parts[0][1].iterations)
+    return (xi, info) if return_info else xi
+
+
+def _solve_block(p, u, weight, eps_rel, iters_per_eps, final_iters):
+    """Newton with eps continuation on one block; returns ``(xi (K, 3), SolveInfo)``."""
     p = np.asarray(p, dtype=float)
     u = np.asarray(u, dtype=float)
     weight = np.asarray(weight, dtype=float)
@@ -183,11 +216,9 @@ def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: 
             xi = xi + best_t * step
             n_it += 1
     xi_out = np.ascontiguousarray(xi.T)
-    if not return_info:
-        return xi_out
-    g, _ = _grad_hess_t(xi, px, py, ux, uy, w, (eps_rel * scale) ** 2)
-    res = float(np.max(np.abs(g) / np.maximum(wsum, 1e-300))) if g.size else 0.0
-    return xi_out, SolveInfo(max_residual=res, iterations=n_it)
+    # size of the last Newton step relative to the instant's twist scale (convergence check)
+    rel = np.abs(best_t * step) / (np.abs(xi) + scale[None] * 1e-12 + 1e-300)
+    return xi_out, SolveInfo(max_step=float(np.max(rel)) if rel.size else 0.0, iterations=n_it)
 
 
 def solve_body_velocity_scipy(p: NDArray[np.float64], u: NDArray[np.float64], weight: NDArray[np.float64],

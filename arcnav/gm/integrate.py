@@ -24,6 +24,7 @@ from arcnav.gm.shape import shape_bases, three_wave_path
 __all__ = [
     "CycleResult",
     "body_velocity",
+    "foot_problem",
     "integrate_twists",
     "simulate_paths",
     "simulate_three_wave",
@@ -58,12 +59,12 @@ def effective_steps(steps_per_cycle: int, poses_per_cycle: int) -> int:
     return int(math.ceil(steps_per_cycle / seg) * seg)
 
 
-def body_velocity(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],
-                  dw: NDArray[np.float64], eps_rel: float | None = None) -> NDArray[np.float64]:
-    """Exact (Coulomb, smoothed) body twist for shapes ``w (K, 3)`` moving at ``dw (K, 3)``.
+def foot_problem(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],
+                 dw: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Feet ``p (K, F, 2)``, shape-driven foot velocities ``u (K, F, 2)`` and load shares ``(K, F)``.
 
-    ``bases`` is ``(3, N-1)`` or ``(K, 3, N-1)``. Returns ``(K, 3)`` twists in
-    the body frame, in the units of ``dw`` per unit time.
+    Equal normal loads over the stance feet. Raises ``ValueError`` if some
+    instant has no foot in stance.
     """
     w = np.asarray(w, dtype=float)
     dw = np.asarray(dw, dtype=float)
@@ -77,7 +78,17 @@ def body_velocity(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArr
     if np.any(n_st == 0):
         raise ValueError("no foot in stance at some instant: the quasi-static body velocity is undefined "
                          "(raise the duty factor)")
-    weight = st / n_st[:, None]
+    return p, u, st / n_st[:, None]
+
+
+def body_velocity(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],
+                  dw: NDArray[np.float64], eps_rel: float | None = None) -> NDArray[np.float64]:
+    """Exact (Coulomb, smoothed) body twist for shapes ``w (K, 3)`` moving at ``dw (K, 3)``.
+
+    ``bases`` is ``(3, N-1)`` or ``(K, 3, N-1)``. Returns ``(K, 3)`` twists in
+    the body frame, in the units of ``dw`` per unit time.
+    """
+    p, u, weight = foot_problem(robot, gait, bases, w, dw)
     return solve_body_velocity(p, u, weight, eps_rel=gait.solver_eps_rel if eps_rel is None else eps_rel)
 
 

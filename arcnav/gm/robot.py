@@ -226,6 +226,9 @@ class Gait:
     polar angle of the body-wave shape, so legs are prescribed by the shape),
     stance iff ``psi mod 2 pi < 2 pi duty_factor``; the right leg's phase is
     the left's + pi (``antiphase``) or equal (``inphase``).
+    A cycle starts at body-wave phase ``start_phase_rad`` (forward) or
+    ``backward_start_phase_rad`` (backward): every ``phi`` of a primitive
+    (its ``poses``, :func:`arcnav.gm.body_shape`) is measured from that start.
     ``steps_per_cycle`` is the integration resolution (at least), and
     ``poses_per_cycle`` the number of body poses stored per primitive.
     ``solver_eps_rel`` smooths ``|v|`` as ``sqrt(|v|^2 + eps^2)`` with ``eps``
@@ -241,6 +244,8 @@ class Gait:
     shoulder_amplitude_rad: float = math.radians(30.0)
     body_leg_phase_rad: float = 0.0
     leg_wave_number: float | None = None
+    start_phase_rad: float = 0.0
+    backward_start_phase_rad: float = 0.0
     poses_per_cycle: int = 33
     steps_per_cycle: int = 360
     solver_eps_rel: float = 1e-6
@@ -255,8 +260,9 @@ class Gait:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
-        if not math.isfinite(self.shoulder_amplitude_rad) or not math.isfinite(self.body_leg_phase_rad):
-            raise ValueError("shoulder_amplitude_rad and body_leg_phase_rad must be finite")
+        for name in ("shoulder_amplitude_rad", "body_leg_phase_rad", "start_phase_rad", "backward_start_phase_rad"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
         if self.poses_per_cycle < 2 or self.steps_per_cycle < 8:
             raise ValueError("poses_per_cycle must be >= 2 and steps_per_cycle >= 8")
         if self.normal_load != "equal":
@@ -294,14 +300,34 @@ ROBOTS: Mapping[str, Robot] = {
 }
 DEFAULT_ROBOT = "robophysical"
 
-# The library's gait: the profile and body-leg phase chosen by `arcnav gm analyze`
-# (docs/gm-analysis.md explains the choice; rerun the analysis to re-derive them).
+# The library's gait, derived by `arcnav gm analyze` (docs/gm-analysis.md; the
+# analysis recomputes every number below and the tests check them):
+# * body-leg phase offset: the fastest straight gait (gm.calibrate.best_body_leg_phase;
+#   the speed has two exactly equal maxima, at 113 and 175 deg; ties go to the smaller);
+# * cycle start phases: the straight cycle has no lateral offset (gm.calibrate.straight_start_phase);
+# * turning profile: the time-reversal-symmetric member f = -(cos b - sin b cos 2 phi) / (cos b + sin b)
+#   of the family scan with the largest monotone turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4
+#   forward and backward (b = 20 deg; gm.analysis.choose_profile). The minus sign makes A3 > 0 turn CCW.
 _DEFAULT_GAITS: Mapping[str, Mapping[str, Any]] = {
     "robophysical": {"period_s": 4.0},
     "major_tom": {"period_s": 4.0},
 }
-DEFAULT_TURNING_PROFILE = TurningProfile.constant(-1.0)
-DEFAULT_BODY_LEG_PHASE_RAD = math.radians(175.0)
+PROFILE_BETA_DEG = 20.0
+
+
+def symmetric_profile(beta_deg: float, sign: float = -1.0) -> "TurningProfile":
+    """``f = sign (cos b - sin b cos 2 phi) / (cos b + sin b)``, peak ``|f| = 1`` (``b = 0``: constant)."""
+    b = math.radians(beta_deg)
+    c, s = math.cos(b), math.sin(b)
+    if s < 1e-12:
+        return TurningProfile.constant(sign)
+    return TurningProfile.harmonic_wave(2, math.pi / 2, offset=sign * c / (c + s), sin_amplitude=-sign * s / (c + s))
+
+
+DEFAULT_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
+DEFAULT_BODY_LEG_PHASE_RAD = math.radians(113.0)
+DEFAULT_START_PHASE_RAD = math.radians(122.28830151727365)
+DEFAULT_BACKWARD_START_PHASE_RAD = math.radians(57.711698513474836)
 
 
 def get_robot(name: str) -> Robot:
@@ -313,10 +339,18 @@ def get_robot(name: str) -> Robot:
 
 
 def default_gait(robot: Robot | str) -> Gait:
-    """The gait the shipped library of ``robot`` is built with."""
+    """The gait the shipped library of ``robot`` is built with.
+
+    The derived numbers hold for the shipped geometry (both shipped robots
+    have the same proportions); for another robot rerun
+    ``gm.calibrate.aligned_gait`` (``arcnav primitives build`` does that for
+    a robot file without a gait).
+    """
     name = robot if isinstance(robot, str) else robot.name
     extra = dict(_DEFAULT_GAITS.get(name, {}))
-    return Gait(turning_profile=DEFAULT_TURNING_PROFILE, body_leg_phase_rad=DEFAULT_BODY_LEG_PHASE_RAD, **extra)
+    return Gait(turning_profile=DEFAULT_TURNING_PROFILE, body_leg_phase_rad=DEFAULT_BODY_LEG_PHASE_RAD,
+                start_phase_rad=DEFAULT_START_PHASE_RAD, backward_start_phase_rad=DEFAULT_BACKWARD_START_PHASE_RAD,
+                **extra)
 
 
 # -- dict conversion ---------------------------------------------------------------
@@ -399,6 +433,9 @@ def gait_to_dict(gait: Gait) -> dict[str, Any]:
         "duty_factor": float(gait.duty_factor),
         "shoulder_amplitude_rad": float(gait.shoulder_amplitude_rad),
         "body_leg_phase_rad": float(gait.body_leg_phase_rad),
+        "start_phase_rad": float(gait.start_phase_rad),
+        "backward_start_phase_rad": float(gait.backward_start_phase_rad),
+        "phase_origin": "phi = 0 of every primitive is body-wave phase start_phase_rad (backward_start_phase_rad backward)",
         "leg_wave_number": float(gait.leg_k),
         "poses_per_cycle": int(gait.poses_per_cycle),
         "steps_per_cycle": int(gait.steps_per_cycle),
@@ -421,7 +458,7 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
         raise InputError(source, f"gait must be a mapping, got {type(d).__name__}")
     kw: dict[str, Any] = {}
     for key in ("k0", "amplitude_rad", "period_s", "duty_factor", "shoulder_amplitude_rad",
-                "body_leg_phase_rad", "solver_eps_rel"):
+                "body_leg_phase_rad", "solver_eps_rel", "start_phase_rad", "backward_start_phase_rad"):
         v = _get_num(source, d, key)
         if v is not None:
             kw[key] = v

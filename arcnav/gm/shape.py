@@ -48,9 +48,11 @@ def three_wave_path(gait: Gait, a3_rad: float, direction: str, phases_rad: NDArr
 
     ``w1 = d a cos(phi)`` (``d = -1`` backward), ``w2 = a sin(phi)``,
     ``w3 = |a3| f(phi)``, all negated when ``a3 < 0`` (the mirror gait).
+    ``phases_rad`` count from the cycle start: the body-wave phase is
+    ``phases_rad + gait.start_phase_rad`` (``backward_start_phase_rad`` backward).
     """
-    phi = np.asarray(phases_rad, dtype=float)
     d = direction_sign(direction)
+    phi = np.asarray(phases_rad, dtype=float) + (gait.start_phase_rad if d > 0 else gait.backward_start_phase_rad)
     a = gait.amplitude_rad
     s = -1.0 if a3_rad < 0 else 1.0
     amp = abs(float(a3_rad))
