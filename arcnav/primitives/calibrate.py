@@ -303,17 +303,34 @@ class SettingCorrection:
     sigma_gamma: OddPiecewise
     straight_step_ratio: float | None = None
     measured: tuple[tuple[float, float, str], ...] = ()
+    transfer_curvature: OddPiecewise | None = None
+    transfer_gamma: OddPiecewise | None = None
 
     def arc_ratio(self, dtheta_sim: float, curvature_sim: float) -> float:
-        """Calibrated / simulated arc length per cycle: ``[g(x)/x] / [h(k)/k]``."""
+        """Calibrated / simulated arc length per cycle: ``[g(x)/x] / ([h(k)/k] f(x))``.
+
+        ``f`` is the marker-to-body transfer factor (1 unless refined, see
+        :func:`refine_transfer`).
+        """
         if abs(dtheta_sim) < 1e-9 and self.straight_step_ratio is not None:
             return float(self.straight_step_ratio)
         rg = float(self.dtheta.ratio(dtheta_sim))
         rh = float(self.curvature.ratio(curvature_sim))
+        if self.transfer_curvature is not None and self.transfer_curvature.x_nodes:
+            rh *= float(self.transfer_curvature(dtheta_sim))
         return rg / rh if rh > 1e-12 else 1.0
+
+    def gamma_shift(self, dtheta_sim: float) -> float:
+        """Added to the simulated body gamma: ``dgamma(x)`` plus the transfer term."""
+        d = float(self.gamma_offset(dtheta_sim))
+        if self.transfer_gamma is not None:
+            d += float(self.transfer_gamma(dtheta_sim))
+        return d
 
     def to_dict(self) -> dict[str, Any]:
         return {"straight_step_ratio": self.straight_step_ratio,
+                "transfer_curvature": None if self.transfer_curvature is None else self.transfer_curvature.to_dict(),
+                "transfer_gamma_rad": None if self.transfer_gamma is None else self.transfer_gamma.to_dict(),
                 "straight_step_limit_ratio": (self.dtheta.slope0() / self.curvature.slope0()
                                               if self.curvature.slope0() > 1e-12 else None),
                 "dtheta": self.dtheta.to_dict(), "curvature": self.curvature.to_dict(),
@@ -347,9 +364,12 @@ def measure_library(library: PrimitiveLibrary, markers: MarkerModel | None = Non
                     frames_per_cycle: int = 30) -> dict[str, TrialMeasurement]:
     """Measure primitives like the robot: noise-free marker tracks through :func:`measure_trial`.
 
-    The only difference from a robot trial is the straightness threshold
-    (``1e-7`` rad instead of the noise-driven 3 deg): without noise every
-    turning cycle has a well-defined circle.
+    Two differences from a robot trial, both because the track is exact: the
+    straightness threshold is ``1e-7`` rad instead of the noise-driven 3 deg,
+    and dtheta is the paper's literal (final - initial) / cycles
+    (``dtheta_method="endpoint"``, exact for whole noise-free cycles; the
+    harmonic fit would leave a ~0.01 deg bias from a GM body's non-sinusoidal
+    heading wobble).
 
     Returns ``{primitive id: TrialMeasurement}`` (``n_cycles`` cycles each).
     """
@@ -357,7 +377,7 @@ def measure_library(library: PrimitiveLibrary, markers: MarkerModel | None = Non
     mk = markers if markers is not None else marker_model_for(library)
     # Same method as for the robot, but a noise-free track has no noise floor: only a cycle that
     # does not turn at all is straight.
-    opt = MeasureOptions(period_s=T, min_turn_rad=1e-7)
+    opt = MeasureOptions(period_s=T, min_turn_rad=1e-7, dtheta_method="endpoint")
     prims = library.primitives if primitives is None else tuple(primitives)
     return {p.id: measure_trial(primitive_trial(p, T, mk, n_cycles, frames_per_cycle), opt) for p in prims}
 
@@ -443,7 +463,7 @@ def corrected_primitive(p: Primitive, sim: TrialMeasurement, corr: SettingCorrec
     x = p.dtheta_rad
     dth = float(corr.dtheta(x))
     arc = p.arc_length_m * corr.arc_ratio(x, sim.curvature_per_m)
-    gam = float(se2.wrap_angle(p.gamma_rad + float(corr.gamma_offset(x))))
+    gam = float(se2.wrap_angle(p.gamma_rad + corr.gamma_shift(x)))
     end = arc_displacement(arc, dth, gam, p.direction)
     sig = _sigma_from(dth, arc, gam, p.direction, float(corr.sigma_dtheta(x)),
                       float(corr.sigma_arc_rel(x)) * arc, float(corr.sigma_gamma(x)))
@@ -453,6 +473,57 @@ def corrected_primitive(p: Primitive, sim: TrialMeasurement, corr: SettingCorrec
                             "sim_gamma_rad": p.gamma_rad, "sim_arc_length_m": p.arc_length_m}
     return Primitive.from_displacement(p.id, p.a3_deg, p.k1, p.direction, warp_poses(p.poses, end), sigma=sig,
                                        extra=extra)
+
+
+def _fold_nodes(x: Sequence[float], v: Sequence[float], odd: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Fold ``(x, v)`` onto ``|x|`` (``v`` sign-flipped when ``odd``) and average equal ``|x|``."""
+    acc: dict[float, list[float]] = {}
+    for xi, vi in zip(x, v):
+        if abs(xi) < 1e-9:
+            continue
+        acc.setdefault(round(abs(xi), 12), []).append(math.copysign(1.0, xi) * vi if odd else vi)
+    keys = sorted(acc)
+    return tuple(keys), tuple(float(np.mean(acc[k])) for k in keys)
+
+
+def refine_transfer(corr: SettingCorrection, nodes: Sequence[tuple[Primitive, TrialMeasurement]],
+                    markers: MarkerModel, period_s: float, iterations: int = 4) -> SettingCorrection:
+    """Make the calibrated primitives *measure* as the correction intends (fixed point).
+
+    The correction is fitted in marker space (circle of the marker midpoint,
+    tail-to-head heading) but applied to the body-frame primitive; for a
+    chain whose markers do not sit on the body axis (a GM robot) the two
+    differ, and the difference changes with the radius. At each node (a
+    simulated primitive and its like-with-like measurement) this iterates a
+    body curvature factor ``f(x)`` and a gamma term until the re-measured
+    calibrated primitive has the target marker curvature ``h(kappa_sim)`` and
+    gamma ``gamma_sim + dgamma(x)``. A no-op (``f = 1``, term 0 to rounding)
+    when markers sit on the body axis, as for the analytic libraries.
+    """
+    nodes = [(p, m) for p, m in nodes if abs(p.dtheta_rad) > 1e-9 and not m.straight]
+    if not nodes:
+        return corr
+    from dataclasses import replace  # noqa: PLC0415
+
+    x = [p.dtheta_rad for p, _ in nodes]
+    k_t = [float(corr.curvature(m.curvature_per_m)) for _, m in nodes]
+    g_t = [m.gamma_rad + float(corr.gamma_offset(p.dtheta_rad)) for p, m in nodes]
+    f = np.ones(len(nodes))
+    d = np.zeros(len(nodes))
+    cur = corr
+    for _ in range(iterations):
+        fixed = [corrected_primitive(p, m, cur, "refine") for p, m in nodes]
+        opt = MeasureOptions(period_s=period_s, min_turn_rad=1e-7, dtheta_method="endpoint")
+        got = [measure_trial(primitive_trial(q, period_s, markers), opt) for q in fixed]
+        for i, g in enumerate(got):
+            if g.straight or abs(g.curvature_per_m) < 1e-12 or abs(k_t[i]) < 1e-12:
+                continue
+            f[i] *= k_t[i] / g.curvature_per_m
+            d[i] += float(se2.wrap_angle(g_t[i] - g.gamma_rad))
+        fx, fv = _fold_nodes(x, f, odd=False)
+        dx, dv = _fold_nodes(x, d, odd=True)
+        cur = replace(corr, transfer_curvature=OddPiecewise(fx, fv, even=True), transfer_gamma=OddPiecewise(dx, dv))
+    return cur
 
 
 def apply_correction(library: PrimitiveLibrary, sim_measured: Mapping[str, TrialMeasurement], correction: Correction,
@@ -481,6 +552,8 @@ def library_checks(library: PrimitiveLibrary, tol_rad: float = 1e-6) -> dict[str
             mono_k = bool(np.all(np.diff(sgn * kap) >= -tol_rad * 10))
             mirror = 0.0
             for p in sel:
+                if abs(p.a3_deg) < 1e-9:  # A3 = 0 is not its own mirror (the mirror gait is half a cycle on)
+                    continue
                 q = [o for o in sel if math.isclose(o.a3_deg, -p.a3_deg, abs_tol=1e-9)]
                 if q:
                     m = np.array([q[0].dx_m, -q[0].dy_m, -q[0].dtheta_rad])
@@ -523,6 +596,23 @@ def _measure_at(library: PrimitiveLibrary, measurements: Sequence[Measurement], 
     prims = [primitive_at(library, m.a3_deg, m.k1, m.direction) for m in measurements]
     got = measure_library(library, markers, period_s, prims)
     return [got[p.id] for p in prims]
+
+
+def _refined(corr: Correction, usable: Sequence[Measurement], at: Sequence[Primitive],
+             sim_meas: Sequence[TrialMeasurement], mk: MarkerModel, T: float) -> Correction:
+    """:func:`refine_transfer` for every setting's correction (pooled: at all measured settings)."""
+    per = {}
+    for key, c in correction_items(corr):
+        nodes = [(p, s) for m, p, s in zip(usable, at, sim_meas)
+                 if key is None or (math.isclose(m.k1, key[0], abs_tol=1e-9) and m.direction == key[1])]
+        per[key] = refine_transfer(c, nodes, mk, T)
+    pooled = per.pop(None)
+    return Correction(per, pooled, corr.model)
+
+
+def correction_items(corr: Correction):
+    """``[(key | None, SettingCorrection)]``: per-setting then the pooled one (key ``None``)."""
+    return list(corr.per_setting.items()) + [(None, corr.pooled)]
 
 
 @dataclass(frozen=True)
@@ -585,6 +675,8 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
         corr = fit_correction(usable, sim_meas, model)
     except ValueError as exc:
         raise InputError(source, f"cannot fit a correction: {exc}") from None
+    at = [primitive_at(sim, m.a3_deg, m.k1, m.direction) for m in usable]
+    corr = _refined(corr, usable, at, sim_meas, mk, T)
     sim_all = measure_library(sim, mk, T)
     cal = apply_correction(sim, sim_all, corr, provenance)
     cal_meas = _measure_at(cal, usable, mk, T)
@@ -596,11 +688,10 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
                 cands[other] = _summary(res)
                 continue
             try:
-                c2 = fit_correction(usable, sim_meas, other)
+                c2 = _refined(fit_correction(usable, sim_meas, other), usable, at, sim_meas, mk, T)
             except ValueError:
                 continue
             # only the primitives at the measured settings are needed to score a candidate
-            at = [primitive_at(sim, m.a3_deg, m.k1, m.direction) for m in usable]
             fixed = [corrected_primitive(p, sm, *c2.for_setting(p.k1, p.direction)) for p, sm in zip(at, sim_meas)]
             got = measure_library(sim, mk, T, fixed)
             cands[other] = _summary(_residual_rows(usable, [got[p.id] for p in fixed]))
@@ -725,6 +816,7 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
     nil = OddPiecewise((float(x[-1]),), (0.0,), even=True)
     sc = SettingCorrection(g, h, OddPiecewise(tuple(float(v) for v in x), tuple(float(v) for v in dgam)),
                            sig, nil, nil, straight_step_ratio=1.0)
+    sc = refine_transfer(sc, [(p, sim_all[p.id]) for p in base], mk, T)
     corr = Correction({}, sc, "paper-constraints")
     c = 20.0 / (20.0 - 5.0 * (1.0 - rho))
     prov = {

@@ -21,7 +21,9 @@ Per trial (:func:`measure_trial`):
   exactly the end-to-end difference of the fitted track over whole cycles
   (the periodic part cancels), and it uses every frame, so dropped frames and
   a marker lost at an end do not matter. The raw endpoint version is kept as
-  ``dtheta_endpoint_rad`` for comparison.
+  ``dtheta_endpoint_rad`` for comparison (``dtheta_method = "endpoint"`` uses
+  it instead: exact for a noise-free track of whole cycles, which is how a
+  simulated library is measured).
 * **gamma** = mean over frames of (arc tangent - heading): the tangent of the
   fitted circle at the bulk position, oriented along the travel (reversed for
   a backward trial), minus the marker heading, i.e. the library's convention
@@ -80,10 +82,13 @@ class MeasureOptions:
     outlier_mad: float = 6.0
     hampel_half_window: int = 4
     wobble_min_cycles: float = 2.0
+    dtheta_method: str = "fit"
 
     def __post_init__(self) -> None:
         if not (self.period_s > 0 and math.isfinite(self.period_s)):
             raise ValueError(f"period_s must be positive, got {self.period_s}")
+        if self.dtheta_method not in ("fit", "endpoint"):
+            raise ValueError(f"dtheta_method must be 'fit' or 'endpoint', got {self.dtheta_method!r}")
 
 
 @dataclass(frozen=True)
@@ -219,6 +224,31 @@ def _fit_offset(t: NDArray[np.float64], g: NDArray[np.float64], period_s: float,
     return float(sol.x[0])
 
 
+def _line_direction(p: NDArray[np.float64], t: NDArray[np.float64], d0: NDArray[np.float64], period_s: float,
+                    harmonics: int) -> NDArray[np.float64]:
+    """Travel direction of a straight track, net of the lateral wobble at the gait harmonics.
+
+    A plain line fit of a sideways-undulating track over whole cycles is tilted
+    (position along the line correlates with the wobble); regressing the
+    lateral offset on ``[1, along, harmonics(t)]`` (soft-L1) removes that.
+    """
+    n = np.array([-d0[1], d0[0]])
+    c = p.mean(axis=0)
+    along = (p - c) @ d0
+    lat = (p - c) @ n
+    tc = t - t[0]
+    w = 2.0 * math.pi / period_s
+    cols = [np.ones_like(tc), along]
+    for h in range(1, harmonics + 1):
+        cols += [np.cos(h * w * tc), np.sin(h * w * tc)]
+    A = np.column_stack(cols)
+    coef0, *_ = np.linalg.lstsq(A, lat, rcond=None)
+    fs = max(2.0 * robust_scale(lat - A @ coef0), 1e-6)
+    sol = least_squares(lambda q: A @ q - lat, coef0, jac=lambda q: A, loss="soft_l1", f_scale=fs)
+    d = d0 + sol.x[1] * n
+    return d / np.hypot(*d)
+
+
 def _unusable(trial: Trial, flags: list[str], n_used: int, n_cycles: float) -> TrialMeasurement:
     return TrialMeasurement(trial.trial_id, trial.a3_deg, trial.k1, trial.direction, False, False,
                             tuple(flags), trial.n_frames, n_used, n_cycles)
@@ -281,6 +311,9 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
         dth_end = float((np.interp(t_end, tt, psi) - psi[0]) / n_whole)
     else:
         dth_end = float((psi[-1] - psi[0]) / n_cycles)
+    if options.dtheta_method == "endpoint":
+        dtheta = dth_end
+        total_turn = dtheta * n_cycles
     circ = fit_circle(bulk, min_arc_rad=options.min_turn_rad, t_s=tt, period_s=T,
                       wobble_harmonics=options.harmonics if n_cycles >= options.wobble_min_cycles else 0)
     straight = circ.straight or abs(total_turn) < options.min_turn_rad
@@ -290,7 +323,7 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
     back = trial.direction == "backward"
     if straight:
         flags.append("straight")
-        d = np.array(circ.line.direction)
+        d = _line_direction(bulk, tt, np.array(circ.line.direction), T, options.harmonics)
         tangent = np.arctan2(d[1], d[0]) * np.ones(len(bulk))
         if back:  # the line is oriented along the travel; the reference is the reversed tangent
             tangent = tangent + math.pi

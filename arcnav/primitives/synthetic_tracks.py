@@ -199,7 +199,8 @@ def primitive_track(primitive: Primitive, t_s: NDArray[np.float64], period_s: fl
     u = np.clip(cyc - k, 0.0, 1.0)
     starts = se2.chain(T0, np.repeat(P[-1][None, :], int(k.max()) + 1 if len(k) else 1, axis=0))
     body = se2.compose(starts[k], pose_at(P, u))
-    mk = markers.markers_body(primitive, 2.0 * np.pi * u)
+    uu, inv = np.unique(np.round(u, 12), return_inverse=True)  # cycles repeat: one marker shape per phase
+    mk = markers.markers_body(primitive, 2.0 * np.pi * uu)[inv.reshape(-1)]
     head = se2.apply(body, mk[:, 0])
     tail = se2.apply(body, mk[:, 1])
     return body, head, tail
