@@ -51,13 +51,28 @@ def test_rasterize_matches_per_cell_oracle_and_is_conservative(seed):
     shapes.append(shapely.Polygon([(0.3, 0.3), (5.0, 1.1), (1.0, 0.7)]))  # a thin sliver
     geom = shapely.union_all(shapes)
     origin, res, shape = (-0.2, -0.1), 0.13, (50, 47)
-    got = rasterize(geom, origin, res, shape, block=8)
+    got = rasterize(geom, origin, res, shape)
     np.testing.assert_array_equal(got, brute_force(geom, origin, res, shape))
     pts = rng.uniform((-0.2, -0.1), (-0.2 + 47 * res, -0.1 + 50 * res), size=(20000, 2))
     inside = shapely.contains_xy(geom, pts[:, 0], pts[:, 1])
     col = np.floor((pts[inside, 0] - origin[0]) / res).astype(int)
     row = np.floor((pts[inside, 1] - origin[1]) / res).astype(int)
     assert got[row, col].all()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_rasterize_overlapping_holes_rotated_and_off_grid(seed):
+    rng = np.random.default_rng(10 + seed)
+    parts = []
+    for _ in range(8):  # overlapping rotated boxes, not unioned
+        cx, cy, a, b, yaw = rng.uniform([-1, -1, 0.1, 0.1, 0], [5, 4, 3, 1.5, 180])
+        parts.append(shapely.affinity.rotate(shapely.box(cx - a, cy - b, cx + a, cy + b), yaw, origin=(cx, cy)))
+    parts.append(shapely.Polygon([(0, 0), (4, 0), (4, 3), (0, 3)], [[(1, 1), (3, 1), (3, 2), (1, 2)]]))  # a hole
+    parts.append(shapely.box(0.3, 0.2, 1.1, 0.9))  # on grid lines at res 0.1 (floating-point 0.3 etc.)
+    geom = shapely.GeometryCollection(parts)
+    origin, res, shape = (0.0, 0.0), 0.1, (35, 42)
+    want = brute_force(shapely.union_all(parts), origin, res, shape)
+    np.testing.assert_array_equal(rasterize(geom, origin, res, shape), want)
 
 
 def test_grid_aligned_box_does_not_bleed_into_neighbours():
