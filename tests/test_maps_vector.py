@@ -165,3 +165,18 @@ def test_shapely_reads_the_same_geojson(tmp_path):
     m = load_map(p, resolution_m=0.1)
     ref = shapely.from_geojson(json.dumps(geom))
     assert shapely.symmetric_difference(m.obstacles, ref).area < 1e-12
+
+
+def test_dispatch_by_content_and_arcnav_as_json(tmp_path):
+    import yaml
+
+    doc = yaml.safe_load(BASIC)
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    (tmp_path / "noext").write_text(BASIC)
+    (tmp_path / "grid.txt").write_text("type octile\nheight 1\nwidth 2\nmap\n.@\n")
+    a = load_map(tmp_path / "m.json")
+    b = load_map(tmp_path / "noext")
+    assert a.format == b.format == "arcnav"
+    assert a.obstacles.equals(b.obstacles) and a.scenarios == b.scenarios
+    g = load_map(tmp_path / "grid.txt", resolution_m=1.0)
+    assert g.format == "movingai" and g.occupied.tolist() == [[False, True]]

@@ -4,7 +4,8 @@ Which reader runs:
 
 * ``.map`` -> Moving AI grid (needs ``resolution_m``); a sibling
   ``NAME.map.scen`` is attached as the map's scenarios.
-* ``.geojson`` / ``.json`` -> GeoJSON polygons in metres.
+* ``.geojson`` / ``.json`` -> GeoJSON polygons in metres (a ``.json`` with
+  ``"format": "arcnav.map"`` is the arcnav format written as JSON).
 * ``.yaml`` / ``.yml`` -> ``format: arcnav.map`` -> the arcnav format; a
   document with an ``image`` key -> ROS map_server.
 * Anything else is recognised by its content (``type ...`` header: Moving AI;
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any
 
 import shapely
 
@@ -93,14 +93,17 @@ def _load(p: Path, source: str, res: float | None, unknown_is_free: bool) -> Map
         return read_movingai_map(p, res)
     text = read_text(p, source)
     if suffix in (".geojson", ".json"):
-        return read_geojson_map(p, res, doc=load_json(text, source))
+        doc = load_json(text, source)
+        if suffix == ".json" and isinstance(doc, dict) and doc.get("format") == FORMAT:
+            return read_arcnav_map(p, res, doc=doc)  # the arcnav format written as JSON
+        return read_geojson_map(p, res, doc=doc)
     if suffix in (".yaml", ".yml"):
         return _yaml_map(p, source, text, res, unknown_is_free)
     head = text.lstrip()[:64].lower()
     if head.startswith("type ") or head.startswith("height ") or head.startswith("width "):
         return read_movingai_map(p, res)
     if head.startswith("{"):
-        doc: Any = load_json(text, source)
+        doc = load_json(text, source)
         if isinstance(doc, dict) and doc.get("format") == FORMAT:
             return read_arcnav_map(p, res, doc=doc)
         return read_geojson_map(p, res, doc=doc)
