@@ -24,7 +24,7 @@ def _parse_floats(text: str, flag: str) -> list[float]:
     return vals
 
 
-def _resolve_robot(robot: str, gait_file: Optional[Path]):
+def _resolve_robot(robot: str, gait_file: Optional[Path], steps_per_cycle: int = 384):
     from arcnav.gm import default_gait, get_robot, load_gait_file, load_robot_file  # noqa: PLC0415
     from arcnav.gm.calibrate import aligned_gait  # noqa: PLC0415
 
@@ -33,7 +33,7 @@ def _resolve_robot(robot: str, gait_file: Optional[Path]):
         rob, gait = load_robot_file(p)
         if gait is None:  # the shipped gait, with the cycle start re-derived for this geometry
             try:
-                gait = aligned_gait(rob, default_gait(rob))
+                gait = aligned_gait(rob, default_gait(rob), steps_per_cycle)
             except ValueError as exc:
                 raise InputError(p, f"cannot align the cycle start for this robot: {exc}") from None
     else:
@@ -63,11 +63,13 @@ def build_cmd(
     from arcnav.primitives.build import build_library  # noqa: PLC0415
     from arcnav.primitives.library import save_library  # noqa: PLC0415
 
-    rob, gait = _resolve_robot(robot, gait_file)
-    if not (a3_step_deg > 0 and a3_max_deg >= 0 and math.isfinite(a3_max_deg)):
-        raise InputError("--a3-step", "A3 step must be positive and --a3-max non-negative")
+    from arcnav.gm.integrate import effective_steps  # noqa: PLC0415
+
     if steps < 8 or poses < 2:
         raise InputError("--steps", "need --steps >= 8 and --poses >= 2")
+    rob, gait = _resolve_robot(robot, gait_file, effective_steps(steps, poses))
+    if not (a3_step_deg > 0 and a3_max_deg >= 0 and math.isfinite(a3_max_deg)):
+        raise InputError("--a3-step", "A3 step must be positive and --a3-max non-negative")
     n = int(round(a3_max_deg / a3_step_deg))
     a3s = np.round(np.arange(-n, n + 1) * a3_step_deg, 10)
     k1s = _parse_floats(k1, "--k1")

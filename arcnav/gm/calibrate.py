@@ -94,7 +94,8 @@ def straight_start_phase(robot: Robot, gait: Gait, direction: str = "forward", n
     raise ValueError("the straight gait's lateral offset has no root in the start phase")
 
 
-def aligned_gait(robot: Robot, gait: Gait) -> Gait:
-    """``gait`` with both start phases set by :func:`straight_start_phase`."""
-    return gait.with_(start_phase_rad=straight_start_phase(robot, gait, "forward"),
-                      backward_start_phase_rad=straight_start_phase(robot, gait, "backward"))
+def aligned_gait(robot: Robot, gait: Gait, steps_per_cycle: int = 384) -> Gait:
+    """``gait`` with both start phases set by :func:`straight_start_phase` (at that resolution)."""
+    return gait.with_(
+        start_phase_rad=straight_start_phase(robot, gait, "forward", steps_per_cycle=steps_per_cycle),
+        backward_start_phase_rad=straight_start_phase(robot, gait, "backward", steps_per_cycle=steps_per_cycle))

@@ -436,7 +436,7 @@ def gait_to_dict(gait: Gait) -> dict[str, Any]:
         "start_phase_rad": float(gait.start_phase_rad),
         "backward_start_phase_rad": float(gait.backward_start_phase_rad),
         "phase_origin": "phi = 0 of every primitive is body-wave phase start_phase_rad (backward_start_phase_rad backward)",
-        "leg_wave_number": float(gait.leg_k),
+        "leg_wave_number": None if gait.leg_wave_number is None else float(gait.leg_wave_number),
         "poses_per_cycle": int(gait.poses_per_cycle),
         "steps_per_cycle": int(gait.steps_per_cycle),
         "solver_eps_rel": float(gait.solver_eps_rel),
