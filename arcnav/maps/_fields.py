@@ -59,6 +59,8 @@ def read_text(path: Path, source: str) -> str:
             raise InputError(source, "no such file")
         if path.is_dir():
             raise InputError(source, "is a directory, not a map file")
+        if not path.is_file():
+            raise InputError(source, "is not a regular file")
         size = path.stat().st_size
         if size > MAX_DOCUMENT_BYTES:
             raise InputError(source, f"file is {size} bytes, too large for a map description")

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +57,7 @@ log = logging.getLogger(__name__)
 ROS_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
 MODES = ("trinary", "scale", "raw")
 #: Largest image accepted (pixels); Pillow's own decompression-bomb guard is larger.
-MAX_PIXELS = 100_000_000
+MAX_PIXELS = 80_000_000
 
 
 def _image_channels(path: Path, source: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
@@ -68,10 +69,16 @@ def _image_channels(path: Path, source: str) -> tuple[NDArray[np.float64], NDArr
     from PIL import Image, UnidentifiedImageError  # noqa: PLC0415
 
     where = f"image '{path}'"
-    if not path.exists():
+    try:
+        exists, is_dir, is_file = path.exists(), path.is_dir(), path.is_file()
+    except (OSError, ValueError) as exc:
+        raise InputError(source, f"{where} (from 'image') is not a usable path ({exc})") from None
+    if not exists:
         raise InputError(source, f"{where} (from 'image') does not exist")
-    if path.is_dir():
+    if is_dir:
         raise InputError(source, f"{where} (from 'image') is a directory")
+    if not is_file:
+        raise InputError(source, f"{where} (from 'image') is not a regular file")
     try:
         with Image.open(path) as im:
             w, h = im.size
@@ -204,7 +211,9 @@ def read_ros_map(path: str | Path, unknown_is_free: bool = False, doc: Any = Non
     img_path = Path(p["image"]).expanduser()
     if not img_path.is_absolute():
         img_path = yaml_path.parent / img_path
-    shade, alpha = _image_channels(img_path, source)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Pillow's palette / size warnings: the limits are checked here
+        shade, alpha = _image_channels(img_path, source)
     values = occupancy_values(shade, alpha, p["mode"], p["negate"], p["occupied_thresh"], p["free_thresh"])
     values = values[::-1]  # image top row first -> row 0 at the bottom
     unknown = values == -1
