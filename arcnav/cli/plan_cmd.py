@@ -1,8 +1,213 @@
-"""`arcnav` commands of the plan group (filled in by its owner)."""
+"""``arcnav plan MAP`` and ``arcnav bench``: plan gait-cycle sequences; benchmark planners.
+
+``arcnav plan MAP [--start X,Y,DEG] [--goal X,Y,DEG] [--goal-tol XY_M,DEG]
+[--library FILE] [--planner NAME] [--resolution M] [--time-limit S] [--json FILE]
+[--rrd FILE] [--view] [--risk K] [--weight W] [--no-backward] [--k1 K1]
+[--a3-step DEG] [--seed N]``
+
+Exit codes (formats.md): 0 solved; 1 no plan (reason on stderr); 2 bad input.
+"""
 from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Optional
 
 import typer
 
+from arcnav.errors import InputError
+
+
+def _triple(text: str, flag: str) -> tuple[float, float, float]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 3:
+        raise InputError(flag, f"expected X,Y,DEG (three numbers separated by commas), got {text!r}")
+    try:
+        x, y, deg = (float(p) for p in parts)
+    except ValueError:
+        raise InputError(flag, f"expected X,Y,DEG numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, deg)):
+        raise InputError(flag, f"values must be finite, got {text!r}")
+    return x, y, math.radians(deg)
+
+
+def _pair(text: str, flag: str) -> tuple[float, float]:
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 2:
+        raise InputError(flag, f"expected XY_M,DEG (two numbers separated by a comma), got {text!r}")
+    try:
+        a, b = (float(p) for p in parts)
+    except ValueError:
+        raise InputError(flag, f"expected XY_M,DEG numbers, got {text!r}") from None
+    if not (a > 0 and b > 0 and math.isfinite(a) and math.isfinite(b)):
+        raise InputError(flag, f"tolerances must be positive, got {text!r}")
+    return a, math.radians(min(b, 180.0))
+
+
+@contextmanager
+def _spinner(text: str, delay_s: float = 1.0) -> Iterator[None]:
+    """A rich spinner on stderr that appears only when the work takes longer than ``delay_s``."""
+    import threading  # noqa: PLC0415
+
+    from rich.console import Console  # noqa: PLC0415
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        yield
+        return
+    stop = threading.Event()
+    status_holder: list = []
+
+    def run() -> None:
+        if stop.wait(delay_s):
+            return
+        st = console.status(text)
+        st.start()
+        status_holder.append(st)
+        stop.wait()
+        st.stop()
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join()
+
+
+def _library(path: Optional[Path]):
+    from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
+
+    p = path if path is not None else default_library_path()
+    if path is None and not Path(p).exists():
+        raise InputError(p, "the default primitive library is missing: give --library FILE")
+    return load_library(p), str(p)
+
 
 def register(app: typer.Typer) -> None:
-    """Add this group's commands to ``app``."""
+    """Add ``plan`` and ``bench`` to ``app``."""
+
+    @app.command("plan")
+    def plan(
+        map_path: str = typer.Argument(..., metavar="MAP", help="Map file (ROS .yaml, Moving AI .map, .geojson, arcnav .yaml)."),
+        start: Optional[str] = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose (m, m, deg); default: the map's scenario."),
+        goal: Optional[str] = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose (m, m, deg); default: the map's scenario."),
+        goal_tol: Optional[str] = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg; 180 = any heading)."),
+        library: Optional[Path] = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: the shipped robophysical one)."),
+        planner: str = typer.Option("lattice", "--planner", metavar="NAME",
+                                    help="lattice (default), ompl-rrt, ompl-kpiece, ompl-est, ompl-sst (if bound), ompl-rrtconnect, ompl-rrtstar."),
+        resolution: Optional[float] = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell (Moving AI maps; raster of vector maps)."),
+        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit (s)."),
+        json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Write the plan (arcnav.plan v1) here."),
+        rrd: Optional[Path] = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the plan here."),
+        view: bool = typer.Option(False, "--view", help="Spawn the Rerun viewer with the recording."),
+        risk: float = typer.Option(0.0, "--risk", metavar="K", help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
+        weight: float = typer.Option(1.5, "--weight", metavar="W", help="Weighted A* weight (>= 1; 1 = optimal within the lattice)."),
+        no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only (Dubins heuristic)."),
+        k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
+        a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Random seed of the sampling planners."),
+        tree: bool = typer.Option(False, "--tree", help="Also log the search tree to the Rerun recording."),
+    ) -> None:
+        """Plan a sequence of gait cycles from start to goal on MAP."""
+        from arcnav.maps import load_map, validate_scenario  # noqa: PLC0415
+        from arcnav.planning.plan import plan_summary, plan_to_dict  # noqa: PLC0415
+        from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
+        from arcnav.planning.problem import PlannerOptions, PlanningContext, Query  # noqa: PLC0415
+
+        if planner not in PLANNERS:
+            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        for f, pth in (("--json", json_out), ("--rrd", rrd)):
+            if pth is not None and not Path(pth).parent.exists():
+                raise InputError(f, f"{pth}: directory {Path(pth).parent} does not exist")
+        opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
+                              time_limit_s=time_limit, seed=seed)
+        m = load_map(map_path, resolution_m=resolution)
+        sc = m.scenario
+        if (start is None or goal is None) and sc is None:
+            raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
+        s = _triple(start, "--start") if start is not None else tuple(sc.start)
+        g = _triple(goal, "--goal") if goal is not None else tuple(sc.goal)
+        if goal_tol is not None:
+            tol_xy, tol_th = _pair(goal_tol, "--goal-tol")
+        elif sc is not None and goal is None:
+            tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
+        else:
+            tol_xy, tol_th = 0.25, math.pi
+        validate_scenario(m, s, g, source=map_path)
+        lib, lib_name = _library(library)
+        if planner.startswith("ompl-"):
+            from arcnav.planning import ompl_adapter  # noqa: PLC0415
+
+            ompl_adapter.set_seed(seed)
+        with _spinner("planning ..."):
+            ctx = PlanningContext(m, lib, opts, lib_name)
+            t_prep = time.perf_counter()
+            ctx.prepare()
+            prep_s = time.perf_counter() - t_prep
+            result = plan_query(ctx, Query(s, g, tol_xy, min(tol_th, math.pi)), planner, map_name=map_path,
+                                record_tree=tree and (rrd is not None or view))
+        d = plan_to_dict(result)
+        d["preparation_time_s"] = prep_s
+        if not ctx.sigma_available and risk > 0:
+            d["risk_note"] = "the library has no sigma: --risk has no effect"
+        if json_out is not None:
+            try:
+                Path(json_out).write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")
+            except OSError as exc:
+                raise InputError("--json", f"{json_out}: cannot be written ({exc.strerror or exc})") from None
+        typer.echo(plan_summary(result))
+        typer.echo(f"(map/library preparation {prep_s:.2f} s, verification {float(d.get('verify_time_s', 0.0)):.2f} s)")
+        if "risk_note" in d:
+            typer.echo(f"note: {d['risk_note']}")
+        if rrd is not None or view:
+            from arcnav.viz.rerun_log import log_plan_recording  # noqa: PLC0415
+
+            fps = {}
+            for st in result.steps:
+                if st.primitive not in fps:
+                    fps[st.primitive] = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+            tr = getattr(result, "_tree", None)
+            log_plan_recording(str(rrd) if rrd is not None else None, m, d, lib, footprints=fps, tree=tr, spawn=view)
+            if rrd is not None:
+                typer.echo(f"recording: {rrd}")
+
+    @app.command("bench")
+    def bench(
+        maps: list[str] = typer.Argument(None, metavar="MAP...", help="Maps with scenarios (default: maps/*.yaml and ../shared/maps-real/*.map)."),
+        planners: str = typer.Option("lattice,ompl-rrt,ompl-kpiece,ompl-est,ompl-rrtconnect", "--planners", metavar="A,B,...",
+                                     help="Comma-separated planner names (ompl-sst is added when the wheel binds it and 'all' is given)."),
+        library: Optional[Path] = typer.Option(None, "--library", metavar="FILE"),
+        resolution: float = typer.Option(0.5, "--resolution", metavar="M_PER_CELL", help="Metres per cell for Moving AI maps."),
+        queries: int = typer.Option(50, "--queries", metavar="N", help="Queries per Moving AI map."),
+        min_length: float = typer.Option(8.0, "--min-length", metavar="M", help="Shortest .scen query used (m, 8-connected optimum)."),
+        max_length: float = typer.Option(40.0, "--max-length", metavar="M", help="Longest .scen query used (m)."),
+        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S"),
+        log: Optional[Path] = typer.Option(None, "--log", metavar="FILE", help="OMPL-format benchmark log (readable by ompl.tools / ompl_benchmark_statistics.py)."),
+        json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Per-run results as JSON."),
+        weight: float = typer.Option(1.5, "--weight", metavar="W"),
+        risk: float = typer.Option(0.0, "--risk", metavar="K"),
+        no_backward: bool = typer.Option(False, "--no-backward"),
+        seed: int = typer.Option(0, "--seed", metavar="N"),
+    ) -> None:
+        """Run planners on map sets and print success, time, cycles, length, clearance, direction changes, expansions."""
+        from arcnav.planning import bench as bench_mod  # noqa: PLC0415
+        from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
+
+        names = [p.strip() for p in planners.split(",") if p.strip()]
+        lib, lib_name = _library(library)
+        opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit, seed=seed)
+        sets = bench_mod.default_map_sets() if not maps else list(maps)
+        result = bench_mod.run_benchmark(sets, names, lib, lib_name, opts, resolution_m=resolution, n_queries=queries,
+                                         min_length_m=min_length, max_length_m=max_length, seed=seed,
+                                         progress=sys.stderr.isatty())
+        if log is not None:
+            bench_mod.write_ompl_log(result, log)
+        if json_out is not None:
+            Path(json_out).write_text(json.dumps(bench_mod.result_to_dict(result), indent=1) + "\n", encoding="utf-8")
+        typer.echo(bench_mod.format_table(result))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,6 +53,18 @@ class FineTable:
         return cls(direction, float(k1), a3, disp)
 
 
+def compose_fixed(pose: NDArray[np.float64], disp: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``pose (3,) or (n, 3)`` composed with displacements ``(n, 3)`` (fast path of se2.compose)."""
+    p = np.asarray(pose, dtype=float)
+    th = p[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    out = np.empty(np.broadcast_shapes(p.shape, disp.shape))
+    out[..., 0] = p[..., 0] + c * disp[:, 0] - s * disp[:, 1]
+    out[..., 1] = p[..., 1] + s * disp[:, 0] + c * disp[:, 1]
+    out[..., 2] = np.mod(th + disp[:, 2] + np.pi, 2.0 * np.pi) - np.pi
+    return out
+
+
 def _goal_error(ends: NDArray[np.float64], goal: Sequence[float], tol_theta_rad: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     dxy = np.hypot(ends[..., 0] - goal[0], ends[..., 1] - goal[1])
     if tol_theta_rad >= math.pi:
@@ -73,9 +85,9 @@ def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_
     p0 = np.asarray(pose, dtype=float)
     out: list[tuple[int, float, list[Control]]] = []
     for tab in tables:
-        cur = np.broadcast_to(p0, tab.disp.shape).copy()
+        cur = p0
         for n in range(1, n_max + 1):
-            cur = se2.compose(cur, tab.disp)
+            cur = compose_fixed(cur, tab.disp)
             dxy, dth = _goal_error(cur, goal, tol_theta_rad)
             ok = np.flatnonzero((dxy <= tol_xy_m * 0.98) & (dth <= tol_theta_rad * 0.98))
             if ok.size:
@@ -96,7 +108,8 @@ def _resample_by_length(ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
 def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: NDArray[np.int64],
                     goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
                     tables: dict[str, FineTable], n_final: int = 2, heading_weight_m: float = 0.3,
-                    max_cycles: int | None = None) -> list[Control] | None:
+                    max_cycles: int | None = None,
+                    cycle_ok: Callable[[NDArray[np.float64], Control], bool] | None = None) -> list[Control] | None:
     """Whole cycles that follow ``ref`` from ``start`` and end within the goal tolerance.
 
     Parameters
@@ -110,6 +123,10 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
     tables : dict direction -> FineTable
         Continuous-A3 displacement tables of the allowed directions.
 
+    cycle_ok : callable(pose, control) -> bool, optional
+        Collision check of each chosen cycle; tracking stops (``None``) at the
+        first cycle that fails.
+
     Returns the controls or ``None`` when the tracking does not reach the goal.
     """
     ref = np.asarray(ref, dtype=float)
@@ -120,30 +137,48 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
     idx = 0
     steps = {d: float(np.median(np.hypot(t.disp[:, 0], t.disp[:, 1]))) for d, t in tables.items()}
     limit = max_cycles if max_cycles is not None else int(2 * total / max(1e-6, min(steps.values()))) + 10
+    dirs_arr = np.asarray(ref_dirs)
+    # run_end[j]: last index of the constant-direction run containing j (the next cusp)
+    change = np.flatnonzero(np.diff(dirs_arr) != 0)
+    ends_of_runs = np.concatenate([change, [len(dirs_arr) - 1]])
+    run_end = ends_of_runs[np.searchsorted(ends_of_runs, np.arange(len(dirs_arr)))]
+    reach_final = (n_final + 0.5) * max(steps.values()) + tol_xy_m
+    all_tables = list(tables.values())
     for _ in range(limit):
-        shots = one_shot(pose, goal, tol_xy_m, tol_theta_rad, list(tables.values()), n_max=n_final) if \
-            math.hypot(pose[0] - goal[0], pose[1] - goal[1]) < (n_final + 0.5) * max(steps.values()) + tol_xy_m else []
-        if shots:
-            return controls + shots[0]
+        shots = one_shot(pose, goal, tol_xy_m, tol_theta_rad, all_tables, n_max=n_final) if \
+            math.hypot(pose[0] - goal[0], pose[1] - goal[1]) < reach_final else []
+        for shot in shots:
+            if cycle_ok is None:
+                return controls + shot
+            p = pose
+            good = True
+            for ctl in shot:
+                if not cycle_ok(p, ctl):
+                    good = False
+                    break
+                p = compose_fixed(p, tables[ctl[2]].disp[np.argmin(np.abs(tables[ctl[2]].a3_deg - ctl[0]))][None, :])[0]
+            if good:
+                return controls + shot
         hi = min(len(ref), idx + 200)
         win = ref[idx:hi]
         j = idx + int(np.argmin(np.hypot(win[:, 0] - pose[0], win[:, 1] - pose[1])))
         idx = j
-        dname = "forward" if ref_dirs[min(j, len(ref_dirs) - 1)] >= 0 else "backward"
+        dname = "forward" if dirs_arr[min(j, len(dirs_arr) - 1)] >= 0 else "backward"
         if dname not in tables:
             return None
         tab = tables[dname]
         # distance to the next cusp limits how far to look ahead
-        k = j
-        while k + 1 < len(ref_dirs) and ref_dirs[k + 1] == ref_dirs[j]:
-            k += 1
+        k = int(run_end[min(j, len(run_end) - 1)])
         target_s = min(cum[j] + steps[dname], cum[k])
         t = int(np.clip(np.searchsorted(cum, target_s), 0, len(ref) - 1))
         tgt = ref[t]
-        ends = se2.compose(np.broadcast_to(pose, tab.disp.shape), tab.disp)
+        ends = compose_fixed(pose, tab.disp)
         err = np.hypot(ends[:, 0] - tgt[0], ends[:, 1] - tgt[1]) ** 2 + (heading_weight_m * se2.angle_diff(ends[:, 2], tgt[2])) ** 2
         i = int(np.argmin(err))
-        controls.append((float(tab.a3_deg[i]), tab.k1, dname))
+        ctl = (float(tab.a3_deg[i]), tab.k1, dname)
+        if cycle_ok is not None and not cycle_ok(pose, ctl):
+            return None
+        controls.append(ctl)
         pose = ends[i]
         if cum[j] >= total - 1e-9 and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) > 3 * max(steps.values()):
             return None

@@ -3,17 +3,20 @@
 Everything the planner needs from collision checking goes through this module:
 
 * :func:`cycle_footprint` -- the swept body of one cycle (start frame) as a
-  shapely polygon, containing the ``body_length_m x body_width_m`` rectangle at
-  every pose of the cycle, grown by a margin;
+  shapely polygon (:mod:`arcnav.collision.footprint`), containing the
+  ``body_length_m x body_width_m`` rectangle at every pose of the cycle, grown
+  by a margin;
 * :class:`SearchChecker` -- a fast *conservative* check of many (pose,
   footprint) pairs, for the search: a disc cover of every footprint tested
   against a fine distance field of the map (outside the map counts as blocked);
-* :class:`ExactChecker` -- exact checks with python-fcl against the map's
-  occupied cells, for verifying a finished plan, plus clearance.
+* :class:`ExactChecker` -- exact checks with python-fcl
+  (:class:`arcnav.collision.fcl_world.FclWorld`), for verifying a finished
+  plan, plus clearance.
 
-When :mod:`arcnav.collision` provides ``cycle_footprints`` / ``FclWorld`` they
-are used for the footprint polygons and the exact checks; the search always
-uses the conservative disc cover here (it is the part the speed depends on).
+The search uses its own disc cover rather than
+:class:`arcnav.collision.raster.RasterChecker` because its access pattern is
+"one start pose, every successor footprint" per expansion, which a single
+vectorised lookup over all discs serves best.
 """
 from __future__ import annotations
 
@@ -36,6 +39,7 @@ log = logging.getLogger(__name__)
 __all__ = [
     "body_sweep_margin_m",
     "cycle_footprint",
+    "pose_footprint",
     "DistanceField",
     "disc_cover",
     "SearchChecker",
@@ -43,72 +47,34 @@ __all__ = [
 ]
 
 
-def _external_collision() -> Any:
-    try:
-        from arcnav import collision as ext  # noqa: PLC0415
-    except ImportError:  # pragma: no cover
-        return None
-    return ext if hasattr(ext, "cycle_footprints") else None
-
-
 def body_sweep_margin_m(robot: Any) -> float:
-    """Extra width the undulating body and legs sweep beyond the bulk rectangle (m).
+    """Clearance margin every footprint gets on top of the risk margin (m)."""
+    from arcnav.collision.footprint import DEFAULT_MARGIN_M  # noqa: PLC0415
 
-    Used only while :mod:`arcnav.collision` does not provide swept footprints:
-    a quarter of the body width on every side (legs and lateral wave).
+    return float(DEFAULT_MARGIN_M)
+
+
+def cycle_footprint(lib: Any, primitive: Any, margin_m: float) -> Polygon:
+    """Swept body of one cycle of a library ``primitive`` in its start frame.
+
+    :func:`arcnav.collision.footprint.footprint_from_library` (GM body and legs
+    when the library's robot has a GM morphology, else the bulk rectangle),
+    grown by the default clearance plus ``margin_m`` (the risk margin).
     """
-    return 0.25 * float(robot["body_width_m"])
+    from arcnav.collision.footprint import footprint_from_library  # noqa: PLC0415
+
+    return footprint_from_library(lib, primitive, body_sweep_margin_m(lib.robot) + max(0.0, float(margin_m)),
+                                  max_step_m=0.05)
 
 
-def _rect(length_m: float, width_m: float) -> NDArray[np.float64]:
-    hl, hw = 0.5 * length_m, 0.5 * width_m
-    return np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+def pose_footprint(lib: Any, primitives: Sequence[Any], margin_m: float) -> Polygon:
+    """The body at one instant (any phase of the given primitives), grown like the cycle footprints."""
+    from arcnav.collision.footprint import instantaneous_body  # noqa: PLC0415
 
-
-def cycle_footprint(lib: Any, track: NDArray[np.float64], margin_m: float, primitive: Any = None) -> Polygon:
-    """Swept body over one cycle in the cycle's start frame (shapely Polygon).
-
-    Parameters
-    ----------
-    lib : PrimitiveLibrary
-        For the robot's body size.
-    track : ndarray (M, 3)
-        Body poses over the cycle, start frame.
-    margin_m : float
-        Clearance added on every side (risk margin); m.
-    primitive : Primitive, optional
-        The library primitive this track belongs to (used by an external
-        footprint provider).
-    """
-    ext = _external_collision()
-    if ext is not None and primitive is not None:
-        try:
-            fp = ext.cycle_footprints(lib, [primitive], margin_m)
-            poly = fp[primitive.id]
-            if poly is not None and not poly.is_empty:
-                return poly
-        except Exception as exc:  # pragma: no cover - external module mismatch
-            log.debug("arcnav.collision.cycle_footprints failed (%s); using the planner's own", exc)
-    L = float(lib.robot["body_length_m"])
-    W = float(lib.robot["body_width_m"])
-    grow = body_sweep_margin_m(lib.robot) + max(0.0, float(margin_m)) + 0.002  # + simplify tolerance
-    corners = _rect(L, W)
-    tr = np.asarray(track, dtype=float)
-    # densify so the union of rectangles covers the sweep between samples
-    step = max(1e-3, 0.02)
-    dens = [tr[0]]
-    for a, b in zip(tr[:-1], tr[1:]):
-        seg = float(np.hypot(*(b[:2] - a[:2]))) + 0.5 * L * abs(float(se2.angle_diff(b[2], a[2])))
-        n = max(1, int(math.ceil(seg / step)))
-        u = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        d = np.array([b[0] - a[0], b[1] - a[1], float(se2.angle_diff(b[2], a[2]))])
-        dens.extend(a + u * d)
-    dens = np.array(dens)
-    rects = [Polygon(se2.apply(p, corners)) for p in dens]
-    poly = shapely.union_all(rects).buffer(grow, join_style="mitre" if grow == 0 else "round", quad_segs=4)
-    if poly.geom_type != "Polygon":
-        poly = poly.convex_hull
-    return shapely.simplify(poly, 0.002)
+    grow = body_sweep_margin_m(lib.robot) + max(0.0, float(margin_m))
+    parts = [instantaneous_body(lib, p, grow) for p in primitives]
+    u = shapely.union_all(parts)
+    return Polygon(u.exterior) if u.geom_type == "Polygon" else Polygon(u.convex_hull.exterior)
 
 
 @dataclass(frozen=True)
@@ -220,29 +186,40 @@ class SearchChecker:
         self.n = len(footprints)
         counts = np.array([len(r) for r in rs])
         self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        self._field = dfield.field
-        self._ox, self._oy = dfield.origin_xy_m
+        # pad the field with a blocked border wider than any disc's reach, so
+        # lookups from poses inside the map never need bounds checks
+        reach = float(np.max(np.hypot(self.centres[:, 0], self.centres[:, 1]) + self.radii)) if len(self.radii) else 0.0
+        pad = int(math.ceil(reach / dfield.h_m)) + 2
+        self._pad = pad
+        padded = np.pad(np.asarray(dfield.field, dtype=np.float32), pad, constant_values=-1.0)
+        self._flat = padded.ravel()
+        self._ox = dfield.origin_xy_m[0] - pad * dfield.h_m
+        self._oy = dfield.origin_xy_m[1] - pad * dfield.h_m
         self._inv_h = 1.0 / dfield.h_m
-        self._H, self._W = dfield.field.shape
+        self._H, self._W = padded.shape
+        self._cx = self.centres[:, 0] * self._inv_h
+        self._cy = self.centres[:, 1] * self._inv_h
+        self._inner = (dfield.origin_xy_m[0], dfield.origin_xy_m[1],
+                       dfield.origin_xy_m[0] + dfield.field.shape[1] * dfield.h_m,
+                       dfield.origin_xy_m[1] + dfield.field.shape[0] * dfield.h_m)
 
     def _lookup(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-        c = ((x - self._ox) * self._inv_h)
-        r = ((y - self._oy) * self._inv_h)
-        bad = (c < 0) | (r < 0) | (c >= self._W) | (r >= self._H)
-        ci = np.clip(c, 0, self._W - 1).astype(np.int64)
-        ri = np.clip(r, 0, self._H - 1).astype(np.int64)
-        v = self._field[ri, ci]
-        if bad.any():
-            v = np.where(bad, -1.0, v)
-        return v
+        c = np.clip(((x - self._ox) * self._inv_h).astype(np.int64), 0, self._W - 1)
+        r = np.clip(((y - self._oy) * self._inv_h).astype(np.int64), 0, self._H - 1)
+        return self._flat[r * self._W + c]
 
     def check_all(self, pose: Sequence[float]) -> NDArray[np.bool_]:
         """Free flags ``(n,)`` of every footprint started at ``pose``."""
         x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+        x0, y0, x1, y1 = self._inner
+        if not (x0 <= x < x1 and y0 <= y < y1):
+            return np.zeros(self.n, dtype=bool)
         c, s = math.cos(th), math.sin(th)
-        px = x + c * self.centres[:, 0] - s * self.centres[:, 1]
-        py = y + s * self.centres[:, 0] + c * self.centres[:, 1]
-        ok = self._lookup(px, py) >= self.radii
+        u = (x - self._ox) * self._inv_h
+        v = (y - self._oy) * self._inv_h
+        ci = (u + c * self._cx - s * self._cy).astype(np.intp)
+        ri = (v + s * self._cx + c * self._cy).astype(np.intp)
+        ok = self._flat[ri * self._W + ci] >= self.radii
         return np.logical_and.reduceat(ok, self.starts)
 
     def check(self, poses: NDArray[np.float64], index: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -265,106 +242,22 @@ class SearchChecker:
         return self.dfield.lower_bound(xy)
 
 
-def _triangulate(poly: Polygon) -> NDArray[np.float64]:
-    tris = shapely.constrained_delaunay_triangles(poly)
-    out = []
-    for t in tris.geoms:
-        xy = np.asarray(t.exterior.coords)[:3]
-        out.append(xy)
-    return np.array(out)  # (T, 3, 2)
-
-
 class ExactChecker:
-    """Exact collision checks (python-fcl) of world footprints against the map.
+    """Exact checks (python-fcl, :class:`arcnav.collision.fcl_world.FclWorld`) against the map.
 
-    Obstacles are the map's occupied cells as boxes (adjacent cells in a row
-    merged), plus the outside of the map (a polygon must lie inside the map
-    bounds). ``collides(polygon, pose)`` places a start-frame polygon at a
-    world pose; ``min_distance_m`` gives the clearance of a placed polygon.
+    Obstacles are the map's obstacle polygons (or its occupied cells) and the
+    outside of the map. ``collides(polygon, pose)`` places a start-frame
+    polygon at a world pose; ``min_distance_m`` gives its clearance.
     """
 
     def __init__(self, m: Map) -> None:
-        import fcl  # noqa: PLC0415
+        from arcnav.collision.fcl_world import FclWorld  # noqa: PLC0415
 
-        self._fcl = fcl
         self.map = m
-        res = m.resolution_m
-        x0, y0 = m.origin_xy_m
-        objs = []
-        occ = np.asarray(m.occupied)
-        for r in range(occ.shape[0]):
-            row = occ[r]
-            if not row.any():
-                continue
-            padded = np.concatenate([[False], row, [False]])
-            edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-            for a, b in zip(edges[0::2], edges[1::2]):
-                length = (b - a) * res
-                cx = x0 + a * res + 0.5 * length
-                cy = y0 + (r + 0.5) * res
-                obj = fcl.CollisionObject(fcl.Box(length, res, 2.0), fcl.Transform(np.eye(3), np.array([cx, cy, 0.0])))
-                objs.append(obj)
-        self._objs = objs
-        self._manager = fcl.DynamicAABBTreeCollisionManager()
-        if objs:
-            self._manager.registerObjects(objs)
-            self._manager.setup()
-        xmin, ymin, xmax, ymax = m.bounds
-        self._bounds = box(xmin, ymin, xmax, ymax)
-        self._mesh_cache: dict[int, Any] = {}
-
-    def _mesh(self, poly: Polygon) -> Any:
-        key = id(poly)
-        hit = self._mesh_cache.get(key)
-        if hit is not None and hit[0] is poly:
-            return hit[1]
-        fcl = self._fcl
-        tris = _triangulate(poly)
-        verts = np.concatenate([tris.reshape(-1, 2), np.zeros((tris.shape[0] * 3, 1))], axis=1)
-        idx = np.arange(verts.shape[0]).reshape(-1, 3)
-        bvh = fcl.BVHModel()
-        bvh.beginModel(len(verts), len(idx))
-        bvh.addSubModel(verts, idx)
-        bvh.endModel()
-        self._mesh_cache[key] = (poly, bvh)
-        return bvh
-
-    def _place(self, poly: Polygon, pose: Sequence[float]) -> Any:
-        fcl = self._fcl
-        th = float(pose[2])
-        c, s = math.cos(th), math.sin(th)
-        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        return fcl.CollisionObject(self._mesh(poly), fcl.Transform(R, np.array([float(pose[0]), float(pose[1]), 0.0])))
+        self.world = FclWorld(m)
 
     def collides(self, poly: Polygon, pose: Sequence[float]) -> bool:
-        """Whether ``poly`` (start frame) placed at world ``pose`` touches an obstacle or leaves the map."""
-        world = shapely.affinity.affine_transform(poly, _affine(pose))
-        if not self._bounds.contains(world):
-            return True
-        if not self._objs:
-            return False
-        fcl = self._fcl
-        obj = self._place(poly, pose)
-        req = fcl.CollisionRequest()
-        data = fcl.CollisionData(request=req)
-        self._manager.collide(obj, data, fcl.defaultCollisionCallback)
-        return bool(data.result.is_collision)
+        return bool(self.world.collides(poly, pose))
 
     def min_distance_m(self, poly: Polygon, pose: Sequence[float]) -> float:
-        """Distance (m) from the placed polygon to the nearest occupied cell or the map edge."""
-        world = shapely.affinity.affine_transform(poly, _affine(pose))
-        d_edge = float(self._bounds.exterior.distance(world)) if self._bounds.contains(world) else 0.0
-        if not self._objs:
-            return d_edge
-        fcl = self._fcl
-        obj = self._place(poly, pose)
-        req = fcl.DistanceRequest()
-        data = fcl.DistanceData(request=req)
-        self._manager.distance(obj, data, fcl.defaultDistanceCallback)
-        return float(min(max(data.result.min_distance, 0.0), d_edge))
-
-
-def _affine(pose: Sequence[float]) -> list[float]:
-    th = float(pose[2])
-    c, s = math.cos(th), math.sin(th)
-    return [c, -s, s, c, float(pose[0]), float(pose[1])]
+        return float(self.world.min_distance_m(poly, pose))

@@ -23,6 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -127,22 +128,48 @@ class Heuristic:
                  curve_distance: Callable[[NDArray[np.float64], NDArray[np.float64]], float] | None,
                  r_min_m: float, curve_window_m: float) -> None:
         self.grid = grid
-        self.dist2d = dist2d
         self.goal = np.asarray(goal, dtype=float)
         self.inv_step = 1.0 / step_m
         self.slack_m = grid.cell_m * math.sqrt(2.0) + tol_xy_m
         self.curve = curve_distance if tol_theta_rad < math.pi else None
         self.curve_slack_m = tol_xy_m + tol_theta_rad * r_min_m
         self.window2 = curve_window_m ** 2
-        self._ox, self._oy = grid.origin_xy_m
+        # Fill non-passable cells with the distance of their passable neighbours
+        # (plus one cell) so bilinear interpolation near walls stays finite, then
+        # pad by one cell: lookups need no bounds checks.
+        d = np.array(dist2d, dtype=float)
+        big = 1e9
+        d[~np.isfinite(d)] = big
+        for _ in range(2):
+            nb = ndimage.minimum_filter(d, size=3, mode="nearest") + grid.cell_m * math.sqrt(2.0)
+            fill = (d >= big) & (nb < big)
+            d[fill] = nb[fill]
+        self.dist2d = np.pad(d, 1, mode="edge")
+        self._flat = self.dist2d.ravel()
+        self._W2 = self.dist2d.shape[1]
+        self._H2 = self.dist2d.shape[0]
+        # cell-centre coordinates of the padded grid: centre of padded cell (r, c) is at
+        # origin + (c - 1 + 0.5) cell
+        self._u0 = grid.origin_xy_m[0] - 0.5 * grid.cell_m
+        self._v0 = grid.origin_xy_m[1] - 0.5 * grid.cell_m
         self._inv_cell = 1.0 / grid.cell_m
-        self._H, self._W = dist2d.shape
+
+    def distance_m(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Bilinearly interpolated corridor distance (m) at points ``(K, 2)``."""
+        u = np.clip((xy[:, 0] - self._u0) * self._inv_cell, 0.0, self._W2 - 1.001)
+        v = np.clip((xy[:, 1] - self._v0) * self._inv_cell, 0.0, self._H2 - 1.001)
+        c0 = u.astype(np.intp)
+        r0 = v.astype(np.intp)
+        fu = u - c0
+        fv = v - r0
+        i = r0 * self._W2 + c0
+        f = self._flat
+        d00, d01, d10, d11 = f[i], f[i + 1], f[i + self._W2], f[i + self._W2 + 1]
+        return (d00 * (1 - fu) + d01 * fu) * (1 - fv) + (d10 * (1 - fu) + d11 * fu) * fv
 
     def __call__(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         p = np.asarray(poses, dtype=float).reshape(-1, 3)
-        c = np.clip(((p[:, 0] - self._ox) * self._inv_cell).astype(np.int64), 0, self._W - 1)
-        r = np.clip(((p[:, 1] - self._oy) * self._inv_cell).astype(np.int64), 0, self._H - 1)
-        d = self.dist2d[r, c] - self.slack_m
+        d = self.distance_m(p[:, :2]) - self.slack_m
         if self.curve is not None:
             dx = p[:, 0] - self.goal[0]
             dy = p[:, 1] - self.goal[1]

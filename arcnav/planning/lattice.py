@@ -64,7 +64,7 @@ def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | N
             else f"goal unreachable: no corridor wide enough for the robot (clearance {grid.radius_m:.2f} m about "
                  "the body centre) connects start and goal")
     h = Heuristic(grid, d2, q.goal, ctx.step_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
-                  ctx.r_min_m, curve_window_m=6.0 * min(ctx.r_min_m, 50.0) + 2.0)
+                  ctx.r_min_m, curve_window_m=3.0 * min(ctx.r_min_m, 25.0) + 2.0)
     return h, d2
 
 
@@ -93,21 +93,21 @@ def _disp(tables: list[FineTable], a3: float, direction: str) -> np.ndarray:
 
 def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[FineTable],
                    curve_path: Callable | None) -> list[Control] | None:
+    """Track the Reeds-Shepp/Dubins connection to the goal with whole cycles (checked as it goes)."""
     if curve_path is None:
         return None
     ref, dirs = curve_path(pose, np.asarray(q.goal))
     if ref is None or len(ref) < 2:
         return None
-    ctrls = track_reference(pose, ref, dirs, q.goal, q.tol_xy_m, q.tol_theta_rad,
-                            {t.direction: t for t in tables}, n_final=ctx.opts.approach_cycles)
-    if not ctrls:
+    # cheap rejection: the body centre along the curve must have room
+    if not bool(np.all(ctx.maybe_free_centres(ref))):
         return None
-    p = pose
-    for a3, k1, d in ctrls:
-        if not ctx.check_cycle(p, a3, k1, d):
-            return None
-        p = se2.compose(p, _disp(tables, a3, d))
-    return ctrls
+
+    def ok(p: np.ndarray, ctl: Control) -> bool:
+        return ctx.check_cycle(p, ctl[0], ctl[1], ctl[2])
+
+    return track_reference(pose, ref, dirs, q.goal, q.tol_xy_m, q.tol_theta_rad,
+                           {t.direction: t for t in tables}, n_final=ctx.opts.approach_cycles, cycle_ok=ok)
 
 
 def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = None, time_limit_s: float | None = None,
@@ -158,33 +158,33 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         ib = (((th + math.pi) * inv_bin).astype(np.int64)) % B
         return (iy * Wc + ix) * B + ib
 
-    px: list[float] = [float(start[0])]
-    py: list[float] = [float(start[1])]
-    pth: list[float] = [float(start[2])]
-    gs: list[float] = [0.0]
-    parent: list[int] = [-1]
-    prim: list[int] = [-1]
-    bwd: list[int] = [-1]
+    # node: (x, y, theta, g, parent, successor index, backward flag, key)
     k0 = int(key_of(start[0:1], start[1:2], start[2:3])[0])
-    best_g: dict[int, float] = {k0: 0.0}
-    closed: set[int] = set()
-    keys: list[int] = [k0]
+    nodes: list[tuple[float, float, float, float, int, int, int, int]] = [
+        (float(start[0]), float(start[1]), float(start[2]), 0.0, -1, -1, -1, k0)]
+    CLOSED = -1.0
+    best_g: dict[int, float] = {k0: 0.0}  # CLOSED marks expanded keys
     h0 = float(h_fn(start[None, :])[0])
     heap: list[tuple[float, int]] = [(w * h0, 0)]
     expansions = 0
     tree: list[tuple[float, float, float, float]] = [] if record_tree else None  # type: ignore[assignment]
-    curve_tries = 0
+    next_curve = 0
+    curve_window_m = 4.0 * min(ctx.r_min_m, 25.0) + reach_m
     sel = ctx.successors
     a3_of = [p.a3_deg for p in sel]
     k1_of = [p.k1 for p in sel]
     dir_of = [p.direction for p in sel]
+    costs_l = costs.tolist()
+    bwd_l = [1 if b else 0 for b in is_bwd]
+    heappush, heappop = heapq.heappush, heapq.heappop
+    two_pi = 2.0 * math.pi
 
     def controls_to(n: int) -> list[Control]:
         out: list[Control] = []
         while n > 0:
-            i = prim[n]
+            i = nodes[n][5]
             out.append((a3_of[i], k1_of[i], dir_of[i]))
-            n = parent[n]
+            n = nodes[n][4]
         out.reverse()
         return out
 
@@ -195,11 +195,11 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         return SearchResult(tuple(controls_to(n) + tail), expansions, t_h, tr)
 
     while heap:
-        _, n = heapq.heappop(heap)
-        kn = keys[n]
-        if kn in closed:
+        _, n = heappop(heap)
+        x, y, th, g_n, _, _, b_n, kn = nodes[n]
+        if best_g.get(kn) == CLOSED:
             continue
-        closed.add(kn)
+        best_g[kn] = CLOSED
         expansions += 1
         if (expansions & 63) == 0:
             if time.perf_counter() > t_end:
@@ -207,60 +207,49 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
                     f"time limit {limit:g} s reached after {expansions} expansions without reaching the goal")
             if expansions > opts.max_expansions:
                 raise NoSolutionError(f"expansion limit {opts.max_expansions} reached")
-        x, y, th = px[n], py[n], pth[n]
-        dxg, dyg = x - gx, y - gy
-        dist_goal = math.hypot(dxg, dyg)
+        dist_goal = math.hypot(x - gx, y - gy)
         pose = np.array([x, y, th])
         if dist_goal < reach_m:
             tail = _connect(ctx, pose, q, tables)
             if tail is not None:
                 return done(n, tail)
-        if curve_on and dist_goal < 6.0 * ctx.r_min_m + reach_m and (curve_tries < 8 or expansions % 16 == 0):
-            curve_tries += 1
+        if curve_on and dist_goal < curve_window_m and expansions >= next_curve:
+            # analytic expansion, more often the closer the node (Nav2's rule)
             tail = _curve_connect(ctx, pose, q, tables, curve_path)
             if tail is not None:
                 return done(n, tail)
+            next_curve = expansions + max(1, int(32 * dist_goal / curve_window_m))
         free = check_all(pose)
-        if not free.any():
+        idx = np.flatnonzero(free)
+        if idx.size == 0:
             continue
         c, s = math.cos(th), math.sin(th)
-        idx = np.flatnonzero(free)
-        sx = x + c * Dx[idx] - s * Dy[idx]
-        sy = y + s * Dx[idx] + c * Dy[idx]
-        sth = th + Dth[idx]
-        sth = (sth + math.pi) % (2.0 * math.pi) - math.pi
-        ks = key_of(sx, sy, sth)
-        hs = h_fn(np.stack([sx, sy, sth], axis=-1))
-        g_n = gs[n]
-        b_n = bwd[n]
-        ks_l = ks.tolist()
+        dxi, dyi = Dx[idx], Dy[idx]
+        sx = x + c * dxi - s * dyi
+        sy = y + s * dxi + c * dyi
+        sth = (th + Dth[idx] + math.pi) % two_pi - math.pi
+        ks = key_of(sx, sy, sth).tolist()
+        hs = h_fn(np.stack([sx, sy, sth], axis=-1)).tolist()
+        sxl, syl, stl = sx.tolist(), sy.tolist(), sth.tolist()
         for j, i in enumerate(idx.tolist()):
-            k = ks_l[j]
-            if k in closed:
-                continue
-            g2 = g_n + costs[i]
-            b = 1 if is_bwd[i] else 0
+            k = ks[j]
+            b = bwd_l[i]
+            g2 = g_n + costs_l[i]
             if b_n >= 0 and b != b_n:
                 g2 += dir_change
-            if g2 >= best_g.get(k, math.inf):
+            old = best_g.get(k)
+            if old is not None and (old == CLOSED or g2 >= old):
                 continue
             best_g[k] = g2
-            m = len(px)
-            xj, yj, tj = float(sx[j]), float(sy[j]), float(sth[j])
-            px.append(xj)
-            py.append(yj)
-            pth.append(tj)
-            gs.append(g2)
-            parent.append(n)
-            prim.append(i)
-            bwd.append(b)
-            keys.append(k)
+            m = len(nodes)
+            xj, yj, tj = sxl[j], syl[j], stl[j]
+            nodes.append((xj, yj, tj, g2, n, i, b, k))
             if record_tree:
                 tree.append((x, y, xj, yj))
             ddx, ddy = xj - gx, yj - gy
             if ddx * ddx + ddy * ddy <= tol2 and (theta_free or abs(se2.angle_diff(tj, heading_goal)) <= 0.98 * q.tol_theta_rad):
                 return done(m, [])
-            heapq.heappush(heap, (g2 + w * float(hs[j]), m))
+            heappush(heap, (g2 + w * hs[j], m))
     raise NoSolutionError(
         f"search exhausted after {expansions} expansions: no sequence of the selected primitives reaches the goal "
         f"(cell {cell:.2f} m, {B} heading bins)")

@@ -83,7 +83,7 @@ def _directions(poses: NDArray[np.float64]) -> NDArray[np.int64]:
 class CurvePath:
     """Dense samples ``(N, 3)`` of the Reeds-Shepp/Dubins connection and directions ``(N,)``."""
 
-    def __init__(self, radius_m: float, reverse: bool, spacing_m: float = 0.02) -> None:
+    def __init__(self, radius_m: float, reverse: bool, spacing_m: float = 0.05) -> None:
         self._space = _curve_space(radius_m, reverse)
         self._a = self._space.allocState()
         self._b = self._space.allocState()

@@ -25,15 +25,16 @@ from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.planning.collision_seam import (
-    DistanceField, ExactChecker, SearchChecker, cycle_footprint, disc_cover,
+    DistanceField, ExactChecker, SearchChecker, cycle_footprint, disc_cover, pose_footprint,
 )
 from arcnav.planning.heuristics import CorridorGrid
-from arcnav.planning.plan import cycle_track
+from arcnav.planning.plan import _resample, cycle_track
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 log = logging.getLogger(__name__)
@@ -141,7 +142,8 @@ def risk_margin_m(lib: PrimitiveLibrary, prims: Sequence[Primitive], risk_k: flo
 class PlanningContext:
     """Everything reusable for one (map, library, options); see the module doc."""
 
-    def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> None:
+    def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
+                 footprint_cache: dict | None = None) -> None:
         self.map = m
         self.lib = lib
         self.opts = opts
@@ -163,7 +165,18 @@ class PlanningContext:
         self.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.step_m
         radii = [p.radius_m for p in lib.select(opts.k1, None) if p.radius_m is not None]
         self.r_min_m = float(min(radii)) if radii else 1e6
-        self._footprint_cache: dict[tuple[float, str], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
+        self._footprint_cache: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
+        # library footprints depend on the library and margin only: shareable across maps
+        self._lib_fp = footprint_cache if footprint_cache is not None else {}
+
+    def library_footprint(self, p: Primitive) -> Any:
+        """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""
+        key = (id(self.lib), p.id, round(self.margin_m, 9))
+        fp = self._lib_fp.get(key)
+        if fp is None:
+            fp = cycle_footprint(self.lib, p, self.margin_m)
+            self._lib_fp[key] = fp
+        return fp
 
     # -- collision ------------------------------------------------------------
     @cached_property
@@ -172,7 +185,7 @@ class PlanningContext:
 
     @cached_property
     def footprints(self) -> list[Any]:
-        return [cycle_footprint(self.lib, p.poses, self.margin_m, primitive=p) for p in self.successors]
+        return [self.library_footprint(p) for p in self.successors]
 
     @cached_property
     def checker(self) -> SearchChecker:
@@ -200,41 +213,106 @@ class PlanningContext:
         """Build every per-map structure now (so query timings exclude them)."""
         _ = self.checker, self.corridor
 
-    def cycle_footprint(self, a3_deg: float, k1: float, direction: str) -> Any:
-        """Footprint polygon (start frame) of one cycle at a possibly continuous A3."""
-        return self._cycle_entry(a3_deg, k1, direction)[0]
 
     def _cycle_entry(self, a3_deg: float, k1: float, direction: str) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
+        """``(footprint or None, disc centres, disc radii)`` of one cycle at any A3.
+
+        A successor primitive uses its own footprint. Any other A3 (a library
+        entry that is not a successor, or a continuous value) uses the nearest
+        successor's footprint grown by ``delta``: the largest distance a body
+        point moves between that successor's pose track and this cycle's
+        track (``|dxy| + R |dtheta|`` per phase, ``R`` the footprint's reach),
+        plus :attr:`shape_slack_m` per degree of A3 between them for the
+        change of the body shape itself. The footprint polygon is built
+        lazily (verification); the search uses the grown disc cover.
+        """
         key = (round(float(a3_deg), 6), direction, round(float(k1), 6))
         hit = self._footprint_cache.get(key)
         if hit is not None:
             return hit
-        for p, fp in zip(self.successors, self.footprints):
-            if p.direction == direction and abs(p.a3_deg - a3_deg) < 1e-6 and math.isclose(p.k1, k1, abs_tol=1e-9):
-                track, prim = p.poses, p
-                break
+        cands = [i for i, p in enumerate(self.successors)
+                 if p.direction == direction and math.isclose(p.k1, k1, abs_tol=1e-9)]
+        if not cands:
+            raise ValueError(f"no successor primitives with direction {direction} and k1 {k1}")
+        j = min(cands, key=lambda i: abs(self.successors[i].a3_deg - a3_deg))
+        sp = self.successors[j]
+        ck = self.checker
+        a, b = ck.starts[j], (ck.starts[j + 1] if j + 1 < ck.n else len(ck.radii))
+        centres = ck.centres[a:b]
+        radii = ck.radii[a:b] - self.dfield.slack_m
+        if abs(sp.a3_deg - a3_deg) < 1e-6:
+            entry = (self.footprints[j], centres, radii)
         else:
-            fp = None
-            track, prim = cycle_track(self.lib, a3_deg, k1, direction)
-            if abs(prim.a3_deg - a3_deg) >= 1e-6:
-                prim = None
-        if fp is None:
-            fp = cycle_footprint(self.lib, track, self.margin_m, primitive=prim)
-        c, r = disc_cover(fp)
-        entry = (fp, c, r)
+            track, _ = cycle_track(self.lib, float(a3_deg), float(k1), direction)
+            ref = sp.poses
+            n = max(len(track), len(ref))
+            T = _resample(track, n) if len(track) != n else track
+            S = _resample(ref, n) if len(ref) != n else ref
+            reach = self._reach(j)
+            dev = np.hypot(T[:, 0] - S[:, 0], T[:, 1] - S[:, 1]) + reach * np.abs(se2.angle_diff(T[:, 2], S[:, 2]))
+            delta = float(dev.max()) + self.shape_slack_m * (1.0 + abs(sp.a3_deg - a3_deg))
+            entry = (("grow", j, delta), centres, radii + delta)
         self._footprint_cache[key] = entry
         return entry
 
+    def _reach(self, j: int) -> float:
+        xy = np.asarray(self.footprints[j].exterior.coords)
+        return float(np.hypot(xy[:, 0], xy[:, 1]).max())
+
+    def cycle_footprint(self, a3_deg: float, k1: float, direction: str) -> Any:
+        """Footprint polygon (start frame) of one cycle at a possibly continuous A3."""
+        key = (round(float(a3_deg), 6), direction, round(float(k1), 6))
+        fp, c, r = self._cycle_entry(a3_deg, k1, direction)
+        if isinstance(fp, tuple):
+            _, j, delta = fp
+            fp = Polygon(self.footprints[j].buffer(delta + 1e-6, quad_segs=3).exterior)
+            self._footprint_cache[key] = (fp, c, r)
+        return fp
+
+    @cached_property
+    def shape_slack_m(self) -> float:
+        """Bound on how much the body shape changes between neighbouring A3 entries (m).
+
+        Zero for the rigid bulk body; for the GM body 5 mm plus 5 mm per degree
+        of A3 (checked against the GM footprint at other A3 values in the tests).
+        """
+        from arcnav.collision.footprint import resolve_body_model  # noqa: PLC0415
+
+        return 0.0 if resolve_body_model(self.lib) == "bulk" else 0.005
+
     @cached_property
     def _pose_discs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        fp = cycle_footprint(self.lib, np.zeros((2, 3)), self.margin_m)
-        return disc_cover(fp)
+        fwd = [p for p in self.successors if p.direction == "forward"]
+        pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
+        straight = min(fwd, key=lambda p: abs(p.a3_deg))
+        pick[straight.id] = straight
+        return disc_cover(pose_footprint(self.lib, list(pick.values()), self.margin_m))
+
+    def maybe_free_centres(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """False where the body centre surely collides (clearance upper bound below the inscribed radius)."""
+        P = np.asarray(poses, dtype=float).reshape(-1, 3)
+        upper = self.dfield.lower_bound(P[:, :2]) + self.dfield.slack_m + self.dfield.h_m / math.sqrt(2.0)
+        return upper >= self.inscribed_radius_m
 
     def check_pose(self, x: float, y: float, theta: float) -> bool:
         """Conservative check of the (grown) body footprint at one world pose."""
         c, r = self._pose_discs
         P = se2.apply(np.array([x, y, theta]), c)
         return bool(np.all(self.dfield.lower_bound(P) >= r))
+
+    def check_poses(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Conservative check of the body at world poses ``(N, 3)`` -> free ``(N,)``.
+
+        The body is the instantaneous body (phase envelope) of the straight and
+        the two extreme forward successors, for the geometric planners.
+        """
+        c, r = self._pose_discs
+        P = np.asarray(poses, dtype=float).reshape(-1, 3)
+        cs, sn = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
+        X = P[:, 0:1] + cs * c[None, :, 0] - sn * c[None, :, 1]
+        Y = P[:, 1:2] + sn * c[None, :, 0] + cs * c[None, :, 1]
+        d = self.dfield.lower_bound(np.stack([X, Y], axis=-1))
+        return np.all(d >= r[None, :], axis=1)
 
     def check_cycle(self, pose: Sequence[float], a3_deg: float, k1: float, direction: str) -> bool:
         """Conservative check of one cycle (any A3) started at world ``pose``."""
