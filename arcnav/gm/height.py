@@ -43,6 +43,8 @@ __all__ = [
     "plane_height",
     "area_turning",
     "line_integral",
+    "contact_switch_phases",
+    "cylinder_phi_nodes",
 ]
 
 TWO_PI = 2.0 * np.pi
@@ -82,19 +84,44 @@ def _columns(robot: Robot, gait: Gait, bases, w, e1, e2) -> NDArray[np.float64]:
     return np.stack([xi[:K], xi[K:]], axis=-1)
 
 
+def cylinder_phi_nodes(robot: Robot, gait: Gait, n_phi: int, switch_aware: bool = False) -> NDArray[np.float64]:
+    """``phi`` nodes of the cylinder grid, sorted in ``[0, 2 pi)``.
+
+    Uniform cell midpoints ``(i + 1/2) 2 pi / n_phi``; with ``switch_aware``
+    each contact-switch phase also gets a node pair ``phi_s -/+ h/2`` (``h`` a
+    twentieth of a cell) so that the jump of the connection sits at the centre
+    of its own thin cell, where :func:`area_turning` evaluates the gait.
+    """
+    d = TWO_PI / n_phi
+    nodes = (np.arange(n_phi) + 0.5) * d
+    if not switch_aware:
+        return nodes
+    h = d / 20.0
+    sw = contact_switch_phases(robot, gait)
+    pairs = np.mod(np.concatenate([sw - h / 2, sw + h / 2]), TWO_PI)
+    gap = np.abs(((nodes[:, None] - sw[None, :]) + np.pi) % TWO_PI - np.pi).min(axis=1)
+    return np.sort(np.concatenate([nodes[gap > 0.25 * d], pairs]))
+
+
 def cylinder_connection(robot: Robot, gait: Gait, k1: float, n_phi: int = 180, w3_max_rad: float = np.radians(25.0),
-                        n_w: int = 51) -> CylinderConnection:
+                        n_w: int = 51, switch_aware: bool = False) -> CylinderConnection:
     """Column-linearised connection on the ``(phi, w3)`` cylinder (forward body wave).
 
-    ``phi`` nodes at ``(i + 1/2) 2 pi / n_phi`` (off the contact switches of
-    an integer grid), ``w3`` nodes ``linspace(-w3_max, w3_max, n_w)``.
+    ``phi`` nodes from :func:`cylinder_phi_nodes`, ``w3`` nodes
+    ``linspace(-w3_max, w3_max, n_w)``.
     """
-    phi = (np.arange(n_phi) + 0.5) * TWO_PI / n_phi
+    phi = cylinder_phi_nodes(robot, gait, n_phi, switch_aware)
     w3 = np.linspace(-w3_max_rad, w3_max_rad, n_w)
     P, Wg = np.meshgrid(phi, w3, indexing="ij")
     w, e_phi, e_w = _cyl_shapes(gait, P.ravel(), Wg.ravel())
     A = _columns(robot, gait, shape_bases(robot.n_segments, gait.k0, k1), w, e_phi, e_w)
-    return CylinderConnection(phi_rad=phi, w3_rad=w3, A=A.reshape(n_phi, n_w, 3, 2))
+    return CylinderConnection(phi_rad=phi, w3_rad=w3, A=A.reshape(len(phi), n_w, 3, 2))
+
+
+def _phi_cells(phi: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Widths and centres of the periodic cells between consecutive ``phi`` nodes."""
+    nxt = np.concatenate([phi[1:], phi[:1] + TWO_PI])
+    return nxt - phi, np.mod(0.5 * (phi + nxt), TWO_PI)
 
 
 def plane_connection(robot: Robot, gait: Gait, w_max_rad: float = np.radians(55.0), n: int = 61
@@ -117,7 +144,7 @@ def plane_connection(robot: Robot, gait: Gait, w_max_rad: float = np.radians(55.
 
 
 def cylinder_height(conn: CylinderConnection, row: int = 2) -> NDArray[np.float64]:
-    """Discrete curl at cell centres, ``(n_phi, n_w - 1)``; cell ``i`` spans ``phi_i .. phi_{i+1}`` (periodic).
+    """Discrete curl on cells, ``(n_phi, n_w - 1)``; cell ``i`` spans ``phi_i .. phi_{i+1}`` (periodic).
 
     ``H = (<A_w>_{i+1} - <A_w>_i) / dphi - (<A_phi>_{j+1} - <A_phi>_j) / dw``
     with edge averages (trapezoid), so the sum of ``H dphi dw`` over any block
@@ -125,7 +152,7 @@ def cylinder_height(conn: CylinderConnection, row: int = 2) -> NDArray[np.float6
     """
     Ap = conn.A[..., row, 0]
     Aw = conn.A[..., row, 1]
-    dphi = TWO_PI / len(conn.phi_rad)
+    dphi = _phi_cells(conn.phi_rad)[0][:, None]
     dw = np.diff(conn.w3_rad)
     Aw_edge = 0.5 * (Aw[:, 1:] + Aw[:, :-1])                     # (n_phi, n_w-1) on phi-lines
     Ap_edge = 0.5 * (Ap[1:] + Ap[:-1])                           # interior phi edges
@@ -146,38 +173,65 @@ def plane_height(conn: PlaneConnection, row: int = 2) -> NDArray[np.float64]:
     return (A2e[1:] - A2e[:-1]) / d1 - (A1e[:, 1:] - A1e[:, :-1]) / d2
 
 
-def area_turning(H: NDArray[np.float64], conn: CylinderConnection, f: Callable[[NDArray[np.float64]], NDArray[np.float64]]
-                 ) -> float:
+def area_turning(H: NDArray[np.float64], conn: CylinderConnection, f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+                 sub: int = 8) -> float:
     """``-int dphi int_0^{f(phi)} H ds`` (radians): the gait's turning minus the reference loop's.
 
-    ``f`` maps phases (rad) to ``w3`` (rad); it is evaluated at the cell
-    centres in ``phi`` and the ``w3`` integral takes partial cells.
+    ``f`` maps phases (rad) to ``w3`` (rad). ``H`` is constant on each cell;
+    the area under the curve inside a cell is averaged over ``sub`` phases
+    across the cell (partial cells in ``w3`` included).
     """
-    n_phi = len(conn.phi_rad)
-    dphi = TWO_PI / n_phi
-    phi_c = conn.phi_rad + 0.5 * dphi
-    fv = np.asarray(f(phi_c), dtype=float)
+    dphi, _ = _phi_cells(conn.phi_rad)
+    t = (np.arange(sub) + 0.5) / sub
+    phis = np.mod(conn.phi_rad[:, None] + dphi[:, None] * t[None, :], TWO_PI)      # (n_phi, sub)
+    fv = np.asarray(f(phis.ravel()), dtype=float).reshape(phis.shape)
     edges = conn.w3_rad
     if np.any(np.abs(fv) > max(abs(edges[0]), abs(edges[-1])) + 1e-12):
         raise ValueError("the gait leaves the height function's w3 range")
-    lo = np.minimum(0.0, fv)[:, None]
-    hi = np.maximum(0.0, fv)[:, None]
-    overlap = np.clip(np.minimum(edges[1:][None], hi) - np.maximum(edges[:-1][None], lo), 0.0, None)
-    signed = np.sign(fv)[:, None] * overlap
-    return float(-np.sum(H * signed) * dphi)
+    lo = np.minimum(0.0, fv)[..., None]
+    hi = np.maximum(0.0, fv)[..., None]
+    overlap = np.clip(np.minimum(edges[1:], hi) - np.maximum(edges[:-1], lo), 0.0, None)   # (n_phi, sub, n_w-1)
+    signed = (np.sign(fv)[..., None] * overlap).mean(axis=1)
+    return float(-np.sum(H * signed * dphi[:, None]))
+
+
+def contact_switch_phases(robot: Robot, gait: Gait) -> NDArray[np.float64]:
+    """Body-wave phases in ``[0, 2 pi)`` where some foot lands or lifts (forward body wave), sorted."""
+    n = robot.n_segments
+    j = np.arange(n, dtype=float)
+    base = -TWO_PI * gait.leg_k * j / n + gait.body_leg_phase_rad       # psi = phi + base (left)
+    sides = [0.0, np.pi] if gait.leg_template == "antiphase" else [0.0]
+    out = []
+    for side in sides:
+        for edge in (0.0, TWO_PI * gait.duty_factor):
+            out.append(np.mod(edge - base - side, TWO_PI))
+    return np.unique(np.round(np.concatenate(out), 12))
+
+
+def _piecewise_nodes(breaks: NDArray[np.float64], n: int, order: int = 6) -> tuple[NDArray, NDArray]:
+    """Gauss-Legendre nodes and weights on ``[0, 2 pi)`` with no panel straddling a break."""
+    edges = np.unique(np.concatenate([np.linspace(0.0, TWO_PI, max(n // order, 1) + 1), np.mod(breaks, TWO_PI)]))
+    x, wts = np.polynomial.legendre.leggauss(order)
+    a, b = edges[:-1], edges[1:]
+    nodes = (0.5 * (b - a))[:, None] * x[None] + (0.5 * (a + b))[:, None]
+    weights = (0.5 * (b - a))[:, None] * wts[None]
+    return nodes.ravel(), weights.ravel()
 
 
 def line_integral(robot: Robot, gait: Gait, k1: float, f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
                   df: Callable[[NDArray[np.float64]], NDArray[np.float64]], n: int = 720, row: int = 2) -> float:
-    """``int A^row . dr`` along ``w3 = f(phi)`` minus along ``w3 = 0`` (midpoint rule, ``n`` points)."""
-    phi = (np.arange(n) + 0.5) * TWO_PI / n
+    """``int A^row . dr`` along ``w3 = f(phi)`` minus along ``w3 = 0``.
+
+    Gauss-Legendre panels (about ``n`` nodes) split at the contact switches,
+    where the connection jumps, so the quadrature converges fast.
+    """
+    phi, quad_w = _piecewise_nodes(contact_switch_phases(robot, gait), n)
     bases = shape_bases(robot.n_segments, gait.k0, k1)
     fv = np.asarray(f(phi), dtype=float)
     w, e_phi, e_w = _cyl_shapes(gait, phi, fv)
     A = _columns(robot, gait, bases, w, e_phi, e_w)
     w0, e0, ew0 = _cyl_shapes(gait, phi, np.zeros_like(phi))
     A0 = _columns(robot, gait, bases, w0, e0, ew0)
-    dphi = TWO_PI / n
-    gait_int = np.sum(A[:, row, 0] + A[:, row, 1] * np.asarray(df(phi), dtype=float)) * dphi
-    ref_int = np.sum(A0[:, row, 0]) * dphi
+    gait_int = np.sum(quad_w * (A[:, row, 0] + A[:, row, 1] * np.asarray(df(phi), dtype=float)))
+    ref_int = np.sum(quad_w * A0[:, row, 0])
     return float(gait_int - ref_int)
