@@ -240,3 +240,21 @@ def test_unknown_values_and_yaml_lenient_forms(tmp_path):
     assert load_map(y).shape == (2, 2)
     with pytest.raises(InputError, match="free_thresh"):
         load_map(write_ros(tmp_path, pix, name="t", free_thresh=0.7))
+
+
+@needs_real
+def test_validate_scenario_on_ros_unknown_and_obstacle():
+    from arcnav.maps import validate_pose
+
+    pix = read_p5(REAL / "tb3_sandbox.pgm")
+    h = pix.shape[0]
+    m = load_map(REAL / "tb3_sandbox.yaml")
+    free = load_map(REAL / "tb3_sandbox.yaml", unknown_is_free=True)
+    centre = lambda py, px: (-10.0 + (px + 0.5) * 0.05, -10.0 + (h - 1 - py + 0.5) * 0.05, 0.0)  # noqa: E731
+    (uy, ux), (oy, ox), (fy, fx) = (np.argwhere(pix == v)[0] for v in (205, 0, 254))
+    with pytest.raises(InputError, match="unknown space"):
+        validate_pose(m, centre(uy, ux), "start")
+    validate_pose(free, centre(uy, ux), "start")  # allowed with --unknown-free
+    with pytest.raises(InputError, match="inside an obstacle"):
+        validate_pose(free, centre(oy, ox), "goal")
+    validate_pose(m, centre(fy, fx), "goal")

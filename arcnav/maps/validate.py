@@ -66,8 +66,9 @@ def validate_pose(map_: Map, pose: Sequence[float], what: str = "start", source:
     if blocked:
         row, col = (int(v) for v in map_.world_to_cell(np.array([x, y])))
         if map_.unknown[row, col] and not map_.meta.get("unknown_is_free", False):
+            where = "in unknown space or outside the rotated image" if map_.meta.get("resampled_to_world") else "in unknown space"
             raise InputError(
-                src, f"{what} {_fmt((x, y))} is in unknown space (cell row {row}, col {col}); use --unknown-free to allow it"
+                src, f"{what} {_fmt((x, y))} is {where} (cell row {row}, col {col}); use --unknown-free to allow unknown cells"
             )
         raise InputError(src, f"{what} {_fmt((x, y))} is inside an obstacle")
 
