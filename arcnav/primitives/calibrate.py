@@ -168,9 +168,10 @@ class MonotoneOddMap:
 
 
 def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]):
-    """Odd symmetry: map points to ``(|x|, sign(x) y)``; drop ``x ~ 0`` (they carry no information)."""
+    """Odd symmetry: map points to ``(|x|, sign(x) y)``; drop ``|x| <= 1e-9`` (a simulated cycle that does
+    not turn carries no information about an odd map: a measured drift there cannot be represented)."""
     x, y, w = (np.asarray(v, dtype=float) for v in (x, y, w))
-    keep = np.abs(x) > 1e-12
+    keep = np.abs(x) > 1e-9  # the library's "straight" threshold
     return np.abs(x[keep]), np.sign(x[keep]) * y[keep], w[keep]
 
 
@@ -280,13 +281,20 @@ class OddPiecewise:
 
 # -- the correction -----------------------------------------------------------
 
+def _fwd(dtheta_sim: float, direction: str) -> float:
+    """Forward-sense heading change: negated for a backward cycle (see ``SettingCorrection``)."""
+    return -dtheta_sim if direction == "backward" else dtheta_sim
+
+
 @dataclass(frozen=True)
 class SettingCorrection:
     """Corrections of one ``(k1, direction)`` (or pooled), functions of the simulated values.
 
     dtheta : g, heading change per cycle (rad -> rad).
     curvature : h, marker-circle signed curvature (1/m -> 1/m).
-    gamma_offset : dgamma(dtheta_sim) (rad), added to the simulated gamma.
+    gamma_offset : dgamma(x) (rad), added to the simulated gamma, with ``x`` the *forward-sense*
+        simulated heading change (``dtheta_sim``, negated for a backward cycle: reversing a cycle
+        flips dtheta but keeps gamma, so gamma shifts are odd in A3 rather than in dtheta).
     sigma_dtheta, sigma_arc_rel, sigma_gamma : even functions of dtheta_sim: the trial
         standard deviations (rad, relative, rad).
     straight_step_ratio : measured / simulated arc length per cycle of the straight gait
@@ -320,11 +328,12 @@ class SettingCorrection:
             rh *= float(self.transfer_curvature(dtheta_sim))
         return rg / rh if rh > 1e-12 else 1.0
 
-    def gamma_shift(self, dtheta_sim: float) -> float:
-        """Added to the simulated body gamma: ``dgamma(x)`` plus the transfer term."""
-        d = float(self.gamma_offset(dtheta_sim))
+    def gamma_shift(self, dtheta_sim: float, direction: str = "forward") -> float:
+        """Added to the simulated body gamma: ``dgamma(x)`` plus the transfer term (``x`` forward-sense)."""
+        x = _fwd(dtheta_sim, direction)
+        d = float(self.gamma_offset(x))
         if self.transfer_gamma is not None:
-            d += float(self.transfer_gamma(dtheta_sim))
+            d += float(self.transfer_gamma(x))
         return d
 
     def to_dict(self) -> dict[str, Any]:
@@ -407,7 +416,8 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
         h = fit_monotone_odd(x_k, y_k, _weights(std_k, n[ck], floor_k), model)
     except ValueError:
         h = MonotoneOddMap("identity")
-    dg = OddPiecewise.fit(x_dth, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s)]), n)
+    x_fwd = np.array([_fwd(b.dtheta_rad, a.direction) for a, b in zip(m, s)])
+    dg = OddPiecewise.fit(x_fwd, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s)]), n)
     sd = OddPiecewise.fit(x_dth, std_dth, n, even=True)
     arc = np.array([x.arc_length_m for x in m])
     sa = OddPiecewise.fit(x_dth, np.array([x.arc_length_std_m for x in m]) / np.maximum(arc, 1e-9), n, even=True)
@@ -463,7 +473,7 @@ def corrected_primitive(p: Primitive, sim: TrialMeasurement, corr: SettingCorrec
     x = p.dtheta_rad
     dth = float(corr.dtheta(x))
     arc = p.arc_length_m * corr.arc_ratio(x, sim.curvature_per_m)
-    gam = float(se2.wrap_angle(p.gamma_rad + corr.gamma_shift(x)))
+    gam = float(se2.wrap_angle(p.gamma_rad + corr.gamma_shift(x, p.direction)))
     end = arc_displacement(arc, dth, gam, p.direction)
     sig = _sigma_from(dth, arc, gam, p.direction, float(corr.sigma_dtheta(x)),
                       float(corr.sigma_arc_rel(x)) * arc, float(corr.sigma_gamma(x)))
@@ -507,7 +517,8 @@ def refine_transfer(corr: SettingCorrection, nodes: Sequence[tuple[Primitive, Tr
 
     x = [p.dtheta_rad for p, _ in nodes]
     k_t = [float(corr.curvature(m.curvature_per_m)) for _, m in nodes]
-    g_t = [m.gamma_rad + float(corr.gamma_offset(p.dtheta_rad)) for p, m in nodes]
+    g_t = [m.gamma_rad + float(corr.gamma_offset(_fwd(p.dtheta_rad, p.direction))) for p, m in nodes]
+    xg = [_fwd(p.dtheta_rad, p.direction) for p, _ in nodes]
     f = np.ones(len(nodes))
     d = np.zeros(len(nodes))
     cur = corr
@@ -521,7 +532,7 @@ def refine_transfer(corr: SettingCorrection, nodes: Sequence[tuple[Primitive, Tr
             f[i] *= k_t[i] / g.curvature_per_m
             d[i] += float(se2.wrap_angle(g_t[i] - g.gamma_rad))
         fx, fv = _fold_nodes(x, f, odd=False)
-        dx, dv = _fold_nodes(x, d, odd=True)
+        dx, dv = _fold_nodes(xg, d, odd=True)
         cur = replace(corr, transfer_curvature=OddPiecewise(fx, fv, even=True), transfer_gamma=OddPiecewise(dx, dv))
     return cur
 
