@@ -197,7 +197,7 @@ def test_certain_hit_and_disc_stage_agree_with_truth(lib, fps):
     rc = RasterChecker(m, fps)
     K = 6000
     x0, y0, x1, y1 = m.bounds
-    P = np.stack([rng.uniform(x0, x1, K), rng.uniform(y0, y1, K), rng.uniform(-np.pi, np.pi, K)], 1)
+    P = np.stack([rng.uniform(x0 - 0.3, x1 + 0.3, K), rng.uniform(y0 - 0.3, y1 + 0.3, K), rng.uniform(-np.pi, np.pi, K)], 1)
     idx = rng.integers(0, len(fps), K)
     stats: dict[str, int] = {}
     free = rc.check(P, idx, stats=stats)
@@ -206,9 +206,12 @@ def test_certain_hit_and_disc_stage_agree_with_truth(lib, fps):
     assert not np.any(free & ~truth_free)
     assert stats["certain_hit"] > 0 and stats["disc_free"] > 0 and stats["runs"] > 0
     assert sum(stats.values()) == K
-    # every "certain hit" is a real collision
-    base, inside = rc._cells(P[:, :2])
-    certain = inside & (rc._dt[base] < rc._hit_thr)
+    stage = rc.decisions(P, idx)
+    for code in (rc.OUTSIDE, rc.CERTAIN_HIT, rc.DISC_FREE, rc.INNER_HIT, rc.RUNS_FREE, rc.RUNS_BLOCKED):
+        assert np.any(stage == code), code
+    np.testing.assert_array_equal(free, np.isin(stage, [rc.DISC_FREE, rc.RUNS_FREE]))
+    # every "certain hit" (origin disc or inner discs) is a real collision
+    certain = np.isin(stage, [rc.CERTAIN_HIT, rc.INNER_HIT])
     assert certain.sum() == stats["certain_hit"]
     assert not np.any(truth_free[certain])
 

@@ -54,9 +54,15 @@ Speed: three tests, each sound, tried in order on each pose:
   within ``res / sqrt 2`` of its cell centre, the rounded offset within
   ``res / sqrt 2`` of the true centre, an obstacle point within ``res / sqrt 2``
   of its cell centre). All discs clear: free;
+* **inner discs** (certain hits): a few discs ``(q_k, rho_k)`` inside the
+  footprint; a blocked cell centre within ``rho_k - sqrt(2) res - |q_k| D/2``
+  of the looked-up cell is inside the footprint for every pose of the cell
+  and bin: blocked, and truly so;
 * **row runs**: the rest are checked exactly against the cell set of step 3,
-  stored as runs of cells per row and summed with per-row prefix sums (two
-  gathers per run instead of one per cell).
+  stored as runs of cells per row; a run of ``n`` cells starting at a cell
+  is free iff the free run length there (cells to the next blocked one on
+  that row, precomputed) is at least ``n``: one gather per run instead of
+  one per cell.
 """
 from __future__ import annotations
 
@@ -260,6 +266,8 @@ class RasterChecker:
         footprint, found from the footprints themselves).
     n_discs : int, optional
         Discs of the first-pass cover (default: by the footprint's aspect).
+    n_inner : int
+        At most this many inner discs per footprint for the certain-hit test.
     chunk : int
         Poses per internal batch (bounds temporary memory).
 
@@ -276,6 +284,7 @@ class RasterChecker:
         rotation_samples: int = 4,
         inscribed_radius_m: float | None = None,
         n_discs: int | None = None,
+        n_inner: int = 6,
         chunk: int = 32768,
     ) -> None:
         if isinstance(footprints, Mapping):
@@ -307,11 +316,18 @@ class RasterChecker:
         self.blocked = blocked
         hp, wp = blocked.shape
         self.stride = wp + 1
-        # Row prefix sums: S[i, j] = blocked cells in row i with column < j.
-        S = np.zeros((hp, wp + 1), dtype=np.int32)
-        np.cumsum(blocked, axis=1, out=S[:, 1:])
-        self._S = S.ravel()
-        self._S.setflags(write=False)
+        # Free run length: N[i, j] = free cells from (i, j) rightwards up to the
+        # next blocked one (the right pad is blocked). A run of n cells starting
+        # at (i, j) is free iff N[i, j] >= n: one gather per run.
+        cols = np.arange(wp)
+        nxt = np.where(blocked, cols[None, :], wp)
+        nxt = np.minimum.accumulate(nxt[:, ::-1], axis=1)[:, ::-1]
+        run_dtype = np.uint16 if wp < 2**16 else np.uint32
+        N = np.zeros((hp, wp + 1), dtype=run_dtype)
+        N[:, :wp] = nxt - cols[None, :]
+        self._N = N.ravel()
+        self._N.setflags(write=False)
+        self._idx_dtype = np.int32 if N.size < 2**31 else np.int64
         # EDT in metres from each cell centre to the nearest blocked cell centre.
         dt = np.zeros((hp, wp + 1), dtype=np.float32)
         dt[:, :wp] = ndimage.distance_transform_edt(~blocked) * res
@@ -341,19 +357,20 @@ class RasterChecker:
             max_runs = max(max_runs, max(r.shape[0] for r in per_bin))
             runs_per.append(per_bin)
         self.max_runs = max_runs
-        lo = np.zeros((n_p * self.n_bins, max_runs), dtype=np.int64)
-        hi = np.zeros((n_p * self.n_bins, max_runs), dtype=np.int64)  # dummy runs: lo == hi -> count 0
+        idt = self._idx_dtype
+        off = np.zeros((n_p * self.n_bins, max_runs), dtype=idt)
+        need = np.zeros((n_p * self.n_bins, max_runs), dtype=run_dtype)  # dummy runs: need 0, always free
         self._runs = tuple(tuple(r for r in per) for per in runs_per)
         for p in range(n_p):
             for b in range(self.n_bins):
                 r = runs_per[p][b]
                 k = p * self.n_bins + b
-                lo[k, : r.shape[0]] = r[:, 0] * self.stride + r[:, 1]
-                hi[k, : r.shape[0]] = r[:, 0] * self.stride + r[:, 2] + 1
-        self._lo, self._hi = lo, hi
+                off[k, : r.shape[0]] = r[:, 0] * self.stride + r[:, 1]
+                need[k, : r.shape[0]] = r[:, 2] - r[:, 1] + 1
+        self._off, self._need = off, need
         # Disc cover per (primitive, bin): flat cell offset and threshold.
         n_d = max(s.discs.shape[0] for s in self.sweeps)
-        doff = np.zeros((n_p * self.n_bins, n_d), dtype=np.int64)
+        doff = np.zeros((n_p * self.n_bins, n_d), dtype=idt)
         dthr = np.zeros((n_p, n_d), dtype=np.float32)
         slack = 1.5 * _SQRT2 * res + 1e-6
         for p, s in enumerate(self.sweeps):
@@ -362,10 +379,38 @@ class RasterChecker:
             c, sn = np.cos(centers)[:, None], np.sin(centers)[:, None]
             qx = c * d[None, :, 0] - sn * d[None, :, 1]
             qy = sn * d[None, :, 0] + c * d[None, :, 1]
-            doff[p * self.n_bins:(p + 1) * self.n_bins] = np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)
+            doff[p * self.n_bins:(p + 1) * self.n_bins] = (np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)).astype(idt)
         self._doff, self._dthr = doff, dthr
         self._hit_thr = np.float32(self.inscribed_radius_m - res / _SQRT2 - 1e-6)
-        for a in (self._lo, self._hi, self._doff, self._dthr):
+        # Inner discs (certain hits): centres q inside each footprint F with
+        # rho_q = dist(q, outside of F). The disc (P + R(theta) q, rho_q) lies in
+        # the world footprint; the cell looked up is within sqrt(2) res +
+        # |q| D / 2 of its centre, so a blocked cell centre closer than
+        # rho_q - sqrt(2) res - |q| D / 2 to it is inside the footprint.
+        inner = [_inner_discs(fp, res, self.bin_width_rad, n_inner) for fp in polys]
+        n_i = max(1, max(q.shape[0] for q in inner))
+        ioff = np.zeros((n_p * self.n_bins, n_i), dtype=idt)
+        ithr = np.full((n_p, n_i), -1.0, dtype=np.float32)  # padding: never a hit
+        for p, q in enumerate(inner):
+            if q.shape[0] == 0:
+                continue
+            ithr[p, : q.shape[0]] = q[:, 2]
+            c, sn = np.cos(centers)[:, None], np.sin(centers)[:, None]
+            qx = c * q[None, :, 0] - sn * q[None, :, 1]
+            qy = sn * q[None, :, 0] + c * q[None, :, 1]
+            ioff[p * self.n_bins:(p + 1) * self.n_bins, : q.shape[0]] = (
+                np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)).astype(idt)
+        self._ioffT = np.ascontiguousarray(ioff.T)
+        self._ithrT = np.ascontiguousarray(ithr.T)
+        self.inner_discs = tuple(inner)
+        # Transposed copies: gathers come out as (runs or discs, poses), so the
+        # per-pose reductions run over axis 0 (whole rows at a time).
+        self._offT = np.ascontiguousarray(off.T)
+        self._needT = np.ascontiguousarray(need.T)
+        self._doffT = np.ascontiguousarray(doff.T)
+        self._dthrT = np.ascontiguousarray(dthr.T)
+        for a in (self._off, self._need, self._doff, self._dthr, self._offT, self._needT, self._doffT, self._dthrT,
+                  self._ioffT, self._ithrT):
             a.setflags(write=False)
         log.debug("RasterChecker: %d footprints x %d bins, pad %d cells, <= %d runs, %d discs",
                   n_p, self.n_bins, pad, max_runs, n_d)
@@ -376,9 +421,9 @@ class RasterChecker:
         return self.ids.index(primitive_id)
 
     def heading_bin(self, theta_rad: Any) -> NDArray[np.int64]:
-        """Heading bin of angles (any range): ``floor((wrap(theta) + pi) / D)``."""
-        t = np.asarray(se2.wrap_angle(np.asarray(theta_rad, dtype=float)), dtype=float)
-        return np.clip(np.floor((t + math.pi) / self.bin_width_rad).astype(np.int64), 0, self.n_bins - 1)
+        """Heading bin of angles (any range): ``floor((theta + pi) / D) mod B``."""
+        t = np.asarray(theta_rad, dtype=float)
+        return np.floor((t + math.pi) / self.bin_width_rad).astype(np.int64) % self.n_bins
 
     def _cells(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
         """Flat base index (padded layout) and in-map mask of world points."""
@@ -387,9 +432,8 @@ class RasterChecker:
         col = np.floor((xy[..., 0] - x0) / self.res_m)
         row = np.floor((xy[..., 1] - y0) / self.res_m)
         inside = (row >= 0) & (row < h) & (col >= 0) & (col < w)
-        row = np.where(inside, row, 0).astype(np.int64) + self.pad
-        col = np.where(inside, col, 0).astype(np.int64) + self.pad
-        return row * self.stride + col, inside
+        base = (np.where(inside, row, 0) + self.pad) * self.stride + (np.where(inside, col, 0) + self.pad)
+        return base.astype(self._idx_dtype), inside
 
     # -- the check --------------------------------------------------------------
     def check(self, poses: Any, prim_index: Any = 0, stats: dict[str, int] | None = None) -> NDArray[np.bool_]:
@@ -421,29 +465,58 @@ class RasterChecker:
             out[s:e] = self._check_chunk(p[s:e], prim[s:e], stats)
         return out
 
-    def _check_chunk(self, p: NDArray[np.float64], prim: NDArray[np.int64], stats: dict[str, int] | None) -> NDArray[np.bool_]:
+    #: Stage codes of :meth:`decisions`.
+    OUTSIDE, CERTAIN_HIT, DISC_FREE, INNER_HIT, RUNS_FREE, RUNS_BLOCKED = range(6)
+
+    def decisions(self, poses: Any, prim_index: Any = 0) -> NDArray[np.int8]:
+        """Which stage decided each pose (``OUTSIDE`` ... ``RUNS_BLOCKED``), for tests and diagnostics."""
+        p = se2.as_poses(poses).reshape(-1, 3)
+        prim = np.broadcast_to(np.asarray(prim_index, dtype=np.int64), (p.shape[0],))
+        stage = np.full(p.shape[0], -1, dtype=np.int8)
+        self._check_chunk(p, prim, None, stage)
+        return stage
+
+    def _check_chunk(self, p: NDArray[np.float64], prim: NDArray[np.int64], stats: dict[str, int] | None,
+                     stage: NDArray[np.int8] | None = None) -> NDArray[np.bool_]:
+        # Every index below stays inside the padded arrays (the pad is wider
+        # than any footprint and out-of-map poses use base 0 and are masked),
+        # so take(..., mode="clip") only skips numpy's bounds checks.
         base, inside = self._cells(p[:, :2])
         pb = prim * self.n_bins + self.heading_bin(p[:, 2])
         free = np.zeros(p.shape[0], dtype=bool)
-        d0 = self._dt[base]
+        d0 = self._dt.take(base, mode="clip")
         todo = inside & (d0 >= self._hit_thr)
+        if stage is not None:
+            stage[~inside] = self.OUTSIDE
+            stage[inside & ~todo] = self.CERTAIN_HIT
         idx = np.flatnonzero(todo)
-        n_disc = 0
+        n_disc = n_inner = 0
         if idx.size:
-            dd = self._dt[base[idx, None] + self._doff[pb[idx]]]
-            disc_free = (dd > self._dthr[prim[idx]]).all(axis=1)
+            bi = base[idx]
+            dd = self._dt.take(self._doffT.take(pb[idx], axis=1, mode="clip") + bi, mode="clip")
+            disc_free = (dd > self._dthrT.take(prim[idx], axis=1, mode="clip")).all(axis=0)
             free[idx[disc_free]] = True
             n_disc = int(disc_free.sum())
+            if stage is not None:
+                stage[idx[disc_free]] = self.DISC_FREE
             idx = idx[~disc_free]
         if idx.size:
-            b = base[idx, None]
+            hit_in = (self._dt.take(self._ioffT.take(pb[idx], axis=1, mode="clip") + base[idx], mode="clip")
+                      < self._ithrT.take(prim[idx], axis=1, mode="clip")).any(axis=0)
+            n_inner = int(hit_in.sum())
+            if stage is not None:
+                stage[idx[hit_in]] = self.INNER_HIT
+            idx = idx[~hit_in]
+        if idx.size:
             k = pb[idx]
-            S = self._S
-            hit = (S[b + self._hi[k]] != S[b + self._lo[k]]).any(axis=1)
+            g = self._N.take(self._offT.take(k, axis=1, mode="clip") + base[idx], mode="clip")
+            hit = (g < self._needT.take(k, axis=1, mode="clip")).any(axis=0)
             free[idx[~hit]] = True
+            if stage is not None:
+                stage[idx] = np.where(hit, self.RUNS_BLOCKED, self.RUNS_FREE)
         if stats is not None:
             stats["outside"] = stats.get("outside", 0) + int((~inside).sum())
-            stats["certain_hit"] = stats.get("certain_hit", 0) + int((inside & ~todo).sum())
+            stats["certain_hit"] = stats.get("certain_hit", 0) + int((inside & ~todo).sum()) + n_inner
             stats["disc_free"] = stats.get("disc_free", 0) + n_disc
             stats["runs"] = stats.get("runs", 0) + int(idx.size)
         return free
@@ -476,6 +549,38 @@ class RasterChecker:
         base, inside = self._cells(q)
         d = self._dt[base].astype(float) - _SQRT2 * self.res_m
         return np.where(inside, np.maximum(d, 0.0), 0.0)
+
+
+def _inner_discs(fp: Polygon, res_m: float, bin_width_rad: float, n_max: int) -> NDArray[np.float64]:
+    """Certain-hit discs ``[qx, qy, threshold]`` inside ``fp`` (see ``RasterChecker.__init__``).
+
+    Candidates on a grid along the footprint's x axis (and its quarter
+    widths); kept when the threshold ``dist(q, outside) - sqrt(2) res -
+    |q| D / 2`` is positive; the ``n_max`` with the largest thresholds.
+    """
+    if n_max <= 0:
+        return np.zeros((0, 3))
+    x0, y0, x1, y1 = fp.bounds
+    xs = np.linspace(x0, x1, 4 * n_max + 2)[1:-1]
+    ys = np.array([0.0, 0.25 * (y1 - y0), -0.25 * (y1 - y0)]) + 0.5 * (y0 + y1)
+    X, Y = np.meshgrid(xs, ys)
+    q = np.stack([X.ravel(), Y.ravel()], axis=1)
+    inside = shapely.contains_xy(fp, q[:, 0], q[:, 1])
+    q = q[inside]
+    if q.shape[0] == 0:
+        return np.zeros((0, 3))
+    rho = shapely.distance(fp.exterior, shapely.points(q))
+    thr = rho - _SQRT2 * res_m - np.hypot(q[:, 0], q[:, 1]) * bin_width_rad / 2.0 - 1e-6
+    keep = thr > 0
+    q, thr = q[keep], thr[keep]
+    chosen: list[int] = []
+    # Greedy: largest threshold first, skip candidates whose disc mostly repeats a chosen one.
+    for i in np.argsort(-thr):
+        if len(chosen) >= n_max:
+            break
+        if all(np.hypot(*(q[i] - q[j])) > 0.5 * (thr[i] + thr[j]) for j in chosen):
+            chosen.append(int(i))
+    return np.c_[q[chosen], thr[chosen]] if chosen else np.zeros((0, 3))
 
 
 def _origin_inradius(fp: Polygon) -> float:
