@@ -68,10 +68,13 @@ def _write_json(path: Path, data: dict) -> None:
 
 
 def _progress():
+    """A transient rich progress bar on stderr (silent when stderr is not a terminal)."""
+    import sys  # noqa: PLC0415
+
     from rich.console import Console  # noqa: PLC0415
     from rich.progress import Progress  # noqa: PLC0415
 
-    return Progress(console=Console(stderr=True), transient=True)
+    return Progress(console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty())
 
 
 def register(app: typer.Typer) -> None:

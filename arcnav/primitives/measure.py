@@ -359,7 +359,7 @@ def measure_trials(trials: Iterable[Trial], options: MeasureOptions) -> tuple[Tr
     for tr in trials:
         m = measure_trial(tr, options)
         if not m.usable:
-            log.warning("trial %r (A3=%g) not used: %s", tr.trial_id, tr.a3_deg, ", ".join(m.flags))
+            log.info("trial %r (A3=%g) not used: %s", tr.trial_id, tr.a3_deg, ", ".join(m.flags))
         out.append(m)
     return tuple(out)
 
