@@ -36,6 +36,8 @@ __all__ = [
     "template_table",
     "ProfileChoice",
     "choose_profile",
+    "AnalysisResult",
+    "run_analysis",
     "two_wave_offset_turning",
     "delta_sensitivity",
     "linear_r2",
@@ -254,3 +256,69 @@ def choose_profile(robot: Robot, gait: Gait, betas_deg: Sequence[float] = tuple(
     ok = mono & (r2 >= min_r2)
     chosen = float(betas[np.flatnonzero(ok)[np.argmax(worst[ok])]]) if ok.any() else None
     return ProfileChoice(betas, mono, worst, r2, chosen)
+
+
+@dataclass(frozen=True)
+class AnalysisResult:
+    """Everything ``arcnav gm analyze`` reports (angles in radians, lengths in metres)."""
+
+    robot: Robot
+    gait: Gait
+    profile_names: tuple[str, ...]
+    a3_deg: NDArray[np.float64]
+    table: Mapping[tuple[str, float], NDArray[np.float64]]     # (template, k1) -> (P, L, 3)
+    choice: ProfileChoice
+    offsets_deg: NDArray[np.float64]
+    offset_dirs_rad: NDArray[np.float64]
+    offset_disp: NDArray[np.float64]                             # (O, D, 3)
+    deltas_deg: NDArray[np.float64]
+    delta_disp: NDArray[np.float64]                              # (n_delta, 2, 3)
+    cylinders: Mapping[float, tuple]                             # k1 -> (CylinderConnection, H)
+    plane: tuple                                                 # (PlaneConnection, H)
+    linear_vs_exact: Mapping[str, tuple[float, float]]           # profile -> (linearised, exact) dtheta at 20 deg
+
+
+def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -> AnalysisResult:
+    """All sweeps of the analysis. ``progress(step, total, label)`` is called between stages."""
+    from arcnav.gm.height import (cylinder_connection, cylinder_height, line_integral,  # noqa: PLC0415
+                                  plane_connection, plane_height)
+
+    steps = 128 if quick else 192
+    total = 7
+    tick = (lambda i, label: progress(i, total, label)) if progress else (lambda i, label: None)
+    profiles = dict(standard_profiles())
+    profiles["chosen: " + gait.turning_profile.describe()] = gait.turning_profile
+    a3 = np.arange(0.0, 20.01, 4.0 if quick else 2.0)
+    tick(0, "profiles x templates")
+    table = template_table(robot, gait, profiles, a3, steps_per_cycle=steps)
+    tick(1, "profile family (choice)")
+    choice = choose_profile(robot, gait, betas_deg=tuple(range(0, 46, 15 if quick else 5)),
+                            a3_deg=np.arange(0.0, 20.01, 2.0 if quick else 1.0),
+                            steps_per_cycle=steps if quick else 384)
+    tick(2, "two-wave offset")
+    offs, dirs, odisp = two_wave_offset_turning(robot, gait, (5.0, 10.0, 15.0, 20.0), 12 if quick else 24, steps)
+    tick(3, "body-leg phase")
+    deltas = np.arange(0.0, 360.0, 15.0 if quick else 5.0)
+    ddisp = delta_sensitivity(robot, gait, deltas, 20.0, 0.0, steps)
+    tick(4, "height functions")
+    cyl = {}
+    for k1 in (0.0, 0.2, 0.4):
+        conn = cylinder_connection(robot, gait, k1, n_phi=72 if quick else 144, w3_max_rad=np.radians(25.0),
+                                   n_w=21 if quick else 41)
+        cyl[k1] = (conn, cylinder_height(conn))
+    pc = plane_connection(robot, gait, np.radians(55.0), 24 if quick else 48)
+    plane = (pc, plane_height(pc))
+    tick(5, "linearised vs exact")
+    lin = {}
+    a = np.radians(20.0)
+    names = ["A3 (constant)", "A3 sin(phi)", "A3 cos(2 phi)", "chosen: " + gait.turning_profile.describe()]
+    exact = profile_turning(robot, gait, [profiles[n] for n in names], np.array([20.0]), 0.0, "forward", steps)
+    for i, n in enumerate(names):
+        p = profiles[n]
+        s = a / p.peak()
+        li = line_integral(robot, gait, 0.0, lambda ph, p=p, s=s: s * p.value(ph),
+                           lambda ph, p=p, s=s: s * p.derivative(ph), n=240 if quick else 480)
+        lin[n] = (li, float(exact[i, 0, 2]))
+    tick(6, "done")
+    return AnalysisResult(robot, gait, tuple(profiles), a3, table, choice, offs, dirs, odisp, deltas, ddisp,
+                          cyl, plane, lin)
