@@ -131,7 +131,7 @@ def disc_cover(poly: Polygon, spacing_m: float = 0.1) -> tuple[NDArray[np.float6
     replaces them by fewer discs ``(q, d_in(q) + g / sqrt 2)`` centred deep
     inside (``d_in`` the distance to the polygon's outside), each covering every
     small ball within ``d_in(q)`` of its centre. Discs reach at most
-    ``g / sqrt 2`` beyond the polygon.
+    ``g sqrt 2`` beyond the polygon.
     """
     g = float(spacing_m)
     rg = g / math.sqrt(2.0)

@@ -125,9 +125,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     t_end = deadline if deadline is not None else t0 + limit
     h_fn, _ = build_heuristic(ctx, q, curve_distance)
     t_h = time.perf_counter() - t0
-    tables = [FineTable.build(ctx.lib, opts.k1, "forward")]
-    if opts.backward and ctx.lib.select(opts.k1, "backward"):
-        tables.append(FineTable.build(ctx.lib, opts.k1, "backward"))
+    tables = list(ctx.fine_tables)
 
     start = np.array(q.start, dtype=float)
     if _goal(start, q):

@@ -26,6 +26,7 @@ from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 __all__ = [
     "PlanStep",
+    "IndexedLibrary",
     "Plan",
     "MIN_POSES_PER_CYCLE",
     "cycle_track",
@@ -54,11 +55,40 @@ def _resample(track: NDArray[np.float64], n: int) -> NDArray[np.float64]:
     return out
 
 
+class IndexedLibrary:
+    """A :class:`PrimitiveLibrary` with its ``select(k1, direction)`` look-ups memoised.
+
+    Behaves like the library for everything the plan functions use
+    (attributes pass through); build one per planning context.
+    """
+
+    def __init__(self, lib: PrimitiveLibrary) -> None:
+        self.lib = lib
+        self._sel: dict[tuple[float | None, str | None], tuple[Primitive, ...]] = {}
+        self._a3: dict[tuple[float | None, str | None], NDArray[np.float64]] = {}
+
+    def select(self, k1: float | None = None, direction: str | None = None) -> tuple[Primitive, ...]:
+        key = (None if k1 is None else round(float(k1), 9), direction)
+        hit = self._sel.get(key)
+        if hit is None:
+            hit = self.lib.select(k1, direction)
+            self._sel[key] = hit
+            self._a3[key] = np.array([p.a3_deg for p in hit])
+        return hit
+
+    def a3_values(self, k1: float, direction: str) -> NDArray[np.float64]:
+        self.select(k1, direction)
+        return self._a3[(round(float(k1), 9), direction)]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.lib, name)
+
+
 def _neighbours(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[Primitive, Primitive, float]:
     sel = lib.select(k1, direction)
     if not sel:
         raise ValueError(f"no primitives with k1={k1} direction={direction}")
-    a3s = np.array([p.a3_deg for p in sel])
+    a3s = lib.a3_values(k1, direction) if isinstance(lib, IndexedLibrary) else np.array([p.a3_deg for p in sel])
     if a3_deg < a3s[0] - 1e-9 or a3_deg > a3s[-1] + 1e-9:
         raise ValueError(f"a3_deg={a3_deg} outside [{a3s[0]}, {a3s[-1]}]")
     if len(sel) == 1:

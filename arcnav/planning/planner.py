@@ -48,10 +48,7 @@ def available_planners() -> tuple[str, ...]:
 
 
 def _tables(ctx: PlanningContext) -> dict[str, FineTable]:
-    t = {"forward": FineTable.build(ctx.lib, ctx.opts.k1, "forward")}
-    if ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"):
-        t["backward"] = FineTable.build(ctx.lib, ctx.opts.k1, "backward")
-    return t
+    return {t.direction: t for t in ctx.fine_tables}
 
 
 def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float) -> tuple[list, dict[str, Any]]:
@@ -97,7 +94,7 @@ def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> t
     if ctrls is None:
         raise NoSolutionError(f"{name}: the curve could not be tracked with whole gait cycles to the goal")
     pose = np.array(q.start, dtype=float)
-    steps = make_steps(ctx.lib, q.start, ctrls)
+    steps = make_steps(ctx.index, q.start, ctrls)
     for st in steps:
         if not ctx.check_cycle(st.start_pose, st.a3_deg, st.k1, st.direction):
             raise NoSolutionError(f"{name}: the cycles tracking the curve collide (the curve passes too close)")
@@ -120,9 +117,9 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         ctrls, info = _run_control(ctx, q, planner, t_end)
     else:
         ctrls, info = _run_geometric(ctx, q, planner, t_end)
-    steps = make_steps(ctx.lib, q.start, ctrls)
+    steps = make_steps(ctx.index, q.start, ctrls)
     t_plan = time.perf_counter() - t0
-    path = plan_path(ctx.lib, steps, q.start)
+    path = plan_path(ctx.index, steps, q.start)
     stats: dict[str, Any] = {
         "risk_k": float(ctx.opts.risk_k), "risk_margin_m": float(ctx.margin_m),
         "weight": float(ctx.opts.weight) if planner == "lattice" else None,

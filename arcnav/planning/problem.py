@@ -34,7 +34,7 @@ from arcnav.planning.collision_seam import (
     DistanceField, ExactChecker, SearchChecker, cycle_footprint, disc_cover, pose_footprint,
 )
 from arcnav.planning.heuristics import CorridorGrid
-from arcnav.planning.plan import _resample, cycle_track
+from arcnav.planning.plan import IndexedLibrary, _resample, cycle_track
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 log = logging.getLogger(__name__)
@@ -146,6 +146,7 @@ class PlanningContext:
                  footprint_cache: dict | None = None) -> None:
         self.map = m
         self.lib = lib
+        self.index = IndexedLibrary(lib)
         self.opts = opts
         self.library_name = library_name
         self.successors = select_successors(lib, opts)
@@ -206,12 +207,22 @@ class PlanningContext:
         return CorridorGrid.build(self.dfield, self.map.resolution_m, self.inscribed_radius_m)
 
     @cached_property
+    def fine_tables(self) -> tuple[Any, ...]:
+        """Continuous-A3 displacement tables (0.5 deg) of the allowed directions (goal connection)."""
+        from arcnav.planning.analytic import FineTable  # noqa: PLC0415
+
+        out = [FineTable.build(self.index, self.opts.k1, "forward", step_deg=0.5)]
+        if self.opts.backward and self.index.select(self.opts.k1, "backward"):
+            out.append(FineTable.build(self.index, self.opts.k1, "backward", step_deg=0.5))
+        return tuple(out)
+
+    @cached_property
     def exact(self) -> ExactChecker:
         return ExactChecker(self.map)
 
     def prepare(self) -> None:
         """Build every per-map structure now (so query timings exclude them)."""
-        _ = self.checker, self.corridor
+        _ = self.checker, self.corridor, self.fine_tables
 
 
     def _cycle_entry(self, a3_deg: float, k1: float, direction: str) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
@@ -222,8 +233,8 @@ class PlanningContext:
         successor's footprint grown by ``delta``: the largest distance a body
         point moves between that successor's pose track and this cycle's
         track (``|dxy| + R |dtheta|`` per phase, ``R`` the footprint's reach),
-        plus :attr:`shape_slack_m` per degree of A3 between them for the
-        change of the body shape itself. The footprint polygon is built
+        plus 5 mm, plus :attr:`shape_slack_m` per degree of A3 between them
+        for the change of the body shape itself. The footprint polygon is built
         lazily (verification); the search uses the grown disc cover.
         """
         key = (round(float(a3_deg), 6), direction, round(float(k1), 6))
@@ -243,14 +254,14 @@ class PlanningContext:
         if abs(sp.a3_deg - a3_deg) < 1e-6:
             entry = (self.footprints[j], centres, radii)
         else:
-            track, _ = cycle_track(self.lib, float(a3_deg), float(k1), direction)
+            track, _ = cycle_track(self.index, float(a3_deg), float(k1), direction)
             ref = sp.poses
             n = max(len(track), len(ref))
             T = _resample(track, n) if len(track) != n else track
             S = _resample(ref, n) if len(ref) != n else ref
             reach = self._reach(j)
             dev = np.hypot(T[:, 0] - S[:, 0], T[:, 1] - S[:, 1]) + reach * np.abs(se2.angle_diff(T[:, 2], S[:, 2]))
-            delta = float(dev.max()) + self.shape_slack_m * (1.0 + abs(sp.a3_deg - a3_deg))
+            delta = float(dev.max()) + 0.005 + self.shape_slack_m * abs(sp.a3_deg - a3_deg)
             entry = (("grow", j, delta), centres, radii + delta)
         self._footprint_cache[key] = entry
         return entry
@@ -273,8 +284,10 @@ class PlanningContext:
     def shape_slack_m(self) -> float:
         """Bound on how much the body shape changes between neighbouring A3 entries (m).
 
-        Zero for the rigid bulk body; for the GM body 5 mm plus 5 mm per degree
-        of A3 (checked against the GM footprint at other A3 values in the tests).
+        Per degree of A3 (on top of a constant 5 mm that covers the footprint
+        builder's sampling and simplification tolerances): zero for the rigid
+        bulk body; 5 mm for the GM body (checked against the GM footprint at
+        other A3 values in the tests).
         """
         from arcnav.collision.footprint import resolve_body_model  # noqa: PLC0415
 

@@ -48,7 +48,7 @@ def _close(a: Sequence[float], b: Sequence[float], tol: float = CHAIN_TOL) -> bo
 
 def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
     """Re-check ``plan`` against the library and map of ``ctx`` (a PlanningContext)."""
-    lib = ctx.lib
+    lib = ctx.index
     problems: list[str] = []
     pose = np.asarray(plan.start, dtype=float)
     for k, st in enumerate(plan.steps):

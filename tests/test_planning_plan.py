@@ -1,0 +1,109 @@
+"""Plan values: exact chaining, continuous-A3 interpolation, path sampling, the formats.md plan dict, RLE."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from arcnav import se2
+from arcnav.planning.plan import (
+    Plan, PlanStep, cycle_track, make_steps, plan_path, plan_summary, plan_to_dict, rle_sequence, step_displacement,
+)
+from planning_fixtures import small_library
+
+FORMAT_KEYS = {"format", "version", "status", "map", "library", "planner", "start", "goal", "goal_tolerance",
+               "steps", "path", "cycles", "length_m", "planning_time_s", "expansions"}
+STEP_KEYS = {"primitive", "a3_deg", "k1", "direction", "start_pose", "end_pose"}
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return small_library()
+
+
+def test_steps_chain_by_composition(lib):
+    ctrls = [(4.0, 0.0, "forward"), (4.0, 0.0, "forward"), (-12.0, 0.0, "forward"), (0.0, 0.0, "backward")]
+    steps = make_steps(lib, (1.0, 2.0, 0.5), ctrls)
+    pose = np.array([1.0, 2.0, 0.5])
+    for st, (a3, k1, d) in zip(steps, ctrls):
+        prim = lib.by_id(st.primitive)
+        assert prim.a3_deg == a3 and prim.direction == d and not st.interpolated
+        assert np.allclose(st.start_pose, pose)
+        pose = se2.compose(pose, prim.displacement)
+        assert np.allclose(st.end_pose, pose, atol=1e-12)
+
+
+def test_interpolated_a3_is_linear_between_neighbours(lib):
+    d, nearest = step_displacement(lib, 7.3, 0.0, "forward")
+    lo, hi = lib.by_id("f+7.0_k0.0"), lib.by_id("f+8.0_k0.0")
+    assert np.allclose(d, 0.7 * lo.displacement + 0.3 * hi.displacement)
+    assert nearest.id == lo.id
+    st = make_steps(lib, (0.0, 0.0, 0.0), [(7.3, 0.0, "forward")])[0]
+    assert st.interpolated and st.primitive == lo.id and st.a3_deg == 7.3
+    track, _ = cycle_track(lib, 7.3, 0.0, "forward")
+    assert np.allclose(track[0], 0.0) and np.allclose(track[-1], d)
+    with pytest.raises(ValueError):
+        step_displacement(lib, 25.0, 0.0, "forward")
+
+
+def test_path_samples_every_cycle_and_joins_steps(lib):
+    steps = make_steps(lib, (0.0, 0.0, 0.0), [(a, 0.0, "forward") for a in (0.0, 5.0, 5.5, -20.0)])
+    path = plan_path(lib, steps, (0.0, 0.0, 0.0))
+    assert path.shape[0] >= 8 * len(steps) + 1
+    assert np.allclose(path[0], (0.0, 0.0, 0.0))
+    assert np.allclose(path[-1], steps[-1].end_pose)
+    # every step end appears in the path (steps joined without duplicates)
+    for st in steps:
+        assert np.min(np.abs(path - np.array(st.end_pose)).sum(axis=1)) < 1e-12
+    # exact arcs: every path point lies on the step's circle (radius 0.3 / radians(a3))
+    st = steps[1]
+    r = 0.3 / math.radians(5.0)
+    T = np.array(st.start_pose)
+    centre = se2.apply(T, np.array([0.0, r]))
+    seg = path[(path[:, 0] >= st.start_pose[0] - 1e-12) & (path[:, 0] <= st.end_pose[0] + 1e-12)]
+    assert np.allclose(np.hypot(seg[:, 0] - centre[0], seg[:, 1] - centre[1]), r, atol=1e-9)
+
+
+def _plan(lib, steps):
+    return Plan(map="m.yaml", library="lib.json", planner="lattice", start=(0.0, 0.0, 0.0), goal=steps[-1].end_pose,
+                goal_tol_xy_m=0.25, goal_tol_theta_rad=math.pi, steps=steps,
+                path=plan_path(lib, steps, (0.0, 0.0, 0.0)), planning_time_s=0.01, expansions=5)
+
+
+def test_plan_dict_has_the_formats_md_fields(lib):
+    steps = make_steps(lib, (0.0, 0.0, 0.0), [(12.0, 0.0, "forward")] * 3 + [(0.0, 0.0, "forward")] * 2)
+    d = plan_to_dict(_plan(lib, steps))
+    assert FORMAT_KEYS <= set(d)
+    assert d["format"] == "arcnav.plan" and d["version"] == 1 and d["status"] == "solved"
+    assert d["cycles"] == len(d["steps"]) == 5
+    assert set(d["goal_tolerance"]) == {"xy_m", "theta_rad"}
+    for s in d["steps"]:
+        assert STEP_KEYS <= set(s)
+        assert len(s["start_pose"]) == 3 and len(s["end_pose"]) == 3
+    for a, b in zip(d["steps"], d["steps"][1:]):
+        assert a["end_pose"] == b["start_pose"]
+    assert len(d["path"]) >= 8 * d["cycles"]
+    length = float(np.hypot(*np.diff(np.array(d["path"])[:, :2], axis=0).T).sum())
+    assert d["length_m"] == pytest.approx(length)
+    json.dumps(d, allow_nan=False)  # JSON-ready
+
+
+def test_rle_summary(lib):
+    ctrls = [(12.0, 0.0, "forward")] * 3 + [(0.0, 0.0, "forward")] * 5 + [(-20.0, 0.0, "forward")] * 2 + \
+        [(0.0, 0.0, "backward")]
+    steps = make_steps(lib, (0.0, 0.0, 0.0), ctrls)
+    assert rle_sequence(steps) == "CCW 12deg x3, FWD x5, CW 20deg x2, BWD x1"
+    text = plan_summary(_plan(lib, steps))
+    assert "11 cycles" in text and "CCW 12deg x3" in text
+
+
+def test_plan_is_frozen(lib):
+    steps = make_steps(lib, (0.0, 0.0, 0.0), [(0.0, 0.0, "forward")])
+    p = _plan(lib, steps)
+    with pytest.raises(ValueError):
+        p.path[0, 0] = 1.0
+    with pytest.raises(Exception):
+        p.planner = "x"  # type: ignore[misc]
+    assert isinstance(steps[0], PlanStep)
