@@ -289,31 +289,53 @@ def _part_sagitta_m(pts: NDArray[np.float64], angle: NDArray[np.float64]) -> flo
     return float(np.max(0.5 * chord * np.tan(np.minimum(turn, np.pi) / 4.0)))
 
 
+def _outside_distance(geom: Any, pts: NDArray[np.float64]) -> float:
+    """Largest distance from ``pts`` (n, 2) outside ``geom`` to ``geom`` (0 if all inside)."""
+    shapely.prepare(geom)
+    out = pts[~shapely.contains_xy(geom, pts[:, 0], pts[:, 1])]
+    if out.shape[0] == 0:
+        return 0.0
+    return float(shapely.distance(geom, shapely.points(out)).max())
+
+
+def _gm_placed(lib: PrimitiveLibrary, prim: Primitive, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Segment corners ``(S, N, 4, 2)`` and leg ends ``(S, 2N, 2, 2)`` in the start frame at samples ``u``."""
+    n_pose = prim.poses.shape[0]
+    poses = interpolate_poses(prim.poses, u)
+    # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
+    rects, legs, radius = _gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
+    return _place(poses, rects), _place(poses, legs), radius
+
+
 def _gm_sweep(lib: PrimitiveLibrary, prim: Primitive, max_step_m: float) -> tuple[Any, float]:
     n_pose = prim.poses.shape[0]
-    extent = 0.5 * math.hypot(lib.body_length_m, lib.body_width_m) + 2.0 * float(lib.robot.get("leg_length_m", 0.0))
-    # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
-    # Pass 1: the library's grid to measure how fast body points move (pose AND shape);
-    # pass 2: each interval split so no vertex moves more than max_step_m.
-    u0 = np.linspace(0.0, n_pose - 1.0, n_pose)
-    p0 = interpolate_poses(prim.poses, u0)
-    r0, l0, _ = _gm_body_parts(lib, prim, 2.0 * np.pi * u0 / (n_pose - 1))
-    pts0 = np.concatenate([_place(p0, r0).reshape(u0.size, -1, 2), _place(p0, l0).reshape(u0.size, -1, 2)], axis=1)
-    move = np.sqrt(((pts0[1:] - pts0[:-1]) ** 2).sum(axis=-1)).max(axis=1)
-    n_sub = np.maximum(1, np.ceil(move / max_step_m).astype(int))
-    u = np.concatenate([[0.0]] + [u0[i] + (u0[i + 1] - u0[i]) * np.arange(1, n + 1) / n for i, n in enumerate(n_sub)])
-    dense = interpolate_poses(prim.poses, u)
-    rects, legs, radius = _gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
-    seg_w = _place(dense, rects)
-    leg_w = _place(dense, legs)
+    # Pass 1: a 4x grid measures the path length of every body point (pose AND
+    # shape: a leg that swings out and back within a library interval has a
+    # short chord but a long path); pass 2: each library interval is split so
+    # no vertex moves more than max_step_m between samples.
+    fine = 4
+    u0 = np.linspace(0.0, n_pose - 1.0, fine * (n_pose - 1) + 1)
+    s0, l0, _ = _gm_placed(lib, prim, u0)
+    pts0 = np.concatenate([s0.reshape(u0.size, -1, 2), l0.reshape(u0.size, -1, 2)], axis=1)
+    step_len = np.sqrt(((pts0[1:] - pts0[:-1]) ** 2).sum(axis=-1))          # (4(M-1), V)
+    path = step_len.reshape(n_pose - 1, fine, -1).sum(axis=1).max(axis=1)   # per library interval
+    n_sub = np.maximum(1, np.ceil(path / max_step_m).astype(int))
+    u = np.concatenate([[0.0]] + [m + np.arange(1, n + 1) / n for m, n in enumerate(n_sub)])
+    seg_w, leg_w, radius = _gm_placed(lib, prim, u)
     seg_angle = np.arctan2(seg_w[:, :, 0, 1] - seg_w[:, :, 1, 1], seg_w[:, :, 0, 0] - seg_w[:, :, 1, 0])
     leg_vec = leg_w[:, :, 1] - leg_w[:, :, 0]
     leg_angle = np.arctan2(leg_vec[..., 1], leg_vec[..., 0])
     sag = max(_part_sagitta_m(seg_w, seg_angle), _part_sagitta_m(leg_w, leg_angle))
     segs = _union_strips(seg_w)
+    legs_core = _union_strips(leg_w)
+    # Check at the midpoints between samples: how far does the body leave the
+    # sweep there? (0 when the hulls hold it; added to the buffer otherwise.)
+    um = 0.5 * (u[1:] + u[:-1])
+    sm, lm, _ = _gm_placed(lib, prim, um)
+    resid = max(_outside_distance(segs, sm.reshape(-1, 2)), _outside_distance(legs_core, lm.reshape(-1, 2)))
     # Buffering distributes over union: buffer the union of leg hulls once.
-    legs_swept = _union_strips(leg_w).buffer(radius, quad_segs=4)
-    return shapely.union_all([segs, legs_swept]), sag
+    legs_swept = legs_core.buffer(radius, quad_segs=4)
+    return shapely.union_all([segs, legs_swept]), max(sag, 2.0 * resid)
 
 
 def _rigid_sweep(corners: NDArray[np.float64], poses: NDArray[np.float64], max_step_m: float) -> tuple[Any, float]:
@@ -375,8 +397,8 @@ def footprint_from_library(
         simple = union.simplify(tol, preserve_topology=True) if tol > 0 else union
         out_m = 0.0
         if simple is not union:
-            pts = shapely.points(shapely.get_coordinates(shapely.segmentize(union.exterior, 1e-3)))
-            out_m = float(shapely.distance(simple, pts).max()) + 5e-4
+            pts = shapely.get_coordinates(shapely.segmentize(union.exterior, 1e-3))
+            out_m = _outside_distance(simple, pts) + 5e-4
         fp = fill_holes(simple.buffer(margin_m + sag + out_m + _COVER_TOL_M, quad_segs=3))
     else:
         fp = union
