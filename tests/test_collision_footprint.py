@@ -176,3 +176,21 @@ def test_primitive_by_id_string():
     lib = analytic_library(a3_deg=[5.0])
     p: Primitive = lib.primitives[0]
     assert F.footprint_from_library(lib, p.id).equals(F.footprint_from_library(lib, p))
+
+
+def test_shipped_library_footprints_cover_the_body():
+    from arcnav.primitives.library import default_library_path, load_library
+
+    path = default_library_path()
+    if not path.exists():
+        pytest.skip(f"no shipped library at {path}")
+    lib = load_library(path)
+    model = F.resolve_body_model(lib)
+    picks = [lib.primitives[0], lib.primitives[len(lib) // 2], lib.primitives[-1]]
+    for prim in picks:
+        fp = F.footprint_from_library(lib, prim, margin_m=0.0)
+        u = np.linspace(0.0, prim.poses.shape[0] - 1.0, 801)
+        assert np.all(shapely.covers(fp.buffer(TOL), _rects(lib, F.interpolate_poses(prim.poses, u)))), prim.id
+        if model == "gm":
+            pts, _ = _gm_points(lib, prim, u)
+            assert np.all(shapely.covers(fp.buffer(TOL), shapely.points(pts))), prim.id

@@ -290,12 +290,16 @@ def _part_sagitta_m(pts: NDArray[np.float64], angle: NDArray[np.float64]) -> flo
 
 
 def _outside_distance(geom: Any, pts: NDArray[np.float64]) -> float:
-    """Largest distance from ``pts`` (n, 2) outside ``geom`` to ``geom`` (0 if all inside)."""
-    shapely.prepare(geom)
-    out = pts[~shapely.contains_xy(geom, pts[:, 0], pts[:, 1])]
+    """Largest distance from ``pts`` (n, 2) outside ``geom`` to ``geom`` (0 if all inside).
+
+    Points within 1e-6 m of ``geom`` (on its boundary) count as inside.
+    """
+    grown = geom.buffer(1e-6, quad_segs=1)
+    shapely.prepare(grown)
+    out = pts[~shapely.contains_xy(grown, pts[:, 0], pts[:, 1])]
     if out.shape[0] == 0:
         return 0.0
-    return float(shapely.distance(geom, shapely.points(out)).max())
+    return float(shapely.distance(geom, shapely.points(out)).max()) + 1e-6
 
 
 def _gm_placed(lib: PrimitiveLibrary, prim: Primitive, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
