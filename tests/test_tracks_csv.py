@@ -34,6 +34,13 @@ def test_parse_groups_trials_and_reads_missing_markers_as_nan():
     assert not t1.t_s.flags.writeable
 
 
+def test_trial_ids_reused_across_settings_are_separate_runs():
+    text = HEADER + "\n1,0,0,0,1,0,0,0\n1,0,0,0.1,1,0,0,0\n1,10,0,0,1,0,0,0\n1,10,0,0.1,1,0,0,0\n2,10,0,5,1,0,0,0\n"
+    trials = parse_tracks(text)
+    assert [(t.trial_id, t.a3_deg, t.n_frames) for t in trials] == [
+        ("1@a3=0,k1=0,forward", 0.0, 2), ("1@a3=10,k1=0,forward", 10.0, 2), ("2", 10.0, 1)]
+
+
 def test_extra_columns_and_direction_are_kept():
     text = "source,direction," + HEADER + "\nsynthetic,backward,a,3,0,0,1,1,0,0\n"
     (t,) = parse_tracks(text)
@@ -51,8 +58,6 @@ def test_extra_columns_and_direction_are_kept():
     (HEADER + "\n,1,0,0,1,1,1,1\n", "line 2: column 'trial' is empty"),
     (HEADER + "\nt,abc,0,0,1,1,1,1\n", "line 2: column 'a3_deg' is not a number"),
     (HEADER + "\nt,1,0,0,inf,1,1,1\n", "must be finite"),
-    (HEADER + "\nt,1,0,0,1,1,1,1\nt,2,0,0.1,1,1,1,1\n", "line 3: a3_deg changes within trial"),
-    (HEADER + "\nt,1,0,0,1,1,1,1\nt,1,0.2,0.1,1,1,1,1\n", "line 3: k1 changes within trial"),
     (HEADER + "\nt,1,0,0.5,1,1,1,1\nt,1,0,0.5,1,1,1,1\n", "line 3: t_s must increase"),
     (HEADER + ",direction\nt,1,0,0,1,1,1,1,sideways\n", "'direction' must be forward or backward"),
 ])

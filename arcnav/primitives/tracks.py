@@ -5,9 +5,11 @@ extra columns allowed)::
 
     trial, a3_deg, k1, t_s, head_x_m, head_y_m, tail_x_m, tail_y_m
 
-``trial`` names a run, ``a3_deg``/``k1`` are the turning-wave setting of that
-run (constant within it), ``t_s`` the frame time in seconds (strictly
-increasing within a trial) and the four marker columns are metres in the
+``trial`` names a run and ``a3_deg``/``k1`` its turning-wave setting; a run is
+the rows sharing ``(trial, a3_deg, k1, direction)``, so a lab that numbers its
+trials 1..5 per amplitude needs no unique ids (such reused ids become
+``"1@a3=10,k1=0,forward"``). ``t_s`` is the frame time in seconds (strictly
+increasing within a run; any origin) and the four marker columns are metres in the
 camera's world frame, empty (or ``nan``) where a marker was not seen.
 Optional columns the reader understands: ``direction`` (``forward`` |
 ``backward``, default ``forward``). Any other column is kept per trial as
@@ -134,8 +136,8 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
     InputError
         Missing or duplicate required columns, a row with the wrong number of
         fields, a non-numeric or infinite cell, an empty ``trial``/``a3_deg``/
-        ``k1``/``t_s``, ``a3_deg``/``k1``/``direction`` changing within a trial,
-        times not strictly increasing within a trial, or no data rows.
+        ``k1``/``t_s``, an unknown ``direction``, times not strictly increasing
+        within a run, or no data rows.
     """
     src = source
     lines = text.splitlines()
@@ -194,21 +196,15 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
                 direction = row[idx["direction"]].strip().lower() or "forward"
                 if direction not in DIRECTIONS:
                     raise InputError(src, f"line {line}: column 'direction' must be forward or backward, got {direction!r}")
-            rec = rows.get(tid)
+            key = (tid, a3, k1, direction)
+            rec = rows.get(key)
             if rec is None:
-                rec = rows[tid] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
+                rec = rows[key] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
                                    "extra": {c: row[idx[c]].strip() for c in extra_cols}}
-                order.append(tid)
-            else:
-                if a3 != rec["a3"]:
-                    raise InputError(src, f"line {line}: a3_deg changes within trial {tid!r} ({rec['a3']:g} -> {a3:g})")
-                if k1 != rec["k1"]:
-                    raise InputError(src, f"line {line}: k1 changes within trial {tid!r} ({rec['k1']:g} -> {k1:g})")
-                if direction != rec["dir"]:
-                    raise InputError(src, f"line {line}: direction changes within trial {tid!r}")
-                if t <= rec["t"][-1]:
-                    raise InputError(src, f"line {line}: t_s must increase within trial {tid!r} "
-                                          f"({rec['t'][-1]:g} -> {t:g})")
+                order.append(key)
+            elif t <= rec["t"][-1]:
+                raise InputError(src, f"line {line}: t_s must increase within trial {tid!r} "
+                                      f"({rec['t'][-1]:g} -> {t:g})")
             rec["t"].append(t)
             rec["m"].append(m)
     except csv.Error as exc:
@@ -217,9 +213,15 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
         raise InputError(src, "no data rows after the header")
     if n_partial:
         log.warning("%s: %d marker(s) had only one coordinate; treated as not seen", src, n_partial)
+    n_settings: dict[str, int] = {}
+    for key in order:
+        n_settings[key[0]] = n_settings.get(key[0], 0) + 1
     out = []
-    for tid in order:
-        rec = rows[tid]
+    for key in order:
+        rec = rows[key]
+        tid = key[0]
+        if n_settings[tid] > 1:  # the same id reused for several settings ("trial 1..5 per A3")
+            tid = f"{tid}@a3={rec['a3']:g},k1={rec['k1']:g},{rec['dir']}"
         m = np.array(rec["m"], dtype=float)
         out.append(Trial(trial_id=tid, a3_deg=rec["a3"], k1=rec["k1"], direction=rec["dir"],
                          t_s=np.array(rec["t"]), head_xy_m=m[:, 0:2], tail_xy_m=m[:, 2:4],
