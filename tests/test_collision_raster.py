@@ -243,6 +243,9 @@ def test_inputs():
     np.testing.assert_array_equal(rc.check(poses, 0), rc.check_ids(poses, "a"))
     np.testing.assert_array_equal(rc.check(poses, [0, 1]), rc.check_ids(poses, ["a", "b"]))
     assert rc.check(np.zeros((0, 3)), 0).shape == (0,)
+    # non-finite poses are blocked
+    assert rc.check([[-0.5, -1.5, 0.0]], 0)[0]
+    assert not rc.check([[-0.5, -1.5, np.nan], [np.nan, -1.5, 0.0], [np.inf, 0.0, 0.0]], 0).any()
     # a chunk boundary does not change answers
     rc2 = RasterChecker(m, fp, chunk=3)
     rng = np.random.default_rng(6)

@@ -482,6 +482,10 @@ class RasterChecker:
         # than any footprint and out-of-map poses use base 0 and are masked),
         # so take(..., mode="clip") only skips numpy's bounds checks.
         base, inside = self._cells(p[:, :2])
+        finite = np.isfinite(p[:, 2])
+        if not finite.all():  # a NaN heading has no bin: blocked
+            inside &= finite
+            p = np.where(finite[:, None], p, 0.0)
         pb = prim * self.n_bins + self.heading_bin(p[:, 2])
         free = np.zeros(p.shape[0], dtype=bool)
         d0 = self._dt.take(base, mode="clip")
