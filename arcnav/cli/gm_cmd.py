@@ -64,13 +64,14 @@ def _summary(res) -> tuple[str, dict]:
     for n, (li, ex) in res.linear_vs_exact.items():
         lines.append(f"| {n} | {math.degrees(li):+.2f} | {math.degrees(ex):+.2f} |")
         data["linear_vs_exact"][n] = {"linearised_deg": math.degrees(li), "exact_deg": math.degrees(ex)}
-    i = int(np.argmax(res.delta_disp[:, 0, 0]))
+    dist = np.hypot(res.delta_disp[:, 0, 0], res.delta_disp[:, 0, 1])
+    i = int(np.argmax(dist))
     lines += ["", "## Body-leg phase offset", "",
               f"fastest straight gait on this {res.deltas_deg[1] - res.deltas_deg[0]:g} deg grid: delta = "
-              f"{res.deltas_deg[i]:g} deg ({res.delta_disp[i, 0, 0] / res.robot.body_length_m:.3f} BL/cycle); "
+              f"{res.deltas_deg[i]:g} deg ({dist[i] / res.robot.body_length_m:.3f} BL/cycle); "
               f"the chosen gait's turning at A3 = 20 ranges {np.degrees(res.delta_disp[:, 1, 2]).min():+.1f} .. "
               f"{np.degrees(res.delta_disp[:, 1, 2]).max():+.1f} deg/cycle over delta."]
-    data["delta"] = {"deltas_deg": res.deltas_deg.tolist(), "straight_dx_m": res.delta_disp[:, 0, 0].tolist(),
+    data["delta"] = {"deltas_deg": res.deltas_deg.tolist(), "straight_distance_m": dist.tolist(),
                      "chosen_a3_20_dtheta_deg": np.degrees(res.delta_disp[:, 1, 2]).tolist()}
     return "\n".join(lines) + "\n", data
 

@@ -48,7 +48,7 @@ def straight_displacements(robot: Robot, gait: Gait, start_phases_rad: NDArray[n
 
 def best_body_leg_phase(robot: Robot, gait: Gait, step_deg: float = 1.0, steps_per_cycle: int = 192,
                         rel_tol: float = 1e-6) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
-    """``(delta_rad, deltas_rad, dx_per_cycle_m)``: the delta of the fastest straight forward gait.
+    """``(delta_rad, deltas_rad, distance_per_cycle_m)``: the delta of the fastest straight forward gait.
 
     Deltas whose speed is within ``rel_tol`` of the best count as ties (the
     speed has exactly equal maxima for this model); the smallest wins.
@@ -67,7 +67,10 @@ def best_body_leg_phase(robot: Robot, gait: Gait, step_deg: float = 1.0, steps_p
         ws.append(wt)
     xi = solve_body_velocity(np.concatenate(ps), np.concatenate(us), np.concatenate(ws),
                              eps_rel=gait.solver_eps_rel).reshape(len(deltas), S, 3)
-    dx = integrate_twists(xi, TWO_PI / S, record_every=S)[:, -1, 0]
+    end = integrate_twists(xi, TWO_PI / S, record_every=S)[:, -1]
+    # distance per cycle: the straight cycle is a pure translation, whose length does not depend on
+    # where the cycle starts (dx alone does)
+    dx = np.hypot(end[:, 0], end[:, 1])
     best = float(np.max(dx))
     i = int(np.flatnonzero(dx >= best - rel_tol * abs(best))[0])
     return float(deltas[i]), deltas, dx

@@ -116,7 +116,7 @@ def _viscous_start_t(px, py, ux, uy, w):
 
 
 def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: NDArray[np.float64],
-                        eps_rel: float = 1e-6, iters_per_eps: int = 2, final_iters: int = 3,
+                        eps_rel: float = 1e-6, iters_per_eps: int = 2, final_iters: int = 4,
                         return_info: bool = False, block: int = 4096, workers: int | None = None):
     """Body twist minimising the dissipated power, for ``K`` instants at once.
 

@@ -302,8 +302,8 @@ DEFAULT_ROBOT = "robophysical"
 
 # The library's gait, derived by `arcnav gm analyze` (docs/gm-analysis.md; the
 # analysis recomputes every number below and the tests check them):
-# * body-leg phase offset: the fastest straight gait (gm.calibrate.best_body_leg_phase;
-#   the speed has two exactly equal maxima, at 113 and 175 deg; ties go to the smaller);
+# * body-leg phase offset: the fastest straight gait (gm.calibrate.best_body_leg_phase, 1 deg grid;
+#   the distance per cycle has two nearly equal maxima, 0.2456 BL at 113 deg and 173 deg);
 # * cycle start phases: the straight cycle has no lateral offset (gm.calibrate.straight_start_phase);
 # * turning profile: the time-reversal-symmetric member f = -(cos b - sin b cos 2 phi) / (cos b + sin b)
 #   of the family scan with the largest monotone turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4

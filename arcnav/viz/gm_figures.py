@@ -124,12 +124,13 @@ def fig_offset_and_delta(res: AnalysisResult, out: Path) -> Path:
     a1.legend(fontsize=7)
     a1.grid(True, alpha=0.3)
     bl = res.robot.body_length_m
-    a2.plot(res.deltas_deg, res.delta_disp[:, 0, 0] / bl, "b-", label="straight gait dx (BL/cycle)")
+    a2.plot(res.deltas_deg, np.hypot(res.delta_disp[:, 0, 0], res.delta_disp[:, 0, 1]) / bl, "b-",
+            label="straight gait distance (BL/cycle)")
     a2b = a2.twinx()
     a2b.plot(res.deltas_deg, np.degrees(res.delta_disp[:, 1, 2]), "r-", label="chosen gait, A3 = 20: dtheta")
     a2.axvline(math.degrees(res.gait.body_leg_phase_rad), color="k", lw=0.8)
     a2.set_xlabel("body-leg phase offset delta (deg)")
-    a2.set_ylabel("dx per cycle (BL)", color="b")
+    a2.set_ylabel("distance per cycle (BL)", color="b")
     a2b.set_ylabel("heading change per cycle (deg)", color="r")
     a2.set_title("sensitivity to the assumed body-leg phase (line: chosen)", fontsize=9)
     ch = res.choice
