@@ -99,6 +99,9 @@ def test_only_unusable_trials_exit_2(files, tmp_path, capsys):
 @pytest.mark.parametrize("extra, fragment", [
     (["--model", "spline"], "--model"),
     (["--period-s", "-1"], "--period-s"),
+    (["--markers", "axis:0.1"], "--markers"),
+    (["--markers", "gm"], "--markers"),        # the analytic library has no GM chain
+    (["--markers", "feet"], "--markers"),
 ])
 def test_bad_flags_exit_2(files, tmp_path, capsys, extra, fragment):
     assert run(["synth-tracks", "--library", str(files / "truth.json"), "--out", str(tmp_path / "t.csv"),
@@ -107,6 +110,16 @@ def test_bad_flags_exit_2(files, tmp_path, capsys, extra, fragment):
     code = run(["calibrate", str(tmp_path / "t.csv"), "--library", str(files / "sim.json"),
                 "--out", str(tmp_path / "o.json"), *extra])
     assert code == 2 and fragment in _one_error_line(capsys)
+
+
+def test_marker_model_option_changes_the_like_with_like_measurement(files, tmp_path, capsys):
+    d = files
+    assert run(["synth-tracks", "--library", str(d / "truth.json"), "--out", str(tmp_path / "t.csv"),
+                "--a3", "10,20", "--trials", "2", "--clean"]) == 0
+    for spec in ("axis", "axis:0.4,-0.4"):
+        assert run(["calibrate", str(tmp_path / "t.csv"), "--library", str(d / "sim.json"), "--out",
+                    str(tmp_path / "o.json"), "--markers", spec]) == 0
+        assert load_library(tmp_path / "o.json").provenance["marker_model"] == spec
 
 
 def test_missing_files_exit_2(files, tmp_path, capsys):

@@ -77,6 +77,28 @@ def _progress():
     return Progress(console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty())
 
 
+def _marker_model(spec: str, sim):
+    """``--markers``: auto | gm | axis | axis:HEAD_X_M,TAIL_X_M."""
+    from arcnav.primitives.synthetic_tracks import RigidMarkers, marker_model_for  # noqa: PLC0415
+
+    spec = spec.strip().lower()
+    if spec == "auto":
+        return marker_model_for(sim)
+    if spec == "gm":
+        mk = marker_model_for(sim)
+        if isinstance(mk, RigidMarkers):
+            raise InputError("--markers", "gm needs a library simulated by arcnav.gm (robot and gait sections)")
+        return mk
+    if spec == "axis":
+        return RigidMarkers.for_length(sim.body_length_m)
+    if spec.startswith("axis:"):
+        vals = _parse_floats(spec[5:], "--markers")
+        if len(vals) != 2 or not vals[0] > vals[1]:
+            raise InputError("--markers", f"axis:HEAD_X_M,TAIL_X_M needs two numbers, head ahead of tail, got {spec!r}")
+        return RigidMarkers(vals[0], vals[1])
+    raise InputError("--markers", f"expected auto, gm, axis or axis:HEAD_X_M,TAIL_X_M, got {spec!r}")
+
+
 def register(app: typer.Typer) -> None:
     """Add ``calibrate``, ``calibrate-paper`` and ``synth-tracks`` to ``app``."""
 
@@ -90,6 +112,9 @@ def register(app: typer.Typer) -> None:
         plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
         model: str = typer.Option("pchip", "--model", help="Correction model: pchip (isotonic, default), tanh or linear."),
         physical: bool = typer.Option(False, "--physical", help="Also fit the GM model's gait parameters (slow)."),
+        markers: str = typer.Option("auto", "--markers", help="Where the camera markers are, to measure the simulation the same way: "
+                                    "auto (the GM chain's markers for a GM library, else axis), gm, axis (+-L/2 on the body axis) "
+                                    "or axis:HEAD_X_M,TAIL_X_M (body frame)."),
     ) -> None:
         """Calibrate a simulated primitive library to overhead-camera marker tracks."""
         from arcnav.primitives.calibrate import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
@@ -103,6 +128,7 @@ def register(app: typer.Typer) -> None:
             raise InputError("--period-s", f"must be a positive number of seconds, got {period_s}")
         lib_path = _sim_library_path(library)
         sim = load_library(lib_path)
+        mk = _marker_model(markers, sim)
         trials = read_tracks(tracks)
         T = sim.period_s if period_s is None else float(period_s)
         with _progress() as bar:
@@ -133,7 +159,8 @@ def register(app: typer.Typer) -> None:
                                       "(Taubin + soft-L1) per trial; simulated library measured the same way "
                                       "(docs/calibration.md)",
             }
-            res = calibrate_library(sim, meas, prov, model=model, period_s=T, source=str(tracks))
+            prov["marker_model"] = markers if markers != "auto" else type(mk).__name__.strip("_")
+            res = calibrate_library(sim, meas, prov, model=model, period_s=T, source=str(tracks), markers=mk)
             bar.advance(task)
             fit = res.fit_dict()
             cal = res.library.with_primitives(res.library.primitives, provenance={
@@ -142,7 +169,7 @@ def register(app: typer.Typer) -> None:
             if physical:
                 bar.update(task, description="physical fit (GM grid search)")
                 sub = bar.add_task("physical fit", total=1)
-                physical_out = physical_fit(sim, res.measurements, plain=res,
+                physical_out = physical_fit(sim, res.measurements, plain=res, markers=mk,
                                             progress=lambda d, n: bar.update(sub, completed=d, total=n))
                 fit["physical"] = physical_out
             bar.advance(task)
@@ -158,7 +185,7 @@ def register(app: typer.Typer) -> None:
         if plot is not None:
             from arcnav.viz.calibration_plot import plot_calibration  # noqa: PLC0415
 
-            plot_calibration(res, sim, plot, title=f"calibration of {lib_path.name} to {tracks.name}")
+            plot_calibration(res, sim, plot, title=f"calibration of {lib_path.name} to {tracks.name}", markers=mk)
         s = fit["residual_summary"]
         n_bad = sum(not m.usable for m in tm)
         msg = (f"wrote {out}: {len(cal)} primitives calibrated to {len(meas)} settings "

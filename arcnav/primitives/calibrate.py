@@ -876,7 +876,8 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
 
 def physical_fit(sim: PrimitiveLibrary, measurements: Sequence[Measurement], plain: CalibrationResult | None = None,
                  grid: Mapping[str, Sequence[Any]] | None = None, steps_per_cycle: int = 180,
-                 refine: bool = True, progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                 refine: bool = True, progress: Callable[[int, int], None] | None = None,
+                 markers: MarkerModel | None = None) -> dict[str, Any]:
     """Fit the GM model's uncertain gait parameters to the measurements.
 
     A coarse grid over ``body_leg_phase_rad``, ``duty_factor`` and
@@ -910,7 +911,7 @@ def physical_fit(sim: PrimitiveLibrary, measurements: Sequence[Measurement], pla
         "leg_template": ["antiphase", "inphase"],
     })
     keys = sorted({(m.k1, m.direction) for m in meas})
-    mk = marker_model_for(sim)
+    mk = markers if markers is not None else marker_model_for(sim)
     T = sim.period_s
 
     def score_of(gait) -> tuple[float, list[dict]]:

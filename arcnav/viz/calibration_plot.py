@@ -35,15 +35,16 @@ def _curves(lib: PrimitiveLibrary, k1: float, direction: str, markers) -> dict[s
 
 
 def plot_calibration(result: CalibrationResult, sim: PrimitiveLibrary, path: str | Path, title: str = "",
-                     settings: Sequence[tuple[float, str]] | None = None, paper: bool = False) -> Path:
-    """Write the calibration figure to ``path`` (PNG) and return it."""
+                     settings: Sequence[tuple[float, str]] | None = None, paper: bool = False,
+                     markers=None) -> Path:
+    """Write the calibration figure to ``path`` (PNG) and return it (``markers``: as the calibration used)."""
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
     cal = result.library
-    mk = marker_model_for(sim)
+    mk = markers if markers is not None else marker_model_for(sim)
     if settings is None:
         settings = sorted({(m.k1, m.direction) for m in result.measurements}) or [(0.0, "forward")]
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
