@@ -13,17 +13,24 @@ simulated curves onto the measured ones:
   non-decreasing** (:class:`MonotoneOddMap`; default a weighted isotonic
   regression through the measured means, interpolated by a monotone PCHIP and
   mirrored; or a parametric ``c1 x + c2 s tanh(x / s)``, or a plain scale);
-* ``gamma_cal = gamma_sim + dgamma(dtheta_sim)`` with ``dgamma`` odd,
-  piecewise linear through the measured offsets;
+* ``gamma_cal = gamma_sim + dgamma(x)`` with ``dgamma`` odd, piecewise
+  linear through the measured offsets, ``x`` the forward-sense simulated
+  heading change (negated for backward cycles);
 * each primitive is rebuilt from (arc length, dtheta, gamma): the arc length
   scales by ``[g(x)/x] / [h(k)/k]`` (so ``r dtheta`` stays consistent with
-  both corrections), the displacement is the arc's
+  both corrections; a cycle that does not turn in the simulation takes the
+  measured straight step when there is one), the displacement is the arc's
   (:func:`~arcnav.primitives.synthetic_tracks.arc_displacement`), and the
   poses are warped to it keeping the simulated wobble
   (:func:`~arcnav.primitives.synthetic_tracks.warp_poses`);
 * ``sigma``: the measured trial-to-trial standard deviations of dtheta, arc
   length and gamma, interpolated over ``|dtheta_sim|`` and propagated through
   the arc displacement's Jacobian to ``(dx, dy)``.
+
+The maps are fitted between marker measurements and applied to body-frame
+primitives; :func:`refine_transfer` closes that gap by a short fixed-point
+iteration, so the calibrated library, measured like the robot, reproduces
+the fitted marker values.
 
 Every A3 of the library is corrected, not only the measured ones: ``g``,
 ``h``, ``dgamma`` are functions of the *simulated* value, so the simulation's
@@ -52,7 +59,7 @@ from scipy.optimize import least_squares
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.primitives.library import Primitive, PrimitiveLibrary, Sigma, arc_parameters
+from arcnav.primitives.library import Primitive, PrimitiveLibrary, Sigma
 from arcnav.primitives.measure import MeasureOptions, Measurement, TrialMeasurement, measure_trial
 from arcnav.primitives.synthetic_tracks import (
     MarkerModel, arc_displacement, marker_model_for, primitive_at, primitive_trial, warp_poses,
