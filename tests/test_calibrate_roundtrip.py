@@ -137,6 +137,16 @@ def test_measurements_the_library_cannot_use_are_reported_or_rejected():
         calibrate_library(other, meas, {"source": "calibrated"})
 
 
+def test_opposite_turning_sense_is_warned_about():
+    truth = _truth()
+    meas = _measure(truth, [10.0, 20.0], np.random.default_rng(3), n_trials=2)
+    flipped = analytic_library(a3_deg=A3S, dtheta_rad=lambda a: math.radians(-0.6 * a))
+    res = calibrate_library(flipped, meas, {"source": "calibrated"}, compare_models=False)
+    assert len(res.warnings) == 2 and "opposite sign" in res.warnings[0]
+    assert res.fit_dict()["warnings"] == list(res.warnings)
+    assert not calibrate_library(_sim(), meas, {"source": "calibrated"}, compare_models=False).warnings
+
+
 def test_like_with_like_measurement_of_a_library_is_its_own_arc():
     sim = _sim()
     got = measure_library(sim, primitives=sim.select(0.0, "forward"))

@@ -647,6 +647,7 @@ class CalibrationResult:
     sim_residuals: tuple[dict, ...]
     candidates: Mapping[str, Any] = field(default_factory=dict)
     checks: Mapping[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
     def fit_dict(self) -> dict[str, Any]:
         return {
@@ -658,6 +659,7 @@ class CalibrationResult:
             "simulation_residual_summary": _summary(list(self.sim_residuals)),
             "candidates": dict(self.candidates),
             "unused_measurements": list(self.unused),
+            "warnings": list(self.warnings),
             "checks": dict(self.checks),
             "residual_convention": "model minus measurement, the model measured like the robot "
                                    "(noise-free marker tracks, same circle fit); *_z in standard errors",
@@ -713,8 +715,17 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
             fixed = [corrected_primitive(p, sm, *c2.for_setting(p.k1, p.direction)) for p, sm in zip(at, sim_meas)]
             got = measure_library(sim, mk, T, fixed)
             cands[other] = _summary(_residual_rows(usable, [got[p.id] for p in fixed]))
+    warn = []
+    for m, sm in zip(usable, sim_meas):
+        se = m.dtheta_std_rad / math.sqrt(max(m.n_trials, 1))
+        if abs(sm.dtheta_rad) > 1e-9 and sm.dtheta_rad * m.dtheta_rad < 0 and abs(m.dtheta_rad) > max(2 * se, math.radians(0.5)):
+            warn.append(f"A3={m.a3_deg:g} k1={m.k1:g} {m.direction}: measured heading change "
+                        f"{math.degrees(m.dtheta_rad):+.2f} deg/cycle has the opposite sign to the simulation's "
+                        f"{math.degrees(sm.dtheta_rad):+.2f}: check the sign convention of A3 (positive = CCW)")
+    for w in warn:
+        log.warning("%s: %s", source, w)
     return CalibrationResult(cal, corr, tuple(usable), tuple(unused), tuple(sim_meas), tuple(cal_meas), tuple(res),
-                             tuple(_residual_rows(usable, sim_meas)), cands, library_checks(cal))
+                             tuple(_residual_rows(usable, sim_meas)), cands, library_checks(cal), tuple(warn))
 
 
 # -- the shipped default from the paper's statements ------------------------------------
