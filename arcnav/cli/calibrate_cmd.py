@@ -46,6 +46,15 @@ def _sim_library_path(library: Optional[Path]) -> Path:
     return library if library is not None else default_library_path(calibrated=False)
 
 
+def _display_path(p: Path) -> str:
+    """``p`` relative to the repository root when it is inside it (shipped files stay portable)."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        return str(Path(p).resolve().relative_to(root))
+    except ValueError:
+        return str(p)
+
+
 def _jsonable(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
@@ -154,7 +163,7 @@ def register(app: typer.Typer) -> None:
                                  for m in meas],
                     "synthetic": any(str(t.extra.get("source", "")).startswith("synthetic") for t in trials),
                 },
-                "simulated_library": {"path": str(lib_path), "provenance": dict(sim.provenance)},
+                "simulated_library": {"path": _display_path(lib_path), "provenance": dict(sim.provenance)},
                 "measurement_method": "paper Sec. IV: bulk = marker midpoint, heading = tail->head, circle fit "
                                       "(Taubin + soft-L1) per trial; simulated library measured the same way "
                                       "(docs/calibration.md)",
@@ -198,7 +207,8 @@ def register(app: typer.Typer) -> None:
     @app.command("calibrate-paper")
     def calibrate_paper_cmd(
         library: Optional[Path] = typer.Option(None, "--library", "-l", help="Simulated library (default: primitives/robophysical.gm-sim.json)."),
-        out: Path = typer.Option(Path("primitives/robophysical.calibrated.json"), "--out", "-o", help="Calibrated library to write."),
+        out: Optional[Path] = typer.Option(None, "--out", "-o", help="Calibrated library to write (default: beside the simulated one, "
+                                           "NAME.gm-sim.json -> NAME.calibrated.json, i.e. the planner's default)."),
         report: Optional[Path] = typer.Option(None, "--report", help="Report JSON to write."),
         plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
         rho: float = typer.Option(0.5, "--saturation-slope-ratio", help="Slope of dtheta(A3) at 20 deg relative to its slope below 10 deg (0..1; not given by the paper)."),
@@ -215,11 +225,17 @@ def register(app: typer.Typer) -> None:
             raise InputError("--sigma-deg", "sigma and gamma bound must be non-negative")
         lib_path = _sim_library_path(library)
         sim = load_library(lib_path)
+        if out is None:
+            stem = lib_path.name[: -len(".gm-sim.json")] if lib_path.name.endswith(".gm-sim.json") else lib_path.stem
+            out = lib_path.with_name(f"{stem}.calibrated.json")
         with _progress() as bar:
             bar.add_task("fitting the paper's statements", total=None)
             res = paper_default_library(sim, rho=rho, sigma_dtheta_deg=sigma_deg, gamma_bound_deg=gamma_bound_deg,
-                                        sim_source=str(lib_path))
-        save_library(res.library, out)
+                                        sim_source=_display_path(lib_path))
+        prov = dict(res.library.provenance)
+        prov["simulated_library"] = {**dict(prov["simulated_library"]),
+                                     "sha256": hashlib.sha256(lib_path.read_bytes()).hexdigest()}
+        save_library(res.library.with_primitives(res.library.primitives, provenance=prov), out)
         if report is not None:
             _write_json(report, {
                 "format": FORMAT, "version": VERSION, "tracks": None, "library": str(lib_path),
