@@ -26,6 +26,7 @@ __all__ = ["SolveInfo", "solve_body_velocity", "solve_body_velocity_scipy", "dis
 
 _EPS_SCHEDULE = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
 _STEPS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.0)
+_STEPS_A = np.array(_STEPS)
 
 
 @dataclass(frozen=True)
@@ -202,17 +203,10 @@ def _solve_block(p, u, weight, eps_rel, iters_per_eps, final_iters):
             vy = xi[1] + xi[2] * px + uy
             dvx = step[0] - step[2] * py
             dvy = step[1] + step[2] * px
-            best_val = None
-            best_t = None
-            for t in _STEPS:
-                ax, ay = vx + t * dvx, vy + t * dvy
-                val = (w * np.sqrt(ax * ax + ay * ay + eps2)).sum(0)
-                if best_val is None:
-                    best_val, best_t = val, np.full_like(val, t)
-                else:
-                    better = val < best_val
-                    best_val = np.where(better, val, best_val)
-                    best_t = np.where(better, t, best_t)
+            ax = vx[None] + _STEPS_A[:, None, None] * dvx[None]                  # (T, F, K)
+            ay = vy[None] + _STEPS_A[:, None, None] * dvy[None]
+            vals = (w[None] * np.sqrt(ax * ax + ay * ay + eps2[None, None])).sum(axis=1)   # (T, K)
+            best_t = _STEPS_A[np.argmin(vals, axis=0)]
             xi = xi + best_t * step
             n_it += 1
     xi_out = np.ascontiguousarray(xi.T)
