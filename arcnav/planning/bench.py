@@ -87,6 +87,15 @@ def default_map_sets() -> list[str]:
     return out
 
 
+def _length(s: Scenario, resolution_m: float) -> float:
+    ex = dict(s.extra)
+    if "optimal_length_m" in ex:
+        return float(ex["optimal_length_m"])
+    if "optimal_length_cells" in ex:
+        return float(ex["optimal_length_cells"]) * resolution_m
+    return math.hypot(s.goal[0] - s.start[0], s.goal[1] - s.start[1])
+
+
 def select_queries(scen: Sequence[Scenario], resolution_m: float, n: int, min_length_m: float, max_length_m: float) -> list[Scenario]:
     """``n`` queries whose 8-connected optimal length (m) lies in ``[min, max]``, spread evenly over that range.
 
@@ -94,12 +103,7 @@ def select_queries(scen: Sequence[Scenario], resolution_m: float, n: int, min_le
     represented; deterministic.
     """
     def length(s: Scenario) -> float:
-        ex = dict(s.extra)
-        if "optimal_length_m" in ex:
-            return float(ex["optimal_length_m"])
-        if "optimal_length_cells" in ex:
-            return float(ex["optimal_length_cells"]) * resolution_m
-        return math.hypot(s.goal[0] - s.start[0], s.goal[1] - s.start[1])
+        return _length(s, resolution_m)
 
     pool = sorted((s for s in scen if min_length_m <= length(s) <= max_length_m), key=length)
     if len(pool) <= n:
@@ -126,28 +130,37 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
     res = BenchResult(list(planners), [], opts, library_name, opts.time_limit_s,
                       datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S"),
                       selection=f".scen queries with 8-connected optimal length in [{min_length_m:g}, {max_length_m:g}] m "
-                                f"at {resolution_m:g} m/cell, {n_queries} per map spread evenly by length")
+                                f"at {resolution_m:g} m/cell where the robot fits at the start, {n_queries} per map "
+                                "spread evenly by length")
     fp_cache: dict = {}
     for path in map_paths:
         is_movingai = str(path).endswith(".map")
         m: Map = load_map(path, resolution_m=resolution_m if is_movingai else None)
-        if is_movingai:
-            qs = select_queries(m.scenarios, resolution_m, n_queries, min_length_m, max_length_m)
-        else:
-            qs = list(m.scenarios)
-        valid, skipped = [], 0
-        for s in qs:
-            try:
-                validate_scenario(m, s.start, s.goal)
-            except InputError:
-                skipped += 1
-                continue
-            valid.append(s)
-        ms = MapSetResult(Path(path).stem, str(path), valid, skipped=skipped)
         ctx = PlanningContext(m, lib, opts, library_name, footprint_cache=fp_cache)
         t0 = time.perf_counter()
         ctx.prepare()
-        ms.prep_time_s = time.perf_counter() - t0
+        prep = time.perf_counter() - t0
+
+        def usable(s: Scenario) -> bool:
+            # the query must be valid input, and the robot must fit at the start (one free cycle)
+            try:
+                validate_scenario(m, s.start, s.goal)
+                ctx.validate_query(Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi)))
+            except InputError:
+                return False
+            return ctx.fits_at(s.start)
+
+        if is_movingai:
+            pool = [s for s in m.scenarios if usable(s)]
+            skipped = len([s for s in m.scenarios if _length(s, resolution_m) is not None
+                           and min_length_m <= _length(s, resolution_m) <= max_length_m]) - \
+                len([s for s in pool if min_length_m <= _length(s, resolution_m) <= max_length_m])
+            valid = select_queries(pool, resolution_m, n_queries, min_length_m, max_length_m)
+        else:
+            valid = [s for s in m.scenarios if usable(s)]
+            skipped = len(m.scenarios) - len(valid)
+        ms = MapSetResult(Path(path).stem, str(path), valid, skipped=skipped)
+        ms.prep_time_s = prep
         for qi, s in enumerate(valid):
             q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
             for p in planners:
@@ -158,6 +171,8 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
                                        plan.stats.get("min_clearance_m"), plan.direction_changes, plan.expansions))
                 except NoSolutionError as exc:
                     ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=exc.reason))
+                except InputError as exc:
+                    ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=f"bad input: {exc}"))
                 except PlanVerificationError as exc:
                     log.error("verification failure: %s", exc)
                     ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=str(exc), verify_failed=True))
@@ -232,7 +247,8 @@ def format_table(res: BenchResult) -> str:
                              f"{ratio:.1f}x the lattice median")
         skipped = next(ms.skipped for ms in res.sets if ms.name == name)
         prep = next(ms.prep_time_s for ms in res.sets if ms.name == name)
-        lines.append(f"{name}: map/library preparation {prep:.2f} s (once per map), {skipped} invalid queries skipped")
+        lines.append(f"{name}: map/library preparation {prep:.2f} s (once per map); {skipped} queries in the length "
+                     "range skipped (start/goal body in an obstacle, or no collision-free cycle from the start)")
     lines.append(f"total {res.total_time_s:.1f} s")
     return "\n".join(lines)
 

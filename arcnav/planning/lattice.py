@@ -220,6 +220,10 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         free = check_all(pose)
         idx = np.flatnonzero(free)
         if idx.size == 0:
+            if n == 0:
+                raise NoSolutionError(
+                    "no gait cycle from the start pose is collision-free: the swept body (body wave and legs) "
+                    "does not fit there at this heading")
             continue
         c, s = math.cos(th), math.sin(th)
         dxi, dyi = Dx[idx], Dy[idx]

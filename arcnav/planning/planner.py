@@ -109,6 +109,10 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
     if planner == "ompl-sst" and "SST" not in ompl_adapter.control_planners():
         raise InputError("--planner", "ompl-sst: the installed OMPL wheel does not bind SST (no constructor)")
+    ctx.validate_query(q, map_name or None)
+    ctx.prepare()  # per-map structures: not part of a query's planning time
+    if planner in _GEOMETRIC:
+        ctx.check_pose(*q.start)  # builds the instantaneous body once per context
     t0 = time.perf_counter()
     t_end = t0 + ctx.opts.time_limit_s
     if planner == "lattice":

@@ -313,6 +313,22 @@ class PlanningContext:
         P = se2.apply(np.array([x, y, theta]), c)
         return bool(np.all(self.dfield.lower_bound(P) >= r))
 
+    def validate_query(self, q: Query, source: str | None = None) -> None:
+        """Raise InputError when the robot's bulk rectangle at the start or goal overlaps an obstacle or the map edge."""
+        from shapely.geometry import Polygon as _P  # noqa: PLC0415
+
+        L, W = self.lib.body_length_m, self.lib.body_width_m
+        rect = _P([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
+        for what, pose in (("start", q.start), ("goal", q.goal)):
+            if self.exact.collides(rect, pose):
+                raise InputError(source or self.map.source,
+                                 f"{what} ({pose[0]:.3f}, {pose[1]:.3f}, {math.degrees(pose[2]):.1f} deg): the robot's body "
+                                 f"({L:g} x {W:g} m) overlaps an obstacle or the map edge there")
+
+    def fits_at(self, pose: Sequence[float]) -> bool:
+        """Whether at least one successor cycle from ``pose`` is collision-free (conservative check)."""
+        return bool(self.checker.check_all(np.asarray(pose, dtype=float)).any())
+
     def check_poses(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Conservative check of the body at world poses ``(N, 3)`` -> free ``(N,)``.
 
