@@ -130,3 +130,21 @@ def test_aggregate_is_mean_and_sample_std_per_setting():
         assert g.radius_std_m == pytest.approx(np.std([m.radius_m for m in mine], ddof=1))
         assert g.radius_from == "mean_radius"
     assert agg[10.0].dtheta_rad > 0 > agg[-10.0].dtheta_rad
+
+
+def test_wrong_gait_period_and_a_robot_that_does_not_move_are_flagged():
+    lib = _lib()
+    trials = synthetic_trials(lib, [10.0], np.random.default_rng(9), n_trials=2,
+                              spread=TrialSpread(wobble_m=0.03), noise=TrackNoise(marker_sigma_m=0.001))
+    right = measure_trials(trials, MeasureOptions(period_s=lib.period_s))
+    wrong = measure_trials(trials, MeasureOptions(period_s=0.65 * lib.period_s))
+    assert not any(f.startswith("period_mismatch") for m in right for f in m.flags)
+    for m in wrong:
+        (flag,) = [f for f in m.flags if f.startswith("period_mismatch")]
+        assert float(flag.split(":")[1].rstrip("s")) == pytest.approx(lib.period_s, rel=0.05)
+    rng = np.random.default_rng(1)
+    t = np.linspace(0, 30, 300)
+    still = Trial("still", 0.0, 0.0, "forward", t, np.array([0.6, 0.0]) + 0.001 * rng.standard_normal((300, 2)),
+                  np.array([-0.6, 0.0]) + 0.001 * rng.standard_normal((300, 2)))
+    m = measure_trial(still, MeasureOptions(period_s=10.0))
+    assert not m.usable and any(f.startswith("not_moving") for f in m.flags)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
+import logging
 import math
 from pathlib import Path
 from typing import Any, Mapping, Optional
@@ -25,6 +26,8 @@ import numpy as np
 import typer
 
 from arcnav.errors import InputError
+
+log = logging.getLogger(__name__)
 
 FORMAT = "arcnav.calibration"
 VERSION = 1
@@ -147,6 +150,10 @@ def register(app: typer.Typer) -> None:
                 tm.extend(measure_trials([tr], MeasureOptions(period_s=T)))
                 bar.advance(task)
             meas = aggregate(tm)
+            est = [float(f.split(":")[1].rstrip("s")) for m in tm for f in m.flags if f.startswith("period_mismatch")]
+            if len(est) * 2 >= max(1, sum(m.usable for m in tm)):
+                log.warning("%s: %d trial(s) wobble with a period of about %.3g s, not the --period-s %.3g s",
+                            tracks, len(est), float(np.median(est)), T)
             if not meas:
                 reasons = sorted({f for m in tm for f in m.flags if f.startswith("too_short")})
                 raise InputError(tracks, f"no usable trial among {len(tm)} ({'; '.join(reasons[:3]) or 'all rejected'})")

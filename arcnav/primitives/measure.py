@@ -40,7 +40,11 @@ Per trial (:func:`measure_trial`):
   ``radius_m = None``, curvature 0, flagged ``straight``.
 * **Unusable** (flagged and excluded from the per-A3 statistics): fewer than
   ``min_points`` good frames, or less than ``min_cycles`` gait cycles of
-  them.
+  them, or a robot that neither turned nor moved (``not_moving``: less than
+  ``min_travel_m_per_cycle`` per cycle).
+* **Period check** (a warning flag, ``period_mismatch:<s>``): when the heading
+  wobbles clearly at a period that is neither ``period_s`` nor half of it,
+  the given gait period is probably wrong (``--period-s``).
 
 Per setting (:func:`aggregate`): mean and sample standard deviation over the
 usable trials of each ``(a3_deg, k1, direction)``. The radius is the mean of
@@ -83,6 +87,7 @@ class MeasureOptions:
     hampel_half_window: int = 4
     wobble_min_cycles: float = 2.0
     dtheta_method: str = "fit"
+    min_travel_m_per_cycle: float = 0.005
 
     def __post_init__(self) -> None:
         if not (self.period_s > 0 and math.isfinite(self.period_s)):
@@ -210,6 +215,34 @@ def _fit_heading(t: NDArray[np.float64], psi: NDArray[np.float64], period_s: flo
     return sol.x, A
 
 
+def wobble_period(t: NDArray[np.float64], detrended: NDArray[np.float64], period_s: float,
+                  min_fraction: float = 0.5, min_amplitude_rad: float = math.radians(0.3)) -> float | None:
+    """Period (s) of the dominant oscillation of a detrended heading track, or ``None``.
+
+    Lomb-Scargle over periods from ``period_s / 4`` to ``4 period_s``; ``None``
+    unless the best sinusoid explains at least ``min_fraction`` of the
+    variance with an amplitude of at least ``min_amplitude_rad`` (no clear
+    wobble: nothing to compare the gait period with).
+    """
+    from scipy.signal import lombscargle  # noqa: PLC0415
+
+    y = detrended - np.mean(detrended)
+    if len(y) < 16 or float(np.var(y)) <= 0:
+        return None
+    span = float(t[-1] - t[0])
+    f = np.linspace(max(0.25 / period_s, 1.5 / max(span, 1e-9)), 4.0 / period_s, 400)
+    w = 2.0 * np.pi * f
+    pw = lombscargle(t - t[0], y, w)
+    j = int(np.argmax(pw))
+    # variance explained by the best sinusoid at that frequency
+    A = np.column_stack([np.cos(w[j] * (t - t[0])), np.sin(w[j] * (t - t[0]))])
+    c, *_ = np.linalg.lstsq(A, y, rcond=None)
+    frac = 1.0 - float(np.var(y - A @ c)) / float(np.var(y))
+    if frac < min_fraction or float(np.hypot(*c)) < min_amplitude_rad:
+        return None
+    return float(1.0 / f[j])
+
+
 def _fit_offset(t: NDArray[np.float64], g: NDArray[np.float64], period_s: float, harmonics: int) -> float:
     """Robust mean of ``g(t)`` net of its gait-frequency harmonics (soft-L1)."""
     tc = t - t[0]
@@ -304,6 +337,9 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
     coef, _ = _fit_heading(tt, psi, T, options.harmonics)
     dtheta = float(coef[1] * T)
     total_turn = dtheta * n_cycles
+    est = wobble_period(tt, psi - coef[0] - coef[1] * (tt - tt[0]), T)
+    if est is not None and not any(abs(est * h / T - 1.0) < 0.15 for h in (1, 2)):
+        flags.append(f"period_mismatch:{est:.3g}s")
     # Raw endpoint version over the whole cycles the good frames cover.
     n_whole = int(math.floor(n_cycles + 0.15))
     t_end = tt[0] + n_whole * T
@@ -314,6 +350,10 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
     if options.dtheta_method == "endpoint":
         dtheta = dth_end
         total_turn = dtheta * n_cycles
+    travel = float(np.max(np.hypot(*(bulk - bulk[0]).T)))
+    if abs(total_turn) < options.min_turn_rad and travel < options.min_travel_m_per_cycle * n_cycles:
+        flags.append(f"not_moving:{travel:.3f}m")
+        return _unusable(trial, flags, n_used, n_cycles)
     circ = fit_circle(bulk, min_arc_rad=options.min_turn_rad, t_s=tt, period_s=T,
                       wobble_harmonics=options.harmonics if n_cycles >= options.wobble_min_cycles else 0)
     straight = circ.straight or abs(total_turn) < options.min_turn_rad
