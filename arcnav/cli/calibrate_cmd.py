@@ -279,6 +279,8 @@ def register(app: typer.Typer) -> None:
         wobble_m: float = typer.Option(0.02, "--wobble-m", help="Lateral marker wobble at the gait frequency (m)."),
         spread_deg: float = typer.Option(1.0, "--spread-deg", help="Trial-to-trial sigma of dtheta per cycle (deg)."),
         clean: bool = typer.Option(False, "--clean", help="No dropouts, lost markers or outliers."),
+        markers: str = typer.Option("auto", "--markers", help="Marker model: auto (the GM chain's markers for a GM library, "
+                                    "else axis), gm, axis or axis:HEAD_X_M,TAIL_X_M; axis markers get --wobble-m."),
     ) -> None:
         """Write SYNTHETIC marker tracks of a known library (for tests and trials of the tool)."""
         from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
@@ -305,7 +307,12 @@ def register(app: typer.Typer) -> None:
             noise = TrackNoise(marker_sigma_m=noise_m, drop_frame_prob=0, miss_marker_prob=0, lost_stretch_prob=0,
                                outlier_prob=0, fps=fps)
         spread = TrialSpread(dtheta_rad=math.radians(spread_deg), wobble_m=wobble_m, n_cycles=cycles)
+        from arcnav.primitives.synthetic_tracks import RigidMarkers  # noqa: PLC0415
+
+        mk = _marker_model(markers, lib)
+        if isinstance(mk, RigidMarkers):
+            mk = RigidMarkers(mk.head_x_m, mk.tail_x_m, wobble_m, wobble_m, 0.0, math.pi + 0.6)
         tr = synthetic_trials(lib, a3s, np.random.default_rng(seed), k1=k1, direction=direction, n_trials=trials,
-                              noise=noise, spread=spread)
+                              noise=noise, spread=spread, markers=mk)
         write_tracks(tr, out, comments=synthetic_comment(str(lib_path), seed, noise, spread), extra_columns=["source"])
         typer.echo(f"wrote {out}: {len(tr)} SYNTHETIC trials of {lib_path} ({sum(t.n_frames for t in tr)} frames)")
