@@ -9,7 +9,7 @@ import shapely
 from shapely.geometry import Point, Polygon
 
 from arcnav import se2
-from arcnav.planning.collision_seam import DistanceField, SearchChecker, disc_cover
+from arcnav.planning.collision_seam import DistanceField, disc_cover
 from arcnav.planning.plan import cycle_track
 from arcnav.planning.problem import PlannerOptions, PlanningContext
 from arcnav.primitives.library import Primitive

@@ -130,7 +130,7 @@ def test_heading_constrained_goal(lib, wall_ctx):
 def test_search_tree_is_recorded(lib):
     ctx = PlanningContext(open_map(), lib, PlannerOptions())
     plan = plan_query(ctx, Query((1.5, 4.0, 0.0), (6.0, 4.0, 0.0)), record_tree=True)
-    tree = getattr(plan, "_tree")
+    tree = plan.tree
     assert tree.ndim == 3 and tree.shape[1:] == (2, 2) and len(tree) >= plan.cycles
 
 

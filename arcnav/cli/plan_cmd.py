@@ -172,7 +172,7 @@ def register(app: typer.Typer) -> None:
             for st in result.steps:
                 if st.primitive not in fps:
                     fps[st.primitive] = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
-            tr = getattr(result, "_tree", None)
+            tr = result.tree
             log_plan_recording(str(rrd) if rrd is not None else None, m, d, lib, footprints=fps, tree=tr, spawn=view)
             if rrd is not None:
                 typer.echo(f"recording: {rrd}")

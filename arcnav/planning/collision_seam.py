@@ -29,9 +29,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 from scipy import ndimage
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
-from arcnav import se2
 from arcnav.maps.model import Map
 
 log = logging.getLogger(__name__)

@@ -228,6 +228,7 @@ class Plan:
     planning_time_s: float
     expansions: int
     stats: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    tree: Any = field(default=None, repr=False, compare=False)  # (E, 2, 2) search-tree edges, when recorded
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "steps", tuple(self.steps))

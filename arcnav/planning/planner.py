@@ -141,5 +141,5 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         stats["verify_time_s"] = time.perf_counter() - tv
         plan = plan.replace(stats=stats)
     if "tree" in info:
-        object.__setattr__(plan, "_tree", info["tree"])
+        plan = plan.replace(tree=info["tree"])
     return plan

@@ -19,7 +19,7 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.errors import ArcnavError
-from arcnav.planning.plan import Plan, PlanStep, goal_reached, step_displacement, step_poses
+from arcnav.planning.plan import Plan, goal_reached, step_displacement, step_poses
 
 __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
 
