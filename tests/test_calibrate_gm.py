@@ -80,3 +80,17 @@ def test_physical_fit_recovers_the_gait_parameters_of_a_gm_robot(sim):
     assert out["parameters"]["duty_factor"] == pytest.approx(0.6)
     assert out["grid_scores"][0]["score"] < 0.5 * out["grid_scores"][1]["score"]
     assert "explains_better_than_correction" in out and out["correction_score"] >= 0
+
+
+def test_auto_marker_model_follows_the_measured_marker_separation(sim):
+    from arcnav.primitives.measure import marker_separation_m
+    from arcnav.primitives.synthetic_tracks import RigidMarkers, markers_matching
+
+    gm_trials = synthetic_trials(sim, [0.0, 10.0], np.random.default_rng(0), n_trials=1, markers=marker_model_for(sim))
+    mk, desc = markers_matching(sim, marker_separation_m(gm_trials))
+    assert type(mk).__name__ == "_GMMarkers" and desc.startswith("GMMarkers")
+    axis = RigidMarkers(0.55, -0.55)
+    ax_trials = synthetic_trials(sim, [0.0, 10.0], np.random.default_rng(0), n_trials=1, markers=axis)
+    mk, desc = markers_matching(sim, marker_separation_m(ax_trials))
+    assert isinstance(mk, RigidMarkers) and desc.startswith("axis")
+    assert mk.head_x_m == pytest.approx(0.55, abs=0.003) and mk.tail_x_m == pytest.approx(-0.55, abs=0.003)

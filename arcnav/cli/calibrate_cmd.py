@@ -125,7 +125,8 @@ def register(app: typer.Typer) -> None:
         model: str = typer.Option("pchip", "--model", help="Correction model: pchip (isotonic, default), tanh or linear."),
         physical: bool = typer.Option(False, "--physical", help="Also fit the GM model's gait parameters (slow)."),
         markers: str = typer.Option("auto", "--markers", help="Where the camera markers are, to measure the simulation the same way: "
-                                    "auto (the GM chain's markers for a GM library, else axis), gm, axis (+-L/2 on the body axis) "
+                                    "auto (the library's marker model if its head-tail distance matches the tracks' within 3 %, "
+                                    "else the body axis at +-half the measured distance), gm, axis (+-L/2 on the body axis) "
                                     "or axis:HEAD_X_M,TAIL_X_M (body frame)."),
     ) -> None:
         """Calibrate a simulated primitive library to overhead-camera marker tracks."""
@@ -140,8 +141,16 @@ def register(app: typer.Typer) -> None:
             raise InputError("--period-s", f"must be a positive number of seconds, got {period_s}")
         lib_path = _sim_library_path(library)
         sim = load_library(lib_path)
-        mk = _marker_model(markers, sim)
         trials = read_tracks(tracks)
+        if markers.strip().lower() == "auto":
+            from arcnav.primitives.measure import marker_separation_m  # noqa: PLC0415
+            from arcnav.primitives.synthetic_tracks import markers_matching  # noqa: PLC0415
+
+            mk, marker_desc = markers_matching(sim, marker_separation_m(trials))
+            if marker_desc.startswith("axis"):
+                log.warning("%s: %s; measuring the simulation with axis markers (see --markers)", tracks, marker_desc)
+        else:
+            mk, marker_desc = _marker_model(markers, sim), markers
         T = sim.period_s if period_s is None else float(period_s)
         with _progress() as bar:
             task = bar.add_task("measuring trials", total=len(trials) + 2)
@@ -175,7 +184,7 @@ def register(app: typer.Typer) -> None:
                                       "(Taubin + soft-L1) per trial; simulated library measured the same way "
                                       "(docs/calibration.md)",
             }
-            prov["marker_model"] = markers if markers != "auto" else type(mk).__name__.strip("_")
+            prov["marker_model"] = marker_desc
             res = calibrate_library(sim, meas, prov, model=model, period_s=T, source=str(tracks), markers=mk)
             bar.advance(task)
             fit = res.fit_dict()

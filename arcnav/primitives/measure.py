@@ -69,7 +69,7 @@ from arcnav.primitives.circlefit import fit_circle, robust_scale
 from arcnav.primitives.tracks import Trial
 
 __all__ = ["MeasureOptions", "TrialMeasurement", "Measurement", "measure_trial", "measure_trials",
-           "aggregate", "hampel_mask"]
+           "aggregate", "hampel_mask", "marker_separation_m", "wobble_period"]
 
 log = logging.getLogger(__name__)
 
@@ -391,6 +391,13 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
         radius_m=radius, curvature_per_m=float(curv), gamma_rad=gamma, arc_length_m=float(arc),
         center_xy_m=center, fit_rms_m=float(circ.rms_m if not straight else circ.line.rms_m),
     )
+
+
+def marker_separation_m(trials: Iterable[Trial]) -> float:
+    """Median head-to-tail marker distance (m) over every frame where both markers were seen."""
+    d = [np.hypot(*(tr.head_xy_m[tr.both_seen] - tr.tail_xy_m[tr.both_seen]).T) for tr in trials]
+    d = [x for x in d if len(x)]
+    return float(np.median(np.concatenate(d))) if d else math.nan
 
 
 def measure_trials(trials: Iterable[Trial], options: MeasureOptions) -> tuple[TrialMeasurement, ...]:

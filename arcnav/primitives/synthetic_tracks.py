@@ -38,7 +38,8 @@ from arcnav.primitives.library import Primitive, PrimitiveLibrary
 from arcnav.primitives.tracks import Trial
 
 __all__ = [
-    "MarkerModel", "RigidMarkers", "TrackNoise", "TrialSpread", "marker_model_for", "pose_at",
+    "MarkerModel", "RigidMarkers", "TrackNoise", "TrialSpread", "marker_model_for", "markers_matching",
+    "model_separation_m", "pose_at",
     "arc_displacement", "warp_poses", "primitive_at", "primitive_track", "primitive_trial",
     "synthetic_trials", "synthetic_comment",
 ]
@@ -118,6 +119,34 @@ def marker_model_for(library: PrimitiveLibrary, prefer_gm: bool = True) -> Marke
         except (ImportError, AttributeError, KeyError, TypeError, ValueError):
             pass
     return RigidMarkers.for_length(library.body_length_m)
+
+
+def model_separation_m(markers: MarkerModel, primitive: Primitive, n: int = 64) -> float:
+    """Median head-to-tail distance (m) of ``markers`` over one cycle of ``primitive``."""
+    mk = markers.markers_body(primitive, np.linspace(0.0, 2.0 * np.pi, n, endpoint=False))
+    return float(np.median(np.hypot(*(mk[:, 0] - mk[:, 1]).T)))
+
+
+def markers_matching(library: PrimitiveLibrary, separation_m: float, tolerance: float = 0.03
+                     ) -> tuple[MarkerModel, str]:
+    """The marker model for tracks whose markers are ``separation_m`` apart (``auto``).
+
+    The library's own model (:func:`marker_model_for`) when its head-to-tail
+    distance (straight gait) is within ``tolerance`` of the measured one;
+    otherwise markers on the body axis at ``+-separation_m / 2``. Returns the
+    model and a description for the provenance.
+    """
+    own = marker_model_for(library)
+    if not math.isfinite(separation_m) or separation_m <= 0:
+        return own, type(own).__name__.strip("_")
+    sel = [p for p in library.primitives if p.direction == "forward"] or list(library.primitives)
+    ref = min(sel, key=lambda p: abs(p.a3_deg))
+    sep = model_separation_m(own, ref)
+    if abs(separation_m / sep - 1.0) <= tolerance:
+        return own, f"{type(own).__name__.strip('_')} (measured marker separation {separation_m:.3f} m, model {sep:.3f} m)"
+    h = 0.5 * separation_m
+    return RigidMarkers(h, -h), (f"axis:{h:.4f},{-h:.4f} (measured marker separation {separation_m:.3f} m does not "
+                                 f"match the library's marker model, {sep:.3f} m)")
 
 
 def pose_at(poses: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
