@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -203,9 +202,19 @@ def register(app: typer.Typer) -> None:
         lib, lib_name = _library(library)
         opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit, seed=seed)
         sets = bench_mod.default_map_sets() if not maps else list(maps)
-        result = bench_mod.run_benchmark(sets, names, lib, lib_name, opts, resolution_m=resolution, n_queries=queries,
-                                         min_length_m=min_length, max_length_m=max_length, seed=seed,
-                                         progress=sys.stderr.isatty())
+        from rich.console import Console  # noqa: PLC0415
+        from rich.progress import Progress  # noqa: PLC0415
+
+        console = Console(stderr=True)
+        with Progress(console=console, transient=True, disable=not console.is_terminal) as prog:
+            task = prog.add_task("benchmark", total=None)
+
+            def on_run(name: str, qi: int, n: int, r: object) -> None:
+                prog.update(task, advance=1, description=f"{name} query {qi + 1}/{n}")
+
+            result = bench_mod.run_benchmark(sets, names, lib, lib_name, opts, resolution_m=resolution,
+                                             n_queries=queries, min_length_m=min_length, max_length_m=max_length,
+                                             seed=seed, on_run=on_run)
         if log is not None:
             bench_mod.write_ompl_log(result, log)
         if json_out is not None:

@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -114,8 +114,13 @@ def select_queries(scen: Sequence[Scenario], resolution_m: float, n: int, min_le
 
 def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: PrimitiveLibrary, library_name: str,
                   opts: PlannerOptions, resolution_m: float = 0.5, n_queries: int = 50, min_length_m: float = 8.0,
-                  max_length_m: float = 40.0, seed: int = 0, progress: bool = False) -> BenchResult:
-    """Run every planner on every query of every map set (see the module doc)."""
+                  max_length_m: float = 40.0, seed: int = 0,
+                  on_run: Callable[[str, int, int, Run], None] | None = None) -> BenchResult:
+    """Run every planner on every query of every map set (see the module doc).
+
+    ``on_run(map_name, query_index, n_queries, run)`` is called after each run
+    (progress display).
+    """
     from arcnav.maps import load_map, validate_scenario  # noqa: PLC0415
     from arcnav.planning import ompl_adapter  # noqa: PLC0415
     from arcnav.planning.planner import PLANNERS, available_planners  # noqa: PLC0415
@@ -176,10 +181,8 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
                 except PlanVerificationError as exc:
                     log.error("verification failure: %s", exc)
                     ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=str(exc), verify_failed=True))
-                if progress:
-                    r = ms.runs[-1]
-                    print(f"{ms.name} q{qi} {p}: {'ok' if r.solved else 'FAIL'} {r.time_s:.3f}s {r.reason[:60]}",
-                          file=__import__('sys').stderr, flush=True)
+                if on_run is not None:
+                    on_run(ms.name, qi, len(valid), ms.runs[-1])
         res.sets.append(ms)
     res.total_time_s = time.perf_counter() - t_all
     return res
