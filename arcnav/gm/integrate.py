@@ -132,8 +132,8 @@ def simulate_paths(robot: Robot, gait: Gait, w: NDArray[np.float64], dw: NDArray
     poses_per_cycle : int
         ``M``: poses recorded at ``linspace(0, 2 pi, M)``.
     w0 : (B, 3), optional
-        Shape at phase 0 (for the marker pose); default: ``w`` extrapolated is
-        not used, the caller should pass it.
+        Shape at phase 0, for the marker pose (default: the first mid-step
+        shape, an approximation; :func:`simulate_three_wave` passes it).
     """
     B, S, _ = w.shape
     seg = max(poses_per_cycle - 1, 1)

@@ -394,7 +394,6 @@ def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:
     name = d.get("name", "robot")
     if not isinstance(name, str) or not name:
         raise InputError(source, f"'name' must be a non-empty string, got {name!r}")
-    known = {f.name for f in fields(Robot)} | {"body_length_m", "body_width_m"}
     kw: dict[str, Any] = {"name": name}
     kw["n_segments"] = _get_num(source, d, "n_segments", kind=int, required=True)
     kw["segment_length_m"] = _get_num(source, d, "segment_length_m", required=True)
@@ -410,8 +409,7 @@ def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:
             kw[key] = v
     if "description" in d:
         kw["description"] = str(d["description"])
-    unknown = sorted(k for k in d if k not in known)
-    del unknown  # extra fields are allowed (files may carry more)
+    # other fields are allowed (library files carry more) and ignored
     try:
         robot = Robot(**kw)
     except ValueError as exc:
