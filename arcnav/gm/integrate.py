@@ -9,6 +9,8 @@ rate independence the displacement per cycle does not depend on the period.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -82,14 +84,34 @@ def foot_problem(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArra
 
 
 def body_velocity(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],
-                  dw: NDArray[np.float64], eps_rel: float | None = None) -> NDArray[np.float64]:
+                  dw: NDArray[np.float64], eps_rel: float | None = None, block: int = 4096,
+                  workers: int | None = None) -> NDArray[np.float64]:
     """Exact (Coulomb, smoothed) body twist for shapes ``w (K, 3)`` moving at ``dw (K, 3)``.
 
     ``bases`` is ``(3, N-1)`` or ``(K, 3, N-1)``. Returns ``(K, 3)`` twists in
-    the body frame, in the units of ``dw`` per unit time.
+    the body frame, in the units of ``dw`` per unit time. Blocks of ``block``
+    instants (kinematics + solve) run on ``workers`` threads (default
+    ``min(2, os.cpu_count())``); the result does not depend on either.
     """
-    p, u, weight = foot_problem(robot, gait, bases, w, dw)
-    return solve_body_velocity(p, u, weight, eps_rel=gait.solver_eps_rel if eps_rel is None else eps_rel)
+    w = np.asarray(w, dtype=float)
+    dw = np.asarray(dw, dtype=float)
+    S = np.asarray(bases, dtype=float)
+    eps = gait.solver_eps_rel if eps_rel is None else eps_rel
+    K = w.shape[0]
+
+    def run(i0: int) -> NDArray[np.float64]:
+        sl = slice(i0, i0 + block)
+        p, u, weight = foot_problem(robot, gait, S if S.ndim == 2 else S[sl], w[sl], dw[sl])
+        return solve_body_velocity(p, u, weight, eps_rel=eps, block=block, workers=1)
+
+    starts = list(range(0, K, block))
+    nw = workers if workers is not None else min(2, os.cpu_count() or 1)
+    if nw > 1 and len(starts) > 1:
+        with ThreadPoolExecutor(max_workers=nw) as pool:
+            parts = list(pool.map(run, starts))
+    else:
+        parts = [run(i0) for i0 in starts]
+    return np.concatenate(parts) if parts else np.zeros((0, 3))
 
 
 def integrate_twists(xi: NDArray[np.float64], dphi: float, record_every: int = 1) -> NDArray[np.float64]:
