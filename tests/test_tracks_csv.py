@@ -41,6 +41,13 @@ def test_trial_ids_reused_across_settings_are_separate_runs():
         ("1@a3=0,k1=0,forward", 0.0, 2), ("1@a3=10,k1=0,forward", 10.0, 2), ("2", 10.0, 1)]
 
 
+@pytest.mark.parametrize("sep", [";", "\t"])
+def test_semicolon_and_tab_separated_files_are_read(sep):
+    text = sep.join(REQUIRED_COLUMNS) + "\r\n" + sep.join(["t", "5", "0", "0.0", "1", "0", "", ""]) + "\r\n"
+    (t,) = parse_tracks(text)
+    assert t.a3_deg == 5 and np.isnan(t.tail_xy_m).all() and t.head_xy_m.tolist() == [[1.0, 0.0]]
+
+
 def test_extra_columns_and_direction_are_kept():
     text = "source,direction," + HEADER + "\nsynthetic,backward,a,3,0,0,1,1,0,0\n"
     (t,) = parse_tracks(text)

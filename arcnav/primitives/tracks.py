@@ -151,8 +151,10 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
     if body_start is None:
         raise InputError(src, "no header line (expected columns " + ", ".join(REQUIRED_COLUMNS) + ")")
     header_line = body_start + 1
+    # Comma-separated; semicolon- or tab-separated files (spreadsheet exports) are accepted too.
+    delim = max((",", ";", "\t"), key=lambda d: lines[body_start].count(d))
     try:
-        header = next(csv.reader([lines[body_start]]))
+        header = next(csv.reader([lines[body_start]], delimiter=delim))
     except csv.Error as exc:
         raise InputError(src, f"line {header_line}: cannot parse the header: {exc}") from None
     header = [h.strip().lstrip("\ufeff") for h in header]
@@ -170,7 +172,7 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
     order: list[str] = []
     rows: dict[str, dict] = {}
     n_partial = 0
-    reader = csv.reader(io.StringIO("\n".join(lines[body_start + 1:])))
+    reader = csv.reader(io.StringIO("\n".join(lines[body_start + 1:])), delimiter=delim)
     try:
         for offset, row in enumerate(reader):
             line = header_line + 1 + offset
