@@ -194,3 +194,13 @@ def test_shipped_library_footprints_cover_the_body():
         if model == "gm":
             pts, _ = _gm_points(lib, prim, u)
             assert np.all(shapely.covers(fp.buffer(TOL), shapely.points(pts))), prim.id
+
+
+def test_library_wide_instantaneous_body_covers_every_primitive():
+    lib = gm_library(a3_deg=(-20.0, -12.0, -4.0, 0.0, 6.0, 14.0, 20.0))
+    body = F.instantaneous_body(lib, None, margin_m=0.0, n_phases=32, max_exact=2)  # built from a subset
+    phases = np.linspace(0.0, 2 * np.pi, 32, endpoint=False)
+    for prim in lib.primitives:
+        rects, legs, radius = F._gm_body_parts(lib, prim, phases)
+        pts = F._outline_samples(rects, legs, radius)
+        assert np.all(shapely.covers(body.buffer(TOL), shapely.points(pts))), prim.id

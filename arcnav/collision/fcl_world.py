@@ -171,7 +171,7 @@ class FclWorld:
             self.manager.registerObjects(objs)
         self.manager.setup()
         self._bodies: dict[int, tuple[Polygon, FclBody]] = {}
-        self._envelopes: dict[tuple[int, str | None, float, str | None], Polygon] = {}
+        self._envelopes: dict[tuple[Any, ...], Polygon] = {}
         log.debug("FclWorld: %d boxes, %d meshes", self.n_boxes, self.n_meshes)
 
     def _obstacle_object(self, p: Polygon) -> fcl.CollisionObject:
@@ -226,11 +226,12 @@ class FclWorld:
         return d
 
     # -- plans --------------------------------------------------------------------
-    def _envelope(self, lib: PrimitiveLibrary, prim_id: str | None, margin_m: float, body_model: str | None) -> Polygon:
-        key = (id(lib), prim_id, float(margin_m), body_model)
+    def _envelope(self, lib: PrimitiveLibrary, prims: str | tuple[str, ...] | None, margin_m: float,
+                  body_model: str | None) -> Polygon:
+        key = (id(lib), prims, float(margin_m), body_model)
         hit = self._envelopes.get(key)
         if hit is None:
-            hit = instantaneous_body(lib, prim_id, margin_m, body_model)
+            hit = instantaneous_body(lib, prims, margin_m, body_model)
             self._envelopes[key] = hit
         return hit
 
@@ -243,6 +244,7 @@ class FclWorld:
         body: Polygon | None = None,
         max_step_m: float | None = None,
         clearance: bool = True,
+        primitives: Sequence[str] | None = None,
     ) -> PathCheck:
         """Check the instantaneous body at every pose of a plan.
 
@@ -268,6 +270,10 @@ class FclWorld:
             checked poses (default: half the map resolution).
         clearance : bool
             Also compute the minimum clearance over the checked poses.
+        primitives : sequence of str, optional
+            For bare poses: the primitive ids whose phase envelope is the body
+            (default: the whole library, which for a large GM library costs
+            seconds once per world).
         """
         step = float(max_step_m) if max_step_m is not None else 0.5 * self.map.resolution_m
         tracks: list[tuple[NDArray[np.float64], Polygon]] = []
@@ -275,7 +281,8 @@ class FclWorld:
             isinstance(steps_or_poses, Sequence) and steps_or_poses and not isinstance(steps_or_poses[0], Mapping)
         ):
             poses = se2.as_poses(np.asarray(steps_or_poses, dtype=float)).reshape(-1, 3)
-            b = body if body is not None else self._envelope(lib, None, margin_m, body_model)
+            which = None if primitives is None else tuple(str(p) for p in primitives)
+            b = body if body is not None else self._envelope(lib, which, margin_m, body_model)
             tracks.append((poses, b))
             step_ids = [-1]
         else:

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import shapely
@@ -349,6 +349,26 @@ def _rigid_sweep(corners: NDArray[np.float64], poses: NDArray[np.float64], max_s
     return shapely.union_all(_hulls_of_consecutive(pts)), _sagitta_m(dense, extent)
 
 
+def _grow(union: Polygon, margin_m: float, extra_m: float = 0.0) -> Polygon:
+    """``union`` grown by ``margin_m + extra_m``, simplified, still containing ``union`` so grown.
+
+    Simplify (far fewer vertices for FCL and shapely), measure how far the
+    union sticks out of the simplified polygon (boundary sampled every 1 mm,
+    + 0.5 mm for between samples) and add that to the buffer.
+    """
+    if margin_m + extra_m <= 0:
+        return union
+    tol = min(0.005, 0.5 * margin_m)
+    simple = union.simplify(tol, preserve_topology=True) if tol > 0 else union
+    out_m = 0.0
+    if simple is not union:
+        pts = shapely.get_coordinates(shapely.segmentize(union.exterior, 1e-3))
+        out_m = _outside_distance(simple, pts) + 5e-4
+    # Radius / cos(pi / 12): the 3-segments-per-quarter arcs then lie outside the true circle.
+    radius = (margin_m + extra_m + out_m) / math.cos(math.pi / 12.0) + _COVER_TOL_M
+    return fill_holes(simple.buffer(radius, quad_segs=3))
+
+
 def footprint_from_library(
     lib: PrimitiveLibrary,
     primitive: Primitive | str,
@@ -393,19 +413,7 @@ def footprint_from_library(
         parts.append(body)
         sag = max(sag, sag_g)
     union = fill_holes(shapely.union_all(parts))
-    if margin_m + sag > 0:
-        # Simplify (far fewer vertices for FCL and shapely), measure how far the
-        # union sticks out of the simplified polygon (boundary sampled every
-        # 1 mm, + 0.5 mm for between samples), and buffer by margin + that.
-        tol = min(0.005, 0.5 * margin_m)
-        simple = union.simplify(tol, preserve_topology=True) if tol > 0 else union
-        out_m = 0.0
-        if simple is not union:
-            pts = shapely.get_coordinates(shapely.segmentize(union.exterior, 1e-3))
-            out_m = _outside_distance(simple, pts) + 5e-4
-        fp = fill_holes(simple.buffer(margin_m + sag + out_m + _COVER_TOL_M, quad_segs=3))
-    else:
-        fp = union
+    fp = _grow(union, margin_m, sag)
     if not fp.buffer(_COVER_TOL_M).covers(union):
         raise AssertionError(f"footprint of {prim.id} does not cover the swept body")
     _assert_contains_bulk(lib, prim, fp)
@@ -431,37 +439,87 @@ def cycle_footprints(
     return {p.id: footprint_from_library(lib, p, margin_m, body_model) for p in prims}
 
 
+def _outline_samples(rects: NDArray[np.float64], legs: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+    """Points on the outlines of segment rectangles (corners, edge midpoints) and leg capsules, ``(K, 2)``."""
+    r = rects.reshape(-1, 4, 2)
+    mids = 0.5 * (r + np.roll(r, -1, axis=1))
+    lg = legs.reshape(-1, 2, 2)
+    hip, foot = lg[:, 0], lg[:, 1]
+    t = foot - hip
+    t = t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+    n = np.stack([-t[:, 1], t[:, 0]], axis=1)
+    mid = 0.5 * (hip + foot)
+    caps = [hip + radius * n, hip - radius * n, hip - radius * t, foot + radius * n, foot - radius * n,
+            foot + radius * t, mid + radius * n, mid - radius * n]
+    return np.concatenate([r.reshape(-1, 2), mids.reshape(-1, 2), np.concatenate(caps)])
+
+
+def _phase_envelope(lib: PrimitiveLibrary, prims: Iterable[Primitive], phases: NDArray[np.float64]) -> Any:
+    """Union over ``phases`` and ``prims`` of the body-frame segment rectangles and leg capsules."""
+    parts = []
+    for prim in prims:
+        rects, legs, radius = _gm_body_parts(lib, prim, phases)
+        # Part by part: one union per segment / leg over the phases (faster in GEOS).
+        for j in range(rects.shape[1]):
+            parts.append(shapely.union_all(shapely.polygons(rects[:, j])))
+        for j in range(legs.shape[1]):
+            parts.append(shapely.union_all(shapely.buffer(shapely.linestrings(legs[:, j]), radius, quad_segs=3)))
+    return shapely.union_all(parts)
+
+
 def instantaneous_body(
     lib: PrimitiveLibrary,
-    primitive: Primitive | str | None = None,
+    primitive: Primitive | str | Sequence[Primitive | str] | None = None,
     margin_m: float = DEFAULT_MARGIN_M,
     body_model: str | None = None,
     n_phases: int = 64,
+    max_exact: int = 3,
 ) -> Polygon:
     """The body at one instant, in its own body frame, whatever the phase.
 
-    For the GM model: the union over ``n_phases`` phases (and over all
-    primitives of ``lib`` when ``primitive`` is None) of the segment
+    For the GM model: the union over ``n_phases`` phases of the segment
     rectangles and leg capsules in the body frame, i.e. the phase envelope of
-    the body, plus the bulk rectangle, plus ``margin_m``. Use it to check a
-    single intermediate pose of a plan when its phase is not tracked (it is
-    conservative for every phase that was sampled; ``n_phases`` = 64 leaves at
-    most 1/128 of a cycle between a phase and a sample, covered by the
-    margin for any ordinary gait). For the bulk model: the (widened) bulk
-    rectangle plus ``margin_m``.
+    the body, plus the bulk rectangle, plus ``margin_m``. ``primitive`` is one
+    primitive (or id), a sequence of them, or None for all of ``lib``. For
+    more than ``max_exact`` primitives the union is built from at most
+    ``max_exact`` primitives per ``(k1, direction)`` (spread over A3),
+    then the outlines of all primitives at all sampled phases are tested
+    against it and the largest distance by which one sticks out is added to
+    the buffer. Use it to check a single intermediate pose of a plan when its
+    phase is not tracked (the whole 246-primitive shipped library takes some
+    seconds: pass the primitives a plan uses). It is exact at the sampled phases; ``n_phases`` = 64
+    leaves at most 1/128 of a cycle between a phase and a sample, for the
+    margin to cover. For the bulk model: the (widened) bulk rectangle plus
+    ``margin_m``.
     """
     model = resolve_body_model(lib, body_model)
     half_l, half_w = bulk_half_extents(lib, widen=True, body_model=model)
-    parts = [Polygon(_rect_corners(half_l, half_w))]
-    if model == "gm":
-        prims = lib.primitives if primitive is None else [lib.by_id(primitive) if isinstance(primitive, str) else primitive]
-        phases = np.linspace(0.0, 2.0 * np.pi, n_phases, endpoint=False)
-        for prim in prims:
-            rects, legs, radius = _gm_body_parts(lib, prim, phases)
-            parts.extend(shapely.polygons(rects.reshape(-1, 4, 2)))
-            parts.extend(shapely.buffer(shapely.linestrings(legs.reshape(-1, 2, 2)), radius, quad_segs=4))
-    body = fill_holes(shapely.union_all(parts))
-    return fill_holes(body.buffer(margin_m, quad_segs=4)) if margin_m > 0 else body
+    bulk = Polygon(_rect_corners(half_l, half_w))
+    if model != "gm":
+        return fill_holes(bulk.buffer(margin_m, quad_segs=4)) if margin_m > 0 else bulk
+    if primitive is None:
+        prims = list(lib.primitives)
+    elif isinstance(primitive, (str, Primitive)):
+        prims = [lib.by_id(primitive) if isinstance(primitive, str) else primitive]
+    else:
+        prims = [lib.by_id(p) if isinstance(p, str) else p for p in primitive]
+    phases = np.linspace(0.0, 2.0 * np.pi, n_phases, endpoint=False)
+    core = prims
+    if len(prims) > max_exact:
+        core = []
+        for k1 in sorted({p.k1 for p in prims}):
+            for d in ("forward", "backward"):
+                group = sorted((p for p in prims if p.k1 == k1 and p.direction == d), key=lambda p: p.a3_deg)
+                if group:
+                    pick = np.unique(np.rint(np.linspace(0, len(group) - 1, min(max_exact, len(group)))).astype(int))
+                    core.extend(group[i] for i in pick)
+    body = fill_holes(shapely.union_all([bulk, _phase_envelope(lib, core, phases)]))
+    resid = 0.0
+    if len(core) < len(prims):
+        core_ids = {p.id for p in core}
+        pts = [_outline_samples(*_gm_body_parts(lib, p, phases)) for p in prims if p.id not in core_ids]
+        resid = _outside_distance(body, np.concatenate(pts))
+    return _grow(body, margin_m, resid)
 
 
 def footprint_extents(footprints: Mapping[str, Polygon]) -> float:
