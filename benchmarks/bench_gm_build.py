@@ -95,7 +95,9 @@ def main() -> None:
           f"{t_fast_sample * 1e3:.1f} ms; max relative difference {err:.1e}")
     print(f"naive full build (solver only, scaled to {n_instants} instants): {t_naive_full:.0f} s")
     print(f"speed-up full build vs naive: {t_naive_full / t_build:.0f}x")
-    print(f"under 5 s: {'yes' if t_build < 5.0 else 'NO'}; at least 20x: {'yes' if t_naive_full / t_build >= 20 else 'NO'}")
+    print(f"under 5 s: median {'yes' if t_build < 5.0 else 'NO'}, fastest run {'yes' if min(times) < 5.0 else 'NO'} "
+          f"({min(times):.2f} s), CPU {'yes' if statistics.median(cpu) < 5.0 else 'NO'}; "
+          f"at least 20x: {'yes' if t_naive_full / t_build >= 20 else 'NO'}")
 
 
 if __name__ == "__main__":
