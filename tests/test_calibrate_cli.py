@@ -64,7 +64,8 @@ def test_synth_calibrate_round_trip_with_report_and_plot(files, capsys):
 def test_calibrate_paper_command(files, capsys):
     d = files
     assert run(["calibrate-paper", "--library", str(d / "sim.json"), "--out", str(d / "paper.json"),
-                "--report", str(d / "paper_report.json")]) == 0
+                "--report", str(d / "paper_report.json"), "--plot", str(d / "paper.png")]) == 0
+    assert (d / "paper.png").read_bytes()[:4] == b"\x89PNG"
     lib = load_library(d / "paper.json")
     assert lib.provenance["source"] == "calibrated" and lib.provenance["statements"]
     assert math.degrees(lib.by_id("f+20.0_k0.0").dtheta_rad) == pytest.approx(20.0, abs=1e-6)
@@ -120,6 +121,14 @@ def test_marker_model_option_changes_the_like_with_like_measurement(files, tmp_p
         assert run(["calibrate", str(tmp_path / "t.csv"), "--library", str(d / "sim.json"), "--out",
                     str(tmp_path / "o.json"), "--markers", spec]) == 0
         assert load_library(tmp_path / "o.json").provenance["marker_model"] == spec
+
+
+def test_calibrate_paper_default_output_sits_beside_the_simulation(files, tmp_path):
+    (tmp_path / "bot.gm-sim.json").write_bytes((files / "sim.json").read_bytes())
+    assert run(["calibrate-paper", "--library", str(tmp_path / "bot.gm-sim.json")]) == 0
+    lib = load_library(tmp_path / "bot.calibrated.json")
+    assert len(lib.provenance["simulated_library"]["sha256"]) == 64
+    assert run(["calibrate-paper", "--library", str(files / "sim.json"), "--saturation-slope-ratio", "1.5"]) == 2
 
 
 def test_missing_files_exit_2(files, tmp_path, capsys):
