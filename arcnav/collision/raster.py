@@ -37,17 +37,18 @@ Its world footprint is ``(x, y) + R(theta) F``.
 4. Every polygonal buffer is taken with radius ``r / cos(pi / 4q)`` (``q``
    segments per quarter circle) so that its chords lie outside the true
    disc buffer of radius ``r``, plus ``1e-9 m``; the bands and projections
-   are grown by ``1e-9 m`` too: the sets above are supersets.
+   are grown by ``1e-9 m`` too: the sets above are supersets (which also
+   absorbs a heading exactly on a bin edge rounding into the neighbour bin).
 
 Out of the map is blocked: the raster is padded with blocked cells wider than
 any footprint, and a pose whose cell is outside the map is blocked.
 
-Speed: three tests, each sound, tried in order on each pose:
+Speed: four tests, each sound, tried in order on each pose:
 
 * **certain hit**: the distance transform (EDT, metres between cell centres)
-  at the pose cell plus ``res / sqrt 2`` is below the inscribed radius of the
-  bulk rectangle (a disc that every footprint contains around the pose): a
-  real collision, no gather needed;
+  at the pose cell plus ``res / sqrt 2`` is below the radius of the largest
+  disc around the body origin inside every footprint (at least half the bulk
+  rectangle's width): a real collision, one gather;
 * **disc cover**: ``F_0`` is covered by a few discs ``(q_k, r_k)`` along its
   long axis; disc ``k`` is clear when the EDT at the cell offset
   ``round(R(t_b) q_k / res)`` exceeds ``r_k + 1.5 sqrt(2) res`` (the pose is
@@ -479,8 +480,9 @@ class RasterChecker:
     def _check_chunk(self, p: NDArray[np.float64], prim: NDArray[np.int64], stats: dict[str, int] | None,
                      stage: NDArray[np.int8] | None = None) -> NDArray[np.bool_]:
         # Every index below stays inside the padded arrays (the pad is wider
-        # than any footprint and out-of-map poses use base 0 and are masked),
-        # so take(..., mode="clip") only skips numpy's bounds checks.
+        # than any footprint; out-of-map poses are looked up at the first
+        # in-map cell and masked), so take(..., mode="clip") only skips
+        # numpy's bounds checks.
         base, inside = self._cells(p[:, :2])
         finite = np.isfinite(p[:, 2])
         if not finite.all():  # a NaN heading has no bin: blocked
