@@ -100,7 +100,22 @@ def build_library(
         "integration": "product of SE(2) exponentials at mid-steps",
         "cw_rule": "A3 < 0 is the mirror gait (shape variable of |A3| negated), simulated",
         "marker_pose": "primitive.marker: head/tail marker pose (mean position, tail->head heading) per cycle",
-        "model_choices": {
+        "model_choices": _choices(gait),
+    }
+    if provenance_extra:
+        provenance.update(provenance_extra)
+    return PrimitiveLibrary(robot=robot_to_dict(robot), gait=gait_to_dict(g), provenance=provenance,
+                            primitives=tuple(prims))
+
+
+def _choices(gait: Gait) -> dict:
+    """Why the gait is what it is: the shipped choices, or a note for a caller's own gait."""
+    from arcnav.gm.robot import DEFAULT_BODY_LEG_PHASE_RAD, DEFAULT_TURNING_PROFILE  # noqa: PLC0415
+
+    if not (gait.leg_template == "antiphase" and gait.turning_profile == DEFAULT_TURNING_PROFILE
+            and math.isclose(gait.body_leg_phase_rad, DEFAULT_BODY_LEG_PHASE_RAD)):
+        return {"note": "gait chosen by the caller (not the shipped gait of docs/gm-analysis.md)"}
+    return {
             "leg_template": "antiphase: the only template whose A3 = 0 gait goes straight (inphase turns ~20 deg/cycle)",
             "turning_profile": "w3 = A3 * (cos 2 phi + offset) family member with the largest monotone, near-linear "
                                "turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4, forward and backward; "
@@ -108,9 +123,4 @@ def build_library(
             "body_leg_phase": "the fastest straight gait (docs/gm-analysis.md sec. 5)",
             "cycle_start": "the straight cycle has dy = 0 (docs/gm-analysis.md sec. 1)",
             "amplitude": "A3 bounds |w3| (the profile's peak |f| is 1)",
-        },
     }
-    if provenance_extra:
-        provenance.update(provenance_extra)
-    return PrimitiveLibrary(robot=robot_to_dict(robot), gait=gait_to_dict(g), provenance=provenance,
-                            primitives=tuple(prims))
