@@ -116,11 +116,11 @@ def _choices(gait: Gait) -> dict:
             and math.isclose(gait.body_leg_phase_rad, DEFAULT_BODY_LEG_PHASE_RAD)):
         return {"note": "gait chosen by the caller (not the shipped gait of docs/gm-analysis.md)"}
     return {
-            "leg_template": "antiphase: the only template whose A3 = 0 gait goes straight (inphase turns ~20 deg/cycle)",
-            "turning_profile": "w3 = A3 * (cos 2 phi + offset) family member with the largest monotone, near-linear "
-                               "turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4, forward and backward; "
-                               "A3 sin(phi) turns exactly 0 with antiphase legs (docs/gm-analysis.md sec. 2-4)",
-            "body_leg_phase": "the fastest straight gait (docs/gm-analysis.md sec. 5)",
-            "cycle_start": "the straight cycle has dy = 0 (docs/gm-analysis.md sec. 1)",
-            "amplitude": "A3 bounds |w3| (the profile's peak |f| is 1)",
+        "leg_template": "antiphase: the only template whose A3 = 0 gait goes straight (inphase turns ~20 deg/cycle)",
+        "turning_profile": "w3 = A3 * (cos 2 phi + offset) family member with the largest monotone, near-linear "
+                           "turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4, forward and backward; "
+                           "A3 sin(phi) turns exactly 0 with antiphase legs (docs/gm-analysis.md sec. 2-4)",
+        "body_leg_phase": "the fastest straight gait (docs/gm-analysis.md sec. 5)",
+        "cycle_start": "the straight cycle has dy = 0 (docs/gm-analysis.md sec. 1)",
+        "amplitude": "A3 bounds |w3| (the profile's peak |f| is 1)",
     }
