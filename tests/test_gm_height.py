@@ -64,3 +64,18 @@ def test_plane_height_is_antisymmetric_under_the_mirror():
     # (w1, w2) -> (-w1, -w2) is the mirror image with legs shifted half a cycle: rotation flips sign
     np.testing.assert_allclose(H[::-1, ::-1], -H, atol=1e-6 * np.abs(H).max())
     assert np.abs(H).max() > 0
+
+
+def test_tangent_linearisation_predicts_small_turning_and_the_column_one_does_not():
+    """Coulomb is not linear in the shape velocity: adding a small w3 rate on top of the body wave is not
+    xi(e_w3). The tangent linearisation about the body-wave motion predicts the exact cycle at small A3."""
+    prof = GAIT.turning_profile
+    a = math.radians(3.0)
+    f, df = (lambda p: a * prof.value(p)), (lambda p: a * prof.derivative(p))
+    exact = simulate_three_wave(ROBOT, GAIT.with_(start_phase_rad=0.0), [(a, 0.0, "forward")],
+                                steps_per_cycle=768).displacement[0, 2]
+    tangent = line_integral(ROBOT, GAIT, 0.0, f, df, n=480, tangent=True)
+    column = line_integral(ROBOT, GAIT, 0.0, f, df, n=480)
+    assert exact > math.radians(2.0)
+    assert tangent == pytest.approx(exact, rel=0.1)
+    assert abs(column - exact) > 0.5 * abs(exact)

@@ -59,11 +59,15 @@ def _summary(res) -> tuple[str, dict]:
     data["choice"] = {"betas_deg": ch.betas_deg.tolist(), "monotone": ch.monotone.tolist(),
                       "worst_at_bound_deg": ch.worst_at_bound_deg.tolist(), "worst_r2": ch.worst_r2.tolist(),
                       "chosen_beta_deg": ch.chosen_beta_deg}
-    lines += ["", "## Height-function (linearised) prediction vs the exact cycle, A3 = 20 deg, k1 = 0", "",
-              "| profile | line integral of A (deg) | exact SE(2) cycle (deg) |", "|---|---|---|"]
-    for n, (li, ex) in res.linear_vs_exact.items():
-        lines.append(f"| {n} | {math.degrees(li):+.2f} | {math.degrees(ex):+.2f} |")
-        data["linear_vs_exact"][n] = {"linearised_deg": math.degrees(li), "exact_deg": math.degrees(ex)}
+    lines += ["", "## Linearised (height-function) predictions vs the exact cycle, k1 = 0 (deg)", "",
+              "column: A = [xi(e_phi), xi(e_w3)]; tangent: the w3 column as d xi / d w3_dot at the body-wave motion", "",
+              "| profile | A3 = 5: column | tangent | exact | A3 = 20: column | tangent | exact |",
+              "|---|---|---|---|---|---|---|"]
+    for n, vals in res.linear_vs_exact.items():
+        v = [math.degrees(x) for x in vals]
+        lines.append(f"| {n} | " + " | ".join(f"{x:+.2f}" for x in v) + " |")
+        data["linear_vs_exact"][n] = {"a3_deg": [5.0, 20.0], "column_deg": [v[0], v[3]], "tangent_deg": [v[1], v[4]],
+                                      "exact_deg": [v[2], v[5]]}
     dist = np.hypot(res.delta_disp[:, 0, 0], res.delta_disp[:, 0, 1])
     i = int(np.argmax(dist))
     lines += ["", "## Body-leg phase offset", "",

@@ -275,7 +275,7 @@ class AnalysisResult:
     delta_disp: NDArray[np.float64]                              # (n_delta, 2, 3)
     cylinders: Mapping[float, tuple]                             # k1 -> (CylinderConnection, H)
     plane: tuple                                                 # (PlaneConnection, H)
-    linear_vs_exact: Mapping[str, tuple[float, float]]           # profile -> (linearised, exact) dtheta at 20 deg
+    linear_vs_exact: Mapping[str, tuple[float, ...]]             # profile -> (column, tangent, exact) at 5 and 20 deg
 
 
 def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -> AnalysisResult:
@@ -310,15 +310,19 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -
     plane = (pc, plane_height(pc))
     tick(5, "linearised vs exact")
     lin = {}
-    a = np.radians(20.0)
-    names = ["A3 (constant)", "A3 sin(phi)", "A3 cos(2 phi)", "chosen: " + gait.turning_profile.describe()]
-    exact = profile_turning(robot, gait, [profiles[n] for n in names], np.array([20.0]), 0.0, "forward", steps)
+    names = ["A3 (constant)", "A3 sin(phi)", "A3 cos(2 phi)", "A3 (2 + cos(2 phi))/3",
+             "chosen: " + gait.turning_profile.describe()]
+    amps = (5.0, 20.0)
+    exact = profile_turning(robot, gait, [profiles[n] for n in names], np.array(amps), 0.0, "forward", steps)
     for i, n in enumerate(names):
         p = profiles[n]
-        s = a / p.peak()
-        li = line_integral(robot, gait, 0.0, lambda ph, p=p, s=s: s * p.value(ph),
-                           lambda ph, p=p, s=s: s * p.derivative(ph), n=240 if quick else 480)
-        lin[n] = (li, float(exact[i, 0, 2]))
+        row = []
+        for j, amp in enumerate(amps):
+            s = np.radians(amp) / p.peak()
+            args = (robot, gait, 0.0, lambda ph, p=p, s=s: s * p.value(ph), lambda ph, p=p, s=s: s * p.derivative(ph))
+            nq = 240 if quick else 480
+            row += [line_integral(*args, n=nq), line_integral(*args, n=nq, tangent=True), float(exact[i, j, 2])]
+        lin[n] = tuple(row)
     tick(6, "done")
     return AnalysisResult(robot, gait, tuple(profiles), a3, table, choice, offs, dirs, odisp, deltas, ddisp,
                           cyl, plane, lin)

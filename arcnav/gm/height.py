@@ -77,11 +77,20 @@ def _cyl_shapes(gait: Gait, phi: NDArray[np.float64], w3: NDArray[np.float64]):
     return w, e_phi, e_w
 
 
-def _columns(robot: Robot, gait: Gait, bases, w, e1, e2) -> NDArray[np.float64]:
-    """``(K, 3, 2)``: body velocities for unit shape velocities ``e1`` and ``e2`` at shapes ``w (K, 3)``."""
+def _columns(robot: Robot, gait: Gait, bases, w, e1, e2, tangent: bool = False, h: float = 1e-4) -> NDArray[np.float64]:
+    """``(K, 3, 2)``: body velocities for unit shape velocities ``e1`` and ``e2`` at shapes ``w (K, 3)``.
+
+    With ``tangent`` the second column is instead the derivative of the body
+    velocity along ``e2`` at the shape velocity ``e1``:
+    ``(xi(e1 + h e2) - xi(e1 - h e2)) / 2h`` (the response to a small ``e2``
+    rate added on top of the ``e1`` motion).
+    """
     K = w.shape[0]
-    xi = body_velocity(robot, gait, bases, np.concatenate([w, w]), np.concatenate([e1, e2]))
-    return np.stack([xi[:K], xi[K:]], axis=-1)
+    if not tangent:
+        xi = body_velocity(robot, gait, bases, np.concatenate([w, w]), np.concatenate([e1, e2]))
+        return np.stack([xi[:K], xi[K:]], axis=-1)
+    xi = body_velocity(robot, gait, bases, np.concatenate([w, w, w]), np.concatenate([e1, e1 + h * e2, e1 - h * e2]))
+    return np.stack([xi[:K], (xi[K:2 * K] - xi[2 * K:]) / (2 * h)], axis=-1)
 
 
 def cylinder_phi_nodes(robot: Robot, gait: Gait, n_phi: int, switch_aware: bool = False) -> NDArray[np.float64]:
@@ -104,17 +113,18 @@ def cylinder_phi_nodes(robot: Robot, gait: Gait, n_phi: int, switch_aware: bool 
 
 
 def cylinder_connection(robot: Robot, gait: Gait, k1: float, n_phi: int = 180, w3_max_rad: float = np.radians(25.0),
-                        n_w: int = 51, switch_aware: bool = False) -> CylinderConnection:
+                        n_w: int = 51, switch_aware: bool = False, tangent: bool = False) -> CylinderConnection:
     """Column-linearised connection on the ``(phi, w3)`` cylinder (forward body wave).
 
     ``phi`` nodes from :func:`cylinder_phi_nodes`, ``w3`` nodes
-    ``linspace(-w3_max, w3_max, n_w)``.
+    ``linspace(-w3_max, w3_max, n_w)``. ``tangent`` replaces the ``w3`` column
+    by the tangent linearisation about the body-wave motion (see ``_columns``).
     """
     phi = cylinder_phi_nodes(robot, gait, n_phi, switch_aware)
     w3 = np.linspace(-w3_max_rad, w3_max_rad, n_w)
     P, Wg = np.meshgrid(phi, w3, indexing="ij")
     w, e_phi, e_w = _cyl_shapes(gait, P.ravel(), Wg.ravel())
-    A = _columns(robot, gait, shape_bases(robot.n_segments, gait.k0, k1), w, e_phi, e_w)
+    A = _columns(robot, gait, shape_bases(robot.n_segments, gait.k0, k1), w, e_phi, e_w, tangent=tangent)
     return CylinderConnection(phi_rad=phi, w3_rad=w3, A=A.reshape(len(phi), n_w, 3, 2))
 
 
@@ -219,17 +229,19 @@ def _piecewise_nodes(breaks: NDArray[np.float64], n: int, order: int = 6) -> tup
 
 
 def line_integral(robot: Robot, gait: Gait, k1: float, f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-                  df: Callable[[NDArray[np.float64]], NDArray[np.float64]], n: int = 720, row: int = 2) -> float:
+                  df: Callable[[NDArray[np.float64]], NDArray[np.float64]], n: int = 720, row: int = 2,
+                  tangent: bool = False) -> float:
     """``int A^row . dr`` along ``w3 = f(phi)`` minus along ``w3 = 0``.
 
     Gauss-Legendre panels (about ``n`` nodes) split at the contact switches,
-    where the connection jumps, so the quadrature converges fast.
+    where the connection jumps, so the quadrature converges fast. ``tangent``:
+    the tangent linearisation of the ``w3`` column (see ``_columns``).
     """
     phi, quad_w = _piecewise_nodes(contact_switch_phases(robot, gait), n)
     bases = shape_bases(robot.n_segments, gait.k0, k1)
     fv = np.asarray(f(phi), dtype=float)
     w, e_phi, e_w = _cyl_shapes(gait, phi, fv)
-    A = _columns(robot, gait, bases, w, e_phi, e_w)
+    A = _columns(robot, gait, bases, w, e_phi, e_w, tangent=tangent)
     w0, e0, ew0 = _cyl_shapes(gait, phi, np.zeros_like(phi))
     A0 = _columns(robot, gait, bases, w0, e0, ew0)
     gait_int = np.sum(quad_w * (A[:, row, 0] + A[:, row, 1] * np.asarray(df(phi), dtype=float)))
