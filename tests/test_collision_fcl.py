@@ -165,3 +165,17 @@ def test_footprints_in_fcl_match_strtree_on_library(world):
     polys = list(fps.values())
     f_free = np.array([not fw.collides(polys[i], p) for p, i in zip(P, idx)])
     np.testing.assert_array_equal(s_free, f_free)
+
+
+def test_invalid_and_nested_obstacle_geometry_is_handled():
+    bowtie = shapely.Polygon([(1, 1), (3, 3), (3, 1), (1, 3)])  # self-intersecting
+    overlapping = shapely.MultiPolygon([shapely.box(5, 5, 7, 7), shapely.box(6, 6, 8, 8)])  # invalid multipolygon
+    geom = shapely.GeometryCollection([bowtie, overlapping, shapely.Point(0, 0)])
+    occ = np.zeros((160, 200), dtype=bool)
+    m = Map(source="synthetic", format="geojson", resolution_m=0.05, origin_xy_m=(0.0, 0.0), occupied=occ,
+            unknown=occ, obstacles=geom)
+    fw = FclWorld(m)
+    st = StrTreeChecker(m, [BODY])
+    for pose, expect in [((1.5, 2.0, 0.0), True), ((2.6, 1.5, 0.0), True), ((2.0, 1.0, 0.0), False), ((7.5, 7.5, 0.3), True), ((5.0, 2.0, 0.0), False)]:
+        assert fw.collides(BODY, pose) is expect
+        assert bool(st.check([pose], 0)[0]) is (not expect)

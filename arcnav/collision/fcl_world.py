@@ -40,7 +40,7 @@ from arcnav.collision.footprint import densify_poses, instantaneous_body, max_ra
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
 
-__all__ = ["FclBody", "FclWorld", "PathCheck", "polygon_mesh", "step_tracks"]
+__all__ = ["FclBody", "FclWorld", "PathCheck", "polygon_mesh", "polygon_parts", "step_tracks"]
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +56,23 @@ def _triangles(poly: Polygon) -> NDArray[np.float64]:
         return np.zeros((0, 3, 2))
     coords = shapely.get_coordinates(tris).reshape(-1, 4, 2)[:, :3]
     return coords
+
+
+def polygon_parts(geom: Any) -> list[Polygon]:
+    """The non-empty polygons of ``geom`` (any nesting), each made valid first."""
+    if geom is None or shapely.is_empty(geom):
+        return []
+    out: list[Polygon] = []
+    for part in shapely.get_parts(geom):
+        kind = shapely.get_type_id(part)
+        if kind in (6, 7):
+            out.extend(polygon_parts(part))
+        elif kind == 3 and not part.is_empty:
+            if part.is_valid:
+                out.append(part)
+            else:
+                out.extend(p for p in polygon_parts(shapely.make_valid(part)) if p.area > 0)
+    return out
 
 
 def polygon_mesh(poly: Polygon, soup_z: float) -> fcl.BVHModel:
@@ -150,8 +167,7 @@ class FclWorld:
     def __init__(self, map_: Map, obstacles: Any = None, boundary: bool = True) -> None:
         self.map = map_
         geom = map_.obstacles if obstacles is None else obstacles
-        polys = [] if geom is None or shapely.is_empty(geom) else [
-            p for p in shapely.get_parts(geom) if shapely.get_type_id(p) == 3 and not p.is_empty]
+        polys = polygon_parts(geom)
         if not polys and obstacles is None and np.any(map_.occupied):
             polys = list(_cell_boxes(map_))
         self.n_boxes = 0

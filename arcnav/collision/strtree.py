@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
+from arcnav.collision.fcl_world import polygon_parts
 from arcnav.maps.model import Map
 
 __all__ = ["StrTreeChecker", "tile_geometry", "place_polygons"]
@@ -26,7 +27,7 @@ __all__ = ["StrTreeChecker", "tile_geometry", "place_polygons"]
 
 def tile_geometry(geom: Any, tile_m: float) -> NDArray[Any]:
     """Polygonal parts of ``geom`` cut by a square grid of ``tile_m`` (array of polygons)."""
-    parts = [p for p in shapely.get_parts(geom) if shapely.get_type_id(p) in (3, 6) and not p.is_empty]
+    parts = polygon_parts(geom)
     out: list[Any] = []
     for p in parts:
         x0, y0, x1, y1 = p.bounds
