@@ -148,3 +148,24 @@ def test_wrong_gait_period_and_a_robot_that_does_not_move_are_flagged():
                   np.array([-0.6, 0.0]) + 0.001 * rng.standard_normal((300, 2)))
     m = measure_trial(still, MeasureOptions(period_s=10.0))
     assert not m.usable and any(f.startswith("not_moving") for f in m.flags)
+
+
+def test_standing_still_before_and_after_the_run_is_trimmed():
+    lib = _lib()
+    p = primitive_at(lib, 15.0, 0.0, "forward")
+    tr = primitive_trial(p, lib.period_s, RigidMarkers.for_length(lib.body_length_m, 0.02), n_cycles=3)
+    n0, n1 = 40, 25  # 1.3 and 0.8 cycles of standing (30 frames per 10 s cycle)
+    dt = tr.t_s[1] - tr.t_s[0]
+    t = np.concatenate([np.arange(n0) * dt, n0 * dt + tr.t_s, n0 * dt + tr.t_s[-1] + (1 + np.arange(n1)) * dt])
+    head = np.concatenate([np.repeat(tr.head_xy_m[:1], n0, 0), tr.head_xy_m, np.repeat(tr.head_xy_m[-1:], n1, 0)])
+    tail = np.concatenate([np.repeat(tr.tail_xy_m[:1], n0, 0), tr.tail_xy_m, np.repeat(tr.tail_xy_m[-1:], n1, 0)])
+    padded = Trial("idle", 15.0, 0.0, "forward", t, head, tail)
+    opt = MeasureOptions(period_s=lib.period_s)
+    m = measure_trial(padded, opt)
+    assert any(f.startswith("trimmed_idle") for f in m.flags)
+    assert m.dtheta_rad == pytest.approx(p.dtheta_rad, abs=math.radians(0.05))
+    assert m.radius_m == pytest.approx(p.radius_m, rel=0.005)
+    untrimmed = measure_trial(padded, MeasureOptions(period_s=lib.period_s, trim_idle=False))
+    assert abs(untrimmed.dtheta_rad - p.dtheta_rad) > 5 * abs(m.dtheta_rad - p.dtheta_rad)
+    clean = measure_trial(tr, opt)
+    assert not any(f.startswith("trimmed_idle") for f in clean.flags)

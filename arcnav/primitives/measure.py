@@ -38,6 +38,9 @@ Per trial (:func:`measure_trial`):
   total, or the circle spans less than that angle, or the circle runs the
   other way round than the heading turns, the trial is straight:
   ``radius_m = None``, curvature 0, flagged ``straight``.
+* **Idle ends.** A robot standing still before it starts or after it stops
+  (the markers moving less than 30 % of the trial's median motion over the
+  next quarter cycle) is trimmed off and flagged ``trimmed_idle:<s>``.
 * **Unusable** (flagged and excluded from the per-A3 statistics): fewer than
   ``min_points`` good frames, or less than ``min_cycles`` gait cycles of
   them, or a robot that neither turned nor moved (``not_moving``: less than
@@ -88,6 +91,7 @@ class MeasureOptions:
     wobble_min_cycles: float = 2.0
     dtheta_method: str = "fit"
     min_travel_m_per_cycle: float = 0.005
+    trim_idle: bool = True
 
     def __post_init__(self) -> None:
         if not (self.period_s > 0 and math.isfinite(self.period_s)):
@@ -282,6 +286,54 @@ def _line_direction(p: NDArray[np.float64], t: NDArray[np.float64], d0: NDArray[
     return d / np.hypot(*d)
 
 
+def _active_span(t: NDArray[np.float64], head: NDArray[np.float64], tail: NDArray[np.float64],
+                 ok: NDArray[np.bool_], period_s: float, fraction: float = 0.3) -> tuple[NDArray[np.bool_], float]:
+    """Frames outside idle stretches at the start and end of a run (robot standing before or after).
+
+    A frame is idle when the markers move less than ``fraction`` of the
+    trial's median marker motion over the following quarter cycle (the
+    preceding one at the very end). Returns the mask of frames to keep and the
+    idle time trimmed (s); nothing is trimmed below a quarter cycle in total.
+    """
+    idx = np.flatnonzero(ok)
+    tt, h, tl = t[idx], head[idx], tail[idx]
+    win = 0.25 * period_s
+    if tt[-1] - tt[0] < 1.5 * period_s:
+        return np.ones_like(ok), 0.0
+    j = np.minimum(np.searchsorted(tt, tt + win), len(tt) - 1)
+    move = np.maximum(np.hypot(*(h[j] - h).T), np.hypot(*(tl[j] - tl).T))
+    full = tt[j] - tt >= 0.5 * win  # a real window ahead
+    if full.sum() < 4:
+        return np.ones_like(ok), 0.0
+    thresh = fraction * float(np.median(move[full]))
+    active = full & (move >= thresh)
+    if not active.any():
+        return np.ones_like(ok), 0.0
+    first = int(np.argmax(active))
+    last = len(active) - 1 - int(np.argmax(active[::-1]))
+    # Refine: the run starts at the last frame still at the idle position (median of the idle frames)
+    # and ends at the first frame back at the final one.
+    eps = 0.1 * thresh
+
+    def off(k: NDArray[np.int_], ref: slice) -> NDArray[np.float64]:
+        hr, tr_ = np.median(h[ref], axis=0), np.median(tl[ref], axis=0)
+        return np.maximum(np.hypot(*(h[k] - hr).T), np.hypot(*(tl[k] - tr_).T))
+
+    k0 = np.arange(first, min(int(j[first]) + 1, len(tt)))
+    moved = off(k0, slice(0, first + 1)) > eps
+    start = int(k0[np.argmax(moved)] - 1) if moved.any() else first
+    end_ref = int(j[last])
+    k1 = np.arange(last, end_ref + 1)
+    moved = off(k1, slice(end_ref, len(tt))) > eps
+    end = int(k1[len(moved) - 1 - np.argmax(moved[::-1])] + 1) if moved.any() else end_ref
+    t0, t1 = tt[max(start, 0)], tt[min(end, len(tt) - 1)]
+    idle = float((t0 - tt[0]) + (tt[-1] - t1))
+    if idle < win:  # not worth trimming (frame timing, a slow start)
+        return np.ones_like(ok), 0.0
+    keep = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    return keep, idle
+
+
 def _unusable(trial: Trial, flags: list[str], n_used: int, n_cycles: float) -> TrialMeasurement:
     return TrialMeasurement(trial.trial_id, trial.a3_deg, trial.k1, trial.direction, False, False,
                             tuple(flags), trial.n_frames, n_used, n_cycles)
@@ -315,6 +367,11 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
     n_out = int(bad_h.sum() + bad_t.sum() + bad_sep.sum())
     if n_out:
         flags.append(f"outliers_rejected:{n_out}")
+    if options.trim_idle and ok.sum() >= options.min_points:
+        keep, idle_s = _active_span(t, head, tail, ok, T)
+        if idle_s > 0:
+            flags.append(f"trimmed_idle:{idle_s:.2f}s")
+            ok &= keep
     n_used = int(ok.sum())
     if n_used < options.min_points:
         flags.append(f"too_short:{n_used}_good_frames")
