@@ -169,3 +169,25 @@ def test_standing_still_before_and_after_the_run_is_trimmed():
     assert abs(untrimmed.dtheta_rad - p.dtheta_rad) > 5 * abs(m.dtheta_rad - p.dtheta_rad)
     clean = measure_trial(tr, opt)
     assert not any(f.startswith("trimmed_idle") for f in clean.flags)
+
+
+@pytest.mark.parametrize("direction", ["forward", "backward"])
+def test_closed_form_circle_tracks_independent_of_the_library_code(direction):
+    """Markers written down in closed form (no SE(2) or library code): a body on a circle of radius R
+    turning w per second, heading offset from the tangent by gamma, markers at +-L/2."""
+    R, T, L, gam = 1.3, 8.0, 1.1, math.radians(2.5)
+    w = math.radians(17.0) / T * (1 if direction == "forward" else -1)
+    t = np.arange(0.0, 3 * T + 1e-9, 1 / 25)
+    phi = 0.4 + w * t
+    p = R * np.column_stack([np.cos(phi), np.sin(phi)]) + np.array([3.0, -2.0])
+    travel = phi + math.copysign(math.pi / 2, w)          # direction of motion along the circle
+    tangent = travel + (math.pi if direction == "backward" else 0.0)
+    heading = tangent - gam
+    u = np.column_stack([np.cos(heading), np.sin(heading)])
+    tr = Trial("cf", 17.0, 0.0, direction, t, p + 0.5 * L * u, p - 0.5 * L * u)
+    m = measure_trial(tr, MeasureOptions(period_s=T))
+    assert m.usable and not m.straight and m.flags == ()
+    assert m.dtheta_rad == pytest.approx(w * T, abs=1e-6)
+    assert m.radius_m == pytest.approx(R, rel=1e-6)
+    assert m.gamma_rad == pytest.approx(gam, abs=1e-6)
+    assert m.arc_length_m == pytest.approx(R * abs(w) * T, rel=1e-6)
