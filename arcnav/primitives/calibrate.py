@@ -50,6 +50,7 @@ import datetime as _dt
 import logging
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
@@ -730,7 +731,7 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
 
 # -- the shipped default from the paper's statements ------------------------------------
 
-PAPER_STATEMENTS: tuple[dict[str, str], ...] = (
+PAPER_STATEMENTS: tuple[Mapping[str, str], ...] = tuple(MappingProxyType(d) for d in (
     {"id": "S1", "quote": "appears to be linearly related to A3 until it begins to saturate after 10 deg "
                           "where the slope decreases",
      "used_as": "dtheta_cal(A3) = c A3 for |A3| <= 10 deg; for 10 < |A3| <= 20 deg a quadratic with value and "
@@ -757,7 +758,7 @@ PAPER_STATEMENTS: tuple[dict[str, str], ...] = (
                           "and bounds for the curvature while the predictions for heading change underestimate",
      "used_as": "not a constraint: it compares the paper's own simulation with its robot, and our GM model is not "
                 "that simulation; reported as a check of ours (curvature ratio cal/sim, heading ratio cal/sim)"},
-)
+))
 
 PAPER_NOT_DETERMINED = (
     "how strongly dtheta saturates between 10 and 20 deg: rho (slope at 20 deg relative to the slope below "
