@@ -364,6 +364,9 @@ class Correction:
     pooled: SettingCorrection
     model: str
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "per_setting", MappingProxyType(dict(self.per_setting)))
+
     def for_setting(self, k1: float, direction: str) -> tuple[SettingCorrection, str]:
         for (k, d), c in self.per_setting.items():
             if math.isclose(k, k1, abs_tol=1e-9) and d == direction:
