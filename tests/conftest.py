@@ -1,0 +1,20 @@
+"""Test-wide settings.
+
+Hypothesis: no per-example deadline (CI machines are shared and the first example pays for
+imports); a fixed database-free profile so runs are reproducible.
+"""
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "arcnav",
+    deadline=None,
+    database=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "arcnav"))
+os.environ.setdefault("MPLBACKEND", "Agg")
