@@ -26,6 +26,15 @@ from arcnav.primitives.library import default_library_path, load_library
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _usable(ctx: PlanningContext, s) -> bool:
+    """The benchmark's query filter: valid input and the robot fits at the start."""
+    try:
+        ctx.validate_query(Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi)))
+    except InputError:
+        return False
+    return ctx.fits_at(s.start)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--k", default="0,3,6,10")
@@ -52,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
             if res is None:
                 scen = list(m.scenarios)
             else:
-                pool = [s for s in m.scenarios if base.fits_at(s.start)]
+                pool = [s for s in m.scenarios if _usable(base, s)]
                 scen = select_queries(pool, res, a.berlin, 8.0, 40.0)
             for s in scen:
                 n += 1

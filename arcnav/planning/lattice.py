@@ -35,9 +35,17 @@ from arcnav.planning.problem import PlanningContext, Query
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SearchResult", "lattice_search", "build_heuristic"]
+__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic"]
 
 Control = tuple[float, float, str]
+
+
+class ExpansionBudget(NoSolutionError):
+    """The search used its expansion budget (the caller may retry on a coarser lattice)."""
+
+    def __init__(self, reason: str, expansions: int) -> None:
+        super().__init__(reason)
+        self.expansions = expansions
 
 
 @dataclass(frozen=True)
@@ -112,9 +120,13 @@ def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: lis
 
 def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = None, time_limit_s: float | None = None,
                    curve_distance: Callable | None = None, curve_path: Callable | None = None,
-                   record_tree: bool = False, deadline: float | None = None) -> SearchResult:
+                   record_tree: bool = False, deadline: float | None = None, cell_m: float | None = None,
+                   heading_bins: int | None = None, expansion_budget: int | None = None,
+                   heuristic: tuple[Heuristic, np.ndarray] | None = None) -> SearchResult:
     """Weighted A* over gait cycles from ``q.start`` to the goal tolerance.
 
+    ``cell_m`` / ``heading_bins`` override the closed-set discretisation;
+    ``expansion_budget`` stops the search with :class:`ExpansionBudget`.
     Raises :class:`NoSolutionError` (with the reason) when the goal is
     unreachable, the search space is exhausted or the time limit passes.
     """
@@ -123,7 +135,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     t0 = time.perf_counter()
     limit = float(opts.time_limit_s if time_limit_s is None else time_limit_s)
     t_end = deadline if deadline is not None else t0 + limit
-    h_fn, _ = build_heuristic(ctx, q, curve_distance)
+    h_fn, _ = heuristic if heuristic is not None else build_heuristic(ctx, q, curve_distance)
     t_h = time.perf_counter() - t0
     tables = list(ctx.fine_tables)
 
@@ -139,9 +151,9 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     dir_change = float(opts.direction_change_cost)
     check_all = ctx.checker.check_all
     ox, oy = ctx.dfield.origin_xy_m
-    cell = ctx.cell_m
+    cell = float(cell_m) if cell_m else ctx.cell_m
     inv_cell = 1.0 / cell
-    B = int(opts.heading_bins)
+    B = int(heading_bins or opts.heading_bins)
     inv_bin = B / (2.0 * math.pi)
     Wc = int(math.ceil((ctx.map.bounds[2] - ox) * inv_cell)) + 4
     gx, gy = q.goal[0], q.goal[1]
@@ -205,6 +217,8 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
                     f"time limit {limit:g} s reached after {expansions} expansions without reaching the goal")
             if expansions > opts.max_expansions:
                 raise NoSolutionError(f"expansion limit {opts.max_expansions} reached")
+            if expansion_budget is not None and expansions >= expansion_budget:
+                raise ExpansionBudget(f"expansion budget {expansion_budget} used", expansions)
         dist_goal = math.hypot(x - gx, y - gy)
         pose = np.array([x, y, th])
         if dist_goal < reach_m:

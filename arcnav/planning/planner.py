@@ -27,7 +27,7 @@ import numpy as np
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning import ompl_adapter
 from arcnav.planning.analytic import FineTable, track_reference
-from arcnav.planning.lattice import lattice_search
+from arcnav.planning.lattice import ExpansionBudget, build_heuristic, lattice_search
 from arcnav.planning.plan import Plan, make_steps, plan_path
 from arcnav.planning.problem import PlanningContext, Query
 from arcnav.planning.verify import PlanVerificationError, verify_plan
@@ -55,11 +55,30 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
     reverse = bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"))
     dist = ompl_adapter.CurveDistance(ctx.r_min_m, reverse)
     path = ompl_adapter.CurvePath(ctx.r_min_m, reverse)
+    used = 0
     try:
-        res = lattice_search(ctx, q, curve_distance=dist, curve_path=path, record_tree=record_tree, deadline=t_end)
+        t_h = time.perf_counter()
+        heur = build_heuristic(ctx, q, dist)
+        t_h = time.perf_counter() - t_h
+        common = dict(curve_distance=dist, curve_path=path, record_tree=record_tree, deadline=t_end, heuristic=heur)
+        try:
+            # 1. the fine lattice, with an expansion budget
+            res = lattice_search(ctx, q, expansion_budget=ctx.opts.fine_expansion_budget, **common)
+        except ExpansionBudget as exc:
+            used += exc.expansions
+            try:
+                # 2. dead ends flood a fine lattice: retry on a coarse one (fewer, larger bins)
+                res = lattice_search(ctx, q, cell_m=1.35 * ctx.step_m, heading_bins=24, **common)
+            except ExpansionBudget:  # pragma: no cover - no budget in phase 2
+                raise
+            except NoSolutionError as exc2:
+                if "time limit" in exc2.reason:
+                    raise NoSolutionError(f"{exc2.reason} (after {used} expansions on the fine lattice)") from None
+                # 3. the coarse lattice is exhausted: finish the fine search with the time left
+                res = lattice_search(ctx, q, **common)
     finally:
         dist.close()
-    info = {"expansions": res.expansions, "heuristic_time_s": res.heuristic_time_s}
+    info = {"expansions": used + res.expansions, "heuristic_time_s": t_h}
     if res.tree is not None:
         info["tree"] = res.tree
     return list(res.controls), info

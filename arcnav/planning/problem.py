@@ -79,6 +79,7 @@ class PlannerOptions:
     time_limit_s: float = 5.0
     max_expansions: int = 5_000_000
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
+    fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
     seed: int = 0
 
     def __post_init__(self) -> None:
