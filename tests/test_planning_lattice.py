@@ -152,3 +152,11 @@ def test_random_cluttered_queries_are_verified(lib):
         solved += 1
         independent_check(plan, lib, m)
     assert solved >= 3
+
+
+def test_coarse_lattice_fallback_after_budget(lib, wall_ctx):
+    ctx = PlanningContext(wall_ctx.map, lib, PlannerOptions(fine_expansion_budget=5))
+    q = Query((2.0, 2.0, 0.0), (12.0, 2.0, 0.0), 0.25, math.pi)
+    plan = plan_query(ctx, q)
+    assert plan.expansions > 5  # the budget ran out, a later phase found the plan
+    independent_check(plan, lib, ctx.map)
