@@ -174,13 +174,13 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
                     plan = plan_query(ctx, q, p, map_name=str(path))
                     ms.runs.append(Run(p, qi, True, plan.planning_time_s, plan.cycles, plan.length_m,
                                        plan.stats.get("min_clearance_m"), plan.direction_changes, plan.expansions))
+                except PlanVerificationError as exc:
+                    log.error("verification failure: %s", exc)
+                    ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=str(exc), verify_failed=True))
                 except NoSolutionError as exc:
                     ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=exc.reason))
                 except InputError as exc:
                     ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=f"bad input: {exc}"))
-                except PlanVerificationError as exc:
-                    log.error("verification failure: %s", exc)
-                    ms.runs.append(Run(p, qi, False, time.perf_counter() - t1, reason=str(exc), verify_failed=True))
                 if on_run is not None:
                     on_run(ms.name, qi, len(valid), ms.runs[-1])
         res.sets.append(ms)

@@ -18,7 +18,7 @@ import numpy as np
 from shapely.geometry import Polygon
 
 from arcnav import se2
-from arcnav.errors import ArcnavError
+from arcnav.errors import NoSolutionError
 from arcnav.planning.plan import Plan, goal_reached, step_displacement, step_poses
 
 __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
@@ -26,8 +26,12 @@ __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
 CHAIN_TOL = 1e-6
 
 
-class PlanVerificationError(ArcnavError):
-    """A planner produced a plan that fails the independent re-check (a bug)."""
+class PlanVerificationError(NoSolutionError):
+    """A planner produced a plan that fails the independent re-check (a bug).
+
+    A :class:`NoSolutionError`, so the CLI reports it (exit 1) and never
+    writes the plan.
+    """
 
 
 @dataclass(frozen=True)
