@@ -6,7 +6,12 @@ successors are the selected library primitives applied for one cycle from its
 pose (forward A3 steps, backward ones at a cost); every successor's swept
 footprint is checked with the conservative :class:`SearchChecker` in one
 batch. Cost: gait cycles (backward cycles cost ``backward_cost``), a penalty
-per forward/backward switch and a small one for turning. ``f = g + w h`` with
+per forward/backward switch, a small one for turning (``turn_cost``, linear in
+|A3|) and one for changing the steering (``steer_change_cost`` times
+``|A3 - A3_prev| / max|A3|``, as Nav2's smac planners charge a change of
+curvature): without it, alternating +-A3 cycles that travel slightly farther
+than straight ones (or merely tie with them) make zig-zag plans. The previous
+A3 is the node's parent edge; it does not enter the closed-set key. ``f = g + w h`` with
 the :class:`~arcnav.planning.heuristics.Heuristic` (2-D Dijkstra distance and
 Reeds-Shepp/Dubins distance, in cycles).
 
@@ -149,6 +154,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     costs = ctx.costs
     is_bwd = ctx.is_backward
     dir_change = float(opts.direction_change_cost)
+    steer_w = float(opts.steer_change_cost) / ctx.a3_max_deg
     check_all = ctx.checker.check_all
     ox, oy = ctx.dfield.origin_xy_m
     cell = float(cell_m) if cell_m else ctx.cell_m
@@ -247,10 +253,14 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         ks = key_of(sx, sy, sth).tolist()
         hs = h_fn(np.stack([sx, sy, sth], axis=-1)).tolist()
         sxl, syl, stl = sx.tolist(), sy.tolist(), sth.tolist()
+        i_n = nodes[n][5]
+        a3_n = a3_of[i_n] if i_n >= 0 else None
         for j, i in enumerate(idx.tolist()):
             k = ks[j]
             b = bwd_l[i]
             g2 = g_n + costs_l[i]
+            if a3_n is not None:
+                g2 += steer_w * abs(a3_of[i] - a3_n)
             if b_n >= 0 and b != b_n:
                 g2 += dir_change
             old = best_g.get(k)

@@ -72,6 +72,7 @@ class PlannerOptions:
     backward_cost: float = 1.5         # cycles charged per backward cycle
     direction_change_cost: float = 3.0  # cycles charged per forward/backward switch
     turn_cost: float = 0.05            # extra cycles at the largest |A3|, linear in |A3|
+    steer_change_cost: float = 0.2     # extra cycles per change of A3 by the largest |A3| between cycles
     weight: float = 1.5                # weighted A*: f = g + weight h
     cell_m: float | None = None        # closed-set cell; default half the longest step
     heading_bins: int = 72
@@ -91,6 +92,8 @@ class PlannerOptions:
             raise InputError("--risk", f"must be non-negative, got {self.risk_k}")
         if not (self.time_limit_s > 0):
             raise InputError("--time-limit", f"must be positive, got {self.time_limit_s}")
+        if self.steer_change_cost < 0 or self.turn_cost < 0:
+            raise InputError("--steer-change-cost", "turn and steering-change costs must be non-negative")
         if self.heading_bins < 8:
             raise InputError("--heading-bins", f"must be at least 8, got {self.heading_bins}")
         if self.cell_m is not None and not (self.cell_m > 0):
@@ -156,6 +159,7 @@ class PlanningContext:
         self.displacements = lib.displacements(self.successors)
         self.is_backward = np.array([p.direction == "backward" for p in self.successors])
         a3max = max(1e-9, max(abs(p.a3_deg) for p in self.successors))
+        self.a3_max_deg = float(a3max)
         self.costs = np.array([
             (opts.backward_cost if p.direction == "backward" else 1.0) + opts.turn_cost * abs(p.a3_deg) / a3max
             for p in self.successors
