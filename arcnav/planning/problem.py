@@ -73,6 +73,8 @@ class PlannerOptions:
     direction_change_cost: float = 3.0  # cycles charged per forward/backward switch
     turn_cost: float = 0.05            # extra cycles at the largest |A3|, linear in |A3|
     steer_change_cost: float = 0.2     # extra cycles per change of A3 by the largest |A3| between cycles
+    arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
+    smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
     weight: float = 1.5                # weighted A*: f = g + weight h
     cell_m: float | None = None        # closed-set cell; default half the longest step
     heading_bins: int = 72
@@ -160,11 +162,12 @@ class PlanningContext:
         self.is_backward = np.array([p.direction == "backward" for p in self.successors])
         a3max = max(1e-9, max(abs(p.a3_deg) for p in self.successors))
         self.a3_max_deg = float(a3max)
+        chords = np.hypot(self.displacements[:, 0], self.displacements[:, 1])
         self.costs = np.array([
             (opts.backward_cost if p.direction == "backward" else 1.0) + opts.turn_cost * abs(p.a3_deg) / a3max
-            for p in self.successors
+            + self.arc_excess(p.a3_deg, p.direction, float(c))
+            for p, c in zip(self.successors, chords)
         ])
-        chords = np.hypot(self.displacements[:, 0], self.displacements[:, 1])
         self.step_m = float(chords.max())
         if self.step_m <= 1e-6:
             raise InputError(library_name or "--library", "the selected primitives do not move the robot")
@@ -174,6 +177,32 @@ class PlanningContext:
         self._footprint_cache: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
         # library footprints depend on the library and margin only: shareable across maps
         self._lib_fp = footprint_cache if footprint_cache is not None else {}
+
+    def arc_excess(self, a3_deg: Any, direction: str, chord_m: Any) -> Any:
+        """Extra cost (cycles) of cycles whose chord exceeds the straight cycle's.
+
+        ``arc_excess_cost * max(0, chord / straight chord - 1)``: with it no
+        turning cycle costs less per metre than a straight one, whatever the
+        library's arc lengths (in the robophysical library a 12 deg cycle
+        travels 4 % farther than a straight one, so a cycle-count cost alone
+        prefers weaving). The factor above 1 also covers the weighted search's
+        ``w h``, which rewards longer steps. Scalar or array ``chord_m``.
+        """
+        ref = self._straight_chord.get(direction)
+        if not ref or self.opts.arc_excess_cost <= 0:
+            return 0.0 * np.asarray(chord_m) if np.ndim(chord_m) else 0.0
+        return self.opts.arc_excess_cost * np.maximum(0.0, np.asarray(chord_m) / ref - 1.0) if np.ndim(chord_m) \
+            else self.opts.arc_excess_cost * max(0.0, float(chord_m) / ref - 1.0)
+
+    @cached_property
+    def _straight_chord(self) -> dict[str, float]:
+        out = {}
+        for d in ("forward", "backward"):
+            sel = [p for p in self.successors if p.direction == d]
+            if sel:
+                p0 = min(sel, key=lambda p: abs(p.a3_deg))
+                out[d] = float(math.hypot(p0.displacement[0], p0.displacement[1]))
+        return out
 
     def library_footprint(self, p: Primitive) -> Any:
         """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""
