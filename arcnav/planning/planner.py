@@ -11,7 +11,9 @@ Planner names (``--planner``):
   radius; the curve is converted to whole cycles by a tracking pass that picks
   a continuous A3 per cycle.
 
-Every result is re-checked by :func:`~arcnav.planning.verify.verify_plan`
+The lattice planner's controls then go through the smoothing pass
+(:mod:`.smooth`, budget ``max(50 ms, 20 %`` of the search time), counted in the
+planning time). Every result is re-checked by :func:`~arcnav.planning.verify.verify_plan`
 (chaining, goal, exact python-fcl collision of every cycle's swept
 footprint); a plan that fails is never returned.
 """
@@ -30,6 +32,7 @@ from arcnav.planning.analytic import FineTable, track_reference
 from arcnav.planning.lattice import ExpansionBudget, build_heuristic, lattice_search
 from arcnav.planning.plan import Plan, make_steps, plan_path
 from arcnav.planning.problem import PlanningContext, Query
+from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
 
 log = logging.getLogger(__name__)
@@ -134,8 +137,16 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         ctx.check_pose(*q.start)  # builds the instantaneous body once per context
     t0 = time.perf_counter()
     t_end = t0 + ctx.opts.time_limit_s
+    raw_ctrls = None
     if planner == "lattice":
         ctrls, info = _run_lattice(ctx, q, record_tree, t_end)
+        if ctx.opts.smooth and ctrls:
+            ts = time.perf_counter()
+            raw_ctrls = ctrls
+            ctrls = smooth_controls(ctx, q, ctrls, budget_s=max(0.05, 0.2 * (ts - t0)))
+            info["smooth_time_s"] = time.perf_counter() - ts
+            info["raw_cycles"] = len(raw_ctrls)
+            info["raw_turn_flips"] = turn_flips(raw_ctrls)
     elif planner in _CONTROL:
         ctrls, info = _run_control(ctx, q, planner, t_end)
     else:
@@ -147,13 +158,25 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         "risk_k": float(ctx.opts.risk_k), "risk_margin_m": float(ctx.margin_m),
         "weight": float(ctx.opts.weight) if planner == "lattice" else None,
         "heuristic_time_s": float(info.get("heuristic_time_s", 0.0)),
+        "turn_flips": turn_flips(ctrls),
     }
+    for k in ("smooth_time_s", "raw_cycles", "raw_turn_flips"):
+        if k in info:
+            stats[k] = info[k]
     plan = Plan(map=map_name, library=ctx.library_name, planner=planner, start=q.start, goal=q.goal,
                 goal_tol_xy_m=q.tol_xy_m, goal_tol_theta_rad=q.tol_theta_rad, steps=steps, path=path,
                 planning_time_s=t_plan, expansions=int(info.get("expansions", 0)), stats=stats)
     if verify:
         tv = time.perf_counter()
         rep = verify_plan(plan, ctx)
+        if not rep.ok and raw_ctrls is not None:
+            # the smoothing pass's checks are the search's own, so this should not happen: keep the raw plan
+            log.warning("smoothed plan fails verification (%s); keeping the search's plan", rep.problems[0])
+            steps = make_steps(ctx.index, q.start, raw_ctrls)
+            stats["turn_flips"] = turn_flips(raw_ctrls)
+            stats["smooth_time_s"] = None
+            plan = plan.replace(steps=steps, path=plan_path(ctx.index, steps, q.start), stats=stats)
+            rep = verify_plan(plan, ctx)
         if not rep.ok:
             raise PlanVerificationError(f"{planner} produced a plan that fails verification: {'; '.join(rep.problems[:3])}")
         stats["min_clearance_m"] = rep.min_clearance_m
