@@ -1,0 +1,108 @@
+"""Steady steering: the lattice cost (arc excess, steering change) and the smoothing pass.
+
+Oracles: an empty map (the straight line is the plan), analytic arcs with known
+chords (the cost by hand), the search's own raw plan (smoothing must not raise
+its cost), and the independent re-check of ``planning_fixtures``.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arcnav.maps import load_map
+from arcnav.planning.planner import plan_query
+from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
+from arcnav.planning.smooth import plan_cost, turn_flips
+from arcnav.primitives.analytic import analytic_library
+from arcnav.primitives.library import default_library_path, load_library
+from planning_fixtures import independent_check, open_map
+
+ROOT = Path(__file__).resolve().parents[1]
+WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 11; 25+ before the steering costs)
+
+
+def _ctl(plan):
+    return [(s.a3_deg, s.k1, s.direction) for s in plan.steps]
+
+
+def far_arc_library():
+    """Exact arcs whose turning cycles travel up to 4 % farther than straight ones (like the robophysical one)."""
+    return analytic_library(body_length_m=1.0, body_width_m=0.3, a3_deg=tuple(np.arange(-20.0, 20.5, 1.0)),
+                            step_m=lambda a: 0.3 * (1.0 + 0.04 * min(abs(a), 12.0) / 12.0), n_poses=17)
+
+
+@pytest.fixture(scope="module")
+def default_lib():
+    return load_library(default_library_path())
+
+
+@pytest.fixture(scope="module")
+def empty_map():
+    return open_map(30.0, 10.0)
+
+
+@pytest.mark.parametrize("which", ["default", "far-arcs"])
+def test_empty_map_plan_is_straight(which, default_lib, empty_map):
+    lib = default_lib if which == "default" else far_arc_library()
+    ctx = PlanningContext(empty_map, lib, PlannerOptions(), which)
+    plan = plan_query(ctx, Query((2.0, 5.0, 0.0), (25.0, 5.0, 0.0), 0.25, math.pi))
+    independent_check(plan, lib, empty_map)
+    turning = [k for k, s in enumerate(plan.steps) if abs(s.a3_deg) >= 0.05]
+    # straight cycles only, except at most 2 final-approach cycles
+    assert all(k >= plan.cycles - 2 for k in turning), [s.a3_deg for s in plan.steps]
+    straight = np.hypot(*lib.select(0.0, "forward")[len(lib.select(0.0, "forward")) // 2].displacement[:2])
+    assert plan.cycles <= math.ceil((23.0 - 0.25) / straight) + 2
+
+
+def test_cycle_count_cost_alone_zigzags(default_lib, empty_map):
+    # the old cost (cycles only, no smoothing) weaves on the robophysical library: the oracle above can fail
+    ctx = PlanningContext(empty_map, default_lib, PlannerOptions(arc_excess_cost=0.0, steer_change_cost=0.0,
+                                                                 smooth=False))
+    plan = plan_query(ctx, Query((2.0, 5.0, 0.0), (25.0, 5.0, 0.0), 0.25, math.pi))
+    assert turn_flips(_ctl(plan)) > 10
+
+
+def test_plan_cost_by_hand():
+    lib = far_arc_library()
+    opts = PlannerOptions(turn_cost=0.05, steer_change_cost=0.2, arc_excess_cost=1.5)
+    ctx = PlanningContext(open_map(), lib, opts)
+    ctrls = [(0.0, 0.0, "forward"), (10.0, 0.0, "forward"), (10.0, 0.0, "forward"), (-10.0, 0.0, "forward")]
+
+    def chord(a):  # exact arc: length s, heading change a deg
+        s, th = 0.3 * (1 + 0.04 * min(abs(a), 12) / 12), math.radians(abs(a))
+        return s if th == 0 else 2 * (s / th) * math.sin(th / 2)
+
+    excess = 3 * 1.5 * (chord(10.0) / chord(0.0) - 1)
+    expect = 4 + 0.05 * 30 / 20 + 0.2 * (10 + 0 + 20) / 20 + excess
+    assert plan_cost(ctx, ctrls) == pytest.approx(expect, rel=1e-3)
+    assert turn_flips(ctrls) == 1 and turn_flips([(5.0, 0.0, "forward"), (0.0, 0.0, "forward"),
+                                                  (-5.0, 0.0, "forward")]) == 1
+
+
+def test_wall_corner_few_turn_flips(default_lib):
+    m = load_map(str(ROOT / "maps" / "wall_corner.yaml"))
+    s = m.scenarios[0]
+    ctx = PlanningContext(m, default_lib, PlannerOptions(), "robophysical")
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    plan = plan_query(ctx, q)
+    assert turn_flips(_ctl(plan)) <= WALL_CORNER_MAX_FLIPS
+    assert plan.stats["turn_flips"] == turn_flips(_ctl(plan))
+    independent_check(plan, default_lib, m)
+
+
+@pytest.mark.parametrize("name", ["baffles", "narrow_corridor"])
+def test_smoothing_lowers_cost_and_rechecks(name, default_lib):
+    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    raw_ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False))
+    ctx = PlanningContext(m, default_lib, PlannerOptions())
+    raw = plan_query(raw_ctx, q)
+    sm = plan_query(ctx, q)
+    assert sm.stats["raw_cycles"] == raw.cycles  # the same search ran underneath
+    assert plan_cost(ctx, _ctl(sm)) <= plan_cost(ctx, _ctl(raw)) + 1e-9
+    assert turn_flips(_ctl(sm)) <= turn_flips(_ctl(raw))
+    independent_check(sm, default_lib, m)
