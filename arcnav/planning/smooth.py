@@ -19,8 +19,10 @@ Two moves, repeated while time is left:
 1. *Final approach*: from the pose before step ``k`` (the last few steps),
    ``n`` cycles of one continuous A3 that land in the tolerance
    (:func:`~arcnav.planning.analytic.one_shot`) replace the tail.
-2. *Constant runs*: a window of ``L`` consecutive same-direction steps becomes
-   ``L`` cycles of the one continuous A3 whose end pose is nearest the
+2. *Steady runs*: a window of ``L`` consecutive same-direction steps becomes
+   the cheapest ``a x s, b x (L - s)`` (whole-degree A3 values, interpolated
+   per formats.md; ``a == b`` is one constant run) whose end pose is within
+   5 cm (position plus lever arm (1-3 m) to the goal times heading error) of the
    window's; the rest of the plan is re-chained unchanged (a rigid
    transform of its poses), and when its end leaves the tolerance the last
    one or two steps are re-landed with a one-shot.
@@ -44,7 +46,7 @@ __all__ = ["plan_cost", "turn_flips", "smooth_controls"]
 
 Control = tuple[float, float, str]
 
-_WINDOWS = (16, 12, 8, 6, 4, 3, 2)
+_WINDOWS = (2, 3, 4, 6, 8, 12, 16)
 _TAIL_MAX = 16       # steps at the end the final-approach move may replace
 _SHOT_MAX = 12       # cycles of one A3 the final-approach move may use
 
@@ -76,13 +78,24 @@ def plan_cost(ctx, controls: Sequence[Control]) -> float:
 
 
 def _chain(ctx, start: Sequence[float], controls: Sequence[Control]) -> NDArray[np.float64]:
-    poses = np.empty((len(controls) + 1, 3))
-    poses[0] = start
-    p = np.asarray(start, dtype=float)
-    for k, (a3, k1, d) in enumerate(controls):
-        disp, _ = step_displacement(ctx.index, a3, k1, d)
-        p = se2.compose(p, disp)
-        poses[k + 1] = p
+    """Poses ``(N + 1, 3)`` of ``controls`` chained from ``start`` (linear A3 interpolation, formats.md)."""
+    n = len(controls)
+    a3 = np.array([c[0] for c in controls], dtype=float)
+    disp = np.zeros((n, 3))
+    for t in ctx.fine_tables:
+        sel = np.array([c[2] == t.direction for c in controls], dtype=bool)
+        if sel.any():
+            for j in range(3):
+                disp[sel, j] = np.interp(a3[sel], t.a3_deg, t.disp[:, j])
+    poses = np.empty((n + 1, 3))
+    x, y, th = (float(v) for v in start)
+    poses[0] = (x, y, th)
+    cos, sin, pi, two_pi = math.cos, math.sin, math.pi, 2.0 * math.pi
+    for k, (dx, dy, dth) in enumerate(disp.tolist()):
+        c, s_ = cos(th), sin(th)
+        x, y = x + c * dx - s_ * dy, y + s_ * dx + c * dy
+        th = (th + dth + pi) % two_pi - pi
+        poses[k + 1] = (x, y, th)
     return poses
 
 
@@ -122,6 +135,67 @@ def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: i
     return None if best is None else (best, best_cost)
 
 
+class _Grid:
+    """Whole-degree A3 values of one direction: displacements, per-cycle cost, m-fold compositions."""
+
+    def __init__(self, a3, disp, cost, k1, direction):
+        self.a3, self.disp, self.cost, self.k1, self.direction = a3, disp, cost, k1, direction
+        self._powers = [np.zeros_like(disp)]
+
+    @classmethod
+    def build(cls, ctx, tab) -> "_Grid":
+        a3 = np.arange(math.ceil(2 * tab.a3_deg[0]), math.floor(2 * tab.a3_deg[-1]) + 1, 1.0) / 2
+        disp = np.stack([np.interp(a3, tab.a3_deg, tab.disp[:, j]) for j in range(3)], axis=-1)
+        o = ctx.opts
+        amax = ctx.a3_max_deg
+        cost = (o.backward_cost if tab.direction == "backward" else 1.0) + o.turn_cost * np.minimum(np.abs(a3), amax) / amax
+        cost = cost + ctx.arc_excess(a3, tab.direction, np.hypot(disp[:, 0], disp[:, 1]))
+        return cls(a3, disp, cost, tab.k1, tab.direction)
+
+    def power(self, m: int) -> NDArray[np.float64]:
+        """Displacement of ``m`` cycles of each A3 ``(n, 3)``."""
+        while len(self._powers) <= m:
+            self._powers.append(compose_fixed(self._powers[-1], self.disp))
+        return self._powers[m]
+
+
+def _two_runs(ctx, g: _Grid, p0: NDArray[np.float64], tgt: NDArray[np.float64], L: int,
+              prev: float | None, nxt: float | None, lever_m: float, tol_m: float = 0.05) -> list[Control] | None:
+    """Cheapest ``a x s, b x (L - s)`` (``a == b`` allowed) from ``p0`` that ends within ``tol_m`` of ``tgt``.
+
+    End error: position distance plus ``lever_m`` times the heading error (the
+    rest of the plan moves rigidly with the window's end).
+    """
+    n = len(g.a3)
+    w = ctx.opts.steer_change_cost / ctx.a3_max_deg
+    best, best_c = None, math.inf
+    for s in range(1, L + 1):
+        P1 = se2.compose(p0, g.power(s))                          # (n, 3) after s cycles of a
+        if s == L:
+            ends = P1[:, None, :]
+            a_i, b_i = np.arange(n)[:, None], np.arange(n)[:, None]
+        else:
+            Db = g.power(L - s)
+            ends = se2.compose(P1[:, None, :], Db[None, :, :])   # (n, n, 3)
+            a_i, b_i = np.arange(n)[:, None], np.arange(n)[None, :]
+        err = np.hypot(ends[..., 0] - tgt[0], ends[..., 1] - tgt[1]) + \
+            lever_m * np.abs(se2.angle_diff(ends[..., 2], tgt[2]))
+        a, b = g.a3[a_i], g.a3[b_i]
+        c = s * g.cost[a_i] + (L - s) * g.cost[b_i] + w * np.abs(b - a)
+        if prev is not None:
+            c = c + w * np.abs(a - prev)
+        if nxt is not None:
+            c = c + w * np.abs(nxt - b)
+        c = np.where(err <= tol_m, np.broadcast_to(c, err.shape), np.inf)
+        k = int(np.argmin(c))
+        if c.flat[k] < best_c:
+            best_c = float(c.flat[k])
+            ia, ib = np.unravel_index(k, c.shape)
+            ai, bi = float(np.broadcast_to(a, c.shape)[ia, ib]), float(np.broadcast_to(b, c.shape)[ia, ib])
+            best = [(ai, g.k1, g.direction)] * s + [(bi, g.k1, g.direction)] * (L - s)
+    return best
+
+
 def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05) -> list[Control]:
     """A lower-cost, still collision-free and goal-reaching rewrite of ``controls`` (module doc).
 
@@ -144,6 +218,7 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
         return ctrl
     cost = plan_cost(ctx, ctrl)
     tabs = {t.direction: t for t in ctx.fine_tables}
+    grids = {d: _Grid.build(ctx, t) for d, t in tabs.items()}
 
     def tail_move() -> bool:
         nonlocal ctrl, poses, cost
@@ -163,19 +238,18 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
             while i + L <= len(ctrl) and time.perf_counter() < t_end:
                 win = ctrl[i:i + L]
                 d = win[0][2]
-                if any(c[2] != d for c in win) or all(abs(c[0] - win[0][0]) < 1e-9 for c in win) or d not in tabs:
+                if any(c[2] != d for c in win) or d not in tabs or turn_flips(win) == 0:
                     i += 1
                     continue
-                tab = tabs[d]
-                ends = np.broadcast_to(poses[i], tab.disp.shape)
-                for _ in range(L):
-                    ends = compose_fixed(ends, tab.disp)
                 tgt = poses[i + L]
-                err = np.hypot(ends[:, 0] - tgt[0], ends[:, 1] - tgt[1]) + \
-                    np.abs(se2.angle_diff(ends[:, 2], tgt[2])) * max(1.0, float(np.hypot(*(q.goal[:2] - tgt[:2]))))
-                j = int(np.argmin(err))
-                a = float(tab.a3_deg[j])
-                new_win = [(a, win[0][1], d)] * L
+                lever = min(3.0, max(1.0, float(np.hypot(q.goal[0] - tgt[0], q.goal[1] - tgt[1]))))
+                prev = ctrl[i - 1][0] if i > 0 and ctrl[i - 1][2] == d else None
+                nxt = ctrl[i + L][0] if i + L < len(ctrl) and ctrl[i + L][2] == d else None
+                best = _two_runs(ctx, grids[d], poses[i], tgt, L, prev, nxt, lever)
+                if best is None:
+                    i += 1
+                    continue
+                new_win = best
                 new = ctrl[:i] + new_win + ctrl[i + L:]
                 c_new = plan_cost(ctx, new)
                 if c_new >= cost - 1e-9:
