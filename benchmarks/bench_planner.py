@@ -38,17 +38,11 @@ MAPS = [REAL / "Berlin_0_256.map", REAL / "Denver_1_256.map"]
 BASELINES = "lattice,ompl-rrt,ompl-kpiece,ompl-est,ompl-sst,ompl-rrtconnect,ompl-rrtstar"
 
 
-def plan_cost(plan, opts) -> float:
-    """The search's cost of a plan (cycles, backward and switch penalties, turning)."""
-    a3max = 20.0
-    c = 0.0
-    prev = None
-    for s in plan.steps:
-        c += (opts.backward_cost if s.direction == "backward" else 1.0) + opts.turn_cost * min(1.0, abs(s.a3_deg) / a3max)
-        if prev is not None and s.direction != prev:
-            c += opts.direction_change_cost
-        prev = s.direction
-    return c
+def plan_cost(plan, ctx) -> float:
+    """The search's cost of a plan (cycles, backward and switch penalties, turning, arc excess, steering change)."""
+    from arcnav.planning.smooth import plan_cost as _cost
+
+    return _cost(ctx, [(s.a3_deg, s.k1, s.direction) for s in plan.steps])
 
 
 def _one_map(args: tuple[str, list[str], int, float, int, str]) -> dict:
@@ -86,10 +80,10 @@ def _one_map(args: tuple[str, list[str], int, float, int, str]) -> dict:
         pw = plan_query(ctx_w, q)
         try:
             p1 = plan_query(ctx_1, q)
-            rows.append({"query": qi, "cost_w": plan_cost(pw, opts), "cost_1": plan_cost(p1, opts),
+            rows.append({"query": qi, "cost_w": plan_cost(pw, ctx_w), "cost_1": plan_cost(p1, ctx_w),
                          "t_w": pw.planning_time_s, "t_1": p1.planning_time_s, "exp_w": pw.expansions, "exp_1": p1.expansions})
         except NoSolutionError as exc:
-            rows.append({"query": qi, "cost_w": plan_cost(pw, opts), "cost_1": None, "reason": exc.reason})
+            rows.append({"query": qi, "cost_w": plan_cost(pw, ctx_w), "cost_1": None, "reason": exc.reason})
     # 3. risk margin
     risk = []
     base = ctx_w  # K = 0 footprints: the clearance the robot itself keeps

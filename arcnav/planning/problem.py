@@ -72,7 +72,7 @@ class PlannerOptions:
     backward_cost: float = 1.5         # cycles charged per backward cycle
     direction_change_cost: float = 3.0  # cycles charged per forward/backward switch
     turn_cost: float = 0.05            # extra cycles at the largest |A3|, linear in |A3|
-    steer_change_cost: float = 0.2     # extra cycles per change of A3 by the largest |A3| between cycles
+    steer_change_cost: float = 0.1     # extra cycles per change of A3 by the largest |A3| between cycles
     arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
     smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
     weight: float = 1.5                # weighted A*: f = g + weight h
@@ -95,7 +95,7 @@ class PlannerOptions:
         if not (self.time_limit_s > 0):
             raise InputError("--time-limit", f"must be positive, got {self.time_limit_s}")
         if self.steer_change_cost < 0 or self.turn_cost < 0:
-            raise InputError("--steer-change-cost", "turn and steering-change costs must be non-negative")
+            raise InputError("PlannerOptions", "turn_cost and steer_change_cost must be non-negative")
         if self.heading_bins < 8:
             raise InputError("--heading-bins", f"must be at least 8, got {self.heading_bins}")
         if self.cell_m is not None and not (self.cell_m > 0):
