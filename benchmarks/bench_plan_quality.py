@@ -7,7 +7,7 @@ Usage (from the repository root)::
 Runs the lattice planner with the default library on the shipped ``maps/*.yaml``
 scenarios and on ``--queries`` .scen queries each of Berlin_0_256 and
 Denver_1_256 (0.5 m/cell, 8-40 m, chosen by :func:`arcnav.planning.bench.select_queries`),
-once per setting ``arc_excess_cost:steer_change_cost:smooth`` (the first one is the
+once per setting ``arc_excess_cost:steer_change_cost:smooth[:smooth_budget_s]`` (the first one is the
 baseline; ``0:0:0`` is the planner before this change), all in one process.
 A turn-sense flip is a CCW cycle followed by a CW one (or the reverse), straight
 cycles in between ignored. Prints per setting: solved, total flips / total cycles
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=10, help="Moving AI queries per map (usable ones)")
     ap.add_argument("--settings", default="0:0:0,1.5:0:0,1.5:0.1:0,1.5:0.2:0,1.5:0.1:1,1.5:0.2:1",
-                    help="comma-separated arc_excess_cost:steer_change_cost:smooth(0/1)")
+                    help="comma-separated arc_excess_cost:steer_change_cost:smooth(0/1)[:smooth_budget_s]")
     ap.add_argument("--time-limit", type=float, default=5.0)
     args = ap.parse_args(argv)
     from arcnav.errors import InputError, NoSolutionError
@@ -70,15 +70,16 @@ def main(argv: list[str] | None = None) -> int:
     lib = load_library(default_library_path())
     settings = []
     for item in args.settings.split(","):
-        ae, sc, sm = item.split(":")
-        settings.append((float(ae), float(sc), bool(int(sm))))
+        ae, sc, sm, *bud = item.split(":")
+        settings.append((float(ae), float(sc), bool(int(sm)), float(bud[0]) if bud else 0.05))
     sets = queries(args.queries)
     results: dict[tuple, dict] = {}
     fp_cache: dict = {}
     for path, m, qs in sets:
         ctxs = {}
         for st in settings:
-            kw = dict(arc_excess_cost=st[0], steer_change_cost=st[1], smooth=st[2], time_limit_s=args.time_limit)
+            kw = dict(arc_excess_cost=st[0], steer_change_cost=st[1], smooth=st[2], smooth_budget_s=st[3],
+                      time_limit_s=args.time_limit)
             ctxs[st] = PlanningContext(m, lib, PlannerOptions(**kw), str(default_library_path()), footprint_cache=fp_cache)
             ctxs[st].prepare()
         usable = 0
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     b_cyc = sum(results[(*k, base)]["cycles"] for k in common)
     b_time = np.median([results[(*k, base)]["time"] for k in common]) if common else float("nan")
     print(f"{len(keys)} queries ({len(common)} solved by every setting); figures over those {len(common)}")
-    print(f"{'arc_excess':>10} {'steer_chg':>9} {'smooth':>6} {'solved':>6} {'flips':>6} {'flips/cyc':>9} {'med flips':>9} "
+    print(f"{'arc_excess':>10} {'steer_chg':>9} {'smooth':>6} {'budget':>6} {'solved':>6} {'flips':>6} {'flips/cyc':>9} {'med flips':>9} "
           f"{'cycles':>7} {'x base':>7} {'med t ms':>8} {'x base':>7}")
     for st in settings:
         sol = sum(1 for k in keys if results.get((*k, st)))
@@ -114,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
         fl = sum(r["flips"] for r in R)
         cy = sum(r["cycles"] for r in R)
         t = float(np.median([r["time"] for r in R])) if R else float("nan")
-        print(f"{st[0]:>10g} {st[1]:>9g} {int(st[2]):>6} {sol:>6} {fl:>6} {fl / max(1, cy):>9.3f} "
+        print(f"{st[0]:>10g} {st[1]:>9g} {int(st[2]):>6} {st[3]:>6g} {sol:>6} {fl:>6} {fl / max(1, cy):>9.3f} "
               f"{np.median([r['flips'] for r in R]) if R else float('nan'):>9.1f} {cy:>7} {cy / max(1, b_cyc):>7.3f} "
               f"{1e3 * t:>8.1f} {t / b_time:>7.2f}")
     return 0

@@ -21,7 +21,8 @@ from arcnav.primitives.library import default_library_path, load_library
 from planning_fixtures import independent_check, open_map
 
 ROOT = Path(__file__).resolve().parents[1]
-WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 11; 25+ before the steering costs)
+WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 8-11; 25+ before the steering costs)
+ROOMY = 0.5  # smoothing budget (s) for bounds that must not depend on the machine's load
 
 
 def _ctl(plan):
@@ -85,10 +86,12 @@ def test_plan_cost_by_hand():
 def test_wall_corner_few_turn_flips(default_lib):
     m = load_map(str(ROOT / "maps" / "wall_corner.yaml"))
     s = m.scenarios[0]
-    ctx = PlanningContext(m, default_lib, PlannerOptions(), "robophysical")
+    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth_budget_s=ROOMY), "robophysical")
     q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
     plan = plan_query(ctx, q)
     assert turn_flips(_ctl(plan)) <= WALL_CORNER_MAX_FLIPS
+    # the final approach does not chatter: no flip among the last 6 cycles
+    assert turn_flips(_ctl(plan)[-6:]) == 0
     assert plan.stats["turn_flips"] == turn_flips(_ctl(plan))
     independent_check(plan, default_lib, m)
 

@@ -12,7 +12,7 @@ Planner names (``--planner``):
   a continuous A3 per cycle.
 
 The lattice planner's controls then go through the smoothing pass
-(:mod:`.smooth`, budget ``max(50 ms, 20 %`` of the search time), counted in the
+(:mod:`.smooth`, budget ``max(smooth_budget_s`` (20 ms), 20 % of the search time), counted in the
 planning time). Every result is re-checked by :func:`~arcnav.planning.verify.verify_plan`
 (chaining, goal, exact python-fcl collision of every cycle's swept
 footprint); a plan that fails is never returned.
@@ -143,7 +143,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         if ctx.opts.smooth and ctrls:
             ts = time.perf_counter()
             raw_ctrls = ctrls
-            ctrls = smooth_controls(ctx, q, ctrls, budget_s=max(0.05, 0.2 * (ts - t0)))
+            ctrls = smooth_controls(ctx, q, ctrls, budget_s=max(ctx.opts.smooth_budget_s, 0.2 * (ts - t0)))
             info["smooth_time_s"] = time.perf_counter() - ts
             info["raw_cycles"] = len(raw_ctrls)
             info["raw_turn_flips"] = turn_flips(raw_ctrls)

@@ -75,6 +75,7 @@ class PlannerOptions:
     steer_change_cost: float = 0.1     # extra cycles per change of A3 by the largest |A3| between cycles
     arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
     smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
+    smooth_budget_s: float = 0.02      # smoothing time: max(this, 20 % of the search time)
     weight: float = 1.5                # weighted A*: f = g + weight h
     cell_m: float | None = None        # closed-set cell; default half the longest step
     heading_bins: int = 72
