@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = []
     for item in args.settings.split(","):
         ae, sc, sm, *bud = item.split(":")
-        settings.append((float(ae), float(sc), bool(int(sm)), float(bud[0]) if bud else 0.05))
+        settings.append((float(ae), float(sc), bool(int(sm)), float(bud[0]) if bud else PlannerOptions().smooth_budget_s))
     sets = queries(args.queries)
     results: dict[tuple, dict] = {}
     fp_cache: dict = {}
