@@ -21,7 +21,7 @@ from arcnav.primitives.library import default_library_path, load_library
 from planning_fixtures import independent_check, open_map
 
 ROOT = Path(__file__).resolve().parents[1]
-WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 8-11; 25+ before the steering costs)
+WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 8-11; 21 before the steering costs)
 ROOMY = 0.5  # smoothing budget (s) for bounds that must not depend on the machine's load
 
 
