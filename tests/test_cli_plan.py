@@ -119,3 +119,20 @@ def test_bench_writes_an_ompl_log(tmp_path, capsys, lib_file):
     con.close()
     assert n_runs == 4 and planners == {"arcnav_lattice", "arcnav_ompl-rrtconnect"}
     assert solved == 2
+
+
+def test_plan_png_draws_the_plan(tmp_path, capsys, lib_file):
+    from PIL import Image
+
+    out = tmp_path / "plan.png"
+    code = run(["plan", str(MAPS / "wall_corner.yaml"), "--library", str(lib_file), "--png", str(out)])
+    assert code == 0, capsys.readouterr().err
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size[0] > 200 and im.size[1] > 200
+    assert out.stat().st_size < 200_000
+
+
+def test_plan_png_into_missing_directory_is_exit_2(tmp_path, capsys, lib_file):
+    code = run(["plan", str(MAPS / "wall_corner.yaml"), "--library", str(lib_file), "--png", str(tmp_path / "no" / "p.png")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "--png" in err[0]

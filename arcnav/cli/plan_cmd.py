@@ -105,6 +105,7 @@ def register(app: typer.Typer) -> None:
         json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Write the plan (arcnav.plan v1) here."),
         rrd: Optional[Path] = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the plan here."),
         view: bool = typer.Option(False, "--view", help="Spawn the Rerun viewer with the recording."),
+        png: Optional[Path] = typer.Option(None, "--png", metavar="FILE", help="Draw the plan on the map to a PNG here."),
         risk: float = typer.Option(0.0, "--risk", metavar="K", help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
         weight: float = typer.Option(1.5, "--weight", metavar="W", help="Weighted A* weight (>= 1; 1 = optimal within the lattice)."),
         no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only (Dubins heuristic)."),
@@ -121,7 +122,7 @@ def register(app: typer.Typer) -> None:
 
         if planner not in PLANNERS:
             raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
-        for f, pth in (("--json", json_out), ("--rrd", rrd)):
+        for f, pth in (("--json", json_out), ("--rrd", rrd), ("--png", png)):
             if pth is not None and not Path(pth).parent.exists():
                 raise InputError(f, f"{pth}: directory {Path(pth).parent} does not exist")
         opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
@@ -164,13 +165,19 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"(map/library preparation {prep_s:.2f} s, verification {float(d.get('verify_time_s', 0.0)):.2f} s)")
         if "risk_note" in d:
             typer.echo(f"note: {d['risk_note']}")
-        if rrd is not None or view:
-            from arcnav.viz.rerun_log import log_plan_recording  # noqa: PLC0415
-
+        if rrd is not None or view or png is not None:
             fps = {}
             for st in result.steps:
                 if st.primitive not in fps:
                     fps[st.primitive] = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+        if png is not None:
+            from arcnav.viz.plan_png import render_plan_png  # noqa: PLC0415
+
+            render_plan_png(png, m, d, lib, footprints=fps)
+            typer.echo(f"picture: {png}")
+        if rrd is not None or view:
+            from arcnav.viz.rerun_log import log_plan_recording  # noqa: PLC0415
+
             tr = result.tree
             log_plan_recording(str(rrd) if rrd is not None else None, m, d, lib, footprints=fps, tree=tr, spawn=view)
             if rrd is not None:
