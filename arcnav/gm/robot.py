@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from arcnav.errors import InputError
+from arcnav.textio import read_text_file
 
 __all__ = [
     "LEG_TEMPLATES",
@@ -498,16 +499,7 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
 
 def _read_mapping(path: str | Path) -> dict[str, Any]:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(p, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(p, "is a directory, not a robot or gait file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"cannot read: {exc}") from None
-    if not text.strip():
-        raise InputError(p, "file is empty")
+    text = read_text_file(p, "robot or gait file")
     if p.suffix.lower() == ".json":
         try:
             data = json.loads(text)

@@ -16,6 +16,7 @@ from typing import Any, Mapping, Sequence
 import yaml
 
 from arcnav.errors import InputError
+from arcnav.textio import read_text_file
 
 __all__ = [
     "read_text",
@@ -54,27 +55,7 @@ def describe(value: Any) -> str:
 
 def read_text(path: Path, source: str) -> str:
     """The file's text (UTF-8); InputError if missing, a directory, empty or not text."""
-    try:
-        if not path.exists():
-            raise InputError(source, "no such file")
-        if path.is_dir():
-            raise InputError(source, "is a directory, not a map file")
-        if not path.is_file():
-            raise InputError(source, "is not a regular file")
-        size = path.stat().st_size
-        if size > MAX_DOCUMENT_BYTES:
-            raise InputError(source, f"file is {size} bytes, too large for a map description")
-        data = path.read_bytes()
-    except (OSError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError(source, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
-    if not data.strip():
-        raise InputError(source, "file is empty")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(source, f"is not UTF-8 text (byte {exc.start})") from None
+    return read_text_file(path, "map file", source=source, max_bytes=MAX_DOCUMENT_BYTES)
 
 
 def _mark(exc: yaml.MarkedYAMLError) -> str:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.errors import InputError
+from arcnav.textio import read_text_file
 
 __all__ = [
     "FORMAT",
@@ -436,16 +437,7 @@ def library_to_dict(lib: PrimitiveLibrary, pose_decimals: int = 6) -> dict[str, 
 def load_library(path: str | Path) -> PrimitiveLibrary:
     """Read and validate a library file; raise :class:`InputError` naming it."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(p, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(p, "is a directory, not a primitive library file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"cannot read: {exc}") from None
-    if not text.strip():
-        raise InputError(p, "file is empty")
+    text = read_text_file(p, "primitive library file")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
