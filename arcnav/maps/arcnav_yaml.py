@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 import shapely
@@ -143,6 +143,15 @@ def _scenarios(d: Any, source: str) -> list[Scenario]:
     return [scenario_from_dict(s, source, f"scenarios[{i}]", default_name=str(i)) for i, s in enumerate(items)]
 
 
+def vector_resolution(resolution_m: Any, doc: Mapping[str, Any], source: str) -> float:
+    """Raster cell of a vector map: the flag, else the file's ``resolution_m``, else the default."""
+    if resolution_m is not None:
+        return check_resolution(resolution_m, source)
+    if doc.get("resolution_m") is not None:
+        return positive(doc["resolution_m"], source, "'resolution_m'")
+    return DEFAULT_RESOLUTION_M
+
+
 def build_vector_map(
     source: str,
     fmt: str,
@@ -217,12 +226,7 @@ def read_arcnav_map(path: str | Path, resolution_m: float | None = None, doc: An
     if "bounds" not in d:
         raise InputError(source, "missing required field 'bounds' ([xmin, ymin, xmax, ymax] in metres)")
     bounds = parse_bounds(d["bounds"], source)
-    if resolution_m is not None:
-        res = check_resolution(resolution_m, source)
-    elif d.get("resolution_m") is not None:
-        res = positive(d["resolution_m"], source, "'resolution_m'")
-    else:
-        res = DEFAULT_RESOLUTION_M
+    res = vector_resolution(resolution_m, d, source)
     geoms = _obstacles(d.get("obstacles"), source)
     scenarios = _scenarios(d, source)
     meta = {"name": d.get("name") or "", "description": " ".join(str(d.get("description") or "").split())}

@@ -23,8 +23,8 @@ from typing import Any
 import shapely
 
 from arcnav.errors import InputError
-from arcnav.maps._fields import check_resolution, describe, get_mapping, load_json, number, positive, read_text
-from arcnav.maps.arcnav_yaml import DEFAULT_RESOLUTION_M, build_vector_map, parse_bounds
+from arcnav.maps._fields import describe, get_mapping, load_json, number, read_text
+from arcnav.maps.arcnav_yaml import build_vector_map, parse_bounds, vector_resolution
 from arcnav.maps.model import Map
 from arcnav.maps.validate import scenario_from_dict
 
@@ -136,12 +136,7 @@ def read_geojson_map(path: str | Path, resolution_m: float | None = None, doc: A
         bounds = (xmin - margin, ymin - margin, xmax + margin, ymax + margin)
     else:
         raise InputError(source, "no polygons and no 'bbox': the map's extent is unknown")
-    if resolution_m is not None:
-        res = check_resolution(resolution_m, source)
-    elif d.get("resolution_m") is not None:
-        res = positive(d["resolution_m"], source, "'resolution_m'")
-    else:
-        res = DEFAULT_RESOLUTION_M
+    res = vector_resolution(resolution_m, d, source)
     scenarios = []
     if d.get("scenario") is not None:
         scenarios.append(scenario_from_dict(d["scenario"], source, "scenario"))
