@@ -102,7 +102,6 @@ def kinematics(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[
     """
     w = np.asarray(w, dtype=float)
     K = w.shape[0]
-    N = robot.n_segments
     Ls = robot.segment_length_m
     T = np.zeros((K, 0, 3)) if tangents is None else np.asarray(tangents, dtype=float)
     S = np.asarray(bases, dtype=float)

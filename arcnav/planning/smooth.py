@@ -40,7 +40,6 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.planning.analytic import compose_fixed, one_shot
-from arcnav.planning.plan import step_displacement
 
 __all__ = ["plan_cost", "turn_flips", "smooth_controls"]
 
