@@ -25,22 +25,13 @@ from typing import Any, Mapping, Optional
 import numpy as np
 import typer
 
+from arcnav.cli.args import parse_floats
 from arcnav.errors import InputError
 
 log = logging.getLogger(__name__)
 
 FORMAT = "arcnav.calibration"
 VERSION = 1
-
-
-def _parse_floats(text: str, flag: str) -> list[float]:
-    try:
-        vals = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise InputError(flag, f"expected comma-separated numbers, got {text!r}") from None
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise InputError(flag, f"expected finite comma-separated numbers, got {text!r}")
-    return vals
 
 
 def _sim_library_path(library: Optional[Path]) -> Path:
@@ -104,7 +95,7 @@ def _marker_model(spec: str, sim):
     if spec == "axis":
         return RigidMarkers.for_length(sim.body_length_m)
     if spec.startswith("axis:"):
-        vals = _parse_floats(spec[5:], "--markers")
+        vals = parse_floats(spec[5:], "--markers")
         if len(vals) != 2 or not vals[0] > vals[1]:
             raise InputError("--markers", f"axis:HEAD_X_M,TAIL_X_M needs two numbers, head ahead of tail, got {spec!r}")
         return RigidMarkers(vals[0], vals[1])
@@ -304,7 +295,7 @@ def register(app: typer.Typer) -> None:
             raise InputError("--trials", "need --trials >= 1, --cycles >= 1 and --fps > 0")
         lib_path = library if library is not None else default_library_path()
         lib = load_library(lib_path)
-        a3s = _parse_floats(a3, "--a3")
+        a3s = parse_floats(a3, "--a3")
         sel = lib.select(k1, direction)
         if not sel:
             raise InputError(lib_path, f"has no primitives with k1={k1:g}, {direction}")

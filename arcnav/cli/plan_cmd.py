@@ -18,31 +18,18 @@ from typing import Iterator, Optional
 
 import typer
 
+from arcnav.cli.args import parse_floats
 from arcnav.errors import InputError
 
 
 def _triple(text: str, flag: str) -> tuple[float, float, float]:
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != 3:
-        raise InputError(flag, f"expected X,Y,DEG (three numbers separated by commas), got {text!r}")
-    try:
-        x, y, deg = (float(p) for p in parts)
-    except ValueError:
-        raise InputError(flag, f"expected X,Y,DEG numbers, got {text!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, deg)):
-        raise InputError(flag, f"values must be finite, got {text!r}")
+    x, y, deg = parse_floats(text, flag, 3, "X,Y,DEG")
     return x, y, math.radians(deg)
 
 
 def _pair(text: str, flag: str) -> tuple[float, float]:
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) != 2:
-        raise InputError(flag, f"expected XY_M,DEG (two numbers separated by a comma), got {text!r}")
-    try:
-        a, b = (float(p) for p in parts)
-    except ValueError:
-        raise InputError(flag, f"expected XY_M,DEG numbers, got {text!r}") from None
-    if not (a > 0 and b > 0 and math.isfinite(a) and math.isfinite(b)):
+    a, b = parse_floats(text, flag, 2, "XY_M,DEG")
+    if not (a > 0 and b > 0):
         raise InputError(flag, f"tolerances must be positive, got {text!r}")
     return a, math.radians(min(b, 180.0))
 

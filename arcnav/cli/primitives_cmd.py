@@ -8,20 +8,11 @@ from typing import Optional
 import numpy as np
 import typer
 
+from arcnav.cli.args import parse_floats
 from arcnav.errors import InputError
 
 primitives_app = typer.Typer(help="Build, print and plot primitive libraries.", no_args_is_help=True,
                              add_completion=False, rich_markup_mode=None)
-
-
-def _parse_floats(text: str, flag: str) -> list[float]:
-    try:
-        vals = [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise InputError(flag, f"expected comma-separated numbers, got {text!r}") from None
-    if not vals or not all(math.isfinite(v) for v in vals):
-        raise InputError(flag, f"expected finite comma-separated numbers, got {text!r}")
-    return vals
 
 
 def _resolve_robot(robot: str, gait_file: Optional[Path], steps_per_cycle: int = 384):
@@ -72,7 +63,7 @@ def build_cmd(
         raise InputError("--a3-step", "A3 step must be positive and --a3-max non-negative")
     n = int(round(a3_max_deg / a3_step_deg))
     a3s = np.round(np.arange(-n, n + 1) * a3_step_deg, 10)
-    k1s = _parse_floats(k1, "--k1")
+    k1s = parse_floats(k1, "--k1")
     dirs = tuple(d.strip() for d in directions.split(",") if d.strip())
     if not dirs or any(d not in ("forward", "backward") for d in dirs):
         raise InputError("--directions", f"expected forward and/or backward, got {directions!r}")

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav.errors import InputError
+from arcnav.textio import read_text_file
 from arcnav.primitives.library import DIRECTIONS
 
 __all__ = ["REQUIRED_COLUMNS", "Trial", "read_tracks", "parse_tracks", "write_tracks"]
@@ -234,16 +235,7 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
 def read_tracks(path: str | Path) -> tuple[Trial, ...]:
     """Read and validate a tracks CSV file; raise :class:`InputError` naming it."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(p, "no such file") from None
-    except IsADirectoryError:
-        raise InputError(p, "is a directory, not a tracks CSV file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(p, f"cannot read: {exc}") from None
-    if not text.strip():
-        raise InputError(p, "file is empty")
+    text = read_text_file(p, "tracks CSV file")
     return parse_tracks(text, source=str(p))
 
 
