@@ -16,9 +16,8 @@ TOL = 1e-7
 
 
 def _gm():
-    gm = pytest.importorskip("arcnav.gm")
-    if not hasattr(gm, "body_shape"):
-        pytest.skip("arcnav.gm.body_shape is not available")
+    import arcnav.gm as gm
+
     return gm
 
 
@@ -182,8 +181,7 @@ def test_shipped_library_footprints_cover_the_body():
     from arcnav.primitives.library import default_library_path, load_library
 
     path = default_library_path()
-    if not path.exists():
-        pytest.skip(f"no shipped library at {path}")
+    assert path.exists(), f"no shipped library at {path}"
     lib = load_library(path)
     model = F.resolve_body_model(lib)
     picks = [lib.primitives[0], lib.primitives[len(lib) // 2], lib.primitives[-1]]
