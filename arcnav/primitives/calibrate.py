@@ -222,21 +222,28 @@ def fit_monotone_odd(x: Sequence[float], y: Sequence[float], w: Sequence[float],
         return MonotoneOddMap("tanh", tuple(float(v) for v in best.x))
     if kind != "pchip":
         raise ValueError(f"unknown model {kind!r}; one of {MODELS}")
-    order = np.argsort(X, kind="stable")
-    X, Y, W = X[order], Y[order], W[order]
     # merge equal |x| (e.g. +A3 and -A3 of a symmetric simulation)
-    ux, uy, uw = [], [], []
-    for xi, yi, wi in zip(X, Y, W):
+    ux, uy, uw = _merge_equal_x(X, Y, W)
+    # isotonic with the anchor G(0) = 0 (heavy weight) so that G stays >= 0
+    yy = _pava(np.array([0.0] + uy), np.array([1e12] + uw))[1:]
+    return MonotoneOddMap("pchip", x_nodes=tuple(float(v) for v in ux), y_nodes=tuple(float(v) for v in yy))
+
+
+def _merge_equal_x(X: Any, Y: Any, W: Any) -> tuple[list[float], list[float], list[float]]:
+    """Sort by ``X`` and merge equal ``X`` (relative 1e-9) into their weighted mean ``Y``, summed ``W``."""
+    order = np.argsort(X, kind="stable")
+    ux: list[float] = []
+    uy: list[float] = []
+    uw: list[float] = []
+    for xi, yi, wi in zip(X[order], Y[order], W[order]):
         if ux and abs(xi - ux[-1]) <= 1e-9 * max(1.0, abs(xi)):
             uy[-1] = (uy[-1] * uw[-1] + yi * wi) / (uw[-1] + wi)
             uw[-1] += wi
         else:
-            ux.append(xi)
-            uy.append(yi)
-            uw.append(wi)
-    # isotonic with the anchor G(0) = 0 (heavy weight) so that G stays >= 0
-    yy = _pava(np.array([0.0] + uy), np.array([1e12] + uw))[1:]
-    return MonotoneOddMap("pchip", x_nodes=tuple(float(v) for v in ux), y_nodes=tuple(float(v) for v in yy))
+            ux.append(float(xi))
+            uy.append(float(yi))
+            uw.append(float(wi))
+    return ux, uy, uw
 
 
 @dataclass(frozen=True)
@@ -273,17 +280,7 @@ class OddPiecewise:
             X, Y, W = _fold(xa, ya, wa)
         if len(X) == 0:
             return cls((), (), even)
-        order = np.argsort(X, kind="stable")
-        X, Y, W = X[order], Y[order], W[order]
-        ux, uy, uw = [], [], []
-        for xi, yi, wi in zip(X, Y, W):
-            if ux and abs(xi - ux[-1]) <= 1e-9 * max(1.0, abs(xi)):
-                uy[-1] = (uy[-1] * uw[-1] + yi * wi) / (uw[-1] + wi)
-                uw[-1] += wi
-            else:
-                ux.append(float(xi))
-                uy.append(float(yi))
-                uw.append(float(wi))
+        ux, uy, uw = _merge_equal_x(X, Y, W)
         return cls(tuple(ux), tuple(uy), even)
 
 
