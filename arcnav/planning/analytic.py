@@ -24,19 +24,29 @@ from numpy.typing import NDArray
 from arcnav import se2
 from arcnav.primitives.library import PrimitiveLibrary
 
-__all__ = ["FineTable", "one_shot", "track_reference"]
+__all__ = ["MAX_POWER", "FineTable", "compose_fixed", "one_shot", "track_reference"]
 
 Control = tuple[float, float, str]  # (a3_deg, k1, direction)
 
 
+MAX_POWER = 16  # cycles of one constant A3 whose displacement each FineTable keeps
+
+
 @dataclass(frozen=True)
 class FineTable:
-    """Displacements ``(n, 3)`` of a fine A3 grid (one ``k1``, one direction)."""
+    """Displacements of a fine A3 grid (one ``k1``, one direction).
+
+    ``disp[i]`` is one cycle at ``a3_deg[i]`` (linear interpolation between
+    library entries, the plan format's rule); ``powers[m - 1, i]`` is ``m``
+    cycles of it composed (``1 <= m <= MAX_POWER``), so "n cycles of one A3
+    from a pose" is a single batched composition.
+    """
 
     direction: str
     k1: float
     a3_deg: NDArray[np.float64]
     disp: NDArray[np.float64]
+    powers: NDArray[np.float64]
 
     @classmethod
     def build(cls, lib: PrimitiveLibrary, k1: float, direction: str, step_deg: float = 0.25) -> "FineTable":
@@ -48,9 +58,28 @@ class FineTable:
         entries = np.array([p.a3_deg for p in sel])
         D = lib.displacements(sel)
         disp = np.stack([np.interp(a3, entries, D[:, j]) for j in range(3)], axis=-1)
-        a3.setflags(write=False)
-        disp.setflags(write=False)
-        return cls(direction, float(k1), a3, disp)
+        return cls.from_displacements(direction, float(k1), a3, disp)
+
+    @classmethod
+    def from_displacements(cls, direction: str, k1: float, a3_deg: NDArray[np.float64],
+                           disp: NDArray[np.float64]) -> "FineTable":
+        """Table of given one-cycle displacements ``disp (n, 3)`` at ``a3_deg (n,)`` (powers computed)."""
+        a3 = np.array(a3_deg, dtype=float)
+        d = np.array(disp, dtype=float)
+        pw = np.empty((MAX_POWER,) + d.shape)
+        pw[0] = d
+        for m in range(1, MAX_POWER):
+            pw[m] = compose_fixed(pw[m - 1], d)
+        for arr in (a3, d, pw):
+            arr.setflags(write=False)
+        return cls(direction, float(k1), a3, d, pw)
+
+    def after(self, pose: NDArray[np.float64], n_max: int) -> NDArray[np.float64]:
+        """Poses ``(..., n_max, n, 3)`` after ``1 .. n_max`` cycles of each A3 from ``pose (..., 3)``."""
+        if not 1 <= n_max <= MAX_POWER:
+            raise ValueError(f"n_max must be in [1, {MAX_POWER}], got {n_max}")
+        p = np.asarray(pose, dtype=float)[..., None, None, :]
+        return se2.compose(p, self.powers[:n_max])
 
 
 def compose_fixed(pose: NDArray[np.float64], disp: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -82,19 +111,22 @@ def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_
     in one direction; ordered by number of cycles, then by the goal error.
     Collision is the caller's job.
     """
-    p0 = np.asarray(pose, dtype=float)
     out: list[tuple[int, float, list[Control]]] = []
+    if n_max < 1:
+        return []
     for tab in tables:
-        cur = p0
-        for n in range(1, n_max + 1):
-            cur = compose_fixed(cur, tab.disp)
-            dxy, dth = _goal_error(cur, goal, tol_theta_rad)
-            ok = np.flatnonzero((dxy <= tol_xy_m * 0.98) & (dth <= tol_theta_rad * 0.98))
-            if ok.size:
-                score = dxy[ok] / tol_xy_m + (dth[ok] / tol_theta_rad if tol_theta_rad < math.pi else 0.0)
-                order = np.argsort(score)[:3]
-                for i, sc in zip(ok[order], score[order]):
-                    out.append((n, float(sc), [(float(tab.a3_deg[i]), tab.k1, tab.direction)] * n))
+        ends = tab.after(pose, min(n_max, MAX_POWER))                 # (n_max, n, 3)
+        dxy, dth = _goal_error(ends, goal, tol_theta_rad)
+        ok = (dxy <= tol_xy_m * 0.98) & (dth <= tol_theta_rad * 0.98)
+        if not ok.any():
+            continue
+        score = dxy / tol_xy_m + (dth / tol_theta_rad if tol_theta_rad < math.pi else 0.0)
+        score = np.where(ok, score, np.inf)
+        for m in np.flatnonzero(ok.any(axis=1)):
+            order = np.argsort(score[m])[:3]
+            n = int(m) + 1
+            for i in order[np.isfinite(score[m, order])]:
+                out.append((n, float(score[m, i]), [(float(tab.a3_deg[i]), tab.k1, tab.direction)] * n))
     out.sort(key=lambda t: (t[0], t[1]))
     return [c for _, _, c in out]
 

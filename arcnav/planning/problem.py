@@ -252,12 +252,21 @@ class PlanningContext:
         return tuple(out)
 
     @cached_property
+    def run_grids(self) -> dict[str, Any]:
+        """Two-run window tables of the smoothing pass, per direction (:class:`~arcnav.planning.smooth.RunGrid`)."""
+        from arcnav.planning.smooth import build_run_grids  # noqa: PLC0415
+
+        return build_run_grids(self)
+
+    @cached_property
     def exact(self) -> ExactChecker:
         return ExactChecker(self.map)
 
     def prepare(self) -> None:
         """Build every per-map structure now (so query timings exclude them)."""
         _ = self.checker, self.corridor, self.fine_tables
+        if self.opts.smooth:
+            _ = self.run_grids
 
 
     def _cycle_entry(self, a3_deg: float, k1: float, direction: str) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
@@ -383,3 +392,21 @@ class PlanningContext:
         _, c, r = self._cycle_entry(a3_deg, k1, direction)
         P = se2.apply(np.asarray(pose, dtype=float), c)
         return bool(np.all(self.dfield.lower_bound(P) >= r))
+
+    def check_cycles(self, poses: NDArray[np.float64], controls: Sequence[tuple[float, float, str]]) -> bool:
+        """Whether every cycle ``controls[i]`` started at world ``poses[i]`` passes :meth:`check_cycle`.
+
+        The same test as calling :meth:`check_cycle` per cycle, with one
+        distance-field look-up for all the discs of all the cycles.
+        """
+        n = len(controls)
+        if n == 0:
+            return True
+        entries = [self._cycle_entry(c[0], c[1], c[2]) for c in controls]
+        counts = np.array([len(e[2]) for e in entries])
+        c = np.concatenate([e[1] for e in entries], axis=0)
+        r = np.concatenate([e[2] for e in entries])
+        P = np.repeat(np.asarray(poses, dtype=float)[:n], counts, axis=0)
+        cs, sn = np.cos(P[:, 2]), np.sin(P[:, 2])
+        xy = np.stack([P[:, 0] + cs * c[:, 0] - sn * c[:, 1], P[:, 1] + sn * c[:, 0] + cs * c[:, 1]], axis=-1)
+        return bool(np.all(self.dfield.lower_bound(xy) >= r))
