@@ -6,7 +6,8 @@
   path of the body centre that keeps that clearance only crosses passable
   cells, and "no 8-connected passable path" proves the query unreachable.
 * :meth:`CorridorGrid.distance_from` (once per query): Dijkstra from the goal
-  over passable cells (``scipy.sparse.csgraph``), metres, limited to the
+  over passable cells, 16-connected (knight moves only between passable cells
+  on both sides of their midpoint) (``scipy.sparse.csgraph``), metres, limited to the
   region a search can plausibly need and redone without limit when the start
   lies outside it.
 * :class:`Heuristic`: ``max(2-D distance, curve distance) / step_m`` in gait
@@ -30,6 +31,13 @@ from scipy.sparse.csgraph import dijkstra
 from arcnav.planning.collision_seam import DistanceField
 
 __all__ = ["CorridorGrid", "Heuristic"]
+
+# 16-connected moves (each undirected edge once): the grid distance overestimates a
+# straight line by at most 2.8 % (8-connected: 8.2 %), so it ranks routes as the robot's
+# cycle count does and a weighted search is not drawn onto octile staircases.
+_MOVES = ((0, 1), (1, 0), (1, 1), (1, -1), (1, 2), (2, 1), (1, -2), (2, -1))
+_KNIGHT_VIA = {(1, 2): ((0, 1), (1, 1)), (2, 1): ((1, 0), (1, 1)),
+               (1, -2): ((0, -1), (1, -1)), (2, -1): ((1, 0), (1, -1))}
 
 
 @dataclass(frozen=True)
@@ -63,10 +71,15 @@ class CorridorGrid:
         cell = dfield.h_m * b
         r, c = np.nonzero(passable)
         src, dst, wt = [], [], []
-        for dr, dc, ww in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0))):
+        for dr, dc in _MOVES:
             r2, c2 = r + dr, c + dc
             ok = (r2 >= 0) & (r2 < H) & (c2 >= 0) & (c2 < W)
             ok[ok] &= passable[r2[ok], c2[ok]]
+            if abs(dr) + abs(dc) == 3:
+                # a knight move crosses the two cells beside its segment's midpoint: both must be passable
+                (ar, ac), (br, bc) = _KNIGHT_VIA[(dr, dc)]
+                ok[ok] &= passable[r[ok] + ar, c[ok] + ac] & passable[r[ok] + br, c[ok] + bc]
+            ww = math.hypot(dr, dc)
             src.append(ids[r[ok], c[ok]])
             dst.append(ids[r2[ok], c2[ok]])
             wt.append(np.full(int(ok.sum()), ww * cell))
