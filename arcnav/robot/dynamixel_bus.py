@@ -1,0 +1,279 @@
+"""The Dynamixel bus: protocol 2.0 over dynamixel-sdk, in ticks and servo IDs.
+
+:class:`DynamixelBus` wraps the SDK's ``PortHandler`` / ``PacketHandler(2.0)``
+and one ``GroupSyncWrite`` (goal position, 116/4) and ``GroupSyncRead``
+(present position, 132/4) for the bus's servos. Communication failures
+become :class:`HardwareError` naming the port, the servo ID and the SDK's
+result text; reads are retried ``retries`` times (each retry logged).
+The only module (with :mod:`arcnav.robot.emulator`) that knows control-table
+addresses.
+"""
+from __future__ import annotations
+
+import logging
+import os
+from typing import Iterable, Mapping, Sequence
+
+from arcnav.errors import InputError
+
+__all__ = ["ADDR_OPERATING_MODE", "ADDR_TORQUE_ENABLE", "ADDR_HARDWARE_ERROR", "ADDR_GOAL_POSITION",
+           "ADDR_PRESENT_LOAD", "ADDR_PRESENT_POSITION", "ADDR_PRESENT_VOLTAGE", "ADDR_PRESENT_TEMPERATURE",
+           "POSITION_MODE", "HARDWARE_ERROR_BITS", "HardwareError", "DynamixelBus", "describe_hardware_error"]
+
+log = logging.getLogger(__name__)
+
+ADDR_OPERATING_MODE = 11
+ADDR_TORQUE_ENABLE = 64
+ADDR_HARDWARE_ERROR = 70
+ADDR_GOAL_POSITION = 116
+ADDR_PRESENT_LOAD = 126
+ADDR_PRESENT_POSITION = 132
+ADDR_PRESENT_VOLTAGE = 144
+ADDR_PRESENT_TEMPERATURE = 146
+POSITION_MODE = 3
+HARDWARE_ERROR_BITS = {0x01: "input voltage", 0x04: "overheating", 0x08: "motor encoder",
+                       0x10: "electrical shock", 0x20: "overload"}
+
+
+def describe_hardware_error(bits: int) -> str:
+    """``"overheating, overload"`` for the hardware error status byte (``"none"`` for 0)."""
+    names = [n for b, n in HARDWARE_ERROR_BITS.items() if bits & b]
+    unknown = bits & ~sum(HARDWARE_ERROR_BITS)
+    if unknown:
+        names.append(f"0x{unknown:02x}")
+    return ", ".join(names) if names else "none"
+
+
+class HardwareError(InputError):
+    """A servo did not answer, answered with an error, or the port failed.
+
+    An :class:`~arcnav.errors.InputError` (the CLI prints one line, exit 2):
+    what is wrong is outside the program (wiring, power, IDs). ``servo_id`` is
+    the servo concerned (``None`` for the whole bus).
+    """
+
+    def __init__(self, port: str, servo_id: int | None, message: str) -> None:
+        self.servo_id = servo_id
+        where = port if servo_id is None else f"{port}: servo {servo_id}"
+        super().__init__(where, message)
+
+
+def _u2s(v: int, bits: int) -> int:
+    return v - (1 << bits) if v >= 1 << (bits - 1) else v
+
+
+class DynamixelBus:
+    """Protocol 2.0 bus to a known set of servo IDs.
+
+    Parameters
+    ----------
+    port : str
+        Serial device (``/dev/ttyUSB0``, or an emulator's pty).
+    ids : sequence of int
+        The servos on the bus, in the order the sync read/write use.
+    baud_rate : int
+    retries : int
+        Extra attempts of a failed read (sync writes get no reply and are not retried).
+
+    Use :meth:`open` (opens the port; ``InputError`` naming it when it cannot).
+    """
+
+    def __init__(self, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> None:
+        import dynamixel_sdk as sdk  # noqa: PLC0415
+
+        self._sdk = sdk
+        self.port_name = str(port)
+        self.ids = tuple(int(i) for i in ids)
+        if len(set(self.ids)) != len(self.ids):
+            raise ValueError(f"duplicate servo IDs in {self.ids}")
+        self.baud_rate = int(baud_rate)
+        self.retries = int(retries)
+        self.retry_count = 0
+        self._port = sdk.PortHandler(self.port_name)
+        self._ph = sdk.PacketHandler(2.0)
+        self._open = False
+        self._sync_write = sdk.GroupSyncWrite(self._port, self._ph, ADDR_GOAL_POSITION, 4)
+        self._sync_read = sdk.GroupSyncRead(self._port, self._ph, ADDR_PRESENT_POSITION, 4)
+        self._sync_read_status = sdk.GroupSyncRead(self._port, self._ph, ADDR_PRESENT_VOLTAGE, 3)
+        self._sync_read_error = sdk.GroupSyncRead(self._port, self._ph, ADDR_HARDWARE_ERROR, 1)
+        for i in self.ids:
+            for g in (self._sync_read, self._sync_read_status, self._sync_read_error):
+                g.addParam(i)
+
+    @classmethod
+    def open(cls, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> "DynamixelBus":
+        """Open ``port`` at ``baud_rate``; raise :class:`InputError` naming the port when it cannot."""
+        bus = cls(port, ids, baud_rate=baud_rate, retries=retries)
+        bus._port.baudrate = bus.baud_rate
+        try:
+            ok = bus._port.openPort()
+        except Exception as exc:  # pyserial raises SerialException (an OSError) with the reason
+            errno = getattr(exc, "errno", None)
+            reason = os.strerror(errno) if isinstance(errno, int) else (str(exc) or type(exc).__name__)
+            raise InputError(port, f"cannot open the serial port ({reason})") from None
+        if not ok:
+            raise InputError(port, f"cannot open the serial port at {baud_rate} baud")
+        bus._open = True
+        return bus
+
+    @property
+    def is_open(self) -> bool:
+        return self._open
+
+    def close(self) -> None:
+        """Close the port (idempotent)."""
+        if self._open:
+            self._port.closePort()
+            self._open = False
+
+    def __enter__(self) -> "DynamixelBus":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- helpers ---------------------------------------------------------------------
+    def _text(self, result: int, error: int = 0) -> str:
+        if result != self._sdk.COMM_SUCCESS:
+            return self._ph.getTxRxResult(result)
+        return self._ph.getRxPacketError(error)
+
+    def _check_open(self) -> None:
+        if not self._open:
+            raise HardwareError(self.port_name, None, "the port is closed")
+
+    def _call(self, what: str, servo_id: int, fn, *args):
+        """Run an SDK TxRx call with retries; return its value (without result/error)."""
+        self._check_open()
+        last = ""
+        for attempt in range(self.retries + 1):
+            out = fn(self._port, servo_id, *args)
+            if isinstance(out, tuple) and len(out) == 3:
+                value, result, error = out
+            else:
+                value, (result, error) = None, out
+            # error bit 0x80 (alert) only says a hardware error is latched: read 70 for it
+            if result == self._sdk.COMM_SUCCESS and (error & 0x7F) == 0:
+                return value
+            last = self._text(result, error & 0x7F)
+            if result == self._sdk.COMM_SUCCESS:
+                break  # the servo answered with an error: retrying will not help
+            if attempt < self.retries:
+                self.retry_count += 1
+                log.warning("%s servo %d: %s (retry %d of %d)", what, servo_id, last, attempt + 1, self.retries)
+        raise HardwareError(self.port_name, servo_id, f"{what} failed: {last}")
+
+    # -- discovery and modes ------------------------------------------------------------
+    def ping(self, servo_id: int) -> int | None:
+        """Model number of ``servo_id``, or ``None`` when it does not answer (no retry)."""
+        self._check_open()
+        model, result, _error = self._ph.ping(self._port, int(servo_id))
+        if result != self._sdk.COMM_SUCCESS:
+            return None
+        return int(model)
+
+    def ping_all(self, names: Mapping[int, str] | None = None) -> dict[int, int]:
+        """``{id: model number}`` of every servo; raise :class:`HardwareError` naming the missing ones."""
+        models: dict[int, int] = {}
+        missing: list[int] = []
+        for i in self.ids:
+            m = self.ping(i)
+            if m is None:
+                m = self.ping(i)  # one retry: a servo can miss one packet after power-up
+            if m is None:
+                missing.append(i)
+            else:
+                models[i] = m
+        if missing:
+            label = ", ".join(f"{i} ({names[i]})" if names and i in names else str(i) for i in missing)
+            raise HardwareError(self.port_name, None,
+                                f"{len(missing)} of {len(self.ids)} servo(s) do not answer: ID {label}")
+        return models
+
+    def write1(self, servo_id: int, address: int, value: int, what: str = "write") -> None:
+        self._call(what, servo_id, lambda port, i: self._ph.write1ByteTxRx(port, i, address, int(value)))
+
+    def read(self, servo_id: int, address: int, size: int, what: str = "read") -> int:
+        fn = {1: self._ph.read1ByteTxRx, 2: self._ph.read2ByteTxRx, 4: self._ph.read4ByteTxRx}[size]
+        return int(self._call(what, servo_id, fn, address))
+
+    def set_torque(self, on: bool, ids: Iterable[int] | None = None) -> None:
+        """Torque enable (64) on or off."""
+        for i in (self.ids if ids is None else ids):
+            self.write1(i, ADDR_TORQUE_ENABLE, 1 if on else 0, what=f"torque {'on' if on else 'off'}")
+
+    def set_position_mode(self) -> None:
+        """Torque off, then operating mode (11) = 3 (position control) on every servo."""
+        self.set_torque(False)
+        for i in self.ids:
+            self.write1(i, ADDR_OPERATING_MODE, POSITION_MODE, what="set position mode")
+
+    # -- streaming ----------------------------------------------------------------------
+    def write_goal_ticks(self, goals: Mapping[int, int]) -> None:
+        """Sync write goal positions (116/4) ``{id: ticks}`` in one packet."""
+        self._check_open()
+        g = self._sync_write
+        g.clearParam()
+        for i, t in goals.items():
+            v = int(t) & 0xFFFFFFFF
+            g.addParam(int(i), [v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, (v >> 24) & 0xFF])
+        result = g.txPacket()
+        if result != self._sdk.COMM_SUCCESS:
+            raise HardwareError(self.port_name, None, f"sync write of goal positions failed: {self._ph.getTxRxResult(result)}")
+
+    def _sync(self, group, what: str, fields: Sequence[tuple[int, int, bool]]) -> dict[int, tuple[int, ...]]:
+        """Sync read ``group``; ``{id: (value of each (address, size, signed) field)}``."""
+        self._check_open()
+        last = ""
+        for attempt in range(self.retries + 1):
+            result = group.txRxPacket()
+            if result == self._sdk.COMM_SUCCESS:
+                out = {}
+                for i in self.ids:
+                    vals = []
+                    for address, size, signed in fields:
+                        v = int(group.getData(i, address, size))
+                        vals.append(_u2s(v, 8 * size) if signed else v)
+                    out[i] = tuple(vals)
+                return out
+            last = self._ph.getTxRxResult(result)
+            if attempt < self.retries:
+                self.retry_count += 1
+                log.warning("sync read of %s: %s (retry %d of %d)", what, last, attempt + 1, self.retries)
+        # name the servo: the first one that does not answer a plain read
+        for i in self.ids:
+            if self.ping(i) is None:
+                raise HardwareError(self.port_name, i, f"sync read of {what} failed: {last}")
+        raise HardwareError(self.port_name, None, f"sync read of {what} failed: {last}")
+
+    def read_present_ticks(self) -> dict[int, int]:
+        """Sync read present positions (132/4): ``{id: ticks}`` (signed)."""
+        got = self._sync(self._sync_read, "present position", [(ADDR_PRESENT_POSITION, 4, True)])
+        return {i: v[0] for i, v in got.items()}
+
+    def read_status_all(self) -> dict[int, tuple[int, float, int]]:
+        """``{id: (hardware error bits, input voltage V, temperature C)}`` in two sync reads."""
+        err = self._sync(self._sync_read_error, "hardware error status", [(ADDR_HARDWARE_ERROR, 1, False)])
+        vt = self._sync(self._sync_read_status, "voltage and temperature",
+                        [(ADDR_PRESENT_VOLTAGE, 2, False), (ADDR_PRESENT_TEMPERATURE, 1, False)])
+        return {i: (err[i][0], vt[i][0] / 10.0, vt[i][1]) for i in self.ids}
+
+    # -- single-servo reads -------------------------------------------------------------
+    def read_hardware_error(self, servo_id: int) -> int:
+        """Hardware error status (70) bits (see :data:`HARDWARE_ERROR_BITS`)."""
+        return self.read(servo_id, ADDR_HARDWARE_ERROR, 1, "read hardware error status")
+
+    def read_voltage_v(self, servo_id: int) -> float:
+        """Present input voltage (144, 0.1 V units) in volts."""
+        return self.read(servo_id, ADDR_PRESENT_VOLTAGE, 2, "read input voltage") / 10.0
+
+    def read_temperature_c(self, servo_id: int) -> int:
+        """Present temperature (146) in degrees Celsius."""
+        return self.read(servo_id, ADDR_PRESENT_TEMPERATURE, 1, "read temperature")
+
+    def read_load_permille(self, servo_id: int) -> int:
+        """Present load (126, signed, 0.1 % of the stall torque)."""
+        return _u2s(self.read(servo_id, ADDR_PRESENT_LOAD, 2, "read present load"), 16)
+
+    def read_present_tick(self, servo_id: int) -> int:
+        return _u2s(self.read(servo_id, ADDR_PRESENT_POSITION, 4, "read present position"), 32)
