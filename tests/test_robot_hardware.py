@@ -1,0 +1,273 @@
+"""DynamixelRobot against the emulator over a pty (real SDK), on a manual clock; the UDP tracker feed."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arcnav import se2
+from arcnav.errors import InputError
+from arcnav.execution.model import CycleCommand, Robot
+from arcnav.gm.robot import gait_from_dict, robot_from_dict
+from arcnav.primitives.library import default_library_path, load_library
+from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError
+from arcnav.robot.emulator import DynamixelEmulator
+from arcnav.robot.hardware import DynamixelRobot, ManualClock, UdpTracker, cycle_pose
+from arcnav.robot.joints import joint_targets
+from arcnav.robot.servomap import load_servo_map
+
+REPO = Path(__file__).resolve().parents[1]
+SMAP = dataclasses.replace(load_servo_map(REPO / "robots" / "robophysical.servos.yaml"), control_rate_hz=25.0)
+LIB = load_library(default_library_path())
+TICK_RAD = 2 * math.pi / 4096
+N = int(round(LIB.period_s * 25.0))
+
+
+class TriggerClock(ManualClock):
+    """A manual clock that calls ``action`` once when time reaches ``at_s``."""
+
+    def __init__(self, at_s=math.inf, action=None):
+        super().__init__()
+        self.at_s, self.action = at_s, action
+
+    def sleep_until(self, t_s):
+        super().sleep_until(t_s)
+        if self.action is not None and self.now() >= self.at_s - 1e-9:
+            self.action()
+            self.action = None
+
+
+@pytest.fixture
+def rig(request):
+    speed = getattr(request, "param", 3000.0)
+    clock = TriggerClock()
+    emu = DynamixelEmulator.from_servo_map(SMAP, speed_ticks_per_s=speed, time_source=clock.now).start()
+    bus = DynamixelBus.open(emu.port_name, SMAP.ids)
+    writes = []
+    real = bus.write_goal_ticks
+
+    def recording(goals):
+        writes.append(dict(goals))
+        real(goals)
+
+    bus.write_goal_ticks = recording
+    yield emu, bus, clock, writes
+    bus.close()
+    emu.stop()
+
+
+def _expected_ticks(a3, k1, direction, phases):
+    """Independent ticks of the gait: joint_targets + each servo's own conversion."""
+    robot, gait = robot_from_dict(LIB.robot), gait_from_dict(LIB.gait)
+    by_name = joint_targets(robot, gait, a3, k1, direction, phases, SMAP.step_lift_rad).by_name()
+    return [{s.id: s.to_ticks(by_name[s.name][k])[0] for s in SMAP.gait_servos} for k in range(len(phases))]
+
+
+def test_cycles_follow_the_gait(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    assert isinstance(robot, Robot)
+    robot.prepare()
+    writes.clear()
+    a3 = 12.0
+    obs0 = robot.execute(CycleCommand(0, a3, 0.0, "forward"))
+    n0 = len(writes)
+    obs1 = robot.execute(CycleCommand(1, a3, 0.0, "forward"))
+    assert n0 == N and len(writes) == 2 * N
+    assert clock.now() == pytest.approx(2 * LIB.period_s)
+    # the second cycle (same command, no blend) is exactly the gait, tick i at phase (i + 1) / n
+    want = _expected_ticks(a3, 0.0, "forward", np.arange(1, N + 1) / N)
+    got = [{i: w[i] for i in want[0]} for w in writes[N:]]
+    assert got == want
+    assert writes[-1][SMAP.antenna.servo.id] == SMAP.antenna.servo.zero_ticks
+    for obs in (obs0, obs1):
+        assert obs.completed and obs.fraction == 1.0 and obs.pose is None and obs.faults == ()
+    # fast servos reach each goal within the control period; the sync write is not acknowledged, so
+    # the emulator may apply it up to one period late: the error is at most one tick's goal change
+    rep = robot.reports[-1]
+    ids = list(writes[0])
+    seq = np.array([[w[i] for i in ids] for w in writes[N:]])
+    max_step = np.abs(np.diff(seq, axis=0)).max()
+    assert rep.reads == N and rep.tracking_error_rad <= (max_step + 1) * TICK_RAD
+    assert max_step * TICK_RAD < math.radians(3.0)
+    # dead reckoning: two cycles of the library's displacement
+    d, _ = LIB.interpolate(a3, 0.0, "forward")
+    np.testing.assert_allclose(robot.estimated_pose, se2.compose(d, d), atol=1e-9)
+    robot.close()
+    assert not any(emu.torque(i) for i in SMAP.ids)
+    robot.close()
+
+
+@pytest.mark.parametrize("rig", [50.0], indirect=True)
+def test_tracking_error_of_slow_servos(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, read_every=5)
+    robot.prepare()
+    writes.clear()
+    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    rep = robot.reports[-1]
+    assert rep.reads == N // 5
+    # a servo moves at most 50 ticks/s * period from its zero: the error is at least the rest
+    end = writes[-1]
+    bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 50.0 * LIB.period_s
+    assert bound > 0
+    assert rep.tracking_error_rad >= bound * TICK_RAD
+    assert rep.worst_joint
+
+
+def test_changed_command_is_blended_not_jumped(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.25)
+    hi_a3 = LIB.a3_range_deg(0.0, "forward")[1]
+    robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
+    _, steady = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "forward"))
+    max_step = np.abs(np.diff(steady, axis=0)).max()
+    last = steady[-1]
+    _, blended = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    robot.blend_fraction = 0.0
+    _, jumped = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    step_blend = max(np.abs(blended[0] - last).max(), np.abs(np.diff(blended, axis=0)).max())
+    step_jump = np.abs(jumped[0] - last).max()
+    # a blend (1 - s) old + s new moves per tick at most the gaits' own step plus |ds| |new - old|,
+    # with |ds| <= 1.5 / (blend ticks) for the smoothstep
+    new_step = np.abs(np.diff(np.vstack([last, jumped]), axis=0))[1:].max()
+    bound = max(max_step, new_step) + 1.5 / (0.25 * N) * np.abs(jumped - steady).max()
+    assert step_blend <= bound
+    assert step_jump > 4 * step_blend and step_jump > 5 * max_step
+    # after the blend window the targets are the new gait's
+    np.testing.assert_allclose(blended[N // 4:], jumped[N // 4:], atol=1e-12)
+
+
+def test_first_cycle_starts_from_the_present_shape(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.prepare()
+    _, first = robot.cycle_targets(CycleCommand(0, 20.0, 0.0, "forward"))
+    held = np.array([s.to_rad(s.zero_ticks) for s in SMAP.gait_servos])
+    assert np.abs(first[0] - held).max() < math.radians(1.0)
+
+
+def test_antenna_stop_force_stops_the_cycle(rig):
+    emu, bus, clock, writes = rig
+    aid = SMAP.antenna.servo.id
+    clock.at_s, clock.action = 1.0, lambda: emu.set_load(aid, 400)   # 400 / 1000 * 1.4 N m / 0.15 m = 3.7 N
+    robot = DynamixelRobot(bus, SMAP, LIB, clock=clock)
+    robot.prepare()
+    writes.clear()
+    cmd = CycleCommand(3, 15.0, 0.0, "forward")
+    obs = robot.execute(cmd)
+    assert not obs.completed
+    assert obs.fraction == pytest.approx(1.0 / LIB.period_s)
+    assert len(writes) == round(obs.fraction * N)
+    (c,) = obs.contacts
+    assert c.phase == pytest.approx(obs.fraction)
+    assert c.force_n == pytest.approx(0.4 * 1.4 / 0.15)
+    assert c.side == "left"
+    # the contact point is ahead of the body, antenna length (and side offset) from the head's front
+    assert c.point_body_m[0] > LIB.body_length_m / 2
+    np.testing.assert_allclose(c.pose_at_contact, cycle_pose(LIB, cmd, obs.fraction), atol=1e-12)
+    np.testing.assert_allclose(robot.estimated_pose, cycle_pose(LIB, cmd, obs.fraction), atol=1e-12)
+    goals = {i: emu.goal_ticks(i) for i in SMAP.ids}
+    robot.stop()
+    assert {i: emu.goal_ticks(i) for i in SMAP.ids} == goals   # holds
+    # the next cycle starts from the held shape, without a jump
+    emu.set_load(aid, 0)
+    _, nxt = robot.cycle_targets(CycleCommand(4, -15.0, 0.0, "forward"))
+    held = np.array([s.to_rad(goals[s.id]) for s in SMAP.gait_servos])
+    assert np.abs(nxt[0] - held).max() < math.radians(2.0)
+
+
+def test_light_contact_is_reported_without_stopping(rig):
+    emu, bus, clock, writes = rig
+    aid = SMAP.antenna.servo.id
+    clock.at_s, clock.action = 2.0, lambda: emu.set_load(aid, -100)   # 0.93 N: above contact, below stop
+    robot = DynamixelRobot(bus, SMAP, LIB, clock=clock)
+    obs = robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
+    assert obs.completed and len(obs.contacts) == 1
+    assert obs.contacts[0].side == "right"
+    assert obs.contacts[0].phase == pytest.approx(0.5)
+
+
+def test_faults_are_reported(rig):
+    emu, bus, clock, writes = rig
+    emu.set_hardware_error(22, 0x20)
+    emu.set_voltage(1, 9.0)
+    emu.set_temperature(30, 80)
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    obs = robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
+    text = " | ".join(obs.faults)
+    assert len(obs.faults) == 3, text
+    assert "servo 22 (shoulder_R0): hardware error 0x20 (overload)" in text
+    assert "servo 1 (yaw_1): input voltage 9.0 V" in text
+    assert "servo 30 (shoulder_R4): temperature 80 C above 70 C" in text
+
+
+def test_command_outside_the_library_moves_nothing(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    with pytest.raises(InputError, match="outside"):
+        robot.execute(CycleCommand(0, 500.0, 0.0, "forward"))
+    assert writes == []
+
+
+def _send(port, text):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.sendto(text.encode(), ("127.0.0.1", port))
+
+
+def _wait_for(tracker, n):
+    t_end = time.monotonic() + 2.0
+    while tracker.accepted + tracker.rejected < n and time.monotonic() < t_end:
+        tracker.poll()
+        time.sleep(0.005)
+
+
+def test_udp_tracker_newest_fix_and_age():
+    clock = ManualClock()
+    tr = UdpTracker(0, sigma=(0.01, 0.02, 0.03), max_age_s=0.5, clock=clock)
+    try:
+        assert tr.latest() is None
+        _send(tr.port, "2.0,1.0,2.0,0.5\n1.0,9,9,9\nnot,a,fix\n")
+        _wait_for(tr, 3)
+        assert tr.accepted == 2 and tr.rejected == 1
+        t, pose, sigma = tr.latest()
+        assert (t, sigma) == (2.0, (0.01, 0.02, 0.03)) and pose == pytest.approx((1.0, 2.0, 0.5))
+        _send(tr.port, "3.0,1.5,2.5,4.0")
+        _wait_for(tr, 4)
+        assert tr.latest()[1][2] == pytest.approx(4.0 - 2 * math.pi)   # wrapped to [-pi, pi)
+        clock.advance(0.6)
+        assert tr.latest() is None
+    finally:
+        tr.close()
+
+
+def test_robot_with_tracker_and_open_close(rig):
+    emu, _, clock, _ = rig
+    robot = DynamixelRobot.open(emu.port_name, SMAP, LIB, pose_source="udp:0", contact_source="none", clock=clock)
+    try:
+        assert all(emu.torque(i) for i in SMAP.ids)
+        tr = robot.pose_source
+        clock.at_s = 3.9     # a fix arrives near the cycle's end (the newest one counts)
+        clock.action = lambda: (_send(tr.port, "1.0,9,9,9\n3.9,0.3,0.1,0.2\n"), _wait_for(tr, 2))
+        obs = robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
+        assert obs.pose == pytest.approx((0.3, 0.1, 0.2)) and obs.pose_sigma == tr.sigma
+        assert robot.estimated_pose == pytest.approx((0.3, 0.1, 0.2))
+    finally:
+        robot.close()
+    assert not robot.bus.is_open
+    assert not any(emu.torque(i) for i in SMAP.ids)
+
+
+def test_open_names_a_missing_servo():
+    ids = [s.id for s in SMAP.all_servos if s.name != "antenna"]
+    with DynamixelEmulator(ids) as emu:
+        with pytest.raises(HardwareError) as exc:
+            DynamixelRobot.open(emu.port_name, SMAP, LIB, contact_source=None, clock=ManualClock())
+        assert "ID 50 (antenna)" in str(exc.value)
+    with pytest.raises(InputError, match="cannot open the serial port"):
+        DynamixelRobot.open("/nonexistent/ttyUSB0", SMAP, LIB, clock=ManualClock())
