@@ -45,6 +45,8 @@ def build_app() -> typer.Typer:
 
     for mod in (primitives_cmd, gm_cmd, map_cmd, plan_cmd, calibrate_cmd):
         mod.register(app)
+    from arcnav.cli import robot_cmd  # noqa: PLC0415  (Dynamixel servo layer)
+    robot_cmd.register(app)
     return app
 
 

@@ -1,0 +1,103 @@
+"""``arcnav robot ...``: the Dynamixel servo layer from the command line.
+
+``arcnav robot check --port DEV --servo-map FILE`` pings every servo of the
+map and prints each one's model, position, hardware error status, voltage and
+temperature as a table; a port that cannot be opened or a servo that does not
+answer is one line on stderr and exit 2; a servo outside its limits (error
+bits, voltage, temperature, wrong model) is listed and the exit code is 1.
+
+``arcnav robot emulate --servo-map FILE`` starts the protocol 2.0 emulator of
+every servo of the map on a pseudo-terminal and prints its path (use it as
+``--port``); it runs until Ctrl-C.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Optional
+
+import typer
+
+from arcnav.errors import InputError
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``robot`` group to ``app``."""
+    group = typer.Typer(name="robot", help="Dynamixel servos: check a robot, or emulate one on a pseudo-terminal.",
+                        no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+                        rich_markup_mode=None)
+
+    @group.command("check")
+    def check(
+        port: str = typer.Option(..., "--port", metavar="DEV", help="Serial device (e.g. /dev/ttyUSB0, or an emulator's pty)."),
+        servo_map: str = typer.Option(..., "--servo-map", metavar="FILE", help="Servo-map YAML (robots/*.servos.yaml)."),
+        baud_rate: Optional[int] = typer.Option(None, "--baud-rate", help="Override the servo map's baud rate."),
+    ) -> None:
+        """Ping every servo of the map and print its status (exit 1 if any is outside its limits)."""
+        from rich.console import Console  # noqa: PLC0415
+        from rich.table import Table  # noqa: PLC0415
+
+        from arcnav.robot.dynamixel_bus import DynamixelBus, describe_hardware_error  # noqa: PLC0415
+        from arcnav.robot.servomap import load_servo_map  # noqa: PLC0415
+
+        smap = load_servo_map(servo_map)
+        lim = smap.limits
+        names = {s.id: s.name for s in smap.all_servos}
+        with DynamixelBus.open(port, smap.ids, baud_rate=baud_rate or smap.baud_rate) as bus:
+            models = bus.ping_all(names)
+            status = bus.read_status_all()
+            ticks = bus.read_present_ticks()
+        table = Table(title=f"{len(smap.ids)} servos on {port}")
+        for col in ("joint", "ID", "model", "position deg", "hardware error", "voltage V", "temp C", "status"):
+            table.add_column(col)
+        faults = 0
+        for s in smap.all_servos:
+            bits, volts, temp = status[s.id]
+            problems = []
+            if models[s.id] != s.model_number:
+                problems.append(f"model {models[s.id]} is not {s.model} ({s.model_number})")
+            if bits:
+                problems.append(describe_hardware_error(bits))
+            if not lim.min_voltage_v <= volts <= lim.max_voltage_v:
+                problems.append("voltage")
+            if temp > lim.max_temperature_c:
+                problems.append("temperature")
+            if not s.min_ticks <= ticks[s.id] <= s.max_ticks:
+                problems.append("outside limits")
+            faults += bool(problems)
+            table.add_row(s.name, str(s.id), s.model, f"{math.degrees(s.to_rad(ticks[s.id])):+.1f}",
+                          f"0x{bits:02x}", f"{volts:.1f}", str(temp), "; ".join(problems) or "ok")
+        Console(width=120).print(table)
+        if faults:
+            print(f"arcnav: error: robot check: {faults} servo(s) with faults", file=sys.stderr, flush=True)
+            raise typer.Exit(1)
+
+    @group.command("emulate")
+    def emulate(
+        servo_map: str = typer.Option(..., "--servo-map", metavar="FILE", help="Servo-map YAML: emulate its servos."),
+        speed: float = typer.Option(3000.0, "--speed-ticks-per-s", help="Speed of an emulated servo (ticks/s)."),
+        duration_s: float = typer.Option(0.0, "--duration-s", help="Stop after this many seconds (0: until Ctrl-C)."),
+    ) -> None:
+        """Emulate the map's servos on a pseudo-terminal; print the device to use as --port."""
+        from arcnav.robot.emulator import DynamixelEmulator  # noqa: PLC0415
+        from arcnav.robot.servomap import load_servo_map  # noqa: PLC0415
+
+        smap = load_servo_map(servo_map)
+        if not (speed > 0 and math.isfinite(speed)):
+            raise InputError("--speed-ticks-per-s", f"must be a positive number, got {speed}")
+        if not (duration_s >= 0 and math.isfinite(duration_s)):
+            raise InputError("--duration-s", f"must be zero or positive, got {duration_s}")
+        with DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=speed) as emu:
+            typer.echo(emu.port_name)
+            sys.stdout.flush()
+            print(f"emulating {len(smap.ids)} servos (IDs {', '.join(map(str, smap.ids))}) on {emu.port_name};"
+                  f" Ctrl-C stops", file=sys.stderr, flush=True)
+            t_end = time.monotonic() + duration_s if duration_s > 0 else math.inf
+            try:
+                while time.monotonic() < t_end:
+                    time.sleep(min(0.2, max(0.0, t_end - time.monotonic())))
+            except KeyboardInterrupt:
+                print("stopped", file=sys.stderr, flush=True)
+
+    app.add_typer(group, name="robot")
