@@ -271,3 +271,16 @@ def test_open_names_a_missing_servo():
         assert "ID 50 (antenna)" in str(exc.value)
     with pytest.raises(InputError, match="cannot open the serial port"):
         DynamixelRobot.open("/nonexistent/ttyUSB0", SMAP, LIB, clock=ManualClock())
+
+
+def test_open_default_contact_source_follows_the_map():
+    no_antenna = dataclasses.replace(SMAP, antenna=None)
+    with DynamixelEmulator.from_servo_map(no_antenna) as emu:
+        robot = DynamixelRobot.open(emu.port_name, no_antenna, LIB, clock=ManualClock())
+        try:
+            assert robot.antenna is None
+            assert robot.execute(CycleCommand(0, 5.0, 0.2, "forward")).completed
+        finally:
+            robot.close()
+        with pytest.raises(InputError, match="needs an 'antenna' joint"):
+            DynamixelRobot.open(emu.port_name, no_antenna, LIB, contact_source="antenna", clock=ManualClock())

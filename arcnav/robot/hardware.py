@@ -280,7 +280,7 @@ class DynamixelRobot:
     # -- construction -------------------------------------------------------------------
     @classmethod
     def open(cls, port: str, servo_map_path: str | Path | ServoMap, library: PrimitiveLibrary | str | Path,
-             pose_source: UdpTracker | str | None = None, contact_source: str | None = "antenna",
+             pose_source: UdpTracker | str | None = None, contact_source: str | None = "auto",
              clock: Clock | None = None, **kwargs: Any) -> "DynamixelRobot":
         """Open the port, check every servo and make the robot ready (torque on, holding its shape).
 
@@ -294,8 +294,9 @@ class DynamixelRobot:
             The primitive library the plan was made with (its robot must match the map).
         pose_source : None, "dead-reckoning", "udp:PORT" or a UdpTracker
             ``udp:PORT`` binds a :class:`UdpTracker` on ``127.0.0.1:PORT`` (closed with the robot).
-        contact_source : "antenna" or None
-            ``"antenna"`` needs an ``antenna`` joint in the servo map; ``None`` or ``"none"``: no contacts.
+        contact_source : "auto", "antenna" or None
+            ``"antenna"`` needs an ``antenna`` joint in the servo map; ``None`` or ``"none"``: no
+            contacts; ``"auto"`` (default): the antenna if the map has one, else none.
         clock : Clock, optional
         **kwargs
             ``read_every``, ``blend_fraction``, ``start_pose`` (see the class).
@@ -320,6 +321,8 @@ class DynamixelRobot:
             src = pose_source
         else:
             raise InputError("--pose-source", f"unknown pose source {pose_source!r} (dead-reckoning or udp:PORT)")
+        if contact_source == "auto":
+            contact_source = "antenna" if smap.antenna is not None else None
         if contact_source == "none":
             contact_source = None
         bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate)
