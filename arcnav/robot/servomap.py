@@ -86,7 +86,7 @@ class Servo:
 
     def to_rad(self, ticks: int | float) -> float:
         """Joint angle (rad) of a servo position (ticks)."""
-        return self.sign * (float(ticks) - self.zero_ticks) / _RAD_TO_TICKS
+        return self.sign * (float(ticks) - self.zero_ticks) / _RAD_TO_TICKS + 0.0  # never -0.0
 
     @property
     def model_number(self) -> int:
