@@ -184,3 +184,35 @@ def test_emulator_stops_cleanly():
     emu.stop()
     emu.stop()
     assert emu._thread is None
+
+
+def test_byte_stuffing_round_trip_through_the_sdk(rig):
+    """Data containing the header FF FF FD is stuffed by the SDK, unstuffed by the emulator, and back."""
+    emu, bus, _ = rig
+    port, ph = bus._port, bus._ph
+    data = [0xFF, 0xFF, 0xFD, 0x01]
+    result, error = ph.writeTxRx(port, 1, 80, 4, data)      # position gains: plain RAM
+    assert (result, error) == (sdk.COMM_SUCCESS, 0)
+    assert bytes(emu.servos[1].table[80:84]) == bytes(data)
+    got, result, error = ph.readTxRx(port, 1, 80, 4)
+    assert (result, error) == (sdk.COMM_SUCCESS, 0)
+    assert list(got) == data
+
+
+def test_control_table_rules(rig):
+    emu, bus, _ = rig
+    port, ph = bus._port, bus._ph
+    result, error = ph.write4ByteTxRx(port, 2, 116, 5000)    # beyond the max position limit (48)
+    assert result == sdk.COMM_SUCCESS and error == 0x06
+    assert "exceeds the limit" in ph.getRxPacketError(error)
+    result, error = ph.write2ByteTxRx(port, 2, 132, 10)      # present position is read-only
+    assert error == 0x07
+    _, result, error = ph.readTxRx(port, 2, 140, 10)         # past the end of the table
+    assert error == 0x07
+    emu.set_hardware_error(2, 0x04)                          # a latched hardware error raises the alert bit
+    _, result, error = ph.read1ByteTxRx(port, 2, 64)
+    assert result == sdk.COMM_SUCCESS and error & 0x80
+    assert bus.read(2, 64, 1) == 0                           # the bus reads through the alert bit
+    ids, result = ph.broadcastPing(port)
+    assert result == sdk.COMM_SUCCESS
+    assert sorted(ids) == sorted(SMAP.ids)
