@@ -1,0 +1,210 @@
+"""The runner: owns the clock and the robot, drives :func:`~arcnav.execution.step.step`, writes the run log.
+
+``run(robot, state, env, options)`` loops ``command -> robot.execute ->
+observation -> step`` until the executor stops (reached / failed / finished),
+writing one ``arcnav.run`` JSON line per cycle as it goes (flushed), a header
+line first and a final line last (``docs/run-format.md``). ``robot.stop()``
+and ``robot.close()`` run in ``finally``; an interruption (Ctrl-C) or an error
+still writes the final line (status ``interrupted`` / ``error``) before the
+exception goes on.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass
+from typing import IO, Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+from arcnav import se2
+from arcnav.execution.model import Observation, Robot
+from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, step
+from arcnav.planning.plan import goal_reached, plan_to_dict
+
+log = logging.getLogger(__name__)
+
+__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "final_error"]
+
+RUN_FORMAT = "arcnav.run"
+RUN_VERSION = 1
+
+
+def _f(v: Any) -> Any:
+    """JSON-ready floats / lists (numpy values converted; None kept)."""
+    if v is None:
+        return None
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_f(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        x = float(v)
+        return x if math.isfinite(x) else None
+    return v
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of :func:`run`: the last state, the per-cycle records and the final record."""
+
+    state: ExecState
+    records: tuple[Mapping[str, Any], ...]
+    final: Mapping[str, Any]
+
+    @property
+    def status(self) -> str:
+        return str(self.final["status"])
+
+
+def final_error(pose: Sequence[float] | None, goal: Sequence[float]) -> dict[str, float] | None:
+    """``{"xy_m", "theta_rad"}`` from ``pose`` to ``goal`` (None without a pose)."""
+    if pose is None:
+        return None
+    return {"xy_m": float(math.hypot(pose[0] - goal[0], pose[1] - goal[1])),
+            "theta_rad": float(abs(se2.angle_diff(pose[2], goal[2])))}
+
+
+def header_record(state: ExecState, env: ExecEnv, options: ExecutorOptions,
+                  extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    q = state.query
+    return {
+        "format": RUN_FORMAT, "version": RUN_VERSION, "type": "header",
+        "map": env.map_name or env.map.source, "library": env.library_name, "planner": env.planner,
+        "start": _f(q.start), "goal": _f(q.goal),
+        "goal_tolerance": {"xy_m": float(q.tol_xy_m), "theta_rad": float(q.tol_theta_rad)},
+        "options": _f_map(options.as_dict()), "plan": plan_to_dict(state.plan),
+        **(dict(extra) if extra else {}),
+    }
+
+
+def _f_map(d: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _f(v) for k, v in d.items()}
+
+
+def _cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: float) -> dict[str, Any]:
+    last = state.last
+    dev = last.get("deviation")
+    rec: dict[str, Any] = {
+        "type": "cycle", "cycle": int(obs.cycle),
+        "command": {"a3_deg": float(cmd_control[0]), "k1": float(cmd_control[1]), "direction": cmd_control[2]},
+        "completed": bool(obs.completed), "fraction": float(obs.fraction), "t_s": float(obs.t_s),
+        "estimate": _f(state.estimate.pose), "estimate_sigma": _f(state.estimate.sigma),
+        "observed_pose": _f(obs.pose), "true_pose": _f(obs.true_pose),
+        "contacts": [{"point_body_m": _f(c.point_body_m), "force_n": float(c.force_n), "phase": float(c.phase),
+                      "side": c.side} for c in obs.contacts],
+        "contacts_world": _f(last.get("contacts_world", [])),
+        "deviation": None if dev is None else {"xy_m": float(dev[0]), "theta_rad": float(dev[1])},
+        "replanned": last.get("replan") is not None, "replan_reason": last.get("replan"),
+        "planning_time_s": _f(last.get("planning_time_s")),
+        "next_command": None if state.last_command is None or state.status != "running"
+        else _f(list(state.last_command.control[:2])) + [state.last_command.direction],
+        "backoff": bool(last.get("backoff", False)), "corrected": bool(last.get("corrected", False)),
+        "step_time_s": float(step_s), "status": state.status,
+    }
+    if last.get("replan") is not None and state.status == "running" and state.plans:
+        p = state.plans[-1][2]
+        rec["new_plan"] = {"cycles": int(p.cycles), "planning_time_s": float(p.planning_time_s),
+                           "controls": [[float(s.a3_deg), float(s.k1), s.direction] for s in p.steps]}
+    if obs.faults:
+        rec["faults"] = list(obs.faults)
+    return rec
+
+
+class _Log:
+    def __init__(self, out: IO[str] | None) -> None:
+        self.out = out
+
+    def write(self, rec: Mapping[str, Any]) -> None:
+        if self.out is not None:
+            self.out.write(json.dumps(rec, allow_nan=False) + "\n")
+            self.out.flush()
+
+
+def _final_record(state: ExecState, status: str, reason: str, cycles: int, contacts: int,
+                  true_pose: Sequence[float] | None, robot: Any) -> dict[str, Any]:
+    q = state.query
+    rec: dict[str, Any] = {
+        "type": "final", "status": status, "reason": reason, "cycles": int(cycles), "replans": int(state.replans),
+        "contacts": int(contacts), "contact_points": _f(list(state.contacts)),
+        "final_estimate": _f(state.estimate.pose),
+        "final_error": final_error(state.estimate.pose, q.goal),
+        "true_pose": _f(true_pose), "true_error": final_error(true_pose, q.goal),
+        "true_reached": None if true_pose is None else bool(goal_reached(true_pose, q.goal, q.tol_xy_m, q.tol_theta_rad)),
+        "counters": dict(state.counters),
+    }
+    if hasattr(robot, "collisions"):
+        rec["collisions"] = int(getattr(robot, "collisions"))
+    return rec
+
+
+def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions | None = None,
+        on_cycle: Callable[[Mapping[str, Any], ExecState], None] | None = None, log_file: IO[str] | None = None,
+        header_extra: Mapping[str, Any] | None = None) -> RunResult:
+    """Run the closed loop to its end (module doc).
+
+    Parameters
+    ----------
+    robot : Robot
+        Runs the cycles; stopped and closed at the end whatever happens.
+    state : ExecState
+        From :func:`arcnav.execution.step.start`.
+    env : ExecEnv
+    options : ExecutorOptions
+    on_cycle : callable(record, state), optional
+        Called after every cycle with its log record (progress display, Rerun).
+    log_file : text stream, optional
+        Receives the ``arcnav.run`` JSON lines (flushed per line).
+    """
+    opts = options or ExecutorOptions()
+    out = _Log(log_file)
+    records: list[Mapping[str, Any]] = []
+    true_pose = None
+    cycles = 0
+    contacts = 0
+    status, reason = "error", "not started"
+    try:
+        out.write(header_record(state, env, opts, header_extra))
+        t0 = time.perf_counter()
+        state, cmd = step(state, None, env, opts)
+        first_s = time.perf_counter() - t0
+        if state.last.get("replan") is not None:
+            log.info("replanned before the first cycle: %s", state.last.get("replan"))
+        del first_s
+        while cmd is not None:
+            obs = robot.execute(cmd)
+            cycles += 1
+            contacts += len(obs.contacts)
+            if obs.true_pose is not None:
+                true_pose = obs.true_pose
+            t0 = time.perf_counter()
+            state, nxt = step(state, obs, env, opts)
+            dt = time.perf_counter() - t0
+            rec = _cycle_record(cmd.control, obs, state, dt)
+            out.write(rec)
+            records.append(rec)
+            if on_cycle is not None:
+                on_cycle(rec, state)
+            cmd = nxt
+        status, reason = state.status, state.reason
+    except KeyboardInterrupt:
+        status, reason = "interrupted", "interrupted (Ctrl-C): robot stopped"
+        raise
+    except BaseException as exc:
+        status, reason = "error", f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        try:
+            robot.stop()
+        finally:
+            robot.close()
+            final = _final_record(state, status, reason, cycles, contacts, true_pose, robot)
+            try:
+                out.write(final)
+            except Exception:  # noqa: BLE001  (a broken log must not hide the original error)
+                log.exception("could not write the final run-log line")
+    return RunResult(state=state, records=tuple(records), final=final)

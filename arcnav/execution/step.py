@@ -1,0 +1,428 @@
+"""The closed loop as a pure function: ``step(state, observation, env) -> (state, command)``.
+
+Each call handles the observation of the cycle just run (``None`` before the
+first cycle) and decides the next cycle:
+
+a. **estimate** -- predict with the commanded cycle (the part of it that ran)
+   and update with the observed pose (:mod:`arcnav.execution.estimator`);
+b. **goal** -- the estimate within the plan's goal tolerance shrunk by
+   ``goal_margin_sigma`` of its own standard deviation (or within the plain
+   tolerance once the plan has run out): status ``reached``, no command;
+c. **contacts** -- each antenna contact becomes a disc of
+   ``contact_radius_m`` just beyond the touched point (its near edge there,
+   its centre one radius further along the antenna; world frame) in the *working
+   map* (the planning map plus every contact so far); the robot first backs
+   off ``backoff_cycles`` straight backward cycles when the library has
+   backward gaits, the front is blocked in the working map (the planner's
+   conservative check) and the backward cycle is free (exact python-fcl check
+   of its swept footprint), then replans;
+d. **replanning** -- when the estimate deviates from the plan's pose by more
+   than ``replan_xy_m`` / ``replan_theta_rad``, when the plan ran out without
+   reaching the goal, or when the next cycle is no longer free from the
+   estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
+   plans again from the estimate on the working map; its failure ends the run
+   (status ``failed`` with the planner's reason);
+e. **correction** -- otherwise the next plan step is run with the one
+   variable the paper corrects, A3: the continuous A3 (same ``k1`` and
+   direction, 0.5 deg grid over the library's range) whose predicted end
+   pose is nearest the plan's next pose (``|dxy|^2 + (L/2 dtheta)^2``, ``L``
+   the body length) among the cycles that are free in the working map; the
+   planned A3 when correction is off.
+
+Status values: ``running``, ``reached``, ``failed`` (with a reason) and, for
+an open-loop replay (``ExecutorOptions(open_loop=True)``: the plan's
+controls in order, observations ignored), ``finished``.
+
+Everything here is a frozen value except :class:`ContextCache`, the one
+deliberately mutable object: planning contexts (distance fields, footprints)
+are costly, so :class:`ExecEnv` keeps one per working map (a new context only
+when a contact changed the map) and shares the library footprints among them.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import shapely
+
+from arcnav import se2
+from arcnav.errors import InputError, NoSolutionError
+from arcnav.execution.estimator import Estimate, cycle_displacement, cycle_sigma, predict, update
+from arcnav.execution.model import CycleCommand, Observation
+from arcnav.maps import raster
+from arcnav.maps.arcnav_yaml import circle_polygon
+from arcnav.maps.model import Map
+from arcnav.planning.analytic import compose_fixed
+from arcnav.planning.plan import Plan, goal_reached
+from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
+from arcnav.primitives.library import PrimitiveLibrary
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "ExecutorOptions", "ExecState", "ExecEnv", "ContextCache", "map_with_contacts", "start", "step",
+    "plan_deviation",
+]
+
+STATUSES = ("running", "reached", "failed", "finished")
+
+
+@dataclass(frozen=True)
+class ExecutorOptions:
+    """Knobs of the closed loop (SI units, radians).
+
+    ``tracker_sigma`` is used for observations that carry a pose but no
+    sigma; ``initial_sigma`` is the start pose's standard deviation.
+    """
+
+    correction: bool = True
+    replan_xy_m: float = 0.25
+    replan_theta_rad: float = math.radians(25.0)
+    max_replans: int = 20
+    contact_radius_m: float = 0.12
+    backoff_cycles: int = 2
+    max_cycles: int = 400
+    open_loop: bool = False
+    process_noise_scale: float = 1.0
+    tracker_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
+    initial_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
+    correction_step_deg: float = 0.5
+    goal_margin_sigma: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
+            raise InputError("ExecutorOptions", "replanning thresholds must be positive")
+        if self.max_cycles < 1 or self.max_replans < 0 or self.backoff_cycles < 0:
+            raise InputError("ExecutorOptions", "max_cycles >= 1, max_replans >= 0, backoff_cycles >= 0")
+        if not (self.contact_radius_m > 0):
+            raise InputError("ExecutorOptions", f"contact_radius_m must be positive, got {self.contact_radius_m}")
+        if not (self.correction_step_deg > 0):
+            raise InputError("ExecutorOptions", "correction_step_deg must be positive")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+def map_with_contacts(m: Map, points: Sequence[Sequence[float]], radius_m: float) -> Map:
+    """``m`` with a disc of ``radius_m`` (a circumscribed 64-gon) at each world point added as an obstacle."""
+    if not points:
+        return m
+    discs = [circle_polygon((float(p[0]), float(p[1])), radius_m) for p in points]
+    add = shapely.union_all(discs)
+    occ = np.array(m.occupied) | raster.rasterize(add, m.origin_xy_m, m.resolution_m, m.shape)
+    obstacles = raster.as_multipolygon(shapely.union_all([m.obstacles, add]))
+    meta = dict(m.meta, contacts=len(points))
+    return Map(m.source, m.format, m.resolution_m, m.origin_xy_m, occ, m.unknown, obstacles, m.scenarios, meta)
+
+
+class ContextCache:
+    """Planning contexts per working map (keyed by the contact points), least recently used first out.
+
+    Shares the library footprints (which do not depend on the map) among them.
+    """
+
+    def __init__(self, max_entries: int = 4) -> None:
+        self.max_entries = int(max_entries)
+        self._ctx: OrderedDict[tuple[Any, ...], PlanningContext] = OrderedDict()
+        self.footprints: dict = {}
+        self.built = 0
+
+    def get(self, key: tuple[Any, ...], build: Callable[[dict], PlanningContext]) -> PlanningContext:
+        ctx = self._ctx.get(key)
+        if ctx is None:
+            ctx = build(self.footprints)
+            self.built += 1
+            self._ctx[key] = ctx
+            while len(self._ctx) > self.max_entries:
+                self._ctx.popitem(last=False)
+        else:
+            self._ctx.move_to_end(key)
+        return ctx
+
+
+@dataclass(frozen=True)
+class ExecEnv:
+    """What the executor plans with: the planning map, library, planner and options, the context cache."""
+
+    map: Map
+    library: PrimitiveLibrary
+    planner_options: PlannerOptions = field(default_factory=PlannerOptions)
+    planner: str = "lattice"
+    map_name: str = ""
+    library_name: str = ""
+    cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
+
+    def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.12) -> PlanningContext:
+        """The planning context of the working map (the map plus discs at ``contacts``)."""
+        key = (round(float(radius_m), 6),) + tuple((round(float(p[0]), 6), round(float(p[1]), 6)) for p in contacts)
+
+        def build(fp: dict) -> PlanningContext:
+            m = map_with_contacts(self.map, contacts, radius_m)
+            ctx = PlanningContext(m, self.library, self.planner_options, self.library_name, footprint_cache=fp)
+            ctx.prepare()
+            return ctx
+
+        return self.cache.get(key, build)
+
+
+@dataclass(frozen=True)
+class ExecState:
+    """The executor's state between cycles (a value: :func:`step` returns a new one).
+
+    ``plan`` is the current plan; ``index`` the next step of it to run (the
+    step whose start pose the robot should now be at); ``contacts`` the world
+    contact points so far; ``plans`` every plan with the cycle it was made at
+    and why (``"initial"``, ``"contact"``, ``"deviation"``, ``"blocked"``,
+    ``"plan ended"``); ``last`` what the latest step did (deviation, replan
+    reason, planning time, correction); ``counters`` totals for the run.
+    """
+
+    plan: Plan
+    index: int
+    estimate: Estimate
+    query: Query
+    contacts: tuple[tuple[float, float], ...] = ()
+    replans: int = 0
+    status: str = "running"
+    reason: str = ""
+    cycle: int = 0
+    last_command: CycleCommand | None = None
+    backoff_left: int = 0
+    pending_replan: str | None = None
+    plans: tuple[tuple[int, str, Plan], ...] = ()
+    last: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    counters: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "last", MappingProxyType(dict(self.last)))
+        object.__setattr__(self, "counters", MappingProxyType(dict(self.counters)))
+
+    @property
+    def target_pose(self) -> tuple[float, float, float]:
+        """The plan's pose the robot should be at now (start of step ``index``)."""
+        steps = self.plan.steps
+        if self.index < len(steps):
+            return steps[self.index].start_pose
+        return steps[-1].end_pose if steps else self.plan.start
+
+
+def plan_deviation(pose: Sequence[float], target: Sequence[float]) -> tuple[float, float]:
+    """``(|dxy| m, |dtheta| rad)`` between two world poses."""
+    return (float(math.hypot(pose[0] - target[0], pose[1] - target[1])),
+            float(abs(se2.angle_diff(pose[2], target[2]))))
+
+
+def start(plan: Plan, options: ExecutorOptions | None = None, estimate: Estimate | None = None) -> ExecState:
+    """The initial state: at the plan's start (sigma ``options.initial_sigma``), running the plan."""
+    opts = options or ExecutorOptions()
+    est = estimate or Estimate.at(plan.start, opts.initial_sigma)
+    q = Query(plan.start, plan.goal, plan.goal_tol_xy_m, min(plan.goal_tol_theta_rad, math.pi))
+    return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, "initial", plan),),
+                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "observed": 0, "dead_reckoned": 0})
+
+
+def _bump(counters: Mapping[str, int], **inc: int) -> dict[str, int]:
+    c = dict(counters)
+    for k, v in inc.items():
+        c[k] = c.get(k, 0) + v
+    return c
+
+
+def _contact_world(obs: Observation, est: Estimate, head_x_m: float, depth_m: float = 0.0) -> list[tuple[float, float]]:
+    """World points of the contacts, moved ``depth_m`` further along the antenna.
+
+    The obstacle lies beyond the point the antenna touched: with ``depth_m``
+    the contact disc's radius, the disc's near edge is at the touched point.
+    The antenna's direction is taken from the head ``(head_x_m, 0)`` to the
+    point (body frame).
+    """
+    out = []
+    for c in obs.contacts:
+        # The cycle stops at the contact: the pose then is the end-of-cycle estimate.
+        stopped_here = (not obs.completed) and c.phase >= obs.fraction - 1e-6
+        pose = est.pose if stopped_here else np.asarray(c.pose_at_contact, dtype=float)
+        pb = np.asarray(c.point_body_m, dtype=float)
+        ray = pb - np.array([head_x_m, 0.0])
+        norm = float(np.hypot(ray[0], ray[1]))
+        ray = ray / norm if norm > 1e-9 else np.array([1.0, 0.0])
+        p = se2.apply(pose, pb + depth_m * ray)
+        out.append((float(p[0]), float(p[1])))
+    return out
+
+
+def _command(state: ExecState, a3_deg: float, k1: float, direction: str) -> CycleCommand:
+    return CycleCommand(cycle=state.cycle, a3_deg=float(a3_deg), k1=float(k1), direction=direction)
+
+
+def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: Any) -> tuple[ExecState, CycleCommand]:
+    last = dict(last, command=cmd.control)
+    return replace(state, last_command=cmd, cycle=state.cycle + 1, last=last, **changes), cmd
+
+
+def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: str, target: Sequence[float],
+             step_deg: float, planned_a3_deg: float) -> float | None:
+    """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
+
+    Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3.
+    """
+    lib = ctx.index
+    sel = lib.select(k1, direction)
+    if not sel:
+        return None
+    a_lo, a_hi = sel[0].a3_deg, sel[-1].a3_deg
+    n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
+    a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), [p.a3_deg for p in sel],
+                                   [min(max(planned_a3_deg, a_lo), a_hi)]]))
+    entries = np.array([p.a3_deg for p in sel])
+    D = lib.displacements(sel)
+    disp = np.stack([np.interp(a3, entries, D[:, j]) for j in range(3)], axis=-1)
+    ends = compose_fixed(est_pose, disp)
+    half_l = 0.5 * lib.body_length_m
+    cost = (ends[:, 0] - target[0]) ** 2 + (ends[:, 1] - target[1]) ** 2 \
+        + (half_l * se2.angle_diff(ends[:, 2], target[2])) ** 2
+    for j in np.argsort(cost, kind="stable"):
+        if ctx.check_cycle(est_pose, float(a3[j]), k1, direction):
+            return float(a3[j])
+    return None
+
+
+def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext, why: str,
+            last: dict[str, Any]) -> ExecState:
+    if state.replans >= opts.max_replans:
+        return replace(state, status="failed", reason=f"needed a replan ({why}) after {state.replans} replans (the limit)",
+                       last=dict(last, replan=why))
+    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, state.query.tol_xy_m,
+              state.query.tol_theta_rad)
+    t0 = time.perf_counter()
+    try:
+        plan = _plan(ctx, q, env)
+    except NoSolutionError as exc:
+        return replace(state, status="failed", reason=f"replanning ({why}) failed: {exc.reason}",
+                       replans=state.replans + 1, last=dict(last, replan=why, planning_time_s=time.perf_counter() - t0))
+    except InputError as exc:
+        return replace(state, status="failed", reason=f"replanning ({why}) failed: {exc.message}",
+                       replans=state.replans + 1, last=dict(last, replan=why, planning_time_s=time.perf_counter() - t0))
+    dt = time.perf_counter() - t0
+    log.info("cycle %d: replanned (%s) in %.3f s: %d cycles", state.cycle, why, dt, plan.cycles)
+    return replace(state, plan=plan, index=0, replans=state.replans + 1, pending_replan=None, backoff_left=0,
+                   plans=state.plans + ((state.cycle, why, plan),),
+                   last=dict(last, replan=why, planning_time_s=dt))
+
+
+def _plan(ctx: PlanningContext, q: Query, env: ExecEnv) -> Plan:
+    from arcnav.planning.planner import plan_query  # noqa: PLC0415  (planner imports ompl)
+
+    return plan_query(ctx, q, env.planner, map_name=env.map_name)
+
+
+def step(state: ExecState, observation: Observation | None, env: ExecEnv,
+         options: ExecutorOptions | None = None) -> tuple[ExecState, CycleCommand | None]:
+    """One cycle of the closed loop (module doc); ``(new state, next command or None when done)``."""
+    opts = options or ExecutorOptions()
+    if state.status != "running":
+        return state, None
+    lib = env.library
+    est = state.estimate
+    counters = dict(state.counters)
+    last: dict[str, Any] = {}
+    obs = observation
+    # (a) the estimate
+    if obs is not None and state.last_command is not None:
+        c = state.last_command
+        f = 1.0 if obs.completed else float(obs.fraction)
+        d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
+        est = predict(est, d, cycle_sigma(lib, c.a3_deg, c.k1, c.direction), f, opts.process_noise_scale)
+        if obs.pose is not None and not opts.open_loop:
+            est = update(est, obs.pose, obs.pose_sigma if obs.pose_sigma is not None else opts.tracker_sigma)
+            counters = _bump(counters, observed=1)
+        else:
+            counters = _bump(counters, dead_reckoned=1)
+    state = replace(state, estimate=est, counters=counters)
+    dev = plan_deviation(est.pose, state.target_pose)
+    last["deviation"] = dev
+    # (b) the goal
+    q = state.query
+    if opts.open_loop:
+        return _open_loop(state, last)
+    if goal_reached(est.pose, q.goal, q.tol_xy_m, q.tol_theta_rad):
+        # sure enough (k sigma inside the tolerance), or nothing left of the plan to get surer with
+        sig = est.sigma
+        k = opts.goal_margin_sigma
+        margin_xy = k * float(math.hypot(sig[0], sig[1]))
+        sure = goal_reached(est.pose, q.goal, max(1e-9, q.tol_xy_m - margin_xy),
+                            q.tol_theta_rad if q.tol_theta_rad >= math.pi else max(1e-9, q.tol_theta_rad - k * sig[2]))
+        if sure or state.index >= len(state.plan.steps):
+            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
+                           last=last), None
+    if state.cycle >= opts.max_cycles:
+        return replace(state, status="failed", reason=f"goal not reached within {opts.max_cycles} cycles",
+                       last=last), None
+    # (c) contacts
+    contacts = state.contacts
+    if obs is not None and obs.contacts:
+        pts = _contact_world(obs, est, 0.5 * lib.body_length_m, opts.contact_radius_m)
+        new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
+                                     for q0 in contacts)]
+        contacts = contacts + tuple(new)
+        back = opts.backoff_cycles if lib.select(env.planner_options.k1, "backward") else 0
+        state = replace(state, contacts=contacts, pending_replan="contact", backoff_left=back,
+                        counters=_bump(state.counters, contacts=len(obs.contacts)))
+        last["contacts_world"] = pts
+    ctx = env.context(contacts, opts.contact_radius_m)
+    k1 = env.planner_options.k1
+    if state.backoff_left > 0:
+        # the planner's check is conservative near the body (it may call a pose next to a
+        # contact blocked both ways): backing off along the body axis is decided exactly
+        front_blocked = not ctx.check_cycle(est.pose, 0.0, k1, "forward")
+        if front_blocked and not ctx.exact.collides(ctx.cycle_footprint(0.0, k1, "backward"), est.pose):
+            cmd = _command(state, 0.0, k1, "backward")
+            return _send(state, cmd, dict(last, backoff=True), backoff_left=state.backoff_left - 1,
+                         counters=_bump(state.counters, backoffs=1))
+        state = replace(state, backoff_left=0)
+    # (d) replanning
+    why = state.pending_replan
+    if why is None and (dev[0] > opts.replan_xy_m or dev[1] > opts.replan_theta_rad):
+        why = "deviation"
+    if why is None and state.index >= len(state.plan.steps):
+        why = "plan ended"
+    a3 = None
+    if why is None:
+        stp = state.plan.steps[state.index]
+        if opts.correction:
+            a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg)
+        elif ctx.check_cycle(est.pose, stp.a3_deg, stp.k1, stp.direction):
+            a3 = stp.a3_deg
+        if a3 is None:
+            why = "blocked"
+    if why is not None:
+        state = _replan(state, env, opts, ctx, why, last)
+        if state.status != "running":
+            return state, None
+        last = dict(state.last)
+        if not state.plan.steps:
+            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)"), None
+        stp = state.plan.steps[0]
+        a3 = stp.a3_deg
+    # (e) run the next plan step (corrected A3)
+    stp = state.plan.steps[state.index]
+    corrected = abs(float(a3) - stp.a3_deg) > 1e-9
+    last = dict(last, planned_a3_deg=stp.a3_deg, corrected=corrected)
+    cmd = _command(state, float(a3), stp.k1, stp.direction)
+    return _send(state, cmd, last, index=state.index + 1,
+                 counters=_bump(state.counters, corrections=int(corrected)))
+
+
+def _open_loop(state: ExecState, last: dict[str, Any]) -> tuple[ExecState, CycleCommand | None]:
+    if state.index >= len(state.plan.steps):
+        return replace(state, status="finished", reason="open loop: every plan step was run", last=last), None
+    stp = state.plan.steps[state.index]
+    cmd = _command(state, stp.a3_deg, stp.k1, stp.direction)
+    return _send(state, cmd, dict(last, planned_a3_deg=stp.a3_deg, corrected=False), index=state.index + 1)
