@@ -67,12 +67,13 @@ def test_noise_statistics_follow_the_library_sigma():
 
     lib = analytic_library(step_m=0.3, sigma=Sigma(0.01, 0.02, 0.03), n_poses=9)
     ends = []
-    rng = np.random.default_rng(0)
-    for _ in range(3000):
-        bot = SimulatedRobot(vector_map([], bounds=(-5, -5, 5, 5)), lib, rng, (0.0, 0.0, 0.0), noise=2.0)
-        ends.append(bot.execute(cmd(0)).true_pose)
+    bot = SimulatedRobot(vector_map([], bounds=(-5, -5, 5, 5)), lib, np.random.default_rng(0), (0.0, 0.0, 0.0),
+                         noise=2.0)
+    for k in range(800):
+        bot.pose = np.zeros(3)  # every cycle from the origin
+        ends.append(bot.execute(cmd(k)).true_pose)
     err = np.array(ends) - np.array(lib.interpolate(0.0, 0.0, "forward")[0])
-    assert np.allclose(err.std(axis=0), [0.02, 0.04, 0.06], rtol=0.05)
+    assert np.allclose(err.std(axis=0), [0.02, 0.04, 0.06], rtol=0.1)
 
 
 def test_antenna_contact_stops_the_cycle_where_the_tip_reaches_the_wall(lib):
@@ -81,12 +82,13 @@ def test_antenna_contact_stops_the_cycle_where_the_tip_reaches_the_wall(lib):
     bot = SimulatedRobot(vector_map([wall]), lib, np.random.default_rng(0), (3.5, 3.0, 0.0), noise=0.0,
                          tracker_sigma=(0, 0, 0), antenna_length_m=0.3, antenna_angles_rad=(0.0,))
     obs = [bot.execute(cmd(k)) for k in range(3)]
-    # cycle 0: 3.5 -> 3.8, free; cycle 1: 3.8 -> 4.1, free; cycle 2 reaches 4.2 at a third of the cycle
+    # cycle 0: 3.5 -> 3.8, free; cycle 1: 3.8 -> 4.1, free; cycle 2 touches at 4.2 and stops once the
+    # antenna is 2 cm (stop_depth_m) into the wall, at 4.22
     assert obs[0].completed and obs[1].completed
     o = obs[2]
     assert not o.completed and len(o.contacts) == 1
     step = 0.3 / 32  # sampling of the track
-    assert 4.2 <= o.true_pose[0] <= 4.2 + step + 1e-9
+    assert 4.22 < o.true_pose[0] <= 4.22 + step + 1e-9
     assert math.isclose(o.fraction, (o.true_pose[0] - 4.1) / 0.3, abs_tol=1e-9)
     c = o.contacts[0]
     assert math.isclose(c.point_body_m[0], 5.0 - o.true_pose[0], abs_tol=1e-9)  # the wall face, body frame

@@ -20,8 +20,10 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    than ``replan_xy_m`` / ``replan_theta_rad``, when the plan ran out without
    reaching the goal, or when the next cycle is no longer free from the
    estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
-   plans again from the estimate on the working map; its failure ends the run
-   (status ``failed`` with the planner's reason);
+   plans again from the estimate on the working map; when it finds nothing,
+   the robot backs off (if it can) and tries again, up to ``max_retries``
+   times in the run; then the failure ends the run (status ``failed`` with
+   the planner's reason);
 e. **correction** -- otherwise the next plan step is run with the one
    variable the paper corrects, A3: the continuous A3 (same ``k1`` and
    direction, 0.5 deg grid over the library's range) whose predicted end
@@ -85,7 +87,7 @@ class ExecutorOptions:
     replan_xy_m: float = 0.25
     replan_theta_rad: float = math.radians(25.0)
     max_replans: int = 20
-    contact_radius_m: float = 0.12
+    contact_radius_m: float = 0.2
     backoff_cycles: int = 2
     max_cycles: int = 400
     open_loop: bool = False
@@ -94,6 +96,7 @@ class ExecutorOptions:
     initial_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
     correction_step_deg: float = 0.5
     goal_margin_sigma: float = 2.0
+    max_retries: int = 3
 
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
@@ -158,7 +161,7 @@ class ExecEnv:
     library_name: str = ""
     cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
 
-    def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.12) -> PlanningContext:
+    def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2) -> PlanningContext:
         """The planning context of the working map (the map plus discs at ``contacts``)."""
         key = (round(float(radius_m), 6),) + tuple((round(float(p[0]), 6), round(float(p[1]), 6)) for p in contacts)
 
@@ -226,7 +229,7 @@ def start(plan: Plan, options: ExecutorOptions | None = None, estimate: Estimate
     est = estimate or Estimate.at(plan.start, opts.initial_sigma)
     q = Query(plan.start, plan.goal, plan.goal_tol_xy_m, min(plan.goal_tol_theta_rad, math.pi))
     return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, "initial", plan),),
-                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "observed": 0, "dead_reckoned": 0})
+                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "observed": 0, "dead_reckoned": 0})
 
 
 def _bump(counters: Mapping[str, int], **inc: int) -> dict[str, int]:
@@ -317,6 +320,13 @@ def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Planning
                    last=dict(last, replan=why, planning_time_s=dt))
 
 
+def _can_back_off(ctx: PlanningContext, pose: Sequence[float], k1: float) -> bool:
+    """Whether a straight backward cycle from ``pose`` is free (exact check of its swept footprint)."""
+    if not ctx.lib.select(k1, "backward"):
+        return False
+    return not ctx.exact.collides(ctx.cycle_footprint(0.0, k1, "backward"), pose)
+
+
 def _plan(ctx: PlanningContext, q: Query, env: ExecEnv) -> Plan:
     from arcnav.planning.planner import plan_query  # noqa: PLC0415  (planner imports ompl)
 
@@ -381,8 +391,9 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     if state.backoff_left > 0:
         # the planner's check is conservative near the body (it may call a pose next to a
         # contact blocked both ways): backing off along the body axis is decided exactly
-        front_blocked = not ctx.check_cycle(est.pose, 0.0, k1, "forward")
-        if front_blocked and not ctx.exact.collides(ctx.cycle_footprint(0.0, k1, "backward"), est.pose):
+        retry = state.pending_replan not in (None, "contact")  # backing off to retry a failed replan
+        front_blocked = retry or not ctx.check_cycle(est.pose, 0.0, k1, "forward")
+        if front_blocked and _can_back_off(ctx, est.pose, k1):
             cmd = _command(state, 0.0, k1, "backward")
             return _send(state, cmd, dict(last, backoff=True), backoff_left=state.backoff_left - 1,
                          counters=_bump(state.counters, backoffs=1))
@@ -403,7 +414,17 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         if a3 is None:
             why = "blocked"
     if why is not None:
-        state = _replan(state, env, opts, ctx, why, last)
+        failed = _replan(state, env, opts, ctx, why, last)
+        if failed.status != "running" and failed.replans > state.replans \
+                and state.counters.get("retries", 0) < opts.max_retries and _can_back_off(ctx, est.pose, k1):
+            # the planner found nothing from here (too close to an obstacle for its conservative
+            # check, typically): back off and plan again
+            log.info("cycle %d: %s; backing off to retry", state.cycle, failed.reason)
+            st = replace(state, replans=failed.replans, pending_replan=why, backoff_left=opts.backoff_cycles - 1,
+                         counters=_bump(state.counters, retries=1, backoffs=1))
+            return _send(st, _command(st, 0.0, k1, "backward"),
+                         dict(failed.last, backoff=True, replan_failed=failed.reason))
+        state = failed
         if state.status != "running":
             return state, None
         last = dict(state.last)

@@ -17,13 +17,16 @@ The **antennae** are body-frame segments of ``antenna_length_m`` from the head
 ``(L/2, 0)`` (``L`` the library's body length) at the angles
 ``antenna_angles_rad`` to the body axis (default two, at +/-30 deg, like a
 centipede's, so that obstacles ahead of the front corners are felt too). At each sampled pose they are checked against the
-TRUE map's obstacles and the map's edge; the first sampled pose where one is
-pushed deeper into an obstacle than at the start of the cycle (by more than
-1 mm: a contact present at the start does not stop a cycle that turns or backs
-away) stops the cycle there (``completed=False``, ``fraction`` the phase), with
+TRUE map's obstacles and the map's edge; in a forward cycle, the first sampled
+pose where one is pushed deeper into an obstacle than at the start of the
+cycle by more than ``stop_depth_m`` (the stop force ``stiffness_n_per_m x
+stop_depth_m``; so a contact present at the start does not stop a cycle that
+turns away from it) stops the cycle there (``completed=False``, ``fraction``
+the phase), with
 a :class:`Contact` per touching antenna at its touching point nearest the head
 (body frame) and a force ``stiffness_n_per_m x`` the antenna length inside the
-obstacle.
+obstacle. Backward cycles are not stopped (the head moves away from what the
+antennae feel).
 
 The **body** at every sampled pose until the stop is checked against the true
 map and its edge (evaluation only): for a library whose robot has a GM
@@ -101,6 +104,8 @@ class SimulatedRobot:
         Angle of each antenna to the body axis (rad, CCW positive).
     stiffness_n_per_m : float
         Antenna force per metre inside an obstacle (N/m).
+    stop_depth_m : float
+        How much deeper than at the cycle's start an antenna must be pushed to stop the cycle (m).
     body : shapely Polygon, optional
         Rigid body polygon (body frame) for the collision count; default the
         GM body per phase (GM robots) or the bulk rectangle.
@@ -111,7 +116,7 @@ class SimulatedRobot:
                  drift_m_per_cycle: float = 0.0, tracker: bool = True,
                  tracker_sigma: Sequence[float] = (0.01, 0.01, math.radians(1.0)),
                  antenna_length_m: float = 0.3, antenna_angles_rad: Sequence[float] = (math.radians(-30.0), math.radians(30.0)),
-                 stiffness_n_per_m: float = 20.0, body: Polygon | None = None) -> None:
+                 stiffness_n_per_m: float = 20.0, stop_depth_m: float = 0.02, body: Polygon | None = None) -> None:
         if noise < 0 or antenna_length_m <= 0 or turn_scale <= 0:
             raise ValueError("noise >= 0, antenna_length_m > 0 and turn_scale > 0 required")
         self.map = true_map
@@ -129,6 +134,7 @@ class SimulatedRobot:
         if not self.antenna_angles_rad:
             raise ValueError("at least one antenna angle is needed")
         self.stiffness_n_per_m = float(stiffness_n_per_m)
+        self.stop_depth_m = float(stop_depth_m)
         half_l, half_w = 0.5 * library.body_length_m, 0.5 * library.body_width_m
         self.body = body if body is not None else shapely.box(-half_l, -half_w, half_l, half_w)
         self.gm_body = body is None and resolve_body_model(library) == "gm"
@@ -161,7 +167,7 @@ class SimulatedRobot:
         local = true_track(track, self.turn_scale, self.drift_m_per_cycle, eps)
         world = se2.compose(self.pose, local)
         u = np.linspace(0.0, 1.0, world.shape[0])
-        stop, touched = self._antenna(world)
+        stop, touched = self._antenna(world) if c.direction == "forward" else (None, [])
         n_run = world.shape[0] if stop is None else stop + 1
         run = world[:n_run]
         hits = self._body_hits(nearest, run, u[:n_run])
@@ -252,7 +258,7 @@ class SimulatedRobot:
             k = int(np.argmin(along))
             first[i, a] = local[k]
             depth[i, a] = max(0.0, self.antenna_length_m - float(along[k]))
-        deeper = touch & (depth > depth[0][None, :] + 1e-3)
+        deeper = touch & (depth > depth[0][None, :] + self.stop_depth_m)
         deeper[0] = False
         rows = np.flatnonzero(deeper.any(axis=1))
         if rows.size == 0:
