@@ -1,0 +1,237 @@
+"""The closed loop end to end on the simulated robot: model error, noise-free replay, hidden obstacles, failure, the log."""
+from __future__ import annotations
+
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Polygon
+
+from arcnav import se2
+from arcnav.execution.model import CycleCommand, Observation
+from arcnav.execution.runner import run
+from arcnav.execution.step import ExecEnv, ExecutorOptions, map_with_contacts, start
+from arcnav.maps import load_map
+from arcnav.planning.planner import plan_query
+from arcnav.planning.problem import PlannerOptions, Query
+from arcnav.primitives.library import load_library
+from arcnav.robot.simulated import SimulatedRobot
+from planning_fixtures import open_map, small_library, wall_map
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def plan_on(m, lib, s, g, tol=(0.3, math.radians(30)), time_limit_s=5.0):
+    env = ExecEnv(m, lib, PlannerOptions(time_limit_s=time_limit_s), map_name="test-map")
+    plan = plan_query(env.context(()), Query(s, g, *tol))
+    return env, plan
+
+
+def sim(m, lib, s, seed=0, **kw):
+    return SimulatedRobot(m, lib, np.random.default_rng(seed), s, **kw)
+
+
+@pytest.fixture(scope="module")
+def lib():
+    return small_library()
+
+
+@pytest.fixture(scope="module")
+def turning(lib):
+    """A plan with a 90 deg CCW turn on an open map."""
+    m = open_map(12.0, 10.0)
+    s, g = (1.5, 2.0, 0.0), (8.0, 8.0, math.pi / 2)
+    env, plan = plan_on(m, lib, s, g)
+    return m, env, plan, s, g
+
+
+def test_noise_free_sim_without_correction_reproduces_the_plan(lib, turning):
+    m, env, plan, s, _ = turning
+    bot = sim(m, lib, s, noise=0.0, tracker_sigma=(0.0, 0.0, 0.0))
+    opts = ExecutorOptions(correction=False)
+    res = run(bot, start(plan, opts), env, opts)
+    assert res.status == "reached" and res.state.replans == 0
+    cmds = [(r["command"]["a3_deg"], r["command"]["direction"]) for r in res.records]
+    assert cmds == [(st.a3_deg, st.direction) for st in plan.steps]
+    true = np.array([r["true_pose"] for r in res.records])
+    ends = np.array([st.end_pose for st in plan.steps])
+    assert np.allclose(true[:, :2], ends[:, :2], atol=1e-9)
+    assert np.allclose(se2.angle_diff(true[:, 2], ends[:, 2]), 0.0, atol=1e-9)
+
+
+def test_noise_free_closed_loop_with_correction_keeps_the_plan(lib, turning):
+    # nothing to correct: the planned A3 is a candidate and its predicted end pose is the plan's, exactly
+    m, env, plan, s, _ = turning
+    bot = sim(m, lib, s, noise=0.0, tracker_sigma=(0.0, 0.0, 0.0))
+    res = run(bot, start(plan), env, ExecutorOptions())
+    assert res.status == "reached" and res.state.replans == 0
+    assert res.state.counters["corrections"] == 0
+    assert [r["command"]["a3_deg"] for r in res.records] == [st.a3_deg for st in plan.steps][: len(res.records)]
+    assert res.final["true_reached"]
+
+
+def test_closed_loop_reaches_the_goal_where_open_loop_misses_it(lib, turning):
+    m, env, plan, s, g = turning
+    errs = {}
+    for mode in ("open", "closed"):
+        bot = sim(m, lib, s, seed=1, noise=1.0, turn_scale=1.3)
+        opts = ExecutorOptions(open_loop=(mode == "open"))
+        res = run(bot, start(plan, opts), env, opts)
+        errs[mode] = res.final["true_error"]["xy_m"]
+        if mode == "closed":
+            assert res.status == "reached" and res.final["true_reached"]
+            assert bot.collisions == 0
+            assert res.state.counters["corrections"] > 0
+        else:
+            assert res.status == "finished" and not res.final["true_reached"]
+    assert errs["open"] > plan.goal_tol_xy_m
+    assert errs["closed"] < errs["open"]
+    assert errs["closed"] <= plan.goal_tol_xy_m + 0.05  # the estimate is within the tolerance; tracker noise 1 cm
+
+
+def test_dead_reckoning_without_tracker_follows_the_plan_blindly(lib, turning):
+    m, env, plan, s, _ = turning
+    bot = sim(m, lib, s, noise=0.0, turn_scale=1.3, tracker=False)
+    res = run(bot, start(plan), env, ExecutorOptions())
+    assert res.state.counters["dead_reckoned"] == len(res.records) and res.state.counters["observed"] == 0
+    # the estimate believes the plan; the truth is off
+    assert res.final["final_error"]["xy_m"] <= plan.goal_tol_xy_m
+    assert res.final["true_error"]["xy_m"] > plan.goal_tol_xy_m
+
+
+def _world_with(m, extra):
+    from arcnav.maps import raster  # noqa: PLC0415
+
+    geom = raster.as_multipolygon(shapely.union_all([m.obstacles] + list(extra)))
+    occ = np.array(m.occupied) | raster.rasterize(shapely.union_all(extra), m.origin_xy_m, m.resolution_m, m.shape)
+    return type(m)(m.source + "+hidden", m.format, m.resolution_m, m.origin_xy_m, occ, m.unknown, geom)
+
+
+def _body_never_overlaps(bot, world, lib):
+    """Independent re-check: the leg-widened bulk rectangle at every sampled true pose, against the world (shapely)."""
+    poses = np.concatenate(bot.true_poses)
+    rect = np.asarray(bot.body.exterior.coords)
+    free = shapely.box(*world.bounds)
+    for p in poses:
+        poly = Polygon(se2.apply(p, rect))
+        assert not poly.intersects(world.obstacles), p
+        assert free.contains(poly), p
+    return len(poses)
+
+
+def test_hidden_obstacle_contact_replan_and_goal_without_collision(lib):
+    m = open_map(14.0, 8.0)
+    s, g = (1.5, 4.0, 0.0), (12.0, 4.0, 0.0)
+    env, plan = plan_on(m, lib, s, g)
+    # a box on the straight route that the planning map does not have
+    hidden = shapely.box(6.0, 3.0, 6.4, 5.0)
+    world = _world_with(m, [hidden])
+    bot = sim(world, lib, s, seed=0, noise=1.0)
+    buf = io.StringIO()
+    res = run(bot, start(plan), env, ExecutorOptions(), log_file=buf)
+    assert res.status == "reached", res.final["reason"]
+    assert res.final["contacts"] >= 1 and res.state.replans >= 1
+    reasons = [r["replan_reason"] for r in res.records if r["replanned"]]
+    assert "contact" in reasons
+    # every contact point lies on the hidden box (within the tracker's noise)
+    for p in res.state.contacts:
+        assert hidden.distance(shapely.Point(p)) < 0.05
+    assert bot.collisions == 0
+    assert _body_never_overlaps(bot, world, lib) > 8 * len(res.records) - 1
+    assert res.final["true_reached"]
+
+
+def test_unreachable_goal_after_contacts_fails_with_a_reason(lib):
+    m = wall_map(gap_lo_m=4.0, gap_hi_m=7.0)  # the only way through is the gap
+    s, g = (2.0, 2.0, 0.0), (12.0, 2.0, 0.0)
+    env, plan = plan_on(m, lib, s, g, time_limit_s=1.0)
+    closed = shapely.box(7.0, 0.0, 7.3, 8.0)  # the true wall has no gap
+    world = _world_with(m, [closed])
+    bot = sim(world, lib, s, noise=0.5)
+    opts = ExecutorOptions(max_replans=4, max_cycles=150, max_retries=1)
+    res = run(bot, start(plan, opts), env, opts)
+    assert res.status == "failed"
+    assert res.final["reason"] and ("replan" in res.final["reason"] or "cycles" in res.final["reason"])
+    assert res.final["contacts"] >= 1
+    assert bot.collisions == 0
+
+
+def test_map_with_contacts_adds_discs_to_raster_and_geometry():
+    m = open_map(4.0, 4.0)
+    out = map_with_contacts(m, [(2.0, 2.0)], 0.3)
+    assert out.obstacles.contains(shapely.Point(2.0, 2.0).buffer(0.29))
+    assert out.is_occupied(np.array([2.0, 2.0])) and out.is_occupied(np.array([2.25, 2.0]))
+    assert not out.is_occupied(np.array([2.45, 2.0]))
+    assert not m.occupied.any()  # the original map is a value: unchanged
+
+
+class FailingRobot(SimulatedRobot):
+    """Raises on cycle 3 (a hardware fault, a bug): the log must keep cycles 0-2 and the final line."""
+
+    def __init__(self, *a, exc=RuntimeError("servo bus lost"), **kw):
+        super().__init__(*a, **kw)
+        self.exc = exc
+
+    def execute(self, command: CycleCommand) -> Observation:
+        if command.cycle == 3:
+            raise self.exc
+        return super().execute(command)
+
+
+@pytest.mark.parametrize("exc,status", [(RuntimeError("servo bus lost"), "error"), (KeyboardInterrupt(), "interrupted")])
+def test_run_log_survives_an_exception_mid_run(tmp_path, lib, turning, exc, status):
+    m, env, plan, s, _ = turning
+    bot = FailingRobot(m, lib, np.random.default_rng(0), s, exc=exc)
+    path = tmp_path / "run.jsonl"
+    with open(path, "w", encoding="utf-8") as fh, pytest.raises(type(exc)):
+        run(bot, start(plan), env, ExecutorOptions(), log_file=fh)
+    assert bot.closed and bot.stopped
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    assert lines[0]["type"] == "header" and lines[0]["format"] == "arcnav.run" and lines[0]["version"] == 1
+    assert [x["cycle"] for x in lines[1:-1]] == [0, 1, 2]
+    assert lines[-1]["type"] == "final" and lines[-1]["status"] == status and lines[-1]["cycles"] == 3
+
+
+def test_run_log_has_one_line_per_cycle(lib, turning):
+    m, env, plan, s, g = turning
+    buf = io.StringIO()
+    bot = sim(m, lib, s, seed=3)
+    res = run(bot, start(plan), env, ExecutorOptions(), log_file=buf)
+    lines = [json.loads(x) for x in buf.getvalue().splitlines()]
+    head, cycles, final = lines[0], lines[1:-1], lines[-1]
+    assert head["start"] == pytest.approx(list(s)) and head["goal"] == pytest.approx(list(g))
+    assert head["plan"]["format"] == "arcnav.plan"
+    assert len(cycles) == bot.cycles == final["cycles"] == len(res.records)
+    assert [c["cycle"] for c in cycles] == list(range(len(cycles)))
+    for c in cycles:
+        assert c["true_pose"] is not None and c["observed_pose"] is not None
+        # the observation is the truth plus the 1 cm / 1 deg tracker noise
+        assert math.hypot(c["true_pose"][0] - c["observed_pose"][0], c["true_pose"][1] - c["observed_pose"][1]) < 0.06
+    assert final["status"] == "reached" and final["collisions"] == 0
+
+
+def test_shipped_hidden_obstacle_demo():
+    """The README demo: wall_corner planned, run in a world with a box the plan does not know."""
+    m = load_map(REPO / "maps" / "wall_corner.yaml")
+    world = load_map(REPO / "maps" / "worlds" / "wall_corner_hidden.yaml")
+    lib = load_library(REPO / "primitives" / "robophysical.calibrated.json")
+    sc = m.scenario
+    env = ExecEnv(m, lib, PlannerOptions(), map_name="maps/wall_corner.yaml")
+    plan = plan_query(env.context(()), Query(sc.start, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad))
+    bot = SimulatedRobot(world, lib, np.random.default_rng(0), sc.start)
+    res = run(bot, start(plan), env, ExecutorOptions())
+    assert res.status == "reached", res.final["reason"]
+    assert res.final["contacts"] >= 1
+    assert any(r["replan_reason"] == "contact" for r in res.records)
+    assert bot.collisions == 0 and res.final["true_reached"]
+    n = _body_never_overlaps(bot, world, lib)
+    # and with python-fcl: the bulk rectangle at every sampled true pose
+    from arcnav.collision.fcl_world import FclWorld  # noqa: PLC0415
+
+    poses = np.concatenate(bot.true_poses)
+    assert len(poses) == n
+    assert not FclWorld(world).collides_many(bot.body, poses).any()
