@@ -83,7 +83,8 @@ class CorridorGrid:
             src.append(ids[r[ok], c[ok]])
             dst.append(ids[r2[ok], c2[ok]])
             wt.append(np.full(int(ok.sum()), ww * cell))
-        graph = csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))), shape=(n, n))
+        one_way = csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))), shape=(n, n))
+        graph = (one_way + one_way.T).tocsr()  # both directions stored: directed Dijkstra skips symmetrising per call
         passable.setflags(write=False)
         ids.setflags(write=False)
         return cls(dfield.origin_xy_m, cell, float(radius_m), passable, ids, graph)
@@ -111,12 +112,12 @@ class CorridorGrid:
         if start_xy is not None:
             e = math.hypot(start_xy[0] - goal_xy[0], start_xy[1] - goal_xy[1])
             limit = 1.6 * e + 15.0
-        d = dijkstra(self.graph, directed=False, indices=gid, limit=limit)
+        d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
         if start_xy is not None and np.isfinite(limit):
             sr, sc = self.cell_of(np.array(start_xy))
             sid = int(self.ids[sr, sc])
             if sid < 0 or not np.isfinite(d[sid]):
-                d = dijkstra(self.graph, directed=False, indices=gid)
+                d = dijkstra(self.graph, directed=True, indices=gid)
                 limit = np.inf
         out[self.passable] = d
         if np.isfinite(limit):
