@@ -47,6 +47,8 @@ def build_app() -> typer.Typer:
         mod.register(app)
     from arcnav.cli import robot_cmd  # noqa: PLC0415  (Dynamixel servo layer)
     robot_cmd.register(app)
+    from arcnav.cli import run_cmd  # noqa: PLC0415  (closed-loop execution)
+    run_cmd.register(app)
     return app
 
 
