@@ -118,6 +118,8 @@ def test_tracking_error_of_slow_servos(rig):
     assert bound > 0
     assert rep.tracking_error_rad >= bound * TICK_RAD
     assert rep.worst_joint
+    assert bound * TICK_RAD > math.radians(SMAP.limits.max_tracking_error_deg)   # so it is a fault
+    assert rep.faults[-1].startswith("tracking error") and rep.worst_joint in rep.faults[-1]
 
 
 def test_changed_command_is_blended_not_jumped(rig):

@@ -7,7 +7,8 @@ map's control rate; a cycle lasts the library's ``gait.period_s``. Every
 next goal, so the servos had one control period to follow) and keeps the
 cycle's tracking error ``max |goal - present|``; after each cycle it reads
 every servo's hardware error status, voltage and temperature and reports what
-is outside the servo map's limits as ``faults``. When the command changes
+is outside the servo map's limits (and a tracking error above
+``limits.max_tracking_error_deg``) as ``faults``. When the command changes
 between cycles (A3, k1 or direction) the shape is blended from the old gait
 to the new one over the first ``blend_fraction`` of the cycle (a smoothstep
 at equal phase, so the joints never jump); the first cycle blends from the
@@ -451,6 +452,11 @@ class DynamixelRobot:
             self._prev_control = None
         self._last_goal = np.asarray(goal_prev, dtype=np.int64)
         faults = self._faults()
+        max_track = math.radians(self.servo_map.limits.max_tracking_error_deg)
+        if max_err > max_track:
+            faults += (f"tracking error {math.degrees(max_err):.1f} deg on {worst} above "
+                       f"{self.servo_map.limits.max_tracking_error_deg:g} deg",)
+            log.warning("%s", faults[-1])
         self._estimate = se2.compose(start_pose, cycle_pose(self.library, command, fraction))
         pose = sigma = None
         if self.pose_source is not None:

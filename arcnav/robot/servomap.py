@@ -11,7 +11,7 @@ robot's joints are wired::
     control_rate_hz: 50          # joint targets streamed per second
     read_every: 1                # read present positions every k-th tick
     step_lift_deg: 25            # stepping servo angle at mid-swing
-    limits: {min_voltage_v: 10.0, max_voltage_v: 12.8, max_temperature_c: 70}
+    limits: {min_voltage_v: 10.0, max_voltage_v: 12.8, max_temperature_c: 70, max_tracking_error_deg: 15}
     joints:
       - {name: yaw_1, id: 1, model: 2XL430, sign: 1, zero_ticks: 2048, min_ticks: 1024, max_ticks: 3072}
       ...
@@ -59,7 +59,7 @@ _RAD_TO_TICKS = TICKS_PER_TURN / (2.0 * math.pi)
 _TOP_KEYS = {"format", "version", "robot", "n_segments", "port", "control_rate_hz", "read_every",
              "step_lift_deg", "limits", "joints", "description"}
 _PORT_KEYS = {"baud_rate", "protocol"}
-_LIMIT_KEYS = {"min_voltage_v", "max_voltage_v", "max_temperature_c"}
+_LIMIT_KEYS = {"min_voltage_v", "max_voltage_v", "max_temperature_c", "max_tracking_error_deg"}
 _JOINT_KEYS = {"name", "id", "model", "sign", "zero_ticks", "min_ticks", "max_ticks"}
 _ANTENNA_KEYS = {"length_m", "side_offset_m", "stall_torque_nm", "contact_force_n", "stop_force_n"}
 _NAME_RE = re.compile(r"^(yaw|pitch)_(\d+)$|^(shoulder|step)_([LR])(\d+)$|^antenna$")
@@ -124,11 +124,12 @@ class Antenna:
 
 @dataclass(frozen=True)
 class ServoLimits:
-    """Fault limits read every cycle."""
+    """Fault limits checked every cycle (``max_tracking_error_deg``: largest ``|goal - present|``)."""
 
     min_voltage_v: float = 10.0
     max_voltage_v: float = 12.8
     max_temperature_c: float = 70.0
+    max_tracking_error_deg: float = 15.0
 
 
 @dataclass(frozen=True)
