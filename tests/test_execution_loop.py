@@ -235,3 +235,26 @@ def test_shipped_hidden_obstacle_demo():
     poses = np.concatenate(bot.true_poses)
     assert len(poses) == n
     assert not FclWorld(world).collides_many(bot.body, poses).any()
+
+
+def test_contact_on_a_known_obstacle_adds_nothing_a_new_one_adds_a_disc_beyond_it(lib, turning):
+    from arcnav.execution.model import Contact  # noqa: PLC0415
+    from arcnav.execution.step import step  # noqa: PLC0415
+
+    m, env, plan, s, _ = turning
+    state, cmd = step(start(plan), None, env)
+
+    def after_contact(pose):
+        c = Contact(point_body_m=(0.75, 0.0), force_n=1.0, phase=0.5, pose_at_contact=pose)
+        obs = Observation(cycle=0, completed=False, fraction=0.5, pose=pose, pose_sigma=(1e-4, 1e-4, 1e-4), contacts=(c,))
+        return step(state, obs, env)[0]
+
+    # the touched point (0.8 - 0.75 = 0.05 m from the map's left edge) is on a known obstacle
+    known = after_contact((0.8, 2.0, math.pi))
+    assert known.contacts == () and known.counters["known_contacts"] == 1
+    assert known.last.get("replan") != "contact"
+    # in the open: a disc whose near edge is the touched point (centre one radius further along the antenna)
+    new = after_contact((1.7, 2.0, 0.0))
+    assert new.counters["known_contacts"] == 0 and len(new.contacts) == 1
+    r = ExecutorOptions().contact_radius_m
+    assert new.contacts[0] == pytest.approx((1.7 + 0.75 + r, 2.0), abs=1e-4)  # the estimate is ~ the observed pose

@@ -98,6 +98,7 @@ def _cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: 
         "contacts": [{"point_body_m": _f(c.point_body_m), "force_n": float(c.force_n), "phase": float(c.phase),
                       "side": c.side} for c in obs.contacts],
         "contacts_world": _f(last.get("contacts_world", [])),
+        "known_contacts_world": _f(last.get("known_contacts_world", [])),
         "deviation": None if dev is None else {"xy_m": float(dev[0]), "theta_rad": float(dev[1])},
         "replanned": last.get("replan") is not None, "replan_reason": last.get("replan"),
         "planning_time_s": _f(last.get("planning_time_s")),

@@ -8,7 +8,10 @@ a. **estimate** -- predict with the commanded cycle (the part of it that ran)
 b. **goal** -- the estimate within the plan's goal tolerance shrunk by
    ``goal_margin_sigma`` of its own standard deviation (or within the plain
    tolerance once the plan has run out): status ``reached``, no command;
-c. **contacts** -- each antenna contact becomes a disc of
+c. **contacts** -- a contact within ``known_contact_tol_m`` of an obstacle
+   (or the edge) of the planning map is expected (the antennae reach beyond
+   the footprint the planner checks) and only counted; each other contact
+   becomes a disc of
    ``contact_radius_m`` just beyond the touched point (its near edge there,
    its centre one radius further along the antenna; world frame) in the *working
    map* (the planning map plus every contact so far); the robot first backs
@@ -97,6 +100,7 @@ class ExecutorOptions:
     correction_step_deg: float = 0.5
     goal_margin_sigma: float = 2.0
     max_retries: int = 3
+    known_contact_tol_m: float = 0.1
 
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
@@ -229,7 +233,7 @@ def start(plan: Plan, options: ExecutorOptions | None = None, estimate: Estimate
     est = estimate or Estimate.at(plan.start, opts.initial_sigma)
     q = Query(plan.start, plan.goal, plan.goal_tol_xy_m, min(plan.goal_tol_theta_rad, math.pi))
     return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, "initial", plan),),
-                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "observed": 0, "dead_reckoned": 0})
+                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "known_contacts": 0, "observed": 0, "dead_reckoned": 0})
 
 
 def _bump(counters: Mapping[str, int], **inc: int) -> dict[str, int]:
@@ -259,6 +263,14 @@ def _contact_world(obs: Observation, est: Estimate, head_x_m: float, depth_m: fl
         p = se2.apply(pose, pb + depth_m * ray)
         out.append((float(p[0]), float(p[1])))
     return out
+
+
+def _is_known(m: Map, p: Sequence[float], tol_m: float) -> bool:
+    """Whether a touched point is on an obstacle of the planning map (or its edge), within ``tol_m``."""
+    xmin, ymin, xmax, ymax = m.bounds
+    if min(p[0] - xmin, xmax - p[0], p[1] - ymin, ymax - p[1]) <= tol_m:
+        return True
+    return bool(not m.obstacles.is_empty and shapely.dwithin(m.obstacles, shapely.Point(p[0], p[1]), tol_m))
 
 
 def _command(state: ExecState, a3_deg: float, k1: float, direction: str) -> CycleCommand:
@@ -378,14 +390,23 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     # (c) contacts
     contacts = state.contacts
     if obs is not None and obs.contacts:
-        pts = _contact_world(obs, est, 0.5 * lib.body_length_m, opts.contact_radius_m)
+        head_x = 0.5 * lib.body_length_m
+        touched = _contact_world(obs, est, head_x)
+        centres = _contact_world(obs, est, head_x, opts.contact_radius_m)
+        known = [_is_known(env.map, p, opts.known_contact_tol_m) for p in touched]
+        pts = [c for c, k in zip(centres, known) if not k]
         new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
                                      for q0 in contacts)]
-        contacts = contacts + tuple(new)
-        back = opts.backoff_cycles if lib.select(env.planner_options.k1, "backward") else 0
-        state = replace(state, contacts=contacts, pending_replan="contact", backoff_left=back,
-                        counters=_bump(state.counters, contacts=len(obs.contacts)))
+        counters = _bump(state.counters, contacts=len(obs.contacts), known_contacts=sum(known))
+        if pts:
+            back = opts.backoff_cycles if lib.select(env.planner_options.k1, "backward") else 0
+            state = replace(state, contacts=contacts + tuple(new), pending_replan="contact", backoff_left=back,
+                            counters=counters)
+        else:  # only obstacles the map already has: nothing new to plan around
+            state = replace(state, counters=counters)
+        contacts = state.contacts
         last["contacts_world"] = pts
+        last["known_contacts_world"] = [p for p, k in zip(touched, known) if k]
     ctx = env.context(contacts, opts.contact_radius_m)
     k1 = env.planner_options.k1
     if state.backoff_left > 0:
