@@ -249,8 +249,8 @@ def test_contact_on_a_known_obstacle_adds_nothing_a_new_one_adds_a_disc_beyond_i
         obs = Observation(cycle=0, completed=False, fraction=0.5, pose=pose, pose_sigma=(1e-4, 1e-4, 1e-4), contacts=(c,))
         return step(state, obs, env)[0]
 
-    # the touched point (0.8 - 0.75 = 0.05 m from the map's left edge) is on a known obstacle
-    known = after_contact((0.8, 2.0, math.pi))
+    # the touched point (0.78 - 0.75 = 0.03 m from the map's left edge) is on a known obstacle
+    known = after_contact((0.78, 2.0, math.pi))
     assert known.contacts == () and known.counters["known_contacts"] == 1
     assert known.last.get("replan") != "contact"
     # in the open: a disc whose near edge is the touched point (centre one radius further along the antenna)

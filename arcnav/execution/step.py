@@ -10,8 +10,9 @@ b. **goal** -- the estimate within the plan's goal tolerance shrunk by
    tolerance once the plan has run out): status ``reached``, no command;
 c. **contacts** -- a contact within ``known_contact_tol_m`` of an obstacle
    (or the edge) of the planning map is expected (the antennae reach beyond
-   the footprint the planner checks) and only counted; each other contact
-   becomes a disc of
+   the footprint the planner checks) and only counted, unless such contacts
+   stop two cycles running (then they are news: the map may be wrong there);
+   each other contact becomes a disc of
    ``contact_radius_m`` just beyond the touched point (its near edge there,
    its centre one radius further along the antenna; world frame) in the *working
    map* (the planning map plus every contact so far); the robot first backs
@@ -23,7 +24,9 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    than ``replan_xy_m`` / ``replan_theta_rad``, when the plan ran out without
    reaching the goal, or when the next cycle is no longer free from the
    estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
-   plans again from the estimate on the working map; when it finds nothing,
+   plans again from the estimate on the working map (forward cycles only
+   once there are contacts, unless ``replan_backward``: walking backward the
+   robot is blind, its antennae are at the head); when it finds nothing,
    the robot backs off (if it can) and tries again, up to ``max_retries``
    times in the run; then the failure ends the run (status ``failed`` with
    the planner's reason);
@@ -82,6 +85,12 @@ STATUSES = ("running", "reached", "failed", "finished")
 class ExecutorOptions:
     """Knobs of the closed loop (SI units, radians).
 
+    Process noise per cycle is the library's sigma times
+    ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance
+    for model error the library's spread does not show: without it a filter
+    fed a systematically wrong model trusts its prediction too much and says
+    "reached" a few centimetres early).
+
     ``tracker_sigma`` is used for observations that carry a pose but no
     sigma; ``initial_sigma`` is the start pose's standard deviation.
     """
@@ -95,12 +104,14 @@ class ExecutorOptions:
     max_cycles: int = 400
     open_loop: bool = False
     process_noise_scale: float = 1.0
+    min_process_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(2.0))
     tracker_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
     initial_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
     correction_step_deg: float = 0.5
     goal_margin_sigma: float = 2.0
     max_retries: int = 3
-    known_contact_tol_m: float = 0.1
+    known_contact_tol_m: float = 0.05
+    replan_backward: bool = False
 
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
@@ -165,13 +176,21 @@ class ExecEnv:
     library_name: str = ""
     cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
 
-    def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2) -> PlanningContext:
-        """The planning context of the working map (the map plus discs at ``contacts``)."""
-        key = (round(float(radius_m), 6),) + tuple((round(float(p[0]), 6), round(float(p[1]), 6)) for p in contacts)
+    def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
+                backward: bool | None = None) -> PlanningContext:
+        """The planning context of the working map (the map plus discs at ``contacts``).
+
+        ``backward`` overrides the planner options' ``backward`` (None: keep it).
+        """
+        opts = self.planner_options
+        if backward is not None and backward != opts.backward:
+            opts = replace(opts, backward=bool(backward))
+        key = (round(float(radius_m), 6), opts.backward) + tuple((round(float(p[0]), 6), round(float(p[1]), 6))
+                                                                  for p in contacts)
 
         def build(fp: dict) -> PlanningContext:
             m = map_with_contacts(self.map, contacts, radius_m)
-            ctx = PlanningContext(m, self.library, self.planner_options, self.library_name, footprint_cache=fp)
+            ctx = PlanningContext(m, self.library, opts, self.library_name, footprint_cache=fp)
             ctx.prepare()
             return ctx
 
@@ -201,6 +220,7 @@ class ExecState:
     cycle: int = 0
     last_command: CycleCommand | None = None
     backoff_left: int = 0
+    known_streak: int = 0
     pending_replan: str | None = None
     plans: tuple[tuple[int, str, Plan], ...] = ()
     last: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
@@ -334,9 +354,12 @@ def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Planning
 
 def _can_back_off(ctx: PlanningContext, pose: Sequence[float], k1: float) -> bool:
     """Whether a straight backward cycle from ``pose`` is free (exact check of its swept footprint)."""
-    if not ctx.lib.select(k1, "backward"):
+    sel = ctx.lib.select(k1, "backward")
+    if not sel:
         return False
-    return not ctx.exact.collides(ctx.cycle_footprint(0.0, k1, "backward"), pose)
+    straight = min(sel, key=lambda p: abs(p.a3_deg))
+    return not ctx.exact.collides(ctx.library_footprint(straight), pose)
+
 
 
 def _plan(ctx: PlanningContext, q: Query, env: ExecEnv) -> Plan:
@@ -361,7 +384,9 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         c = state.last_command
         f = 1.0 if obs.completed else float(obs.fraction)
         d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
-        est = predict(est, d, cycle_sigma(lib, c.a3_deg, c.k1, c.direction), f, opts.process_noise_scale)
+        sig = np.maximum(opts.process_noise_scale * cycle_sigma(lib, c.a3_deg, c.k1, c.direction),
+                         np.asarray(opts.min_process_sigma, dtype=float))
+        est = predict(est, d, sig, f)
         if obs.pose is not None and not opts.open_loop:
             est = update(est, obs.pose, obs.pose_sigma if obs.pose_sigma is not None else opts.tracker_sigma)
             counters = _bump(counters, observed=1)
@@ -394,6 +419,9 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         touched = _contact_world(obs, est, head_x)
         centres = _contact_world(obs, est, head_x, opts.contact_radius_m)
         known = [_is_known(env.map, p, opts.known_contact_tol_m) for p in touched]
+        if all(known) and state.known_streak >= 1:
+            # stopped by "known" obstacles twice running: no progress, so treat them as news
+            known = [False] * len(known)
         pts = [c for c, k in zip(centres, known) if not k]
         new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
                                      for q0 in contacts)]
@@ -401,13 +429,18 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         if pts:
             back = opts.backoff_cycles if lib.select(env.planner_options.k1, "backward") else 0
             state = replace(state, contacts=contacts + tuple(new), pending_replan="contact", backoff_left=back,
-                            counters=counters)
+                            counters=counters, known_streak=0)
         else:  # only obstacles the map already has: nothing new to plan around
-            state = replace(state, counters=counters)
+            state = replace(state, counters=counters, known_streak=state.known_streak + 1)
         contacts = state.contacts
         last["contacts_world"] = pts
         last["known_contacts_world"] = [p for p, k in zip(touched, known) if k]
-    ctx = env.context(contacts, opts.contact_radius_m)
+    elif state.known_streak:
+        state = replace(state, known_streak=0)
+    # backward cycles are blind (the antennae are at the head): once the map is known to be wrong
+    # somewhere, plans go forward only (the back-off cycles are checked exactly)
+    ctx = env.context(contacts, opts.contact_radius_m,
+                      backward=None if (not contacts or opts.replan_backward) else False)
     k1 = env.planner_options.k1
     if state.backoff_left > 0:
         # the planner's check is conservative near the body (it may call a pose next to a
