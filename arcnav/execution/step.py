@@ -25,8 +25,9 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    reaching the goal, or when the next cycle is no longer free from the
    estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
    plans again from the estimate on the working map (forward cycles only
-   once there are contacts, unless ``replan_backward``: walking backward the
-   robot is blind, its antennae are at the head); when it finds nothing,
+   once there are contacts, unless ``replan_backward`` or there is no forward
+   plan: walking backward the robot is blind, its antennae are at the head);
+   when it finds nothing,
    the robot backs off (if it can) and tries again, up to ``max_retries``
    times in the run; then the failure ends the run (status ``failed`` with
    the planner's reason);
@@ -34,8 +35,9 @@ e. **correction** -- otherwise the next plan step is run with the one
    variable the paper corrects, A3: the continuous A3 (same ``k1`` and
    direction, 0.5 deg grid over the library's range) whose predicted end
    pose is nearest the plan's next pose (``|dxy|^2 + (L/2 dtheta)^2``, ``L``
-   the body length) among the cycles that are free in the working map; the
-   planned A3 when correction is off.
+   the body length) among the cycles that are free in the working map (the
+   planner's conservative check, else an exact python-fcl check of the best
+   few); the planned A3 when correction is off.
 
 Status values: ``running``, ``reached``, ``failed`` (with a reason) and, for
 an open-loop replay (``ExecutorOptions(open_loop=True)``: the plan's
@@ -303,10 +305,12 @@ def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: 
 
 
 def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: str, target: Sequence[float],
-             step_deg: float, planned_a3_deg: float) -> float | None:
+             step_deg: float, planned_a3_deg: float, exact_tries: int = 6) -> float | None:
     """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
 
     Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3.
+    Free: the planner's conservative check; when no candidate passes it, the
+    ``exact_tries`` best are checked exactly (python-fcl, the cycle's swept footprint).
     """
     lib = ctx.index
     sel = lib.select(k1, direction)
@@ -323,8 +327,13 @@ def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: s
     half_l = 0.5 * lib.body_length_m
     cost = (ends[:, 0] - target[0]) ** 2 + (ends[:, 1] - target[1]) ** 2 \
         + (half_l * se2.angle_diff(ends[:, 2], target[2])) ** 2
-    for j in np.argsort(cost, kind="stable"):
+    order = np.argsort(cost, kind="stable")
+    for j in order:
         if ctx.check_cycle(est_pose, float(a3[j]), k1, direction):
+            return float(a3[j])
+    # the conservative check finds none (a tight plan, a small deviation): the best few, checked exactly
+    for j in order[:exact_tries]:
+        if not ctx.exact.collides(ctx.cycle_footprint(float(a3[j]), k1, direction), est_pose):
             return float(a3[j])
     return None
 
@@ -463,12 +472,19 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         stp = state.plan.steps[state.index]
         if opts.correction:
             a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg)
-        elif ctx.check_cycle(est.pose, stp.a3_deg, stp.k1, stp.direction):
+        elif ctx.check_cycle(est.pose, stp.a3_deg, stp.k1, stp.direction) or \
+                not ctx.exact.collides(ctx.cycle_footprint(stp.a3_deg, stp.k1, stp.direction), est.pose):
             a3 = stp.a3_deg
         if a3 is None:
             why = "blocked"
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
+        if failed.status != "running" and failed.replans > state.replans and not ctx.opts.backward \
+                and env.planner_options.backward:
+            # nothing forward only: allow backward cycles (blind, but the way out of a dead end)
+            again = _replan(state, env, opts, env.context(contacts, opts.contact_radius_m), why, last)
+            if again.status == "running":
+                failed = again
         if failed.status != "running" and failed.replans > state.replans \
                 and state.counters.get("retries", 0) < opts.max_retries and _can_back_off(ctx, est.pose, k1):
             # the planner found nothing from here (too close to an obstacle for its conservative
