@@ -4,6 +4,7 @@ from __future__ import annotations
 import io
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -258,3 +259,19 @@ def test_contact_on_a_known_obstacle_adds_nothing_a_new_one_adds_a_disc_beyond_i
     assert new.counters["known_contacts"] == 0 and len(new.contacts) == 1
     r = ExecutorOptions().contact_radius_m
     assert new.contacts[0] == pytest.approx((1.7 + 0.75 + r, 2.0), abs=1e-4)  # the estimate is ~ the observed pose
+
+
+def test_known_obstacle_contacts_that_stop_two_cycles_running_become_news(lib, turning):
+    from arcnav.execution.model import Contact  # noqa: PLC0415
+    from arcnav.execution.step import step  # noqa: PLC0415
+
+    m, env, plan, s, _ = turning
+    state, _ = step(start(plan), None, env)
+    pose = (0.78, 2.0, math.pi)  # the antenna touches the map's left edge, 3 cm away
+    obs = Observation(cycle=0, completed=False, fraction=0.5, pose=pose, pose_sigma=(1e-4, 1e-4, 1e-4),
+                      contacts=(Contact(point_body_m=(0.75, 0.0), force_n=1.0, phase=0.5, pose_at_contact=pose),))
+    once, _ = step(state, obs, env)
+    assert once.contacts == () and once.known_streak == 1
+    twice, _ = step(once, replace(obs, cycle=1), env)
+    assert len(twice.contacts) == 1 and twice.known_streak == 0
+    assert twice.counters["known_contacts"] == 1  # the second one was counted as news
