@@ -170,12 +170,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
     status, reason = "error", "not started"
     try:
         out.write(header_record(state, env, opts, header_extra))
-        t0 = time.perf_counter()
         state, cmd = step(state, None, env, opts)
-        first_s = time.perf_counter() - t0
-        if state.last.get("replan") is not None:
-            log.info("replanned before the first cycle: %s", state.last.get("replan"))
-        del first_s
         while cmd is not None:
             obs = robot.execute(cmd)
             cycles += 1

@@ -25,9 +25,8 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    reaching the goal, or when the next cycle is no longer free from the
    estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
    plans again from the estimate on the working map (forward cycles only
-   once there are contacts, unless ``replan_backward`` or there is no forward
-   plan: walking backward the robot is blind, its antennae are at the head);
-   when it finds nothing,
+   once there are contacts, unless ``replan_backward``: walking backward the
+   robot is blind, its antennae are at the head); when it finds nothing,
    the robot backs off (if it can) and tries again, up to ``max_retries``
    times in the run; then the failure ends the run (status ``failed`` with
    the planner's reason);
@@ -86,6 +85,17 @@ STATUSES = ("running", "reached", "failed", "finished")
 @dataclass(frozen=True)
 class ExecutorOptions:
     """Knobs of the closed loop (SI units, radians).
+
+    ``correction`` -- pick the best continuous A3 each cycle (else the planned one);
+    ``replan_xy_m``, ``replan_theta_rad`` -- deviation from the plan that triggers a replan;
+    ``max_replans`` -- replans allowed in a run; ``max_retries`` -- back-off-and-retry
+    after replans that found nothing; ``contact_radius_m`` -- the disc added per contact;
+    ``backoff_cycles`` -- straight backward cycles after a contact; ``max_cycles`` --
+    give up after this many cycles; ``open_loop`` -- replay the plan, ignore observations;
+    ``known_contact_tol_m`` -- contacts this close to the planning map's obstacles are
+    expected; ``replan_backward`` -- allow backward cycles in plans made after contacts;
+    ``goal_margin_sigma`` -- the goal counts as reached this many sigma inside the tolerance;
+    ``correction_step_deg`` -- A3 grid of the correction.
 
     Process noise per cycle is the library's sigma times
     ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance
@@ -479,12 +489,6 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             why = "blocked"
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
-        if failed.status != "running" and failed.replans > state.replans and not ctx.opts.backward \
-                and env.planner_options.backward:
-            # nothing forward only: allow backward cycles (blind, but the way out of a dead end)
-            again = _replan(state, env, opts, env.context(contacts, opts.contact_radius_m), why, last)
-            if again.status == "running":
-                failed = again
         if failed.status != "running" and failed.replans > state.replans \
                 and state.counters.get("retries", 0) < opts.max_retries and _can_back_off(ctx, est.pose, k1):
             # the planner found nothing from here (too close to an obstacle for its conservative
