@@ -109,6 +109,7 @@ def test_unreachable_goal_is_exit_1(files, tmp_path, capsys):
     (["--log", "no/such/dir/run.jsonl"], "--log"),
     (["--start", "1,2"], "--start"),
     (["--robot", "dynamixel"], "--robot"),
+    (["--robot", "dynamixel", "--world", "w.yaml"], "--world"),
 ])
 def test_bad_input_is_exit_2_with_one_line(files, capsys, args, needle):
     code = run(["run", str(files / "plan.yaml"), "--library", str(files / "lib.json")] + args)
@@ -119,3 +120,25 @@ def test_bad_input_is_exit_2_with_one_line(files, capsys, args, needle):
 def test_missing_map_is_exit_2(capsys):
     assert run(["run", "no-such-map.yaml"]) == 2
     assert "no-such-map.yaml" in _one_line_error(capsys)
+
+
+def test_interrupt_stops_the_robot_and_ends_the_log(files, tmp_path, capsys, monkeypatch):
+    from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
+
+    real = SimulatedRobot.execute
+    stopped = []
+
+    def execute(self, command):
+        if command.cycle == 2:
+            raise KeyboardInterrupt
+        return real(self, command)
+
+    monkeypatch.setattr(SimulatedRobot, "execute", execute)
+    monkeypatch.setattr(SimulatedRobot, "stop", lambda self: stopped.append(True))
+    log = tmp_path / "run.jsonl"
+    code = run(["run", str(files / "plan.yaml"), "--library", str(files / "lib.json"), "--log", str(log)])
+    assert code == 130 and stopped
+    assert "interrupted: the robot was stopped" in _one_line_error(capsys, "arcnav: run: interrupted")
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    assert [x["cycle"] for x in lines[1:-1]] == [0, 1]
+    assert lines[-1]["type"] == "final" and lines[-1]["status"] == "interrupted"

@@ -97,6 +97,8 @@ def register(app: typer.Typer) -> None:
             raise InputError("--turn-scale", f"must be positive, got {turn_scale}")
         if not math.isfinite(drift):
             raise InputError("--drift", f"must be finite, got {drift}")
+        if robot != "sim" and world is not None:
+            raise InputError("--world", "a true world is for the simulated robot only (--robot sim)")
         for f, pth in (("--log", log_path), ("--rrd", rrd), ("--json", json_out)):
             _open_out(pth, f)
         m = load_map(map_path, resolution_m=resolution)
@@ -154,7 +156,13 @@ def register(app: typer.Typer) -> None:
                     log_fh = open(log_path, "w", encoding="utf-8")  # noqa: SIM115
                 except OSError as exc:
                     raise InputError("--log", f"{log_path}: cannot be written ({exc.strerror or exc})") from None
-            result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header)
+            try:
+                result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header)
+            except KeyboardInterrupt:
+                print("arcnav: run: interrupted: the robot was stopped" + (f"; {log_path} ends with the 'interrupted' line"
+                                                                          if log_path is not None else ""),
+                      file=sys.stderr, flush=True)
+                raise typer.Exit(130) from None
         finally:
             if log_fh is not None:
                 log_fh.close()
