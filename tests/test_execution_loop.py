@@ -275,3 +275,34 @@ def test_known_obstacle_contacts_that_stop_two_cycles_running_become_news(lib, t
     twice, _ = step(once, replace(obs, cycle=1), env)
     assert len(twice.contacts) == 1 and twice.known_streak == 0
     assert twice.counters["known_contacts"] == 1  # the second one was counted as news
+
+
+def _documented_fields() -> dict[str, set[str]]:
+    """First-column field names of the three tables of docs/run-format.md."""
+    import re  # noqa: PLC0415
+
+    text = (REPO / "docs" / "run-format.md").read_text(encoding="utf-8")
+    out: dict[str, set[str]] = {}
+    for kind, head in (("header", "## Line 1"), ("cycle", "## One line per"), ("final", "## The last line")):
+        sec = text.split(head, 1)[1].split("\n## ", 1)[0]
+        names: set[str] = set()
+        for line in sec.splitlines():
+            if line.startswith("| `"):
+                names.update(re.findall(r"`([a-z_]+)`", line.split("|")[1]))
+        out[kind] = names
+    return out
+
+
+def test_run_log_fields_are_the_documented_ones(lib, turning):
+    m, env, plan, s, _ = turning
+    world = _world_with(m, [shapely.box(4.0, 3.0, 4.4, 3.6)])  # something to touch, for contact fields
+    buf = io.StringIO()
+    run(sim(world, lib, s, seed=2), start(plan), env, ExecutorOptions(), log_file=buf)
+    lines = [json.loads(x) for x in buf.getvalue().splitlines()]
+    doc = _documented_fields()
+    cli_only = {"robot", "world", "sim"}           # written by `arcnav run`
+    conditional = {"faults", "new_plan", "collisions"}
+    for rec in lines:
+        names = doc[rec["type"]] | {"type"}
+        assert set(rec) <= names, set(rec) - names            # nothing undocumented
+        assert names - cli_only - conditional <= set(rec) | {"type"}, names - set(rec)  # everything documented
