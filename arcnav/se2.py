@@ -21,6 +21,7 @@ leading shape broadcasts) and return arrays of the broadcast shape.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +34,7 @@ __all__ = [
     "angle_diff",
     "as_poses",
     "compose",
+    "compose_one",
     "inverse",
     "relative",
     "exp",
@@ -84,6 +86,21 @@ def compose(T_a_b: ArrayLike, T_b_c: ArrayLike) -> SE2Array:
     y = a[..., 1] + s * b[..., 0] + c * b[..., 1]
     th = wrap_angle(a[..., 2] + b[..., 2])
     return np.stack(np.broadcast_arrays(x, y, th), axis=-1)
+
+
+def compose_one(T_a_b: Any, T_b_c: Any) -> tuple[float, float, float]:
+    """:func:`compose` of two single poses with scalar float arithmetic (no arrays).
+
+    For chaining many single poses in a loop, where numpy's per-call overhead
+    dominates; the same result as :func:`compose` to rounding.
+    """
+    ax, ay, at = float(T_a_b[0]), float(T_a_b[1]), float(T_a_b[2])
+    bx, by, bt = float(T_b_c[0]), float(T_b_c[1]), float(T_b_c[2])
+    c, s = math.cos(at), math.sin(at)
+    th = (at + bt + math.pi) % (2.0 * math.pi) - math.pi
+    if th >= math.pi:
+        th -= 2.0 * math.pi
+    return (ax + c * bx - s * by, ay + s * bx + c * by, th)
 
 
 def inverse(T_a_b: ArrayLike) -> SE2Array:

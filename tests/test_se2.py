@@ -38,6 +38,21 @@ def test_associativity(a, b, c):
     assert_pose_close(se2.compose(se2.compose(a, b), c), se2.compose(a, se2.compose(b, c)), atol=1e-7)
 
 
+@given(pose, pose)
+def test_compose_one_is_compose_on_single_poses(a, b):
+    c = se2.compose_one(a, b)
+    assert isinstance(c, tuple) and all(isinstance(v, float) for v in c)
+    assert -np.pi <= c[2] < np.pi
+    M = se2.matrix(a) @ se2.matrix(b)  # oracle: the homogeneous matrix product
+    assert_pose_close(np.array(c), se2.from_matrix(M), atol=1e-8)
+    assert_pose_close(np.array(c), se2.compose(a, b), atol=1e-12)
+
+
+def test_compose_one_wraps_at_the_edge():
+    assert se2.compose_one((0.0, 0.0, np.pi / 2), (0.0, 0.0, np.pi / 2))[2] == -np.pi
+    assert se2.compose_one((0.0, 0.0, -np.pi), (0.0, 0.0, -1e-17))[2] >= -np.pi
+
+
 @given(pose)
 def test_identity_and_inverse(a):
     e = np.zeros(3)

@@ -16,10 +16,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from arcnav import se2
 from arcnav.primitives.library import PrimitiveLibrary
@@ -74,6 +76,11 @@ class FineTable:
             arr.setflags(write=False)
         return cls(direction, float(k1), a3, d, pw)
 
+    @cached_property
+    def end_tree(self) -> cKDTree:
+        """KD-tree of the end positions ``powers[m, i, :2]`` (flat index ``m * n + i``, ``n = len(a3_deg)``)."""
+        return cKDTree(np.asarray(self.powers[:, :, :2]).reshape(-1, 2))
+
     def after(self, pose: NDArray[np.float64], n_max: int) -> NDArray[np.float64]:
         """Poses ``(..., n_max, n, 3)`` after ``1 .. n_max`` cycles of each A3 from ``pose (..., 3)``."""
         if not 1 <= n_max <= MAX_POWER:
@@ -94,39 +101,59 @@ def compose_fixed(pose: NDArray[np.float64], disp: NDArray[np.float64]) -> NDArr
     return out
 
 
-def _goal_error(ends: NDArray[np.float64], goal: Sequence[float], tol_theta_rad: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    dxy = np.hypot(ends[..., 0] - goal[0], ends[..., 1] - goal[1])
-    if tol_theta_rad >= math.pi:
-        dth = np.zeros_like(dxy)
-    else:
-        dth = np.abs(se2.angle_diff(ends[..., 2], goal[2]))
-    return dxy, dth
-
-
 def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
              tables: Sequence[FineTable], n_max: int = 2) -> list[list[Control]]:
     """Candidate control sequences (best first) that reach the goal tolerance.
 
     Each candidate is ``n`` (``1 <= n <= n_max``) cycles of one continuous A3
-    in one direction; ordered by number of cycles, then by the goal error.
-    Collision is the caller's job.
+    in one direction; ordered by number of cycles, then by the goal error
+    (``dxy / tol_xy + dtheta / tol_theta``), at most three per ``n`` and table.
+    Worked in the frame of ``pose``: the goal there is compared with each
+    table's composed displacements (:attr:`FineTable.end_tree` finds those
+    within ``tol_xy`` without looking at the rest). Collision is the caller's job.
     """
     out: list[tuple[int, float, list[Control]]] = []
     if n_max < 1:
         return []
+    m_max = min(n_max, MAX_POWER)
+    # the goal in the frame of `pose`
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    dx, dy = float(goal[0]) - float(pose[0]), float(goal[1]) - float(pose[1])
+    rx, ry = c * dx + s * dy, -s * dx + c * dy
+    rth = float(goal[2]) - float(pose[2])
+    r_xy = tol_xy_m * 0.98
+    free_heading = tol_theta_rad >= math.pi
     for tab in tables:
-        ends = tab.after(pose, min(n_max, MAX_POWER))                 # (n_max, n, 3)
-        dxy, dth = _goal_error(ends, goal, tol_theta_rad)
-        ok = (dxy <= tol_xy_m * 0.98) & (dth <= tol_theta_rad * 0.98)
+        n = len(tab.a3_deg)
+        hits = tab.end_tree.query_ball_point((rx, ry), r_xy)
+        if not hits:
+            continue
+        flat = np.asarray(hits, dtype=np.int64)
+        m_idx, i_idx = flat // n, flat % n
+        keep = m_idx < m_max
+        if not keep.any():
+            continue
+        m_idx, i_idx = m_idx[keep], i_idx[keep]
+        P = tab.powers[m_idx, i_idx]
+        dxy = np.hypot(P[:, 0] - rx, P[:, 1] - ry)
+        if free_heading:
+            dth = np.zeros_like(dxy)
+        else:
+            dth = np.abs(se2.angle_diff(P[:, 2], rth))
+        ok = (dxy <= r_xy) & (dth <= tol_theta_rad * 0.98)
         if not ok.any():
             continue
-        score = dxy / tol_xy_m + (dth / tol_theta_rad if tol_theta_rad < math.pi else 0.0)
-        score = np.where(ok, score, np.inf)
-        for m in np.flatnonzero(ok.any(axis=1)):
-            order = np.argsort(score[m])[:3]
-            n = int(m) + 1
-            for i in order[np.isfinite(score[m, order])]:
-                out.append((n, float(score[m, i]), [(float(tab.a3_deg[i]), tab.k1, tab.direction)] * n))
+        score = dxy / tol_xy_m + (0.0 if free_heading else dth / tol_theta_rad)
+        m_idx, i_idx, score = m_idx[ok], i_idx[ok], score[ok]
+        order = np.lexsort((i_idx, score, m_idx))  # by n, then score (then A3 index: deterministic)
+        taken: dict[int, int] = {}
+        for k in order.tolist():
+            mm = int(m_idx[k])
+            if taken.get(mm, 0) >= 3:
+                continue
+            taken[mm] = taken.get(mm, 0) + 1
+            nn = mm + 1
+            out.append((nn, float(score[k]), [(float(tab.a3_deg[i_idx[k]]), tab.k1, tab.direction)] * nn))
     out.sort(key=lambda t: (t[0], t[1]))
     return [c for _, _, c in out]
 

@@ -100,7 +100,8 @@ class CorridorGrid:
         """Grid distance (m) from the goal to every cell; ``inf`` where not reached.
 
         With ``start_xy`` the search is limited to what can matter for that
-        start (redone unlimited when the start's cell is not reached).
+        start (see the comment in the body); cells beyond the limit get the
+        limit, which is a lower bound of their distance.
         """
         H, W = self.passable.shape
         gr, gc = self.cell_of(np.array(goal_xy))
@@ -109,16 +110,31 @@ class CorridorGrid:
         if gid < 0:
             return out
         limit = np.inf
-        if start_xy is not None:
-            e = math.hypot(start_xy[0] - goal_xy[0], start_xy[1] - goal_xy[1])
-            limit = 1.6 * e + 15.0
-        d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
-        if start_xy is not None and np.isfinite(limit):
+        if start_xy is None:
+            d = dijkstra(self.graph, directed=True, indices=gid)
+        else:
+            # What can matter for a search from the start: cells up to a little more than the
+            # start's own distance d_s (weighted A* does not expand cells whose cost-to-go exceeds
+            # the path's cost; beyond the limit the value `limit` is still a lower bound). The
+            # first pass guesses d_s from the straight line e; when the start is farther than the
+            # guess allows for (a detour) the pass is redone to 1.25 d_s + 8 m, and unlimited when
+            # the start is not reached at all.
             sr, sc = self.cell_of(np.array(start_xy))
             sid = int(self.ids[sr, sc])
-            if sid < 0 or not np.isfinite(d[sid]):
-                d = dijkstra(self.graph, directed=True, indices=gid)
-                limit = np.inf
+            e = math.hypot(start_xy[0] - goal_xy[0], start_xy[1] - goal_xy[1])
+            limit = 1.25 * e + 8.0
+            d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
+            d_s = float(d[sid]) if sid >= 0 else math.inf
+            if not math.isfinite(d_s):
+                limit = 3.0 * e + 20.0
+                d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
+                d_s = float(d[sid]) if sid >= 0 else math.inf
+                if not math.isfinite(d_s):
+                    d = dijkstra(self.graph, directed=True, indices=gid)
+                    limit = np.inf
+            if math.isfinite(limit) and 1.1 * d_s + 4.0 > limit:
+                limit = 1.25 * d_s + 8.0
+                d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
         out[self.passable] = d
         if np.isfinite(limit):
             # cells beyond the limit are at least `limit` away: a valid lower bound
@@ -143,6 +159,7 @@ class Heuristic:
                  r_min_m: float, curve_window_m: float) -> None:
         self.grid = grid
         self.goal = np.asarray(goal, dtype=float)
+        self._goal_t = tuple(float(v) for v in self.goal)
         self.inv_step = 1.0 / step_m
         self.slack_m = grid.cell_m * math.sqrt(2.0) + tol_xy_m
         self.curve = curve_distance if tol_theta_rad < math.pi else None
@@ -159,9 +176,6 @@ class Heuristic:
             fill = (d >= big) & (nb < big)
             d[fill] = nb[fill]
         self.dist2d = np.pad(d, 1, mode="edge")
-        self._flat = self.dist2d.ravel()
-        self._W2 = self.dist2d.shape[1]
-        self._H2 = self.dist2d.shape[0]
         # cell-centre coordinates of the padded grid: centre of padded cell (r, c) is at
         # origin + (c - 1 + 0.5) cell
         self._u0 = grid.origin_xy_m[0] - 0.5 * grid.cell_m
@@ -170,26 +184,30 @@ class Heuristic:
 
     def distance_m(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """Bilinearly interpolated corridor distance (m) at points ``(K, 2)``."""
-        u = np.clip((xy[:, 0] - self._u0) * self._inv_cell, 0.0, self._W2 - 1.001)
-        v = np.clip((xy[:, 1] - self._v0) * self._inv_cell, 0.0, self._H2 - 1.001)
-        c0 = u.astype(np.intp)
-        r0 = v.astype(np.intp)
-        fu = u - c0
-        fv = v - r0
-        i = r0 * self._W2 + c0
-        f = self._flat
-        d00, d01, d10, d11 = f[i], f[i + 1], f[i + self._W2], f[i + self._W2 + 1]
-        return (d00 * (1 - fu) + d01 * fu) * (1 - fv) + (d10 * (1 - fu) + d11 * fu) * fv
+        return self._distance_xy(xy[:, 0], xy[:, 1])
+
+    def _distance_xy(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+        # one C call (the search calls this once per expansion): bilinear on the padded grid,
+        # coordinates outside it clamped to its edge
+        u = (x - self._u0) * self._inv_cell
+        v = (y - self._v0) * self._inv_cell
+        return ndimage.map_coordinates(self.dist2d, (v, u), order=1, mode="nearest", prefilter=False)
 
     def __call__(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         p = np.asarray(poses, dtype=float).reshape(-1, 3)
-        d = self.distance_m(p[:, :2]) - self.slack_m
+        return self.of_xyt(p[:, 0], p[:, 1], p[:, 2])
+
+    def of_xyt(self, x: NDArray[np.float64], y: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The heuristic of poses given as coordinate arrays ``x, y, theta (K,)`` (cycles)."""
+        d = self._distance_xy(x, y) - self.slack_m
         if self.curve is not None:
-            dx = p[:, 0] - self.goal[0]
-            dy = p[:, 1] - self.goal[1]
+            dx = x - self.goal[0]
+            dy = y - self.goal[1]
             near = np.flatnonzero(dx * dx + dy * dy < self.window2)
-            for i in near:
-                dc = self.curve(p[i], self.goal) - self.curve_slack_m
-                if dc > d[i]:
-                    d[i] = dc
+            if near.size:
+                g = self._goal_t
+                for i in near.tolist():
+                    dc = self.curve((float(x[i]), float(y[i]), float(theta[i])), g) - self.curve_slack_m
+                    if dc > d[i]:
+                        d[i] = dc
         return np.maximum(d, 0.0) * self.inv_step

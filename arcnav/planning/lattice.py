@@ -89,8 +89,7 @@ def _connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[Fine
             if not ctx.check_cycle(p, a3, k1, d):
                 ok = False
                 break
-            disp = _disp(tables, a3, d)
-            p = se2.compose(p, disp)
+            p = np.array(se2.compose_one(p, _disp(tables, a3, d)))
         if ok:
             return cand
     return None
@@ -142,6 +141,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     t_end = deadline if deadline is not None else t0 + limit
     h_fn, _ = heuristic if heuristic is not None else build_heuristic(ctx, q, curve_distance)
     t_h = time.perf_counter() - t0
+    h_xyt = getattr(h_fn, "of_xyt", None)  # a Heuristic takes coordinate arrays (no stacking)
     tables = list(ctx.fine_tables)
 
     start = np.array(q.start, dtype=float)
@@ -251,7 +251,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         sy = y + s * dxi + c * dyi
         sth = (th + Dth[idx] + math.pi) % two_pi - math.pi
         ks = key_of(sx, sy, sth).tolist()
-        hs = h_fn(np.stack([sx, sy, sth], axis=-1)).tolist()
+        hs = (h_xyt(sx, sy, sth) if h_xyt is not None else h_fn(np.stack([sx, sy, sth], axis=-1))).tolist()
         sxl, syl, stl = sx.tolist(), sy.tolist(), sth.tolist()
         i_n = nodes[n][5]
         a3_n = a3_of[i_n] if i_n >= 0 else None

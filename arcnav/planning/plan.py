@@ -66,6 +66,20 @@ class IndexedLibrary:
         self.lib = lib
         self._sel: dict[tuple[float | None, str | None], tuple[Primitive, ...]] = {}
         self._a3: dict[tuple[float | None, str | None], NDArray[np.float64]] = {}
+        # (kind, a3, k1, direction[, n_min]) -> cached read-only result of step_displacement / cycle_track
+        self._memo: dict[tuple[Any, ...], Any] = {}
+
+    _MEMO_MAX = 8192  # continuous A3 values are unbounded: start over past this many
+
+    def memo(self, key: tuple[Any, ...], make: Any) -> Any:
+        """``make()`` once per ``key`` (the caller returns read-only values only)."""
+        hit = self._memo.get(key)
+        if hit is None:
+            if len(self._memo) >= self._MEMO_MAX:
+                self._memo.clear()
+            hit = make()
+            self._memo[key] = hit
+        return hit
 
     def select(self, k1: float | None = None, direction: str | None = None) -> tuple[Primitive, ...]:
         key = (None if k1 is None else round(float(k1), 9), direction)
@@ -106,8 +120,24 @@ def cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
     For an ``a3_deg`` that is a library entry, that entry's poses (resampled
     to at least ``n_min`` when it has fewer); otherwise the linear blend of the
     two neighbouring entries' tracks. First pose ``[0, 0, 0]``, last pose the
-    (interpolated) displacement; angles wrapped.
+    (interpolated) displacement; angles wrapped. With an :class:`IndexedLibrary`
+    the result is computed once per ``(a3_deg, k1, direction, n_min)`` and the
+    track is read-only.
     """
+    if isinstance(lib, IndexedLibrary):
+        return lib.memo(("track", round(float(a3_deg), 9), round(float(k1), 9), direction, int(n_min)),
+                        lambda: _frozen(_cycle_track(lib, a3_deg, k1, direction, n_min)))
+    return _cycle_track(lib, a3_deg, k1, direction, n_min)
+
+
+def _frozen(res: tuple[NDArray[np.float64], Primitive]) -> tuple[NDArray[np.float64], Primitive]:
+    arr = np.array(res[0], dtype=float)
+    arr.setflags(write=False)
+    return arr, res[1]
+
+
+def _cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
+                 n_min: int) -> tuple[NDArray[np.float64], Primitive]:
     lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
     nearest = lo if t <= 0.5 else hi
     exact = [p for p in (lo, hi) if abs(p.a3_deg - a3_deg) < _A3_EXACT_TOL]
@@ -131,7 +161,17 @@ def cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
 
 
 def step_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
-    """One cycle's displacement ``[dx_m, dy_m, dtheta_rad]`` at a (possibly continuous) A3."""
+    """One cycle's displacement ``[dx_m, dy_m, dtheta_rad]`` at a (possibly continuous) A3.
+
+    Read-only when ``lib`` is an :class:`IndexedLibrary` (computed once per key).
+    """
+    if isinstance(lib, IndexedLibrary):
+        return lib.memo(("disp", round(float(a3_deg), 9), round(float(k1), 9), direction),
+                        lambda: _frozen(_step_displacement(lib, a3_deg, k1, direction)))
+    return _step_displacement(lib, a3_deg, k1, direction)
+
+
+def _step_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
     lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
     nearest = lo if t <= 0.5 else hi
     for p in (lo, hi):
@@ -171,15 +211,14 @@ def make_steps(lib: PrimitiveLibrary, start: Sequence[float],
     Each end pose is its start pose composed with the cycle's displacement, so
     the steps chain exactly.
     """
-    pose = se2.as_poses(np.array(start, dtype=float)).copy()
-    pose[2] = se2.wrap_angle(pose[2])
+    p0 = se2.as_poses(np.array(start, dtype=float))
+    pose = (float(p0[0]), float(p0[1]), float(se2.wrap_angle(p0[2])))
     out = []
     for a3, k1, direction in controls:
         d, nearest = step_displacement(lib, float(a3), float(k1), direction)
-        end = se2.compose(pose, d)
+        end = se2.compose_one(pose, d)
         interp = abs(nearest.a3_deg - a3) >= _A3_EXACT_TOL
-        out.append(PlanStep(nearest.id, float(a3), float(k1), direction,
-                            tuple(float(v) for v in pose), tuple(float(v) for v in end), interp))
+        out.append(PlanStep(nearest.id, float(a3), float(k1), direction, pose, end, interp))
         pose = end
     return tuple(out)
 
@@ -196,10 +235,15 @@ def plan_path(lib: PrimitiveLibrary, steps: Sequence[PlanStep], start: Sequence[
     """The world path ``(N, 3)``: every step's poses, joints not repeated."""
     if not steps:
         return np.asarray(start, dtype=float).reshape(1, 3)
-    parts = [step_poses(lib, steps[0])]
-    for st in steps[1:]:
-        parts.append(step_poses(lib, st)[1:])
-    return np.concatenate(parts, axis=0)
+    # one batched composition: every step's track (joints not repeated) from its start pose
+    tracks = [cycle_track(lib, st.a3_deg, st.k1, st.direction)[0] for st in steps]
+    local = np.concatenate([tracks[0]] + [t[1:] for t in tracks[1:]], axis=0)
+    counts = [len(tracks[0])] + [len(t) - 1 for t in tracks[1:]]
+    base = np.repeat(np.array([st.start_pose for st in steps], dtype=float), counts, axis=0)
+    path = se2.compose(base, local)
+    ends = np.cumsum(counts) - 1
+    path[ends] = np.array([st.end_pose for st in steps], dtype=float)  # exactly the chained end poses
+    return path
 
 
 def _ro(a: Any) -> NDArray[np.float64]:
