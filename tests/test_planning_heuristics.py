@@ -64,3 +64,40 @@ def test_heuristic_never_exceeds_the_cycles_a_plan_still_needs(ctx, theta_tol):
         poses = np.array([s.start_pose for s in plan.steps])
         remaining = plan.cycles - np.arange(plan.cycles)
         assert np.all(h(poses) <= remaining + 1e-9), (h(poses) - remaining).max()
+
+
+def _fill_by_filter(d, cell_m, big=1e9):
+    """Oracle: the fill done over the whole grid with scipy's minimum filter, twice."""
+    from scipy import ndimage
+
+    d = np.array(d, dtype=float)
+    d[~np.isfinite(d)] = big
+    for _ in range(2):
+        nb = ndimage.minimum_filter(d, size=3, mode="nearest") + cell_m * math.sqrt(2.0)
+        fill = (d >= big) & (nb < big)
+        d[fill] = nb[fill]
+    return d
+
+
+def test_wall_fill_matches_a_whole_grid_minimum_filter(ctx, berlin_corridor):
+    rng = np.random.default_rng(11)
+    for grid in (ctx.corridor, berlin_corridor):
+        d = np.where(grid.passable, rng.uniform(0.0, 50.0, grid.passable.shape), np.inf)
+        np.testing.assert_array_equal(grid.fill_walls(d), _fill_by_filter(d, grid.cell_m))
+        d[np.argwhere(grid.passable)[0][0], np.argwhere(grid.passable)[0][1]] = np.inf  # an unreached cell
+        np.testing.assert_array_equal(grid.fill_walls(d), _fill_by_filter(d, grid.cell_m))
+
+
+@pytest.fixture(scope="module")
+def berlin_corridor():
+    from pathlib import Path
+
+    from arcnav.maps import load_map
+    from arcnav.primitives.library import default_library_path, load_library
+
+    path = Path(__file__).resolve().parents[2] / "shared" / "maps-real" / "Berlin_0_256.map"
+    if not path.exists():
+        pytest.skip("../shared/maps-real is not beside the checkout")
+    c = PlanningContext(load_map(str(path), resolution_m=0.5), load_library(default_library_path()), PlannerOptions(),
+                        str(default_library_path()))
+    return c.corridor

@@ -8,8 +8,11 @@
 * :meth:`CorridorGrid.distance_from` (once per query): Dijkstra from the goal
   over passable cells, 16-connected (knight moves only between passable cells
   on both sides of their midpoint) (``scipy.sparse.csgraph``), metres, limited to the
-  region a search can plausibly need and redone without limit when the start
-  lies outside it.
+  region a search can plausibly need (sized from the start's own distance;
+  cells beyond get the limit, a lower bound).
+* :meth:`CorridorGrid.fill_walls`: non-passable cells next to passable ones
+  take their neighbours' distance plus a cell diagonal, so interpolation near
+  walls stays finite (two rings; the rings are found once per grid).
 * :class:`Heuristic`: ``max(2-D distance, curve distance) / step_m`` in gait
   cycles, minus the goal tolerance; the curve (Reeds-Shepp with backward
   cycles, Dubins without) at the library's minimum turning radius, computed by
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Callable
 
 import numpy as np
@@ -88,6 +92,42 @@ class CorridorGrid:
         passable.setflags(write=False)
         ids.setflags(write=False)
         return cls(dfield.origin_xy_m, cell, float(radius_m), passable, ids, graph)
+
+    @cached_property
+    def _wall_rings(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """Flat indices (in the grid padded by one cell) of the two rings of non-passable cells
+        around the passable ones, and of each ring cell's 3 x 3 neighbourhood."""
+        H, W = self.passable.shape
+        P = np.pad(self.passable, 1, constant_values=False)
+        off = np.array([dr * (W + 2) + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.int64)
+        near1 = ndimage.binary_dilation(P, structure=np.ones((3, 3), bool)) & ~P
+        near1[0, :] = near1[-1, :] = near1[:, 0] = near1[:, -1] = False  # the padding itself
+        near2 = ndimage.binary_dilation(near1, structure=np.ones((3, 3), bool)) & ~P & ~near1
+        near2[0, :] = near2[-1, :] = near2[:, 0] = near2[:, -1] = False
+        r1 = np.flatnonzero(near1.ravel())
+        r2 = np.flatnonzero(near2.ravel())
+        return r1, r1[:, None] + off[None, :], r2, r2[:, None] + off[None, :]
+
+    def fill_walls(self, dist: NDArray[np.float64], big: float = 1e9) -> NDArray[np.float64]:
+        """``dist (H, W)`` with non-finite cells set to ``big``, then two rings of them around
+        the finite ones set to the least 3 x 3 neighbour plus a cell diagonal (one ring at a time)."""
+        d = np.array(dist, dtype=float)
+        bad = ~np.isfinite(d)
+        d[bad] = big
+        diag = self.cell_m * math.sqrt(2.0)
+        if bad[self.passable].any():  # unreached passable cells: the rings differ, filter the whole grid
+            for _ in range(2):
+                nb = ndimage.minimum_filter(d, size=3, mode="nearest") + diag
+                fill = (d >= big) & (nb < big)
+                d[fill] = nb[fill]
+            return d
+        H, W = d.shape
+        f = np.pad(d, 1, constant_values=big).ravel()
+        r1, n1, r2, n2 = self._wall_rings
+        for ring, nbr in ((r1, n1), (r2, n2)):
+            v = f[nbr].min(axis=1) + diag
+            f[ring] = np.where(v < big, v, big)
+        return f.reshape(H + 2, W + 2)[1:-1, 1:-1].copy()
 
     def cell_of(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         p = np.asarray(xy, dtype=float)
@@ -168,14 +208,7 @@ class Heuristic:
         # Fill non-passable cells with the distance of their passable neighbours
         # (plus one cell) so bilinear interpolation near walls stays finite, then
         # pad by one cell: lookups need no bounds checks.
-        d = np.array(dist2d, dtype=float)
-        big = 1e9
-        d[~np.isfinite(d)] = big
-        for _ in range(2):
-            nb = ndimage.minimum_filter(d, size=3, mode="nearest") + grid.cell_m * math.sqrt(2.0)
-            fill = (d >= big) & (nb < big)
-            d[fill] = nb[fill]
-        self.dist2d = np.pad(d, 1, mode="edge")
+        self.dist2d = np.pad(grid.fill_walls(dist2d), 1, mode="edge")
         # cell-centre coordinates of the padded grid: centre of padded cell (r, c) is at
         # origin + (c - 1 + 0.5) cell
         self._u0 = grid.origin_xy_m[0] - 0.5 * grid.cell_m
