@@ -73,6 +73,23 @@ def test_search_check_never_reports_a_colliding_cycle_free(ctx):
     assert n_free > 50  # the test exercised free cycles
 
 
+def test_check_each_is_check_with_one_pose_per_footprint(ctx):
+    rng = np.random.default_rng(5)
+    xmin, ymin, xmax, ymax = ctx.map.bounds
+    n = ctx.checker.n
+    agree_free = 0
+    for _ in range(200):
+        # poses around the map, some outside it
+        P = np.column_stack([rng.uniform(xmin - 1, xmax + 1, n), rng.uniform(ymin - 1, ymax + 1, n),
+                             rng.uniform(-math.pi, math.pi, n)])
+        each = ctx.checker.check_each(P)
+        ref = ctx.checker.check(P, np.arange(n))
+        ref &= (P[:, 0] >= xmin) & (P[:, 0] < xmax) & (P[:, 1] >= ymin) & (P[:, 1] < ymax)
+        assert np.array_equal(each, ref)
+        agree_free += int(each.sum())
+    assert agree_free > 50
+
+
 def test_footprints_contain_the_body_rectangle(ctx):
     lib = ctx.lib
     L, W = lib.body_length_m, lib.body_width_m

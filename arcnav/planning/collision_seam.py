@@ -221,6 +221,22 @@ class SearchChecker:
         ok = self._flat[ri * self._W + ci] >= self.radii
         return np.logical_and.reduceat(ok, self.starts)
 
+    def check_each(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Free flags ``(..., n)``: footprint ``k`` started at ``poses[..., k, :]`` (``poses (..., n, 3)``)."""
+        P = np.asarray(poses, dtype=float)
+        if P.shape[-2:] != (self.n, 3):
+            raise ValueError(f"expected poses of shape (..., {self.n}, 3), got {P.shape}")
+        x0, y0, x1, y1 = self._inner
+        inside = (P[..., 0] >= x0) & (P[..., 0] < x1) & (P[..., 1] >= y0) & (P[..., 1] < y1)
+        Q = P[..., self.owner, :]
+        c, s = np.cos(Q[..., 2]), np.sin(Q[..., 2])
+        ci = ((Q[..., 0] - self._ox) * self._inv_h + c * self._cx - s * self._cy).astype(np.intp)
+        ri = ((Q[..., 1] - self._oy) * self._inv_h + s * self._cx + c * self._cy).astype(np.intp)
+        np.clip(ci, 0, self._W - 1, out=ci)
+        np.clip(ri, 0, self._H - 1, out=ri)
+        ok = self._flat[ri * self._W + ci] >= self.radii
+        return np.logical_and.reduceat(ok, self.starts, axis=-1) & inside
+
     def check(self, poses: NDArray[np.float64], index: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Free flags ``(K,)`` for poses ``(K, 3)`` with footprint indices ``(K,)``."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)

@@ -28,9 +28,10 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.errors import NoSolutionError
@@ -40,7 +41,7 @@ from arcnav.planning.problem import PlanningContext, Query
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic"]
+__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic", "GoalFlood", "GoalPocket", "goal_region_closed"]
 
 Control = tuple[float, float, str]
 
@@ -126,11 +127,15 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
                    curve_distance: Callable | None = None, curve_path: Callable | None = None,
                    record_tree: bool = False, deadline: float | None = None, cell_m: float | None = None,
                    heading_bins: int | None = None, expansion_budget: int | None = None,
-                   heuristic: tuple[Heuristic, np.ndarray] | None = None) -> SearchResult:
+                   heuristic: tuple[Heuristic, np.ndarray] | None = None,
+                   goal_flood: "GoalFlood | None" = None) -> SearchResult:
     """Weighted A* over gait cycles from ``q.start`` to the goal tolerance.
 
     ``cell_m`` / ``heading_bins`` override the closed-set discretisation;
     ``expansion_budget`` stops the search with :class:`ExpansionBudget`.
+    ``goal_flood`` (a :class:`GoalFlood`) is advanced by 64 poses every 64
+    expansions; when it closes without the start, the search stops with its
+    reason.
     Raises :class:`NoSolutionError` (with the reason) when the goal is
     unreachable, the search space is exhausted or the time limit passes.
     """
@@ -225,6 +230,9 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
                 raise NoSolutionError(f"expansion limit {opts.max_expansions} reached")
             if expansion_budget is not None and expansions >= expansion_budget:
                 raise ExpansionBudget(f"expansion budget {expansion_budget} used", expansions)
+            if goal_flood is not None and not goal_flood.closed and goal_flood.step(64) \
+                    and not goal_flood.near(start):
+                raise GoalPocket(goal_flood.reason())
         dist_goal = math.hypot(x - gx, y - gy)
         pose = np.array([x, y, th])
         if dist_goal < reach_m:
@@ -285,3 +293,107 @@ def _goal(pose: np.ndarray, q: Query) -> bool:
     if math.hypot(pose[0] - q.goal[0], pose[1] - q.goal[1]) > q.tol_xy_m:
         return False
     return q.tol_theta_rad >= math.pi or abs(se2.angle_diff(pose[2], q.goal[2])) <= q.tol_theta_rad
+
+
+class GoalPocket(NoSolutionError):
+    """The goal lies in a pocket the robot cannot walk into (found by :class:`GoalFlood`)."""
+
+
+class GoalFlood:
+    """A search backward from the goal region, run in batches: does the goal lie in a closed pocket?
+
+    A flood over the forward search's closed-set discretisation (``cell_m`` x
+    ``heading_bins``) from goal poses (the goal and four points at half the
+    tolerance, each at every heading bin the tolerance admits) through the
+    predecessors ``p = g * d_i^-1`` of every successor primitive ``i`` whose
+    cycle from ``p`` passes the search's own check. When it runs out of poses
+    (:attr:`closed`), no sequence of the selected primitives enters that region
+    from anywhere else -- the forward search would flood the rest of the map
+    before saying so. Like the forward search's own "exhausted", this holds at
+    the discretisation's resolution; it is not a proof in the continuum.
+    """
+
+    def __init__(self, ctx: PlanningContext, q: Query, cell_m: float, heading_bins: int) -> None:
+        self._inv = se2.inverse(ctx.displacements)
+        self._n = len(self._inv)
+        self._checker = ctx.checker
+        self._ox, self._oy = ctx.dfield.origin_xy_m
+        self._inv_cell = 1.0 / cell_m
+        self._B = int(heading_bins)
+        self._inv_bin = self._B / (2.0 * math.pi)
+        self._Wc = int(math.ceil((ctx.map.bounds[2] - self._ox) * self._inv_cell)) + 4
+        gx, gy, gth = (float(v) for v in q.goal)
+        h = 0.5 * q.tol_xy_m
+        if q.tol_theta_rad >= math.pi:
+            headings = (np.arange(self._B) + 0.5) / self._inv_bin - math.pi
+        else:
+            n_th = max(1, int(math.ceil(q.tol_theta_rad * self._inv_bin)))
+            headings = gth + np.linspace(-q.tol_theta_rad, q.tol_theta_rad, 2 * n_th + 1) * 0.98
+        seeds = np.array([(gx + dx, gy + dy, t) for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))
+                          for t in headings])
+        seeds[:, 2] = se2.wrap_angle(seeds[:, 2])
+        self._seen: set[int] = set()
+        self._frontier: list[NDArray] = []
+        self._add(seeds)
+        self.expansions = 0
+
+    def _add(self, P: np.ndarray) -> None:
+        ix = ((P[:, 0] - self._ox) * self._inv_cell).astype(np.int64)
+        iy = ((P[:, 1] - self._oy) * self._inv_cell).astype(np.int64)
+        ib = (((P[:, 2] + math.pi) * self._inv_bin).astype(np.int64)) % self._B
+        keys = ((iy * self._Wc + ix) * self._B + ib).tolist()
+        seen = self._seen
+        new = []
+        for j, k in enumerate(keys):
+            if k not in seen:
+                seen.add(k)
+                new.append(j)
+        if new:
+            self._frontier.append(P[new])
+
+    @property
+    def closed(self) -> bool:
+        return not self._frontier
+
+    def near(self, pose: Sequence[float]) -> bool:
+        """Whether the flood reached ``pose``'s cell x bin or one next to it (the start inside the pocket)."""
+        ix = int((float(pose[0]) - self._ox) * self._inv_cell)
+        iy = int((float(pose[1]) - self._oy) * self._inv_cell)
+        ib = int((float(se2.wrap_angle(pose[2])) + math.pi) * self._inv_bin) % self._B
+        seen = self._seen
+        return any(((iy + dy) * self._Wc + ix + dx) * self._B + (ib + db) % self._B in seen
+                   for dx in (-1, 0, 1) for dy in (-1, 0, 1) for db in (-1, 0, 1))
+
+    def reason(self) -> str:
+        return (f"goal unreachable: searched backward, the goal region closes after {self.reached} poses "
+                f"({1.0 / self._inv_cell:.2f} m cells, {self._B} heading bins) without reaching the start: "
+                "no sequence of the selected primitives walks into it from outside (a pocket the swept "
+                "body cannot enter)")
+
+    @property
+    def reached(self) -> int:
+        """Distinct cells x heading bins reached so far."""
+        return len(self._seen)
+
+    def step(self, n_poses: int, batch: int = 64) -> bool:
+        """Expand up to ``n_poses`` frontier poses (``batch`` at a time); True once closed."""
+        done = 0
+        while self._frontier and done < n_poses:
+            P = self._frontier.pop()
+            if len(P) > batch:
+                self._frontier.append(P[batch:])
+                P = P[:batch]
+            done += len(P)
+            pred = se2.compose(P[:, None, :], self._inv[None, :, :])  # (k, n, 3): cycles ending at P
+            free = self._checker.check_each(pred)
+            if free.any():
+                self._add(pred[free])
+        self.expansions += done
+        return self.closed
+
+
+def goal_region_closed(ctx: PlanningContext, q: Query, *, cell_m: float, heading_bins: int,
+                       budget: int) -> int | None:
+    """:class:`GoalFlood` with an expansion budget: the poses reached when it closes, else ``None``."""
+    flood = GoalFlood(ctx, q, cell_m, heading_bins)
+    return flood.reached if flood.step(budget) else None

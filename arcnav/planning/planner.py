@@ -29,7 +29,7 @@ import numpy as np
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning import ompl_adapter
 from arcnav.planning.analytic import FineTable, track_reference
-from arcnav.planning.lattice import ExpansionBudget, build_heuristic, lattice_search
+from arcnav.planning.lattice import ExpansionBudget, GoalFlood, GoalPocket, build_heuristic, lattice_search
 from arcnav.planning.plan import Plan, make_steps, plan_path
 from arcnav.planning.problem import PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
@@ -69,10 +69,15 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
             res = lattice_search(ctx, q, expansion_budget=ctx.opts.fine_expansion_budget, **common)
         except ExpansionBudget as exc:
             used += exc.expansions
+            # a hard query: also search backward from the goal, a little at a time, in case the goal
+            # lies in a pocket the body cannot enter (the forward search would flood the whole map)
+            common["goal_flood"] = GoalFlood(ctx, q, ctx.cell_m, ctx.opts.heading_bins)
             try:
                 # 2. dead ends flood a fine lattice: retry on a coarse one (fewer, larger bins)
                 res = lattice_search(ctx, q, cell_m=1.35 * ctx.step_m, heading_bins=24, **common)
             except ExpansionBudget:  # pragma: no cover - no budget in phase 2
+                raise
+            except GoalPocket:
                 raise
             except NoSolutionError as exc2:
                 if "time limit" in exc2.reason:
