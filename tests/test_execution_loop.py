@@ -15,7 +15,7 @@ from shapely.geometry import Polygon
 from arcnav import se2
 from arcnav.execution.model import CycleCommand, Observation
 from arcnav.execution.runner import run
-from arcnav.execution.step import ExecEnv, ExecutorOptions, map_with_contacts, start
+from arcnav.execution.step import ExecEnv, ExecutorOptions, map_with_contacts, start, step
 from arcnav.maps import load_map
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, Query
@@ -306,3 +306,34 @@ def test_run_log_fields_are_the_documented_ones(lib, turning):
         names = doc[rec["type"]] | {"type"}
         assert set(rec) <= names, set(rec) - names            # nothing undocumented
         assert names - cli_only - conditional <= set(rec) | {"type"}, names - set(rec)  # everything documented
+
+
+def _at_end(plan, pose, sigma_xy):
+    from arcnav.execution.estimator import Estimate
+
+    st = start(plan)
+    return replace(st, index=len(plan.steps), estimate=Estimate.at(pose, (sigma_xy, sigma_xy, math.radians(1.0))))
+
+
+def test_plan_ending_inside_but_not_surely_plans_to_the_shrunk_tolerance(lib, turning):
+    m, env, plan, _, g = turning
+    tol = plan.goal_tol_xy_m
+    edge = (g[0] + 0.8 * tol, g[1], g[2])  # inside the tolerance, 0.06 m from its edge
+    opts = ExecutorOptions(goal_margin_sigma=2.0)
+    # sure: near the goal with a small sigma -> reached at once
+    st, cmd = step(_at_end(plan, (g[0] + 0.1 * tol, g[1], g[2]), 0.005), None, env, opts)
+    assert st.status == "reached" and cmd is None
+    # not sure: a short plan to the tolerance shrunk by 2 sigma
+    sig = 0.03
+    st, cmd = step(_at_end(plan, edge, sig), None, env, opts)
+    assert st.status == "running" and cmd is not None, (st.reason, dict(st.last))
+    assert st.last["replan"] == "goal not sure" and st.plans[-1][1] == "goal not sure"
+    new = st.plans[-1][2]
+    assert new.goal_tol_xy_m == pytest.approx(tol - 2.0 * math.hypot(sig, sig))
+    assert math.hypot(new.steps[-1].end_pose[0] - g[0], new.steps[-1].end_pose[1] - g[1]) <= new.goal_tol_xy_m
+    assert st.counters["goal_replans"] == 1
+    # the number of such replans is bounded, then "within the plain tolerance" is reached
+    st, cmd = step(replace(_at_end(plan, edge, sig), counters={"goal_replans": 2}), None, env, opts)
+    assert st.status == "reached" and cmd is None
+    st, cmd = step(_at_end(plan, edge, sig), None, env, ExecutorOptions(goal_replans=0))
+    assert st.status == "reached" and cmd is None

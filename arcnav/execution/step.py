@@ -6,8 +6,11 @@ first cycle) and decides the next cycle:
 a. **estimate** -- predict with the commanded cycle (the part of it that ran)
    and update with the observed pose (:mod:`arcnav.execution.estimator`);
 b. **goal** -- the estimate within the plan's goal tolerance shrunk by
-   ``goal_margin_sigma`` of its own standard deviation (or within the plain
-   tolerance once the plan has run out): status ``reached``, no command;
+   ``goal_margin_sigma`` of its own standard deviation: status ``reached``, no
+   command. When the plan runs out with the estimate within the plain tolerance
+   only, a short plan to the shrunk tolerance follows (up to ``goal_replans``
+   times, while the shrunk tolerance keeps 30 % of the plain one); after that,
+   or when there is nothing to plan, within the plain tolerance is ``reached``;
 c. **contacts** -- a contact within ``known_contact_tol_m`` of an obstacle
    (or the edge) of the planning map is expected (the antennae reach beyond
    the footprint the planner checks) and only counted, unless such contacts
@@ -95,6 +98,8 @@ class ExecutorOptions:
     ``known_contact_tol_m`` -- contacts this close to the planning map's obstacles are
     expected; ``replan_backward`` -- allow backward cycles in plans made after contacts;
     ``goal_margin_sigma`` -- the goal counts as reached this many sigma inside the tolerance;
+    ``goal_replans`` -- when the plan runs out inside the tolerance but not that surely, plan
+    this many times more to the tolerance shrunk by the margin before calling it reached;
     ``correction_step_deg`` -- A3 grid of the correction.
 
     Process noise per cycle is the library's sigma times
@@ -121,6 +126,7 @@ class ExecutorOptions:
     initial_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
     correction_step_deg: float = 0.5
     goal_margin_sigma: float = 2.0
+    goal_replans: int = 2
     max_retries: int = 3
     known_contact_tol_m: float = 0.05
     replan_backward: bool = False
@@ -128,6 +134,8 @@ class ExecutorOptions:
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
             raise InputError("ExecutorOptions", "replanning thresholds must be positive")
+        if self.goal_replans < 0:
+            raise InputError("ExecutorOptions", f"goal_replans must be >= 0, got {self.goal_replans}")
         if self.max_cycles < 1 or self.max_replans < 0 or self.backoff_cycles < 0:
             raise InputError("ExecutorOptions", "max_cycles >= 1, max_replans >= 0, backoff_cycles >= 0")
         if not (self.contact_radius_m > 0):
@@ -217,7 +225,7 @@ class ExecState:
     step whose start pose the robot should now be at); ``contacts`` the world
     contact points so far; ``plans`` every plan with the cycle it was made at
     and why (``"initial"``, ``"contact"``, ``"deviation"``, ``"blocked"``,
-    ``"plan ended"``); ``last`` what the latest step did (deviation, replan
+    ``"plan ended"``, ``"goal not sure"``); ``last`` what the latest step did (deviation, replan
     reason, planning time, correction); ``counters`` totals for the run.
     """
 
@@ -349,12 +357,12 @@ def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: s
 
 
 def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext, why: str,
-            last: dict[str, Any]) -> ExecState:
+            last: dict[str, Any], tol: tuple[float, float] | None = None) -> ExecState:
     if state.replans >= opts.max_replans:
         return replace(state, status="failed", reason=f"needed a replan ({why}) after {state.replans} replans (the limit)",
                        last=dict(last, replan=why))
-    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, state.query.tol_xy_m,
-              state.query.tol_theta_rad)
+    tol_xy, tol_th = tol if tol is not None else (state.query.tol_xy_m, state.query.tol_theta_rad)
+    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, tol_xy, tol_th)
     t0 = time.perf_counter()
     try:
         plan = _plan(ctx, q, env)
@@ -415,6 +423,7 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     dev = plan_deviation(est.pose, state.target_pose)
     last["deviation"] = dev
     # (b) the goal
+    goal_tighten: tuple[float, float] | None = None
     q = state.query
     if opts.open_loop:
         return _open_loop(state, last)
@@ -425,9 +434,20 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         margin_xy = k * float(math.hypot(sig[0], sig[1]))
         sure = goal_reached(est.pose, q.goal, max(1e-9, q.tol_xy_m - margin_xy),
                             q.tol_theta_rad if q.tol_theta_rad >= math.pi else max(1e-9, q.tol_theta_rad - k * sig[2]))
-        if sure or state.index >= len(state.plan.steps):
+        if sure:
             return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
                            last=last), None
+        if state.index >= len(state.plan.steps):
+            # the plan has run out inside the tolerance but not surely: a few cycles more toward
+            # the goal, planned to the tolerance shrunk by the margin (at most goal_replans times)
+            tight_xy = q.tol_xy_m - margin_xy
+            tight_th = q.tol_theta_rad if q.tol_theta_rad >= math.pi else q.tol_theta_rad - k * float(sig[2])
+            if (state.counters.get("goal_replans", 0) < opts.goal_replans and state.replans < opts.max_replans
+                    and tight_xy >= 0.3 * q.tol_xy_m and tight_th >= 0.3 * q.tol_theta_rad):
+                goal_tighten = (tight_xy, tight_th)
+            else:
+                return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
+                               last=last), None
     if state.cycle >= opts.max_cycles:
         return replace(state, status="failed", reason=f"goal not reached within {opts.max_cycles} cycles",
                        last=last), None
@@ -473,6 +493,8 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         state = replace(state, backoff_left=0)
     # (d) replanning
     why = state.pending_replan
+    if why is None and goal_tighten is not None:  # the plan has ended: deviating from it is moot
+        why = "goal not sure"
     if why is None and (dev[0] > opts.replan_xy_m or dev[1] > opts.replan_theta_rad):
         why = "deviation"
     if why is None and state.index >= len(state.plan.steps):
@@ -487,6 +509,18 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             a3 = stp.a3_deg
         if a3 is None:
             why = "blocked"
+    if why is not None:
+        if why == "goal not sure" and goal_tighten is not None:
+            st = replace(state, counters=_bump(state.counters, goal_replans=1))
+            new = _replan(st, env, opts, ctx, why, last, tol=goal_tighten)
+            if new.status != "running" or not new.plan.steps:
+                # nothing to walk (or no plan): the estimate is within the tolerance all the same
+                return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
+                               replans=new.replans, last=dict(new.last)), None
+            why = None
+            state = new
+            last = dict(state.last)
+            a3 = state.plan.steps[0].a3_deg
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
         if failed.status != "running" and failed.replans > state.replans \
