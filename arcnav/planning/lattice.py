@@ -20,6 +20,13 @@ Final approach: whenever a node is within reach of the goal, try
 and for a constrained goal heading an OMPL Reeds-Shepp/Dubins connection
 tracked with whole cycles; the first collision-free connection ends the
 search. The caller verifies the plan exactly.
+
+Pockets: the corridor heuristic only asks for room about the body centre, so
+it can connect a goal that the swept body cannot walk into; the forward search
+would then flood the whole map. :class:`GoalFlood` searches backward from the
+goal region, a batch at a time alongside the forward search (the planner starts
+it once a query exceeds the fine lattice's budget), and when it closes without
+reaching the start the search stops with :class:`GoalPocket`.
 """
 from __future__ import annotations
 
@@ -41,7 +48,7 @@ from arcnav.planning.problem import PlanningContext, Query
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic", "GoalFlood", "GoalPocket", "goal_region_closed"]
+__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic", "GoalFlood", "GoalPocket"]
 
 Control = tuple[float, float, str]
 
@@ -128,7 +135,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
                    record_tree: bool = False, deadline: float | None = None, cell_m: float | None = None,
                    heading_bins: int | None = None, expansion_budget: int | None = None,
                    heuristic: tuple[Heuristic, np.ndarray] | None = None,
-                   goal_flood: "GoalFlood | None" = None) -> SearchResult:
+                   goal_flood: GoalFlood | None = None) -> SearchResult:
     """Weighted A* over gait cycles from ``q.start`` to the goal tolerance.
 
     ``cell_m`` / ``heading_bins`` override the closed-set discretisation;
@@ -315,7 +322,6 @@ class GoalFlood:
 
     def __init__(self, ctx: PlanningContext, q: Query, cell_m: float, heading_bins: int) -> None:
         self._inv = se2.inverse(ctx.displacements)
-        self._n = len(self._inv)
         self._checker = ctx.checker
         self._ox, self._oy = ctx.dfield.origin_xy_m
         self._inv_cell = 1.0 / cell_m
@@ -391,9 +397,3 @@ class GoalFlood:
         self.expansions += done
         return self.closed
 
-
-def goal_region_closed(ctx: PlanningContext, q: Query, *, cell_m: float, heading_bins: int,
-                       budget: int) -> int | None:
-    """:class:`GoalFlood` with an expansion budget: the poses reached when it closes, else ``None``."""
-    flood = GoalFlood(ctx, q, cell_m, heading_bins)
-    return flood.reached if flood.step(budget) else None
