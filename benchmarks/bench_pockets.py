@@ -23,15 +23,6 @@ ROOT = Path(__file__).resolve().parents[1]
 MAPS = [ROOT.parent / "shared" / "maps-real" / "Berlin_0_256.map", ROOT.parent / "shared" / "maps-real" / "Denver_1_256.map"]
 
 
-class _NoFlood:
-    """Stands in for GoalFlood: already closed, so the search never consults it."""
-
-    closed = True
-
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        pass
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=400)
@@ -82,19 +73,15 @@ def main(argv: list[str] | None = None) -> int:
               f"({time.perf_counter() - t0:.0f} s)")
         for o in other:
             print(f"  other: {o}")
-        real = P.GoalFlood
-        P.GoalFlood = _NoFlood  # type: ignore[misc,assignment]
-        try:
-            ctx_r = PlanningContext(m, lib, PlannerOptions(time_limit_s=a.recheck_limit), str(default_library_path()))
-            for i in pockets:
-                try:
-                    p = P.plan_query(ctx_r, query(qs[i]), verify=False)
-                    wrong += 1
-                    print(f"  pocket {i}: WRONG, planned without the backward search ({p.cycles} cycles)")
-                except NoSolutionError as exc:
-                    print(f"  pocket {i}: confirmed, without the backward search: {exc.reason[:80]}")
-        finally:
-            P.GoalFlood = real  # type: ignore[misc]
+        ctx_r = PlanningContext(m, lib, PlannerOptions(time_limit_s=a.recheck_limit, pocket_search=False),
+                                str(default_library_path()))
+        for i in pockets:
+            try:
+                p = P.plan_query(ctx_r, query(qs[i]), verify=False)
+                wrong += 1
+                print(f"  pocket {i}: WRONG, planned without the backward search ({p.cycles} cycles)")
+            except NoSolutionError as exc:
+                print(f"  pocket {i}: confirmed, without the backward search: {exc.reason[:80]}")
     print(f"wrong pocket reports: {wrong}")
     return 0
 

@@ -71,6 +71,32 @@ class SearchResult:
     tree: Any = None  # (E, 2, 2) float array of expanded edges (xy from -> xy to), when requested
 
 
+@dataclass(frozen=True)
+class _ClosedSet:
+    """The closed-set discretisation: cells of ``1 / inv_cell`` m from the distance field's origin
+    x ``bins`` heading bins, one integer key per (cell, bin)."""
+
+    ox: float
+    oy: float
+    inv_cell: float
+    bins: int
+    inv_bin: float
+    width: int  # cells per row, with a margin
+
+    @classmethod
+    def of(cls, ctx: PlanningContext, cell_m: float, bins: int) -> "_ClosedSet":
+        ox, oy = ctx.dfield.origin_xy_m
+        inv_cell = 1.0 / float(cell_m)
+        return cls(float(ox), float(oy), inv_cell, int(bins), int(bins) / (2.0 * math.pi),
+                   int(math.ceil((ctx.map.bounds[2] - ox) * inv_cell)) + 4)
+
+    def keys(self, x: NDArray[np.float64], y: NDArray[np.float64], th: NDArray[np.float64]) -> NDArray[np.int64]:
+        ix = ((x - self.ox) * self.inv_cell).astype(np.int64)
+        iy = ((y - self.oy) * self.inv_cell).astype(np.int64)
+        ib = (((th + math.pi) * self.inv_bin).astype(np.int64)) % self.bins
+        return (iy * self.width + ix) * self.bins + ib
+
+
 def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | None) -> tuple[Heuristic, np.ndarray]:
     """The query's heuristic and its 2-D distance map (raises NoSolutionError when unreachable)."""
     grid = ctx.corridor
@@ -168,23 +194,14 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     dir_change = float(opts.direction_change_cost)
     steer_w = float(opts.steer_change_cost) / ctx.a3_max_deg
     check_all = ctx.checker.check_all
-    ox, oy = ctx.dfield.origin_xy_m
     cell = float(cell_m) if cell_m else ctx.cell_m
-    inv_cell = 1.0 / cell
     B = int(heading_bins or opts.heading_bins)
-    inv_bin = B / (2.0 * math.pi)
-    Wc = int(math.ceil((ctx.map.bounds[2] - ox) * inv_cell)) + 4
+    key_of = _ClosedSet.of(ctx, cell, B).keys
     gx, gy = q.goal[0], q.goal[1]
     tol2 = (q.tol_xy_m * 0.98) ** 2
     theta_free = q.tol_theta_rad >= math.pi
     heading_goal = q.goal[2]
     curve_on = (not theta_free) and curve_path is not None
-
-    def key_of(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.ndarray:
-        ix = ((x - ox) * inv_cell).astype(np.int64)
-        iy = ((y - oy) * inv_cell).astype(np.int64)
-        ib = (((th + math.pi) * inv_bin).astype(np.int64)) % B
-        return (iy * Wc + ix) * B + ib
 
     # node: (x, y, theta, g, parent, successor index, backward flag, key)
     k0 = int(key_of(start[0:1], start[1:2], start[2:3])[0])
@@ -323,17 +340,13 @@ class GoalFlood:
     def __init__(self, ctx: PlanningContext, q: Query, cell_m: float, heading_bins: int) -> None:
         self._inv = se2.inverse(ctx.displacements)
         self._checker = ctx.checker
-        self._ox, self._oy = ctx.dfield.origin_xy_m
-        self._inv_cell = 1.0 / cell_m
-        self._B = int(heading_bins)
-        self._inv_bin = self._B / (2.0 * math.pi)
-        self._Wc = int(math.ceil((ctx.map.bounds[2] - self._ox) * self._inv_cell)) + 4
+        self._grid = g = _ClosedSet.of(ctx, cell_m, heading_bins)
         gx, gy, gth = (float(v) for v in q.goal)
         h = 0.5 * q.tol_xy_m
         if q.tol_theta_rad >= math.pi:
-            headings = (np.arange(self._B) + 0.5) / self._inv_bin - math.pi
+            headings = (np.arange(g.bins) + 0.5) / g.inv_bin - math.pi
         else:
-            n_th = max(1, int(math.ceil(q.tol_theta_rad * self._inv_bin)))
+            n_th = max(1, int(math.ceil(q.tol_theta_rad * g.inv_bin)))
             headings = gth + np.linspace(-q.tol_theta_rad, q.tol_theta_rad, 2 * n_th + 1) * 0.98
         seeds = np.array([(gx + dx, gy + dy, t) for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))
                           for t in headings])
@@ -344,10 +357,7 @@ class GoalFlood:
         self.expansions = 0
 
     def _add(self, P: np.ndarray) -> None:
-        ix = ((P[:, 0] - self._ox) * self._inv_cell).astype(np.int64)
-        iy = ((P[:, 1] - self._oy) * self._inv_cell).astype(np.int64)
-        ib = (((P[:, 2] + math.pi) * self._inv_bin).astype(np.int64)) % self._B
-        keys = ((iy * self._Wc + ix) * self._B + ib).tolist()
+        keys = self._grid.keys(P[:, 0], P[:, 1], P[:, 2]).tolist()
         seen = self._seen
         new = []
         for j, k in enumerate(keys):
@@ -363,16 +373,17 @@ class GoalFlood:
 
     def near(self, pose: Sequence[float]) -> bool:
         """Whether the flood reached ``pose``'s cell x bin or one next to it (the start inside the pocket)."""
-        ix = int((float(pose[0]) - self._ox) * self._inv_cell)
-        iy = int((float(pose[1]) - self._oy) * self._inv_cell)
-        ib = int((float(se2.wrap_angle(pose[2])) + math.pi) * self._inv_bin) % self._B
-        seen = self._seen
-        return any(((iy + dy) * self._Wc + ix + dx) * self._B + (ib + db) % self._B in seen
-                   for dx in (-1, 0, 1) for dy in (-1, 0, 1) for db in (-1, 0, 1))
+        g = self._grid
+        d = np.array([-1.0, 0.0, 1.0])
+        dx, dy, db = (a.ravel() for a in np.meshgrid(d, d, d, indexing="ij"))
+        x = float(pose[0]) + dx / g.inv_cell
+        y = float(pose[1]) + dy / g.inv_cell
+        th = float(se2.wrap_angle(pose[2])) + db / g.inv_bin
+        return any(k in self._seen for k in g.keys(x, y, th).tolist())
 
     def reason(self) -> str:
         return (f"goal unreachable: searched backward, the goal region closes after {self.reached} poses "
-                f"({1.0 / self._inv_cell:.2f} m cells, {self._B} heading bins) without reaching the start: "
+                f"({1.0 / self._grid.inv_cell:.2f} m cells, {self._grid.bins} heading bins) without reaching the start: "
                 "no sequence of the selected primitives walks into it from outside (a pocket the swept "
                 "body cannot enter)")
 

@@ -71,7 +71,8 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
             used += exc.expansions
             # a hard query: also search backward from the goal, a little at a time, in case the goal
             # lies in a pocket the body cannot enter (the forward search would flood the whole map)
-            common["goal_flood"] = GoalFlood(ctx, q, ctx.cell_m, ctx.opts.heading_bins)
+            if ctx.opts.pocket_search:
+                common["goal_flood"] = GoalFlood(ctx, q, ctx.cell_m, ctx.opts.heading_bins)
             try:
                 # 2. dead ends flood a fine lattice: retry on a coarse one (fewer, larger bins)
                 res = lattice_search(ctx, q, cell_m=1.35 * ctx.step_m, heading_bins=24, **common)

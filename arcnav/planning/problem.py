@@ -84,6 +84,7 @@ class PlannerOptions:
     max_expansions: int = 5_000_000
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
     fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
+    pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
     seed: int = 0
 
     def __post_init__(self) -> None:
