@@ -227,14 +227,14 @@ class Pose2:
         object.__setattr__(self, "theta", wrap_angle(self.theta))
 
     @classmethod
-    def from_array(cls, arr: ArrayLike) -> "Pose2":
+    def from_array(cls, arr: ArrayLike) -> Pose2:
         a = np.asarray(arr, dtype=float)
         if a.shape != (3,):
             raise ValueError(f"Pose2.from_array expects shape (3,), got {a.shape}")
         return cls(float(a[0]), float(a[1]), float(a[2]))
 
     @classmethod
-    def identity(cls) -> "Pose2":
+    def identity(cls) -> Pose2:
         return cls(0.0, 0.0, 0.0)
 
     def as_array(self) -> NDArray[np.float64]:
@@ -243,10 +243,10 @@ class Pose2:
     def as_list(self) -> list[float]:
         return [self.x, self.y, self.theta]
 
-    def __matmul__(self, other: "Pose2") -> "Pose2":
+    def __matmul__(self, other: Pose2) -> Pose2:
         return Pose2.from_array(compose(self.as_array(), other.as_array()))
 
-    def inverse(self) -> "Pose2":
+    def inverse(self) -> Pose2:
         return Pose2.from_array(inverse(self.as_array()))
 
     def apply(self, p: ArrayLike) -> NDArray[np.float64]:

@@ -34,7 +34,11 @@ from arcnav.primitives.calibrate import calibrate_library, measure_library  # no
 from arcnav.primitives.library import load_library  # noqa: E402
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trial, measure_trials  # noqa: E402
 from arcnav.primitives.synthetic_tracks import (  # noqa: E402
-    TrackNoise, TrialSpread, marker_model_for, primitive_at, synthetic_trials,
+    TrackNoise,
+    TrialSpread,
+    marker_model_for,
+    primitive_at,
+    synthetic_trials,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,8 +26,9 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -109,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             bodies = [fw.body(p) for p in polys]
 
             def fcl_loop() -> np.ndarray:
-                return np.array([not fw.collides(bodies[i], p) for p, i in zip(P, idx)])
+                return np.array([not fw.collides(bodies[i], p) for p, i in zip(P, idx, strict=True)])
 
             t_r, free_r = median_time(lambda: rc.check(P, idx), args.repeats)
             t_f, free_f = median_time(fcl_loop, args.repeats)

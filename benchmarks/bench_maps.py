@@ -45,10 +45,10 @@ def median_time(fn, repeats: int) -> float:
 def synthetic_map(path: Path, n: int = 400, seed: int = 0) -> None:
     rng = np.random.default_rng(seed)
     lines = ["format: arcnav.map", "version: 1", "bounds: [0, 0, 30, 30]", "resolution_m: 0.02", "obstacles:", "  circles:"]
-    for x, y, r in zip(*rng.uniform([1, 1, 0.1], [29, 29, 0.4], size=(n // 2, 3)).T):
+    for x, y, r in zip(*rng.uniform([1, 1, 0.1], [29, 29, 0.4], size=(n // 2, 3)).T, strict=True):
         lines.append(f"    - {{centre: [{x:.3f}, {y:.3f}], radius_m: {r:.3f}}}")
     lines.append("  boxes:")
-    for x, y, a, b, yaw in zip(*rng.uniform([1, 1, 0.2, 0.2, 0], [29, 29, 1.5, 1.5, 180], size=(n // 2, 5)).T):
+    for x, y, a, b, yaw in zip(*rng.uniform([1, 1, 0.2, 0.2, 0], [29, 29, 1.5, 1.5, 180], size=(n // 2, 5)).T, strict=True):
         lines.append(f"    - {{centre: [{x:.3f}, {y:.3f}], size: [{a:.3f}, {b:.3f}], yaw_deg: {yaw:.1f}}}")
     path.write_text("\n".join(lines) + "\n")
 

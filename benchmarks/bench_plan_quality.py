@@ -17,9 +17,9 @@ setting on the queries every setting solved, median planning time and its ratio.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,7 +31,7 @@ REAL = ROOT.parent / "shared" / "maps-real"
 def flips(plan) -> int:
     """Sign changes of A3 over the plan's turning cycles (|A3| >= 0.05 deg)."""
     senses = [1 if s.a3_deg > 0 else -1 for s in plan.steps if abs(s.a3_deg) >= 0.05]
-    return sum(1 for a, b in zip(senses, senses[1:]) if a != b)
+    return sum(1 for a, b in itertools.pairwise(senses) if a != b)
 
 
 def queries(n_real: int):

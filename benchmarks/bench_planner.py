@@ -38,6 +38,10 @@ MAPS = [REAL / "Berlin_0_256.map", REAL / "Denver_1_256.map"]
 BASELINES = "lattice,ompl-rrt,ompl-kpiece,ompl-est,ompl-sst,ompl-rrtconnect,ompl-rrtstar"
 
 
+def _round(v: float | None, nd: int) -> float | None:
+    return None if v is None else round(v, nd)
+
+
 def plan_cost(plan, ctx) -> float:
     """The search's cost of a plan (cycles, backward and switch penalties, turning, arc excess, steering change)."""
     from arcnav.planning.smooth import plan_cost as _cost
@@ -135,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{np.median([x['t_1'] for x in w]):.3f} s vs {np.median([x['t_w'] for x in w]):.3f} s")
         for k in r["risk"]:
             print(f"{r['map']}: risk K={k['k']:g}: margin {k['margin_m']:.3f} m, solved {k['solved']}/{k['n']}, "
-                  f"median min clearance (K=0 body) {k['clearance_median_m'] if k['clearance_median_m'] is None else round(k['clearance_median_m'], 3)} m, "
+                  f"median min clearance (K=0 body) {_round(k['clearance_median_m'], 3)} m, "
                   f"median cycles {k['cycles_median']}")
         print()
     (out / "bench_planner.json").write_text(json.dumps(results, indent=1, default=float) + "\n")

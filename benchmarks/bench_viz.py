@@ -38,7 +38,7 @@ def synthetic_map(n: int = 1000, res: float = 0.05, n_boxes: int = 2000, seed: i
     size = n * res
     lo = rng.uniform(0, size - 1.0, size=(n_boxes, 2))
     wh = rng.uniform(0.1, 1.0, size=(n_boxes, 2))
-    obst = shapely.union_all([box(x, y, x + w, y + h) for (x, y), (w, h) in zip(lo, wh)])
+    obst = shapely.union_all([box(x, y, x + w, y + h) for (x, y), (w, h) in zip(lo, wh, strict=True)])
     rows, cols = np.mgrid[0:n, 0:n]
     occ = shapely.contains_xy(obst, (cols + 0.5) * res, (rows + 0.5) * res)
     return Map(source="synthetic-1000", format="arcnav", resolution_m=res, origin_xy_m=(0.0, 0.0),

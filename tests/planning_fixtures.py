@@ -16,7 +16,7 @@ from arcnav.primitives.library import Sigma
 def grid_map(occ: np.ndarray, res: float = 0.1, origin=(0.0, 0.0)) -> Map:
     occ = np.asarray(occ, dtype=bool)
     boxes = [box(origin[0] + c * res, origin[1] + r * res, origin[0] + (c + 1) * res, origin[1] + (r + 1) * res)
-             for r, c in zip(*np.nonzero(occ))]
+             for r, c in zip(*np.nonzero(occ), strict=True)]
     geom = shapely.union_all(boxes) if boxes else Polygon()
     return Map("test-map", "arcnav", res, origin, occ, np.zeros_like(occ), geom)
 

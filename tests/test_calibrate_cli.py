@@ -47,7 +47,7 @@ def test_synth_calibrate_round_trip_with_report_and_plot(files, capsys):
     assert rep["format"] == "arcnav.calibration" and rep["version"] == 1
     assert len(rep["measurements"]) == 3 and len(rep["trials"]) == 9
     for m in rep["measurements"]:
-        assert REQUIRED_MEASUREMENT_FIELDS <= set(m)
+        assert set(m) >= REQUIRED_MEASUREMENT_FIELDS
         assert m["n_trials"] == 3
     straight = [m for m in rep["measurements"] if m["a3_deg"] == 0.0][0]
     assert straight["radius_m"] is None

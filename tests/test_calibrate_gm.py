@@ -10,12 +10,20 @@ import pytest
 from arcnav import gm
 from arcnav.primitives.build import build_library
 from arcnav.primitives.calibrate import (
-    calibrate_library, library_checks, measure_library, paper_default_library, physical_fit,
+    calibrate_library,
+    library_checks,
+    measure_library,
+    paper_default_library,
+    physical_fit,
 )
 from arcnav.primitives.library import load_library
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials
 from arcnav.primitives.synthetic_tracks import (
-    TrackNoise, TrialSpread, marker_model_for, primitive_at, synthetic_trials,
+    TrackNoise,
+    TrialSpread,
+    marker_model_for,
+    primitive_at,
+    synthetic_trials,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,7 +63,7 @@ def test_gm_round_trip_through_chain_markers(sim):
     truth = [primitive_at(robot, a, 0.0, "forward") for a in (4.0, 6.0, 10.0, 16.0, 20.0)]
     got = measure_library(res.library, primitives=check)
     want = measure_library(robot, primitives=truth)
-    for p, q in zip(check, truth):
+    for p, q in zip(check, truth, strict=True):
         a, b = got[p.id], want[q.id]
         assert a.dtheta_rad == pytest.approx(b.dtheta_rad, abs=math.radians(0.5)), p.a3_deg
         assert a.curvature_per_m == pytest.approx(b.curvature_per_m, rel=0.06), p.a3_deg

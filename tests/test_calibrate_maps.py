@@ -17,11 +17,11 @@ from arcnav.primitives.synthetic_tracks import arc_displacement, pose_at, warp_p
 def _brute_isotonic(y, w):
     """Best non-decreasing fit over a grid of candidate level sequences (tiny inputs only)."""
     levels = sorted(set(y))
-    best, best_cost = None, math.inf
+    best_cost = math.inf
     for combo in itertools.combinations_with_replacement(levels, len(y)):
-        cost = sum(wi * (ci - yi) ** 2 for ci, yi, wi in zip(combo, y, w))
+        cost = sum(wi * (ci - yi) ** 2 for ci, yi, wi in zip(combo, y, w, strict=True))
         if cost < best_cost:
-            best, best_cost = combo, cost
+            best_cost = cost
     return best_cost
 
 

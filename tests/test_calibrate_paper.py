@@ -10,7 +10,11 @@ import pytest
 from arcnav.errors import InputError
 from arcnav.primitives.analytic import analytic_library
 from arcnav.primitives.calibrate import (
-    PAPER_STATEMENTS, library_checks, measure_library, paper_default_library, paper_target_dtheta,
+    PAPER_STATEMENTS,
+    library_checks,
+    measure_library,
+    paper_default_library,
+    paper_target_dtheta,
 )
 from arcnav.primitives.library import default_library_path, load_library
 

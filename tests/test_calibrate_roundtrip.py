@@ -97,7 +97,7 @@ def test_recalibrating_to_its_own_tracks_changes_nothing():
     meas = _measure(sim, [0.0, 5.0, 10.0, 20.0], np.random.default_rng(4), n_trials=2,
                     spread=TrialSpread(0.0, 0.0, 0.0, wobble_m=0.0), noise=TrackNoise.none())
     res = calibrate_library(sim, meas, {"source": "calibrated"}, compare_models=False)
-    for p, q in zip(res.library, sim):
+    for p, q in zip(res.library, sim, strict=True):
         np.testing.assert_allclose(p.displacement, q.displacement, atol=2e-4)
 
 

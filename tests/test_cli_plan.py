@@ -1,6 +1,7 @@
 """``arcnav plan`` and ``arcnav bench`` from the command line: outputs, exit codes, the OMPL log."""
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import sqlite3
@@ -8,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from planning_fixtures import small_library
 
 from arcnav import se2
 from arcnav.cli.main import run
 from arcnav.primitives.library import save_library
-from planning_fixtures import small_library
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ROOT / "maps"
@@ -42,7 +43,7 @@ def test_plan_shipped_scenario_writes_plan_json(tmp_path, capsys, lib_file):
     assert d["format"] == "arcnav.plan" and d["status"] == "solved" and d["planner"] == "lattice"
     assert d["cycles"] == len(d["steps"]) > 0
     assert np.allclose(d["steps"][0]["start_pose"], d["start"])
-    for a, b in zip(d["steps"], d["steps"][1:]):
+    for a, b in itertools.pairwise(d["steps"]):
         assert a["end_pose"] == b["start_pose"]
     end = d["steps"][-1]["end_pose"]
     assert math.hypot(end[0] - d["goal"][0], end[1] - d["goal"][1]) <= d["goal_tolerance"]["xy_m"]

@@ -163,7 +163,7 @@ def test_footprints_in_fcl_match_strtree_on_library(world):
     idx = rng.integers(0, len(fps), K)
     s_free = st.check(P, idx)
     polys = list(fps.values())
-    f_free = np.array([not fw.collides(polys[i], p) for p, i in zip(P, idx)])
+    f_free = np.array([not fw.collides(polys[i], p) for p, i in zip(P, idx, strict=True)])
     np.testing.assert_array_equal(s_free, f_free)
 
 
@@ -176,6 +176,7 @@ def test_invalid_and_nested_obstacle_geometry_is_handled():
             unknown=occ, obstacles=geom)
     fw = FclWorld(m)
     st = StrTreeChecker(m, [BODY])
-    for pose, expect in [((1.5, 2.0, 0.0), True), ((2.6, 1.5, 0.0), True), ((2.0, 1.0, 0.0), False), ((7.5, 7.5, 0.3), True), ((5.0, 2.0, 0.0), False)]:
+    for pose, expect in [((1.5, 2.0, 0.0), True), ((2.6, 1.5, 0.0), True), ((2.0, 1.0, 0.0), False),
+                         ((7.5, 7.5, 0.3), True), ((5.0, 2.0, 0.0), False)]:
         assert fw.collides(BODY, pose) is expect
         assert bool(st.check([pose], 0)[0]) is (not expect)

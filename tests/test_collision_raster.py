@@ -55,7 +55,7 @@ def cells_touched(map_, geom):
     C, R = C.ravel(), R.ravel()
     boxes = shapely.box(x0 + C * res, y0 + R * res, x0 + (C + 1) * res, y0 + (R + 1) * res)
     hit = shapely.intersects(boxes, geom)
-    return set(zip(R[hit].tolist(), C[hit].tolist()))
+    return set(zip(R[hit].tolist(), C[hit].tolist(), strict=True))
 
 
 def test_scanline_runs_match_point_in_polygon():
@@ -72,7 +72,7 @@ def test_scanline_runs_match_point_in_polygon():
         C, R = np.meshgrid(np.arange(math.floor(x0 / res) - 1, math.ceil(x1 / res) + 2),
                            np.arange(math.floor(y0 / res) - 1, math.ceil(y1 / res) + 2))
         inside = shapely.contains_xy(poly, C.ravel() * res, R.ravel() * res)
-        want = set(zip(R.ravel()[inside].tolist(), C.ravel()[inside].tolist()))
+        want = set(zip(R.ravel()[inside].tolist(), C.ravel()[inside].tolist(), strict=True))
         assert got == want
 
 
@@ -108,7 +108,7 @@ def test_square_dilation_runs_match_box_intersection_and_rotate_exactly():
                            np.arange(math.floor(y0 / res) - 3, math.ceil(y1 / res) + 4))
         C, R = C.ravel(), R.ravel()
         hit = shapely.intersects(shapely.box((C - 1) * res, (R - 1) * res, (C + 1) * res, (R + 1) * res), poly)
-        assert got == set(zip(R[hit].tolist(), C[hit].tolist()))
+        assert got == set(zip(R[hit].tolist(), C[hit].tolist(), strict=True))
         turned = square_dilation_runs(affinity.rotate(poly, 90, origin=(0, 0)), res, res)
         np.testing.assert_array_equal(_rotate_runs_90(runs), turned)
 
@@ -166,7 +166,7 @@ def test_single_obstacle_cell_no_misses_and_few_false_alarms(lib, fps):
     idx = rng.integers(0, len(fps), K)
     free = rc.check(P, idx)
     obstacle = m.obstacles
-    truth_free = ~shapely.intersects(np.array([world_fp(rc.footprints[i], p) for p, i in zip(P, idx)]), obstacle)
+    truth_free = ~shapely.intersects(np.array([world_fp(rc.footprints[i], p) for p, i in zip(P, idx, strict=True)]), obstacle)
     assert not np.any(free & ~truth_free)
     false_alarms = int((~free & truth_free).sum())
     assert truth_free.sum() > 1000 and (~truth_free).sum() > 200
@@ -201,7 +201,7 @@ def test_certain_hit_and_disc_stage_agree_with_truth(lib, fps):
     idx = rng.integers(0, len(fps), K)
     stats: dict[str, int] = {}
     free = rc.check(P, idx, stats=stats)
-    geoms = np.array([world_fp(rc.footprints[i], p) for p, i in zip(P, idx)])
+    geoms = np.array([world_fp(rc.footprints[i], p) for p, i in zip(P, idx, strict=True)])
     truth_free = ~shapely.intersects(geoms, m.obstacles) & shapely.within(geoms, shapely.box(x0, y0, x1, y1))
     assert not np.any(free & ~truth_free)
     assert stats["certain_hit"] > 0 and stats["disc_free"] > 0 and stats["runs"] > 0

@@ -72,7 +72,7 @@ def test_raster_checker_never_misses_a_collision(name, res, footprints):
     idx = rng.integers(0, len(footprints), N_POSES)
     fast_free = rc.check(P, idx)
     polys = rc.footprints
-    fcl_free = np.array([not fw.collides(polys[i], p) for p, i in zip(P, idx)])
+    fcl_free = np.array([not fw.collides(polys[i], p) for p, i in zip(P, idx, strict=True)])
     str_free = st.check(P, idx)
 
     miss_fcl = np.flatnonzero(fast_free & ~fcl_free)

@@ -5,11 +5,11 @@ import json
 import math
 
 import pytest
+from planning_fixtures import small_library
 from rerun.chunk import RrdReader
 
 from arcnav.cli.main import run
 from arcnav.primitives.library import save_library
-from planning_fixtures import small_library
 
 MAP = """format: arcnav.map
 version: 1

@@ -94,7 +94,7 @@ def test_dead_reckoning_equals_chaining_the_plan():
     start = (1.0, 2.0, 3.0)
     steps = make_steps(lib, start, controls)
     est = Estimate.at(start)
-    for (a3, k1, d), stp in zip(controls, steps):
+    for (a3, k1, d), stp in zip(controls, steps, strict=True):
         est = predict(est, cycle_displacement(lib, a3, k1, d), (0.01, 0.01, 0.01))
         assert np.allclose(est.pose[:2], stp.end_pose[:2], atol=1e-12)
         assert abs(se2.angle_diff(est.pose[2], stp.end_pose[2])) < 1e-12

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from planning_fixtures import open_map, small_library, wall_map
 from shapely.geometry import Polygon
 
 from arcnav import se2
@@ -21,7 +22,6 @@ from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, Query
 from arcnav.primitives.library import load_library
 from arcnav.robot.simulated import SimulatedRobot
-from planning_fixtures import open_map, small_library, wall_map
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -173,9 +173,9 @@ def test_map_with_contacts_adds_discs_to_raster_and_geometry():
 class FailingRobot(SimulatedRobot):
     """Raises on cycle 3 (a hardware fault, a bug): the log must keep cycles 0-2 and the final line."""
 
-    def __init__(self, *a, exc=RuntimeError("servo bus lost"), **kw):
+    def __init__(self, *a, exc=None, **kw):
         super().__init__(*a, **kw)
-        self.exc = exc
+        self.exc = RuntimeError("servo bus lost") if exc is None else exc
 
     def execute(self, command: CycleCommand) -> Observation:
         if command.cycle == 3:

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from arcnav.gm import default_gait, get_robot
-from arcnav.gm.height import (area_turning, cylinder_connection, cylinder_height, line_integral, plane_connection,
-                              plane_height)
+from arcnav.gm.height import area_turning, cylinder_connection, cylinder_height, line_integral, plane_connection, plane_height
 from arcnav.gm.integrate import simulate_three_wave
 from arcnav.gm.robot import TurningProfile
 

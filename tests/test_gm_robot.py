@@ -7,8 +7,19 @@ import math
 import pytest
 
 from arcnav.errors import InputError
-from arcnav.gm import (ROBOTS, Gait, TurningProfile, default_gait, gait_from_dict, gait_to_dict, get_robot,
-                       load_gait_file, load_robot_file, robot_from_dict, robot_to_dict)
+from arcnav.gm import (
+    ROBOTS,
+    Gait,
+    TurningProfile,
+    default_gait,
+    gait_from_dict,
+    gait_to_dict,
+    get_robot,
+    load_gait_file,
+    load_robot_file,
+    robot_from_dict,
+    robot_to_dict,
+)
 
 
 def test_shipped_robots_match_the_seed():

@@ -1,6 +1,7 @@
 """The primitive-library file: round trips, validation, interpolation, analytic arcs."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -23,7 +24,7 @@ def test_round_trip_keeps_every_field(tmp_path, lib):
     save_library(lib, path)
     back = load_library(path)
     assert len(back) == len(lib)
-    for a, b in zip(lib, back):
+    for a, b in zip(lib, back, strict=True):
         assert a.id == b.id and a.direction == b.direction
         np.testing.assert_allclose(a.displacement, b.displacement, atol=0)
         np.testing.assert_allclose(a.poses, b.poses, atol=1e-6)
@@ -75,7 +76,7 @@ def test_library_is_frozen(lib):
     p = lib.primitives[0]
     with pytest.raises(ValueError):
         p.poses[0, 0] = 1.0
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         p.dx_m = 1.0  # type: ignore[misc]
     with pytest.raises(TypeError):
         lib.robot["name"] = "x"  # type: ignore[index]

@@ -47,7 +47,7 @@ def brute_force(geom, origin, res, shape):
 def test_rasterize_matches_per_cell_oracle_and_is_conservative(seed):
     rng = np.random.default_rng(seed)
     centres = rng.uniform(0, 6, size=(6, 2))
-    shapes = [shapely.Point(c).buffer(r) for c, r in zip(centres, rng.uniform(0.05, 0.9, 6))]
+    shapes = [shapely.Point(c).buffer(r) for c, r in zip(centres, rng.uniform(0.05, 0.9, 6), strict=True)]
     shapes.append(shapely.Polygon([(0.3, 0.3), (5.0, 1.1), (1.0, 0.7)]))  # a thin sliver
     geom = shapely.union_all(shapes)
     origin, res, shape = (-0.2, -0.1), 0.13, (50, 47)

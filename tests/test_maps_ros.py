@@ -65,7 +65,7 @@ def test_real_map_pixels_land_at_hand_computed_world_points(name, origin, res):
         rows, cols = np.nonzero(pix == value)
         assert rows.size, value
         pick = rng.choice(rows.size, size=min(50, rows.size), replace=False)
-        for py, px in zip(rows[pick], cols[pick]):
+        for py, px in zip(rows[pick], cols[pick], strict=True):
             # image pixel (px, py), py counted from the top: centre in the world by hand
             x = origin[0] + (px + 0.5) * res
             y = origin[1] + (h - 1 - py + 0.5) * res

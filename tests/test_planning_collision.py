@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+from planning_fixtures import grid_map, small_library
 from shapely.geometry import Point, Polygon
 
 from arcnav import se2
@@ -13,7 +14,6 @@ from arcnav.planning.collision_seam import DistanceField, disc_cover
 from arcnav.planning.plan import cycle_track
 from arcnav.planning.problem import PlannerOptions, PlanningContext
 from arcnav.primitives.library import Primitive
-from planning_fixtures import grid_map, small_library
 
 
 def cluttered(seed: int = 0):
@@ -38,7 +38,7 @@ def test_disc_cover_covers_polygon():
     assert np.all((d <= r[None, :] + 1e-12).any(axis=1))
     # and the discs reach at most spacing * sqrt(2) beyond the polygon
     grown = poly.buffer(0.1 * math.sqrt(2) + 1e-6, quad_segs=32)
-    for ci, ri in zip(c, r):
+    for ci, ri in zip(c, r, strict=True):
         assert grown.covers(Point(ci).buffer(ri * (1 - 1e-3), quad_segs=8))
 
 
@@ -94,7 +94,7 @@ def test_footprints_contain_the_body_rectangle(ctx):
     lib = ctx.lib
     L, W = lib.body_length_m, lib.body_width_m
     rect = np.array([[L / 2, W / 2], [-L / 2, W / 2], [-L / 2, -W / 2], [L / 2, -W / 2]])
-    for p, fp in zip(ctx.successors, ctx.footprints):
+    for p, fp in zip(ctx.successors, ctx.footprints, strict=True):
         for pose in p.poses:
             assert fp.buffer(1e-7).covers(Polygon(se2.apply(pose, rect)))
 

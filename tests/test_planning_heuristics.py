@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from planning_fixtures import small_library, wall_map
 from scipy.interpolate import RegularGridInterpolator
 from scipy.sparse.csgraph import dijkstra
 
 from arcnav.planning.lattice import build_heuristic
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from planning_fixtures import small_library, wall_map
 
 
 @pytest.fixture(scope="module")

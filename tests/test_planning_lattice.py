@@ -1,10 +1,12 @@
 """The default planner end to end on maps with known structure, re-checked independently."""
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
+from planning_fixtures import grid_map, independent_check, open_map, small_library, wall_map
 
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning.heuristics import CorridorGrid
@@ -12,7 +14,6 @@ from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query, risk_margin_m, select_successors
 from arcnav.planning.verify import verify_plan
 from arcnav.primitives.library import Sigma
-from planning_fixtures import grid_map, independent_check, open_map, small_library, wall_map
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +41,7 @@ def test_wall_gap_detour(lib, wall_ctx):
     plan = plan_query(wall_ctx, q)
     independent_check(plan, lib, wall_ctx.map)
     # it must pass the wall through the gap (5 m < y < 8 m)
-    crossing = [p for p, n in zip(plan.path[:-1], plan.path[1:]) if p[0] < 7.15 <= n[0]]
+    crossing = [p for p, n in itertools.pairwise(plan.path) if p[0] < 7.15 <= n[0]]
     assert crossing and all(5.0 < p[1] < 8.0 for p in crossing)
     rep = verify_plan(plan, wall_ctx, body_poses=True)
     assert rep.ok, rep.problems

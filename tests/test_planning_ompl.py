@@ -8,11 +8,11 @@ import textwrap
 
 import numpy as np
 import pytest
+from planning_fixtures import independent_check, open_map, small_library
 
 from arcnav.planning import ompl_adapter
 from arcnav.planning.planner import available_planners, plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from planning_fixtures import independent_check, open_map, small_library
 
 
 @pytest.fixture(scope="module")

@@ -1,17 +1,27 @@
 """Plan values: exact chaining, continuous-A3 interpolation, path sampling, the formats.md plan dict, RLE."""
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import json
 import math
 
 import numpy as np
 import pytest
+from planning_fixtures import small_library
 
 from arcnav import se2
 from arcnav.planning.plan import (
-    Plan, PlanStep, cycle_track, make_steps, plan_path, plan_summary, plan_to_dict, rle_sequence, step_displacement,
+    Plan,
+    PlanStep,
+    cycle_track,
+    make_steps,
+    plan_path,
+    plan_summary,
+    plan_to_dict,
+    rle_sequence,
+    step_displacement,
 )
-from planning_fixtures import small_library
 
 FORMAT_KEYS = {"format", "version", "status", "map", "library", "planner", "start", "goal", "goal_tolerance",
                "steps", "path", "cycles", "length_m", "planning_time_s", "expansions"}
@@ -27,7 +37,8 @@ def test_steps_chain_by_composition(lib):
     ctrls = [(4.0, 0.0, "forward"), (4.0, 0.0, "forward"), (-12.0, 0.0, "forward"), (0.0, 0.0, "backward")]
     steps = make_steps(lib, (1.0, 2.0, 0.5), ctrls)
     pose = np.array([1.0, 2.0, 0.5])
-    for st, (a3, k1, d) in zip(steps, ctrls):
+    for st, (a3, k1, d) in zip(steps, ctrls, strict=True):
+        assert st.k1 == k1
         prim = lib.by_id(st.primitive)
         assert prim.a3_deg == a3 and prim.direction == d and not st.interpolated
         assert np.allclose(st.start_pose, pose)
@@ -75,14 +86,14 @@ def _plan(lib, steps):
 def test_plan_dict_has_the_formats_md_fields(lib):
     steps = make_steps(lib, (0.0, 0.0, 0.0), [(12.0, 0.0, "forward")] * 3 + [(0.0, 0.0, "forward")] * 2)
     d = plan_to_dict(_plan(lib, steps))
-    assert FORMAT_KEYS <= set(d)
+    assert set(d) >= FORMAT_KEYS
     assert d["format"] == "arcnav.plan" and d["version"] == 1 and d["status"] == "solved"
     assert d["cycles"] == len(d["steps"]) == 5
     assert set(d["goal_tolerance"]) == {"xy_m", "theta_rad"}
     for s in d["steps"]:
-        assert STEP_KEYS <= set(s)
+        assert set(s) >= STEP_KEYS
         assert len(s["start_pose"]) == 3 and len(s["end_pose"]) == 3
-    for a, b in zip(d["steps"], d["steps"][1:]):
+    for a, b in itertools.pairwise(d["steps"]):
         assert a["end_pose"] == b["start_pose"]
     assert len(d["path"]) >= 8 * d["cycles"]
     length = float(np.hypot(*np.diff(np.array(d["path"])[:, :2], axis=0).T).sum())
@@ -104,6 +115,6 @@ def test_plan_is_frozen(lib):
     p = _plan(lib, steps)
     with pytest.raises(ValueError):
         p.path[0, 0] = 1.0
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         p.planner = "x"  # type: ignore[misc]
     assert isinstance(steps[0], PlanStep)

@@ -6,12 +6,12 @@ import math
 from pathlib import Path
 
 import pytest
+from planning_fixtures import independent_check, small_library, wall_map
 
 from arcnav.errors import NoSolutionError
 from arcnav.planning.lattice import GoalFlood, GoalPocket
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from planning_fixtures import independent_check, small_library, wall_map
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "maps-real"
 

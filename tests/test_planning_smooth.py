@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from planning_fixtures import independent_check, open_map
 
 from arcnav.maps import load_map
 from arcnav.planning.planner import plan_query
@@ -18,7 +19,6 @@ from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import plan_cost, turn_flips
 from arcnav.primitives.analytic import analytic_library
 from arcnav.primitives.library import default_library_path, load_library
-from planning_fixtures import independent_check, open_map
 
 ROOT = Path(__file__).resolve().parents[1]
 WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 8-11; 21 before the steering costs)

@@ -5,12 +5,12 @@ import dataclasses
 import math
 
 import pytest
+from planning_fixtures import small_library, wall_map
 
 from arcnav.planning.plan import make_steps, plan_path
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.verify import verify_plan
-from planning_fixtures import small_library, wall_map
 
 
 @pytest.fixture(scope="module")

@@ -96,7 +96,7 @@ def test_write_read_round_trip_of_synthetic_tracks(tmp_path):
     assert text.splitlines()[1].startswith(HEADER + ",direction,source")
     back = read_tracks(path)
     assert [t.trial_id for t in back] == [t.trial_id for t in trials]
-    for a, b in zip(trials, back):
+    for a, b in zip(trials, back, strict=True):
         assert b.extra["source"].startswith("synthetic:")
         np.testing.assert_allclose(b.t_s, a.t_s, atol=1e-4)
         np.testing.assert_array_equal(np.isnan(b.head_xy_m), np.isnan(a.head_xy_m))

@@ -10,7 +10,12 @@ from arcnav.primitives.analytic import analytic_library
 from arcnav.primitives.circlefit import fit_circle, taubin_fit
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trial, measure_trials
 from arcnav.primitives.synthetic_tracks import (
-    RigidMarkers, TrackNoise, TrialSpread, primitive_at, primitive_trial, synthetic_trials,
+    RigidMarkers,
+    TrackNoise,
+    TrialSpread,
+    primitive_at,
+    primitive_trial,
+    synthetic_trials,
 )
 from arcnav.primitives.tracks import Trial
 

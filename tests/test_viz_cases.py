@@ -6,6 +6,8 @@ input).
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import shapely
 from shapely.geometry import box
@@ -91,7 +93,7 @@ def test_chained_plan_obeys_format_rules():
     plan = chained_plan(lib, a3_override={4: (2.5, 0.0, "forward")})
     steps = plan["steps"]
     assert np.allclose(steps[0]["start_pose"], plan["start"])
-    for a, b in zip(steps, steps[1:]):
+    for a, b in itertools.pairwise(steps):
         assert np.allclose(a["end_pose"], b["start_pose"])
     for s in steps:
         if s["a3_deg"] == lib.by_id(s["primitive"]).a3_deg:

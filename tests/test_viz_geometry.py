@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
+from test_viz_cases import chained_plan, library
 
 from arcnav.viz.plan_geometry import cycle_boundaries, geometry_rings, plan_geometry
-from test_viz_cases import chained_plan, library
 
 
 def test_cycle_boundaries_uniform_and_resampled_paths():
@@ -77,7 +77,7 @@ def test_unknown_primitive_id_falls_back_to_the_twist_arc():
     steps = [dict(s, primitive="not-in-library") for s in plan["steps"]]
     geo = plan_geometry({**plan, "steps": steps}, lib)
     ref = plan_geometry(plan, lib)
-    for a, b in zip(geo.arcs, ref.arcs):
+    for a, b in zip(geo.arcs, ref.arcs, strict=True):
         # Same circle (exact arcs): end points agree, middle point agrees.
         assert np.allclose(a[[0, -1]], b[[0, -1]], atol=1e-9)
         assert np.allclose(a[len(a) // 2], b[len(b) // 2], atol=1e-9)

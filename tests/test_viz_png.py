@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from PIL import Image
 from shapely.geometry import Polygon
+from test_viz_cases import BOXES, box_map, chained_plan, library
 
 from arcnav.viz.plan_png import plan_figure, render_plan_png
-from test_viz_cases import BOXES, box_map, chained_plan, library
 
 REAL_MAPS = Path(__file__).resolve().parents[1].parent / "shared" / "maps-real"
 

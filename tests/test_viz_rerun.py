@@ -10,10 +10,10 @@ import pytest
 import shapely
 from rerun.chunk import RrdReader
 from shapely.geometry import Polygon
+from test_viz_cases import BOXES, box_map, chained_plan, library
 
 from arcnav import se2
 from arcnav.viz.rerun_log import OCCUPIED_U8, UNKNOWN_U8, log_map_recording, log_plan_recording, occupancy_image
-from test_viz_cases import BOXES, box_map, chained_plan, library
 
 STATIC_PLAN_ENTITIES = {
     "/world", "/world/map/occupancy", "/world/map/obstacles", "/world/map/bounds",
@@ -163,7 +163,7 @@ def test_arcs_follow_the_library_circles(case, plan_rrd):
     _, rec = plan_rrd
     arcs = [np.asarray(a) for a in rec.column("/world/plan/arcs", "LineStrips2D:strips")[0]]
     assert len(arcs) == len(plan["steps"])
-    for arc, step in zip(arcs, plan["steps"]):
+    for arc, step in zip(arcs, plan["steps"], strict=True):
         assert np.allclose(arc[0], step["start_pose"][:2], atol=1e-5)
         assert np.allclose(arc[-1], step["end_pose"][:2], atol=1e-5)
         prim = lib.by_id(step["primitive"])
@@ -188,7 +188,7 @@ def test_given_footprints_are_placed_at_step_starts(case, tmp_path):
     rec = Recording(path)
     rows = rec.column("/world/robot/footprint", "LineStrips2D:strips")
     assert len(rows) == len(plan["steps"])
-    for strips, step in zip(rows, plan["steps"]):
+    for strips, step in zip(rows, plan["steps"], strict=True):
         assert len(strips) == 1
         want = se2.apply(step["start_pose"], np.asarray(fp[step["primitive"]].exterior.coords))
         assert np.allclose(np.asarray(strips[0]), want, atol=1e-5)
@@ -198,7 +198,7 @@ def test_default_footprint_is_bulk_rectangle_on_the_cycle(case, plan_rrd):
     _, plan, lib = case
     _, rec = plan_rrd
     rows = rec.column("/world/robot/footprint", "LineStrips2D:strips")
-    for strips, step in zip(rows, plan["steps"]):
+    for strips, step in zip(rows, plan["steps"], strict=True):
         first = np.asarray(strips[0])
         local = se2.apply(se2.inverse(step["start_pose"]), first)
         hl, hw = lib.body_length_m / 2, lib.body_width_m / 2

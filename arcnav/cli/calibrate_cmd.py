@@ -19,8 +19,9 @@ import hashlib
 import json
 import logging
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping, Optional
+from typing import Any
 
 import numpy as np
 import typer
@@ -34,7 +35,7 @@ FORMAT = "arcnav.calibration"
 VERSION = 1
 
 
-def _sim_library_path(library: Optional[Path]) -> Path:
+def _sim_library_path(library: Path | None) -> Path:
     from arcnav.primitives.library import default_library_path  # noqa: PLC0415
 
     return library if library is not None else default_library_path(calibrated=False)
@@ -108,11 +109,12 @@ def register(app: typer.Typer) -> None:
     @app.command("calibrate")
     def calibrate_cmd(
         tracks: Path = typer.Argument(..., help="Marker tracks CSV (trial, a3_deg, k1, t_s, head_x_m, head_y_m, tail_x_m, tail_y_m)."),
-        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Simulated library to calibrate (default: the shipped gm-sim library)."),
+        library: Path | None = typer.Option(None, "--library", "-l",
+            help="Simulated library to calibrate (default: the shipped gm-sim library)."),
         out: Path = typer.Option(..., "--out", "-o", help="Calibrated library to write."),
-        report: Optional[Path] = typer.Option(None, "--report", help="Calibration report JSON to write."),
-        period_s: Optional[float] = typer.Option(None, "--period-s", help="Gait period in seconds (default: the library's gait.period_s)."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
+        report: Path | None = typer.Option(None, "--report", help="Calibration report JSON to write."),
+        period_s: float | None = typer.Option(None, "--period-s", help="Gait period in seconds (default: the library's gait.period_s)."),
+        plot: Path | None = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
         model: str = typer.Option("pchip", "--model", help="Correction model: pchip (isotonic, default), tanh or linear."),
         physical: bool = typer.Option(False, "--physical", help="Also fit the GM model's gait parameters (slow)."),
         markers: str = typer.Option("auto", "--markers", help="Where the camera markers are, to measure the simulation the same way: "
@@ -161,7 +163,7 @@ def register(app: typer.Typer) -> None:
             digest = hashlib.sha256(tracks.read_bytes()).hexdigest()
             prov = {
                 "source": "calibrated",
-                "created": _dt.datetime.now(_dt.timezone.utc).date().isoformat(),
+                "created": _dt.datetime.now(_dt.UTC).date().isoformat(),
                 "tool": "arcnav 0.1 calibrate",
                 "fitted_to": {
                     "tracks": str(tracks), "sha256": digest, "period_s": T,
@@ -213,12 +215,14 @@ def register(app: typer.Typer) -> None:
 
     @app.command("calibrate-paper")
     def calibrate_paper_cmd(
-        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Simulated library (default: primitives/robophysical.gm-sim.json)."),
-        out: Optional[Path] = typer.Option(None, "--out", "-o", help="Calibrated library to write (default: beside the simulated one, "
+        library: Path | None = typer.Option(None, "--library", "-l",
+            help="Simulated library (default: primitives/robophysical.gm-sim.json)."),
+        out: Path | None = typer.Option(None, "--out", "-o", help="Calibrated library to write (default: beside the simulated one, "
                                            "NAME.gm-sim.json -> NAME.calibrated.json, i.e. the planner's default)."),
-        report: Optional[Path] = typer.Option(None, "--report", help="Report JSON to write."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
-        rho: float = typer.Option(0.5, "--saturation-slope-ratio", help="Slope of dtheta(A3) at 20 deg relative to its slope below 10 deg (0..1; not given by the paper)."),
+        report: Path | None = typer.Option(None, "--report", help="Report JSON to write."),
+        plot: Path | None = typer.Option(None, "--plot", help="Write the Fig. 6-like PNG here."),
+        rho: float = typer.Option(0.5, "--saturation-slope-ratio",
+            help="Slope of dtheta(A3) at 20 deg relative to its slope below 10 deg (0..1; not given by the paper)."),
         sigma_deg: float = typer.Option(1.4, "--sigma-deg", help="One-cycle heading sigma (deg) at every A3."),
         gamma_bound_deg: float = typer.Option(4.0, "--gamma-bound-deg", help="|gamma| bound (deg)."),
     ) -> None:
@@ -266,7 +270,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command("synth-tracks")
     def synth_tracks_cmd(
-        library: Optional[Path] = typer.Option(None, "--library", "-l", help="Known library to generate from (default: the planner's default library)."),
+        library: Path | None = typer.Option(None, "--library", "-l",
+            help="Known library to generate from (default: the planner's default library)."),
         out: Path = typer.Option(..., "--out", "-o", help="Tracks CSV to write (labelled synthetic)."),
         a3: str = typer.Option("0,5,10,15,20", "--a3", help="Comma-separated A3 values (deg)."),
         k1: float = typer.Option(0.0, "--k1", help="k1 of the trials."),
@@ -285,7 +290,10 @@ def register(app: typer.Typer) -> None:
         """Write SYNTHETIC marker tracks of a known library (for tests and trials of the tool)."""
         from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
         from arcnav.primitives.synthetic_tracks import (  # noqa: PLC0415
-            TrackNoise, TrialSpread, synthetic_comment, synthetic_trials,
+            TrackNoise,
+            TrialSpread,
+            synthetic_comment,
+            synthetic_trials,
         )
         from arcnav.primitives.tracks import write_tracks  # noqa: PLC0415
 

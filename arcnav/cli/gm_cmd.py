@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -15,7 +14,7 @@ gm_app = typer.Typer(help="Geometric-mechanics simulation and gait analysis.", n
                      add_completion=False, rich_markup_mode=None)
 
 
-def _robot_and_gait(robot: str, gait_file: Optional[Path]):
+def _robot_and_gait(robot: str, gait_file: Path | None):
     from arcnav.cli.primitives_cmd import _resolve_robot  # noqa: PLC0415
 
     return _resolve_robot(robot, gait_file)
@@ -35,7 +34,7 @@ def _summary(res) -> tuple[str, dict]:
     from arcnav.gm.analysis import is_strictly_monotone  # noqa: PLC0415
 
     for (t, k1), disp in sorted(res.table.items()):
-        for name, d in zip(res.profile_names, disp):
+        for name, d in zip(res.profile_names, disp, strict=True):
             dth = np.degrees(d[:, 2])
             mono = is_strictly_monotone(dth) and abs(dth[0]) < 1e-6
             lines.append(f"| {t} | {k1:g} | {name} | {dth[0]:+.2f} | {dth[i10]:+.2f} | {dth[-1]:+.2f} | "
@@ -45,14 +44,14 @@ def _summary(res) -> tuple[str, dict]:
     best = np.abs(res.offset_disp[..., 2]).max(axis=1)
     lines += ["", "## Two-wave circle with an offset centre (best over offset directions)", "",
               "| offset (deg) | best abs(dtheta) (deg/cycle) |", "|---|---|"]
-    for o, b in zip(res.offsets_deg, best):
+    for o, b in zip(res.offsets_deg, best, strict=True):
         lines.append(f"| {o:g} | {math.degrees(b):.2f} |")
         data["two_wave_offset"][f"{o:g}"] = math.degrees(b)
     ch = res.choice
     lines += ["", "## Profile choice: f = -(cos b - sin b cos 2 phi)/(cos b + sin b)", "",
               "| beta (deg) | monotone (all k1, both directions) | worst abs(dtheta) at A3 = 20 | worst R^2 on [0, 10] |",
               "|---|---|---|---|"]
-    for b, m, w, r in zip(ch.betas_deg, ch.monotone, ch.worst_at_bound_deg, ch.worst_r2):
+    for b, m, w, r in zip(ch.betas_deg, ch.monotone, ch.worst_at_bound_deg, ch.worst_r2, strict=True):
         lines.append(f"| {b:g} | {'yes' if m else 'no'} | {w:.2f} | {r:.4f} |")
     lines.append(f"\nchosen beta: {ch.chosen_beta_deg} deg; the library's profile: w3 = A3 * "
                  f"({res.gait.turning_profile.describe()})")
@@ -84,7 +83,7 @@ def _summary(res) -> tuple[str, dict]:
 def analyze_cmd(
     out: Path = typer.Option(Path("out/gm-analysis"), "--out", "-o", help="Output directory (PNGs, summary.md, summary.json)."),
     robot: str = typer.Option("robophysical", "--robot", "-r", help="Shipped robot name or a YAML/JSON robot file."),
-    gait_file: Optional[Path] = typer.Option(None, "--gait", help="YAML/JSON gait file."),
+    gait_file: Path | None = typer.Option(None, "--gait", help="YAML/JSON gait file."),
     quick: bool = typer.Option(False, "--quick", help="Coarser grids (about 4x faster)."),
 ) -> None:
     """Height functions, turning per profile and leg template, two-wave offset turning, the profile choice."""
@@ -114,7 +113,7 @@ def simulate_cmd(
     k1: float = typer.Option(0.0, "--k1", help="Spatial frequency of the turning wave."),
     direction: str = typer.Option("forward", "--direction", help="forward or backward."),
     robot: str = typer.Option("robophysical", "--robot", "-r", help="Shipped robot name or a YAML/JSON robot file."),
-    gait_file: Optional[Path] = typer.Option(None, "--gait", help="YAML/JSON gait file."),
+    gait_file: Path | None = typer.Option(None, "--gait", help="YAML/JSON gait file."),
     steps: int = typer.Option(384, "--steps", help="Integration steps per cycle."),
 ) -> None:
     """Simulate one gait cycle and print (dx, dy, dtheta), r, gamma and the marker pose change."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 import typer
 from typer._click import exceptions as click_exc  # typer vendors click
@@ -40,7 +40,11 @@ def build_app() -> typer.Typer:
         logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr, force=True)
 
     from arcnav.cli import (  # noqa: PLC0415  (import here: keep `arcnav --help` fast)
-        calibrate_cmd, gm_cmd, map_cmd, plan_cmd, primitives_cmd,
+        calibrate_cmd,
+        gm_cmd,
+        map_cmd,
+        plan_cmd,
+        primitives_cmd,
     )
 
     for mod in (primitives_cmd, gm_cmd, map_cmd, plan_cmd, calibrate_cmd):

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -25,12 +24,12 @@ def register(app: typer.Typer) -> None:
     @group.command("info")
     def info(
         map_path: str = typer.Argument(..., metavar="MAP", help="Map file: ROS .yaml, Moving AI .map, .geojson, arcnav .yaml."),
-        resolution: Optional[float] = typer.Option(
+        resolution: float | None = typer.Option(
             None, "--resolution", metavar="M_PER_CELL",
             help="Metres per cell: required for Moving AI maps; the raster resolution of vector maps."),
         unknown_free: bool = typer.Option(False, "--unknown-free", help="Treat unknown cells (ROS maps) as free."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object instead of the table."),
-        png: Optional[Path] = typer.Option(None, "--png", metavar="FILE", help="Also draw the map to this PNG."),
+        png: Path | None = typer.Option(None, "--png", metavar="FILE", help="Also draw the map to this PNG."),
     ) -> None:
         """Print what was read from MAP (and why it will not load, if it does not)."""
         from arcnav.maps import load_map  # noqa: PLC0415  (keep `arcnav --help` fast)

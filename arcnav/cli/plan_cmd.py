@@ -12,9 +12,9 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Optional
 
 import typer
 
@@ -66,7 +66,7 @@ def _spinner(text: str, delay_s: float = 1.0) -> Iterator[None]:
         th.join()
 
 
-def _library(path: Optional[Path]):
+def _library(path: Path | None):
     from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
 
     p = path if path is not None else default_library_path()
@@ -81,19 +81,23 @@ def register(app: typer.Typer) -> None:
     @app.command("plan")
     def plan(
         map_path: str = typer.Argument(..., metavar="MAP", help="Map file (ROS .yaml, Moving AI .map, .geojson, arcnav .yaml)."),
-        start: Optional[str] = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose (m, m, deg); default: the map's scenario."),
-        goal: Optional[str] = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose (m, m, deg); default: the map's scenario."),
-        goal_tol: Optional[str] = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg; 180 = any heading)."),
-        library: Optional[Path] = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: the shipped robophysical one)."),
+        start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose (m, m, deg); default: the map's scenario."),
+        goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose (m, m, deg); default: the map's scenario."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg; 180 = any heading)."),
+        library: Path | None = typer.Option(None, "--library", metavar="FILE",
+            help="Primitive library (default: the shipped robophysical one)."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME",
-                                    help="lattice (default), ompl-rrt, ompl-kpiece, ompl-est, ompl-sst (if bound), ompl-rrtconnect, ompl-rrtstar."),
-        resolution: Optional[float] = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell (Moving AI maps; raster of vector maps)."),
+                                    help="lattice (default), ompl-rrt, ompl-kpiece, ompl-est, ompl-sst (if bound), "
+                                         "ompl-rrtconnect, ompl-rrtstar."),
+        resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL",
+            help="Metres per cell (Moving AI maps; raster of vector maps)."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit (s)."),
-        json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Write the plan (arcnav.plan v1) here."),
-        rrd: Optional[Path] = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the plan here."),
+        json_out: Path | None = typer.Option(None, "--json", metavar="FILE", help="Write the plan (arcnav.plan v1) here."),
+        rrd: Path | None = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the plan here."),
         view: bool = typer.Option(False, "--view", help="Spawn the Rerun viewer with the recording."),
-        png: Optional[Path] = typer.Option(None, "--png", metavar="FILE", help="Draw the plan on the map to a PNG here."),
-        risk: float = typer.Option(0.0, "--risk", metavar="K", help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
+        png: Path | None = typer.Option(None, "--png", metavar="FILE", help="Draw the plan on the map to a PNG here."),
+        risk: float = typer.Option(0.0, "--risk", metavar="K",
+            help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
         weight: float = typer.Option(1.5, "--weight", metavar="W", help="Weighted A* weight (>= 1; 1 = optimal within the lattice)."),
         no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only (Dubins heuristic)."),
         k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
@@ -172,17 +176,19 @@ def register(app: typer.Typer) -> None:
 
     @app.command("bench")
     def bench(
-        maps: list[str] = typer.Argument(None, metavar="MAP...", help="Maps with scenarios (default: maps/*.yaml and ../shared/maps-real/*.map)."),
+        maps: list[str] = typer.Argument(None, metavar="MAP...",
+            help="Maps with scenarios (default: maps/*.yaml and ../shared/maps-real/*.map)."),
         planners: str = typer.Option("lattice,ompl-rrt,ompl-kpiece,ompl-est,ompl-rrtconnect", "--planners", metavar="A,B,...",
                                      help="Comma-separated planner names (ompl-sst is added when the wheel binds it and 'all' is given)."),
-        library: Optional[Path] = typer.Option(None, "--library", metavar="FILE"),
+        library: Path | None = typer.Option(None, "--library", metavar="FILE"),
         resolution: float = typer.Option(0.5, "--resolution", metavar="M_PER_CELL", help="Metres per cell for Moving AI maps."),
         queries: int = typer.Option(50, "--queries", metavar="N", help="Queries per Moving AI map."),
         min_length: float = typer.Option(8.0, "--min-length", metavar="M", help="Shortest .scen query used (m, 8-connected optimum)."),
         max_length: float = typer.Option(40.0, "--max-length", metavar="M", help="Longest .scen query used (m)."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S"),
-        log: Optional[Path] = typer.Option(None, "--log", metavar="FILE", help="OMPL-format benchmark log (readable by ompl.tools / ompl_benchmark_statistics.py)."),
-        json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Per-run results as JSON."),
+        log: Path | None = typer.Option(None, "--log", metavar="FILE",
+            help="OMPL-format benchmark log (readable by ompl.tools / ompl_benchmark_statistics.py)."),
+        json_out: Path | None = typer.Option(None, "--json", metavar="FILE", help="Per-run results as JSON."),
         weight: float = typer.Option(1.5, "--weight", metavar="W"),
         risk: float = typer.Option(0.0, "--risk", metavar="K"),
         no_backward: bool = typer.Option(False, "--no-backward"),

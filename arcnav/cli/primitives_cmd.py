@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -15,7 +14,7 @@ primitives_app = typer.Typer(help="Build, print and plot primitive libraries.", 
                              add_completion=False, rich_markup_mode=None)
 
 
-def _resolve_robot(robot: str, gait_file: Optional[Path], steps_per_cycle: int = 384):
+def _resolve_robot(robot: str, gait_file: Path | None, steps_per_cycle: int = 384):
     from arcnav.gm import default_gait, get_robot, load_gait_file, load_robot_file  # noqa: PLC0415
     from arcnav.gm.calibrate import aligned_gait  # noqa: PLC0415
 
@@ -37,9 +36,9 @@ def _resolve_robot(robot: str, gait_file: Optional[Path], steps_per_cycle: int =
 
 @primitives_app.command("build")
 def build_cmd(
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output file (default: primitives/<robot>.gm-sim.json)."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Output file (default: primitives/<robot>.gm-sim.json)."),
     robot: str = typer.Option("robophysical", "--robot", "-r", help="Shipped robot name or a YAML/JSON robot file."),
-    gait_file: Optional[Path] = typer.Option(None, "--gait", help="YAML/JSON gait file (overrides the robot's gait)."),
+    gait_file: Path | None = typer.Option(None, "--gait", help="YAML/JSON gait file (overrides the robot's gait)."),
     a3_max_deg: float = typer.Option(20.0, "--a3-max", help="Largest |A3| in degrees."),
     a3_step_deg: float = typer.Option(1.0, "--a3-step", help="A3 spacing in degrees."),
     k1: str = typer.Option("0,0.2,0.4", "--k1", help="Comma-separated k1 values."),
@@ -48,13 +47,12 @@ def build_cmd(
     poses: int = typer.Option(33, "--poses", help="Body poses stored per primitive."),
 ) -> None:
     """Simulate the GM model and write a primitive library (arcnav.primitives v1)."""
-    from rich.progress import Progress  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
-
-    from arcnav.primitives.build import build_library  # noqa: PLC0415
-    from arcnav.primitives.library import save_library  # noqa: PLC0415
+    from rich.progress import Progress  # noqa: PLC0415
 
     from arcnav.gm.integrate import effective_steps  # noqa: PLC0415
+    from arcnav.primitives.build import build_library  # noqa: PLC0415
+    from arcnav.primitives.library import save_library  # noqa: PLC0415
 
     if steps < 8 or poses < 2:
         raise InputError("--steps", "need --steps >= 8 and --poses >= 2")
@@ -81,8 +79,8 @@ def build_cmd(
 @primitives_app.command("show")
 def show_cmd(
     file: Path = typer.Argument(..., help="A primitive library file."),
-    k1: Optional[float] = typer.Option(None, "--k1", help="Only this k1."),
-    direction: Optional[str] = typer.Option(None, "--direction", help="Only forward or backward."),
+    k1: float | None = typer.Option(None, "--k1", help="Only this k1."),
+    direction: str | None = typer.Option(None, "--direction", help="Only forward or backward."),
 ) -> None:
     """Print a library's primitives as a table."""
     from rich.console import Console  # noqa: PLC0415

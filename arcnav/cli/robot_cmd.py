@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Optional
 
 import typer
 
@@ -32,7 +31,7 @@ def register(app: typer.Typer) -> None:
     def check(
         port: str = typer.Option(..., "--port", metavar="DEV", help="Serial device (e.g. /dev/ttyUSB0, or an emulator's pty)."),
         servo_map: str = typer.Option(..., "--servo-map", metavar="FILE", help="Servo-map YAML (robots/*.servos.yaml)."),
-        baud_rate: Optional[int] = typer.Option(None, "--baud-rate", help="Override the servo map's baud rate."),
+        baud_rate: int | None = typer.Option(None, "--baud-rate", help="Override the servo map's baud rate."),
     ) -> None:
         """Ping every servo of the map and print its status (exit 1 if any is outside its limits)."""
         from rich.console import Console  # noqa: PLC0415

@@ -17,7 +17,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 
@@ -27,12 +27,12 @@ from arcnav.errors import InputError
 ROBOTS = ("sim", "dynamixel")
 
 
-def _open_out(path: Optional[Path], flag: str) -> None:
+def _open_out(path: Path | None, flag: str) -> None:
     if path is not None and not Path(path).parent.exists():
         raise InputError(flag, f"{path}: directory {Path(path).parent} does not exist")
 
 
-def _dynamixel(port: Optional[str], servo_map: Optional[Path], lib: Any, start: Any, tracker_port: Optional[int]) -> Any:
+def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None) -> Any:
     if port is None or servo_map is None:
         raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
     try:
@@ -49,15 +49,15 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run_command(
         map_path: str = typer.Argument(..., metavar="MAP", help="Planning map (any supported format)."),
-        start: Optional[str] = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose; default: the map's scenario."),
-        goal: Optional[str] = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose; default: the map's scenario."),
-        goal_tol: Optional[str] = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg)."),
-        library: Optional[Path] = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: shipped)."),
-        resolution: Optional[float] = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
+        start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose; default: the map's scenario."),
+        goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose; default: the map's scenario."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg)."),
+        library: Path | None = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: shipped)."),
+        resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
         robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel", help="The robot to run."),
-        world: Optional[str] = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
+        world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise."),
         noise: float = typer.Option(1.0, "--noise", metavar="K", help="Per-cycle noise: K x the library's sigma (sim)."),
         turn_scale: float = typer.Option(1.0, "--turn-scale", metavar="F", help="The sim robot turns F x what the library says."),
@@ -66,12 +66,12 @@ def register(app: typer.Typer) -> None:
         no_correction: bool = typer.Option(False, "--no-correction", help="Run the planned A3 (no per-cycle correction)."),
         open_loop: bool = typer.Option(False, "--open-loop", help="Replay the plan's controls, ignoring every observation."),
         max_cycles: int = typer.Option(400, "--max-cycles", metavar="N", help="Give up after N cycles."),
-        log_path: Optional[Path] = typer.Option(None, "--log", metavar="RUN.jsonl", help="Write the arcnav.run log here."),
-        rrd: Optional[Path] = typer.Option(None, "--rrd", metavar="RUN.rrd", help="Write a Rerun recording of the run."),
-        json_out: Optional[Path] = typer.Option(None, "--json", metavar="FINAL_PLAN.json", help="Write the last plan (arcnav.plan v1)."),
-        port: Optional[str] = typer.Option(None, "--port", metavar="DEV", help="Serial port of the Dynamixel bus."),
-        servo_map: Optional[Path] = typer.Option(None, "--servo-map", metavar="FILE", help="Servo map file (dynamixel)."),
-        tracker_port: Optional[int] = typer.Option(None, "--tracker-port", metavar="N",
+        log_path: Path | None = typer.Option(None, "--log", metavar="RUN.jsonl", help="Write the arcnav.run log here."),
+        rrd: Path | None = typer.Option(None, "--rrd", metavar="RUN.rrd", help="Write a Rerun recording of the run."),
+        json_out: Path | None = typer.Option(None, "--json", metavar="FINAL_PLAN.json", help="Write the last plan (arcnav.plan v1)."),
+        port: str | None = typer.Option(None, "--port", metavar="DEV", help="Serial port of the Dynamixel bus."),
+        servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE", help="Servo map file (dynamixel)."),
+        tracker_port: int | None = typer.Option(None, "--tracker-port", metavar="N",
                                                    help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
     ) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
@@ -79,7 +79,8 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console  # noqa: PLC0415
 
         from arcnav.execution.runner import run  # noqa: PLC0415
-        from arcnav.execution.step import ExecEnv, ExecutorOptions, start as exec_start  # noqa: PLC0415
+        from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
+        from arcnav.execution.step import start as exec_start
         from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
         from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
         from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import fcl
 import numpy as np
@@ -308,7 +309,7 @@ class FclWorld:
                 tracks.append((track, b))
                 step_ids.append(k)
         all_poses, owners, bodies = [], [], []
-        for (track, b), k in zip(tracks, step_ids):
+        for (track, b), k in zip(tracks, step_ids, strict=True):
             dense, _ = densify_poses(track, max_radius_m(b), step)
             all_poses.append(dense)
             owners.append(np.full(dense.shape[0], k, dtype=np.int64))

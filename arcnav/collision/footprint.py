@@ -40,7 +40,8 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -241,7 +242,8 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     return "gm" if usable else "bulk"
 
 
-def _gm_body_parts(lib: PrimitiveLibrary, prim: Primitive, phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def _gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
+                   phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """Body parts in the BODY frame at ``phases_rad``.
 
     Returns segment rectangle corners ``(S, N, 4, 2)``, leg end points

@@ -67,10 +67,12 @@ Speed: four tests, each sound, tried in order on each pose:
 """
 from __future__ import annotations
 
+import itertools
 import logging
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -234,7 +236,7 @@ def _bin_sweep(fp: Polygon, half_bin_rad: float, res_m: float, n_rot: int, n_dis
         n_discs = int(np.clip(round((x1 - x0) / max(y1 - y0, 1e-9)) + 1, 1, 8))
     edges = np.linspace(x0, x1, n_discs + 1)
     discs = []
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         piece = swept.intersection(shapely.box(a - _EPS_M, y0 - 1.0, b + _EPS_M, y1 + 1.0))
         if piece.is_empty:
             continue
@@ -380,7 +382,8 @@ class RasterChecker:
             c, sn = np.cos(centers)[:, None], np.sin(centers)[:, None]
             qx = c * d[None, :, 0] - sn * d[None, :, 1]
             qy = sn * d[None, :, 0] + c * d[None, :, 1]
-            doff[p * self.n_bins:(p + 1) * self.n_bins] = (np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)).astype(idt)
+            disc_off = np.rint(qy / res).astype(np.int64) * self.stride + np.rint(qx / res).astype(np.int64)
+            doff[p * self.n_bins:(p + 1) * self.n_bins] = disc_off.astype(idt)
         self._doff, self._dthr = doff, dthr
         self._hit_thr = np.float32(self.inscribed_radius_m - res / _SQRT2 - 1e-6)
         # Inner discs (certain hits): centres q inside each footprint F with

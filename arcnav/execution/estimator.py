@@ -30,8 +30,8 @@ plan's chained poses when the commands are the plan's.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -69,7 +69,7 @@ class Estimate:
         object.__setattr__(self, "cov", _ro(0.5 * (c + c.T)))
 
     @classmethod
-    def at(cls, pose: Sequence[float], sigma: Sequence[float] = (0.0, 0.0, 0.0)) -> "Estimate":
+    def at(cls, pose: Sequence[float], sigma: Sequence[float] = (0.0, 0.0, 0.0)) -> Estimate:
         """An estimate at ``pose`` with independent standard deviations ``sigma`` (m, m, rad)."""
         return cls(np.asarray(pose, dtype=float), np.diag(np.square(np.asarray(sigma, dtype=float))))
 

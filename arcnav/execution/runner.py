@@ -14,8 +14,9 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import IO, Any, Callable, Mapping, Sequence
+from typing import IO, Any
 
 import numpy as np
 
@@ -139,7 +140,7 @@ def _final_record(state: ExecState, status: str, reason: str, cycles: int, conta
         "counters": dict(state.counters),
     }
     if hasattr(robot, "collisions"):
-        rec["collisions"] = int(getattr(robot, "collisions"))
+        rec["collisions"] = int(robot.collisions)
     return rec
 
 

@@ -56,9 +56,10 @@ import logging
 import math
 import time
 from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -273,7 +274,8 @@ def start(plan: Plan, options: ExecutorOptions | None = None, estimate: Estimate
     est = estimate or Estimate.at(plan.start, opts.initial_sigma)
     q = Query(plan.start, plan.goal, plan.goal_tol_xy_m, min(plan.goal_tol_theta_rad, math.pi))
     return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, "initial", plan),),
-                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "known_contacts": 0, "observed": 0, "dead_reckoned": 0})
+                     counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "known_contacts": 0,
+                               "observed": 0, "dead_reckoned": 0})
 
 
 def _bump(counters: Mapping[str, int], **inc: int) -> dict[str, int]:
@@ -461,7 +463,7 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
         if all(known) and state.known_streak >= 1:
             # stopped by "known" obstacles twice running: no progress, so treat them as news
             known = [False] * len(known)
-        pts = [c for c, k in zip(centres, known) if not k]
+        pts = [c for c, k in zip(centres, known, strict=True) if not k]
         new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
                                      for q0 in contacts)]
         counters = _bump(state.counters, contacts=len(obs.contacts), known_contacts=sum(known))
@@ -473,7 +475,7 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             state = replace(state, counters=counters, known_streak=state.known_streak + 1)
         contacts = state.contacts
         last["contacts_world"] = pts
-        last["known_contacts_world"] = [p for p, k in zip(touched, known) if k]
+        last["known_contacts_world"] = [p for p, k in zip(touched, known, strict=True) if k]
     elif state.known_streak:
         state = replace(state, known_streak=0)
     # backward cycles are blind (the antennae are at the head): once the map is known to be wrong
@@ -509,18 +511,17 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             a3 = stp.a3_deg
         if a3 is None:
             why = "blocked"
-    if why is not None:
-        if why == "goal not sure" and goal_tighten is not None:
-            st = replace(state, counters=_bump(state.counters, goal_replans=1))
-            new = _replan(st, env, opts, ctx, why, last, tol=goal_tighten)
-            if new.status != "running" or not new.plan.steps:
-                # nothing to walk (or no plan): the estimate is within the tolerance all the same
-                return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
-                               replans=new.replans, last=dict(new.last)), None
-            why = None
-            state = new
-            last = dict(state.last)
-            a3 = state.plan.steps[0].a3_deg
+    if why == "goal not sure" and goal_tighten is not None:
+        st = replace(state, counters=_bump(state.counters, goal_replans=1))
+        new = _replan(st, env, opts, ctx, why, last, tol=goal_tighten)
+        if new.status != "running" or not new.plan.steps:
+            # nothing to walk (or no plan): the estimate is within the tolerance all the same
+            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
+                           replans=new.replans, last=dict(new.last)), None
+        why = None
+        state = new
+        last = dict(state.last)
+        a3 = state.plan.steps[0].a3_deg
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
         if failed.status != "running" and failed.replans > state.replans \

@@ -16,8 +16,8 @@ Everything here is a sweep of the exact simulation (``integrate``), batched:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -137,9 +137,11 @@ def family_profile(beta_deg: float, harmonic: int, psi_deg: float) -> TurningPro
 
 def family_search(robot: Robot, gait: Gait, k1: float = 0.0, betas_deg: Sequence[float] = tuple(range(0, 91, 15)),
                   harmonics: Sequence[int] = (1, 2), psis_deg: Sequence[float] = tuple(range(0, 360, 30)),
-                  a3_deg: NDArray[np.float64] = np.arange(0.0, 20.01, 2.5), steps_per_cycle: int = 192,
+                  a3_deg: NDArray[np.float64] | None = None, steps_per_cycle: int = 192,
                   chunk: int = 48) -> list[FamilyResult]:
-    """Scan the profile family; returns every member, best monotone first."""
+    """Scan the profile family; returns every member, best monotone first (``a3_deg`` default 0..20 every 2.5)."""
+    if a3_deg is None:
+        a3_deg = np.arange(0.0, 20.01, 2.5)
     members: list[tuple[float, int, float]] = [(0.0, 1, 0.0)]
     for b in betas_deg:
         if b == 0:
@@ -226,7 +228,7 @@ class ProfileChoice:
 
 def choose_profile(robot: Robot, gait: Gait, betas_deg: Sequence[float] = tuple(range(0, 46, 5)),
                    k1_values: Sequence[float] = (0.0, 0.2, 0.4), directions: Sequence[str] = ("forward", "backward"),
-                   a3_deg: NDArray[np.float64] = np.arange(0.0, 20.01, 1.0), steps_per_cycle: int = 384,
+                   a3_deg: NDArray[np.float64] | None = None, steps_per_cycle: int = 384,
                    min_r2: float = 0.98) -> ProfileChoice:
     """Scan the time-reversal-symmetric family ``-(cos b - sin b cos 2 phi)/(cos b + sin b)``.
 
@@ -234,13 +236,13 @@ def choose_profile(robot: Robot, gait: Gait, betas_deg: Sequence[float] = tuple(
     ``R^2 >= min_r2`` on ``[0, 10]`` deg for every ``k1`` and direction, and
     the largest worst-case ``|dtheta|`` at the bound. ``cos 2 phi`` is
     unchanged by the backward re-timing ``phi -> pi - phi``, so forward and
-    backward turn alike.
+    backward turn alike. ``a3_deg`` defaults to 0..20 every 1 deg.
     """
     from arcnav.gm.robot import symmetric_profile  # noqa: PLC0415
 
     betas = np.asarray(betas_deg, dtype=float)
     profs = [symmetric_profile(float(b)) for b in betas]
-    a3 = np.asarray(a3_deg, dtype=float)
+    a3 = np.arange(0.0, 20.01, 1.0) if a3_deg is None else np.asarray(a3_deg, dtype=float)
     lin = a3 <= 10.0 + 1e-9
     mono = np.ones(len(betas), bool)
     worst = np.full(len(betas), np.inf)
@@ -280,8 +282,7 @@ class AnalysisResult:
 
 def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -> AnalysisResult:
     """All sweeps of the analysis. ``progress(step, total, label)`` is called between stages."""
-    from arcnav.gm.height import (cylinder_connection, cylinder_height, line_integral,  # noqa: PLC0415
-                                  plane_connection, plane_height)
+    from arcnav.gm.height import cylinder_connection, cylinder_height, line_integral, plane_connection, plane_height  # noqa: PLC0415
 
     steps = 128 if quick else 192
     total = 7

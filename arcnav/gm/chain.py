@@ -137,14 +137,14 @@ def kinematics(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[
     dbase = (-w[:, None, 1] * T[..., 0] + w[:, None, 0] * T[..., 1]) / r2[:, None]        # (K, D)
     db = db_dpsi[:, None] * dbase[:, :, None, None]                                       # (K, D, N, 2)
 
-    l = robot.leg_length_m
+    leg_m = robot.leg_length_m
     cb, sb = np.cos(b)[..., None], np.sin(b)[..., None]                                   # (K, N, 2, 1)
     e_out = side[None, None, :, None] * nrm[:, :, None, :]                                # (K, N, 2, 2)
     tang = u[:, :, None, :]
-    feet = hips + l * (cb * e_out + sb * tang)
+    feet = hips + leg_m * (cb * e_out + sb * tang)
     de_out = side[None, None, None, :, None] * dn[:, :, :, None, :]                       # (K, D, N, 2, 2)
     dtang = dn_u[:, :, :, None, :]
-    dfeet = dhips + l * ((-sb * e_out + cb * tang)[:, None] * db[..., None]
+    dfeet = dhips + leg_m * ((-sb * e_out + cb * tang)[:, None] * db[..., None]
                          + cb[:, None] * de_out + sb[:, None] * dtang)
 
     # -- markers (head frame) ---------------------------------------------------

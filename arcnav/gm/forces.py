@@ -152,7 +152,7 @@ def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: 
     weight = np.asarray(weight, dtype=float)
     K = p.shape[0]
     kw = dict(eps_rel=eps_rel, iters_per_eps=iters_per_eps, final_iters=final_iters)
-    if K <= block:
+    if block >= K:
         xi, info = _solve_block(p, u, weight, **kw)
     else:
         starts = list(range(0, K, block))

@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -145,25 +146,25 @@ class TurningProfile:
 
     # -- constructors -----------------------------------------------------
     @classmethod
-    def sin(cls, phase_rad: float = 0.0) -> "TurningProfile":
+    def sin(cls, phase_rad: float = 0.0) -> TurningProfile:
         return cls(kind="sin", phase_rad=phase_rad)
 
     @classmethod
-    def offset_sin(cls, offset: float, sin_amplitude: float = 1.0, phase_rad: float = 0.0) -> "TurningProfile":
+    def offset_sin(cls, offset: float, sin_amplitude: float = 1.0, phase_rad: float = 0.0) -> TurningProfile:
         return cls(kind="offset-sin", offset=offset, sin_amplitude=sin_amplitude, phase_rad=phase_rad)
 
     @classmethod
-    def constant(cls, offset: float = 1.0) -> "TurningProfile":
+    def constant(cls, offset: float = 1.0) -> TurningProfile:
         return cls(kind="constant", offset=offset)
 
     @classmethod
     def harmonic_wave(cls, harmonic: int, phase_rad: float = 0.0, offset: float = 0.0,
-                      sin_amplitude: float = 1.0) -> "TurningProfile":
+                      sin_amplitude: float = 1.0) -> TurningProfile:
         return cls(kind="harmonic", harmonic=harmonic, phase_rad=phase_rad, offset=offset,
                    sin_amplitude=sin_amplitude)
 
     @classmethod
-    def from_callable(cls, func: Callable[[np.ndarray], np.ndarray], label: str = "") -> "TurningProfile":
+    def from_callable(cls, func: Callable[[np.ndarray], np.ndarray], label: str = "") -> TurningProfile:
         return cls(kind="callable", func=func, label=label or getattr(func, "__name__", "callable"))
 
     # -- evaluation -------------------------------------------------------
@@ -278,7 +279,7 @@ class Gait:
         """Leg spatial frequency (defaults to ``k0``)."""
         return self.k0 if self.leg_wave_number is None else float(self.leg_wave_number)
 
-    def with_(self, **changes: Any) -> "Gait":
+    def with_(self, **changes: Any) -> Gait:
         return replace(self, **changes)
 
 
@@ -316,7 +317,7 @@ _DEFAULT_GAITS: Mapping[str, Mapping[str, Any]] = {
 PROFILE_BETA_DEG = 20.0
 
 
-def symmetric_profile(beta_deg: float, sign: float = -1.0) -> "TurningProfile":
+def symmetric_profile(beta_deg: float, sign: float = -1.0) -> TurningProfile:
     """``f = sign (cos b - sin b cos 2 phi) / (cos b + sin b)``, peak ``|f| = 1`` (``b = 0``: constant)."""
     b = math.radians(beta_deg)
     c, s = math.cos(b), math.sin(b)

@@ -26,8 +26,9 @@ and the strip beyond the declared bounds is an obstacle.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import shapely
@@ -36,8 +37,8 @@ from shapely import affinity
 from arcnav.errors import InputError
 from arcnav.maps import raster
 from arcnav.maps._fields import (
-    check_resolution,
     check_keys,
+    check_resolution,
     describe,
     get_mapping,
     load_yaml,

@@ -15,9 +15,9 @@ format's rule) chosen so that the last cycle ends inside the goal tolerance:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +51,7 @@ class FineTable:
     powers: NDArray[np.float64]
 
     @classmethod
-    def build(cls, lib: PrimitiveLibrary, k1: float, direction: str, step_deg: float = 0.25) -> "FineTable":
+    def build(cls, lib: PrimitiveLibrary, k1: float, direction: str, step_deg: float = 0.25) -> FineTable:
         sel = lib.select(k1, direction)
         a_lo, a_hi = sel[0].a3_deg, sel[-1].a3_deg
         n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
@@ -64,7 +64,7 @@ class FineTable:
 
     @classmethod
     def from_displacements(cls, direction: str, k1: float, a3_deg: NDArray[np.float64],
-                           disp: NDArray[np.float64]) -> "FineTable":
+                           disp: NDArray[np.float64]) -> FineTable:
         """Table of given one-cycle displacements ``disp (n, 3)`` at ``a3_deg (n,)`` (powers computed)."""
         a3 = np.array(a3_deg, dtype=float)
         d = np.array(disp, dtype=float)

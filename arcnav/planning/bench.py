@@ -17,10 +17,11 @@ import math
 import platform
 import socket
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -133,7 +134,7 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
     ompl_adapter.set_seed(seed)
     t_all = time.perf_counter()
     res = BenchResult(list(planners), [], opts, library_name, opts.time_limit_s,
-                      datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S"),
+                      datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S"),
                       selection=f".scen queries with 8-connected optimal length in [{min_length_m:g}, {max_length_m:g}] m "
                                 f"at {resolution_m:g} m/cell where the robot fits at the start, {n_queries} per map "
                                 "spread evenly by length")
@@ -146,7 +147,7 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
         ctx.prepare()
         prep = time.perf_counter() - t0
 
-        def usable(s: Scenario) -> bool:
+        def usable(s: Scenario, m: Map = m, ctx: PlanningContext = ctx) -> bool:
             # the query must be valid input, and the robot must fit at the start (one free cycle)
             try:
                 validate_scenario(m, s.start, s.goal)

@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -92,7 +93,7 @@ class DistanceField:
     field: NDArray[np.float32]  # (Hs, Ws), row 0 at the bottom, includes a 1-cell blocked border
 
     @classmethod
-    def from_map(cls, m: Map, max_h_m: float = 0.08, max_cells: int = 9_000_000) -> "DistanceField":
+    def from_map(cls, m: Map, max_h_m: float = 0.08, max_cells: int = 9_000_000) -> DistanceField:
         res = m.resolution_m
         s = max(1, int(math.ceil(res / max_h_m)))
         h, w = m.shape

@@ -22,9 +22,10 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -60,7 +61,7 @@ class CorridorGrid:
     graph: Any
 
     @classmethod
-    def build(cls, dfield: DistanceField, map_resolution_m: float, radius_m: float, target_cell_m: float = 0.25) -> "CorridorGrid":
+    def build(cls, dfield: DistanceField, map_resolution_m: float, radius_m: float, target_cell_m: float = 0.25) -> CorridorGrid:
         s_map = max(1, int(round(map_resolution_m / dfield.h_m)))  # sub-cells per map cell
         agg = max(1, int(math.floor(target_cell_m / map_resolution_m + 1e-9)))
         b = s_map * agg

@@ -34,8 +34,9 @@ import heapq
 import logging
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -84,7 +85,7 @@ class _ClosedSet:
     width: int  # cells per row, with a margin
 
     @classmethod
-    def of(cls, ctx: PlanningContext, cell_m: float, bins: int) -> "_ClosedSet":
+    def of(cls, ctx: PlanningContext, cell_m: float, bins: int) -> _ClosedSet:
         ox, oy = ctx.dfield.origin_xy_m
         inv_cell = 1.0 / float(cell_m)
         return cls(float(ox), float(oy), inv_cell, int(bins), int(bins) / (2.0 * math.pi),

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,7 +34,10 @@ __all__ = [
 
 
 def _ompl() -> tuple[Any, Any, Any, Any]:
-    from ompl import base as ob, control as oc, geometric as og, util as ou  # noqa: PLC0415
+    from ompl import base as ob  # noqa: PLC0415
+    from ompl import control as oc
+    from ompl import geometric as og
+    from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_NONE)
     return ob, oc, og, ou

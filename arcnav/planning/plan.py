@@ -13,10 +13,12 @@ rule), so the last pose of the track is exactly the interpolated displacement.
 """
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -294,9 +296,9 @@ class Plan:
     @property
     def direction_changes(self) -> int:
         dirs = [s.direction for s in self.steps]
-        return sum(1 for a, b in zip(dirs, dirs[1:]) if a != b)
+        return sum(1 for a, b in itertools.pairwise(dirs) if a != b)
 
-    def replace(self, **kw: Any) -> "Plan":
+    def replace(self, **kw: Any) -> Plan:
         d = {f: getattr(self, f) for f in self.__dataclass_fields__}
         d.update(kw)
         return Plan(**d)

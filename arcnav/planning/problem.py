@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,7 +32,12 @@ from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.planning.collision_seam import (
-    DistanceField, ExactChecker, SearchChecker, cycle_footprint, disc_cover, pose_footprint,
+    DistanceField,
+    ExactChecker,
+    SearchChecker,
+    cycle_footprint,
+    disc_cover,
+    pose_footprint,
 )
 from arcnav.planning.heuristics import CorridorGrid
 from arcnav.planning.plan import IndexedLibrary, _resample, cycle_track
@@ -111,7 +117,8 @@ def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions) -> tuple[Prim
     ``a3_step_deg`` and the two extremes of the table.
     """
     if not any(math.isclose(p.k1, opts.k1, abs_tol=1e-9) for p in lib.primitives):
-        raise InputError("--k1", f"the library has no primitives with k1={opts.k1:g} (it has {', '.join(f'{v:g}' for v in lib.k1_values())})")
+        have = ", ".join(f"{v:g}" for v in lib.k1_values())
+        raise InputError("--k1", f"the library has no primitives with k1={opts.k1:g} (it has {have})")
     out: list[Primitive] = []
     dirs = ["forward"] + (["backward"] if opts.backward else [])
     for d in dirs:
@@ -168,7 +175,7 @@ class PlanningContext:
         self.costs = np.array([
             (opts.backward_cost if p.direction == "backward" else 1.0) + opts.turn_cost * abs(p.a3_deg) / a3max
             + self.arc_excess(p.a3_deg, p.direction, float(c))
-            for p, c in zip(self.successors, chords)
+            for p, c in zip(self.successors, chords, strict=True)
         ])
         self.step_m = float(chords.max())
         if self.step_m <= 1e-6:

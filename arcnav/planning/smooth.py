@@ -33,10 +33,11 @@ The caller re-verifies the result exactly and keeps the raw plan if that fails.
 """
 from __future__ import annotations
 
+import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,7 +58,7 @@ _SHOT_MAX = min(12, MAX_POWER)  # cycles of one A3 the final-approach move may u
 def turn_flips(controls: Sequence[Control]) -> int:
     """Turn-sense flips: sign changes of A3 over the turning cycles (|A3| >= 0.05 deg)."""
     senses = [1 if c[0] > 0 else -1 for c in controls if abs(c[0]) >= 0.05]
-    return sum(1 for a, b in zip(senses, senses[1:]) if a != b)
+    return sum(1 for a, b in itertools.pairwise(senses) if a != b)
 
 
 def _cost_terms(ctx, controls: Sequence[Control]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -168,10 +169,10 @@ def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: i
                 (o.direction_change_cost * (pbwd != (tab.direction == "backward")))[:, None]
         total = head_cost[:, None, None] + m_all[None, :, None] * cyc[None, None, :] + junction[:, None, :]
         total = np.where(ok, total, np.inf)
-        for j, mi, ai in zip(*np.nonzero(total < cost0 - 1e-9)):
+        for j, mi, ai in zip(*np.nonzero(total < cost0 - 1e-9), strict=True):
             found.append((float(total[j, mi, ai]), int(ks[j]), int(mi) + 1, int(ai), tab))
     found.sort(key=lambda f: (f[0], f[2]))
-    for tot, k, m, ai, tab in found[:max_checks]:
+    for _tot, k, m, ai, tab in found[:max_checks]:
         if time.perf_counter() > t_end:
             break
         cand = [(float(tab.a3_deg[ai]), tab.k1, tab.direction)] * m
@@ -205,7 +206,7 @@ class RunGrid:
     trees: dict[int, cKDTree]
 
     @classmethod
-    def build(cls, ctx, tab, lengths: Sequence[int] = _WINDOWS) -> "RunGrid":
+    def build(cls, ctx, tab, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
         a3 = np.arange(math.ceil(2 * tab.a3_deg[0]), math.floor(2 * tab.a3_deg[-1]) + 1, 1.0) / 2
         n = len(a3)
         disp = np.stack([np.interp(a3, tab.a3_deg, tab.disp[:, j]) for j in range(3)], axis=-1)

@@ -11,8 +11,9 @@ every result; a failure is a bug, reported as :class:`PlanVerificationError`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from shapely.geometry import Polygon

@@ -14,8 +14,8 @@ at every instant.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from datetime import date
-from typing import Callable, Sequence
 
 import numpy as np
 

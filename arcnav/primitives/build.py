@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,7 +35,7 @@ def primitive_id(direction: str, a3_deg: float, k1: float) -> str:
 def build_library(
     robot: Robot,
     gait: Gait,
-    a3_deg: ArrayLike = np.arange(-20, 20.5, 1),
+    a3_deg: ArrayLike | None = None,
     k1_values: Sequence[float] = (0.0, 0.2, 0.4),
     directions: Sequence[str] = ("forward", "backward"),
     steps_per_cycle: int = 360,
@@ -51,7 +51,8 @@ def build_library(
         The model (the gait's own ``steps_per_cycle`` / ``poses_per_cycle`` are
         replaced by the arguments).
     a3_deg : (L,) array
-        Signed turning-wave amplitudes in degrees (negative: the mirror gait).
+        Signed turning-wave amplitudes in degrees (negative: the mirror gait);
+        default -20..20 every 1 deg.
     k1_values, directions
         Spatial frequencies of the turning wave and ``"forward"``/``"backward"``.
     steps_per_cycle : int
@@ -67,7 +68,7 @@ def build_library(
     PrimitiveLibrary
         Provenance ``source = "gm-sim"``.
     """
-    a3s = np.atleast_1d(np.asarray(a3_deg, dtype=float))
+    a3s = np.arange(-20, 20.5, 1.0) if a3_deg is None else np.atleast_1d(np.asarray(a3_deg, dtype=float))
     for d in directions:
         if d not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {d!r}")
@@ -90,7 +91,7 @@ def build_library(
             progress(gi + 1, len(groups))
     provenance = {
         "source": "gm-sim",
-        "created": _dt.datetime.now(_dt.timezone.utc).date().isoformat(),
+        "created": _dt.datetime.now(_dt.UTC).date().isoformat(),
         "tool": TOOL,
         "model": "geometric mechanics, quasi-static isotropic Coulomb friction, equal normal loads "
                  "(../shared/docs/gm-model.md; choices in docs/gm-analysis.md)",

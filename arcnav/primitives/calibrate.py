@@ -49,9 +49,10 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,9 +62,14 @@ from scipy.optimize import least_squares
 from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.primitives.library import Primitive, PrimitiveLibrary, Sigma
-from arcnav.primitives.measure import MeasureOptions, Measurement, TrialMeasurement, measure_trial
+from arcnav.primitives.measure import Measurement, MeasureOptions, TrialMeasurement, measure_trial
 from arcnav.primitives.synthetic_tracks import (
-    MarkerModel, arc_displacement, marker_model_for, primitive_at, primitive_trial, warp_poses,
+    MarkerModel,
+    arc_displacement,
+    marker_model_for,
+    primitive_at,
+    primitive_trial,
+    warp_poses,
 )
 
 __all__ = [
@@ -83,7 +89,7 @@ TOOL = "arcnav 0.1 calibrate"
 def _pava(y: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]:
     """Weighted isotonic (non-decreasing) regression, pool-adjacent-violators."""
     vals, wts, cnt = [], [], []
-    for yi, wi in zip(y, w):
+    for yi, wi in zip(y, w, strict=True):
         vals.append(float(yi))
         wts.append(float(wi))
         cnt.append(1)
@@ -171,7 +177,7 @@ class MonotoneOddMap:
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "MonotoneOddMap":
+    def from_dict(cls, d: Mapping[str, Any]) -> MonotoneOddMap:
         return cls(str(d["kind"]), tuple(d.get("params", ())), tuple(d.get("x_nodes", ())), tuple(d.get("y_nodes", ())))
 
 
@@ -235,7 +241,7 @@ def _merge_equal_x(X: Any, Y: Any, W: Any) -> tuple[list[float], list[float], li
     ux: list[float] = []
     uy: list[float] = []
     uw: list[float] = []
-    for xi, yi, wi in zip(X[order], Y[order], W[order]):
+    for xi, yi, wi in zip(X[order], Y[order], W[order], strict=True):
         if ux and abs(xi - ux[-1]) <= 1e-9 * max(1.0, abs(xi)):
             uy[-1] = (uy[-1] * uw[-1] + yi * wi) / (uw[-1] + wi)
             uw[-1] += wi
@@ -272,7 +278,7 @@ class OddPiecewise:
                 "x_nodes": list(self.x_nodes), "y_nodes": list(self.y_nodes)}
 
     @classmethod
-    def fit(cls, x: Sequence[float], y: Sequence[float], w: Sequence[float], even: bool = False) -> "OddPiecewise":
+    def fit(cls, x: Sequence[float], y: Sequence[float], w: Sequence[float], even: bool = False) -> OddPiecewise:
         xa, ya, wa = (np.asarray(v, dtype=float) for v in (x, y, w))
         if even:
             X, Y, W = np.abs(xa), ya, wa
@@ -413,7 +419,7 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
     std_dth = np.array([x.dtheta_std_rad for x in m])
     # Curvature: settings where some trial was too straight for a circle carry no curvature
     # information (their zeros would pull h to 0 while dtheta is not): left out of h.
-    ck = np.array([x.n_straight == 0 or abs(b.dtheta_rad) < 1e-9 for x, b in zip(m, s)])
+    ck = np.array([x.n_straight == 0 or abs(b.dtheta_rad) < 1e-9 for x, b in zip(m, s, strict=True)])
     x_k = np.array([x.curvature_per_m for x in s])[ck]
     y_k = np.array([x.curvature_per_m for x in m])[ck]
     std_k = np.array([x.curvature_std_per_m for x in m])[ck]
@@ -424,13 +430,13 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
         h = fit_monotone_odd(x_k, y_k, _weights(std_k, n[ck], floor_k), model)
     except ValueError:
         h = MonotoneOddMap("identity")
-    x_fwd = np.array([_fwd(b.dtheta_rad, a.direction) for a, b in zip(m, s)])
-    dg = OddPiecewise.fit(x_fwd, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s)]), n)
+    x_fwd = np.array([_fwd(b.dtheta_rad, a.direction) for a, b in zip(m, s, strict=True)])
+    dg = OddPiecewise.fit(x_fwd, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s, strict=True)]), n)
     sd = OddPiecewise.fit(x_dth, std_dth, n, even=True)
     arc = np.array([x.arc_length_m for x in m])
     sa = OddPiecewise.fit(x_dth, np.array([x.arc_length_std_m for x in m]) / np.maximum(arc, 1e-9), n, even=True)
     sg = OddPiecewise.fit(x_dth, np.array([x.gamma_std_rad for x in m]), n, even=True)
-    straight = [(a, b) for a, b in zip(m, s) if abs(b.dtheta_rad) < 1e-9 and b.arc_length_m > 0]
+    straight = [(a, b) for a, b in zip(m, s, strict=True) if abs(b.dtheta_rad) < 1e-9 and b.arc_length_m > 0]
     ratio = None
     if straight:
         w = np.array([a.n_trials for a, _ in straight], dtype=float)
@@ -449,7 +455,7 @@ def fit_correction(measurements: Sequence[Measurement], sim_measured: Sequence[T
     """
     if model not in MODELS:
         raise ValueError(f"unknown model {model!r}; one of {MODELS}")
-    rows = list(zip(measurements, sim_measured))
+    rows = list(zip(measurements, sim_measured, strict=True))
     groups: dict[tuple[float, str], list] = {}
     for r in rows:
         groups.setdefault((r[0].k1, r[0].direction), []).append(r)
@@ -496,7 +502,7 @@ def corrected_primitive(p: Primitive, sim: TrialMeasurement, corr: SettingCorrec
 def _fold_nodes(x: Sequence[float], v: Sequence[float], odd: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Fold ``(x, v)`` onto ``|x|`` (``v`` sign-flipped when ``odd``) and average equal ``|x|``."""
     acc: dict[float, list[float]] = {}
-    for xi, vi in zip(x, v):
+    for xi, vi in zip(x, v, strict=True):
         if abs(xi) < 1e-9:
             continue
         acc.setdefault(round(abs(xi), 12), []).append(math.copysign(1.0, xi) * vi if odd else vi)
@@ -584,8 +590,9 @@ def library_checks(library: PrimitiveLibrary, tol_rad: float = 1e-6) -> dict[str
 
 def _residual_rows(measurements: Sequence[Measurement], model_measured: Sequence[TrialMeasurement]) -> list[dict]:
     rows = []
-    for m, c in zip(measurements, model_measured):
-        se = lambda s: max(s, 1e-12) / math.sqrt(max(m.n_trials, 1))  # noqa: E731
+    for m, c in zip(measurements, model_measured, strict=True):
+        n_trials = max(m.n_trials, 1)
+        se = lambda s, n=n_trials: max(s, 1e-12) / math.sqrt(n)  # noqa: E731
         rows.append({
             "a3_deg": m.a3_deg, "k1": m.k1, "direction": m.direction,
             "dtheta_rad": c.dtheta_rad - m.dtheta_rad,
@@ -622,7 +629,7 @@ def _refined(corr: Correction, usable: Sequence[Measurement], at: Sequence[Primi
     """:func:`refine_transfer` for every setting's correction (pooled: at all measured settings)."""
     per = {}
     for key, c in correction_items(corr):
-        nodes = [(p, s) for m, p, s in zip(usable, at, sim_meas)
+        nodes = [(p, s) for m, p, s in zip(usable, at, sim_meas, strict=True)
                  if key is None or (math.isclose(m.k1, key[0], abs_tol=1e-9) and m.direction == key[1])]
         per[key] = refine_transfer(c, nodes, mk, T)
     pooled = per.pop(None)
@@ -713,11 +720,11 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
             except ValueError:
                 continue
             # only the primitives at the measured settings are needed to score a candidate
-            fixed = [corrected_primitive(p, sm, *c2.for_setting(p.k1, p.direction)) for p, sm in zip(at, sim_meas)]
+            fixed = [corrected_primitive(p, sm, *c2.for_setting(p.k1, p.direction)) for p, sm in zip(at, sim_meas, strict=True)]
             got = measure_library(sim, mk, T, fixed)
             cands[other] = _summary(_residual_rows(usable, [got[p.id] for p in fixed]))
     warn = []
-    for m, sm in zip(usable, sim_meas):
+    for m, sm in zip(usable, sim_meas, strict=True):
         se = m.dtheta_std_rad / math.sqrt(max(m.n_trials, 1))
         if abs(sm.dtheta_rad) > 1e-9 and sm.dtheta_rad * m.dtheta_rad < 0 and abs(m.dtheta_rad) > max(2 * se, math.radians(0.5)):
             warn.append(f"A3={m.a3_deg:g} k1={m.k1:g} {m.direction}: measured heading change "
@@ -851,7 +858,7 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
     c = 20.0 / (20.0 - 5.0 * (1.0 - rho))
     prov = {
         "source": "calibrated",
-        "created": _dt.datetime.now(_dt.timezone.utc).date().isoformat(),
+        "created": _dt.datetime.now(_dt.UTC).date().isoformat(),
         "tool": TOOL,
         "fitted_to": "published statements of the seed paper (Flores, Chong, Soto, Goldman, 'Steering Elongate "
                      "Multi-legged Robots By Modulating Body Undulation Waves', Sec. V-A), not data: the paper "
@@ -884,7 +891,7 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
         "S4_arc_length_decays_after_10deg": bool(len(hi) > 0 and np.all(np.diff(hi) < 0) and hi[-1] < s0),
         "S7_heading_ratio_cal_over_sim_at_20deg": float(got[-1] / x[-1]),
         "S7_curvature_ratio_cal_over_sim_at_20deg": float(gk[-1] / xk[-1]),
-        "arc_length_m": {f"{a:g}": float(v) for a, v in zip(a3, arcs)},
+        "arc_length_m": {f"{a:g}": float(v) for a, v in zip(a3, arcs, strict=True)},
     }
     cal = cal.with_primitives(cal.primitives, provenance={**prov, "checks": checks["paper"]})
     return CalibrationResult(cal, corr, (), (), tuple(sim_all[p.id] for p in base), tuple(cal_meas[p.id] for p in base),

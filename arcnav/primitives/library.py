@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -172,7 +173,7 @@ class Primitive:
         poses: NDArray[np.float64],
         sigma: Sigma | None = None,
         extra: Mapping[str, Any] | None = None,
-    ) -> "Primitive":
+    ) -> Primitive:
         """Build a primitive from its pose track; the displacement is ``poses[-1]``."""
         p = se2.as_poses(poses)
         dx, dy, dth = (float(v) for v in p[-1])
@@ -283,7 +284,7 @@ class PrimitiveLibrary:
         prims = self.primitives if primitives is None else primitives
         return np.array([p.displacement for p in prims]).reshape(-1, 3)
 
-    def with_primitives(self, primitives: Iterable[Primitive], provenance: Mapping[str, Any] | None = None) -> "PrimitiveLibrary":
+    def with_primitives(self, primitives: Iterable[Primitive], provenance: Mapping[str, Any] | None = None) -> PrimitiveLibrary:
         return PrimitiveLibrary(
             robot=self.robot, gait=self.gait,
             provenance=self.provenance if provenance is None else provenance,

@@ -60,8 +60,8 @@ from __future__ import annotations
 import logging
 import math
 from collections import defaultdict
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -204,7 +204,8 @@ def hampel_mask(t_s: NDArray[np.float64], xy: NDArray[np.float64], half_window: 
     return out
 
 
-def _fit_heading(t: NDArray[np.float64], psi: NDArray[np.float64], period_s: float, harmonics: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _fit_heading(t: NDArray[np.float64], psi: NDArray[np.float64], period_s: float,
+                 harmonics: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Robust fit of ``theta0 + omega t + sum_h (a_h cos + b_h sin)(h 2 pi t / T)``; returns (coef, design)."""
     tc = t - t[0]
     w = 2.0 * math.pi / period_s

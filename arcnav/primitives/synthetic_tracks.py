@@ -27,8 +27,9 @@ Geometry
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -71,7 +72,7 @@ class RigidMarkers:
     tail_phase_rad: float = math.pi
 
     @classmethod
-    def for_length(cls, body_length_m: float, wobble_m: float = 0.0, tail_phase_rad: float = math.pi) -> "RigidMarkers":
+    def for_length(cls, body_length_m: float, wobble_m: float = 0.0, tail_phase_rad: float = math.pi) -> RigidMarkers:
         return cls(0.5 * body_length_m, -0.5 * body_length_m, wobble_m, wobble_m, 0.0, tail_phase_rad)
 
     def markers_body(self, primitive: Primitive, phase_rad: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -96,7 +97,7 @@ class _GMMarkers:
     def markers_body(self, primitive: Primitive, phase_rad: NDArray[np.float64]) -> NDArray[np.float64]:
         shape = self.body_shape(self.robot, self.gait, primitive.a3_deg, primitive.k1, primitive.direction,
                                 np.asarray(phase_rad, dtype=float))
-        mk = shape["markers"] if isinstance(shape, dict) else getattr(shape, "markers")
+        mk = shape["markers"] if isinstance(shape, dict) else shape.markers
         return np.asarray(mk, dtype=float).reshape(-1, 2, 2)
 
 
@@ -112,9 +113,9 @@ def marker_model_for(library: PrimitiveLibrary, prefer_gm: bool = True) -> Marke
         try:
             from arcnav import gm  # noqa: PLC0415
 
-            body_shape = getattr(gm, "body_shape")
-            robot = getattr(gm, "robot_from_dict")(dict(library.robot))
-            gait = getattr(gm, "gait_from_dict")(dict(library.gait))
+            body_shape = gm.body_shape
+            robot = gm.robot_from_dict(dict(library.robot))
+            gait = gm.gait_from_dict(dict(library.gait))
             return _GMMarkers(body_shape, robot, gait)
         except (ImportError, AttributeError, KeyError, TypeError, ValueError):
             pass
@@ -268,7 +269,7 @@ class TrackNoise:
     time_jitter_s: float = 0.0
 
     @classmethod
-    def none(cls, fps: float = 30.0) -> "TrackNoise":
+    def none(cls, fps: float = 30.0) -> TrackNoise:
         return cls(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fps, 0.0)
 
 

@@ -26,17 +26,17 @@ import csv
 import io
 import logging
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arcnav.errors import InputError
-from arcnav.textio import read_text_file
 from arcnav.primitives.library import DIRECTIONS
+from arcnav.textio import read_text_file
 
 __all__ = ["REQUIRED_COLUMNS", "Trial", "read_tracks", "parse_tracks", "write_tracks"]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import logging
 import os
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 from arcnav.errors import InputError
 
@@ -101,7 +101,7 @@ class DynamixelBus:
                 g.addParam(i)
 
     @classmethod
-    def open(cls, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> "DynamixelBus":
+    def open(cls, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> DynamixelBus:
         """Open ``port`` at ``baud_rate``; raise :class:`InputError` naming the port when it cannot."""
         bus = cls(port, ids, baud_rate=baud_rate, retries=retries)
         bus._port.baudrate = bus.baud_rate
@@ -126,7 +126,7 @@ class DynamixelBus:
             self._port.closePort()
             self._open = False
 
-    def __enter__(self) -> "DynamixelBus":
+    def __enter__(self) -> DynamixelBus:
         return self
 
     def __exit__(self, *exc: object) -> None:

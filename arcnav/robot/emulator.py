@@ -15,14 +15,15 @@ with the robot.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import select
 import threading
 import time
 import tty
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping
 
 __all__ = ["ADDR", "INST", "crc16", "stuff", "unstuff", "build_packet", "EmulatedServo", "DynamixelEmulator"]
 
@@ -224,7 +225,7 @@ class DynamixelEmulator:
         self.crc_errors = 0
 
     # -- lifecycle ---------------------------------------------------------------
-    def start(self) -> "DynamixelEmulator":
+    def start(self) -> DynamixelEmulator:
         if self._thread is not None:
             return self
         master, slave = os.openpty()
@@ -246,13 +247,11 @@ class DynamixelEmulator:
             self._thread = None
         for fd in (self._master, self._slave):
             if fd is not None:
-                try:
+                with contextlib.suppress(OSError):
                     os.close(fd)
-                except OSError:
-                    pass
         self._master = self._slave = None
 
-    def __enter__(self) -> "DynamixelEmulator":
+    def __enter__(self) -> DynamixelEmulator:
         return self.start()
 
     def __exit__(self, *exc: object) -> None:
@@ -260,7 +259,7 @@ class DynamixelEmulator:
 
     @classmethod
     def from_servo_map(cls, servo_map, speed_ticks_per_s: float = 3000.0,
-                       time_source: Callable[[], float] | None = None) -> "DynamixelEmulator":
+                       time_source: Callable[[], float] | None = None) -> DynamixelEmulator:
         """Every servo of a :class:`~arcnav.robot.servomap.ServoMap`, each resting at its zero."""
         emu = cls({s.id: s.model for s in servo_map.all_servos}, speed_ticks_per_s, time_source)
         for s in servo_map.all_servos:

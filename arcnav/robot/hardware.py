@@ -28,9 +28,10 @@ import logging
 import math
 import socket
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -282,7 +283,7 @@ class DynamixelRobot:
     @classmethod
     def open(cls, port: str, servo_map_path: str | Path | ServoMap, library: PrimitiveLibrary | str | Path,
              pose_source: UdpTracker | str | None = None, contact_source: str | None = "auto",
-             clock: Clock | None = None, **kwargs: Any) -> "DynamixelRobot":
+             clock: Clock | None = None, **kwargs: Any) -> DynamixelRobot:
         """Open the port, check every servo and make the robot ready (torque on, holding its shape).
 
         Parameters
@@ -347,7 +348,7 @@ class DynamixelRobot:
         self.bus.set_position_mode()
         present = self.bus.read_present_ticks()
         goal = np.array([present[i] for i in self._ids], dtype=np.int64)
-        self.bus.write_goal_ticks(dict(zip(self._ids, goal.tolist())))
+        self.bus.write_goal_ticks(dict(zip(self._ids, goal.tolist(), strict=True)))
         self.bus.set_torque(True)
         self._last_goal = goal
         self._held_rad = np.array([s.to_rad(present[s.id]) for s in self.gait_servos])
@@ -436,7 +437,7 @@ class DynamixelRobot:
                         break
                 else:
                     in_contact = False
-            self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist())))
+            self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist(), strict=True)))
             goal_prev = ticks[i]
         if stopped_at is None:
             self.clock.sleep_until(t0 + self.n_ticks * self.dt_s)
@@ -521,7 +522,7 @@ class DynamixelRobot:
         """Hold the current shape: re-send the last goals (torque stays on)."""
         if self._closed or not self._prepared or self._last_goal is None:
             return
-        self.bus.write_goal_ticks(dict(zip(self._ids, self._last_goal.tolist())))
+        self.bus.write_goal_ticks(dict(zip(self._ids, self._last_goal.tolist(), strict=True)))
         if self._prev_control is not None:
             phases = np.array([1.0])
             self._held_rad = self._angles(self._prev_control, phases)[0]
@@ -542,7 +543,7 @@ class DynamixelRobot:
             if self._owns_pose_source and self.pose_source is not None:
                 self.pose_source.close()
 
-    def __enter__(self) -> "DynamixelRobot":
+    def __enter__(self) -> DynamixelRobot:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -22,8 +22,8 @@ joint targets and the library's primitive poses describe the same cycle.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
@@ -154,12 +154,12 @@ class GaitModel:
 
     @classmethod
     def from_dicts(cls, robot: Mapping, gait: Mapping, lift_rad: float = 0.0,
-                   source: str = "library") -> "GaitModel":
+                   source: str = "library") -> GaitModel:
         return cls(robot=robot_from_dict(robot, source=source), gait=gait_from_dict(gait, source=source),
                    lift_rad=float(lift_rad))
 
     @classmethod
-    def from_library(cls, library, lift_rad: float = 0.0) -> "GaitModel":
+    def from_library(cls, library, lift_rad: float = 0.0) -> GaitModel:
         """From a :class:`~arcnav.primitives.library.PrimitiveLibrary` (its robot and gait sections)."""
         return cls.from_dicts(dict(library.robot), dict(library.gait), lift_rad=lift_rad)
 

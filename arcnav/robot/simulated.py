@@ -43,7 +43,8 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -249,7 +250,7 @@ class SimulatedRobot:
             return None, []
         depth = np.zeros(touch.shape)
         first = np.zeros(touch.shape + (2,))
-        for i, a in zip(*np.nonzero(touch)):
+        for i, a in zip(*np.nonzero(touch), strict=True):
             pts = shapely.get_coordinates(shapely.intersection(self.blocked, segs[i, a]))
             if pts.size == 0:
                 pts = ends[i, a, 1:2]

@@ -10,8 +10,8 @@ the 10 deg knee).
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -78,7 +78,7 @@ def plot_calibration(result: CalibrationResult, sim: PrimitiveLibrary, path: str
     ax_k.set_ylabel("curvature 1/r (1/m)")
     ax_s.set_ylabel("arc length per cycle (m)")
     ax_g.set_ylabel("gamma (deg)")
-    for ax, lab in zip(axes.ravel(), "ABCD"):
+    for ax, lab in zip(axes.ravel(), "ABCD", strict=True):
         ax.set_xlabel("A3 (deg)")
         ax.grid(alpha=0.3)
         ax.set_title(lab, loc="left", fontweight="bold")

@@ -38,7 +38,7 @@ def fig_cylinder(res: AnalysisResult, out: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), sharey=True)
     chosen = res.gait.turning_profile
     a = math.radians(20.0)
-    for ax, (k1, (conn, H)) in zip(axes, sorted(res.cylinders.items())):
+    for ax, (k1, (conn, H)) in zip(axes, sorted(res.cylinders.items()), strict=True):
         # H lives on cells between phi nodes (periodic) and w3 nodes
         phi_edges = np.concatenate([conn.phi_rad, [conn.phi_rad[0] + 2 * np.pi]])
         vmax = _clim(H)
@@ -95,9 +95,9 @@ def fig_turning(res: AnalysisResult, out: Path) -> Path:
     plt = _plt()
     templates = sorted({t for t, _ in res.table})
     fig, axes = plt.subplots(1, len(templates), figsize=(6 * len(templates), 4.3), squeeze=False)
-    for ax, t in zip(axes[0], templates):
+    for ax, t in zip(axes[0], templates, strict=True):
         disp = res.table[(t, 0.0)]
-        for name, d in zip(res.profile_names, disp):
+        for name, d in zip(res.profile_names, disp, strict=True):
             style = "k-" if name.startswith("chosen") else "-"
             ax.plot(res.a3_deg, np.degrees(d[:, 2]), style, marker=".", lw=2 if name.startswith("chosen") else 1,
                     label=name)
@@ -116,7 +116,7 @@ def fig_turning(res: AnalysisResult, out: Path) -> Path:
 def fig_offset_and_delta(res: AnalysisResult, out: Path) -> Path:
     plt = _plt()
     fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 4.2))
-    for o, d in zip(res.offsets_deg, res.offset_disp):
+    for o, d in zip(res.offsets_deg, res.offset_disp, strict=True):
         a1.plot(np.degrees(res.offset_dirs_rad), np.degrees(d[:, 2]), marker=".", label=f"offset {o:g} deg")
     a1.set_xlabel("offset direction in (w1, w2) (deg)")
     a1.set_ylabel("heading change per cycle (deg)")

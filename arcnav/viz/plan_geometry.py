@@ -16,9 +16,11 @@ things both renderers draw, all in world metres:
 """
 from __future__ import annotations
 
+import contextlib
 import logging
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import shapely
@@ -219,10 +221,8 @@ def _step_arcs(library: PrimitiveLibrary, ids: Sequence[str], starts: NDArray[np
     twist_len = np.full(n, 33)
     prims = {}
     for pid in set(ids):
-        try:
+        with contextlib.suppress(KeyError):
             prims[pid] = library.by_id(pid)
-        except KeyError:
-            pass
     known = np.array([i in prims for i in ids])
     disp = np.array([prims[i].displacement if i in prims else (0.0, 0.0, 0.0) for i in ids]).reshape(n, 3)
     err = np.abs(se2.relative(disp, rel))

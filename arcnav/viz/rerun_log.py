@@ -39,8 +39,9 @@ from __future__ import annotations
 import hashlib
 import logging
 import uuid
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -275,7 +276,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
                          columns=rr.Scalars.columns(scalars=np.degrees(np.unwrap(geo.step_starts[:, 2]))))
         rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
             text=[f"cycle {k}: {pid} a3 {a3:+.2f} deg {d}"
-                  for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions))],
+                  for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, strict=True))],
             level=[rr.TextLogLevel.DEBUG] * n))
     # The pose arrow at every cycle start, and the end pose closing the last cycle.
     ends = geo.step_ends[-1:] if n else geo.path[-1:]

@@ -20,8 +20,9 @@ Entity tree (world metres, y up)::
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import rerun as rr
