@@ -7,7 +7,7 @@ Usage (from the repository root)::
 Runs the lattice planner with the default library on the shipped ``maps/*.yaml``
 scenarios and on ``--queries`` .scen queries each of Berlin_0_256 and
 Denver_1_256 (0.5 m/cell, 8-40 m, chosen by :func:`arcnav.planning.bench.select_queries`),
-once per setting ``arc_excess_cost:steer_change_cost:smooth[:smooth_budget_s]`` (the first one is the
+once per setting ``arc_excess_cost:steer_change_cost:smooth[:smooth_evaluations]`` (the first one is the
 baseline; ``0:0:0`` is the planner before this change), all in one process.
 A turn-sense flip is a CCW cycle followed by a CW one (or the reverse), straight
 cycles in between ignored. Prints per setting: solved, total flips / total cycles
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=10, help="Moving AI queries per map (usable ones)")
     ap.add_argument("--settings", default="0:0:0,1.5:0:0,1.5:0.1:0,1.5:0.2:0,1.5:0.1:1,1.5:0.2:1",
-                    help="comma-separated arc_excess_cost:steer_change_cost:smooth(0/1)[:smooth_budget_s]")
+                    help="comma-separated arc_excess_cost:steer_change_cost:smooth(0/1)[:smooth_evaluations]")
     ap.add_argument("--time-limit", type=float, default=5.0)
     args = ap.parse_args(argv)
     from arcnav.errors import InputError, NoSolutionError
@@ -71,14 +71,14 @@ def main(argv: list[str] | None = None) -> int:
     settings = []
     for item in args.settings.split(","):
         ae, sc, sm, *bud = item.split(":")
-        settings.append((float(ae), float(sc), bool(int(sm)), float(bud[0]) if bud else PlannerOptions().smooth_budget_s))
+        settings.append((float(ae), float(sc), bool(int(sm)), int(bud[0]) if bud else PlannerOptions().smooth_evaluations))
     sets = queries(args.queries)
     results: dict[tuple, dict] = {}
     fp_cache: dict = {}
     for path, m, qs in sets:
         ctxs = {}
         for st in settings:
-            kw = dict(arc_excess_cost=st[0], steer_change_cost=st[1], smooth=st[2], smooth_budget_s=st[3],
+            kw = dict(arc_excess_cost=st[0], steer_change_cost=st[1], smooth=st[2], smooth_evaluations=st[3],
                       time_limit_s=args.time_limit)
             ctxs[st] = PlanningContext(m, lib, PlannerOptions(**kw), str(default_library_path()), footprint_cache=fp_cache)
             ctxs[st].prepare()

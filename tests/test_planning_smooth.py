@@ -14,15 +14,16 @@ import pytest
 from planning_fixtures import independent_check, open_map
 
 from arcnav.maps import load_map
+from arcnav.planning import smooth
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from arcnav.planning.smooth import plan_cost, turn_flips
+from arcnav.planning.smooth import plan_cost, smooth_controls, turn_flips
 from arcnav.primitives.analytic import analytic_library
 from arcnav.primitives.library import default_library_path, load_library
 
 ROOT = Path(__file__).resolve().parents[1]
 WALL_CORNER_MAX_FLIPS = 6  # measured 3 (raw search 8-11; 21 before the steering costs)
-ROOMY = 0.5  # smoothing budget (s) for bounds that must not depend on the machine's load
+ROOMY = 400  # smoothing budget (evaluations) for bounds on a well-smoothed plan
 
 
 def _ctl(plan):
@@ -86,7 +87,7 @@ def test_plan_cost_by_hand():
 def test_wall_corner_few_turn_flips(default_lib):
     m = load_map(str(ROOT / "maps" / "wall_corner.yaml"))
     s = m.scenarios[0]
-    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth_budget_s=ROOMY), "robophysical")
+    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth_evaluations=ROOMY), "robophysical")
     q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
     plan = plan_query(ctx, q)
     assert turn_flips(_ctl(plan)) <= WALL_CORNER_MAX_FLIPS
@@ -109,3 +110,60 @@ def test_smoothing_lowers_cost_and_rechecks(name, default_lib):
     assert plan_cost(ctx, _ctl(sm)) <= plan_cost(ctx, _ctl(raw)) + 1e-9
     assert turn_flips(_ctl(sm)) <= turn_flips(_ctl(raw))
     independent_check(sm, default_lib, m)
+
+
+@pytest.fixture(scope="module")
+def wall_corner_raw(default_lib):
+    """The wall-corner context and query, and the search's raw (unsmoothed) controls."""
+    m = load_map(str(ROOT / "maps" / "wall_corner.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False), "robophysical")
+    ctx.prepare()
+    _ = ctx.run_grids
+    return ctx, q, _ctl(plan_query(ctx, q))
+
+
+def test_smoothing_counts_work_not_seconds(wall_corner_raw, monkeypatch):
+    # the same budget on a machine 1000 x slower (every clock read 5 ms later) gives the same controls
+    ctx, q, raw = wall_corner_raw
+    fast = smooth_controls(ctx, q, raw, evaluations=60, time_limit_s=1e6)
+    assert fast.stopped == "budget" and fast.evaluations == 60
+    clock = iter(np.arange(0.0, 1e6, 0.005))
+    monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
+    slow = smooth_controls(ctx, q, raw, evaluations=60, time_limit_s=1e6)
+    assert slow.controls == fast.controls and slow.evaluations == 60 and slow.stopped == "budget"
+    assert plan_cost(ctx, fast.controls) < plan_cost(ctx, raw)
+
+
+def test_smoothing_runs_to_convergence_within_a_large_budget(wall_corner_raw):
+    ctx, q, raw = wall_corner_raw
+    res = smooth_controls(ctx, q, raw, evaluations=10**6, time_limit_s=1e6)
+    assert res.stopped is None and 0 < res.evaluations < 10**6
+    again = smooth_controls(ctx, q, raw, evaluations=res.evaluations, time_limit_s=1e6)
+    assert again.controls == res.controls and again.stopped is None
+
+
+def test_smoothing_safety_stop_is_reported(wall_corner_raw, monkeypatch):
+    ctx, q, raw = wall_corner_raw
+    clock = iter(np.arange(0.0, 1e6, 1.0))  # 1 s per clock read: the 2.5 s stop fires after two evaluations
+    monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
+    res = smooth_controls(ctx, q, raw, evaluations=10**6, time_limit_s=2.5)
+    assert res.stopped == "time limit" and res.evaluations <= 2
+    assert plan_cost(ctx, res.controls) <= plan_cost(ctx, raw) + 1e-9
+
+
+def test_planner_reports_the_smoothing_work(default_lib, caplog):
+    m = load_map(str(ROOT / "maps" / "wall_corner.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    ctx = PlanningContext(m, default_lib, PlannerOptions(), "robophysical")
+    a, b = plan_query(ctx, q), plan_query(ctx, q)
+    assert [st.as_dict() for st in a.steps] == [st.as_dict() for st in b.steps]
+    budget = max(48, math.ceil(0.12 * a.expansions))
+    assert a.stats["smooth_evaluations"] == budget and a.stats["smooth_stopped"] == "budget"
+    tiny = PlanningContext(m, default_lib, PlannerOptions(smooth_time_limit_s=1e-9), "robophysical")
+    with caplog.at_level("WARNING", logger="arcnav.planning.planner"):
+        p = plan_query(tiny, q)
+    assert p.stats["smooth_stopped"] == "time limit"
+    assert any("safety limit" in r.getMessage() for r in caplog.records)

@@ -12,7 +12,9 @@ Planner names (``--planner``):
   a continuous A3 per cycle.
 
 The lattice planner's controls then go through the smoothing pass
-(:mod:`.smooth`, budget ``max(smooth_budget_s`` (20 ms), 20 % of the search time), counted in the
+(:mod:`.smooth`; a work budget of ``max(smooth_evaluations, smooth_evaluations_per_expansion x
+expansions)`` evaluations, so a plan does not depend on the machine's load, and a wall-time safety
+stop that is logged and reported in ``stats["smooth_stopped"]`` when it fires; counted in the
 planning time). Every result is re-checked by :func:`~arcnav.planning.verify.verify_plan`
 (chaining, goal, exact python-fcl collision of every cycle's swept
 footprint); a plan that fails is never returned.
@@ -31,7 +33,7 @@ from arcnav.planning import ompl_adapter
 from arcnav.planning.analytic import FineTable, track_reference
 from arcnav.planning.lattice import ExpansionBudget, GoalFlood, GoalPocket, build_heuristic, lattice_search
 from arcnav.planning.plan import Plan, make_steps, plan_path
-from arcnav.planning.problem import PlanningContext, Query
+from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
 
@@ -48,6 +50,20 @@ def available_planners() -> tuple[str, ...]:
     """Planner names usable with the installed OMPL (SST detected at run time)."""
     ctl = set(ompl_adapter.control_planners())
     return ("lattice",) + tuple(n for n, c in _CONTROL.items() if c in ctl) + tuple(_GEOMETRIC)
+
+
+def smooth_evaluations(opts: PlannerOptions, expansions: int) -> int:
+    """The smoothing pass's work budget (evaluations) after a search of ``expansions``.
+
+    ``max(smooth_evaluations, smooth_evaluations_per_expansion * expansions)``:
+    a hard query, whose plan is long and winding, gets more smoothing.
+    """
+    return max(int(opts.smooth_evaluations), int(math.ceil(opts.smooth_evaluations_per_expansion * expansions)))
+
+
+def smooth_time_limit_s(opts: PlannerOptions) -> float:
+    """The smoothing pass's wall-time safety stop (s): ``smooth_time_limit_s``, else half the time limit."""
+    return float(opts.smooth_time_limit_s) if opts.smooth_time_limit_s is not None else 0.5 * float(opts.time_limit_s)
 
 
 def _tables(ctx: PlanningContext) -> dict[str, FineTable]:
@@ -149,8 +165,15 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         if ctx.opts.smooth and ctrls:
             ts = time.perf_counter()
             raw_ctrls = ctrls
-            ctrls = smooth_controls(ctx, q, ctrls, budget_s=max(ctx.opts.smooth_budget_s, 0.2 * (ts - t0)))
+            sm = smooth_controls(ctx, q, ctrls, evaluations=smooth_evaluations(ctx.opts, int(info["expansions"])),
+                                 time_limit_s=smooth_time_limit_s(ctx.opts))
+            ctrls = sm.controls
             info["smooth_time_s"] = time.perf_counter() - ts
+            info["smooth_evaluations"] = sm.evaluations
+            info["smooth_stopped"] = sm.stopped
+            if sm.stopped == "time limit":
+                log.warning("smoothing stopped by its %.2f s safety limit after %d evaluations: the plan may differ "
+                            "from run to run", smooth_time_limit_s(ctx.opts), sm.evaluations)
             info["raw_cycles"] = len(raw_ctrls)
             info["raw_turn_flips"] = turn_flips(raw_ctrls)
     elif planner in _CONTROL:
@@ -166,7 +189,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         "heuristic_time_s": float(info.get("heuristic_time_s", 0.0)),
         "turn_flips": turn_flips(ctrls),
     }
-    for k in ("smooth_time_s", "raw_cycles", "raw_turn_flips"):
+    for k in ("smooth_time_s", "smooth_evaluations", "smooth_stopped", "raw_cycles", "raw_turn_flips"):
         if k in info:
             stats[k] = info[k]
     plan = Plan(map=map_name, library=ctx.library_name, planner=planner, start=q.start, goal=q.goal,

@@ -81,7 +81,11 @@ class PlannerOptions:
     steer_change_cost: float = 0.1     # extra cycles per change of A3 by the largest |A3| between cycles
     arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
     smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
-    smooth_budget_s: float = 0.02      # smoothing time: max(this, 20 % of the search time)
+    # smoothing work budget (evaluations, arcnav.planning.smooth): max(smooth_evaluations, per expansion x the
+    # search's expansions); about what the former 20 ms / 20 % of the search time bought on 2 cores
+    smooth_evaluations: int = 48
+    smooth_evaluations_per_expansion: float = 0.12
+    smooth_time_limit_s: float | None = None  # smoothing safety stop (s; None: half the time limit), reported when it fires
     weight: float = 1.5                # weighted A*: f = g + weight h
     cell_m: float | None = None        # closed-set cell; default half the longest step
     heading_bins: int = 72
@@ -106,6 +110,10 @@ class PlannerOptions:
             raise InputError("PlannerOptions", "turn_cost and steer_change_cost must be non-negative")
         if self.heading_bins < 8:
             raise InputError("--heading-bins", f"must be at least 8, got {self.heading_bins}")
+        if self.smooth_evaluations < 0 or self.smooth_evaluations_per_expansion < 0:
+            raise InputError("PlannerOptions", "smooth_evaluations and smooth_evaluations_per_expansion must be non-negative")
+        if self.smooth_time_limit_s is not None and not (self.smooth_time_limit_s > 0):
+            raise InputError("PlannerOptions", f"smooth_time_limit_s must be positive, got {self.smooth_time_limit_s}")
         if self.cell_m is not None and not (self.cell_m > 0):
             raise InputError("--cell", f"must be positive, got {self.cell_m}")
 

@@ -14,7 +14,7 @@ a rewrite only when
 * the plan's cost (:func:`plan_cost`, the search's own: cycles, backward,
   direction switches, turning, steering change) strictly decreases.
 
-Two moves, repeated while time is left:
+Two moves, repeated until neither lowers the cost or the work budget is used:
 
 1. *Final approach*: from the pose before step ``k`` (the last few steps),
    ``n`` cycles of one continuous A3 that land in the tolerance replace the
@@ -28,6 +28,13 @@ Two moves, repeated while time is left:
    window's; the rest of the plan is re-chained unchanged (a rigid
    transform of its poses), and when its end leaves the tolerance the last
    one or two steps are re-landed with a one-shot.
+
+Budget: the pass counts its work in *evaluations* (one per window whose
+two-run rewrite is looked up, one per final-approach scoring, one per
+candidate whose cycles are collision-checked) and stops when its budget of
+evaluations is used, so a seeded plan is the same whatever the machine's
+load. A wall-time limit is kept only as a safety stop; when it fires, the
+result says so (:attr:`SmoothResult.stopped`) and the planner logs it.
 
 The caller re-verifies the result exactly and keeps the raw plan if that fails.
 """
@@ -46,13 +53,51 @@ from scipy.spatial import cKDTree
 from arcnav import se2
 from arcnav.planning.analytic import MAX_POWER, compose_fixed
 
-__all__ = ["RunGrid", "build_run_grids", "plan_cost", "turn_flips", "smooth_controls"]
+__all__ = ["RunGrid", "SmoothResult", "build_run_grids", "plan_cost", "turn_flips", "smooth_controls"]
 
 Control = tuple[float, float, str]
 
 _WINDOWS = (2, 3, 4, 6, 8, 12, 16)
 _TAIL_MAX = 16       # steps at the end the final-approach move may replace
 _SHOT_MAX = min(12, MAX_POWER)  # cycles of one A3 the final-approach move may use
+
+
+class _Work:
+    """Evaluations left for one smoothing call, and the wall-time safety stop (see the module doc)."""
+
+    def __init__(self, evaluations: int, time_limit_s: float) -> None:
+        self.limit = int(evaluations)
+        self.used = 0
+        self.t_stop = time.perf_counter() + float(time_limit_s)
+        self.stopped: str | None = None  # "budget" or "time limit" once work has been refused
+
+    def spend(self) -> bool:
+        """Count one evaluation; False (and nothing counted) once the budget or the safety stop is reached."""
+        if self.stopped is not None:
+            return False
+        if self.used >= self.limit:
+            self.stopped = "budget"
+            return False
+        if time.perf_counter() > self.t_stop:
+            self.stopped = "time limit"
+            return False
+        self.used += 1
+        return True
+
+
+@dataclass(frozen=True)
+class SmoothResult:
+    """What :func:`smooth_controls` returns: the controls and how much work it did.
+
+    ``stopped`` is ``None`` when the pass ran until nothing lowered the cost,
+    ``"budget"`` when its evaluation budget ran out first, ``"time limit"``
+    when the wall-time safety stop fired (the result then depends on the
+    machine's load: the planner logs a warning).
+    """
+
+    controls: list[Control]
+    evaluations: int
+    stopped: str | None
 
 
 def turn_flips(controls: Sequence[Control]) -> int:
@@ -128,7 +173,7 @@ def _free(ctx, poses: NDArray[np.float64], controls: Sequence[Control]) -> bool:
 
 
 def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
-               max_extra: int, t_end: float, max_checks: int = 48) -> tuple[list[Control], float] | None:
+               max_extra: int, work: _Work, max_checks: int = 48) -> tuple[list[Control], float] | None:
     """Lowest-cost replacement of ``ctrl[k:]`` (``k >= k_min``) by ``m`` cycles of one continuous A3.
 
     Every (k, m, A3) combination is scored at once (``m <= len(ctrl) - k +
@@ -137,6 +182,8 @@ def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: i
     tolerance and cost less than ``cost0`` are then collision-checked,
     cheapest first, and the first free one is returned (``None`` if none).
     """
+    if not work.spend():
+        return None
     n = len(ctrl)
     k0 = max(0, k_min)
     ks = np.arange(k0, n + 1)
@@ -173,7 +220,7 @@ def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: i
             found.append((float(total[j, mi, ai]), int(ks[j]), int(mi) + 1, int(ai), tab))
     found.sort(key=lambda f: (f[0], f[2]))
     for _tot, k, m, ai, tab in found[:max_checks]:
-        if time.perf_counter() > t_end:
+        if not work.spend():
             break
         cand = [(float(tab.a3_deg[ai]), tab.k1, tab.direction)] * m
         p = _chain(ctx, poses[k], cand)
@@ -306,7 +353,8 @@ def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.in
     return i[same & has_flip]
 
 
-def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05) -> list[Control]:
+def smooth_controls(ctx, q, controls: Sequence[Control], evaluations: int = 4000,
+                    time_limit_s: float = 1.0) -> SmoothResult:
     """A lower-cost, still collision-free and goal-reaching rewrite of ``controls`` (module doc).
 
     Parameters
@@ -315,24 +363,26 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
     q : Query
     controls : sequence of (a3_deg, k1, direction)
         The search's controls; they must end within the goal tolerance.
-    budget_s : float
-        Wall-clock budget (s); the best sequence found so far is returned when it runs out.
+    evaluations : int
+        Work budget (evaluations, module doc); the best sequence found so far is returned when it is used.
+    time_limit_s : float
+        Wall-time safety stop (s); reported in :attr:`SmoothResult.stopped` when it fires.
     """
     ctrl = list(controls)
+    work = _Work(evaluations, time_limit_s)
     if len(ctrl) < 2:
-        return ctrl
-    t_end = time.perf_counter() + budget_s
+        return SmoothResult(ctrl, 0, None)
     start = np.asarray(q.start, dtype=float)
     poses = _chain(ctx, start, ctrl)
     if not _in_goal(poses[-1], q):
-        return ctrl
+        return SmoothResult(ctrl, 0, None)
     cost = plan_cost(ctx, ctrl)
     tabs = {t.direction: t for t in ctx.fine_tables}
     grids = ctx.run_grids
 
     def tail_move() -> bool:
         nonlocal ctrl, poses, cost
-        r = _best_tail(ctx, q, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, t_end)
+        r = _best_tail(ctx, q, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work)
         if r is None:
             return False
         ctrl, cost = r
@@ -340,14 +390,14 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
         return True
 
     tail_move()
-    while time.perf_counter() < t_end:
+    while work.stopped is None:
         changed = False
         for L in _WINDOWS:
             starts = _window_starts(ctrl, L, tabs)
             i = 0
-            while time.perf_counter() < t_end:
+            while True:
                 later = starts[starts >= i]
-                if later.size == 0:
+                if later.size == 0 or not work.spend():
                     break
                 i = int(later[0])
                 d = ctrl[i][2]
@@ -372,7 +422,7 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
                 rest = se2.compose(head[-1], se2.relative(poses[i + L], poses[i + L:]))
                 new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
                 if not _in_goal(new_poses[-1], q):
-                    r = _best_tail(ctx, q, new, new_poses, len(new) - 2, cost, 1, t_end)
+                    r = _best_tail(ctx, q, new, new_poses, len(new) - 2, cost, 1, work)
                     if r is None:
                         i += 1
                         continue
@@ -393,4 +443,4 @@ def smooth_controls(ctx, q, controls: Sequence[Control], budget_s: float = 0.05)
         if not changed:
             break  # the tail was re-landed after the last change: nothing left to try
         tail_move()
-    return ctrl
+    return SmoothResult(ctrl, work.used, work.stopped)
