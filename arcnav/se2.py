@@ -31,10 +31,12 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "Pose2",
     "wrap_angle",
+    "wrap_scalar",
     "angle_diff",
     "as_poses",
     "compose",
     "compose_one",
+    "compose_fast",
     "inverse",
     "relative",
     "exp",
@@ -47,6 +49,7 @@ __all__ = [
 
 SE2Array = NDArray[np.float64]  # shape (..., 3): [x, y, theta]
 TWO_PI = 2.0 * np.pi
+_TWO_PI_F = 2.0 * math.pi
 _SMALL = 1e-9
 
 
@@ -59,6 +62,12 @@ def wrap_angle(angle_rad: ArrayLike) -> Any:
     if w.ndim == 0:
         return float(w)
     return w
+
+
+def wrap_scalar(angle_rad: float) -> float:
+    """:func:`wrap_angle` of one Python float with scalar arithmetic: the fast path for loops."""
+    w = (angle_rad + math.pi) % _TWO_PI_F - math.pi
+    return w - _TWO_PI_F if w >= math.pi else w
 
 
 def angle_diff(a_rad: ArrayLike, b_rad: ArrayLike) -> Any:
@@ -97,10 +106,22 @@ def compose_one(T_a_b: Any, T_b_c: Any) -> tuple[float, float, float]:
     ax, ay, at = float(T_a_b[0]), float(T_a_b[1]), float(T_a_b[2])
     bx, by, bt = float(T_b_c[0]), float(T_b_c[1]), float(T_b_c[2])
     c, s = math.cos(at), math.sin(at)
-    th = (at + bt + math.pi) % (2.0 * math.pi) - math.pi
-    if th >= math.pi:
-        th -= 2.0 * math.pi
-    return (ax + c * bx - s * by, ay + s * bx + c * by, th)
+    return (ax + c * bx - s * by, ay + s * bx + c * by, wrap_scalar(at + bt))
+
+
+def compose_fast(T_a_b: NDArray[np.float64], T_b_c: NDArray[np.float64]) -> SE2Array:
+    """:func:`compose` for float arrays without conversion or shape checks (the batched fast path).
+
+    ``T_a_b (..., 3)`` and ``T_b_c (..., 3)`` broadcast; the result is the same
+    as :func:`compose` bit for bit.
+    """
+    th = T_a_b[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    out = np.empty(np.broadcast_shapes(T_a_b.shape, T_b_c.shape))
+    out[..., 0] = T_a_b[..., 0] + c * T_b_c[..., 0] - s * T_b_c[..., 1]
+    out[..., 1] = T_a_b[..., 1] + s * T_b_c[..., 0] + c * T_b_c[..., 1]
+    out[..., 2] = wrap_angle(th + T_b_c[..., 2])
+    return out
 
 
 def inverse(T_a_b: ArrayLike) -> SE2Array:

@@ -32,6 +32,31 @@ def test_wrap_angle_range_and_edges():
     np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
 
 
+@given(angle)
+def test_wrap_scalar_is_wrap_angle(a):
+    w = se2.wrap_scalar(float(a))
+    assert isinstance(w, float) and -np.pi <= w < np.pi
+    assert w == se2.wrap_angle(a)
+
+
+def test_wrap_fast_paths_fold_back_at_pi():
+    # values whose (x + pi) mod 2 pi rounds up to exactly 2 pi: a bare fast path would return +pi
+    edge = [np.pi, -np.pi, 3 * np.pi, -np.nextafter(np.pi, 0.0) - np.pi, np.nextafter(-np.pi, -4.0)]
+    for a in edge:
+        assert -np.pi <= se2.wrap_scalar(a) < np.pi, a
+    w = se2.wrap_angle(np.array(edge))
+    assert np.all((w >= -np.pi) & (w < np.pi))
+    fast = se2.compose_fast(np.array([0.0, 0.0, np.pi / 2]), np.array([[0.0, 0.0, np.pi / 2], [1.0, 0.0, -1e-17]]))
+    assert np.all((fast[:, 2] >= -np.pi) & (fast[:, 2] < np.pi))
+
+
+@given(st.lists(pose, min_size=1, max_size=5), pose)
+def test_compose_fast_is_compose_bit_for_bit(bs, a):
+    B = np.array(bs)
+    assert np.array_equal(se2.compose_fast(a, B), se2.compose(a, B))
+    assert np.array_equal(se2.compose_fast(B, B[::-1]), se2.compose(B, B[::-1]))
+
+
 @given(pose, pose, pose)
 def test_associativity(a, b, c):
     assert_pose_close(se2.compose(se2.compose(a, b), c), se2.compose(a, se2.compose(b, c)), atol=1e-7)

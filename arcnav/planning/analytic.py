@@ -26,7 +26,7 @@ from scipy.spatial import cKDTree
 from arcnav import se2
 from arcnav.primitives.library import PrimitiveLibrary
 
-__all__ = ["MAX_POWER", "FineTable", "compose_fixed", "one_shot", "track_reference"]
+__all__ = ["MAX_POWER", "FineTable", "one_shot", "track_reference"]
 
 Control = tuple[float, float, str]  # (a3_deg, k1, direction)
 
@@ -71,7 +71,7 @@ class FineTable:
         pw = np.empty((MAX_POWER,) + d.shape)
         pw[0] = d
         for m in range(1, MAX_POWER):
-            pw[m] = compose_fixed(pw[m - 1], d)
+            pw[m] = se2.compose_fast(pw[m - 1], d)
         for arr in (a3, d, pw):
             arr.setflags(write=False)
         return cls(direction, float(k1), a3, d, pw)
@@ -89,16 +89,8 @@ class FineTable:
         return se2.compose(p, self.powers[:n_max])
 
 
-def compose_fixed(pose: NDArray[np.float64], disp: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``pose (3,) or (n, 3)`` composed with displacements ``(n, 3)`` (fast path of se2.compose)."""
-    p = np.asarray(pose, dtype=float)
-    th = p[..., 2]
-    c, s = np.cos(th), np.sin(th)
-    out = np.empty(np.broadcast_shapes(p.shape, disp.shape))
-    out[..., 0] = p[..., 0] + c * disp[:, 0] - s * disp[:, 1]
-    out[..., 1] = p[..., 1] + s * disp[:, 0] + c * disp[:, 1]
-    out[..., 2] = np.mod(th + disp[:, 2] + np.pi, 2.0 * np.pi) - np.pi
-    return out
+# execution/step.py still imports this name (it moves to se2.compose_fast with issue 9's files)
+compose_fixed = se2.compose_fast
 
 
 def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
@@ -215,7 +207,7 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
                 if not cycle_ok(p, ctl):
                     good = False
                     break
-                p = compose_fixed(p, tables[ctl[2]].disp[np.argmin(np.abs(tables[ctl[2]].a3_deg - ctl[0]))][None, :])[0]
+                p = se2.compose_fast(p, tables[ctl[2]].disp[np.argmin(np.abs(tables[ctl[2]].a3_deg - ctl[0]))][None, :])[0]
             if good:
                 return controls + shot
         hi = min(len(ref), idx + 200)
@@ -231,7 +223,7 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
         target_s = min(cum[j] + steps[dname], cum[k])
         t = int(np.clip(np.searchsorted(cum, target_s), 0, len(ref) - 1))
         tgt = ref[t]
-        ends = compose_fixed(pose, tab.disp)
+        ends = se2.compose_fast(pose, tab.disp)
         err = np.hypot(ends[:, 0] - tgt[0], ends[:, 1] - tgt[1]) ** 2 + (heading_weight_m * se2.angle_diff(ends[:, 2], tgt[2])) ** 2
         i = int(np.argmin(err))
         ctl = (float(tab.a3_deg[i]), tab.k1, dname)

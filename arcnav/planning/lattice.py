@@ -223,7 +223,6 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     costs_l = costs.tolist()
     bwd_l = [1 if b else 0 for b in is_bwd]
     heappush, heappop = heapq.heappush, heapq.heappop
-    two_pi = 2.0 * math.pi
 
     def controls_to(n: int) -> list[Control]:
         out: list[Control] = []
@@ -282,7 +281,7 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         dxi, dyi = Dx[idx], Dy[idx]
         sx = x + c * dxi - s * dyi
         sy = y + s * dxi + c * dyi
-        sth = (th + Dth[idx] + math.pi) % two_pi - math.pi
+        sth = se2.wrap_angle(th + Dth[idx])
         ks = key_of(sx, sy, sth).tolist()
         hs = (h_xyt(sx, sy, sth) if h_xyt is not None else h_fn(np.stack([sx, sy, sth], axis=-1))).tolist()
         sxl, syl, stl = sx.tolist(), sy.tolist(), sth.tolist()

@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from arcnav import se2
-from arcnav.planning.analytic import MAX_POWER, compose_fixed
+from arcnav.planning.analytic import MAX_POWER
 
 __all__ = ["RunGrid", "SmoothResult", "build_run_grids", "plan_cost", "turn_flips", "smooth_controls"]
 
@@ -152,11 +152,11 @@ def _chain(ctx, start: Sequence[float], controls: Sequence[Control]) -> NDArray[
     poses = np.empty((n + 1, 3))
     x, y, th = (float(v) for v in start)
     poses[0] = (x, y, th)
-    cos, sin, pi, two_pi = math.cos, math.sin, math.pi, 2.0 * math.pi
+    cos, sin, wrap = math.cos, math.sin, se2.wrap_scalar
     for k, (dx, dy, dth) in enumerate(disp.tolist()):
         c, s_ = cos(th), sin(th)
         x, y = x + c * dx - s_ * dy, y + s_ * dx + c * dy
-        th = (th + dth + pi) % two_pi - pi
+        th = wrap(th + dth)
         poses[k + 1] = (x, y, th)
     return poses
 
@@ -263,7 +263,7 @@ class RunGrid:
         cyc = cyc + ctx.arc_excess(a3, tab.direction, np.hypot(disp[:, 0], disp[:, 1]))
         powers = [np.zeros_like(disp)]
         for _ in range(max(lengths)):
-            powers.append(compose_fixed(powers[-1], disp))
+            powers.append(se2.compose_fast(powers[-1], disp))
         w = o.steer_change_cost / amax
         steer = w * np.abs(a3[None, :] - a3[:, None])                       # (a, b)
         ends, cost, trees = {}, {}, {}
@@ -302,7 +302,7 @@ def _two_runs(ctx, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64]
         return None
     E = g.ends[L].reshape(-1, 3)[idx]
     err = np.hypot(E[:, 0] - rel[0], E[:, 1] - rel[1]) + \
-        lever_m * np.abs(np.remainder(E[:, 2] - rel[2] + math.pi, 2.0 * math.pi) - math.pi)
+        lever_m * np.abs(se2.wrap_angle(E[:, 2] - rel[2]))
     idx = idx[err <= tol_m]
     if idx.size == 0:
         return None
