@@ -19,13 +19,15 @@ What it records:
   options and with ``--no-backward``, ``--risk 1``, ``--a3-step 2`` and
   ``--weight 1``; and on ``--real`` .scen queries each of Berlin_0_256 and
   Denver_1_256 at 0.5 m/cell (8-40 m, where the robot fits at the start, as
-  :mod:`arcnav.planning.bench` selects them), plus a few that end in
-  "no plan" (the reason is recorded);
+  :mod:`arcnav.planning.bench` selects them), and 3 long ones (60-80 m)
+  each, where the coarse lattice and the backward goal flood run;
 * closed-loop runs (``arcnav run --log``, the run log without timings): the
   README's hidden-crate demo, its open-loop replay, every shipped map with
   ``--turn-scale 1.2`` (seeds 0 and 1), and one dead-reckoning run.
 
-Nothing here is timed.
+Nothing here is timed, and the planning time limit (a safety stop) is
+:data:`TIME_LIMIT_S`, far above what any query needs, so the recording does
+not depend on the machine's load.
 """
 from __future__ import annotations
 
@@ -40,21 +42,26 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "maps-real"
+# a time limit no query comes near even on a loaded machine: it is a safety stop, and a recording
+# must not depend on the load (the hardest queries here take ~15 000 expansions, 3-6 s)
+TIME_LIMIT_S = 120.0
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "no-backward": {"backward": False},
     "risk-1": {"risk_k": 1.0},
     "a3-step-2": {"a3_step_deg": 2.0},
-    "weight-1": {"weight": 1.0, "time_limit_s": 30.0},
+    "weight-1": {"weight": 1.0},
 }
 
 
 def _untimed(d: Any) -> Any:
-    """``d`` without the fields that are wall-clock measurements."""
+    """``d`` without the fields that are wall-clock measurements, and with the checkout's path as ``<repo>``."""
     if isinstance(d, dict):
         return {k: _untimed(v) for k, v in d.items() if not (k.endswith("time_s") or k == "step_time_s")}
     if isinstance(d, list):
         return [_untimed(v) for v in d]
+    if isinstance(d, str):
+        return d.replace(str(ROOT), "<repo>")
     return d
 
 
@@ -111,7 +118,8 @@ def record_plans(n_real: int) -> dict[str, Any]:
         m = load_map(str(ROOT / path), resolution_m=res)
         variants = VARIANTS if res is None else {"default": {}}
         for vname, kw in variants.items():
-            ctx = PlanningContext(m, lib, PlannerOptions(**kw), "robophysical.calibrated.json", footprint_cache=fp)
+            opts = PlannerOptions(**{"time_limit_s": TIME_LIMIT_S, **kw})
+            ctx = PlanningContext(m, lib, opts, "robophysical.calibrated.json", footprint_cache=fp)
             for i, q in enumerate(qs):
                 key = f"{Path(path).stem}/{vname}/{i}"
                 try:
@@ -138,7 +146,8 @@ def record_runs() -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         for name, args in RUNS.items():
             log = Path(tmp) / f"{name}.jsonl"
-            proc = subprocess.run([sys.executable, "-m", "arcnav.cli.main", "run", *args, "--log", str(log)],
+            proc = subprocess.run([sys.executable, "-m", "arcnav.cli.main", "run", *args, "--log", str(log),
+                                   "--time-limit", str(TIME_LIMIT_S)],
                                   cwd=ROOT, capture_output=True, text=True, check=False)
             recs = [_untimed(json.loads(line)) for line in log.read_text().splitlines()] if log.exists() else []
             out[name] = {"exit": proc.returncode, "stdout": proc.stdout, "log": recs}
@@ -174,7 +183,10 @@ def compare(a_path: str, b_path: str) -> int:
     a, b = json.loads(Path(a_path).read_text()), json.loads(Path(b_path).read_text())
     n_diff = n_same = 0
     for section in ("plans", "runs"):
-        A, B = a.get(section, {}), b.get(section, {})
+        if section not in a or section not in b:
+            print(f"({section}: not in both recordings, not compared)")
+            continue
+        A, B = a[section], b[section]
         for key in sorted(set(A) | set(B)):
             d = _first_difference(A.get(key), B.get(key), key)
             if d:
