@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from arcnav.primitives.analytic import analytic_library  # noqa: E402
-from arcnav.primitives.calibrate import calibrate_library, measure_library  # noqa: E402
+from arcnav.primitives.calibration import calibrate_library, measure_library  # noqa: E402
 from arcnav.primitives.library import load_library  # noqa: E402
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trial, measure_trials  # noqa: E402
 from arcnav.primitives.synthetic_tracks import (  # noqa: E402

@@ -9,7 +9,7 @@ import pytest
 
 from arcnav import gm
 from arcnav.primitives.build import build_library
-from arcnav.primitives.calibrate import (
+from arcnav.primitives.calibration import (
     calibrate_library,
     library_checks,
     measure_library,

@@ -9,7 +9,7 @@ import pytest
 
 from arcnav import se2
 from arcnav.primitives.analytic import arc_poses
-from arcnav.primitives.calibrate import MODELS, MonotoneOddMap, OddPiecewise, _pava, fit_monotone_odd
+from arcnav.primitives.calibration.odd_maps import MODELS, MonotoneOddMap, OddPiecewise, _pava, fit_monotone_odd
 from arcnav.primitives.library import arc_parameters
 from arcnav.primitives.synthetic_tracks import arc_displacement, pose_at, warp_poses
 

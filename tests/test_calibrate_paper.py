@@ -9,7 +9,7 @@ import pytest
 
 from arcnav.errors import InputError
 from arcnav.primitives.analytic import analytic_library
-from arcnav.primitives.calibrate import (
+from arcnav.primitives.calibration import (
     PAPER_STATEMENTS,
     library_checks,
     measure_library,

@@ -8,7 +8,7 @@ import pytest
 
 from arcnav.errors import InputError
 from arcnav.primitives.analytic import analytic_library
-from arcnav.primitives.calibrate import calibrate_library, library_checks, measure_library
+from arcnav.primitives.calibration import calibrate_library, library_checks, measure_library
 from arcnav.primitives.library import library_from_dict, library_to_dict
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials
 from arcnav.primitives.synthetic_tracks import TrackNoise, TrialSpread, primitive_at, synthetic_trials

@@ -123,7 +123,7 @@ def register(app: typer.Typer) -> None:
                                     "or axis:HEAD_X_M,TAIL_X_M (body frame)."),
     ) -> None:
         """Calibrate a simulated primitive library to overhead-camera marker tracks."""
-        from arcnav.primitives.calibrate import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
+        from arcnav.primitives.calibration import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
         from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials  # noqa: PLC0415
         from arcnav.primitives.tracks import read_tracks  # noqa: PLC0415
@@ -227,7 +227,7 @@ def register(app: typer.Typer) -> None:
         gamma_bound_deg: float = typer.Option(4.0, "--gamma-bound-deg", help="|gamma| bound (deg)."),
     ) -> None:
         """Build the calibrated default library from the seed paper's published statements."""
-        from arcnav.primitives.calibrate import paper_default_library  # noqa: PLC0415
+        from arcnav.primitives.calibration import paper_default_library  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
 
         if not (0.0 <= rho <= 1.0):

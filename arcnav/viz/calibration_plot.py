@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arcnav.primitives.calibrate import CalibrationResult, measure_library
+from arcnav.primitives.calibration import CalibrationResult, measure_library
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.primitives.synthetic_tracks import marker_model_for
 
