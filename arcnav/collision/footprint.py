@@ -55,6 +55,7 @@ __all__ = [
     "BODY_MODELS",
     "DEFAULT_MARGIN_M",
     "resolve_body_model",
+    "gm_body_parts",
     "bulk_rectangle",
     "bulk_half_extents",
     "densify_poses",
@@ -242,33 +243,27 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     return "gm" if usable else "bulk"
 
 
-def _gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
-                   phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Body parts in the BODY frame at ``phases_rad``.
+def gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
+                  phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The GM body of ``lib``'s robot for ``prim`` at ``phases_rad``, in each instant's BODY frame.
 
-    Returns segment rectangle corners ``(S, N, 4, 2)``, leg end points
-    ``(S, 2N, 2, 2)`` (hip, foot) and the leg (foot) radius.
+    Segment rectangle corners ``(S, N, 4, 2)``, leg end points ``(S, 2N, 2, 2)``
+    (hip, foot) -- :meth:`arcnav.gm.body.BodyShape.parts` -- and the leg (foot)
+    radius (``robot.foot_radius_m``, default 1 cm). The robot must have a GM
+    morphology (:func:`resolve_body_model` gives ``"gm"``).
     """
     gm = _gm_module()
-    assert gm is not None
+    if gm is None:
+        raise ValueError("arcnav.gm is not available")
     robot = gm.robot_from_dict(lib.robot)
     gait = gm.gait_from_dict(lib.gait)
-    shape = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad)
-    centers = np.asarray(shape.seg_centers, dtype=float)          # (S, N, 2)
-    heads = np.asarray(shape.seg_headings, dtype=float)           # (S, N)
-    hips = np.asarray(shape.hips, dtype=float)                    # (S, N, 2, 2)
-    feet = np.asarray(shape.feet, dtype=float)                    # (S, N, 2, 2)
-    half_l = 0.5 * float(getattr(shape, "segment_length_m", lib.robot["segment_length_m"]))
-    half_w = 0.5 * float(getattr(shape, "segment_width_m", lib.robot.get("segment_width_m", lib.body_width_m)))
-    local = _rect_corners(half_l, half_w)                          # (4, 2)
-    c, s = np.cos(heads)[..., None], np.sin(heads)[..., None]
-    rx = centers[..., None, 0] + c * local[:, 0] - s * local[:, 1]
-    ry = centers[..., None, 1] + s * local[:, 0] + c * local[:, 1]
-    rects = np.stack([rx, ry], axis=-1)                            # (S, N, 4, 2)
-    n_s, n = heads.shape
-    legs = np.stack([hips.reshape(n_s, 2 * n, 2), feet.reshape(n_s, 2 * n, 2)], axis=2)  # (S, 2N, 2, 2)
+    rects, legs = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad).parts()
     radius = float(lib.robot.get("foot_radius_m", _DEFAULT_FOOT_RADIUS_M))
     return rects, legs, radius
+
+
+# robot/simulated.py (issue 9's file) still imports the old name; it moves to gm_body_parts with it
+_gm_body_parts = gm_body_parts
 
 
 def _place(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -309,7 +304,7 @@ def _gm_placed(lib: PrimitiveLibrary, prim: Primitive, u: NDArray[np.float64]) -
     n_pose = prim.poses.shape[0]
     poses = interpolate_poses(prim.poses, u)
     # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
-    rects, legs, radius = _gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
+    rects, legs, radius = gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
     return _place(poses, rects), _place(poses, legs), radius
 
 
@@ -460,7 +455,7 @@ def _phase_envelope(lib: PrimitiveLibrary, prims: Iterable[Primitive], phases: N
     """Union over ``phases`` and ``prims`` of the body-frame segment rectangles and leg capsules."""
     parts = []
     for prim in prims:
-        rects, legs, radius = _gm_body_parts(lib, prim, phases)
+        rects, legs, radius = gm_body_parts(lib, prim, phases)
         # Part by part: one union per segment / leg over the phases (faster in GEOS).
         for j in range(rects.shape[1]):
             parts.append(shapely.union_all(shapely.polygons(rects[:, j])))
@@ -519,7 +514,7 @@ def instantaneous_body(
     resid = 0.0
     if len(core) < len(prims):
         core_ids = {p.id for p in core}
-        pts = [_outline_samples(*_gm_body_parts(lib, p, phases)) for p in prims if p.id not in core_ids]
+        pts = [_outline_samples(*gm_body_parts(lib, p, phases)) for p in prims if p.id not in core_ids]
         resid = _outside_distance(body, np.concatenate(pts))
     return _grow(body, margin_m, resid)
 

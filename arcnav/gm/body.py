@@ -50,6 +50,26 @@ class BodyShape:
         for name in ("phases_rad", "seg_centers", "seg_headings", "hips", "feet", "stance", "markers"):
             object.__setattr__(self, name, _ro(getattr(self, name)))
 
+    def parts(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The body's rigid parts at every phase, each in its instant's body frame.
+
+        Segment rectangle corners ``(M, N, 4, 2)`` (``segment_length_m x
+        segment_width_m`` about each centre, along its heading; corners
+        front-left, rear-left, rear-right, front-right) and leg segments
+        ``(M, 2N, 2, 2)`` (hip, foot; segment ``j`` left leg ``2j``, right leg ``2j + 1``).
+        """
+        half_l, half_w = 0.5 * self.segment_length_m, 0.5 * self.segment_width_m
+        local = np.array([[half_l, half_w], [-half_l, half_w], [-half_l, -half_w], [half_l, -half_w]])
+        centers = np.asarray(self.seg_centers, dtype=float)
+        heads = np.asarray(self.seg_headings, dtype=float)
+        c, s = np.cos(heads)[..., None], np.sin(heads)[..., None]
+        rx = centers[..., None, 0] + c * local[:, 0] - s * local[:, 1]
+        ry = centers[..., None, 1] + s * local[:, 0] + c * local[:, 1]
+        n_s, n = heads.shape
+        legs = np.stack([np.asarray(self.hips, dtype=float).reshape(n_s, 2 * n, 2),
+                         np.asarray(self.feet, dtype=float).reshape(n_s, 2 * n, 2)], axis=2)
+        return np.stack([rx, ry], axis=-1), legs
+
 
 def body_shape(robot: Robot, gait: Gait, a3_deg: float, k1: float, direction: str,
                phases_rad: NDArray[np.float64]) -> BodyShape:
