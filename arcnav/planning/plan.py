@@ -9,12 +9,12 @@ version 1 document of ``../shared/docs/formats.md`` (plus a few extra fields);
 Step poses come from :func:`step_poses`: the step's start pose composed with
 the primitive's pose track over the cycle; a continuous A3 between library
 entries interpolates the two neighbouring tracks linearly (the plan format's
-rule), so the last pose of the track is exactly the interpolated displacement.
+rule, :mod:`arcnav.primitives.interpolation`), so the last pose of the track
+is exactly the interpolated displacement.
 """
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -24,15 +24,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
-from arcnav.primitives.library import Primitive, PrimitiveLibrary
+from arcnav.arrays import readonly
+from arcnav.planning.goal import CHECK_SLACK, GoalRegion
+from arcnav.primitives.control import FORWARD, Control, Direction
+from arcnav.primitives.interpolation import (
+    A3_EXACT_TOL_DEG,
+    LibraryIndex,
+    cycle_track,
+    displacement,
+    resample_track,
+)
+from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = [
     "PlanStep",
-    "IndexedLibrary",
     "Plan",
-    "MIN_POSES_PER_CYCLE",
-    "cycle_track",
-    "step_displacement",
     "step_poses",
     "make_steps",
     "plan_path",
@@ -42,146 +48,11 @@ __all__ = [
     "goal_reached",
 ]
 
-MIN_POSES_PER_CYCLE = 8  # path samples per cycle required by the plan format (we write >= 9 incl. both ends)
-_A3_EXACT_TOL = 1e-6
-
-
-def _resample(track: NDArray[np.float64], n: int) -> NDArray[np.float64]:
-    """Resample a pose track ``(M, 3)`` to ``n`` poses by index fraction (angles unwrapped)."""
-    t = np.asarray(track, dtype=float)
-    u_old = np.linspace(0.0, 1.0, t.shape[0])
-    u_new = np.linspace(0.0, 1.0, n)
-    th = np.unwrap(t[:, 2])
-    out = np.stack([np.interp(u_new, u_old, t[:, 0]), np.interp(u_new, u_old, t[:, 1]),
-                    np.interp(u_new, u_old, th)], axis=-1)
-    return out
-
-
-class IndexedLibrary:
-    """A :class:`PrimitiveLibrary` with its ``select(k1, direction)`` look-ups memoised.
-
-    Behaves like the library for everything the plan functions use
-    (attributes pass through); build one per planning context.
-    """
-
-    def __init__(self, lib: PrimitiveLibrary) -> None:
-        self.lib = lib
-        self._sel: dict[tuple[float | None, str | None], tuple[Primitive, ...]] = {}
-        self._a3: dict[tuple[float | None, str | None], NDArray[np.float64]] = {}
-        # (kind, a3, k1, direction[, n_min]) -> cached read-only result of step_displacement / cycle_track
-        self._memo: dict[tuple[Any, ...], Any] = {}
-
-    _MEMO_MAX = 8192  # continuous A3 values are unbounded: start over past this many
-
-    def memo(self, key: tuple[Any, ...], make: Any) -> Any:
-        """``make()`` once per ``key`` (the caller returns read-only values only)."""
-        hit = self._memo.get(key)
-        if hit is None:
-            if len(self._memo) >= self._MEMO_MAX:
-                self._memo.clear()
-            hit = make()
-            self._memo[key] = hit
-        return hit
-
-    def select(self, k1: float | None = None, direction: str | None = None) -> tuple[Primitive, ...]:
-        key = (None if k1 is None else round(float(k1), 9), direction)
-        hit = self._sel.get(key)
-        if hit is None:
-            hit = self.lib.select(k1, direction)
-            self._sel[key] = hit
-            self._a3[key] = np.array([p.a3_deg for p in hit])
-        return hit
-
-    def a3_values(self, k1: float, direction: str) -> NDArray[np.float64]:
-        self.select(k1, direction)
-        return self._a3[(round(float(k1), 9), direction)]
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.lib, name)
-
-
-def _neighbours(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[Primitive, Primitive, float]:
-    sel = lib.select(k1, direction)
-    if not sel:
-        raise ValueError(f"no primitives with k1={k1} direction={direction}")
-    a3s = lib.a3_values(k1, direction) if isinstance(lib, IndexedLibrary) else np.array([p.a3_deg for p in sel])
-    if a3_deg < a3s[0] - 1e-9 or a3_deg > a3s[-1] + 1e-9:
-        raise ValueError(f"a3_deg={a3_deg} outside [{a3s[0]}, {a3s[-1]}]")
-    if len(sel) == 1:
-        return sel[0], sel[0], 0.0
-    j = int(np.clip(np.searchsorted(a3s, a3_deg), 1, len(sel) - 1))
-    lo, hi = sel[j - 1], sel[j]
-    t = float((a3_deg - lo.a3_deg) / (hi.a3_deg - lo.a3_deg))
-    return lo, hi, min(max(t, 0.0), 1.0)
-
-
-def cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
-                n_min: int = MIN_POSES_PER_CYCLE + 1) -> tuple[NDArray[np.float64], Primitive]:
-    """Body poses ``(M, 3)`` over one cycle in its start frame, and the nearest library entry.
-
-    For an ``a3_deg`` that is a library entry, that entry's poses (resampled
-    to at least ``n_min`` when it has fewer); otherwise the linear blend of the
-    two neighbouring entries' tracks. First pose ``[0, 0, 0]``, last pose the
-    (interpolated) displacement; angles wrapped. With an :class:`IndexedLibrary`
-    the result is computed once per ``(a3_deg, k1, direction, n_min)`` and the
-    track is read-only.
-    """
-    if isinstance(lib, IndexedLibrary):
-        return lib.memo(("track", round(float(a3_deg), 9), round(float(k1), 9), direction, int(n_min)),
-                        lambda: _frozen(_cycle_track(lib, a3_deg, k1, direction, n_min)))
-    return _cycle_track(lib, a3_deg, k1, direction, n_min)
-
-
-def _frozen(res: tuple[NDArray[np.float64], Primitive]) -> tuple[NDArray[np.float64], Primitive]:
-    arr = np.array(res[0], dtype=float)
-    arr.setflags(write=False)
-    return arr, res[1]
-
-
-def _cycle_track(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str,
-                 n_min: int) -> tuple[NDArray[np.float64], Primitive]:
-    lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
-    nearest = lo if t <= 0.5 else hi
-    exact = [p for p in (lo, hi) if abs(p.a3_deg - a3_deg) < _A3_EXACT_TOL]
-    if exact:
-        p = exact[0]
-        track = np.array(p.poses, dtype=float)
-        if track.shape[0] < n_min:
-            track = _resample(track, n_min)
-        track[0] = 0.0
-        track[-1] = p.displacement
-        track[:, 2] = se2.wrap_angle(track[:, 2])
-        return track, p
-    n = max(n_min, lo.poses.shape[0], hi.poses.shape[0])
-    a = _resample(lo.poses, n)
-    b = _resample(hi.poses, n)
-    track = (1.0 - t) * a + t * b
-    track[0] = 0.0
-    track[-1] = (1.0 - t) * lo.displacement + t * hi.displacement
-    track[:, 2] = se2.wrap_angle(track[:, 2])
-    return track, nearest
-
-
-def step_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
-    """One cycle's displacement ``[dx_m, dy_m, dtheta_rad]`` at a (possibly continuous) A3.
-
-    Read-only when ``lib`` is an :class:`IndexedLibrary` (computed once per key).
-    """
-    if isinstance(lib, IndexedLibrary):
-        return lib.memo(("disp", round(float(a3_deg), 9), round(float(k1), 9), direction),
-                        lambda: _frozen(_step_displacement(lib, a3_deg, k1, direction)))
-    return _step_displacement(lib, a3_deg, k1, direction)
-
-
-def _step_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
-    lo, hi, t = _neighbours(lib, a3_deg, k1, direction)
-    nearest = lo if t <= 0.5 else hi
-    for p in (lo, hi):
-        if abs(p.a3_deg - a3_deg) < _A3_EXACT_TOL:
-            return p.displacement, p
-    d = (1.0 - t) * lo.displacement + t * hi.displacement
-    d[2] = se2.wrap_angle(d[2])
-    return d, nearest
+# Still imported from here by the executor and the robots (issue 9's files); their home is
+# arcnav.primitives.interpolation, where those files will import them from.
+IndexedLibrary = LibraryIndex
+_resample = resample_track
+step_displacement = displacement
 
 
 @dataclass(frozen=True)
@@ -195,19 +66,26 @@ class PlanStep:
     primitive: str
     a3_deg: float
     k1: float
-    direction: str
+    direction: Direction
     start_pose: tuple[float, float, float]
     end_pose: tuple[float, float, float]
     interpolated: bool = False
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "direction", Direction(self.direction))
+
+    @property
+    def control(self) -> Control:
+        return Control(self.a3_deg, self.k1, self.direction)
+
     def as_dict(self) -> dict[str, Any]:
         return {"primitive": self.primitive, "a3_deg": float(self.a3_deg), "k1": float(self.k1),
-                "direction": self.direction, "start_pose": [float(v) for v in self.start_pose],
+                "direction": self.direction.value, "start_pose": [float(v) for v in self.start_pose],
                 "end_pose": [float(v) for v in self.end_pose], "interpolated": bool(self.interpolated)}
 
 
-def make_steps(lib: PrimitiveLibrary, start: Sequence[float],
-               controls: Sequence[tuple[float, float, str]]) -> tuple[PlanStep, ...]:
+def make_steps(lib: PrimitiveLibrary | LibraryIndex, start: Sequence[float],
+               controls: Sequence[Control | tuple[float, float, str]]) -> tuple[PlanStep, ...]:
     """Chain ``controls`` = ``[(a3_deg, k1, direction), ...]`` from ``start`` into steps.
 
     Each end pose is its start pose composed with the cycle's displacement, so
@@ -217,15 +95,15 @@ def make_steps(lib: PrimitiveLibrary, start: Sequence[float],
     pose = (float(p0[0]), float(p0[1]), float(se2.wrap_angle(p0[2])))
     out = []
     for a3, k1, direction in controls:
-        d, nearest = step_displacement(lib, float(a3), float(k1), direction)
+        d, nearest = displacement(lib, float(a3), float(k1), direction)
         end = se2.compose_one(pose, d)
-        interp = abs(nearest.a3_deg - a3) >= _A3_EXACT_TOL
-        out.append(PlanStep(nearest.id, float(a3), float(k1), direction, pose, end, interp))
+        interp = abs(nearest.a3_deg - a3) >= A3_EXACT_TOL_DEG
+        out.append(PlanStep(nearest.id, float(a3), float(k1), Direction(direction), pose, end, interp))
         pose = end
     return tuple(out)
 
 
-def step_poses(lib: PrimitiveLibrary, step: PlanStep) -> NDArray[np.float64]:
+def step_poses(lib: PrimitiveLibrary | LibraryIndex, step: PlanStep) -> NDArray[np.float64]:
     """World poses ``(M, 3)`` of one step over its cycle (``M >= 9``), start to end."""
     track, _ = cycle_track(lib, step.a3_deg, step.k1, step.direction)
     poses = se2.compose(np.asarray(step.start_pose, dtype=float), track)
@@ -233,7 +111,7 @@ def step_poses(lib: PrimitiveLibrary, step: PlanStep) -> NDArray[np.float64]:
     return poses
 
 
-def plan_path(lib: PrimitiveLibrary, steps: Sequence[PlanStep], start: Sequence[float]) -> NDArray[np.float64]:
+def plan_path(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep], start: Sequence[float]) -> NDArray[np.float64]:
     """The world path ``(N, 3)``: every step's poses, joints not repeated."""
     if not steps:
         return np.asarray(start, dtype=float).reshape(1, 3)
@@ -248,10 +126,6 @@ def plan_path(lib: PrimitiveLibrary, steps: Sequence[PlanStep], start: Sequence[
     return path
 
 
-def _ro(a: Any) -> NDArray[np.float64]:
-    arr = np.array(a, dtype=float, copy=True)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -278,7 +152,7 @@ class Plan:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "steps", tuple(self.steps))
-        object.__setattr__(self, "path", _ro(self.path))
+        object.__setattr__(self, "path", readonly(self.path))
         object.__setattr__(self, "start", tuple(float(v) for v in self.start))
         object.__setattr__(self, "goal", tuple(float(v) for v in self.goal))
         object.__setattr__(self, "stats", MappingProxyType(dict(self.stats)))
@@ -326,10 +200,10 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 def _label(step: PlanStep) -> str:
     a = step.a3_deg
     if abs(a) < 0.05:
-        return "FWD" if step.direction == "forward" else "BWD"
+        return "FWD" if step.direction is FORWARD else "BWD"
     sense = "CCW" if a > 0 else "CW"
     mag = f"{abs(a):.0f}" if abs(abs(a) - round(abs(a))) < 0.05 else f"{abs(a):.1f}"
-    suffix = "" if step.direction == "forward" else " BWD"
+    suffix = "" if step.direction is FORWARD else " BWD"
     return f"{sense} {mag}deg{suffix}"
 
 
@@ -363,11 +237,6 @@ def plan_summary(plan: Plan) -> str:
 
 
 def goal_reached(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float) -> bool:
-    """Whether ``pose`` is within the goal tolerance (position and heading)."""
-    dx = float(pose[0]) - float(goal[0])
-    dy = float(pose[1]) - float(goal[1])
-    if math.hypot(dx, dy) > tol_xy_m + 1e-9:
-        return False
-    if tol_theta_rad >= math.pi:
-        return True
-    return abs(float(se2.angle_diff(pose[2], goal[2]))) <= tol_theta_rad + 1e-9
+    """Whether ``pose`` is within the goal tolerance (a finished plan's check: :data:`~.goal.CHECK_SLACK`)."""
+    g = (float(goal[0]), float(goal[1]), float(goal[2]))
+    return GoalRegion(g, tol_xy_m, tol_theta_rad).contains(pose, slack=CHECK_SLACK)

@@ -22,7 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.primitives.control import DIRECTIONS, FORWARD, Direction
 from arcnav.textio import read_text_file
 
 __all__ = [
@@ -42,7 +44,6 @@ __all__ = [
 
 FORMAT = "arcnav.primitives"
 VERSION = 1
-DIRECTIONS = ("forward", "backward")
 _REQUIRED_ROBOT = {
     "name": str,
     "n_segments": int,
@@ -59,10 +60,6 @@ _REQUIRED_GAIT = {
 }
 
 
-def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def _freeze(obj: Any) -> Any:
@@ -131,7 +128,7 @@ class Primitive:
     id: str
     a3_deg: float
     k1: float
-    direction: str
+    direction: Direction
     dx_m: float
     dy_m: float
     dtheta_rad: float
@@ -144,8 +141,9 @@ class Primitive:
 
     def __post_init__(self) -> None:
         if self.direction not in DIRECTIONS:
-            raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
-        object.__setattr__(self, "poses", _readonly(se2.as_poses(self.poses)))
+            raise ValueError(f"direction must be one of {tuple(map(str, DIRECTIONS))}, got {self.direction!r}")
+        object.__setattr__(self, "direction", Direction(self.direction))
+        object.__setattr__(self, "poses", readonly(se2.as_poses(self.poses)))
         object.__setattr__(self, "dtheta_rad", float(se2.wrap_angle(self.dtheta_rad)))
         object.__setattr__(self, "extra", _freeze(dict(self.extra)))
 
@@ -158,10 +156,10 @@ class Primitive:
     def sense(self) -> str:
         """``"CCW"``, ``"CW"`` or ``"FWD"``/``"BWD"`` (straight) for summaries."""
         if self.a3_deg > 0:
-            return "CCW" if self.direction == "forward" else "CCW-BWD"
+            return "CCW" if self.direction is FORWARD else "CCW-BWD"
         if self.a3_deg < 0:
-            return "CW" if self.direction == "forward" else "CW-BWD"
-        return "FWD" if self.direction == "forward" else "BWD"
+            return "CW" if self.direction is FORWARD else "CW-BWD"
+        return "FWD" if self.direction is FORWARD else "BWD"
 
     @classmethod
     def from_displacement(
@@ -169,7 +167,7 @@ class Primitive:
         id: str,
         a3_deg: float,
         k1: float,
-        direction: str,
+        direction: str | Direction,
         poses: NDArray[np.float64],
         sigma: Sigma | None = None,
         extra: Mapping[str, Any] | None = None,
@@ -179,7 +177,7 @@ class Primitive:
         dx, dy, dth = (float(v) for v in p[-1])
         r, gamma, arc = arc_parameters(dx, dy, dth)
         return cls(
-            id=id, a3_deg=float(a3_deg), k1=float(k1), direction=direction,
+            id=id, a3_deg=float(a3_deg), k1=float(k1), direction=Direction(direction),
             dx_m=dx, dy_m=dy, dtheta_rad=dth, radius_m=r, gamma_rad=gamma,
             arc_length_m=arc, poses=p, sigma=sigma, extra=extra or {},
         )
@@ -238,10 +236,10 @@ class PrimitiveLibrary:
     def k1_values(self) -> tuple[float, ...]:
         return tuple(sorted({p.k1 for p in self.primitives}))
 
-    def directions(self) -> tuple[str, ...]:
+    def directions(self) -> tuple[Direction, ...]:
         return tuple(d for d in DIRECTIONS if any(p.direction == d for p in self.primitives))
 
-    def select(self, k1: float | None = None, direction: str | None = None) -> tuple[Primitive, ...]:
+    def select(self, k1: float | None = None, direction: str | Direction | None = None) -> tuple[Primitive, ...]:
         """Primitives of one ``k1`` and/or ``direction``, sorted by ``a3_deg``."""
         out = [
             p for p in self.primitives
@@ -257,27 +255,14 @@ class PrimitiveLibrary:
         return sel[0].a3_deg, sel[-1].a3_deg
 
     def interpolate(self, a3_deg: float, k1: float, direction: str) -> tuple[NDArray[np.float64], Primitive]:
-        """Displacement of a continuous ``a3_deg`` between library entries.
+        """Displacement ``[dx_m, dy_m, dtheta_rad]`` of a continuous ``a3_deg`` and the nearest entry.
 
-        Linear in ``a3_deg`` between the two neighbouring entries of the same
-        ``k1`` and ``direction`` (the plan format's rule). Returns the
-        displacement ``[dx_m, dy_m, dtheta_rad]`` and the nearest entry.
+        The plan format's linear rule (:func:`arcnav.primitives.interpolation.displacement`).
         Raises ``ValueError`` outside the library's A3 range.
         """
-        sel = self.select(k1, direction)
-        if not sel:
-            raise ValueError(f"no primitives with k1={k1} direction={direction}")
-        a3s = np.array([p.a3_deg for p in sel])
-        if a3_deg < a3s[0] - 1e-9 or a3_deg > a3s[-1] + 1e-9:
-            raise ValueError(f"a3_deg={a3_deg} outside [{a3s[0]}, {a3s[-1]}]")
-        j = int(np.clip(np.searchsorted(a3s, a3_deg), 1, len(sel) - 1)) if len(sel) > 1 else 0
-        nearest = sel[int(np.argmin(np.abs(a3s - a3_deg)))]
-        if len(sel) == 1:
-            return sel[0].displacement, nearest
-        lo, hi = sel[j - 1], sel[j]
-        t = (a3_deg - lo.a3_deg) / (hi.a3_deg - lo.a3_deg)
-        d = (1.0 - t) * lo.displacement + t * hi.displacement
-        return d, nearest
+        from arcnav.primitives.interpolation import displacement  # noqa: PLC0415  (it imports this module)
+
+        return displacement(self, a3_deg, k1, direction)
 
     def displacements(self, primitives: Sequence[Primitive] | None = None) -> NDArray[np.float64]:
         """``(K, 3)`` displacements of ``primitives`` (default: all, in file order)."""
@@ -370,7 +355,7 @@ def _primitive_from_dict(src: str, i: int, d: Any) -> Primitive:
         sigma = Sigma(*sv)
     extra = {k: v for k, v in d.items() if k not in _PRIM_KEYS}
     return Primitive(
-        id=d["id"], a3_deg=vals["a3_deg"], k1=vals["k1"], direction=d["direction"],
+        id=d["id"], a3_deg=vals["a3_deg"], k1=vals["k1"], direction=Direction(d["direction"]),
         dx_m=vals["dx_m"], dy_m=vals["dy_m"], dtheta_rad=vals["dtheta_rad"], radius_m=radius,
         gamma_rad=vals["gamma_rad"], arc_length_m=vals["arc_length_m"], poses=poses,
         sigma=sigma, extra=extra,
@@ -411,7 +396,7 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
 
 def _primitive_to_dict(p: Primitive, pose_decimals: int) -> dict[str, Any]:
     d: dict[str, Any] = {
-        "id": p.id, "a3_deg": p.a3_deg, "k1": p.k1, "direction": p.direction,
+        "id": p.id, "a3_deg": p.a3_deg, "k1": p.k1, "direction": p.direction.value,
         "dx_m": p.dx_m, "dy_m": p.dy_m, "dtheta_rad": float(se2.wrap_angle(p.dtheta_rad)),
         "radius_m": p.radius_m, "gamma_rad": float(se2.wrap_angle(p.gamma_rad)),
         "arc_length_m": p.arc_length_m,

@@ -34,6 +34,7 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.arrays import readonly
 from arcnav.errors import InputError
 from arcnav.primitives.library import DIRECTIONS
 from arcnav.textio import read_text_file
@@ -47,10 +48,6 @@ _MARKER_COLUMNS = REQUIRED_COLUMNS[4:]
 _MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
 
 
-def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -93,9 +90,9 @@ class Trial:
             raise ValueError(f"t_s, head_xy_m, tail_xy_m lengths differ: {len(t)}, {len(h)}, {len(tl)}")
         if self.direction not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
-        object.__setattr__(self, "t_s", _readonly(t))
-        object.__setattr__(self, "head_xy_m", _readonly(h))
-        object.__setattr__(self, "tail_xy_m", _readonly(tl))
+        object.__setattr__(self, "t_s", readonly(t))
+        object.__setattr__(self, "head_xy_m", readonly(h))
+        object.__setattr__(self, "tail_xy_m", readonly(tl))
         object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
 
     @property
