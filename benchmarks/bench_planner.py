@@ -44,9 +44,7 @@ def _round(v: float | None, nd: int) -> float | None:
 
 def plan_cost(plan, ctx) -> float:
     """The search's cost of a plan (cycles, backward and switch penalties, turning, arc excess, steering change)."""
-    from arcnav.planning.smooth import plan_cost as _cost
-
-    return _cost(ctx, [(s.a3_deg, s.k1, s.direction) for s in plan.steps])
+    return ctx.costs.plan_cost([s.control for s in plan.steps])
 
 
 def _one_map(args: tuple[str, list[str], int, float, int, str]) -> dict:
@@ -102,7 +100,7 @@ def _one_map(args: tuple[str, list[str], int, float, int, str]) -> dict:
             except NoSolutionError:
                 continue
             ok += 1
-            clear.append(min(base.exact.min_distance_m(base.cycle_footprint(st.a3_deg, st.k1, st.direction), st.start_pose)
+            clear.append(min(base.exact.min_distance_m(base.cycles.footprint(st.control), st.start_pose)
                              for st in p.steps) if p.steps else float("nan"))
             cyc.append(p.cycles)
         risk.append({"k": k, "margin_m": ctx_k.margin_m, "solved": ok, "n": len(sample),

@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 solved += 1
                 cyc.append(p.cycles)
-                clear.append(min(base.exact.min_distance_m(base.cycle_footprint(st.a3_deg, st.k1, st.direction),
+                clear.append(min(base.exact.min_distance_m(base.cycles.footprint(st.control),
                                                            st.start_pose) for st in p.steps))
         print(f"{k:>4g} {margin:>9.3f} {solved:>4}/{n:<3} {min(clear) if clear else float('nan'):>9.3f} "
               f"{np.median(clear) if clear else float('nan'):>9.3f} {np.median(cyc) if cyc else float('nan'):>10.1f}")

@@ -8,6 +8,7 @@ import pytest
 
 from arcnav import se2
 from arcnav.planning.analytic import MAX_POWER, FineTable, one_shot
+from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.library import default_library_path, load_library
 
 
@@ -65,7 +66,7 @@ def test_one_shot_matches_brute_force(tables, tol_th):
         goal = e + np.array([rng.normal(0, 0.1 * step), rng.normal(0, 0.1 * step), rng.normal(0, 0.1)])
         goal[2] = se2.wrap_angle(goal[2])
         tol_xy = 0.15 * step
-        cands = one_shot(pose, goal, tol_xy, tol_th, tables, n_max=3)
+        cands = one_shot(pose, GoalRegion(tuple(goal), tol_xy, tol_th), tables, n_max=3)
         ref = _brute_force(pose, goal, tol_xy, tol_th, tables, 3)
         assert bool(cands) == bool(ref)
         if not ref:

@@ -58,7 +58,7 @@ def test_weight_one_is_no_worse_than_greedy(lib, wall_ctx):
 
 def test_no_backward_plans_forward_only(lib, wall_ctx):
     ctx = PlanningContext(wall_ctx.map, lib, PlannerOptions(backward=False))
-    assert all(p.direction == "forward" for p in ctx.successors)
+    assert all(p.direction == "forward" for p in ctx.successors.primitives)
     plan = plan_query(ctx, Query((2.0, 2.0, math.pi), (12.0, 2.0, 0.0), 0.25, math.pi))
     assert all(s.direction == "forward" for s in plan.steps)
     independent_check(plan, lib, ctx.map)
@@ -106,12 +106,12 @@ def test_risk_margin_keeps_k_sigma_clearance():
     risky = PlanningContext(m, lib, PlannerOptions(risk_k=3.0, time_limit_s=10.0))
     expected = 3.0 * (math.hypot(0.01, 0.02) + math.radians(1.0) * 0.5)
     assert risky.margin_m == pytest.approx(expected)
-    assert risk_margin_m(lib, risky.successors, 0.0) == 0.0
+    assert risk_margin_m(lib, risky.successors.primitives, 0.0) == 0.0
     p0 = plan_query(base, q)
     p3 = plan_query(risky, q)
     independent_check(p3, lib, m)
     # every cycle of the risk-aware plan keeps the margin: its K=0 footprints stay `margin` away
-    clear = min(base.exact.min_distance_m(base.cycle_footprint(s.a3_deg, s.k1, s.direction), s.start_pose)
+    clear = min(base.exact.min_distance_m(base.cycles.footprint(s.control), s.start_pose)
                 for s in p3.steps)
     assert clear >= risky.margin_m - 1e-6
     assert p3.stats["min_clearance_m"] is not None

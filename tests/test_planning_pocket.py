@@ -9,7 +9,7 @@ import pytest
 from planning_fixtures import independent_check, small_library, wall_map
 
 from arcnav.errors import NoSolutionError
-from arcnav.planning.lattice import GoalFlood, GoalPocket
+from arcnav.planning.lattice import GoalFlood, GoalPocket, Lattice
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 
@@ -26,7 +26,7 @@ def test_narrow_gap_pocket_closes_without_the_start(lib):
     ctx = PlanningContext(wall_map(gap_lo_m=4.0, gap_hi_m=4.35), lib, PlannerOptions(time_limit_s=1.0))
     ctx.prepare()
     q = Query((2.0, 4.2, 0.0), (12.0, 4.2, 0.0), 0.25, math.pi)
-    f = GoalFlood(ctx, q, 0.3, 36)  # coarser than the planner's, to keep the test short
+    f = GoalFlood(ctx, q, Lattice(0.3, 36))  # coarser than the planner's, to keep the test short
     f.step(200_000)
     assert f.closed and not f.near(q.start)
     assert f.reached > 1000  # it did explore the goal's side of the wall
@@ -41,7 +41,7 @@ def test_flood_reaches_the_start_of_every_solvable_query(lib, goal):
     q = Query((2.0, 2.0, 0.0), goal, 0.25, math.radians(30))
     plan = plan_query(ctx, q)  # solvable
     independent_check(plan, lib, ctx.map)
-    f = GoalFlood(ctx, q, ctx.cell_m, ctx.opts.heading_bins)
+    f = GoalFlood(ctx, q, Lattice(ctx.cell_m, ctx.opts.heading_bins))
     while not f.near(q.start) and not f.closed and f.expansions < 300_000:
         f.step(2000)
     assert f.near(q.start)  # backward from the goal, the flood finds the start (it never closes first)

@@ -17,7 +17,7 @@ from arcnav.maps import load_map
 from arcnav.planning import smooth
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from arcnav.planning.smooth import plan_cost, smooth_controls, turn_flips
+from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.primitives.analytic import analytic_library
 from arcnav.primitives.library import default_library_path, load_library
 
@@ -27,7 +27,16 @@ ROOMY = 400  # smoothing budget (evaluations) for bounds on a well-smoothed plan
 
 
 def _ctl(plan):
-    return [(s.a3_deg, s.k1, s.direction) for s in plan.steps]
+    return [s.control for s in plan.steps]
+
+
+def plan_cost(ctx, controls):
+    return ctx.costs.plan_cost(controls)
+
+
+def _smooth(ctx, q, controls, **kw):
+    return smooth_controls(q.start, q.region, controls, costs=ctx.costs, cycles=ctx.cycles, tables=ctx.fine_tables,
+                           grids=ctx.run_grids, **kw)
 
 
 def far_arc_library():
@@ -127,20 +136,20 @@ def wall_corner_raw(default_lib):
 def test_smoothing_counts_work_not_seconds(wall_corner_raw, monkeypatch):
     # the same budget on a machine 1000 x slower (every clock read 5 ms later) gives the same controls
     ctx, q, raw = wall_corner_raw
-    fast = smooth_controls(ctx, q, raw, evaluations=60, time_limit_s=1e6)
+    fast = _smooth(ctx, q, raw, evaluations=60, time_limit_s=1e6)
     assert fast.stopped == "budget" and fast.evaluations == 60
     clock = iter(np.arange(0.0, 1e6, 0.005))
     monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
-    slow = smooth_controls(ctx, q, raw, evaluations=60, time_limit_s=1e6)
+    slow = _smooth(ctx, q, raw, evaluations=60, time_limit_s=1e6)
     assert slow.controls == fast.controls and slow.evaluations == 60 and slow.stopped == "budget"
     assert plan_cost(ctx, fast.controls) < plan_cost(ctx, raw)
 
 
 def test_smoothing_runs_to_convergence_within_a_large_budget(wall_corner_raw):
     ctx, q, raw = wall_corner_raw
-    res = smooth_controls(ctx, q, raw, evaluations=10**6, time_limit_s=1e6)
+    res = _smooth(ctx, q, raw, evaluations=10**6, time_limit_s=1e6)
     assert res.stopped is None and 0 < res.evaluations < 10**6
-    again = smooth_controls(ctx, q, raw, evaluations=res.evaluations, time_limit_s=1e6)
+    again = _smooth(ctx, q, raw, evaluations=res.evaluations, time_limit_s=1e6)
     assert again.controls == res.controls and again.stopped is None
 
 
@@ -148,7 +157,7 @@ def test_smoothing_safety_stop_is_reported(wall_corner_raw, monkeypatch):
     ctx, q, raw = wall_corner_raw
     clock = iter(np.arange(0.0, 1e6, 1.0))  # 1 s per clock read: the 2.5 s stop fires after two evaluations
     monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
-    res = smooth_controls(ctx, q, raw, evaluations=10**6, time_limit_s=2.5)
+    res = _smooth(ctx, q, raw, evaluations=10**6, time_limit_s=2.5)
     assert res.stopped == "time limit" and res.evaluations <= 2
     assert plan_cost(ctx, res.controls) <= plan_cost(ctx, raw) + 1e-9
 

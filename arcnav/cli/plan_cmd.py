@@ -117,7 +117,7 @@ def register(app: typer.Typer) -> None:
             if pth is not None and not Path(pth).parent.exists():
                 raise InputError(f, f"{pth}: directory {Path(pth).parent} does not exist")
         opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
-                              time_limit_s=time_limit, seed=seed)
+                              time_limit_s=time_limit)
         m = load_map(map_path, resolution_m=resolution)
         sc = m.scenario
         if (start is None or goal is None) and sc is None:
@@ -160,7 +160,7 @@ def register(app: typer.Typer) -> None:
             fps = {}
             for st in result.steps:
                 if st.primitive not in fps:
-                    fps[st.primitive] = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+                    fps[st.primitive] = ctx.cycles.footprint(st.control)
         if png is not None:
             from arcnav.viz.plan_png import render_plan_png  # noqa: PLC0415
 
@@ -200,7 +200,7 @@ def register(app: typer.Typer) -> None:
 
         names = [p.strip() for p in planners.split(",") if p.strip()]
         lib, lib_name = _library(library)
-        opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit, seed=seed)
+        opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit)
         sets = bench_mod.default_map_sets() if not maps else list(maps)
         from rich.console import Console  # noqa: PLC0415
         from rich.progress import Progress  # noqa: PLC0415

@@ -15,7 +15,7 @@ format's rule) chosen so that the last cycle ends inside the goal tolerance:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -24,12 +24,12 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from arcnav import se2
+from arcnav.planning.goal import GoalRegion
+from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
+from arcnav.primitives.interpolation import LibraryIndex, displacement_table
 from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = ["MAX_POWER", "FineTable", "one_shot", "track_reference"]
-
-Control = tuple[float, float, str]  # (a3_deg, k1, direction)
-
 
 MAX_POWER = 16  # cycles of one constant A3 whose displacement each FineTable keeps
 
@@ -44,26 +44,24 @@ class FineTable:
     from a pose" is a single batched composition.
     """
 
-    direction: str
+    direction: Direction
     k1: float
     a3_deg: NDArray[np.float64]
     disp: NDArray[np.float64]
     powers: NDArray[np.float64]
 
     @classmethod
-    def build(cls, lib: PrimitiveLibrary, k1: float, direction: str, step_deg: float = 0.25) -> FineTable:
-        sel = lib.select(k1, direction)
-        a_lo, a_hi = sel[0].a3_deg, sel[-1].a3_deg
+    def build(cls, lib: PrimitiveLibrary | LibraryIndex, k1: float, direction: Direction,
+              step_deg: float = 0.25) -> FineTable:
+        """The table of ``(k1, direction)`` on a ``step_deg`` grid over the library's range, plus its entries."""
+        tab = displacement_table(lib, k1, direction)
+        a_lo, a_hi = float(tab.a3_deg[0]), float(tab.a3_deg[-1])
         n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
-        a3 = np.linspace(a_lo, a_hi, n)
-        a3 = np.unique(np.concatenate([a3, [p.a3_deg for p in sel]]))
-        entries = np.array([p.a3_deg for p in sel])
-        D = lib.displacements(sel)
-        disp = np.stack([np.interp(a3, entries, D[:, j]) for j in range(3)], axis=-1)
-        return cls.from_displacements(direction, float(k1), a3, disp)
+        a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), tab.a3_deg]))
+        return cls.from_displacements(direction, float(k1), a3, tab.at(a3))
 
     @classmethod
-    def from_displacements(cls, direction: str, k1: float, a3_deg: NDArray[np.float64],
+    def from_displacements(cls, direction: Direction, k1: float, a3_deg: NDArray[np.float64],
                            disp: NDArray[np.float64]) -> FineTable:
         """Table of given one-cycle displacements ``disp (n, 3)`` at ``a3_deg (n,)`` (powers computed)."""
         a3 = np.array(a3_deg, dtype=float)
@@ -74,7 +72,7 @@ class FineTable:
             pw[m] = se2.compose_fast(pw[m - 1], d)
         for arr in (a3, d, pw):
             arr.setflags(write=False)
-        return cls(direction, float(k1), a3, d, pw)
+        return cls(Direction(direction), float(k1), a3, d, pw)
 
     @cached_property
     def end_tree(self) -> cKDTree:
@@ -93,28 +91,30 @@ class FineTable:
 compose_fixed = se2.compose_fast
 
 
-def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
-             tables: Sequence[FineTable], n_max: int = 2) -> list[list[Control]]:
-    """Candidate control sequences (best first) that reach the goal tolerance.
+def one_shot(pose: Sequence[float], goal: GoalRegion, tables: Sequence[FineTable],
+             n_max: int = 2) -> list[list[Control]]:
+    """Candidate control sequences (best first) that end in the aimed goal region (:meth:`GoalRegion.aimed`).
 
     Each candidate is ``n`` (``1 <= n <= n_max``) cycles of one continuous A3
     in one direction; ordered by number of cycles, then by the goal error
     (``dxy / tol_xy + dtheta / tol_theta``), at most three per ``n`` and table.
     Worked in the frame of ``pose``: the goal there is compared with each
     table's composed displacements (:attr:`FineTable.end_tree` finds those
-    within ``tol_xy`` without looking at the rest). Collision is the caller's job.
+    within the aimed ``tol_xy`` without looking at the rest). Collision is the caller's job.
     """
     out: list[tuple[int, float, list[Control]]] = []
     if n_max < 1:
         return []
     m_max = min(n_max, MAX_POWER)
     # the goal in the frame of `pose`
+    g, tol_xy_m, tol_theta_rad = goal.goal, goal.tol_xy_m, goal.tol_theta_rad
+    aim = goal.aimed()
     c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-    dx, dy = float(goal[0]) - float(pose[0]), float(goal[1]) - float(pose[1])
+    dx, dy = float(g[0]) - float(pose[0]), float(g[1]) - float(pose[1])
     rx, ry = c * dx + s * dy, -s * dx + c * dy
-    rth = float(goal[2]) - float(pose[2])
-    r_xy = tol_xy_m * 0.98
-    free_heading = tol_theta_rad >= math.pi
+    rth = float(g[2]) - float(pose[2])
+    r_xy = aim.tol_xy_m
+    free_heading = goal.any_heading
     for tab in tables:
         n = len(tab.a3_deg)
         hits = tab.end_tree.query_ball_point((rx, ry), r_xy)
@@ -132,7 +132,7 @@ def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_
             dth = np.zeros_like(dxy)
         else:
             dth = np.abs(se2.angle_diff(P[:, 2], rth))
-        ok = (dxy <= r_xy) & (dth <= tol_theta_rad * 0.98)
+        ok = (dxy <= r_xy) & (dth <= aim.tol_theta_rad)
         if not ok.any():
             continue
         score = dxy / tol_xy_m + (0.0 if free_heading else dth / tol_theta_rad)
@@ -145,7 +145,7 @@ def one_shot(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_
                 continue
             taken[mm] = taken.get(mm, 0) + 1
             nn = mm + 1
-            out.append((nn, float(score[k]), [(float(tab.a3_deg[i_idx[k]]), tab.k1, tab.direction)] * nn))
+            out.append((nn, float(score[k]), [Control(float(tab.a3_deg[i_idx[k]]), tab.k1, tab.direction)] * nn))
     out.sort(key=lambda t: (t[0], t[1]))
     return [c for _, _, c in out]
 
@@ -157,8 +157,8 @@ def _resample_by_length(ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
 
 
 def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: NDArray[np.int64],
-                    goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
-                    tables: dict[str, FineTable], n_final: int = 2, heading_weight_m: float = 0.3,
+                    goal: GoalRegion, tables: Mapping[Direction, FineTable], n_final: int = 2,
+                    heading_weight_m: float = 0.3,
                     max_cycles: int | None = None,
                     cycle_ok: Callable[[NDArray[np.float64], Control], bool] | None = None) -> list[Control] | None:
     """Whole cycles that follow ``ref`` from ``start`` and end within the goal tolerance.
@@ -171,7 +171,9 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
         Reference curve, dense (spacing well below one cycle).
     ref_dirs : ndarray (N,)
         +1 where the curve is driven forward, -1 backward.
-    tables : dict direction -> FineTable
+    goal : GoalRegion
+        The goal; the last cycles land in its aimed region.
+    tables : mapping direction -> FineTable
         Continuous-A3 displacement tables of the allowed directions.
 
     cycle_ok : callable(pose, control) -> bool, optional
@@ -193,11 +195,10 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
     change = np.flatnonzero(np.diff(dirs_arr) != 0)
     ends_of_runs = np.concatenate([change, [len(dirs_arr) - 1]])
     run_end = ends_of_runs[np.searchsorted(ends_of_runs, np.arange(len(dirs_arr)))]
-    reach_final = (n_final + 0.5) * max(steps.values()) + tol_xy_m
+    reach_final = (n_final + 0.5) * max(steps.values()) + goal.tol_xy_m
     all_tables = list(tables.values())
     for _ in range(limit):
-        shots = one_shot(pose, goal, tol_xy_m, tol_theta_rad, all_tables, n_max=n_final) if \
-            math.hypot(pose[0] - goal[0], pose[1] - goal[1]) < reach_final else []
+        shots = one_shot(pose, goal, all_tables, n_max=n_final) if goal.distance_m(pose) < reach_final else []
         for shot in shots:
             if cycle_ok is None:
                 return controls + shot
@@ -214,7 +215,7 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
         win = ref[idx:hi]
         j = idx + int(np.argmin(np.hypot(win[:, 0] - pose[0], win[:, 1] - pose[1])))
         idx = j
-        dname = "forward" if dirs_arr[min(j, len(dirs_arr) - 1)] >= 0 else "backward"
+        dname = FORWARD if dirs_arr[min(j, len(dirs_arr) - 1)] >= 0 else BACKWARD
         if dname not in tables:
             return None
         tab = tables[dname]
@@ -226,11 +227,11 @@ def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: 
         ends = se2.compose_fast(pose, tab.disp)
         err = np.hypot(ends[:, 0] - tgt[0], ends[:, 1] - tgt[1]) ** 2 + (heading_weight_m * se2.angle_diff(ends[:, 2], tgt[2])) ** 2
         i = int(np.argmin(err))
-        ctl = (float(tab.a3_deg[i]), tab.k1, dname)
+        ctl = Control(float(tab.a3_deg[i]), tab.k1, dname)
         if cycle_ok is not None and not cycle_ok(pose, ctl):
             return None
         controls.append(ctl)
         pose = ends[i]
-        if cum[j] >= total - 1e-9 and math.hypot(pose[0] - goal[0], pose[1] - goal[1]) > 3 * max(steps.values()):
+        if cum[j] >= total - 1e-9 and goal.distance_m(pose) > 3 * max(steps.values()):
             return None
     return None

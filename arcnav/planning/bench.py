@@ -77,6 +77,7 @@ class BenchResult:
     started: str
     total_time_s: float = 0.0
     selection: str = ""
+    seed: int = 0  # the sampling planners' random seed
 
 
 def default_map_sets() -> list[str]:
@@ -135,7 +136,7 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
     t_all = time.perf_counter()
     res = BenchResult(list(planners), [], opts, library_name, opts.time_limit_s,
                       datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S"),
-                      selection=f".scen queries with 8-connected optimal length in [{min_length_m:g}, {max_length_m:g}] m "
+                      seed=int(seed), selection=f".scen queries with 8-connected optimal length in [{min_length_m:g}, {max_length_m:g}] m "
                                 f"at {resolution_m:g} m/cell where the robot fits at the start, {n_queries} per map "
                                 "spread evenly by length")
     fp_cache: dict = {}
@@ -288,7 +289,7 @@ def write_ompl_log(res: BenchResult, path: str | Path) -> list[Path]:
                  f"Running on {socket.gethostname()}", f"Starting at {res.started}", "<<<|",
                  f"arcnav bench: library {res.library}; {res.selection}; options {res.options}", "|>>>", "<<<|",
                  f"{platform.processor() or platform.machine()}", "|>>>",
-                 f"{res.options.seed} is the random seed", f"{res.time_limit_s:g} seconds per run", "0 MB per run",
+                 f"{res.seed} is the random seed", f"{res.time_limit_s:g} seconds per run", "0 MB per run",
                  f"{len(ms.queries)} runs per planner", f"{res.total_time_s:.3f} seconds spent to collect the data",
                  "0 enum types", f"{len(res.planners)} planners"]
         for pl in res.planners:

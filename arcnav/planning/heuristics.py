@@ -33,7 +33,7 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from arcnav.planning.collision_seam import DistanceField
+from arcnav.collision.search import DistanceField
 
 __all__ = ["CorridorGrid", "Heuristic"]
 

@@ -4,16 +4,20 @@ Nodes carry continuous SE(2) poses; the closed set is discretised into cells
 of ``cell_m`` and ``heading_bins`` heading bins (one node per bin). A node's
 successors are the selected library primitives applied for one cycle from its
 pose (forward A3 steps, backward ones at a cost); every successor's swept
-footprint is checked with the conservative :class:`SearchChecker` in one
-batch. Cost: gait cycles (backward cycles cost ``backward_cost``), a penalty
-per forward/backward switch, a small one for turning (``turn_cost``, linear in
-|A3|) and one for changing the steering (``steer_change_cost`` times
-``|A3 - A3_prev| / max|A3|``, as Nav2's smac planners charge a change of
-curvature): without it, alternating +-A3 cycles that travel slightly farther
-than straight ones (or merely tie with them) make zig-zag plans. The previous
-A3 is the node's parent edge; it does not enter the closed-set key. ``f = g + w h`` with
-the :class:`~arcnav.planning.heuristics.Heuristic` (2-D Dijkstra distance and
+footprint is checked with the conservative
+:class:`~arcnav.collision.search.CycleChecker` in one batch. Cost: the
+:class:`~arcnav.planning.costs.CostModel` (gait cycles, backward cycles,
+direction switches, turning, steering change, arc excess), added up here from
+the arrays it built. The previous A3 is the node's parent edge; it does not
+enter the closed-set key. ``f = g + w h`` with the
+:class:`~arcnav.planning.heuristics.Heuristic` (2-D Dijkstra distance and
 Reeds-Shepp/Dubins distance, in cycles).
+
+Configuration comes in one channel: the weight and the approach from the
+context's :class:`~arcnav.planning.problem.PlannerOptions`, the closed set's
+discretisation as a :class:`Lattice`, the stopping rules as
+:class:`SearchLimits` (an expansion budget, the expansion limit and the
+time limit, a safety stop reported in the error when it fires).
 
 Final approach: whenever a node is within reach of the goal, try
 :func:`~arcnav.planning.analytic.one_shot` (1-2 cycles of a continuous A3),
@@ -44,14 +48,40 @@ from numpy.typing import NDArray
 from arcnav import se2
 from arcnav.errors import NoSolutionError
 from arcnav.planning.analytic import FineTable, one_shot, track_reference
+from arcnav.planning.goal import SEARCH_MARGIN
 from arcnav.planning.heuristics import Heuristic
 from arcnav.planning.problem import PlanningContext, Query
+from arcnav.primitives.control import Control, Direction
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic", "GoalFlood", "GoalPocket"]
+__all__ = ["Lattice", "SearchLimits", "SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic",
+           "GoalFlood", "GoalPocket"]
 
-Control = tuple[float, float, str]
+
+@dataclass(frozen=True)
+class Lattice:
+    """The closed set's discretisation: cells of ``cell_m`` (m) x ``heading_bins`` heading bins."""
+
+    cell_m: float
+    heading_bins: int
+
+
+@dataclass(frozen=True)
+class SearchLimits:
+    """When a search stops without a plan.
+
+    ``expansion_budget`` (None: none) raises :class:`ExpansionBudget` (the
+    planner then retries on a coarser lattice); ``max_expansions`` and the
+    wall-clock ``deadline`` (a :func:`time.perf_counter` value, ``time_limit_s``
+    after the planning started) are safety stops that end the query with a
+    :class:`~arcnav.errors.NoSolutionError` saying which one fired.
+    """
+
+    deadline: float
+    time_limit_s: float
+    max_expansions: int
+    expansion_budget: int | None = None
 
 
 class ExpansionBudget(NoSolutionError):
@@ -85,10 +115,11 @@ class _ClosedSet:
     width: int  # cells per row, with a margin
 
     @classmethod
-    def of(cls, ctx: PlanningContext, cell_m: float, bins: int) -> _ClosedSet:
+    def of(cls, ctx: PlanningContext, lattice: Lattice) -> _ClosedSet:
         ox, oy = ctx.dfield.origin_xy_m
-        inv_cell = 1.0 / float(cell_m)
-        return cls(float(ox), float(oy), inv_cell, int(bins), int(bins) / (2.0 * math.pi),
+        inv_cell = 1.0 / float(lattice.cell_m)
+        bins = int(lattice.heading_bins)
+        return cls(float(ox), float(oy), inv_cell, bins, bins / (2.0 * math.pi),
                    int(math.ceil((ctx.map.bounds[2] - ox) * inv_cell)) + 4)
 
     def keys(self, x: NDArray[np.float64], y: NDArray[np.float64], th: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -111,26 +142,28 @@ def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | N
             f"about the body centre) connects start and goal; {where} has no such room" if where != "start and goal"
             else f"goal unreachable: no corridor wide enough for the robot (clearance {grid.radius_m:.2f} m about "
                  "the body centre) connects start and goal")
-    h = Heuristic(grid, d2, q.goal, ctx.step_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
-                  ctx.r_min_m, curve_window_m=3.0 * min(ctx.r_min_m, 25.0) + 2.0)
+    succ = ctx.successors
+    h = Heuristic(grid, d2, q.goal, succ.step_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
+                  succ.r_min_m, curve_window_m=3.0 * min(succ.r_min_m, 25.0) + 2.0)
     return h, d2
 
 
 def _connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[FineTable]) -> list[Control] | None:
-    for cand in one_shot(pose, q.goal, q.tol_xy_m, q.tol_theta_rad, tables, n_max=ctx.opts.approach_cycles):
+    check = ctx.cycles.check
+    for cand in one_shot(pose, q.region, tables, n_max=ctx.opts.approach_cycles):
         p = pose
         ok = True
-        for a3, k1, d in cand:
-            if not ctx.check_cycle(p, a3, k1, d):
+        for c in cand:
+            if not check(p, c):
                 ok = False
                 break
-            p = np.array(se2.compose_one(p, _disp(tables, a3, d)))
+            p = np.array(se2.compose_one(p, _disp(tables, c.a3_deg, c.direction)))
         if ok:
             return cand
     return None
 
 
-def _disp(tables: list[FineTable], a3: float, direction: str) -> np.ndarray:
+def _disp(tables: list[FineTable], a3: float, direction: Direction) -> np.ndarray:
     for t in tables:
         if t.direction == direction:
             i = int(np.argmin(np.abs(t.a3_deg - a3)))
@@ -147,60 +180,57 @@ def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: lis
     if ref is None or len(ref) < 2:
         return None
     # cheap rejection: the body centre along the curve must have room
-    if not bool(np.all(ctx.maybe_free_centres(ref))):
+    if not bool(np.all(ctx.cycles.maybe_free_centres(ref))):
         return None
-
-    def ok(p: np.ndarray, ctl: Control) -> bool:
-        return ctx.check_cycle(p, ctl[0], ctl[1], ctl[2])
-
-    return track_reference(pose, ref, dirs, q.goal, q.tol_xy_m, q.tol_theta_rad,
-                           {t.direction: t for t in tables}, n_final=ctx.opts.approach_cycles, cycle_ok=ok)
+    return track_reference(pose, ref, dirs, q.region, {t.direction: t for t in tables},
+                           n_final=ctx.opts.approach_cycles, cycle_ok=ctx.cycles.check)
 
 
-def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = None, time_limit_s: float | None = None,
-                   curve_distance: Callable | None = None, curve_path: Callable | None = None,
-                   record_tree: bool = False, deadline: float | None = None, cell_m: float | None = None,
-                   heading_bins: int | None = None, expansion_budget: int | None = None,
-                   heuristic: tuple[Heuristic, np.ndarray] | None = None,
+def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
+                   limits: SearchLimits, *, curve_path: Callable | None = None, record_tree: bool = False,
                    goal_flood: GoalFlood | None = None) -> SearchResult:
-    """Weighted A* over gait cycles from ``q.start`` to the goal tolerance.
+    """Weighted A* over gait cycles from ``q.start`` to the goal region (its aimed part, :mod:`.goal`).
 
-    ``cell_m`` / ``heading_bins`` override the closed-set discretisation;
-    ``expansion_budget`` stops the search with :class:`ExpansionBudget`.
+    ``heuristic`` is :func:`build_heuristic`'s result; ``lattice`` the closed
+    set's discretisation; ``limits`` the stopping rules (:class:`SearchLimits`).
+    ``curve_path`` (``pose, goal -> (reference poses, directions)``) enables the
+    Reeds-Shepp/Dubins connection for a constrained goal heading.
     ``goal_flood`` (a :class:`GoalFlood`) is advanced by 64 poses every 64
     expansions; when it closes without the start, the search stops with its
     reason.
     Raises :class:`NoSolutionError` (with the reason) when the goal is
-    unreachable, the search space is exhausted or the time limit passes.
+    unreachable, the search space is exhausted or a limit stops it.
     """
     opts = ctx.opts
-    w = float(opts.weight if weight is None else weight)
+    w = float(opts.weight)
     t0 = time.perf_counter()
-    limit = float(opts.time_limit_s if time_limit_s is None else time_limit_s)
-    t_end = deadline if deadline is not None else t0 + limit
-    h_fn, _ = heuristic if heuristic is not None else build_heuristic(ctx, q, curve_distance)
+    t_end = limits.deadline
+    h_fn, _ = heuristic
     t_h = time.perf_counter() - t0
     h_xyt = getattr(h_fn, "of_xyt", None)  # a Heuristic takes coordinate arrays (no stacking)
-    tables = list(ctx.fine_tables)
+    tables = list(ctx.fine_tables.values())
+    region = q.region
+    aim = region.aimed()
 
     start = np.array(q.start, dtype=float)
-    if _goal(start, q):
+    if aim.contains(start):
         return SearchResult((), 0, t_h)
+    succ = ctx.successors
+    cost_model = ctx.costs
     # direct connection from the start (short queries)
-    reach_m = (opts.approach_cycles + 0.5) * ctx.step_m + q.tol_xy_m
-    D = ctx.displacements
+    reach_m = (opts.approach_cycles + 0.5) * succ.step_m + q.tol_xy_m
+    D = succ.displacements
     Dx, Dy, Dth = D[:, 0].copy(), D[:, 1].copy(), D[:, 2].copy()
-    costs = ctx.costs
-    is_bwd = ctx.is_backward
-    dir_change = float(opts.direction_change_cost)
-    steer_w = float(opts.steer_change_cost) / ctx.a3_max_deg
-    check_all = ctx.checker.check_all
-    cell = float(cell_m) if cell_m else ctx.cell_m
-    B = int(heading_bins or opts.heading_bins)
-    key_of = _ClosedSet.of(ctx, cell, B).keys
+    dir_change = cost_model.direction_change_cost
+    steer_w = cost_model.steer_per_deg
+    check_all = ctx.cycles.check_all
+    cell, B = float(lattice.cell_m), int(lattice.heading_bins)
+    key_of = _ClosedSet.of(ctx, lattice).keys
     gx, gy = q.goal[0], q.goal[1]
-    tol2 = (q.tol_xy_m * 0.98) ** 2
-    theta_free = q.tol_theta_rad >= math.pi
+    # the goal test, inlined: the aimed region's tolerances
+    tol2 = aim.tol_xy_m ** 2
+    theta_free = aim.any_heading
+    tol_theta = aim.tol_theta_rad
     heading_goal = q.goal[2]
     curve_on = (not theta_free) and curve_path is not None
 
@@ -215,20 +245,17 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
     expansions = 0
     tree: list[tuple[float, float, float, float]] = [] if record_tree else None  # type: ignore[assignment]
     next_curve = 0
-    curve_window_m = 4.0 * min(ctx.r_min_m, 25.0) + reach_m
-    sel = ctx.successors
-    a3_of = [p.a3_deg for p in sel]
-    k1_of = [p.k1 for p in sel]
-    dir_of = [p.direction for p in sel]
-    costs_l = costs.tolist()
-    bwd_l = [1 if b else 0 for b in is_bwd]
+    curve_window_m = 4.0 * min(succ.r_min_m, 25.0) + reach_m
+    controls_of = [succ.control(i) for i in range(len(succ))]
+    a3_of = [c.a3_deg for c in controls_of]
+    costs_l = cost_model.successor_costs.tolist()
+    bwd_l = [1 if b else 0 for b in succ.is_backward]
     heappush, heappop = heapq.heappush, heapq.heappop
 
     def controls_to(n: int) -> list[Control]:
         out: list[Control] = []
         while n > 0:
-            i = nodes[n][5]
-            out.append((a3_of[i], k1_of[i], dir_of[i]))
+            out.append(controls_of[nodes[n][5]])
             n = nodes[n][4]
         out.reverse()
         return out
@@ -249,11 +276,11 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
         if (expansions & 63) == 0:
             if time.perf_counter() > t_end:
                 raise NoSolutionError(
-                    f"time limit {limit:g} s reached after {expansions} expansions without reaching the goal")
-            if expansions > opts.max_expansions:
-                raise NoSolutionError(f"expansion limit {opts.max_expansions} reached")
-            if expansion_budget is not None and expansions >= expansion_budget:
-                raise ExpansionBudget(f"expansion budget {expansion_budget} used", expansions)
+                    f"time limit {limits.time_limit_s:g} s reached after {expansions} expansions without reaching the goal")
+            if expansions > limits.max_expansions:
+                raise NoSolutionError(f"expansion limit {limits.max_expansions} reached")
+            if limits.expansion_budget is not None and expansions >= limits.expansion_budget:
+                raise ExpansionBudget(f"expansion budget {limits.expansion_budget} used", expansions)
             if goal_flood is not None and not goal_flood.closed and goal_flood.step(64) \
                     and not goal_flood.near(start):
                 raise GoalPocket(goal_flood.reason())
@@ -305,18 +332,12 @@ def lattice_search(ctx: PlanningContext, q: Query, *, weight: float | None = Non
             if record_tree:
                 tree.append((x, y, xj, yj))
             ddx, ddy = xj - gx, yj - gy
-            if ddx * ddx + ddy * ddy <= tol2 and (theta_free or abs(se2.angle_diff(tj, heading_goal)) <= 0.98 * q.tol_theta_rad):
+            if ddx * ddx + ddy * ddy <= tol2 and (theta_free or abs(se2.angle_diff(tj, heading_goal)) <= tol_theta):
                 return done(m, [])
             heappush(heap, (g2 + w * hs[j], m))
     raise NoSolutionError(
         f"search exhausted after {expansions} expansions: no sequence of the selected primitives reaches the goal "
         f"(cell {cell:.2f} m, {B} heading bins)")
-
-
-def _goal(pose: np.ndarray, q: Query) -> bool:
-    if math.hypot(pose[0] - q.goal[0], pose[1] - q.goal[1]) > q.tol_xy_m:
-        return False
-    return q.tol_theta_rad >= math.pi or abs(se2.angle_diff(pose[2], q.goal[2])) <= q.tol_theta_rad
 
 
 class GoalPocket(NoSolutionError):
@@ -337,17 +358,17 @@ class GoalFlood:
     the discretisation's resolution; it is not a proof in the continuum.
     """
 
-    def __init__(self, ctx: PlanningContext, q: Query, cell_m: float, heading_bins: int) -> None:
-        self._inv = se2.inverse(ctx.displacements)
-        self._checker = ctx.checker
-        self._grid = g = _ClosedSet.of(ctx, cell_m, heading_bins)
+    def __init__(self, ctx: PlanningContext, q: Query, lattice: Lattice) -> None:
+        self._inv = se2.inverse(ctx.successors.displacements)
+        self._checker = ctx.cycles.batch
+        self._grid = g = _ClosedSet.of(ctx, lattice)
         gx, gy, gth = (float(v) for v in q.goal)
         h = 0.5 * q.tol_xy_m
         if q.tol_theta_rad >= math.pi:
             headings = (np.arange(g.bins) + 0.5) / g.inv_bin - math.pi
         else:
             n_th = max(1, int(math.ceil(q.tol_theta_rad * g.inv_bin)))
-            headings = gth + np.linspace(-q.tol_theta_rad, q.tol_theta_rad, 2 * n_th + 1) * 0.98
+            headings = gth + np.linspace(-q.tol_theta_rad, q.tol_theta_rad, 2 * n_th + 1) * SEARCH_MARGIN
         seeds = np.array([(gx + dx, gy + dy, t) for dx, dy in ((0, 0), (h, 0), (-h, 0), (0, h), (0, -h))
                           for t in headings])
         seeds[:, 2] = se2.wrap_angle(seeds[:, 2])

@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.planning.goal import SEARCH_MARGIN
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -218,12 +220,12 @@ def solve_control(planner: str, bounds: tuple[float, float, float, float], start
     class _Goal(ob.GoalRegion):
         def __init__(self, si_: Any) -> None:
             super().__init__(si_)
-            self.setThreshold(0.98 * tol_xy_m)
+            self.setThreshold(SEARCH_MARGIN * tol_xy_m)
 
         def distanceGoal(self, s: Any) -> float:  # noqa: N802 - OMPL's name
             d = math.hypot(s.getX() - gx, s.getY() - gy)
             if not free_heading:
-                e = abs(math.remainder(s.getYaw() - gth, 2.0 * math.pi)) - 0.98 * tol_theta_rad
+                e = abs(math.remainder(s.getYaw() - gth, 2.0 * math.pi)) - SEARCH_MARGIN * tol_theta_rad
                 if e > 0:
                     d += 10.0 * e
             return d

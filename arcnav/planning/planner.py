@@ -24,18 +24,29 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning import ompl_adapter
-from arcnav.planning.analytic import FineTable, track_reference
-from arcnav.planning.lattice import ExpansionBudget, GoalFlood, GoalPocket, build_heuristic, lattice_search
+from arcnav.planning.analytic import track_reference
+from arcnav.planning.lattice import (
+    ExpansionBudget,
+    GoalFlood,
+    GoalPocket,
+    Lattice,
+    SearchLimits,
+    SearchResult,
+    build_heuristic,
+    lattice_search,
+)
 from arcnav.planning.plan import Plan, make_steps, plan_path
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
+from arcnav.primitives.control import BACKWARD, Control
 
 log = logging.getLogger(__name__)
 
@@ -66,32 +77,39 @@ def smooth_time_limit_s(opts: PlannerOptions) -> float:
     return float(opts.smooth_time_limit_s) if opts.smooth_time_limit_s is not None else 0.5 * float(opts.time_limit_s)
 
 
-def _tables(ctx: PlanningContext) -> dict[str, FineTable]:
-    return {t.direction: t for t in ctx.fine_tables}
+def _reverse(ctx: PlanningContext) -> bool:
+    """Whether the curve connection may reverse (Reeds-Shepp) or not (Dubins)."""
+    return bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, BACKWARD))
 
 
-def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float) -> tuple[list, dict[str, Any]]:
-    reverse = bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"))
-    dist = ompl_adapter.CurveDistance(ctx.r_min_m, reverse)
-    path = ompl_adapter.CurvePath(ctx.r_min_m, reverse)
+def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float) -> tuple[list[Control], dict[str, Any]]:
+    opts = ctx.opts
+    r_min = ctx.successors.r_min_m
+    dist = ompl_adapter.CurveDistance(r_min, _reverse(ctx))
+    path = ompl_adapter.CurvePath(r_min, _reverse(ctx))
+    fine = Lattice(ctx.cell_m, opts.heading_bins)
+    coarse = Lattice(1.35 * ctx.successors.step_m, 24)  # dead ends flood a fine lattice: fewer, larger bins
+    limits = SearchLimits(deadline=t_end, time_limit_s=opts.time_limit_s, max_expansions=opts.max_expansions)
     used = 0
     try:
         t_h = time.perf_counter()
         heur = build_heuristic(ctx, q, dist)
         t_h = time.perf_counter() - t_h
-        common = dict(curve_distance=dist, curve_path=path, record_tree=record_tree, deadline=t_end, heuristic=heur)
+
+        def search(lattice: Lattice, lim: SearchLimits, flood: GoalFlood | None = None) -> SearchResult:
+            return lattice_search(ctx, q, heur, lattice, lim, curve_path=path, record_tree=record_tree, goal_flood=flood)
+
         try:
             # 1. the fine lattice, with an expansion budget
-            res = lattice_search(ctx, q, expansion_budget=ctx.opts.fine_expansion_budget, **common)
+            res = search(fine, replace(limits, expansion_budget=opts.fine_expansion_budget))
         except ExpansionBudget as exc:
             used += exc.expansions
             # a hard query: also search backward from the goal, a little at a time, in case the goal
             # lies in a pocket the body cannot enter (the forward search would flood the whole map)
-            if ctx.opts.pocket_search:
-                common["goal_flood"] = GoalFlood(ctx, q, ctx.cell_m, ctx.opts.heading_bins)
+            flood = GoalFlood(ctx, q, fine) if opts.pocket_search else None
             try:
-                # 2. dead ends flood a fine lattice: retry on a coarse one (fewer, larger bins)
-                res = lattice_search(ctx, q, cell_m=1.35 * ctx.step_m, heading_bins=24, **common)
+                # 2. retry on the coarse lattice
+                res = search(coarse, limits, flood)
             except ExpansionBudget:  # pragma: no cover - no budget in phase 2
                 raise
             except GoalPocket:
@@ -100,49 +118,47 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
                 if "time limit" in exc2.reason:
                     raise NoSolutionError(f"{exc2.reason} (after {used} expansions on the fine lattice)") from None
                 # 3. the coarse lattice is exhausted: finish the fine search with the time left
-                res = lattice_search(ctx, q, **common)
+                res = search(fine, limits, flood)
     finally:
         dist.close()
-    info = {"expansions": used + res.expansions, "heuristic_time_s": t_h}
+    info: dict[str, Any] = {"expansions": used + res.expansions, "heuristic_time_s": t_h}
     if res.tree is not None:
         info["tree"] = res.tree
     return list(res.controls), info
 
 
-def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list, dict[str, Any]]:
-    checker = ctx.checker
+def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
+    checker = ctx.cycles.batch
 
     def cycle_free(pose: np.ndarray, k: int) -> bool:
         return bool(checker.check(pose[None, :], np.array([k]))[0])
 
+    succ = ctx.successors
     res = ompl_adapter.solve_control(_CONTROL[name], ctx.map.bounds, q.start, q.goal, q.tol_xy_m, q.tol_theta_rad,
-                                     ctx.displacements, cycle_free, max(0.01, t_end - time.perf_counter()))
+                                     succ.displacements, cycle_free, max(0.01, t_end - time.perf_counter()))
     if not res.solved:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
-    sel = ctx.successors
-    return [(sel[i].a3_deg, sel[i].k1, sel[i].direction) for i in res.primitive_indices], {"expansions": 0}
+    return [succ.control(i) for i in res.primitive_indices], {"expansions": 0}
 
 
-def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list, dict[str, Any]]:
-    reverse = bool(ctx.opts.backward and ctx.lib.select(ctx.opts.k1, "backward"))
+def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
     goal = np.array(q.goal, dtype=float)
     if q.tol_theta_rad >= math.pi:  # any heading: aim along the start-goal line
         goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
     budget = max(0.01, t_end - time.perf_counter())
-    res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.r_min_m, reverse, ctx.map.bounds, q.start, goal,
-                                       0.5 * q.tol_xy_m, ctx.check_pose, 0.8 * budget)
+    cycles = ctx.cycles
+    res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.successors.r_min_m, _reverse(ctx), ctx.map.bounds,
+                                       q.start, goal, 0.5 * q.tol_xy_m, lambda x, y, th: cycles.check_pose((x, y, th)),
+                                       0.8 * budget)
     if not res.solved or res.curve is None:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
-    ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.goal, q.tol_xy_m, q.tol_theta_rad, _tables(ctx),
+    ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.region, ctx.fine_tables,
                             n_final=ctx.opts.approach_cycles)
     if ctrls is None:
         raise NoSolutionError(f"{name}: the curve could not be tracked with whole gait cycles to the goal")
-    pose = np.array(q.start, dtype=float)
-    steps = make_steps(ctx.index, q.start, ctrls)
-    for st in steps:
-        if not ctx.check_cycle(st.start_pose, st.a3_deg, st.k1, st.direction):
+    for st in make_steps(ctx.index, q.start, ctrls):
+        if not cycles.check(st.start_pose, st.control):
             raise NoSolutionError(f"{name}: the cycles tracking the curve collide (the curve passes too close)")
-    del pose
     return ctrls, {"expansions": 0}
 
 
@@ -156,7 +172,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
     ctx.validate_query(q, map_name or None)
     ctx.prepare()  # per-map structures: not part of a query's planning time
     if planner in _GEOMETRIC:
-        ctx.check_pose(*q.start)  # builds the instantaneous body once per context
+        ctx.cycles.check_pose(q.start)  # builds the instantaneous body once per context
     t0 = time.perf_counter()
     t_end = t0 + ctx.opts.time_limit_s
     raw_ctrls = None
@@ -165,7 +181,8 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         if ctx.opts.smooth and ctrls:
             ts = time.perf_counter()
             raw_ctrls = ctrls
-            sm = smooth_controls(ctx, q, ctrls, evaluations=smooth_evaluations(ctx.opts, int(info["expansions"])),
+            sm = smooth_controls(q.start, q.region, ctrls, costs=ctx.costs, cycles=ctx.cycles, tables=ctx.fine_tables,
+                                 grids=ctx.run_grids, evaluations=smooth_evaluations(ctx.opts, int(info["expansions"])),
                                  time_limit_s=smooth_time_limit_s(ctx.opts))
             ctrls = sm.controls
             info["smooth_time_s"] = time.perf_counter() - ts

@@ -1,12 +1,20 @@
 """A planning query and everything the planners share for one map and library.
 
-* :class:`Query` -- start, goal, goal tolerance (m, rad).
+* :class:`Query` -- start, goal, goal tolerance (m, rad); :attr:`Query.region`
+  is its :class:`~arcnav.planning.goal.GoalRegion`.
 * :class:`PlannerOptions` -- the search's knobs (successor subset, costs,
   discretisation, weight, risk K, time limit); degrees only in the A3 step.
-* :class:`PlanningContext` -- built once per (map, library, options): the
-  successor primitives, the risk margin, the swept footprints, the fast
-  conservative checker, the corridor grid for the 2-D heuristic, the exact
-  (python-fcl) checker. Reused across queries on the same map (the benchmark).
+* :class:`Successors` -- the library primitives the search expands, their
+  displacements and the lattice's step.
+* :class:`PlanningContext` -- built once per (map, library, options), reused
+  across queries on the same map (the benchmark, the executor). It holds the
+  named parts the search and the smoothing pass take: the successors, the
+  :class:`~arcnav.planning.costs.CostModel`, the conservative
+  :class:`~arcnav.collision.search.CycleChecker`, the corridor grid of the
+  2-D heuristic, the goal-connection tables
+  (:class:`~arcnav.planning.analytic.FineTable`), the smoothing's run grids
+  and the exact (python-fcl) world, each built when first used
+  (:meth:`PlanningContext.prepare` builds them all).
 
 Risk margin: the library's one-cycle sigma (start body frame) gives a
 position deviation ``sqrt(sigma_dx^2 + sigma_dy^2)`` plus the sweep of the body
@@ -19,33 +27,34 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
+from arcnav.arrays import readonly
+from arcnav.collision.fcl_world import FclWorld
+from arcnav.collision.footprint import resolve_body_model
+from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
-from arcnav.planning.collision_seam import (
-    DistanceField,
-    ExactChecker,
-    SearchChecker,
-    cycle_footprint,
-    disc_cover,
-    pose_footprint,
-)
+from arcnav.planning.analytic import FineTable
+from arcnav.planning.costs import CostModel
+from arcnav.planning.goal import GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
-from arcnav.planning.plan import IndexedLibrary, _resample, cycle_track
+from arcnav.planning.smooth import RunGrid
+from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
+from arcnav.primitives.interpolation import LibraryIndex
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Query", "PlannerOptions", "PlanningContext", "risk_margin_m", "select_successors"]
+__all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_margin_m", "select_successors"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +75,11 @@ class Query:
         object.__setattr__(self, "goal", (g[0], g[1], float(se2.wrap_angle(g[2]))))
         if not (self.tol_xy_m > 0 and self.tol_theta_rad > 0):
             raise ValueError("goal tolerances must be positive")
+
+    @property
+    def region(self) -> GoalRegion:
+        """The goal region (the goal and the tolerances)."""
+        return GoalRegion(self.goal, self.tol_xy_m, self.tol_theta_rad)
 
 
 @dataclass(frozen=True)
@@ -95,7 +109,6 @@ class PlannerOptions:
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
     fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
     pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
-    seed: int = 0
 
     def __post_init__(self) -> None:
         if not (self.a3_step_deg > 0):
@@ -128,11 +141,11 @@ def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions) -> tuple[Prim
         have = ", ".join(f"{v:g}" for v in lib.k1_values())
         raise InputError("--k1", f"the library has no primitives with k1={opts.k1:g} (it has {have})")
     out: list[Primitive] = []
-    dirs = ["forward"] + (["backward"] if opts.backward else [])
+    dirs = [FORWARD] + ([BACKWARD] if opts.backward else [])
     for d in dirs:
         sel = lib.select(opts.k1, d)
         if not sel:
-            if d == "forward":
+            if d is FORWARD:
                 raise InputError("--library", f"the library has no forward primitives with k1={opts.k1:g}")
             continue
         a3s = np.array([p.a3_deg for p in sel])
@@ -162,66 +175,58 @@ def risk_margin_m(lib: PrimitiveLibrary, prims: Sequence[Primitive], risk_k: flo
     return float(risk_k) * worst
 
 
+@dataclass(frozen=True)
+class Successors:
+    """The search's successor primitives (:func:`select_successors`) and what the lattice derives from them.
+
+    ``displacements (n, 3)`` and ``is_backward (n,)`` per primitive (read-only);
+    ``step_m`` the longest one-cycle chord; ``r_min_m`` the library's smallest
+    turning radius at the options' ``k1`` (the Reeds-Shepp/Dubins radius).
+    """
+
+    primitives: tuple[Primitive, ...]
+    displacements: NDArray[np.float64]
+    is_backward: NDArray[np.bool_]
+    step_m: float
+    r_min_m: float
+
+    @classmethod
+    def select(cls, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> Successors:
+        prims = select_successors(lib, opts)
+        disp = readonly(lib.displacements(prims))
+        step_m = float(np.hypot(disp[:, 0], disp[:, 1]).max())
+        if step_m <= 1e-6:
+            raise InputError(library_name or "--library", "the selected primitives do not move the robot")
+        radii = [p.radius_m for p in lib.select(opts.k1, None) if p.radius_m is not None]
+        return cls(prims, disp, readonly([p.direction == BACKWARD for p in prims], dtype=bool), step_m,
+                   float(min(radii)) if radii else 1e6)
+
+    def __len__(self) -> int:
+        return len(self.primitives)
+
+    def control(self, i: int) -> Control:
+        p = self.primitives[i]
+        return Control(p.a3_deg, p.k1, p.direction)
+
+
 class PlanningContext:
-    """Everything reusable for one (map, library, options); see the module doc."""
+    """Everything reusable for one (map, library, options): the named parts (module doc)."""
 
     def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
                  footprint_cache: dict | None = None) -> None:
         self.map = m
         self.lib = lib
-        self.index = IndexedLibrary(lib)
+        self.index = LibraryIndex(lib)
         self.opts = opts
         self.library_name = library_name
-        self.successors = select_successors(lib, opts)
-        self.margin_m = risk_margin_m(lib, self.successors, opts.risk_k)
-        self.sigma_available = any(p.sigma is not None for p in self.successors)
-        self.displacements = lib.displacements(self.successors)
-        self.is_backward = np.array([p.direction == "backward" for p in self.successors])
-        a3max = max(1e-9, max(abs(p.a3_deg) for p in self.successors))
-        self.a3_max_deg = float(a3max)
-        chords = np.hypot(self.displacements[:, 0], self.displacements[:, 1])
-        self.costs = np.array([
-            (opts.backward_cost if p.direction == "backward" else 1.0) + opts.turn_cost * abs(p.a3_deg) / a3max
-            + self.arc_excess(p.a3_deg, p.direction, float(c))
-            for p, c in zip(self.successors, chords, strict=True)
-        ])
-        self.step_m = float(chords.max())
-        if self.step_m <= 1e-6:
-            raise InputError(library_name or "--library", "the selected primitives do not move the robot")
-        self.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.step_m
-        radii = [p.radius_m for p in lib.select(opts.k1, None) if p.radius_m is not None]
-        self.r_min_m = float(min(radii)) if radii else 1e6
-        self._footprint_cache: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
+        self.successors = Successors.select(lib, opts, library_name)
+        self.margin_m = risk_margin_m(lib, self.successors.primitives, opts.risk_k)
+        self.sigma_available = any(p.sigma is not None for p in self.successors.primitives)
+        self.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.successors.step_m
         # library footprints depend on the library and margin only: shareable across maps
         self._lib_fp = footprint_cache if footprint_cache is not None else {}
 
-    def arc_excess(self, a3_deg: Any, direction: str, chord_m: Any) -> Any:
-        """Extra cost (cycles) of cycles whose chord exceeds the straight cycle's.
-
-        ``arc_excess_cost * max(0, chord / straight chord - 1)``: with it no
-        turning cycle costs less per metre than a straight one, whatever the
-        library's arc lengths (in the robophysical library a 12 deg cycle
-        travels 4 % farther than a straight one, so a cycle-count cost alone
-        prefers weaving). The factor above 1 also covers the weighted search's
-        ``w h``, which rewards longer steps. Scalar or array ``chord_m``.
-        """
-        ref = self._straight_chord.get(direction)
-        if not ref or self.opts.arc_excess_cost <= 0:
-            return 0.0 * np.asarray(chord_m) if np.ndim(chord_m) else 0.0
-        return self.opts.arc_excess_cost * np.maximum(0.0, np.asarray(chord_m) / ref - 1.0) if np.ndim(chord_m) \
-            else self.opts.arc_excess_cost * max(0.0, float(chord_m) / ref - 1.0)
-
-    @cached_property
-    def _straight_chord(self) -> dict[str, float]:
-        out = {}
-        for d in ("forward", "backward"):
-            sel = [p for p in self.successors if p.direction == d]
-            if sel:
-                p0 = min(sel, key=lambda p: abs(p.a3_deg))
-                out[d] = float(math.hypot(p0.displacement[0], p0.displacement[1]))
-        return out
-
-    def library_footprint(self, p: Primitive) -> Any:
+    def library_footprint(self, p: Primitive) -> Polygon:
         """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""
         key = (id(self.lib), p.id, round(self.margin_m, 9))
         fp = self._lib_fp.get(key)
@@ -230,155 +235,64 @@ class PlanningContext:
             self._lib_fp[key] = fp
         return fp
 
-    # -- collision ------------------------------------------------------------
+    # -- the parts ----------------------------------------------------------------------
     @cached_property
     def dfield(self) -> DistanceField:
         return DistanceField.from_map(self.map)
 
     @cached_property
-    def footprints(self) -> list[Any]:
-        return [self.library_footprint(p) for p in self.successors]
-
-    @cached_property
-    def checker(self) -> SearchChecker:
-        return SearchChecker(self.dfield, self.footprints)
-
-    @cached_property
-    def inscribed_radius_m(self) -> float:
-        """Radius of the largest disc about the body centre inside every footprint (m)."""
-        from shapely.geometry import Point  # noqa: PLC0415
-
-        r = math.inf
-        for fp in self.footprints:
-            r = min(r, float(fp.exterior.distance(Point(0.0, 0.0))))
-        return r
-
-    @cached_property
-    def corridor(self) -> CorridorGrid:
-        return CorridorGrid.build(self.dfield, self.map.resolution_m, self.inscribed_radius_m)
-
-    @cached_property
-    def fine_tables(self) -> tuple[Any, ...]:
-        """Continuous-A3 displacement tables (0.5 deg) of the allowed directions (goal connection)."""
-        from arcnav.planning.analytic import FineTable  # noqa: PLC0415
-
-        out = [FineTable.build(self.index, self.opts.k1, "forward", step_deg=0.5)]
-        if self.opts.backward and self.index.select(self.opts.k1, "backward"):
-            out.append(FineTable.build(self.index, self.opts.k1, "backward", step_deg=0.5))
-        return tuple(out)
-
-    @cached_property
-    def run_grids(self) -> dict[str, Any]:
-        """Two-run window tables of the smoothing pass, per direction (:class:`~arcnav.planning.smooth.RunGrid`)."""
-        from arcnav.planning.smooth import build_run_grids  # noqa: PLC0415
-
-        return build_run_grids(self)
-
-    @cached_property
-    def exact(self) -> ExactChecker:
-        return ExactChecker(self.map)
-
-    def prepare(self) -> None:
-        """Build every per-map structure now (so query timings exclude them)."""
-        _ = self.checker, self.corridor, self.fine_tables
-        if self.opts.smooth:
-            _ = self.run_grids
-
-
-    def _cycle_entry(self, a3_deg: float, k1: float, direction: str) -> tuple[Any, NDArray[np.float64], NDArray[np.float64]]:
-        """``(footprint or None, disc centres, disc radii)`` of one cycle at any A3.
-
-        A successor primitive uses its own footprint. Any other A3 (a library
-        entry that is not a successor, or a continuous value) uses the nearest
-        successor's footprint grown by ``delta``: the largest distance a body
-        point moves between that successor's pose track and this cycle's
-        track (``|dxy| + R |dtheta|`` per phase, ``R`` the footprint's reach),
-        plus 5 mm, plus :attr:`shape_slack_m` per degree of A3 between them
-        for the change of the body shape itself. The footprint polygon is built
-        lazily (verification); the search uses the grown disc cover.
-        """
-        key = (round(float(a3_deg), 6), direction, round(float(k1), 6))
-        hit = self._footprint_cache.get(key)
-        if hit is not None:
-            return hit
-        cands = [i for i, p in enumerate(self.successors)
-                 if p.direction == direction and math.isclose(p.k1, k1, abs_tol=1e-9)]
-        if not cands:
-            raise ValueError(f"no successor primitives with direction {direction} and k1 {k1}")
-        j = min(cands, key=lambda i: abs(self.successors[i].a3_deg - a3_deg))
-        sp = self.successors[j]
-        ck = self.checker
-        a, b = ck.starts[j], (ck.starts[j + 1] if j + 1 < ck.n else len(ck.radii))
-        centres = ck.centres[a:b]
-        radii = ck.radii[a:b] - self.dfield.slack_m
-        if abs(sp.a3_deg - a3_deg) < 1e-6:
-            entry = (self.footprints[j], centres, radii)
-        else:
-            track, _ = cycle_track(self.index, float(a3_deg), float(k1), direction)
-            ref = sp.poses
-            n = max(len(track), len(ref))
-            T = _resample(track, n) if len(track) != n else track
-            S = _resample(ref, n) if len(ref) != n else ref
-            reach = self._reach(j)
-            dev = np.hypot(T[:, 0] - S[:, 0], T[:, 1] - S[:, 1]) + reach * np.abs(se2.angle_diff(T[:, 2], S[:, 2]))
-            delta = float(dev.max()) + 0.005 + self.shape_slack_m * abs(sp.a3_deg - a3_deg)
-            entry = (("grow", j, delta), centres, radii + delta)
-        self._footprint_cache[key] = entry
-        return entry
-
-    def _reach(self, j: int) -> float:
-        xy = np.asarray(self.footprints[j].exterior.coords)
-        return float(np.hypot(xy[:, 0], xy[:, 1]).max())
-
-    def cycle_footprint(self, a3_deg: float, k1: float, direction: str) -> Any:
-        """Footprint polygon (start frame) of one cycle at a possibly continuous A3."""
-        key = (round(float(a3_deg), 6), direction, round(float(k1), 6))
-        fp, c, r = self._cycle_entry(a3_deg, k1, direction)
-        if isinstance(fp, tuple):
-            _, j, delta = fp
-            fp = Polygon(self.footprints[j].buffer(delta + 1e-6, quad_segs=3).exterior)
-            self._footprint_cache[key] = (fp, c, r)
-        return fp
+    def cycles(self) -> CycleChecker:
+        """The conservative checker of cycles (successors and any continuous A3)."""
+        return CycleChecker(self.index, self.dfield, self.successors.primitives,
+                            [self.library_footprint(p) for p in self.successors.primitives],
+                            self.margin_m, self.shape_slack_m)
 
     @cached_property
     def shape_slack_m(self) -> float:
-        """Bound on how much the body shape changes between neighbouring A3 entries (m).
+        """Bound on how much the body shape changes between neighbouring A3 entries (m per degree).
 
-        Per degree of A3 (on top of a constant 5 mm that covers the footprint
-        builder's sampling and simplification tolerances): zero for the rigid
-        bulk body; 5 mm for the GM body (checked against the GM footprint at
-        other A3 values in the tests).
+        On top of a constant 5 mm that covers the footprint builder's sampling
+        and simplification tolerances: zero for the rigid bulk body; 5 mm for
+        the GM body (checked against the GM footprint at other A3 values in the tests).
         """
-        from arcnav.collision.footprint import resolve_body_model  # noqa: PLC0415
-
         return 0.0 if resolve_body_model(self.lib) == "bulk" else 0.005
 
     @cached_property
-    def _pose_discs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        fwd = [p for p in self.successors if p.direction == "forward"]
-        pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
-        straight = min(fwd, key=lambda p: abs(p.a3_deg))
-        pick[straight.id] = straight
-        return disc_cover(pose_footprint(self.lib, list(pick.values()), self.margin_m))
+    def corridor(self) -> CorridorGrid:
+        return CorridorGrid.build(self.dfield, self.map.resolution_m, self.cycles.inscribed_radius_m)
 
-    def maybe_free_centres(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """False where the body centre surely collides (clearance upper bound below the inscribed radius)."""
-        P = np.asarray(poses, dtype=float).reshape(-1, 3)
-        upper = self.dfield.lower_bound(P[:, :2]) + self.dfield.slack_m + self.dfield.h_m / math.sqrt(2.0)
-        return upper >= self.inscribed_radius_m
+    @cached_property
+    def fine_tables(self) -> Mapping[Direction, FineTable]:
+        """Continuous-A3 displacement tables (0.5 deg) of the allowed directions (goal connection), forward first."""
+        out = {FORWARD: FineTable.build(self.index, self.opts.k1, FORWARD, step_deg=0.5)}
+        if self.opts.backward and self.index.select(self.opts.k1, BACKWARD):
+            out[BACKWARD] = FineTable.build(self.index, self.opts.k1, BACKWARD, step_deg=0.5)
+        return MappingProxyType(out)
 
-    def check_pose(self, x: float, y: float, theta: float) -> bool:
-        """Conservative check of the (grown) body footprint at one world pose."""
-        c, r = self._pose_discs
-        P = se2.apply(np.array([x, y, theta]), c)
-        return bool(np.all(self.dfield.lower_bound(P) >= r))
+    @cached_property
+    def costs(self) -> CostModel:
+        return CostModel.build(self.opts, self.successors.primitives, self.fine_tables)
+
+    @cached_property
+    def run_grids(self) -> Mapping[Direction, RunGrid]:
+        """Two-run window tables of the smoothing pass, per direction (:class:`~arcnav.planning.smooth.RunGrid`)."""
+        return MappingProxyType({d: RunGrid.build(self.costs, t) for d, t in self.fine_tables.items()})
+
+    @cached_property
+    def exact(self) -> FclWorld:
+        """Exact checks and clearance (python-fcl) against the map and its edge."""
+        return FclWorld(self.map)
+
+    def prepare(self) -> None:
+        """Build every per-map structure now (so query timings exclude them)."""
+        _ = self.cycles, self.corridor, self.fine_tables, self.costs
+        if self.opts.smooth:
+            _ = self.run_grids
 
     def validate_query(self, q: Query, source: str | None = None) -> None:
         """Raise InputError when the robot's bulk rectangle at the start or goal overlaps an obstacle or the map edge."""
-        from shapely.geometry import Polygon as _P  # noqa: PLC0415
-
         L, W = self.lib.body_length_m, self.lib.body_width_m
-        rect = _P([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
+        rect = Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
         for what, pose in (("start", q.start), ("goal", q.goal)):
             if self.exact.collides(rect, pose):
                 raise InputError(source or self.map.source,
@@ -387,42 +301,11 @@ class PlanningContext:
 
     def fits_at(self, pose: Sequence[float]) -> bool:
         """Whether at least one successor cycle from ``pose`` is collision-free (conservative check)."""
-        return bool(self.checker.check_all(np.asarray(pose, dtype=float)).any())
+        return self.cycles.fits_at(pose)
 
-    def check_poses(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
-        """Conservative check of the body at world poses ``(N, 3)`` -> free ``(N,)``.
-
-        The body is the instantaneous body (phase envelope) of the straight and
-        the two extreme forward successors, for the geometric planners.
-        """
-        c, r = self._pose_discs
-        P = np.asarray(poses, dtype=float).reshape(-1, 3)
-        cs, sn = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
-        X = P[:, 0:1] + cs * c[None, :, 0] - sn * c[None, :, 1]
-        Y = P[:, 1:2] + sn * c[None, :, 0] + cs * c[None, :, 1]
-        d = self.dfield.lower_bound(np.stack([X, Y], axis=-1))
-        return np.all(d >= r[None, :], axis=1)
-
+    # -- still called by execution/step.py (issue 9's file); it moves to ctx.cycles with it ------
     def check_cycle(self, pose: Sequence[float], a3_deg: float, k1: float, direction: str) -> bool:
-        """Conservative check of one cycle (any A3) started at world ``pose``."""
-        _, c, r = self._cycle_entry(a3_deg, k1, direction)
-        P = se2.apply(np.asarray(pose, dtype=float), c)
-        return bool(np.all(self.dfield.lower_bound(P) >= r))
+        return self.cycles.check(pose, Control(a3_deg, k1, Direction(direction)))
 
-    def check_cycles(self, poses: NDArray[np.float64], controls: Sequence[tuple[float, float, str]]) -> bool:
-        """Whether every cycle ``controls[i]`` started at world ``poses[i]`` passes :meth:`check_cycle`.
-
-        The same test as calling :meth:`check_cycle` per cycle, with one
-        distance-field look-up for all the discs of all the cycles.
-        """
-        n = len(controls)
-        if n == 0:
-            return True
-        entries = [self._cycle_entry(c[0], c[1], c[2]) for c in controls]
-        counts = np.array([len(e[2]) for e in entries])
-        c = np.concatenate([e[1] for e in entries], axis=0)
-        r = np.concatenate([e[2] for e in entries])
-        P = np.repeat(np.asarray(poses, dtype=float)[:n], counts, axis=0)
-        cs, sn = np.cos(P[:, 2]), np.sin(P[:, 2])
-        xy = np.stack([P[:, 0] + cs * c[:, 0] - sn * c[:, 1], P[:, 1] + sn * c[:, 0] + cs * c[:, 1]], axis=-1)
-        return bool(np.all(self.dfield.lower_bound(xy) >= r))
+    def cycle_footprint(self, a3_deg: float, k1: float, direction: str) -> Polygon:
+        return self.cycles.footprint(Control(a3_deg, k1, Direction(direction)))

@@ -8,11 +8,16 @@ at the end). :func:`smooth_controls` rewrites the control sequence, accepting
 a rewrite only when
 
 * every new or moved cycle passes the search's conservative check
-  (:meth:`PlanningContext.check_cycle`),
-* the last pose is still within the goal tolerance (with the search's 2 %
-  margin), and
-* the plan's cost (:func:`plan_cost`, the search's own: cycles, backward,
-  direction switches, turning, steering change) strictly decreases.
+  (:class:`~arcnav.collision.search.CycleChecker`),
+* the last pose is still within the goal region the planners aim at
+  (:meth:`~arcnav.planning.goal.GoalRegion.aimed`), and
+* the plan's cost (:class:`~arcnav.planning.costs.CostModel`, the search's
+  own: cycles, backward, direction switches, turning, steering change)
+  strictly decreases.
+
+It takes its parts explicitly: the cost model, the cycle checker, the
+fine tables of the allowed directions (chaining, the final-approach move)
+and the :class:`RunGrid` per direction (the steady-run move).
 
 Two moves, repeated until neither lowers the cost or the work budget is used:
 
@@ -43,7 +48,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,11 +56,13 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from arcnav import se2
-from arcnav.planning.analytic import MAX_POWER
+from arcnav.collision.search import CycleChecker
+from arcnav.planning.analytic import MAX_POWER, FineTable
+from arcnav.planning.costs import CostModel
+from arcnav.planning.goal import GoalRegion
+from arcnav.primitives.control import BACKWARD, Control, Direction
 
-__all__ = ["RunGrid", "SmoothResult", "build_run_grids", "plan_cost", "turn_flips", "smooth_controls"]
-
-Control = tuple[float, float, str]
+__all__ = ["RunGrid", "SmoothResult", "turn_flips", "smooth_controls"]
 
 _WINDOWS = (2, 3, 4, 6, 8, 12, 16)
 _TAIL_MAX = 16       # steps at the end the final-approach move may replace
@@ -106,46 +113,13 @@ def turn_flips(controls: Sequence[Control]) -> int:
     return sum(1 for a, b in itertools.pairwise(senses) if a != b)
 
 
-def _cost_terms(ctx, controls: Sequence[Control]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The search's cost split into per-cycle terms ``(N,)`` and per-junction terms ``(N - 1,)``."""
-    o = ctx.opts
-    a3 = np.array([c[0] for c in controls], dtype=float)
-    bwd = np.array([c[2] == "backward" for c in controls], dtype=bool)
-    amax = ctx.a3_max_deg
-    c = np.where(bwd, o.backward_cost, 1.0) + o.turn_cost * np.minimum(np.abs(a3), amax) / amax
-    for t in ctx.fine_tables:
-        sel = np.array([x[2] == t.direction for x in controls], dtype=bool)
-        if sel.any():
-            chord = np.interp(a3[sel], t.a3_deg, np.hypot(t.disp[:, 0], t.disp[:, 1]))
-            c[sel] += ctx.arc_excess(a3[sel], t.direction, chord)
-    pair = o.direction_change_cost * (bwd[1:] != bwd[:-1]) + o.steer_change_cost / amax * np.abs(np.diff(a3))
-    return c, pair
-
-
-def plan_cost(ctx, controls: Sequence[Control]) -> float:
-    """The lattice search's cost of ``controls`` (cycles; see :mod:`.lattice`)."""
-    if not controls:
-        return 0.0
-    c, pair = _cost_terms(ctx, controls)
-    return float(c.sum()) + float(pair.sum())
-
-
-def _cycle_costs(ctx, tab) -> NDArray[np.float64]:
-    """Per-cycle cost of every A3 of a fine table ``(n,)`` (the per-cycle part of :func:`plan_cost`)."""
-    o = ctx.opts
-    amax = ctx.a3_max_deg
-    base = o.backward_cost if tab.direction == "backward" else 1.0
-    return base + o.turn_cost * np.minimum(np.abs(tab.a3_deg), amax) / amax + \
-        ctx.arc_excess(tab.a3_deg, tab.direction, np.hypot(tab.disp[:, 0], tab.disp[:, 1]))
-
-
-def _chain(ctx, start: Sequence[float], controls: Sequence[Control]) -> NDArray[np.float64]:
+def _chain(tables: Mapping[Direction, FineTable], start: Sequence[float], controls: Sequence[Control]) -> NDArray[np.float64]:
     """Poses ``(N + 1, 3)`` of ``controls`` chained from ``start`` (linear A3 interpolation, formats.md)."""
     n = len(controls)
     a3 = np.array([c[0] for c in controls], dtype=float)
     disp = np.zeros((n, 3))
-    for t in ctx.fine_tables:
-        sel = np.array([c[2] == t.direction for c in controls], dtype=bool)
+    for d, t in tables.items():
+        sel = np.array([c[2] == d for c in controls], dtype=bool)
         if sel.any():
             for j in range(3):
                 disp[sel, j] = np.interp(a3[sel], t.a3_deg, t.disp[:, j])
@@ -161,59 +135,48 @@ def _chain(ctx, start: Sequence[float], controls: Sequence[Control]) -> NDArray[
     return poses
 
 
-def _in_goal(p: NDArray[np.float64], q) -> bool:
-    if math.hypot(p[0] - q.goal[0], p[1] - q.goal[1]) > 0.98 * q.tol_xy_m:
-        return False
-    return q.tol_theta_rad >= math.pi or abs(float(se2.angle_diff(p[2], q.goal[2]))) <= 0.98 * q.tol_theta_rad
-
-
-def _free(ctx, poses: NDArray[np.float64], controls: Sequence[Control]) -> bool:
+def _free(cycles: CycleChecker, poses: NDArray[np.float64], controls: Sequence[Control]) -> bool:
     n = min(len(poses), len(controls))
-    return ctx.check_cycles(poses[:n], list(controls)[:n])
+    return cycles.check_chain(poses[:n], list(controls)[:n])
 
 
-def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
+def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction, FineTable], aim: GoalRegion,
+               ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
                max_extra: int, work: _Work, max_checks: int = 48) -> tuple[list[Control], float] | None:
     """Lowest-cost replacement of ``ctrl[k:]`` (``k >= k_min``) by ``m`` cycles of one continuous A3.
 
     Every (k, m, A3) combination is scored at once (``m <= len(ctrl) - k +
     max_extra``, the pose after ``m`` cycles from ``poses[k]`` from the fine
-    tables' precomputed powers); the candidates that land in the goal
-    tolerance and cost less than ``cost0`` are then collision-checked,
-    cheapest first, and the first free one is returned (``None`` if none).
+    tables' precomputed powers); the candidates that land in ``aim`` and cost
+    less than ``cost0`` are then collision-checked, cheapest first, and the
+    first free one is returned (``None`` if none).
     """
     if not work.spend():
         return None
     n = len(ctrl)
     k0 = max(0, k_min)
     ks = np.arange(k0, n + 1)
-    c, pair = _cost_terms(ctx, ctrl)
-    # head_cost[j] = plan_cost(ctrl[:ks[j]])
+    c, pair = costs.terms(ctrl)
+    # head_cost[j] = the cost of ctrl[:ks[j]]
     cum_c = np.concatenate([[0.0], np.cumsum(c)])
     cum_p = np.concatenate([[0.0, 0.0], np.cumsum(pair)])
     head_cost = cum_c[ks] + cum_p[ks]
-    o = ctx.opts
-    w = o.steer_change_cost / ctx.a3_max_deg
     m_all = np.arange(1, _SHOT_MAX + 1)
-    found: list[tuple[float, int, int, int, object]] = []
-    for tab in ctx.fine_tables:
+    found: list[tuple[float, int, int, int, FineTable]] = []
+    for d, tab in tables.items():
         ends = tab.after(poses[k0:n + 1], _SHOT_MAX)                            # (K, M, A, 3)
-        dxy = np.hypot(ends[..., 0] - q.goal[0], ends[..., 1] - q.goal[1])
-        ok = dxy <= 0.98 * q.tol_xy_m
-        if q.tol_theta_rad < math.pi:
-            ok &= np.abs(se2.angle_diff(ends[..., 2], q.goal[2])) <= 0.98 * q.tol_theta_rad
+        ok = aim.contains_many(ends)
         ok &= (m_all[None, :] <= (n - ks + max_extra)[:, None])[..., None]
         if not ok.any():
             continue
-        cyc = _cycle_costs(ctx, tab)                                            # (A,)
+        cyc = costs.cycle(tab.a3_deg, d, np.hypot(tab.disp[:, 0], tab.disp[:, 1]))  # (A,)
         junction = np.zeros((len(ks), len(tab.a3_deg)))
         has_prev = ks > 0
         if has_prev.any():
             prev = [ctrl[k - 1] for k in ks[has_prev]]
             pa3 = np.array([p[0] for p in prev])
-            pbwd = np.array([p[2] == "backward" for p in prev])
-            junction[has_prev] = w * np.abs(tab.a3_deg[None, :] - pa3[:, None]) + \
-                (o.direction_change_cost * (pbwd != (tab.direction == "backward")))[:, None]
+            pbwd = np.array([p[2] == BACKWARD for p in prev])
+            junction[has_prev] = costs.junction(pa3[:, None], pbwd[:, None], tab.a3_deg[None, :], d == BACKWARD)
         total = head_cost[:, None, None] + m_all[None, :, None] * cyc[None, None, :] + junction[:, None, :]
         total = np.where(ok, total, np.inf)
         for j, mi, ai in zip(*np.nonzero(total < cost0 - 1e-9), strict=True):
@@ -222,12 +185,12 @@ def _best_tail(ctx, q, ctrl: list[Control], poses: NDArray[np.float64], k_min: i
     for _tot, k, m, ai, tab in found[:max_checks]:
         if not work.spend():
             break
-        cand = [(float(tab.a3_deg[ai]), tab.k1, tab.direction)] * m
-        p = _chain(ctx, poses[k], cand)
-        if not _in_goal(p[-1], q) or not _free(ctx, p[:-1], cand):
+        cand = [Control(float(tab.a3_deg[ai]), tab.k1, tab.direction)] * m
+        p = _chain(tables, poses[k], cand)
+        if not aim.contains(p[-1]) or not _free(cycles, p[:-1], cand):
             continue
         new = ctrl[:k] + cand
-        return new, plan_cost(ctx, new)
+        return new, costs.plan_cost(new)
     return None
 
 
@@ -245,7 +208,7 @@ class RunGrid:
     around its end (in its start frame), whatever its start pose.
     """
 
-    direction: str
+    direction: Direction
     k1: float
     a3: NDArray[np.float64]
     ends: dict[int, NDArray[np.float64]]
@@ -253,19 +216,15 @@ class RunGrid:
     trees: dict[int, cKDTree]
 
     @classmethod
-    def build(cls, ctx, tab, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
+    def build(cls, costs: CostModel, tab: FineTable, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
         a3 = np.arange(math.ceil(2 * tab.a3_deg[0]), math.floor(2 * tab.a3_deg[-1]) + 1, 1.0) / 2
         n = len(a3)
         disp = np.stack([np.interp(a3, tab.a3_deg, tab.disp[:, j]) for j in range(3)], axis=-1)
-        o = ctx.opts
-        amax = ctx.a3_max_deg
-        cyc = (o.backward_cost if tab.direction == "backward" else 1.0) + o.turn_cost * np.minimum(np.abs(a3), amax) / amax
-        cyc = cyc + ctx.arc_excess(a3, tab.direction, np.hypot(disp[:, 0], disp[:, 1]))
+        cyc = costs.cycle(a3, tab.direction, np.hypot(disp[:, 0], disp[:, 1]))
         powers = [np.zeros_like(disp)]
         for _ in range(max(lengths)):
             powers.append(se2.compose_fast(powers[-1], disp))
-        w = o.steer_change_cost / amax
-        steer = w * np.abs(a3[None, :] - a3[:, None])                       # (a, b)
+        steer = costs.steer_per_deg * np.abs(a3[None, :] - a3[:, None])      # (a, b)
         ends, cost, trees = {}, {}, {}
         for L in lengths:
             E = np.empty((L, n, n, 3))
@@ -282,12 +241,7 @@ class RunGrid:
         return cls(tab.direction, float(tab.k1), a3, ends, cost, trees)
 
 
-def build_run_grids(ctx) -> dict[str, RunGrid]:
-    """One :class:`RunGrid` per allowed direction of ``ctx`` (its fine tables)."""
-    return {t.direction: RunGrid.build(ctx, t) for t in ctx.fine_tables}
-
-
-def _two_runs(ctx, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64], L: int,
+def _two_runs(costs: CostModel, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64], L: int,
               prev: float | None, nxt: float | None, lever_m: float, tol_m: float = 0.05) -> list[Control] | None:
     """Cheapest ``a x s, b x (L - s)`` (``a == b`` allowed) from ``p0`` that ends within ``tol_m`` of ``tgt``.
 
@@ -308,7 +262,7 @@ def _two_runs(ctx, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64]
         return None
     si, ia, ib = np.unravel_index(idx, g.cost[L].shape)
     c = g.cost[L].reshape(-1)[idx]
-    w = ctx.opts.steer_change_cost / ctx.a3_max_deg
+    w = costs.steer_per_deg
     if prev is not None:
         c = c + w * np.abs(g.a3[ia] - prev)
     if nxt is not None:
@@ -319,7 +273,7 @@ def _two_runs(ctx, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64]
     if not math.isfinite(float(c[k])):
         return None
     s_ = int(si[k]) + 1
-    return [(float(g.a3[ia[k]]), g.k1, g.direction)] * s_ + [(float(g.a3[ib[k]]), g.k1, g.direction)] * (L - s_)
+    return [Control(float(g.a3[ia[k]]), g.k1, g.direction)] * s_ + [Control(float(g.a3[ib[k]]), g.k1, g.direction)] * (L - s_)
 
 
 def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.int64]:
@@ -353,16 +307,21 @@ def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.in
     return i[same & has_flip]
 
 
-def smooth_controls(ctx, q, controls: Sequence[Control], evaluations: int = 4000,
-                    time_limit_s: float = 1.0) -> SmoothResult:
+def smooth_controls(start: Sequence[float], goal: GoalRegion, controls: Sequence[Control], *, costs: CostModel,
+                    cycles: CycleChecker, tables: Mapping[Direction, FineTable], grids: Mapping[Direction, RunGrid],
+                    evaluations: int = 4000, time_limit_s: float = 1.0) -> SmoothResult:
     """A lower-cost, still collision-free and goal-reaching rewrite of ``controls`` (module doc).
 
     Parameters
     ----------
-    ctx : PlanningContext
-    q : Query
-    controls : sequence of (a3_deg, k1, direction)
-        The search's controls; they must end within the goal tolerance.
+    start : (3,)
+        The plan's start pose.
+    goal : GoalRegion
+        The query's goal region (the pass keeps the plan's end in its aimed region).
+    controls : sequence of Control
+        The search's controls; they must end within the aimed goal region.
+    costs, cycles, tables, grids
+        The planning context's cost model, cycle checker, fine tables and run grids.
     evaluations : int
         Work budget (evaluations, module doc); the best sequence found so far is returned when it is used.
     time_limit_s : float
@@ -372,28 +331,27 @@ def smooth_controls(ctx, q, controls: Sequence[Control], evaluations: int = 4000
     work = _Work(evaluations, time_limit_s)
     if len(ctrl) < 2:
         return SmoothResult(ctrl, 0, None)
-    start = np.asarray(q.start, dtype=float)
-    poses = _chain(ctx, start, ctrl)
-    if not _in_goal(poses[-1], q):
+    start_pose = np.asarray(start, dtype=float)
+    aim = goal.aimed()
+    poses = _chain(tables, start_pose, ctrl)
+    if not aim.contains(poses[-1]):
         return SmoothResult(ctrl, 0, None)
-    cost = plan_cost(ctx, ctrl)
-    tabs = {t.direction: t for t in ctx.fine_tables}
-    grids = ctx.run_grids
+    cost = costs.plan_cost(ctrl)
 
     def tail_move() -> bool:
         nonlocal ctrl, poses, cost
-        r = _best_tail(ctx, q, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work)
+        r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work)
         if r is None:
             return False
         ctrl, cost = r
-        poses = _chain(ctx, start, ctrl)
+        poses = _chain(tables, start_pose, ctrl)
         return True
 
     tail_move()
     while work.stopped is None:
         changed = False
         for L in _WINDOWS:
-            starts = _window_starts(ctrl, L, tabs)
+            starts = _window_starts(ctrl, L, tables)
             i = 0
             while True:
                 later = starts[starts >= i]
@@ -402,10 +360,10 @@ def smooth_controls(ctx, q, controls: Sequence[Control], evaluations: int = 4000
                 i = int(later[0])
                 d = ctrl[i][2]
                 tgt = poses[i + L]
-                lever = min(3.0, max(1.0, float(np.hypot(q.goal[0] - tgt[0], q.goal[1] - tgt[1]))))
+                lever = min(3.0, max(1.0, float(np.hypot(goal.goal[0] - tgt[0], goal.goal[1] - tgt[1]))))
                 prev = ctrl[i - 1][0] if i > 0 and ctrl[i - 1][2] == d else None
                 nxt = ctrl[i + L][0] if i + L < len(ctrl) and ctrl[i + L][2] == d else None
-                best = _two_runs(ctx, grids[d], poses[i], tgt, L, prev, nxt, lever)
+                best = _two_runs(costs, grids[d], poses[i], tgt, L, prev, nxt, lever)
                 if best is None:
                     i += 1
                     continue
@@ -413,32 +371,32 @@ def smooth_controls(ctx, q, controls: Sequence[Control], evaluations: int = 4000
                 new = ctrl[:i] + new_win + ctrl[i + L:]
                 # only the window and its two junctions change: exact cost difference on the slice
                 lo, hi = max(0, i - 1), i + L + 1
-                c_new = cost + plan_cost(ctx, new[lo:hi]) - plan_cost(ctx, ctrl[lo:hi])
+                c_new = cost + costs.plan_cost(new[lo:hi]) - costs.plan_cost(ctrl[lo:hi])
                 if c_new >= cost - 1e-9:
                     i += 1
                     continue
-                head = _chain(ctx, poses[i], new_win)
+                head = _chain(tables, poses[i], new_win)
                 # the rest moves rigidly with the window's new end pose
                 rest = se2.compose(head[-1], se2.relative(poses[i + L], poses[i + L:]))
                 new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
-                if not _in_goal(new_poses[-1], q):
-                    r = _best_tail(ctx, q, new, new_poses, len(new) - 2, cost, 1, work)
+                if not aim.contains(new_poses[-1]):
+                    r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work)
                     if r is None:
                         i += 1
                         continue
                     new_t, c_new = r
-                    if not _free(ctx, head[:-1], new_win) or \
-                            not _free(ctx, rest[:-1], ctrl[i + L:len(ctrl)][:len(rest) - 1]):
+                    if not _free(cycles, head[:-1], new_win) or \
+                            not _free(cycles, rest[:-1], ctrl[i + L:len(ctrl)][:len(rest) - 1]):
                         i += 1
                         continue
                     new = new_t
-                elif not (_free(ctx, head[:-1], new_win) and _free(ctx, rest[:-1], ctrl[i + L:])):
+                elif not (_free(cycles, head[:-1], new_win) and _free(cycles, rest[:-1], ctrl[i + L:])):
                     i += 1
                     continue
                 ctrl, cost = new, c_new
-                poses = _chain(ctx, start, ctrl)
+                poses = _chain(tables, start_pose, ctrl)
                 changed = True
-                starts = _window_starts(ctrl, L, tabs)
+                starts = _window_starts(ctrl, L, tables)
                 i += L
         if not changed:
             break  # the tail was re-landed after the last change: nothing left to try

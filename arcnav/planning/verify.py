@@ -20,7 +20,10 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.errors import NoSolutionError
-from arcnav.planning.plan import Plan, goal_reached, step_displacement, step_poses
+from arcnav.planning.plan import Plan, goal_reached, step_poses
+from arcnav.planning.problem import PlanningContext
+from arcnav.primitives.control import FORWARD, Control
+from arcnav.primitives.interpolation import displacement
 
 __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
 
@@ -51,8 +54,8 @@ def _close(a: Sequence[float], b: Sequence[float], tol: float = CHAIN_TOL) -> bo
     return bool(np.abs(d).max() <= tol)
 
 
-def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
-    """Re-check ``plan`` against the library and map of ``ctx`` (a PlanningContext)."""
+def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
+    """Re-check ``plan`` against the library and map of ``ctx`` (module doc)."""
     lib = ctx.index
     problems: list[str] = []
     pose = np.asarray(plan.start, dtype=float)
@@ -60,7 +63,7 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
         if not _close(st.start_pose, pose):
             problems.append(f"step {k} starts at {list(st.start_pose)}, previous end {pose.tolist()}")
         try:
-            d, _ = step_displacement(lib, st.a3_deg, st.k1, st.direction)
+            d, _ = displacement(lib, st.a3_deg, st.k1, st.direction)
         except ValueError as exc:
             problems.append(f"step {k}: {exc}")
             break
@@ -73,7 +76,7 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
     exact = ctx.exact
     min_clear = math.inf
     for k, st in enumerate(plan.steps):
-        fp = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+        fp = ctx.cycles.footprint(st.control)
         if exact.collides(fp, st.start_pose):
             problems.append(f"step {k} ({st.primitive}, a3 {st.a3_deg:.2f} deg) collides at {list(st.start_pose)}")
         elif clearance:
@@ -89,7 +92,8 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
                     problems.append(f"step {k}: body rectangle collides at {p.tolist()}")
                     break
     if not plan.steps:
-        min_clear = exact.min_distance_m(ctx.cycle_footprint(0.0, ctx.opts.k1, "forward"), plan.start) if clearance else math.inf
+        min_clear = exact.min_distance_m(ctx.cycles.footprint(Control(0.0, ctx.opts.k1, FORWARD)), plan.start) \
+            if clearance else math.inf
     return VerifyReport(
         ok=not problems, problems=tuple(problems),
         min_clearance_m=None if not math.isfinite(min_clear) else float(min_clear),

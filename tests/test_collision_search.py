@@ -1,4 +1,4 @@
-"""The planner's collision seam: disc covers cover, the fast check is conservative against FCL and shapely."""
+"""The search's conservative check (arcnav.collision.search): disc covers cover, the check is conservative against FCL and shapely."""
 from __future__ import annotations
 
 import math
@@ -10,9 +10,10 @@ from planning_fixtures import grid_map, small_library
 from shapely.geometry import Point, Polygon
 
 from arcnav import se2
-from arcnav.planning.collision_seam import DistanceField, disc_cover
-from arcnav.planning.plan import cycle_track
+from arcnav.collision.search import DistanceField, disc_cover
 from arcnav.planning.problem import PlannerOptions, PlanningContext
+from arcnav.primitives.control import Control, Direction
+from arcnav.primitives.interpolation import cycle_track
 from arcnav.primitives.library import Primitive
 
 
@@ -64,26 +65,26 @@ def test_search_check_never_reports_a_colliding_cycle_free(ctx):
     n_free = 0
     for _ in range(250):
         pose = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax), rng.uniform(-math.pi, math.pi)])
-        free = ctx.checker.check_all(pose)
-        both = ctx.checker.check(np.repeat(pose[None], len(free), axis=0), np.arange(len(free)))
+        free = ctx.cycles.batch.check_all(pose)
+        both = ctx.cycles.batch.check(np.repeat(pose[None], len(free), axis=0), np.arange(len(free)))
         assert np.array_equal(free, both)
         for k in np.flatnonzero(free):
             n_free += 1
-            assert not ctx.exact.collides(ctx.footprints[k], pose)
+            assert not ctx.exact.collides(ctx.cycles.footprints[k], pose)
     assert n_free > 50  # the test exercised free cycles
 
 
 def test_check_each_is_check_with_one_pose_per_footprint(ctx):
     rng = np.random.default_rng(5)
     xmin, ymin, xmax, ymax = ctx.map.bounds
-    n = ctx.checker.n
+    n = ctx.cycles.batch.n
     agree_free = 0
     for _ in range(200):
         # poses around the map, some outside it
         P = np.column_stack([rng.uniform(xmin - 1, xmax + 1, n), rng.uniform(ymin - 1, ymax + 1, n),
                              rng.uniform(-math.pi, math.pi, n)])
-        each = ctx.checker.check_each(P)
-        ref = ctx.checker.check(P, np.arange(n))
+        each = ctx.cycles.batch.check_each(P)
+        ref = ctx.cycles.batch.check(P, np.arange(n))
         ref &= (P[:, 0] >= xmin) & (P[:, 0] < xmax) & (P[:, 1] >= ymin) & (P[:, 1] < ymax)
         assert np.array_equal(each, ref)
         agree_free += int(each.sum())
@@ -94,7 +95,7 @@ def test_footprints_contain_the_body_rectangle(ctx):
     lib = ctx.lib
     L, W = lib.body_length_m, lib.body_width_m
     rect = np.array([[L / 2, W / 2], [-L / 2, W / 2], [-L / 2, -W / 2], [L / 2, -W / 2]])
-    for p, fp in zip(ctx.successors, ctx.footprints, strict=True):
+    for p, fp in zip(ctx.successors.primitives, ctx.cycles.footprints, strict=True):
         for pose in p.poses:
             assert fp.buffer(1e-7).covers(Polygon(se2.apply(pose, rect)))
 
@@ -104,7 +105,7 @@ def test_footprints_contain_the_body_rectangle(ctx):
 def test_continuous_a3_footprint_contains_its_swept_body(ctx, a3, direction):
     from arcnav.collision.footprint import footprint_from_library
 
-    fp = ctx.cycle_footprint(a3, 0.0, direction)
+    fp = ctx.cycles.footprint(Control(a3, 0.0, Direction(direction)))
     track, _ = cycle_track(ctx.lib, a3, 0.0, direction)
     true = footprint_from_library(ctx.lib, Primitive.from_displacement("x", a3, 0.0, direction, track), 0.02)
     assert fp.buffer(1e-6).covers(true)
@@ -117,7 +118,8 @@ def test_check_cycle_agrees_with_exact_for_continuous_a3(ctx):
     for _ in range(150):
         pose = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax), rng.uniform(-math.pi, math.pi)])
         a3 = float(rng.uniform(-20, 20))
-        if ctx.check_cycle(pose, a3, 0.0, "forward"):
+        c = Control(a3, 0.0, Direction.FORWARD)
+        if ctx.cycles.check(pose, c):
             hits += 1
-            assert not ctx.exact.collides(ctx.cycle_footprint(a3, 0.0, "forward"), pose)
+            assert not ctx.exact.collides(ctx.cycles.footprint(c), pose)
     assert hits > 10
