@@ -1,4 +1,4 @@
-"""FclWorld against shapely on synthetic worlds: containment both ways, holes, distances, plans."""
+"""FclWorld against shapely on synthetic worlds: containment both ways, holes, distances, footprints."""
 from __future__ import annotations
 
 import math
@@ -8,8 +8,7 @@ import pytest
 import shapely
 from shapely import affinity
 
-from arcnav import se2
-from arcnav.collision import FclWorld, StrTreeChecker, cycle_footprints, instantaneous_body, step_tracks
+from arcnav.collision import FclWorld, StrTreeChecker, cycle_footprints
 from arcnav.maps.model import Map
 from arcnav.maps.raster import rasterize
 from arcnav.primitives.analytic import analytic_library
@@ -100,55 +99,6 @@ def test_raster_only_map_uses_cell_boxes():
     assert fw.n_boxes >= 10 + 4
     assert fw.collides(BODY, (3.1, 1.5, 0.0))
     assert not fw.collides(BODY, (1.0, 1.5, 0.0))
-
-
-def test_verify_path_steps_and_poses(world):
-    m, fw, obstacles = world
-    lib = analytic_library(a3_deg=[-10.0, 0.0, 10.0], body_length_m=0.8, body_width_m=0.2, step_m=0.25)
-    straight = lib.by_id("f+0.0_k0.0")
-    start = np.array([0.6, 4.0, 0.0])
-    steps, pose = [], start
-    for _ in range(10):  # along y = 4: free until x ~ 6 (the room's wall)
-        end = se2.compose(pose, straight.displacement)
-        steps.append({"primitive": straight.id, "start_pose": pose.tolist(), "end_pose": end.tolist()})
-        pose = end
-    ok = fw.verify_path(lib, steps[:8], margin_m=0.01)
-    assert ok.collision_free and ok.first_collision is None
-    assert ok.n_poses >= 8 * straight.poses.shape[0]
-    body = instantaneous_body(lib, straight, 0.01)
-    placed = np.array([place(body, p) for p in ok.poses])
-    assert not np.any(shapely.intersects(placed, obstacles))
-    x0, y0, x1, y1 = m.bounds
-    edge = shapely.box(x0, y0, x1, y1).exterior
-    d_true = min(shapely.distance(placed, obstacles).min(), shapely.distance(placed, edge).min())
-    assert ok.min_clearance_m == pytest.approx(d_true, abs=1e-6)
-    assert ok.min_clearance_m == pytest.approx(0.6 - 0.4 - 0.01, abs=1e-6)  # the left map edge at the start
-    steps.append({"primitive": straight.id, "start_pose": pose.tolist(), "end_pose": se2.compose(pose, straight.displacement).tolist()})
-    for _ in range(10):
-        pose = np.array(steps[-1]["end_pose"])
-        steps.append({"primitive": straight.id, "start_pose": pose.tolist(), "end_pose": se2.compose(pose, straight.displacement).tolist()})
-    bad = fw.verify_path(lib, steps, margin_m=0.01)
-    assert not bad.collision_free and bad.min_clearance_m == 0.0
-    hit = bad.collision_pose
-    assert shapely.intersects(place(body, hit), obstacles)
-    # every pose before the first hit is free (shapely oracle)
-    before = bad.poses[: bad.first_collision]
-    assert not np.any(shapely.intersects(np.array([place(body, p) for p in before]), obstacles))
-    # bare poses: the library envelope
-    bare = fw.verify_path(lib, ok.poses[::5], clearance=False)
-    assert bare.collision_free and bare.min_clearance_m is None and np.all(bare.step_of_pose == -1)
-
-
-def test_step_tracks_land_on_end_pose_for_interpolated_steps():
-    lib = analytic_library(a3_deg=[0.0, 10.0])
-    p = lib.by_id("f+10.0_k0.0")
-    start = np.array([1.0, 2.0, 0.3])
-    d, _ = lib.interpolate(7.5, 0.0, "forward")
-    end = se2.compose(start, d)
-    (track, pid), = step_tracks(lib, [{"primitive": p.id, "start_pose": start, "end_pose": end}])
-    assert pid == p.id
-    np.testing.assert_allclose(track[0], start, atol=1e-12)
-    np.testing.assert_allclose(track[-1], end, atol=1e-9)
 
 
 def test_footprints_in_fcl_match_strtree_on_library(world):

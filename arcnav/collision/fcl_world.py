@@ -26,8 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any
 
 import fcl
@@ -37,11 +36,10 @@ from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
-from arcnav.collision.footprint import densify_poses, instantaneous_body, max_radius_m
+from arcnav.collision.footprint import max_radius_m
 from arcnav.maps.model import Map
-from arcnav.primitives.library import PrimitiveLibrary
 
-__all__ = ["FclBody", "FclWorld", "PathCheck", "polygon_mesh", "polygon_parts", "step_tracks"]
+__all__ = ["FclBody", "FclWorld", "polygon_mesh", "polygon_parts"]
 
 log = logging.getLogger(__name__)
 
@@ -128,29 +126,6 @@ class FclBody:
         return self.object
 
 
-@dataclass(frozen=True)
-class PathCheck:
-    """Result of :meth:`FclWorld.verify_path`.
-
-    ``poses`` ``(P, 3)`` are the world poses checked (densified);
-    ``first_collision`` indexes them (None when free); ``step_of_pose`` ``(P,)``
-    gives the plan step of each pose (-1 for a bare pose list);
-    ``min_clearance_m`` is the smallest body-obstacle distance over the poses
-    (0.0 when something collides, None when not asked for).
-    """
-
-    collision_free: bool
-    n_poses: int
-    first_collision: int | None
-    min_clearance_m: float | None
-    poses: NDArray[np.float64]
-    step_of_pose: NDArray[np.int64]
-
-    @property
-    def collision_pose(self) -> NDArray[np.float64] | None:
-        return None if self.first_collision is None else self.poses[self.first_collision]
-
-
 class FclWorld:
     """The obstacle world of a :class:`Map` in FCL, plus the map boundary.
 
@@ -188,7 +163,6 @@ class FclWorld:
             self.manager.registerObjects(objs)
         self.manager.setup()
         self._bodies: dict[int, tuple[Polygon, FclBody]] = {}
-        self._envelopes: dict[tuple[Any, ...], Polygon] = {}
         log.debug("FclWorld: %d boxes, %d meshes", self.n_boxes, self.n_meshes)
 
     def _obstacle_object(self, p: Polygon) -> fcl.CollisionObject:
@@ -241,124 +215,6 @@ class FclWorld:
         if d <= 0.0 or self.collides(shape, pose):
             return 0.0
         return d
-
-    # -- plans --------------------------------------------------------------------
-    def _envelope(self, lib: PrimitiveLibrary, prims: str | tuple[str, ...] | None, margin_m: float,
-                  body_model: str | None) -> Polygon:
-        key = (id(lib), prims, float(margin_m), body_model)
-        hit = self._envelopes.get(key)
-        if hit is None:
-            hit = instantaneous_body(lib, prims, margin_m, body_model)
-            self._envelopes[key] = hit
-        return hit
-
-    def verify_path(
-        self,
-        lib: PrimitiveLibrary,
-        steps_or_poses: Any,
-        margin_m: float = 0.0,
-        body_model: str | None = None,
-        body: Polygon | None = None,
-        max_step_m: float | None = None,
-        clearance: bool = True,
-        primitives: Sequence[str] | None = None,
-    ) -> PathCheck:
-        """Check the instantaneous body at every pose of a plan.
-
-        Parameters
-        ----------
-        lib : PrimitiveLibrary
-        steps_or_poses : sequence of step mappings, or array (P, 3)
-            Plan steps (``{"primitive", "start_pose", "end_pose"?}`` as in the
-            plan file) or world poses. For steps, each cycle's body track is
-            ``start_pose`` composed with the primitive's ``poses`` (corrected
-            linearly in the Lie algebra to land on ``end_pose`` when that
-            differs, e.g. an interpolated A3).
-        margin_m : float
-            Margin added to the body (m).
-        body_model : str, optional
-            See :mod:`arcnav.collision.footprint`.
-        body : Polygon, optional
-            Body to use instead of the phase envelope
-            (:func:`~arcnav.collision.footprint.instantaneous_body`: of each
-            step's primitive for steps, of the whole library for poses).
-        max_step_m : float, optional
-            The track is refined so no body point moves more than this between
-            checked poses (default: half the map resolution).
-        clearance : bool
-            Also compute the minimum clearance over the checked poses.
-        primitives : sequence of str, optional
-            For bare poses: the primitive ids whose phase envelope is the body
-            (default: the whole library, which for a large GM library costs
-            seconds once per world).
-        """
-        step = float(max_step_m) if max_step_m is not None else 0.5 * self.map.resolution_m
-        tracks: list[tuple[NDArray[np.float64], Polygon]] = []
-        if isinstance(steps_or_poses, np.ndarray) or (
-            isinstance(steps_or_poses, Sequence) and steps_or_poses and not isinstance(steps_or_poses[0], Mapping)
-        ):
-            poses = se2.as_poses(np.asarray(steps_or_poses, dtype=float)).reshape(-1, 3)
-            which = None if primitives is None else tuple(str(p) for p in primitives)
-            b = body if body is not None else self._envelope(lib, which, margin_m, body_model)
-            tracks.append((poses, b))
-            step_ids = [-1]
-        else:
-            step_ids = []
-            for k, (track, prim_id) in enumerate(step_tracks(lib, steps_or_poses)):
-                b = body if body is not None else self._envelope(lib, prim_id, margin_m, body_model)
-                tracks.append((track, b))
-                step_ids.append(k)
-        all_poses, owners, bodies = [], [], []
-        for (track, b), k in zip(tracks, step_ids, strict=True):
-            dense, _ = densify_poses(track, max_radius_m(b), step)
-            all_poses.append(dense)
-            owners.append(np.full(dense.shape[0], k, dtype=np.int64))
-            bodies.append((dense.shape[0], b))
-        poses = np.concatenate(all_poses) if all_poses else np.zeros((0, 3))
-        owner = np.concatenate(owners) if owners else np.zeros(0, dtype=np.int64)
-        first: int | None = None
-        dmin = math.inf
-        i = 0
-        for n, b in bodies:
-            fb = self.body(b)
-            hits = self.collides_many(fb, poses[i:i + n])
-            if hits.any() and first is None:
-                first = i + int(np.flatnonzero(hits)[0])
-            if clearance:
-                if hits.any():
-                    dmin = 0.0
-                else:
-                    for k in range(n):
-                        data = fcl.DistanceData()
-                        self.manager.distance(fb.place(poses[i + k]), data, fcl.defaultDistanceCallback)
-                        dmin = min(dmin, max(0.0, float(data.result.min_distance)))
-            i += n
-        return PathCheck(
-            collision_free=first is None, n_poses=int(poses.shape[0]), first_collision=first,
-            min_clearance_m=(dmin if math.isfinite(dmin) else None) if clearance else None,
-            poses=poses, step_of_pose=owner,
-        )
-
-
-def step_tracks(lib: PrimitiveLibrary, steps: Sequence[Mapping[str, Any]]) -> list[tuple[NDArray[np.float64], str]]:
-    """World body tracks ``(M, 3)`` and primitive ids of plan steps.
-
-    ``track[m] = start * poses[m] * exp(u_m log(C))`` with ``u_m = m / (M - 1)``
-    and ``C`` the correction from ``start * displacement`` to ``end_pose``
-    (identity when ``end_pose`` is absent or already matches).
-    """
-    out = []
-    for s in steps:
-        prim = lib.by_id(str(s["primitive"]))
-        start = np.asarray(s["start_pose"], dtype=float)
-        track = se2.compose(start, prim.poses)
-        if s.get("end_pose") is not None:
-            corr = se2.log(se2.relative(track[-1], np.asarray(s["end_pose"], dtype=float)))
-            if np.abs(corr).max() > 1e-12:
-                u = np.linspace(0.0, 1.0, track.shape[0])
-                track = se2.compose(track, se2.exp(u[:, None] * corr[None, :]))
-        out.append((track, prim.id))
-    return out
 
 
 def _cell_boxes(map_: Map) -> list[Polygon]:
