@@ -23,6 +23,11 @@ limits:
   max_voltage_v: 12.8
   max_temperature_c: 70
   max_tracking_error_deg: 15   # a servo further than this from its goal (stalled, blocked) is a fault
+fault_actions:               # per limit: stop the run (default) or only warn; a lost servo always stops
+  hardware_error: stop
+  voltage: stop
+  temperature: stop
+  tracking_error: stop
 joints:
   # body yaw (horizontal) joints, head to tail: one axis of a 2XL430 per joint, +-90 deg
   - {name: yaw_1, id: 1, model: 2XL430, sign: 1, zero_ticks: 2048, min_ticks: 1024, max_ticks: 3072}

@@ -138,7 +138,7 @@ def test_interrupt_stops_the_robot_and_ends_the_log(files, tmp_path, capsys, mon
     log = tmp_path / "run.jsonl"
     code = run(["run", str(files / "plan.yaml"), "--library", str(files / "lib.json"), "--log", str(log)])
     assert code == 130 and stopped
-    assert "interrupted: the robot was stopped" in _one_line_error(capsys, "arcnav: run: interrupted")
+    assert "interrupted (SIGINT); robot stopped" in _one_line_error(capsys, "arcnav: run: interrupted")
     lines = [json.loads(x) for x in log.read_text().splitlines()]
     assert [x["cycle"] for x in lines[1:-1]] == [0, 1]
     assert lines[-1]["type"] == "final" and lines[-1]["status"] == "interrupted"

@@ -301,7 +301,7 @@ def test_run_log_fields_are_the_documented_ones(lib, turning):
     lines = [json.loads(x) for x in buf.getvalue().splitlines()]
     doc = _documented_fields()
     cli_only = {"robot", "world", "sim"}           # written by `arcnav run`
-    conditional = {"faults", "new_plan", "collisions"}
+    conditional = {"faults", "fault_details", "new_plan", "collisions"}
     for rec in lines:
         names = doc[rec["type"]] | {"type"}
         assert set(rec) <= names, set(rec) - names            # nothing undocumented

@@ -19,7 +19,7 @@ from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError
 from arcnav.robot.emulator import DynamixelEmulator
 from arcnav.robot.hardware import DynamixelRobot, ManualClock, UdpTracker, cycle_pose
 from arcnav.robot.joints import joint_targets
-from arcnav.robot.servomap import load_servo_map
+from arcnav.robot.servomap import FaultActions, load_servo_map
 
 REPO = Path(__file__).resolve().parents[1]
 SMAP = dataclasses.replace(load_servo_map(REPO / "robots" / "robophysical.servos.yaml"), control_rate_hz=25.0)
@@ -103,15 +103,18 @@ def test_cycles_follow_the_gait(rig):
     robot.close()
 
 
+WARN_ALL = dataclasses.replace(SMAP, fault_actions=FaultActions(False, False, False, False))
+
+
 @pytest.mark.parametrize("rig", [50.0], indirect=True)
-def test_tracking_error_of_slow_servos(rig):
+def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     emu, bus, clock, writes = rig
-    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, read_every=5)
+    robot = DynamixelRobot(bus, WARN_ALL, LIB, contact_source=None, clock=clock, read_every=5)
     robot.prepare()
     writes.clear()
-    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
     rep = robot.reports[-1]
-    assert rep.reads == N // 5
+    assert rep.reads == N // 5 and obs.completed
     # a servo moves at most 50 ticks/s * period from its zero: the error is at least the rest
     end = writes[-1]
     bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 50.0 * LIB.period_s
@@ -119,7 +122,26 @@ def test_tracking_error_of_slow_servos(rig):
     assert rep.tracking_error_rad >= bound * TICK_RAD
     assert rep.worst_joint
     assert bound * TICK_RAD > math.radians(SMAP.limits.max_tracking_error_deg)   # so it is a fault
-    assert rep.faults[-1].startswith("tracking error") and rep.worst_joint in rep.faults[-1]
+    (f,) = [f for f in rep.faults if f.kind == "tracking_error"]
+    # a warning reports the cycle's worst joint, at the end of the cycle
+    assert not f.stop and rep.worst_joint in f.message and f.joint == rep.worst_joint
+    assert f"{math.degrees(rep.tracking_error_rad):.1f} deg" in f.message
+
+
+@pytest.mark.parametrize("rig", [50.0], indirect=True)
+def test_tracking_error_stops_the_cycle_at_once(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, read_every=5)
+    robot.prepare()
+    writes.clear()
+    obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    rep = robot.reports[-1]
+    (f,) = obs.faults
+    assert f.kind == "tracking_error" and f.stop and f.joint == rep.worst_joint
+    assert not obs.completed and 0 < obs.fraction < 1
+    # it stopped at the first read past the limit: nothing was written after it
+    assert len(writes) == rep.ticks == 5 * rep.reads
+    assert rep.tracking_error_rad > math.radians(SMAP.limits.max_tracking_error_deg)
 
 
 def test_changed_command_is_blended_not_jumped(rig):
@@ -200,13 +222,32 @@ def test_faults_are_reported(rig):
     emu.set_hardware_error(22, 0x20)
     emu.set_voltage(1, 9.0)
     emu.set_temperature(30, 80)
-    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot = DynamixelRobot(bus, WARN_ALL, LIB, contact_source=None, clock=clock)
     obs = robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
-    text = " | ".join(obs.faults)
-    assert len(obs.faults) == 3, text
+    text = " | ".join(map(str, obs.faults))
+    assert obs.completed and not any(f.stop for f in obs.faults)
     assert "servo 22 (shoulder_R0): hardware error 0x20 (overload)" in text
     assert "servo 1 (yaw_1): input voltage 9.0 V" in text
     assert "servo 30 (shoulder_R4): temperature 80 C above 70 C" in text
+    # an overload is in the XL430's shutdown mask: servo 22 never took torque, so it did not follow either
+    assert {(f.kind, f.servo_id) for f in obs.faults} == {("hardware_error", 22), ("voltage", 1), ("temperature", 30),
+                                                           ("tracking_error", 22)}, text
+    assert not emu.torque(22) and emu.torque(21)
+
+
+def test_a_hardware_error_stops_the_cycle_at_the_next_read(rig):
+    emu, bus, clock, writes = rig
+    clock.at_s, clock.action = 1.0, lambda: emu.set_hardware_error(22, 0x20)
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.prepare()
+    writes.clear()
+    obs = robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
+    (f,) = obs.faults
+    assert (f.kind, f.servo_id, f.stop) == ("hardware_error", 22, True)
+    assert not obs.completed
+    # the alert bit of the next status packet (one tick after 1.0 s) stopped it
+    assert obs.fraction == pytest.approx(1.0 / LIB.period_s, abs=1.5 / N)
+    assert len(writes) == round(obs.fraction * N)
 
 
 def test_command_outside_the_library_moves_nothing(rig):
@@ -277,8 +318,9 @@ def test_open_names_a_missing_servo():
 
 def test_open_default_contact_source_follows_the_map():
     no_antenna = dataclasses.replace(SMAP, antenna=None)
-    with DynamixelEmulator.from_servo_map(no_antenna) as emu:
-        robot = DynamixelRobot.open(emu.port_name, no_antenna, LIB, clock=ManualClock())
+    clock = ManualClock()
+    with DynamixelEmulator.from_servo_map(no_antenna, time_source=clock.now) as emu:
+        robot = DynamixelRobot.open(emu.port_name, no_antenna, LIB, clock=clock)
         try:
             assert robot.antenna is None
             assert robot.execute(CycleCommand(0, 5.0, 0.2, "forward")).completed

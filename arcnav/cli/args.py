@@ -1,11 +1,60 @@
-"""Parsing of comma-separated numeric flags (``--k1 0,0.2``, ``--start X,Y,DEG``)."""
+"""Checking flags at the edge: comma-separated numbers (``--start X,Y,DEG``), numeric ranges, output paths."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from os import PathLike
+from pathlib import Path
 
 from arcnav.errors import InputError
+from arcnav.textio import check_writable
 
-__all__ = ["parse_floats"]
+__all__ = ["parse_floats", "check_number", "check_plan_flags", "check_outputs", "MAX_SEED"]
+
+MAX_SEED = 2**63 - 1
+
+
+def check_number(flag: str, value: float, *, positive: bool = False, nonnegative: bool = False,
+                 at_least: float | None = None) -> None:
+    """Raise :class:`InputError` naming ``flag`` unless ``value`` is finite and in range."""
+    if not math.isfinite(value):
+        raise InputError(flag, f"must be a finite number, got {value}")
+    if positive and not value > 0:
+        raise InputError(flag, f"must be positive, got {value:g}")
+    if nonnegative and value < 0:
+        raise InputError(flag, f"must be zero or positive, got {value:g}")
+    if at_least is not None and value < at_least:
+        raise InputError(flag, f"must be at least {at_least:g}, got {value:g}")
+
+
+def check_plan_flags(*, time_limit: float | None = None, resolution: float | None = None, risk: float | None = None,
+                     weight: float | None = None, a3_step: float | None = None, seed: int | None = None) -> None:
+    """The planner's numeric flags (those given)."""
+    if time_limit is not None:
+        check_number("--time-limit", time_limit, positive=True)
+    if resolution is not None:
+        check_number("--resolution", resolution, positive=True)
+    if risk is not None:
+        check_number("--risk", risk, nonnegative=True)
+    if weight is not None:
+        check_number("--weight", weight, at_least=1.0)
+    if a3_step is not None:
+        check_number("--a3-step", a3_step, positive=True)
+    if seed is not None and not 0 <= seed <= MAX_SEED:
+        raise InputError("--seed", f"must be an integer in 0 .. 2^63-1, got {seed}")
+
+
+def check_outputs(outputs: Iterable[tuple[str, str | PathLike[str] | None]]) -> None:
+    """Every output path given can be written now, and no two name the same file."""
+    given = [(f, p) for f, p in outputs if p is not None]
+    for f, p in given:
+        check_writable(p, f"{f} {p}")
+    seen: dict[str, str] = {}
+    for f, p in given:
+        key = str(Path(p).resolve())
+        if key in seen:
+            raise InputError(f"{seen[key]}/{f}", f"both name the same file {p}")
+        seen[key] = f
 
 
 def parse_floats(text: str, flag: str, n: int | None = None, form: str = "numbers") -> list[float]:

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import typer
 
-from arcnav.cli.args import parse_floats
+from arcnav.cli.args import check_outputs, check_plan_flags, parse_floats
 from arcnav.errors import InputError
+from arcnav.textio import atomic_output, atomic_write_text
 
 
 def _triple(text: str, flag: str) -> tuple[float, float, float]:
@@ -113,9 +114,9 @@ def register(app: typer.Typer) -> None:
 
         if planner not in PLANNERS:
             raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
-        for f, pth in (("--json", json_out), ("--rrd", rrd), ("--png", png)):
-            if pth is not None and not Path(pth).parent.exists():
-                raise InputError(f, f"{pth}: directory {Path(pth).parent} does not exist")
+        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step,
+                         seed=seed)
+        check_outputs((("--json", json_out), ("--rrd", rrd), ("--png", png)))
         opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
                               time_limit_s=time_limit, seed=seed)
         m = load_map(map_path, resolution_m=resolution)
@@ -148,10 +149,7 @@ def register(app: typer.Typer) -> None:
         if not ctx.sigma_available and risk > 0:
             d["risk_note"] = "the library has no sigma: --risk has no effect"
         if json_out is not None:
-            try:
-                Path(json_out).write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")
-            except OSError as exc:
-                raise InputError("--json", f"{json_out}: cannot be written ({exc.strerror or exc})") from None
+            atomic_write_text(json_out, json.dumps(d, indent=1) + "\n", f"--json {json_out}")
         typer.echo(plan_summary(result))
         typer.echo(f"(map/library preparation {prep_s:.2f} s, verification {float(d.get('verify_time_s', 0.0)):.2f} s)")
         if "risk_note" in d:
@@ -164,13 +162,18 @@ def register(app: typer.Typer) -> None:
         if png is not None:
             from arcnav.viz.plan_png import render_plan_png  # noqa: PLC0415
 
-            render_plan_png(png, m, d, lib, footprints=fps)
+            with atomic_output(png, f"--png {png}") as tmp:
+                render_plan_png(tmp, m, d, lib, footprints=fps)
             typer.echo(f"picture: {png}")
         if rrd is not None or view:
             from arcnav.viz.rerun_log import log_plan_recording  # noqa: PLC0415
 
             tr = result.tree
-            log_plan_recording(str(rrd) if rrd is not None else None, m, d, lib, footprints=fps, tree=tr, spawn=view)
+            if rrd is not None:
+                with atomic_output(rrd, f"--rrd {rrd}") as tmp:
+                    log_plan_recording(str(tmp), m, d, lib, footprints=fps, tree=tr, spawn=view)
+            else:
+                log_plan_recording(None, m, d, lib, footprints=fps, tree=tr, spawn=view)
             if rrd is not None:
                 typer.echo(f"recording: {rrd}")
 
@@ -199,6 +202,8 @@ def register(app: typer.Typer) -> None:
         from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
 
         names = [p.strip() for p in planners.split(",") if p.strip()]
+        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, seed=seed)
+        check_outputs((("--log", log), ("--json", json_out)))
         lib, lib_name = _library(library)
         opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit, seed=seed)
         sets = bench_mod.default_map_sets() if not maps else list(maps)
@@ -218,5 +223,5 @@ def register(app: typer.Typer) -> None:
         if log is not None:
             bench_mod.write_ompl_log(result, log)
         if json_out is not None:
-            Path(json_out).write_text(json.dumps(bench_mod.result_to_dict(result), indent=1) + "\n", encoding="utf-8")
+            atomic_write_text(json_out, json.dumps(bench_mod.result_to_dict(result), indent=1) + "\n", f"--json {json_out}")
         typer.echo(bench_mod.format_table(result))

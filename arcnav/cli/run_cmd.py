@@ -6,10 +6,19 @@
 [--open-loop] [--max-cycles N] [--log RUN.jsonl] [--rrd RUN.rrd] [--json FINAL_PLAN.json]
 [--port DEV --servo-map FILE [--tracker-port N]]``
 
-Exit codes: 0 the goal was reached; 1 not reached (planner failure, cycle
-limit, or -- in simulation -- a body collision with the true world; the
-reason on stderr); 2 bad input (one line naming the file or flag); 130
-interrupted (the robot is stopped and the log's final line says so).
+Exit codes: 0 the goal was reached (on the simulated robot: its *true* pose, with
+no body collision); 1 not reached (planner failure, cycle limit, a hardware fault
+that stopped the robot, or in simulation a true pose outside the tolerance or a
+body collision with the true world; the reason on stderr); 2 bad input or an
+output that cannot be written (one line naming the file or flag); 130 / 143
+interrupted by SIGINT / SIGTERM (the robot is stopped and released, and the
+log's final line says so).
+
+Safety (see :mod:`arcnav.execution.signals`): SIGINT and SIGTERM lead to the
+same shutdown, never inside a bus transaction; further signals are held until
+it has ended. Outputs are checked for writability before anything moves, the
+run log is opened before the first plan and keeps whole lines only, and the
+other outputs are written atomically.
 """
 from __future__ import annotations
 
@@ -21,18 +30,15 @@ from typing import Any
 
 import typer
 
+from arcnav.cli.args import check_number, check_outputs, check_plan_flags
 from arcnav.cli.plan_cmd import _library, _pair, _spinner, _triple
-from arcnav.errors import InputError
+from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel")
 
 
-def _open_out(path: Path | None, flag: str) -> None:
-    if path is not None and not Path(path).parent.exists():
-        raise InputError(flag, f"{path}: directory {Path(path).parent} does not exist")
-
-
-def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None) -> Any:
+def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None,
+               transaction_guard: Any) -> Any:
     if port is None or servo_map is None:
         raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
     try:
@@ -40,7 +46,8 @@ def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, t
     except ImportError as exc:
         raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
     source = f"udp:{tracker_port}" if tracker_port is not None else "dead-reckoning"
-    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, start_pose=tuple(start))
+    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, start_pose=tuple(start),
+                               transaction_guard=transaction_guard)
 
 
 def register(app: typer.Typer) -> None:
@@ -58,7 +65,7 @@ def register(app: typer.Typer) -> None:
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
         robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel", help="The robot to run."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
-        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise (0 .. 2^63-1)."),
         noise: float = typer.Option(1.0, "--noise", metavar="K", help="Per-cycle noise: K x the library's sigma (sim)."),
         turn_scale: float = typer.Option(1.0, "--turn-scale", metavar="F", help="The sim robot turns F x what the library says."),
         drift: float = typer.Option(0.0, "--drift", metavar="M", help="Lateral drift per cycle of the sim robot (m)."),
@@ -72,36 +79,90 @@ def register(app: typer.Typer) -> None:
         port: str | None = typer.Option(None, "--port", metavar="DEV", help="Serial port of the Dynamixel bus."),
         servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE", help="Servo map file (dynamixel)."),
         tracker_port: int | None = typer.Option(None, "--tracker-port", metavar="N",
-                                                   help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
+                                                help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
     ) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
-        import numpy as np  # noqa: PLC0415
-        from rich.console import Console  # noqa: PLC0415
+        from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
+        from arcnav.textio import LineLog  # noqa: PLC0415
 
-        from arcnav.execution.runner import run  # noqa: PLC0415
-        from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
-        from arcnav.execution.step import start as exec_start
-        from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
-        from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
-        from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
-
+        # -- flags, checked before anything is read or moves ------------------------------------
         if robot not in ROBOTS:
             raise InputError("--robot", f"unknown robot {robot!r} (choose from {', '.join(ROBOTS)})")
-        if planner not in PLANNERS:
-            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
         if max_cycles < 1:
             raise InputError("--max-cycles", f"must be at least 1, got {max_cycles}")
-        if noise < 0:
-            raise InputError("--noise", f"must be non-negative, got {noise}")
-        if not (turn_scale > 0 and math.isfinite(turn_scale)):
-            raise InputError("--turn-scale", f"must be positive, got {turn_scale}")
-        if not math.isfinite(drift):
-            raise InputError("--drift", f"must be finite, got {drift}")
+        check_plan_flags(time_limit=time_limit, resolution=resolution, seed=seed)
+        check_number("--noise", noise, nonnegative=True)
+        check_number("--turn-scale", turn_scale, positive=True)
+        check_number("--drift", drift)
+        if tracker_port is not None and not 1 <= tracker_port <= 65535:
+            raise InputError("--tracker-port", f"must be a UDP port in 1..65535, got {tracker_port}")
         if robot != "sim" and world is not None:
             raise InputError("--world", "a true world is for the simulated robot only (--robot sim)")
-        for f, pth in (("--log", log_path), ("--rrd", rrd), ("--json", json_out)):
-            _open_out(pth, f)
+        if robot == "sim" and (port is not None or servo_map is not None or tracker_port is not None):
+            raise InputError("--robot", "--port, --servo-map and --tracker-port are for --robot dynamixel")
+        check_outputs((("--log", log_path), ("--rrd", rrd), ("--json", json_out)))
+
+        with SignalGuard() as guard:
+            log_fh = LineLog.open(log_path, f"--log {log_path}") if log_path is not None else None
+            try:
+                code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
+                            seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
+                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard)
+            except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
+                name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
+                final = getattr(exc, "run_final", None)
+                what = final["reason"] if final else f"interrupted ({name})"
+                where = f"; {log_path} ends with the 'interrupted' line" if log_fh is not None else ""
+                print(f"arcnav: run: {what}{where}", file=sys.stderr, flush=True)
+                raise typer.Exit(exc.exit_code if isinstance(exc, Interrupted) else 130) from None
+            finally:
+                if log_fh is not None:
+                    log_fh.close()
+            if guard.exit_code is not None:   # a signal arrived during the shutdown: it was held, not lost
+                raise typer.Exit(guard.exit_code)
+        if code:
+            raise typer.Exit(code)
+
+
+def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | None, library: Path | None,
+         resolution: float | None, planner: str, time_limit: float, robot: str, world: str | None, seed: int,
+         noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
+         max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
+         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any) -> int:
+    """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
+    import numpy as np  # noqa: PLC0415
+    from rich.console import Console  # noqa: PLC0415
+
+    from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
+    from arcnav.execution.signals import Interrupted  # noqa: PLC0415
+    from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
+    from arcnav.execution.step import start as exec_start  # noqa: PLC0415
+    from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
+    from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
+    from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
+    from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
+
+    header = {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
+              "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
+                      "tracker": tracker} if robot == "sim" else None}
+    opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
+    query = None
+    env = None
+
+    def unplanned(status: str, reason: str) -> None:
+        """Leave a log that says why the run ended before it started (never raises over the original error)."""
+        if log_fh is None or query is None or env is None:
+            return
+        try:
+            with guard.holding():
+                write_unplanned_run(log_fh, query, env, opts, reason, status=status, header_extra=header)
+        except InputError:
+            pass
+
+    try:
+        if planner not in PLANNERS:
+            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
         m = load_map(map_path, resolution_m=resolution)
         sc = m.scenario
         if (start is None or goal is None) and sc is None:
@@ -122,75 +183,111 @@ def register(app: typer.Typer) -> None:
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name)
-        console = Console(stderr=True)
+        query = Query(s, g, tol_xy, min(tol_th, math.pi))
+    except InputError as exc:
+        if log_fh is not None:   # the log says what happened, even for bad input
+            _bad_input_log(log_fh, map_path, library, planner, opts, header, exc.one_line(), guard)
+        raise
+    console = Console(stderr=True)
+    try:
         with _spinner("planning ..."):
             ctx = env.context(())
-            plan = plan_query(ctx, Query(s, g, tol_xy, min(tol_th, math.pi)), planner, map_name=map_path)
-        opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
-        state = exec_start(plan, opts)
+            plan = plan_query(ctx, query, planner, map_name=map_path)
+    except NoSolutionError as exc:
+        unplanned("failed", f"no plan: {exc.reason}")
+        raise
+    except Interrupted as exc:
+        unplanned("interrupted", f"interrupted ({exc.signal_name}) while planning")
+        raise
+    except InputError as exc:
+        unplanned("error", exc.one_line())
+        raise
+    state = exec_start(plan, opts)
+    try:
         if robot == "sim":
             from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
 
             bot = SimulatedRobot(true_map, lib, np.random.default_rng(seed), s, noise=noise, turn_scale=turn_scale,
                                  drift_m_per_cycle=drift, tracker=tracker)
         else:
-            bot = _dynamixel(port, servo_map, lib, s, tracker_port)
-        typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
+            bot = _dynamixel(port, servo_map, lib, s, tracker_port, guard.critical)
+    except Interrupted as exc:
+        unplanned("interrupted", f"interrupted ({exc.signal_name}) while preparing the robot; robot released")
+        raise
+    except InputError as exc:
+        unplanned("error", f"the robot could not be prepared: {exc.one_line()}")
+        raise
+    typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
 
-        def on_cycle(rec: dict, st: Any) -> None:
-            est = rec["estimate"]
-            msg = (f"cycle {rec['cycle']:4d}  a3 {rec['command']['a3_deg']:+6.2f} {rec['command']['direction'][:3]}  "
-                   f"est ({est[0]:6.2f}, {est[1]:6.2f}, {math.degrees(est[2]):6.1f} deg)")
-            if rec["contacts"]:
-                msg += f"  CONTACT x{len(rec['contacts'])}"
-            if rec["replanned"]:
-                msg += f"  replanned ({rec['replan_reason']})"
-            console.print(msg, highlight=False, markup=False)
+    def on_cycle(rec: dict, st: Any) -> None:
+        est = rec["estimate"]
+        msg = (f"cycle {rec['cycle']:4d}  a3 {rec['command']['a3_deg']:+6.2f} {rec['command']['direction'][:3]}  "
+               f"est ({est[0]:6.2f}, {est[1]:6.2f}, {math.degrees(est[2]):6.1f} deg)")
+        if rec["contacts"]:
+            msg += f"  CONTACT x{len(rec['contacts'])}"
+        if rec["replanned"]:
+            msg += f"  replanned ({rec['replan_reason']})"
+        if rec.get("faults"):
+            msg += f"  FAULT x{len(rec['faults'])}"
+        console.print(msg, highlight=False, markup=False)
 
-        header = {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
-                  "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
-                          "tracker": tracker} if robot == "sim" else None}
-        log_fh = None
-        try:
-            if log_path is not None:
-                try:
-                    log_fh = open(log_path, "w", encoding="utf-8")  # noqa: SIM115
-                except OSError as exc:
-                    raise InputError("--log", f"{log_path}: cannot be written ({exc.strerror or exc})") from None
-            try:
-                result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header)
-            except KeyboardInterrupt:
-                print("arcnav: run: interrupted: the robot was stopped" + (f"; {log_path} ends with the 'interrupted' line"
-                                                                          if log_path is not None else ""),
-                      file=sys.stderr, flush=True)
-                raise typer.Exit(130) from None
-        finally:
-            if log_fh is not None:
-                log_fh.close()
-        fin = result.final
-        final_plan = result.state.plan
-        if json_out is not None:
-            Path(json_out).write_text(json.dumps(plan_to_dict(final_plan), indent=1) + "\n", encoding="utf-8")
-        if rrd is not None:
-            from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
+    result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header,
+                 hold_signals=guard.holding)
+    fin = result.final
+    shut = fin.get("shutdown") or {}
+    if shut.get("may_be_powered"):
+        print(f"arcnav: warning: torque off not confirmed: servo(s) {', '.join(shut['may_be_powered'])} may still be "
+              f"powered: switch the robot's power off", file=sys.stderr, flush=True)
+    if json_out is not None:
+        atomic_write_text(json_out, json.dumps(plan_to_dict(result.state.plan), indent=1) + "\n", f"--json {json_out}")
+    if rrd is not None:
+        from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
-            log_run_recording(rrd, m, lib, result, true_map=true_map if true_map is not m else None)
-        _summary(fin, robot)
-        collided = robot == "sim" and int(fin.get("collisions", 0)) > 0
-        if fin["status"] == "reached" and not collided:
-            return
-        if fin["status"] == "finished":
-            reached = bool(fin.get("true_reached"))
-            if reached and not collided:
-                return
-            why = "open loop: the true pose is not within the goal tolerance" if not reached else ""
-        else:
-            why = fin["reason"]
-        if collided:
-            why = (why + "; " if why and fin["status"] != "reached" else "") + \
-                f"the body collided with the true world at {fin['collisions']} sampled poses"
-        print(f"arcnav: run: goal not reached: {why}", file=sys.stderr, flush=True)
-        raise typer.Exit(1)
+        with atomic_output(rrd, f"--rrd {rrd}") as tmp:
+            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None)
+    _summary(fin, robot)
+    if fin.get("success"):
+        return 0
+    print(f"arcnav: run: goal not reached: {_why(fin)}", file=sys.stderr, flush=True)
+    return 1
+
+
+def _bad_input_log(log_fh: Any, map_path: str, library: Path | None, planner: str, opts: Any, header: dict,
+                   reason: str, guard: Any) -> None:
+    """A header (what is known) and a final line ``error`` for a run refused for bad input."""
+    from arcnav.execution.runner import RUN_FORMAT, RUN_VERSION  # noqa: PLC0415
+
+    head = {"format": RUN_FORMAT, "version": RUN_VERSION, "type": "header", "map": map_path,
+            "library": None if library is None else str(library), "planner": planner, "start": None, "goal": None,
+            "goal_tolerance": None, "options": None, "plan": None, **header}
+    final = {"type": "final", "status": "error", "reason": f"bad input: {reason}", "cycles": 0, "replans": 0,
+             "contacts": 0, "contact_points": [], "final_estimate": None, "final_error": None, "true_pose": None,
+             "true_error": None, "true_reached": None, "counters": {}, "faults": [], "fault_details": [],
+             "shutdown": None, "success": False}
+    try:
+        with guard.holding():
+            log_fh.write_line(json.dumps(head))
+            log_fh.write_line(json.dumps(final))
+    except InputError:
+        pass
+
+
+def _why(fin: dict) -> str:
+    """Why a run that did not succeed failed, in one line."""
+    parts = []
+    status = fin["status"]
+    te = fin.get("true_error")
+    if status == "reached" and fin.get("true_reached") is False and te:
+        parts.append(f"the estimate reached the goal but the true pose is {te['xy_m']:.2f} m, "
+                     f"{math.degrees(te['theta_rad']):.1f} deg from it")
+    elif status == "finished":
+        if fin.get("true_reached") is False:
+            parts.append("open loop: the true pose is not within the goal tolerance")
+    elif status != "reached":
+        parts.append(fin["reason"])
+    if int(fin.get("collisions", 0) or 0) > 0:
+        parts.append(f"the body collided with the true world at {fin['collisions']} sampled poses")
+    return "; ".join(parts) or fin["reason"]
 
 
 def _summary(fin: dict, robot: str) -> None:
@@ -204,4 +301,7 @@ def _summary(fin: dict, robot: str) -> None:
         lines.append(f"final error (true pose): {te['xy_m']:.3f} m, {math.degrees(te['theta_rad']):.1f} deg")
     if robot == "sim":
         lines.append(f"collisions (sim, sampled poses): {fin.get('collisions', 0)}")
+    if fin.get("faults"):
+        lines.append(f"faults: {len(fin['faults'])}: " + "; ".join(fin["faults"][:5])
+                     + (" ..." if len(fin["faults"]) > 5 else ""))
     typer.echo("\n".join(lines))

@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Control", "CycleCommand", "Contact", "Observation", "Robot"]
+__all__ = ["Control", "CycleCommand", "Contact", "Fault", "FAULT_KINDS", "Observation", "Robot", "ShutdownReport"]
 
 Control = tuple[float, float, str]  # (a3_deg, k1, direction), as in a plan step
 
@@ -66,6 +66,59 @@ class Contact:
         return "centre" if abs(y) < 0.01 else ("left" if y > 0 else "right")
 
 
+FAULT_KINDS = ("hardware_error", "voltage", "temperature", "tracking_error", "servo_lost", "bus", "rate")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Something wrong with the robot's hardware, as the robot reports it.
+
+    ``kind`` is one of :data:`FAULT_KINDS`: a servo's hardware error status
+    bits, its input voltage or temperature outside the limits, a joint
+    further from its goal than the tracking limit (stalled, blocked), a servo
+    that no longer answers, the bus as a whole, or a control loop that cannot
+    keep its rate. ``stop`` says whether the executor must stop the robot for
+    it (the servo map configures this per kind; a lost servo or bus always
+    stops, a late control loop never does). ``message`` is one line naming
+    the servo and the fault.
+    """
+
+    kind: str
+    message: str
+    servo_id: int | None = None
+    joint: str | None = None
+    stop: bool = True
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise ValueError(f"fault kind must be one of {FAULT_KINDS}, got {self.kind!r}")
+
+    def __str__(self) -> str:
+        return self.message
+
+    def as_dict(self) -> dict[str, object]:
+        return {"kind": self.kind, "message": self.message, "servo_id": self.servo_id, "joint": self.joint,
+                "action": "stop" if self.stop else "warn"}
+
+
+@dataclass(frozen=True)
+class ShutdownReport:
+    """What releasing the robot achieved (``Robot.close``).
+
+    ``may_be_powered`` names the servos whose torque could not be confirmed
+    off (``"12 (pitch_2)"``); empty when every servo was confirmed off, or for
+    a robot without servos.
+    """
+
+    may_be_powered: tuple[str, ...] = ()
+    confirmed_off: int = 0
+    notes: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        return not self.may_be_powered
+
+
 @dataclass(frozen=True)
 class Observation:
     """What the robot reports after a cycle.
@@ -76,7 +129,8 @@ class Observation:
     ``completed`` is False when the cycle was cut short (an antenna contact
     above the stop force); ``fraction`` is how much of it ran (0..1).
     ``true_pose`` is set only by simulators (for evaluation, never used by the
-    executor).
+    executor). ``faults`` are the hardware faults the robot found during the
+    cycle (:class:`Fault`); a fault with ``stop`` ends the run.
     """
 
     cycle: int
@@ -87,7 +141,7 @@ class Observation:
     contacts: tuple[Contact, ...] = ()
     t_s: float = 0.0
     true_pose: tuple[float, float, float] | None = None
-    faults: tuple[str, ...] = field(default=())  # hardware faults (servo errors, voltage, ...)
+    faults: tuple[Fault, ...] = field(default=())
 
 
 @runtime_checkable
@@ -102,6 +156,9 @@ class Robot(Protocol):
         """Hold the current shape (torque stays on); safe to call at any time."""
         ...
 
-    def close(self) -> None:
-        """Release the hardware (torque off, port closed); idempotent."""
+    def close(self) -> ShutdownReport | None:
+        """Release the hardware (torque off, port closed); idempotent; never raises for the hardware.
+
+        Returns what the release achieved (``None``: nothing to report, e.g. a simulator).
+        """
         ...

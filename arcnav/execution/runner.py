@@ -3,31 +3,43 @@
 ``run(robot, state, env, options)`` loops ``command -> robot.execute ->
 observation -> step`` until the executor stops (reached / failed / finished),
 writing one ``arcnav.run`` JSON line per cycle as it goes (flushed), a header
-line first and a final line last (``docs/run-format.md``). ``robot.stop()``
-and ``robot.close()`` run in ``finally``; an interruption (Ctrl-C) or an error
-still writes the final line (status ``interrupted`` / ``error``) before the
-exception goes on.
+line first and a final line last (``docs/run-format.md``).
+
+The shutdown always runs, in ``finally``, inside ``hold_signals()`` (the CLI's
+signal guard: no further SIGINT/SIGTERM can cut it short): ``robot.stop()``,
+then ``robot.close()`` (torque off, best effort, with a report of servos that
+may still be powered), then the final line, which says what happened
+(``interrupted`` / ``error`` when an exception ends the run, before it goes
+on), lists every fault the robot reported and the shutdown's outcome, and
+whether the run succeeded (for a simulator: the *true* pose's success). A log
+that cannot be written stops the run the same way (the log keeps its whole
+lines; the error goes on as an :class:`~arcnav.textio.OutputError`).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from typing import IO, Any
 
 import numpy as np
 
 from arcnav import se2
-from arcnav.execution.model import Observation, Robot
+from arcnav.execution.model import Fault, Observation, Robot, ShutdownReport
 from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, step
 from arcnav.planning.plan import goal_reached, plan_to_dict
+from arcnav.planning.problem import Query
+from arcnav.textio import LineLog, OutputError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "final_error"]
+__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "final_error", "write_unplanned_run"]
 
 RUN_FORMAT = "arcnav.run"
 RUN_VERSION = 1
@@ -61,6 +73,11 @@ class RunResult:
     def status(self) -> str:
         return str(self.final["status"])
 
+    @property
+    def success(self) -> bool:
+        """The run reached the goal (a simulator: the true pose within the tolerance, no body collision)."""
+        return bool(self.final.get("success"))
+
 
 def final_error(pose: Sequence[float] | None, goal: Sequence[float]) -> dict[str, float] | None:
     """``{"xy_m", "theta_rad"}`` from ``pose`` to ``goal`` (None without a pose)."""
@@ -70,15 +87,18 @@ def final_error(pose: Sequence[float] | None, goal: Sequence[float]) -> dict[str
             "theta_rad": float(abs(se2.angle_diff(pose[2], goal[2])))}
 
 
-def header_record(state: ExecState, env: ExecEnv, options: ExecutorOptions,
-                  extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    q = state.query
+def header_record(state: ExecState | None, env: ExecEnv, options: ExecutorOptions,
+                  extra: Mapping[str, Any] | None = None, query: Query | None = None) -> dict[str, Any]:
+    """The log's first line; ``state`` ``None`` (with ``query``): no plan (``"plan": null``)."""
+    q = state.query if state is not None else query
+    if q is None:
+        raise ValueError("header_record needs a state or a query")
     return {
         "format": RUN_FORMAT, "version": RUN_VERSION, "type": "header",
         "map": env.map_name or env.map.source, "library": env.library_name, "planner": env.planner,
         "start": _f(q.start), "goal": _f(q.goal),
         "goal_tolerance": {"xy_m": float(q.tol_xy_m), "theta_rad": float(q.tol_theta_rad)},
-        "options": _f_map(options.as_dict()), "plan": plan_to_dict(state.plan),
+        "options": _f_map(options.as_dict()), "plan": plan_to_dict(state.plan) if state is not None else None,
         **(dict(extra) if extra else {}),
     }
 
@@ -113,22 +133,50 @@ def _cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: 
         rec["new_plan"] = {"cycles": int(p.cycles), "planning_time_s": float(p.planning_time_s),
                            "controls": [[float(s.a3_deg), float(s.k1), s.direction] for s in p.steps]}
     if obs.faults:
-        rec["faults"] = list(obs.faults)
+        rec["faults"] = [str(f) for f in obs.faults]
+        rec["fault_details"] = [f.as_dict() for f in obs.faults]
     return rec
 
 
 class _Log:
-    def __init__(self, out: IO[str] | None) -> None:
+    """The run log: a :class:`~arcnav.textio.LineLog` (whole lines, fsynced) or any text stream."""
+
+    def __init__(self, out: LineLog | IO[str] | None) -> None:
         self.out = out
 
     def write(self, rec: Mapping[str, Any]) -> None:
-        if self.out is not None:
-            self.out.write(json.dumps(rec, allow_nan=False) + "\n")
+        if self.out is None:
+            return
+        line = json.dumps(rec, allow_nan=False)
+        if isinstance(self.out, LineLog):
+            self.out.write_line(line)
+        else:
+            self.out.write(line + "\n")
             self.out.flush()
+
+    @property
+    def broken(self) -> bool:
+        return isinstance(self.out, LineLog) and self.out.broken is not None
+
+
+def _shutdown_record(report: ShutdownReport | None) -> dict[str, Any] | None:
+    if report is None:
+        return None
+    return {"torque_off_confirmed": int(report.confirmed_off), "may_be_powered": list(report.may_be_powered),
+            "notes": list(report.notes)}
+
+
+def _shutdown_text(report: ShutdownReport | None) -> str:
+    if report is None:
+        return "robot stopped"
+    if report.may_be_powered:
+        return f"robot stopped, but servo(s) {', '.join(report.may_be_powered)} may still be powered"
+    return f"robot stopped, torque off on all {report.confirmed_off} servos"
 
 
 def _final_record(state: ExecState, status: str, reason: str, cycles: int, contacts: int,
-                  true_pose: Sequence[float] | None, robot: Any) -> dict[str, Any]:
+                  true_pose: Sequence[float] | None, robot: Any, faults: Sequence[Fault] = (),
+                  shutdown: ShutdownReport | None = None) -> dict[str, Any]:
     q = state.query
     rec: dict[str, Any] = {
         "type": "final", "status": status, "reason": reason, "cycles": int(cycles), "replans": int(state.replans),
@@ -141,12 +189,32 @@ def _final_record(state: ExecState, status: str, reason: str, cycles: int, conta
     }
     if hasattr(robot, "collisions"):
         rec["collisions"] = int(robot.collisions)
+    uniq = list(dict.fromkeys(faults))
+    rec["faults"] = [str(f) for f in uniq]
+    rec["fault_details"] = [f.as_dict() for f in uniq]
+    rec["shutdown"] = _shutdown_record(shutdown)
+    if true_pose is not None:   # a simulator knows the truth: success is the truth's
+        rec["success"] = bool(status in ("reached", "finished") and rec["true_reached"] and rec.get("collisions", 0) == 0)
+    else:
+        rec["success"] = status == "reached"
     return rec
 
 
+def write_unplanned_run(log_file: LineLog | IO[str] | None, query: Query, env: ExecEnv, options: ExecutorOptions,
+                        reason: str, status: str = "failed", header_extra: Mapping[str, Any] | None = None) -> None:
+    """The log of a run that ended before its first plan: a header with ``"plan": null`` and a final line."""
+    out = _Log(log_file)
+    out.write(header_record(None, env, options, header_extra, query=query))
+    out.write({"type": "final", "status": status, "reason": " ".join(str(reason).split()), "cycles": 0, "replans": 0,
+               "contacts": 0, "contact_points": [], "final_estimate": _f(query.start), "final_error": final_error(query.start, query.goal),
+               "true_pose": None, "true_error": None, "true_reached": None, "counters": {}, "faults": [],
+               "fault_details": [], "shutdown": None, "success": False})
+
+
 def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions | None = None,
-        on_cycle: Callable[[Mapping[str, Any], ExecState], None] | None = None, log_file: IO[str] | None = None,
-        header_extra: Mapping[str, Any] | None = None) -> RunResult:
+        on_cycle: Callable[[Mapping[str, Any], ExecState], None] | None = None,
+        log_file: LineLog | IO[str] | None = None, header_extra: Mapping[str, Any] | None = None,
+        hold_signals: Callable[[], AbstractContextManager[Any]] | None = None) -> RunResult:
     """Run the closed loop to its end (module doc).
 
     Parameters
@@ -159,12 +227,15 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
     options : ExecutorOptions
     on_cycle : callable(record, state), optional
         Called after every cycle with its log record (progress display, Rerun).
-    log_file : text stream, optional
+    log_file : LineLog or text stream, optional
         Receives the ``arcnav.run`` JSON lines (flushed per line).
+    hold_signals : callable returning a context manager, optional
+        Entered around the shutdown (the CLI's ``SignalGuard.holding``).
     """
     opts = options or ExecutorOptions()
     out = _Log(log_file)
     records: list[Mapping[str, Any]] = []
+    faults: list[Fault] = []
     true_pose = None
     cycles = 0
     contacts = 0
@@ -176,6 +247,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
             obs = robot.execute(cmd)
             cycles += 1
             contacts += len(obs.contacts)
+            faults.extend(obs.faults)
             if obs.true_pose is not None:
                 true_pose = obs.true_pose
             t0 = time.perf_counter()
@@ -188,20 +260,37 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
                 on_cycle(rec, state)
             cmd = nxt
         status, reason = state.status, state.reason
-    except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted (Ctrl-C): robot stopped"
+    except KeyboardInterrupt as exc:
+        status, reason = "interrupted", f"interrupted ({getattr(exc, 'signal_name', 'SIGINT')})"
+        raise
+    except OutputError as exc:
+        status, reason = "error", f"the run log cannot be written ({exc.one_line()})"
         raise
     except BaseException as exc:
         status, reason = "error", f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        try:
-            robot.stop()
-        finally:
-            robot.close()
-            final = _final_record(state, status, reason, cycles, contacts, true_pose, robot)
+        with hold_signals() if hold_signals is not None else contextlib.nullcontext():
             try:
-                out.write(final)
-            except Exception:  # noqa: BLE001  (a broken log must not hide the original error)
-                log.exception("could not write the final run-log line")
+                robot.stop()
+            except Exception as exc:  # noqa: BLE001  (the shutdown goes on: torque off matters more)
+                log.warning("stopping the robot failed: %s", exc)
+            report: ShutdownReport | None = None
+            try:
+                report = robot.close()
+            except Exception as exc:  # noqa: BLE001
+                log.warning("releasing the robot failed: %s", exc)
+                report = ShutdownReport(may_be_powered=("all (release failed)",), notes=(str(exc),))
+            if status in ("interrupted", "error") or (report is not None and not report.ok):
+                reason = f"{reason}; {_shutdown_text(report)}"
+            final = _final_record(state, status, reason, cycles, contacts, true_pose, robot, faults, report)
+            pending = sys.exc_info()[1]
+            if pending is not None:   # the CLI reports the outcome of the shutdown with the exception
+                with contextlib.suppress(AttributeError, TypeError):
+                    pending.run_final = final  # type: ignore[union-attr]
+            if not out.broken:
+                try:
+                    out.write(final)
+                except OutputError as exc:
+                    log.warning("could not write the run log's final line: %s", exc.one_line())
     return RunResult(state=state, records=tuple(records), final=final)

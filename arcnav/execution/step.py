@@ -5,6 +5,10 @@ first cycle) and decides the next cycle:
 
 a. **estimate** -- predict with the commanded cycle (the part of it that ran)
    and update with the observed pose (:mod:`arcnav.execution.estimator`);
+   then **faults**: any hardware fault the robot reports with ``stop`` (error
+   bits, voltage, temperature, tracking error, a servo gone: the servo map says
+   which stop) ends the run at once, status ``failed``, the reason naming the
+   servo and the fault, no command (the runner then stops and releases the robot);
 b. **goal** -- the estimate within the plan's goal tolerance shrunk by
    ``goal_margin_sigma`` of its own standard deviation: status ``reached``, no
    command. When the plan runs out with the estimate within the plain tolerance
@@ -424,6 +428,13 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     state = replace(state, estimate=est, counters=counters)
     dev = plan_deviation(est.pose, state.target_pose)
     last["deviation"] = dev
+    # (a') hardware faults that stop the robot: nothing else matters (open loop too)
+    if obs is not None:
+        stops = [f for f in obs.faults if f.stop]
+        if stops:
+            more = f" (+{len(stops) - 1} more)" if len(stops) > 1 else ""
+            return replace(state, status="failed", reason=f"hardware fault: {stops[0].message}{more}",
+                           counters=_bump(state.counters, faults=len(stops)), last=last), None
     # (b) the goal
     goal_tighten: tuple[float, float] | None = None
     q = state.query

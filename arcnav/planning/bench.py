@@ -31,6 +31,7 @@ from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.verify import PlanVerificationError
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.textio import atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -303,7 +304,7 @@ def write_ompl_log(res: BenchResult, path: str | Path) -> list[Path]:
                         r.query, r.verify_failed]
                 lines.append("".join(f"{_fmt(v)}; " for v in vals))
             lines.append(".")
-        f.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        atomic_write_text(f, "\n".join(lines) + "\n")
         out.append(f)
     return out
 

@@ -46,6 +46,8 @@ class ServoBus(Protocol):
 
     port_name: str
     ids: tuple[int, ...]
+    alerts: frozenset[int]
+    """Servos whose last status packet carried the alert bit (a latched hardware error)."""
 
     @property
     def is_open(self) -> bool: ...
@@ -84,6 +86,10 @@ class ServoBus(Protocol):
 
     def read_status_all(self) -> dict[int, tuple[int, float, int]]:
         """``{id: (hardware error bits, input voltage V, temperature C)}``."""
+        ...
+
+    def read_hardware_error(self, servo_id: int) -> int:
+        """Hardware error status bits of one servo (0: none)."""
         ...
 
     def read_load_permille(self, servo_id: int) -> int:

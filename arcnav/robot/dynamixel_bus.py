@@ -1,20 +1,40 @@
 """The Dynamixel bus: protocol 2.0 over dynamixel-sdk, in ticks and servo IDs.
 
 :class:`DynamixelBus` wraps the SDK's ``PortHandler`` / ``PacketHandler(2.0)``
-and one ``GroupSyncWrite`` (goal position, 116/4) and ``GroupSyncRead``
-(present position, 132/4) for the bus's servos. Communication failures
-become :class:`HardwareError` naming the port, the servo ID and the SDK's
-result text; reads are retried ``retries`` times (each retry logged).
+and one ``GroupSyncWrite`` (goal position, 116/4) and sync reads (present
+position, 132/4; voltage and temperature; hardware error status) for the bus's
+servos; it implements :class:`arcnav.robot.bus.ServoBus`. Communication
+failures become :class:`HardwareError` naming the port, the servo ID and the
+SDK's result text; reads are retried ``retries`` times (each retry logged).
+Serial-level exceptions inside the SDK (a USB adapter pulled out, a closed
+pty) become :class:`HardwareError` too, never a traceback.
+
+Sync reads keep each status packet's error byte: its alert bit (0x80) says a
+servo has latched a hardware error, so :attr:`DynamixelBus.alerts` names the
+servos in alert after every read (the robot reads register 70 for the cause).
+
+Safety: every SDK transaction runs inside ``transaction_guard()`` (a context
+manager factory; the CLI passes one that holds SIGINT/SIGTERM until the
+transaction has ended, so an interrupt never leaves the SDK's port marked
+busy); :meth:`recover` resets the port after an interrupted transaction, and
+:meth:`torque_off_all` turns torque off on every servo it can reach, best
+effort, and says which servos may still be powered.
+
 The only module (with :mod:`arcnav.robot.emulator`) that knows control-table
 addresses.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
-from collections.abc import Iterable, Mapping, Sequence
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextlib import AbstractContextManager
+from typing import Any
 
 from arcnav.errors import InputError
+from arcnav.robot.bus import TorqueOffReport
 
 __all__ = ["ADDR_OPERATING_MODE", "ADDR_TORQUE_ENABLE", "ADDR_HARDWARE_ERROR", "ADDR_GOAL_POSITION",
            "ADDR_PRESENT_LOAD", "ADDR_PRESENT_POSITION", "ADDR_PRESENT_VOLTAGE", "ADDR_PRESENT_TEMPERATURE",
@@ -31,6 +51,8 @@ ADDR_PRESENT_POSITION = 132
 ADDR_PRESENT_VOLTAGE = 144
 ADDR_PRESENT_TEMPERATURE = 146
 POSITION_MODE = 3
+BROADCAST_ID = 0xFE
+ALERT_BIT = 0x80
 HARDWARE_ERROR_BITS = {0x01: "input voltage", 0x04: "overheating", 0x08: "motor encoder",
                        0x10: "electrical shock", 0x20: "overload"}
 
@@ -74,14 +96,17 @@ class DynamixelBus:
     baud_rate : int
     retries : int
         Extra attempts of a failed read (sync writes get no reply and are not retried).
+    transaction_guard : callable returning a context manager, optional
+        Entered around every SDK transaction (see the module doc).
 
     Use :meth:`open` (opens the port; ``InputError`` naming it when it cannot).
     """
 
-    def __init__(self, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> None:
+    def __init__(self, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2,
+                 transaction_guard: Callable[[], AbstractContextManager[Any]] | None = None) -> None:
         import dynamixel_sdk as sdk  # noqa: PLC0415
 
-        self._sdk = sdk
+        self._sdk_mod = sdk
         self.port_name = str(port)
         self.ids = tuple(int(i) for i in ids)
         if len(set(self.ids)) != len(self.ids):
@@ -89,21 +114,26 @@ class DynamixelBus:
         self.baud_rate = int(baud_rate)
         self.retries = int(retries)
         self.retry_count = 0
+        self.transaction_guard = transaction_guard
+        self.alerts: frozenset[int] = frozenset()  # servos whose last status packet had the alert bit
         self._port = sdk.PortHandler(self.port_name)
         self._ph = sdk.PacketHandler(2.0)
         self._open = False
         self._sync_write = sdk.GroupSyncWrite(self._port, self._ph, ADDR_GOAL_POSITION, 4)
+        self._sync_torque = sdk.GroupSyncWrite(self._port, self._ph, ADDR_TORQUE_ENABLE, 1)
         self._sync_read = sdk.GroupSyncRead(self._port, self._ph, ADDR_PRESENT_POSITION, 4)
         self._sync_read_status = sdk.GroupSyncRead(self._port, self._ph, ADDR_PRESENT_VOLTAGE, 3)
         self._sync_read_error = sdk.GroupSyncRead(self._port, self._ph, ADDR_HARDWARE_ERROR, 1)
+        self._sync_read_torque = sdk.GroupSyncRead(self._port, self._ph, ADDR_TORQUE_ENABLE, 1)
         for i in self.ids:
-            for g in (self._sync_read, self._sync_read_status, self._sync_read_error):
+            for g in (self._sync_read, self._sync_read_status, self._sync_read_error, self._sync_read_torque):
                 g.addParam(i)
 
     @classmethod
-    def open(cls, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2) -> DynamixelBus:
+    def open(cls, port: str, ids: Sequence[int], baud_rate: int = 1000000, retries: int = 2,
+             transaction_guard: Callable[[], AbstractContextManager[Any]] | None = None) -> DynamixelBus:
         """Open ``port`` at ``baud_rate``; raise :class:`InputError` naming the port when it cannot."""
-        bus = cls(port, ids, baud_rate=baud_rate, retries=retries)
+        bus = cls(port, ids, baud_rate=baud_rate, retries=retries, transaction_guard=transaction_guard)
         bus._port.baudrate = bus.baud_rate
         try:
             ok = bus._port.openPort()
@@ -121,10 +151,13 @@ class DynamixelBus:
         return self._open
 
     def close(self) -> None:
-        """Close the port (idempotent)."""
+        """Close the port (idempotent; a port that fails to close is logged and counted closed)."""
         if self._open:
-            self._port.closePort()
             self._open = False
+            try:
+                self._port.closePort()
+            except Exception as exc:  # noqa: BLE001  (the device may be gone already)
+                log.warning("%s: closing the port failed: %s", self.port_name, exc)
 
     def __enter__(self) -> DynamixelBus:
         return self
@@ -134,7 +167,7 @@ class DynamixelBus:
 
     # -- helpers ---------------------------------------------------------------------
     def _text(self, result: int, error: int = 0) -> str:
-        if result != self._sdk.COMM_SUCCESS:
+        if result != self._sdk_mod.COMM_SUCCESS:
             return self._ph.getTxRxResult(result)
         return self._ph.getRxPacketError(error)
 
@@ -142,21 +175,46 @@ class DynamixelBus:
         if not self._open:
             raise HardwareError(self.port_name, None, "the port is closed")
 
+    def _guard(self) -> AbstractContextManager[Any]:
+        return self.transaction_guard() if self.transaction_guard is not None else contextlib.nullcontext()
+
+    def _sdk(self, what: str, servo_id: int | None, fn: Callable[..., Any], *args: Any) -> Any:
+        """One SDK transaction inside the guard; serial-level exceptions become :class:`HardwareError`."""
+        self._check_open()
+        with self._guard():
+            try:
+                return fn(*args)
+            except Exception as exc:  # noqa: BLE001  (pyserial raises SerialException / OSError / TypeError)
+                self._port.is_using = False
+                errno = getattr(exc, "errno", None)
+                reason = os.strerror(errno) if isinstance(errno, int) else (str(exc) or type(exc).__name__)
+                raise HardwareError(self.port_name, servo_id, f"{what}: serial port error ({reason})") from None
+
+    def recover(self) -> None:
+        """Make the port usable after an interrupted transaction: clear the SDK's busy flag, drop stale bytes."""
+        if not self._open:
+            return
+        self._port.is_using = False
+        for _ in range(2):  # a late status packet may still be on its way
+            with contextlib.suppress(Exception):
+                self._port.clearPort()
+            time.sleep(0.002)
+
     def _call(self, what: str, servo_id: int, fn, *args):
         """Run an SDK TxRx call with retries; return its value (without result/error)."""
         self._check_open()
         last = ""
         for attempt in range(self.retries + 1):
-            out = fn(self._port, servo_id, *args)
+            out = self._sdk(what, servo_id, fn, self._port, servo_id, *args)
             if isinstance(out, tuple) and len(out) == 3:
                 value, result, error = out
             else:
                 value, (result, error) = None, out
             # error bit 0x80 (alert) only says a hardware error is latched: read 70 for it
-            if result == self._sdk.COMM_SUCCESS and (error & 0x7F) == 0:
+            if result == self._sdk_mod.COMM_SUCCESS and (error & 0x7F) == 0:
                 return value
             last = self._text(result, error & 0x7F)
-            if result == self._sdk.COMM_SUCCESS:
+            if result == self._sdk_mod.COMM_SUCCESS:
                 break  # the servo answered with an error: retrying will not help
             if attempt < self.retries:
                 self.retry_count += 1
@@ -166,9 +224,8 @@ class DynamixelBus:
     # -- discovery and modes ------------------------------------------------------------
     def ping(self, servo_id: int) -> int | None:
         """Model number of ``servo_id``, or ``None`` when it does not answer (no retry)."""
-        self._check_open()
-        model, result, _error = self._ph.ping(self._port, int(servo_id))
-        if result != self._sdk.COMM_SUCCESS:
+        model, result, _error = self._sdk("ping", int(servo_id), self._ph.ping, self._port, int(servo_id))
+        if result != self._sdk_mod.COMM_SUCCESS:
             return None
         return int(model)
 
@@ -198,9 +255,77 @@ class DynamixelBus:
         return int(self._call(what, servo_id, fn, address))
 
     def set_torque(self, on: bool, ids: Iterable[int] | None = None) -> None:
-        """Torque enable (64) on or off."""
+        """Torque enable (64) on or off (raises at the first servo that fails: see :meth:`torque_off_all`)."""
         for i in (self.ids if ids is None else ids):
             self.write1(i, ADDR_TORQUE_ENABLE, 1 if on else 0, what=f"torque {'on' if on else 'off'}")
+
+    def read_torque_enabled(self, servo_id: int) -> bool:
+        """Torque enable (64) of one servo."""
+        return bool(self.read(servo_id, ADDR_TORQUE_ENABLE, 1, "read torque enable"))
+
+    def torque_off_all(self, rounds: int = 3, pause_s: float = 0.05) -> TorqueOffReport:
+        """Turn torque off on every servo it can reach; never raises.
+
+        Each round: recover the port, a broadcast write and a sync write of
+        torque enable = 0 to the servos not yet confirmed, then a sync read of
+        torque enable (servos reading 0 are confirmed), then a plain write and
+        read of each servo still unconfirmed. Rounds repeat after ``pause_s``
+        (doubling) until every servo is confirmed or ``rounds`` are done.
+        """
+        pending = list(self.ids)
+        notes: list[str] = []
+        attempts = 0
+        if not self._open:
+            return TorqueOffReport((), tuple(pending), 0, ("the port is closed",))
+        for r in range(rounds):
+            attempts = r + 1
+            self.recover()
+            with contextlib.suppress(HardwareError):
+                self._sdk("broadcast torque off", None, self._ph.write1ByteTxOnly, self._port, BROADCAST_ID,
+                          ADDR_TORQUE_ENABLE, 0)
+            try:
+                g = self._sync_torque
+                g.clearParam()
+                for i in pending:
+                    g.addParam(int(i), [0])
+                self._sdk("sync torque off", None, g.txPacket)
+            except HardwareError as exc:
+                notes.append(exc.message)
+            confirmed: set[int] = set()
+            try:
+                got, _ = self._sync_rx(self._sync_read_torque, "torque enable", [(ADDR_TORQUE_ENABLE, 1, False)],
+                                       ids=pending, partial=True)
+                confirmed = {i for i, v in got.items() if v[0] == 0}
+            except HardwareError as exc:
+                notes.append(exc.message)
+            for i in [i for i in pending if i not in confirmed]:
+                try:
+                    self._plain_write1(i, ADDR_TORQUE_ENABLE, 0)
+                    if self._plain_read1(i, ADDR_TORQUE_ENABLE) == 0:
+                        confirmed.add(i)
+                except HardwareError as exc:
+                    if r == rounds - 1:
+                        notes.append(exc.message)
+            pending = [i for i in pending if i not in confirmed]
+            if not pending:
+                break
+            time.sleep(pause_s * (2 ** r))
+        off = tuple(i for i in self.ids if i not in pending)
+        if pending:
+            log.warning("%s: torque off not confirmed for servo(s) %s", self.port_name, ", ".join(map(str, pending)))
+        return TorqueOffReport(off, tuple(pending), attempts, tuple(dict.fromkeys(notes)))
+
+    def _plain_write1(self, servo_id: int, address: int, value: int) -> None:
+        """One write attempt (no retries); raise :class:`HardwareError` unless the servo acknowledged it."""
+        result, error = self._sdk("write", servo_id, self._ph.write1ByteTxRx, self._port, servo_id, address, value)
+        if result != self._sdk_mod.COMM_SUCCESS or error & 0x7F:
+            raise HardwareError(self.port_name, servo_id, f"write failed: {self._text(result, error & 0x7F)}")
+
+    def _plain_read1(self, servo_id: int, address: int) -> int:
+        value, result, error = self._sdk("read", servo_id, self._ph.read1ByteTxRx, self._port, servo_id, address)
+        if result != self._sdk_mod.COMM_SUCCESS or error & 0x7F:
+            raise HardwareError(self.port_name, servo_id, f"read failed: {self._text(result, error & 0x7F)}")
+        return int(value)
 
     def set_position_mode(self) -> None:
         """Torque off, then operating mode (11) = 3 (position control) on every servo."""
@@ -217,29 +342,70 @@ class DynamixelBus:
         for i, t in goals.items():
             v = int(t) & 0xFFFFFFFF
             g.addParam(int(i), [v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, (v >> 24) & 0xFF])
-        result = g.txPacket()
-        if result != self._sdk.COMM_SUCCESS:
+        result = self._sdk("sync write of goal positions", None, g.txPacket)
+        if result != self._sdk_mod.COMM_SUCCESS:
             raise HardwareError(self.port_name, None, f"sync write of goal positions failed: {self._ph.getTxRxResult(result)}")
 
+    def _sync_rx(self, group, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None = None,
+                 partial: bool = False) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
+        """One sync read of ``group`` (its parameters set to ``ids``), keeping each status packet's error byte.
+
+        Returns ``({id: field values}, {id: error byte})``. With ``partial`` the
+        servos that answered are returned even if some did not; otherwise a
+        missing answer raises :class:`HardwareError` (without naming the servo).
+        """
+        ids = self.ids if ids is None else tuple(int(i) for i in ids)
+        if not ids:
+            return {}, {}
+        if tuple(group.data_dict) != ids:
+            group.clearParam()
+            for i in ids:
+                group.addParam(i)
+        start = group.start_address
+        size = group.data_length
+        result = self._sdk(f"sync read of {what}", None, group.txPacket)
+        if result != self._sdk_mod.COMM_SUCCESS:
+            raise HardwareError(self.port_name, None, f"sync read of {what} failed: {self._ph.getTxRxResult(result)}")
+        out: dict[int, tuple[int, ...]] = {}
+        errors: dict[int, int] = {}
+        last = ""
+        for i in ids:
+            data, result, error = self._sdk(f"sync read of {what}", i, self._ph.readRx, self._port, i, size)
+            if result != self._sdk_mod.COMM_SUCCESS:
+                last = self._ph.getTxRxResult(result)
+                if partial:
+                    continue
+                raise HardwareError(self.port_name, None, f"sync read of {what} failed: {last}")
+            vals = []
+            for address, fsize, signed in fields:
+                off = address - start
+                v = int.from_bytes(bytes(data[off:off + fsize]), "little")
+                vals.append(_u2s(v, 8 * fsize) if signed else v)
+            out[i] = tuple(vals)
+            errors[i] = int(error)
+        self._port.is_using = False
+        return out, errors
+
     def _sync(self, group, what: str, fields: Sequence[tuple[int, int, bool]]) -> dict[int, tuple[int, ...]]:
-        """Sync read ``group``; ``{id: (value of each (address, size, signed) field)}``."""
+        """Sync read ``group`` (retried); ``{id: (value of each (address, size, signed) field)}``.
+
+        Sets :attr:`alerts` to the servos whose status packets carried the alert bit.
+        """
         self._check_open()
         last = ""
         for attempt in range(self.retries + 1):
-            result = group.txRxPacket()
-            if result == self._sdk.COMM_SUCCESS:
-                out = {}
-                for i in self.ids:
-                    vals = []
-                    for address, size, signed in fields:
-                        v = int(group.getData(i, address, size))
-                        vals.append(_u2s(v, 8 * size) if signed else v)
-                    out[i] = tuple(vals)
-                return out
-            last = self._ph.getTxRxResult(result)
-            if attempt < self.retries:
-                self.retry_count += 1
-                log.warning("sync read of %s: %s (retry %d of %d)", what, last, attempt + 1, self.retries)
+            try:
+                out, errors = self._sync_rx(group, what, fields)
+            except HardwareError as exc:
+                last = exc.message.rsplit(": ", 1)[-1]
+                if "serial port error" in exc.message:
+                    raise
+                if attempt < self.retries:
+                    self.retry_count += 1
+                    log.warning("sync read of %s: %s (retry %d of %d)", what, last, attempt + 1, self.retries)
+                continue
+            self.alerts = frozenset(i for i, e in errors.items() if e & ALERT_BIT)
+            return out
         # name the servo: the first one that does not answer a plain read
         for i in self.ids:
             if self.ping(i) is None:

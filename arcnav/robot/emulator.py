@@ -12,11 +12,29 @@ the goal at ``speed_ticks_per_s``. Present load (to emulate an antenna
 contact), hardware error bits, voltage and temperature are settable. The
 time base is injectable (``time_source``) so a test can share a fake clock
 with the robot.
+
+Like a real XL430, a servo whose hardware error status has a bit of its
+Shutdown register (63, default 0x34: overheating, electrical shock, overload)
+drops its torque and refuses to turn it on again until rebooted (the emulator
+never reboots); every status packet of a servo with a latched error carries
+the alert bit (0x80). A broadcast WRITE (ID 0xFE) is applied by every servo
+and answered by none.
+
+**Fault injection** (:class:`FaultSpec`, ``ID:KIND@T_S``; ``T_S`` counted from
+the first packet the emulator receives): ``overheat`` (85 C and the
+overheating bit), ``undervoltage`` (8.5 V and the input-voltage bit, which
+does not drop torque), ``overload`` (the overload bit and a saturated load),
+``stall`` (the motor stops moving, its load saturates; after
+:data:`STALL_OVERLOAD_S` stalled with torque on, the overload bit), ``drop``
+(the servo leaves the bus: it answers nothing and ignores every instruction,
+keeping whatever torque state it had) and ``silent=S`` (the whole bus answers
+and applies nothing for ``S`` seconds; its ID is ignored, ``*`` allowed).
 """
 from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import select
 import threading
@@ -25,7 +43,8 @@ import tty
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["ADDR", "INST", "crc16", "stuff", "unstuff", "build_packet", "EmulatedServo", "DynamixelEmulator"]
+__all__ = ["ADDR", "INST", "FAULT_KINDS", "FaultSpec", "crc16", "stuff", "unstuff", "build_packet", "EmulatedServo",
+           "DynamixelEmulator"]
 
 log = logging.getLogger(__name__)
 
@@ -37,7 +56,7 @@ ADDR = {
     "model_number": (0, 2), "firmware_version": (6, 1), "id": (7, 1), "baud_rate": (8, 1),
     "operating_mode": (11, 1), "temperature_limit": (31, 1), "max_voltage_limit": (32, 2),
     "min_voltage_limit": (34, 2), "max_position_limit": (48, 4), "min_position_limit": (52, 4),
-    "torque_enable": (64, 1), "led": (65, 1), "status_return_level": (68, 1), "hardware_error_status": (70, 1),
+    "shutdown": (63, 1), "torque_enable": (64, 1), "led": (65, 1), "status_return_level": (68, 1), "hardware_error_status": (70, 1),
     "goal_position": (116, 4), "moving": (122, 1), "present_load": (126, 2), "present_velocity": (128, 4),
     "present_position": (132, 4), "present_input_voltage": (144, 2), "present_temperature": (146, 1),
 }
@@ -48,6 +67,66 @@ _EEPROM_END = 64       # addresses below are EEPROM: writable only with torque o
 # writable RAM (70..75, hardware error status etc., and 120.. present values are read-only)
 _RW_RAM = set(range(64, 70)) | set(range(76, 120))
 MODEL_NUMBERS = {"XL430": 1060, "2XL430": 1090}
+SHUTDOWN_DEFAULT = 0x34          # overheating, electrical shock, overload (XL430 factory value)
+STALL_OVERLOAD_S = 2.0           # a stalled motor with torque on latches an overload error after this long
+FAULT_KINDS = ("overheat", "undervoltage", "overload", "stall", "drop", "silent")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A fault to inject: ``kind`` on servo ``servo_id`` (``None``: the bus) ``at_s`` after the first packet."""
+
+    servo_id: int | None
+    kind: str
+    at_s: float
+    duration_s: float = 0.0  # silent only
+
+    @classmethod
+    def parse(cls, text: str) -> FaultSpec:
+        """``ID:KIND@T_S`` (KIND in :data:`FAULT_KINDS`, ``silent=S``); raise ``ValueError`` saying what is wrong."""
+        t = str(text).strip()
+        try:
+            head, at = t.rsplit("@", 1)
+            sid_text, kind = head.split(":", 1)
+        except ValueError:
+            raise ValueError(f"fault {text!r}: want ID:KIND@T_S, e.g. 12:overheat@3.5 or *:silent=0.3@2") from None
+        kind = kind.strip()
+        duration = 0.0
+        if kind.startswith("silent"):
+            if not kind.startswith("silent="):
+                raise ValueError(f"fault {text!r}: silent needs a duration, silent=S")
+            try:
+                duration = float(kind[len("silent="):])
+            except ValueError:
+                raise ValueError(f"fault {text!r}: silent=S needs a number of seconds") from None
+            if not (duration > 0 and math.isfinite(duration)):
+                raise ValueError(f"fault {text!r}: silent=S needs a positive, finite S")
+            kind = "silent"
+        if kind not in FAULT_KINDS:
+            raise ValueError(f"fault {text!r}: unknown kind {kind!r} (one of {', '.join(FAULT_KINDS[:-1])}, silent=S)")
+        try:
+            at_s = float(at)
+        except ValueError:
+            raise ValueError(f"fault {text!r}: T_S must be a number of seconds") from None
+        if not (at_s >= 0 and math.isfinite(at_s)):
+            raise ValueError(f"fault {text!r}: T_S must be zero or positive")
+        sid_text = sid_text.strip()
+        sid: int | None = None
+        if not (kind == "silent" and sid_text in ("*", "")):
+            try:
+                sid = int(sid_text)
+            except ValueError:
+                raise ValueError(f"fault {text!r}: ID must be a servo ID (or * for silent)") from None
+            if not 0 <= sid <= 252:
+                raise ValueError(f"fault {text!r}: ID must be in 0..252")
+            if kind == "silent":
+                sid = None
+        return cls(sid, kind, at_s, duration)
+
+    def __str__(self) -> str:
+        sid = "*" if self.servo_id is None else str(self.servo_id)
+        kind = f"silent={self.duration_s:g}" if self.kind == "silent" else self.kind
+        return f"{sid}:{kind}@{self.at_s:g}"
 
 _CRC_TABLE: list[int] = []
 for _i in range(256):
@@ -111,6 +190,9 @@ class EmulatedServo:
     table: bytearray = field(default_factory=lambda: bytearray(TABLE_SIZE))
     position: float = 2048.0
     last_update_s: float | None = None
+    stalled: bool = False
+    stalled_for_s: float = 0.0
+    dropped: bool = False
 
     def __post_init__(self) -> None:
         self.set("model_number", MODEL_NUMBERS.get(self.model, 1060))
@@ -119,6 +201,7 @@ class EmulatedServo:
         self.set("baud_rate", 3)
         self.set("operating_mode", 3)
         self.set("temperature_limit", 72)
+        self.set("shutdown", SHUTDOWN_DEFAULT)
         self.set("max_voltage_limit", 140)
         self.set("min_voltage_limit", 60)
         self.set("max_position_limit", 4095)
@@ -151,6 +234,13 @@ class EmulatedServo:
             self.set("moving", 0)
             return
         goal = float(int.from_bytes(self.table[116:120], "little", signed=True))
+        if self.stalled:  # the motor is stuck: it pushes with all it has and does not move
+            self.set("present_load", 1000 if goal >= self.position else -1000)
+            self.set("moving", 0)
+            self.stalled_for_s += dt
+            if self.stalled_for_s >= STALL_OVERLOAD_S:
+                self.latch_error(0x20)
+            return
         step = self.speed_ticks_per_s * dt
         d = goal - self.position
         self.position = goal if abs(d) <= step else self.position + step * (1 if d > 0 else -1)
@@ -180,12 +270,24 @@ class EmulatedServo:
         if addr <= 11 < end and data[11 - addr] not in (0, 1, 3, 4, 16):
             return ERR_DATA_RANGE
         self.table[addr:end] = data
+        if addr <= 64 < end and self.shut_down:
+            self.table[64] = 0  # torque stays off until a reboot
         return 0
 
     def read(self, addr: int, length: int) -> tuple[int, bytes]:
         if length <= 0 or addr + length > TABLE_SIZE:
             return ERR_ACCESS, b""
         return 0, bytes(self.table[addr:addr + length])
+
+    def latch_error(self, bits: int) -> None:
+        """Set hardware error bits; bits in the Shutdown register drop the torque (as an XL430 does)."""
+        self.table[70] |= int(bits) & 0xFF
+        if self.table[70] & self.table[63]:
+            self.table[64] = 0
+
+    @property
+    def shut_down(self) -> bool:
+        return bool(self.table[70] & self.table[63])
 
     @property
     def error_flag(self) -> int:
@@ -210,7 +312,7 @@ class DynamixelEmulator:
     """
 
     def __init__(self, servos: Mapping[int, str] | Iterable[int], speed_ticks_per_s: float = 3000.0,
-                 time_source: Callable[[], float] | None = None) -> None:
+                 time_source: Callable[[], float] | None = None, faults: Iterable[FaultSpec] = ()) -> None:
         models = dict(servos) if isinstance(servos, Mapping) else {int(i): "XL430" for i in servos}
         self._lock = threading.Lock()
         self._time = time_source or time.monotonic
@@ -223,6 +325,15 @@ class DynamixelEmulator:
         self.port_name = ""
         self.packets = 0
         self.crc_errors = 0
+        self.faults: tuple[FaultSpec, ...] = tuple(faults)
+        for f in self.faults:
+            if f.servo_id is not None and f.servo_id not in self.servos:
+                raise ValueError(f"fault {f}: no servo {f.servo_id} on the emulated bus")
+        self.fired: list[tuple[float, FaultSpec]] = []   # (time since the first packet, fault), as they fire
+        self._pending = list(self.faults)
+        self._t_first: float | None = None
+        self._silent_until = -math.inf
+        self.on_fault: Callable[[float, FaultSpec], None] | None = None
 
     # -- lifecycle ---------------------------------------------------------------
     def start(self) -> DynamixelEmulator:
@@ -259,9 +370,10 @@ class DynamixelEmulator:
 
     @classmethod
     def from_servo_map(cls, servo_map, speed_ticks_per_s: float = 3000.0,
-                       time_source: Callable[[], float] | None = None) -> DynamixelEmulator:
+                       time_source: Callable[[], float] | None = None,
+                       faults: Iterable[FaultSpec] = ()) -> DynamixelEmulator:
         """Every servo of a :class:`~arcnav.robot.servomap.ServoMap`, each resting at its zero."""
-        emu = cls({s.id: s.model for s in servo_map.all_servos}, speed_ticks_per_s, time_source)
+        emu = cls({s.id: s.model for s in servo_map.all_servos}, speed_ticks_per_s, time_source, faults)
         for s in servo_map.all_servos:
             emu.set_position(s.id, s.zero_ticks)
         return emu
@@ -284,9 +396,48 @@ class DynamixelEmulator:
             self._servo(servo_id).set("present_load", max(-1000, min(1000, int(load_permille))))
 
     def set_hardware_error(self, servo_id: int, bits: int) -> None:
-        """Hardware error status bits (0x01 voltage, 0x04 overheating, 0x20 overload, ...)."""
+        """Hardware error status bits (0x01 voltage, 0x04 overheating, 0x20 overload, ...), without shutdown."""
         with self._lock:
             self._servo(servo_id).table[70] = int(bits) & 0xFF
+
+    def inject(self, fault: FaultSpec) -> None:
+        """Apply a fault now (what a scheduled :class:`FaultSpec` does when its time comes)."""
+        with self._lock:
+            self._apply(fault, self._time())
+
+    def _apply(self, f: FaultSpec, now: float) -> None:
+        elapsed = 0.0 if self._t_first is None else now - self._t_first
+        self.fired.append((elapsed, f))
+        log.info("emulator: fault %s fired at %.3f s", f, elapsed)
+        if f.kind == "silent":
+            self._silent_until = now + f.duration_s
+        else:
+            assert f.servo_id is not None
+            s = self.servos[int(f.servo_id)]
+            if f.kind == "overheat":
+                s.set("present_temperature", 85)
+                s.latch_error(0x04)
+            elif f.kind == "undervoltage":
+                s.set("present_input_voltage", 85)
+                s.latch_error(0x01)
+            elif f.kind == "overload":
+                s.set("present_load", 1000)
+                s.latch_error(0x20)
+            elif f.kind == "stall":
+                s.stalled = True
+            elif f.kind == "drop":
+                s.dropped = True
+        if self.on_fault is not None:
+            self.on_fault(elapsed, f)
+
+    def _fire_due(self, now: float) -> None:
+        if self._t_first is None:
+            self._t_first = now
+        elapsed = now - self._t_first
+        due = [f for f in self._pending if f.at_s <= elapsed + 1e-12]
+        for f in due:
+            self._pending.remove(f)
+            self._apply(f, now)
 
     def set_voltage(self, servo_id: int, volts: float) -> None:
         with self._lock:
@@ -306,8 +457,14 @@ class DynamixelEmulator:
             return int.from_bytes(s.table[116:120], "little", signed=True)
 
     def torque(self, servo_id: int) -> bool:
+        """Torque enable of a servo, read inside the emulator (also for a servo that left the bus)."""
         with self._lock:
             return bool(self._servo(servo_id).table[64])
+
+    def powered(self) -> list[int]:
+        """The servos whose torque is on."""
+        with self._lock:
+            return [i for i, s in self.servos.items() if s.table[64]]
 
     # -- serving -----------------------------------------------------------------
     def _serve(self) -> None:
@@ -366,18 +523,22 @@ class DynamixelEmulator:
         if crc16(pkt[:-2]) != crc:
             self.crc_errors += 1
             log.debug("bad CRC for ID %d", sid)
-            return [_status(sid, ERR_CRC)] if sid in self.servos else []
+            return [_status(sid, ERR_CRC)] if sid in self.servos and not self.servos[sid].dropped else []
         body = unstuff(pkt[7:-2])
         inst, params = body[0], body[1:]
         with self._lock:
             now = self._time()
+            self._fire_due(now)
             for s in self.servos.values():
                 s.advance(now)
+            if now < self._silent_until:
+                return []  # the bus is silent: nothing is received, nothing answered
             return self._dispatch(sid, inst, params)
 
     def _dispatch(self, sid: int, inst: int, p: bytes) -> list[bytes]:
+        live = {i: s for i, s in self.servos.items() if not s.dropped}
         if inst == INST["ping"]:
-            targets = list(self.servos) if sid == BROADCAST_ID else ([sid] if sid in self.servos else [])
+            targets = list(live) if sid == BROADCAST_ID else ([sid] if sid in live else [])
             out = []
             for t in targets:
                 s = self.servos[t]
@@ -391,8 +552,8 @@ class DynamixelEmulator:
             data = p[4:]
             for k in range(0, len(data) - rec + 1, rec):
                 t = data[k]
-                if t in self.servos:
-                    self.servos[t].write(addr, bytes(data[k + 1:k + rec]))
+                if t in live:
+                    live[t].write(addr, bytes(data[k + 1:k + rec]))
             return []
         if inst == INST["sync_read"]:
             if sid != BROADCAST_ID or len(p) < 4:
@@ -400,14 +561,18 @@ class DynamixelEmulator:
             addr, length = p[0] | (p[1] << 8), p[2] | (p[3] << 8)
             out = []
             for t in p[4:]:
-                if t in self.servos:
-                    s = self.servos[t]
+                if t in live:
+                    s = live[t]
                     err, data = s.read(addr, length)
                     out.append(_status(t, err | s.error_flag, data))
             return out
-        if sid not in self.servos:
-            return []  # unknown ID (or broadcast READ/WRITE): no reply
-        s = self.servos[sid]
+        if sid == BROADCAST_ID and inst == INST["write"] and len(p) >= 3:
+            for s in live.values():  # a broadcast write is applied by every servo, answered by none
+                s.write(p[0] | (p[1] << 8), bytes(p[2:]))
+            return []
+        if sid not in live:
+            return []  # unknown ID, a servo off the bus (or a broadcast READ): no reply
+        s = live[sid]
         if inst == INST["read"]:
             if len(p) != 4:
                 return [_status(sid, ERR_DATA_LENGTH | s.error_flag)]

@@ -2,17 +2,34 @@
 
 :class:`DynamixelRobot` streams one gait cycle of joint targets
 (:mod:`arcnav.robot.joints`, converted to ticks by the servo map) at the servo
-map's control rate; a cycle lasts the library's ``gait.period_s``. Every
-``read_every``-th tick it reads the present positions back (before writing the
-next goal, so the servos had one control period to follow) and keeps the
-cycle's tracking error ``max |goal - present|``; after each cycle it reads
-every servo's hardware error status, voltage and temperature and reports what
-is outside the servo map's limits (and a tracking error above
-``limits.max_tracking_error_deg``) as ``faults``. When the command changes
-between cycles (A3, k1 or direction) the shape is blended from the old gait
-to the new one over the first ``blend_fraction`` of the cycle (a smoothstep
-at equal phase, so the joints never jump); the first cycle blends from the
-shape the robot is in.
+map's control rate over any :class:`~arcnav.robot.bus.ServoBus`; a cycle lasts
+the library's ``gait.period_s``. Every ``read_every``-th tick it reads the
+present positions back (before writing the next goal, so the servos had one
+control period to follow) and keeps the cycle's tracking error
+``max |goal - present|``. When the command changes between cycles (A3, k1 or
+direction) the shape is blended from the old gait to the new one over the
+first ``blend_fraction`` of the cycle (a smoothstep at equal phase, so the
+joints never jump); the first cycle blends from the shape the robot is in.
+
+Faults stop the robot at once. During a cycle: a tracking error above
+``limits.max_tracking_error_deg`` (at the read that sees it), a servo whose
+status packets carry the alert bit (its hardware error status is read for the
+cause), a servo or the whole bus no longer answering (any communication
+failure mid-cycle), and every second and at the end of the cycle the hardware
+error status, input voltage and temperature of every servo against the servo
+map's limits. A fault whose kind the servo map's ``fault_actions`` marks
+``stop`` (all by default; a lost servo or bus always) ends the cycle there:
+the robot writes nothing more, and the :class:`Observation` carries the
+:class:`~arcnav.execution.model.Fault` objects (``warn`` faults are only
+carried and logged). The executor then ends the run and the runner releases
+the robot: :meth:`DynamixelRobot.close` turns torque off best effort on every
+servo (:meth:`~arcnav.robot.bus.ServoBus.torque_off_all`) and reports which
+servos may still be powered.
+
+Timing: ticks are due at ``t0 + i dt``; a loop that falls more than one tick
+behind skips the targets whose time has passed (so a cycle keeps its period and
+its shape in phase) and, the first time, warns once and reports a ``rate``
+fault (a warning, not a stop); every cycle records its ticks skipped.
 
 Pose sources: ``None`` (dead reckoning: the Observation's pose is ``None``
 and the executor dead-reckons; the robot keeps its own dead-reckoned estimate
@@ -38,10 +55,11 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.execution.model import Contact, CycleCommand, Observation
+from arcnav.execution.model import Contact, CycleCommand, Fault, Observation, ShutdownReport
 from arcnav.gm.body import body_shape
 from arcnav.planning.plan import cycle_track
 from arcnav.primitives.library import PrimitiveLibrary, load_library
+from arcnav.robot.bus import ServoBus
 from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError, describe_hardware_error
 from arcnav.robot.joints import GaitModel
 from arcnav.robot.servomap import TICKS_PER_TURN, Antenna, ServoMap, load_servo_map
@@ -51,6 +69,8 @@ __all__ = ["Clock", "MonotonicClock", "ManualClock", "UdpTracker", "CycleReport"
 
 log = logging.getLogger(__name__)
 _TICK_RAD = 2.0 * math.pi / TICKS_PER_TURN
+MIN_TICKS_PER_CYCLE = 8          # fewer targets per cycle than this is not a gait
+MAX_TICKS_PER_CYCLE = 200_000    # nor is a cycle of more than this many (a wrong period or rate)
 
 
 class Clock(Protocol):
@@ -198,7 +218,9 @@ class CycleReport:
     ``tracking_error_rad`` is the largest ``|goal - present|`` over the
     cycle's reads (rad, goal = the target written one tick before the read),
     on joint ``worst_joint``; ``n_clamped`` counts targets clamped to servo
-    limits; ``reads`` how many position reads were made.
+    limits; ``reads`` how many position reads were made; ``skipped_ticks``
+    the targets skipped because the loop was late; ``duration_s`` the cycle's
+    length on the robot's clock.
     """
 
     cycle: int
@@ -208,7 +230,9 @@ class CycleReport:
     tracking_error_rad: float
     worst_joint: str
     n_clamped: int
-    faults: tuple[str, ...]
+    faults: tuple[Fault, ...]
+    skipped_ticks: int = 0
+    duration_s: float = 0.0
 
 
 class DynamixelRobot:
@@ -216,8 +240,9 @@ class DynamixelRobot:
 
     Parameters
     ----------
-    bus : DynamixelBus
-        Open bus with every servo of ``servo_map`` (see :meth:`open`).
+    bus : ServoBus
+        Open bus with every servo of ``servo_map`` (see :meth:`open`; a
+        :class:`~arcnav.robot.dynamixel_bus.DynamixelBus`, or a physics plant).
     servo_map : ServoMap
     library : PrimitiveLibrary
         Gives the robot, the gait (joint targets, ``period_s``) and the
@@ -236,7 +261,7 @@ class DynamixelRobot:
         Initial world pose of the dead-reckoned estimate (:meth:`set_pose` resets it).
     """
 
-    def __init__(self, bus: DynamixelBus, servo_map: ServoMap, library: PrimitiveLibrary,
+    def __init__(self, bus: ServoBus, servo_map: ServoMap, library: PrimitiveLibrary,
                  pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "antenna",
                  clock: Clock | None = None, read_every: int | None = None, blend_fraction: float = 0.25,
                  start_pose: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
@@ -264,7 +289,13 @@ class DynamixelRobot:
             raise ValueError(f"blend_fraction must be in [0, 1], got {blend_fraction}")
         self.blend_fraction = float(blend_fraction)
         self.period_s = float(library.period_s)
-        self.n_ticks = max(1, int(round(self.period_s * servo_map.control_rate_hz)))
+        self.n_ticks = int(round(self.period_s * servo_map.control_rate_hz))
+        if self.n_ticks < MIN_TICKS_PER_CYCLE:
+            raise InputError(servo_map.source, f"control_rate_hz {servo_map.control_rate_hz:g} gives {self.n_ticks} "
+                             f"ticks per {self.period_s:g} s gait cycle; at least {MIN_TICKS_PER_CYCLE} are needed")
+        if self.n_ticks > MAX_TICKS_PER_CYCLE:
+            raise InputError(servo_map.source, f"control_rate_hz {servo_map.control_rate_hz:g} gives {self.n_ticks} "
+                             f"ticks per {self.period_s:g} s gait cycle; at most {MAX_TICKS_PER_CYCLE} are allowed")
         self.dt_s = self.period_s / self.n_ticks
         self.gait_servos = servo_map.gait_servos
         self._servos = servo_map.all_servos
@@ -276,14 +307,18 @@ class DynamixelRobot:
         self._last_goal: NDArray[np.int64] | None = None      # last written goal ticks (all servos)
         self._owns_pose_source = False
         self._prepared = False
+        self._torque_may_be_on = False
         self._closed = False
+        self._rate_warned = False
+        self._shutdown: ShutdownReport | None = None
+        self.status_every = max(1, int(round(1.0 / self.dt_s)))  # full status read about once a second
         self.reports: list[CycleReport] = []
 
     # -- construction -------------------------------------------------------------------
     @classmethod
     def open(cls, port: str, servo_map_path: str | Path | ServoMap, library: PrimitiveLibrary | str | Path,
              pose_source: UdpTracker | str | None = None, contact_source: str | None = "auto",
-             clock: Clock | None = None, **kwargs: Any) -> DynamixelRobot:
+             clock: Clock | None = None, transaction_guard: Any = None, **kwargs: Any) -> DynamixelRobot:
         """Open the port, check every servo and make the robot ready (torque on, holding its shape).
 
         Parameters
@@ -300,6 +335,8 @@ class DynamixelRobot:
             ``"antenna"`` needs an ``antenna`` joint in the servo map; ``None`` or ``"none"``: no
             contacts; ``"auto"`` (default): the antenna if the map has one, else none.
         clock : Clock, optional
+        transaction_guard : callable returning a context manager, optional
+            Entered around every bus transaction (the CLI's signal guard).
         **kwargs
             ``read_every``, ``blend_fraction``, ``start_pose`` (see the class).
 
@@ -327,15 +364,19 @@ class DynamixelRobot:
             contact_source = "antenna" if smap.antenna is not None else None
         if contact_source == "none":
             contact_source = None
-        bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate)
+        bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate, transaction_guard=transaction_guard)
+        robot = None
         try:
             robot = cls(bus, smap, lib, pose_source=src, contact_source=contact_source, clock=clock, **kwargs)
             robot._owns_pose_source = owns
             robot.prepare()
         except BaseException:
-            bus.close()
-            if owns and src is not None:
-                src.close()
+            if robot is not None:
+                robot.close()   # torque off on whatever was switched on
+            else:
+                bus.close()
+                if owns and src is not None:
+                    src.close()
             raise
         return robot
 
@@ -349,6 +390,7 @@ class DynamixelRobot:
         present = self.bus.read_present_ticks()
         goal = np.array([present[i] for i in self._ids], dtype=np.int64)
         self.bus.write_goal_ticks(dict(zip(self._ids, goal.tolist(), strict=True)))
+        self._torque_may_be_on = True
         self.bus.set_torque(True)
         self._last_goal = goal
         self._held_rad = np.array([s.to_rad(present[s.id]) for s in self.gait_servos])
@@ -389,7 +431,7 @@ class DynamixelRobot:
         return phases, (1.0 - s) * old + s * new
 
     def execute(self, command: CycleCommand) -> Observation:
-        """Run one gait cycle (streamed at the control rate); stop early on an antenna stop force."""
+        """Run one gait cycle (streamed at the control rate); stop early on an antenna stop force or a fault."""
         if self._closed:
             raise HardwareError(self.bus.port_name, None, "the robot is closed")
         cycle_pose(self.library, command, 1.0)  # validates the command before anything moves
@@ -408,10 +450,21 @@ class DynamixelRobot:
         t0 = self.clock.now()
         max_err, worst, reads = 0.0, "", 0
         contacts: list[Contact] = []
+        faults: list[Fault] = []
         in_contact = False
         stopped_at: int | None = None
+        skipped = 0
+        max_track = math.radians(self.servo_map.limits.max_tracking_error_deg)
+        stops = self.servo_map.fault_actions.stops
 
-        def read_back() -> None:
+        def tracking_fault(stop: bool) -> Fault:
+            sid = ids[self._names.index(worst)]
+            return Fault("tracking_error", f"servo {sid} ({worst}): tracking error {math.degrees(max_err):.1f} deg "
+                         f"above {self.servo_map.limits.max_tracking_error_deg:g} deg (stalled or blocked)",
+                         servo_id=sid, joint=worst, stop=stop)
+
+        def read_back() -> bool:
+            """Read positions; True when a fault stops the cycle."""
             nonlocal max_err, worst, reads
             present = self.bus.read_present_ticks()
             err = np.abs(goal_prev - np.array([present[i] for i in ids]))
@@ -419,45 +472,90 @@ class DynamixelRobot:
             k = int(np.argmax(err))
             if err[k] * _TICK_RAD > max_err:
                 max_err, worst = float(err[k] * _TICK_RAD), self._names[k]
+            halt = False
+            if max_err > max_track and stops("tracking_error"):   # (a warning is reported at the cycle's end)
+                faults.append(tracking_fault(True))
+                halt = True
+            alerts = self.bus.alerts
+            if alerts:
+                new = self._status_faults(only=alerts, seen=faults)
+                faults.extend(new)
+                halt = halt or any(f.stop for f in new)
+            return halt
 
-        for i in range(self.n_ticks):
-            self.clock.sleep_until(t0 + i * self.dt_s)
-            if i > 0 and i % self.read_every == 0:
-                read_back()
-            if self.antenna is not None:
-                load = self.bus.read_load_permille(self.antenna.servo.id)
-                force = self.antenna.force_n(load)
-                phase = i / self.n_ticks
-                if force >= self.antenna.contact_force_n:
-                    if not in_contact:
-                        contacts.append(self._contact(command, phase, load, force, start_pose))
-                        in_contact = True
-                    if force >= self.antenna.stop_force_n:
+        i = 0
+        try:
+            while i < self.n_ticks:
+                self.clock.sleep_until(t0 + i * self.dt_s)
+                if i > 0 and i % self.read_every == 0 and read_back():
+                    stopped_at = i
+                    break
+                if i > 0 and i % self.status_every == 0:
+                    new = self._status_faults(seen=faults)
+                    faults.extend(new)
+                    if any(f.stop for f in new):
                         stopped_at = i
                         break
+                if self.antenna is not None:
+                    load = self.bus.read_load_permille(self.antenna.servo.id)
+                    force = self.antenna.force_n(load)
+                    phase = i / self.n_ticks
+                    if force >= self.antenna.contact_force_n:
+                        if not in_contact:
+                            contacts.append(self._contact(command, phase, load, force, start_pose))
+                            in_contact = True
+                        if force >= self.antenna.stop_force_n:
+                            stopped_at = i
+                            break
+                    else:
+                        in_contact = False
+                self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist(), strict=True)))
+                goal_prev = ticks[i]
+                # the next tick is due at t0 + (i + 1) dt; a loop more than a tick late skips to the current one
+                late = int((self.clock.now() - t0) / self.dt_s) - (i + 1)
+                if late >= 1:
+                    nxt = min(i + 1 + late, self.n_ticks - 1) if i + 1 < self.n_ticks else self.n_ticks
+                    skipped += max(0, nxt - (i + 1))
+                    i = max(i + 1, nxt)
                 else:
-                    in_contact = False
-            self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist(), strict=True)))
-            goal_prev = ticks[i]
-        if stopped_at is None:
-            self.clock.sleep_until(t0 + self.n_ticks * self.dt_s)
-            read_back()
+                    i += 1
+            if stopped_at is None:
+                self.clock.sleep_until(t0 + self.n_ticks * self.dt_s)
+                if read_back():
+                    stopped_at = self.n_ticks
+                else:
+                    new = self._status_faults(seen=faults)
+                    faults.extend(new)
+        except HardwareError as exc:
+            # a servo or the whole bus stopped answering mid-cycle: a fault that stops the robot
+            faults.append(self._lost_fault(exc))
+            stopped_at = i
+        duration = self.clock.now() - t0
+        if max_err > max_track and not any(f.kind == "tracking_error" for f in faults):
+            faults.append(tracking_fault(False))
+        if skipped and not self._rate_warned:
+            self._rate_warned = True
+            msg = (f"the control loop cannot keep {self.servo_map.control_rate_hz:g} Hz: {skipped} of {self.n_ticks} "
+                   f"targets of cycle {command.cycle} were skipped (lower control_rate_hz in {self.servo_map.source})")
+            log.warning("%s", msg)
+            faults.append(Fault("rate", msg, stop=False))
+        halted = any(f.stop for f in faults)
+        if stopped_at is None or (stopped_at >= self.n_ticks and not halted):
             fraction = 1.0
+            completed = True
             self._prev_control = command.control
         else:
+            completed = False
+            stopped_at = min(stopped_at, self.n_ticks)
             fraction = stopped_at / self.n_ticks
-            if stopped_at > 0:
+            if 0 < stopped_at <= self.n_ticks:
                 self._held_rad = angles[stopped_at - 1]
             elif self._prev_control is not None:  # stopped before the first write: still at the old cycle's end
                 self._held_rad = self._angles(self._prev_control, np.array([1.0]))[0]
             self._prev_control = None
         self._last_goal = np.asarray(goal_prev, dtype=np.int64)
-        faults = self._faults()
-        max_track = math.radians(self.servo_map.limits.max_tracking_error_deg)
-        if max_err > max_track:
-            faults += (f"tracking error {math.degrees(max_err):.1f} deg on {worst} above "
-                       f"{self.servo_map.limits.max_tracking_error_deg:g} deg",)
-            log.warning("%s", faults[-1])
+        for f in faults:
+            log.warning("cycle %d: %s%s", command.cycle, f.message, "" if f.stop else " (warning)")
         self._estimate = se2.compose(start_pose, cycle_pose(self.library, command, fraction))
         pose = sigma = None
         if self.pose_source is not None:
@@ -466,15 +564,26 @@ class DynamixelRobot:
                 _, p, sigma = fix
                 pose = tuple(float(v) for v in p)
                 self._estimate = np.array(pose)
-        report = CycleReport(cycle=command.cycle, ticks=(stopped_at if stopped_at is not None else self.n_ticks),
-                             reads=reads, fraction=fraction, tracking_error_rad=max_err, worst_joint=worst,
-                             n_clamped=n_clamped, faults=faults)
+        n_run = self.n_ticks if completed else int(stopped_at or 0)
+        report = CycleReport(cycle=command.cycle, ticks=n_run, reads=reads, fraction=fraction, tracking_error_rad=max_err,
+                             worst_joint=worst, n_clamped=n_clamped, faults=tuple(faults), skipped_ticks=skipped,
+                             duration_s=float(duration))
         self.reports.append(report)
-        log.info("cycle %d: %.0f %% done, tracking error %.2f deg (%s), %d faults", command.cycle,
-                 100 * fraction, math.degrees(max_err), worst or "-", len(faults))
-        return Observation(cycle=command.cycle, completed=stopped_at is None, fraction=float(fraction),
+        log.info("cycle %d: %.0f %% done, tracking error %.2f deg (%s), %d faults, %d ticks skipped", command.cycle,
+                 100 * fraction, math.degrees(max_err), worst or "-", len(faults), skipped)
+        return Observation(cycle=command.cycle, completed=completed, fraction=float(fraction),
                            pose=pose, pose_sigma=sigma, contacts=tuple(contacts), t_s=float(self.clock.now()),
-                           faults=faults)
+                           faults=tuple(faults))
+
+    def _lost_fault(self, exc: HardwareError) -> Fault:
+        sid = exc.servo_id
+        if sid is not None:
+            try:
+                name = self.servo_map.by_id(sid).name
+            except KeyError:
+                name = "?"
+            return Fault("servo_lost", f"servo {sid} ({name}) does not answer: {exc.message}", servo_id=sid, joint=name)
+        return Fault("bus", f"the servo bus failed: {exc.one_line()}")
 
     def _contact(self, command: CycleCommand, phase: float, load: int, force: float,
                  start_pose: NDArray[np.float64]) -> Contact:
@@ -501,47 +610,92 @@ class DynamixelRobot:
         return Contact(point_body_m=(float(point[0]), float(point[1])), force_n=float(force), phase=float(phase),
                        pose_at_contact=(float(pose[0]), float(pose[1]), float(pose[2])))
 
-    def _faults(self) -> tuple[str, ...]:
-        """Hardware error status, voltage and temperature outside the servo map's limits."""
+    def _status_faults(self, only: frozenset[int] | None = None, seen: Sequence[Fault] = ()) -> list[Fault]:
+        """Hardware error status, voltage and temperature outside the servo map's limits (new ones only).
+
+        ``only``: read just these servos' hardware error status (servos in
+        alert); otherwise every servo's error bits, voltage and temperature. A
+        servo that does not answer is a ``servo_lost`` fault.
+        """
         lim = self.servo_map.limits
-        out: list[str] = []
-        for i, (bits, volts, temp) in self.bus.read_status_all().items():
-            name = self.servo_map.by_id(i).name
-            if bits:
-                out.append(f"servo {i} ({name}): hardware error 0x{bits:02x} ({describe_hardware_error(bits)})")
-            if not lim.min_voltage_v <= volts <= lim.max_voltage_v:
-                out.append(f"servo {i} ({name}): input voltage {volts:.1f} V outside "
-                           f"[{lim.min_voltage_v:g}, {lim.max_voltage_v:g}] V")
-            if temp > lim.max_temperature_c:
-                out.append(f"servo {i} ({name}): temperature {temp} C above {lim.max_temperature_c:g} C")
-        for f in out:
-            log.warning("%s", f)
-        return tuple(out)
+        stops = self.servo_map.fault_actions.stops
+        known = {(f.kind, f.servo_id) for f in seen}
+        out: list[Fault] = []
+
+        def add(kind: str, sid: int, text: str) -> None:
+            if (kind, sid) in known:
+                return
+            known.add((kind, sid))
+            name = self.servo_map.by_id(sid).name
+            out.append(Fault(kind, f"servo {sid} ({name}): {text}", servo_id=sid, joint=name, stop=stops(kind)))
+
+        try:
+            if only is not None:
+                for sid in sorted(only):
+                    bits = self.bus.read_hardware_error(sid)
+                    if bits:
+                        add("hardware_error", sid, f"hardware error 0x{bits:02x} ({describe_hardware_error(bits)})")
+                return out
+            for sid, (bits, volts, temp) in self.bus.read_status_all().items():
+                if bits:
+                    add("hardware_error", sid, f"hardware error 0x{bits:02x} ({describe_hardware_error(bits)})")
+                if not lim.min_voltage_v <= volts <= lim.max_voltage_v:
+                    add("voltage", sid, f"input voltage {volts:.1f} V outside [{lim.min_voltage_v:g}, {lim.max_voltage_v:g}] V")
+                if temp > lim.max_temperature_c:
+                    add("temperature", sid, f"temperature {temp} C above {lim.max_temperature_c:g} C")
+        except HardwareError as exc:
+            f = self._lost_fault(exc)
+            if (f.kind, f.servo_id) not in known:
+                out.append(f)
+        return out
 
     def stop(self) -> None:
-        """Hold the current shape: re-send the last goals (torque stays on)."""
+        """Hold the current shape: re-send the last goals (torque stays on); never raises for the hardware."""
         if self._closed or not self._prepared or self._last_goal is None:
             return
-        self.bus.write_goal_ticks(dict(zip(self._ids, self._last_goal.tolist(), strict=True)))
+        try:
+            self.bus.write_goal_ticks(dict(zip(self._ids, self._last_goal.tolist(), strict=True)))
+        except HardwareError as exc:
+            log.warning("stop: could not hold the shape: %s", exc.one_line())
         if self._prev_control is not None:
             phases = np.array([1.0])
             self._held_rad = self._angles(self._prev_control, phases)[0]
             self._prev_control = None
 
-    def close(self) -> None:
-        """Torque off and close the port (idempotent; a failing torque-off is logged, the port still closed)."""
+    @property
+    def shutdown_report(self) -> ShutdownReport | None:
+        """What :meth:`close` achieved (``None`` before it ran)."""
+        return self._shutdown
+
+    def close(self) -> ShutdownReport:
+        """Torque off on every servo (best effort, retried; never raises) and close the port (idempotent).
+
+        Returns which servos may still be powered (also in :attr:`shutdown_report`).
+        """
         if self._closed:
-            return
+            return self._shutdown or ShutdownReport()
         self._closed = True
+        report = ShutdownReport()
         try:
-            if self.bus.is_open and self._prepared:
-                self.bus.set_torque(False)
-        except HardwareError as exc:
+            if self.bus.is_open and self._torque_may_be_on:
+                r = self.bus.torque_off_all()
+                names = {s.id: s.name for s in self._servos}
+                report = ShutdownReport(may_be_powered=tuple(f"{i} ({names.get(i, '?')})" for i in r.may_be_powered),
+                                        confirmed_off=len(r.confirmed_off), notes=r.notes)
+                if r.may_be_powered:
+                    log.warning("torque off not confirmed: servo(s) %s may still be powered", ", ".join(report.may_be_powered))
+            elif self._torque_may_be_on:
+                report = ShutdownReport(may_be_powered=tuple(f"{s.id} ({s.name})" for s in self._servos),
+                                        notes=("the bus was closed before torque off",))
+        except Exception as exc:  # noqa: BLE001  (torque off is best effort; say what happened)
             log.warning("torque off failed: %s", exc)
+            report = ShutdownReport(may_be_powered=tuple(f"{s.id} ({s.name})" for s in self._servos), notes=(str(exc),))
         finally:
             self.bus.close()
             if self._owns_pose_source and self.pose_source is not None:
                 self.pose_source.close()
+        self._shutdown = report
+        return report
 
     def __enter__(self) -> DynamixelRobot:
         return self

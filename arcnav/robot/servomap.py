@@ -12,6 +12,7 @@ robot's joints are wired::
     read_every: 1                # read present positions every k-th tick
     step_lift_deg: 25            # stepping servo angle at mid-swing
     limits: {min_voltage_v: 10.0, max_voltage_v: 12.8, max_temperature_c: 70, max_tracking_error_deg: 15}
+    fault_actions: {hardware_error: stop, voltage: stop, temperature: stop, tracking_error: stop}
     joints:
       - {name: yaw_1, id: 1, model: 2XL430, sign: 1, zero_ticks: 2048, min_ticks: 1024, max_ticks: 3072}
       ...
@@ -23,6 +24,11 @@ Joint names: ``yaw_1..yaw_{N-1}`` and ``shoulder_L0, shoulder_R0, ..``,
 optional (all or none); ``antenna`` is optional. A joint's servo angle is
 ``ticks = zero_ticks + sign * angle_rad * 4096 / (2 pi)``, clamped to
 ``[min_ticks, max_ticks]``.
+
+``fault_actions`` (optional) says, per limit, whether a fault stops the run
+(``stop``, the default for every limit) or is only logged (``warn``). A servo
+that no longer answers, or a bus that fails, always stops the run; a control
+loop that cannot keep ``control_rate_hz`` always only warns.
 
 :func:`load_servo_map` validates everything and raises
 :class:`~arcnav.errors.InputError` naming the file with a one-line problem.
@@ -45,7 +51,7 @@ from arcnav.textio import read_text_file
 
 __all__ = [
     "FORMAT", "VERSION", "TICKS_PER_TURN", "CENTRE_TICKS", "MODELS", "BAUD_RATES",
-    "Servo", "Antenna", "ServoLimits", "ServoMap", "load_servo_map", "servo_map_from_dict",
+    "Servo", "Antenna", "ServoLimits", "FaultActions", "ServoMap", "load_servo_map", "servo_map_from_dict",
 ]
 
 FORMAT = "arcnav.servomap"
@@ -58,7 +64,8 @@ BAUD_RATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000)
 _RAD_TO_TICKS = TICKS_PER_TURN / (2.0 * math.pi)
 
 _TOP_KEYS = {"format", "version", "robot", "n_segments", "port", "control_rate_hz", "read_every",
-             "step_lift_deg", "limits", "joints", "description"}
+             "step_lift_deg", "limits", "fault_actions", "joints", "description"}
+_FAULT_ACTION_KEYS = {"hardware_error", "voltage", "temperature", "tracking_error"}
 _PORT_KEYS = {"baud_rate", "protocol"}
 _LIMIT_KEYS = {"min_voltage_v", "max_voltage_v", "max_temperature_c", "max_tracking_error_deg"}
 _JOINT_KEYS = {"name", "id", "model", "sign", "zero_ticks", "min_ticks", "max_ticks"}
@@ -134,6 +141,24 @@ class ServoLimits:
 
 
 @dataclass(frozen=True)
+class FaultActions:
+    """Per limit: ``True`` when a fault of that kind stops the run (``stop``), ``False`` to only warn."""
+
+    hardware_error: bool = True
+    voltage: bool = True
+    temperature: bool = True
+    tracking_error: bool = True
+
+    def stops(self, kind: str) -> bool:
+        """Whether a fault of ``kind`` (:data:`arcnav.execution.model.FAULT_KINDS`) stops the run."""
+        if kind in ("servo_lost", "bus"):
+            return True
+        if kind == "rate":
+            return False
+        return bool(getattr(self, kind))
+
+
+@dataclass(frozen=True)
 class ServoMap:
     """A validated servo map (see the module docstring for the file)."""
 
@@ -146,6 +171,7 @@ class ServoMap:
     read_every: int = 1
     step_lift_rad: float = math.radians(25.0)
     limits: ServoLimits = field(default_factory=ServoLimits)
+    fault_actions: FaultActions = field(default_factory=FaultActions)
     robot: str = ""
     source: str = "<servo map>"
 
@@ -293,6 +319,11 @@ def servo_map_from_dict(data: Any, source: str = "<servo map>") -> ServoMap:
     limits = ServoLimits(**{k: _num(src, f"'limits.{k}'", v, positive=True) for k, v in lim.items()})
     if limits.min_voltage_v >= limits.max_voltage_v:
         raise InputError(src, f"'limits.min_voltage_v' ({limits.min_voltage_v}) must be below max_voltage_v ({limits.max_voltage_v})")
+    acts = _mapping(src, "'fault_actions'", data.get("fault_actions", {}), _FAULT_ACTION_KEYS)
+    for k, v in acts.items():
+        if v not in ("stop", "warn"):
+            raise InputError(src, f"'fault_actions.{k}' must be 'stop' or 'warn', got {v!r}")
+    fault_actions = FaultActions(**{k: v == "stop" for k, v in acts.items()})
     robot = data.get("robot", "")
     if not isinstance(robot, str):
         raise InputError(src, f"'robot' must be a string, got {robot!r}")
@@ -336,7 +367,7 @@ def servo_map_from_dict(data: Any, source: str = "<servo map>") -> ServoMap:
     servos.sort(key=lambda s: order[s.name])
     return ServoMap(n_segments=n, servos=tuple(servos), antenna=antenna, baud_rate=baud, protocol=protocol,
                     control_rate_hz=rate, read_every=read_every, step_lift_rad=math.radians(lift_deg),
-                    limits=limits, robot=robot, source=src)
+                    limits=limits, fault_actions=fault_actions, robot=robot, source=src)
 
 
 def load_servo_map(path: str | Path) -> ServoMap:

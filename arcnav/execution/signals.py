@@ -1,0 +1,129 @@
+"""SIGINT and SIGTERM as one safe stop: never inside a bus transaction, never during the shutdown.
+
+:class:`SignalGuard` installs handlers for SIGINT (Ctrl-C) and SIGTERM
+(systemd, ``docker stop``, ``timeout``). The first signal raises
+:class:`Interrupted` (a :class:`KeyboardInterrupt`, so code that already
+handles Ctrl-C handles both) at the next safe point:
+
+* outside any :meth:`SignalGuard.critical` block, at once (a planner or a
+  sleep is interrupted where it is);
+* inside one (a bus transaction: the bus enters ``critical()`` around every
+  SDK call), when the block ends, so the SDK's port is never left busy.
+
+After that first raise, and inside :meth:`SignalGuard.holding` (the
+shutdown: stop the robot, torque off, the log's final line), every further
+signal is only recorded (:attr:`SignalGuard.received`): a second Ctrl-C
+cannot cut the shutdown short. Exit code ``128 + signal``: 130 for SIGINT,
+143 for SIGTERM (:attr:`Interrupted.exit_code`).
+
+Installing handlers is process state, so only the CLI does it (in the main
+thread, for the duration of one command: ``with SignalGuard() as guard:``).
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+import signal
+from collections.abc import Iterator, Sequence
+from types import FrameType
+from typing import Any
+
+__all__ = ["Interrupted", "SignalGuard"]
+
+log = logging.getLogger(__name__)
+
+
+class Interrupted(KeyboardInterrupt):
+    """A SIGINT or SIGTERM asked the program to stop."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        super().__init__(self.signal_name)
+
+    @property
+    def signal_name(self) -> str:
+        try:
+            return signal.Signals(self.signum).name
+        except ValueError:
+            return f"signal {self.signum}"
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+
+class SignalGuard:
+    """Handlers for ``signals`` that stop safely (module doc). Use as a context manager."""
+
+    def __init__(self, signals: Sequence[int] = (signal.SIGINT, signal.SIGTERM)) -> None:
+        self.signals = tuple(int(s) for s in signals)
+        self.received: list[int] = []
+        self._depth = 0
+        self._holding = 0
+        self._raised = False
+        self._old: dict[int, Any] = {}
+
+    # -- installation -------------------------------------------------------------------
+    def install(self) -> SignalGuard:
+        for s in self.signals:
+            self._old[s] = signal.signal(s, self._handle)
+        return self
+
+    def restore(self) -> None:
+        for s, h in self._old.items():
+            with contextlib.suppress(ValueError, TypeError):
+                signal.signal(s, h)
+        self._old.clear()
+
+    def __enter__(self) -> SignalGuard:
+        return self.install()
+
+    def __exit__(self, *exc: object) -> None:
+        self.restore()
+
+    # -- state ------------------------------------------------------------------------
+    @property
+    def first(self) -> int | None:
+        """The first signal received, or ``None``."""
+        return self.received[0] if self.received else None
+
+    @property
+    def exit_code(self) -> int | None:
+        return None if self.first is None else 128 + self.first
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        self.received.append(int(signum))
+        if self._raised or self._holding or self._depth:
+            log.info("signal %d held (%s)", signum, "shutdown" if self._holding else "in a transaction")
+            return
+        self._raised = True
+        raise Interrupted(signum)
+
+    def _raise_pending(self) -> None:
+        if self.received and not self._raised and not self._holding and not self._depth:
+            self._raised = True
+            raise Interrupted(self.received[0])
+
+    # -- blocks -----------------------------------------------------------------------
+    @contextlib.contextmanager
+    def critical(self) -> Iterator[None]:
+        """A block no signal interrupts; a signal that arrived in it is raised when it ends normally."""
+        self._depth += 1
+        try:
+            yield
+        finally:
+            self._depth -= 1
+        self._raise_pending()
+
+    @contextlib.contextmanager
+    def holding(self) -> Iterator[None]:
+        """A block (the shutdown) during which every signal is only recorded; nothing is raised after it."""
+        self._holding += 1
+        try:
+            yield
+        finally:
+            self._holding -= 1
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` now if a signal is pending (for loops that hold signals themselves)."""
+        self._raise_pending()
