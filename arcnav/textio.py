@@ -46,7 +46,8 @@ def atomic_output(path: str | PathLike[str], source: str | None = None) -> Itera
     p = Path(path)
     src = str(p) if source is None else source
     try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent if str(p.parent) else ".")
+        # the temporary name keeps the target's suffix (writers such as matplotlib pick the format from it)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=f".tmp{p.suffix}", dir=p.parent if str(p.parent) else ".")
     except OSError as exc:
         raise OutputError(src, f"cannot be written ({_reason(exc)})") from None
     os.close(fd)

@@ -26,8 +26,9 @@ from typing import Any
 import numpy as np
 import typer
 
-from arcnav.cli.args import parse_floats
+from arcnav.cli.args import check_outputs, parse_floats
 from arcnav.errors import InputError
+from arcnav.textio import atomic_output, atomic_write_text
 
 log = logging.getLogger(__name__)
 
@@ -66,9 +67,7 @@ def _jsonable(obj: Any) -> Any:
 
 def _write_json(path: Path, data: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(_jsonable(data), indent=1) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_text(path, json.dumps(_jsonable(data), indent=1) + "\n")
 
 
 def _progress():
@@ -130,6 +129,7 @@ def register(app: typer.Typer) -> None:
 
         if model not in MODELS:
             raise InputError("--model", f"must be one of {', '.join(MODELS)}, got {model!r}")
+        check_outputs((("--out", out), ("--report", report), ("--plot", plot)))
         if period_s is not None and not (math.isfinite(period_s) and period_s > 0):
             raise InputError("--period-s", f"must be a positive number of seconds, got {period_s}")
         lib_path = _sim_library_path(library)
@@ -203,7 +203,8 @@ def register(app: typer.Typer) -> None:
         if plot is not None:
             from arcnav.viz.calibration_plot import plot_calibration  # noqa: PLC0415
 
-            plot_calibration(res, sim, plot, title=f"calibration of {lib_path.name} to {tracks.name}", markers=mk)
+            with atomic_output(plot, f"--plot {plot}") as tmp:
+                plot_calibration(res, sim, tmp, title=f"calibration of {lib_path.name} to {tracks.name}", markers=mk)
         s = fit["residual_summary"]
         n_bad = sum(not m.usable for m in tm)
         msg = (f"wrote {out}: {len(cal)} primitives calibrated to {len(meas)} settings "
@@ -234,6 +235,7 @@ def register(app: typer.Typer) -> None:
             raise InputError("--saturation-slope-ratio", f"must be in [0, 1], got {rho}")
         if not (sigma_deg >= 0 and gamma_bound_deg >= 0):
             raise InputError("--sigma-deg", "sigma and gamma bound must be non-negative")
+        check_outputs((("--out", out), ("--report", report), ("--plot", plot)))
         lib_path = _sim_library_path(library)
         sim = load_library(lib_path)
         if out is None:
@@ -261,8 +263,9 @@ def register(app: typer.Typer) -> None:
         if plot is not None:
             from arcnav.viz.calibration_plot import plot_calibration  # noqa: PLC0415
 
-            plot_calibration(res, sim, plot, title=f"paper-statement calibration of {lib_path.name}",
-                             settings=[(0.0, "forward")], paper=True)
+            with atomic_output(plot, f"--plot {plot}") as tmp:
+                plot_calibration(res, sim, tmp, title=f"paper-statement calibration of {lib_path.name}",
+                                 settings=[(0.0, "forward")], paper=True)
         chk = res.checks.get("paper", {})
         typer.echo(f"wrote {out}: {len(res.library)} primitives fitted to the paper's statements; "
                    f"dtheta(20 deg) = {chk.get('dtheta_at_20deg_deg') or float('nan'):.2f} deg/cycle, "
@@ -299,8 +302,9 @@ def register(app: typer.Typer) -> None:
 
         if direction not in ("forward", "backward"):
             raise InputError("--direction", f"must be forward or backward, got {direction!r}")
-        if trials < 1 or cycles < 1 or not (fps > 0):
+        if trials < 1 or cycles < 1 or not (fps > 0 and math.isfinite(fps)):
             raise InputError("--trials", "need --trials >= 1, --cycles >= 1 and --fps > 0")
+        check_outputs((("--out", out),))
         lib_path = library if library is not None else default_library_path()
         lib = load_library(lib_path)
         a3s = parse_floats(a3, "--a3")

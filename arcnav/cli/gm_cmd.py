@@ -9,6 +9,7 @@ import numpy as np
 import typer
 
 from arcnav.errors import InputError
+from arcnav.textio import atomic_write_text
 
 gm_app = typer.Typer(help="Geometric-mechanics simulation and gait analysis.", no_args_is_help=True,
                      add_completion=False, rich_markup_mode=None)
@@ -101,8 +102,8 @@ def analyze_cmd(
     out.mkdir(parents=True, exist_ok=True)
     figs = write_figures(res, out)
     md, data = _summary(res)
-    (out / "summary.md").write_text(md, encoding="utf-8")
-    (out / "summary.json").write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    atomic_write_text(out / "summary.md", md)
+    atomic_write_text(out / "summary.json", json.dumps(data, indent=1) + "\n")
     typer.echo(md)
     typer.echo("wrote " + ", ".join(str(p) for p in [*figs, out / "summary.md", out / "summary.json"]))
 

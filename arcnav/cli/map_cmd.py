@@ -59,9 +59,8 @@ def _write_png(m: object, png: Path) -> None:
 
     if png.suffix.lower() != ".png":
         raise InputError("--png", f"{png}: the file name must end in .png")
-    if not png.parent.is_dir():
-        raise InputError("--png", f"{png}: directory {png.parent} does not exist")
-    try:
-        save_map_png(m, png)
-    except OSError as exc:
-        raise InputError("--png", f"{png}: cannot be written ({exc.strerror or exc})") from None
+    from arcnav.textio import atomic_output, check_writable  # noqa: PLC0415
+
+    check_writable(png, f"--png {png}")
+    with atomic_output(png, f"--png {png}") as tmp:
+        save_map_png(m, tmp)

@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from arcnav.cli.args import parse_floats
+from arcnav.cli.args import check_outputs, parse_floats
 from arcnav.errors import InputError
+from arcnav.textio import atomic_output
 
 primitives_app = typer.Typer(help="Build, print and plot primitive libraries.", no_args_is_help=True,
                              add_completion=False, rich_markup_mode=None)
@@ -56,6 +57,7 @@ def build_cmd(
 
     if steps < 8 or poses < 2:
         raise InputError("--steps", "need --steps >= 8 and --poses >= 2")
+    check_outputs((("--out", out),))
     rob, gait = _resolve_robot(robot, gait_file, effective_steps(steps, poses))
     if not (a3_step_deg > 0 and a3_max_deg >= 0 and math.isfinite(a3_max_deg)):
         raise InputError("--a3-step", "A3 step must be positive and --a3-max non-negative")
@@ -123,7 +125,9 @@ def plot_cmd(
     lib = load_library(file)
     if out.suffix.lower() != ".png":
         raise InputError("--out", f"expected a .png file name, got {str(out)!r}")
-    plot_library(lib, out, title=str(file))
+    check_outputs((("--out", out),))
+    with atomic_output(out, f"--out {out}") as tmp:
+        plot_library(lib, tmp, title=str(file))
     typer.echo(f"wrote {out}")
 
 

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.textio import read_text_file
+from arcnav.textio import atomic_write_text, read_text_file
 
 __all__ = [
     "FORMAT",
@@ -43,6 +43,7 @@ __all__ = [
 FORMAT = "arcnav.primitives"
 VERSION = 1
 DIRECTIONS = ("forward", "backward")
+PERIOD_RANGE_S = (0.05, 3600.0)  # a gait cycle outside this is a unit error, not a robot
 _REQUIRED_ROBOT = {
     "name": str,
     "n_segments": int,
@@ -368,6 +369,11 @@ def _primitive_from_dict(src: str, i: int, d: Any) -> Primitive:
         if min(sv) < 0:
             raise InputError(src, f"{where}.sigma values must be non-negative")
         sigma = Sigma(*sv)
+    if "a3_rad" in d:
+        a3_rad = _num(src, f"{where}.a3_rad", d["a3_rad"])
+        if abs(a3_rad - math.radians(vals["a3_deg"])) > 1e-6:
+            raise InputError(src, f"{where}.a3_rad ({a3_rad:g} rad = {math.degrees(a3_rad):.4g} deg) contradicts "
+                                  f"a3_deg ({vals['a3_deg']:g})")
     extra = {k: v for k, v in d.items() if k not in _PRIM_KEYS}
     return Primitive(
         id=d["id"], a3_deg=vals["a3_deg"], k1=vals["k1"], direction=d["direction"],
@@ -392,9 +398,22 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
             raise InputError(src, f"'robot.{key}' must be positive, got {robot[key]}")
     if robot["n_segments"] < 2:
         raise InputError(src, f"'robot.n_segments' must be at least 2, got {robot['n_segments']}")
+    n_seg, seg_len, body_len = robot["n_segments"], robot["segment_length_m"], robot["body_length_m"]
+    if abs(n_seg * seg_len - body_len) > 1e-6 * max(1.0, body_len):
+        raise InputError(src, f"'robot.body_length_m' ({body_len:g}) must be n_segments x segment_length_m "
+                              f"({n_seg} x {seg_len:g} = {n_seg * seg_len:g})")
+    for key in ("segment_width_m", "hip_width_m", "leg_length_m", "mass_kg"):
+        if key in robot:
+            v = _num(src, f"'robot.{key}'", robot[key])
+            if v <= 0:
+                raise InputError(src, f"'robot.{key}' must be positive, got {v:g}")
+    if "segment_width_m" in robot and abs(float(robot["segment_width_m"]) - float(robot["body_width_m"])) > 1e-6:
+        raise InputError(src, f"'robot.body_width_m' ({robot['body_width_m']:g}) contradicts 'robot.segment_width_m' "
+                              f"({robot['segment_width_m']:g}): the bulk rectangle is the segments' width")
     gait = _section(src, data, "gait", _REQUIRED_GAIT)
-    if gait["period_s"] <= 0:
-        raise InputError(src, f"'gait.period_s' must be positive, got {gait['period_s']}")
+    if not PERIOD_RANGE_S[0] <= gait["period_s"] <= PERIOD_RANGE_S[1]:
+        raise InputError(src, f"'gait.period_s' must be in [{PERIOD_RANGE_S[0]:g}, {PERIOD_RANGE_S[1]:g}] s (one gait "
+                              f"cycle of a legged robot), got {gait['period_s']:g}")
     prov = data.get("provenance")
     if not isinstance(prov, Mapping) or prov.get("source") not in ("gm-sim", "calibrated"):
         raise InputError(src, "'provenance.source' must be 'gm-sim' or 'calibrated'")
@@ -404,7 +423,15 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
     prims = [_primitive_from_dict(src, i, d) for i, d in enumerate(prims_raw)]
     ids = [p.id for p in prims]
     if len(set(ids)) != len(ids):
-        raise InputError(src, "primitive ids must be unique")
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise InputError(src, f"primitive ids must be unique ({dup!r} appears {ids.count(dup)} times)")
+    seen: dict[tuple[float, float, str], str] = {}
+    for p in prims:
+        key = (round(p.a3_deg, 9), round(p.k1, 9), p.direction)
+        if key in seen:
+            raise InputError(src, f"primitives {seen[key]!r} and {p.id!r} are both a3_deg {p.a3_deg:g}, k1 {p.k1:g}, "
+                                  f"{p.direction}: each (a3_deg, k1, direction) must appear once")
+        seen[key] = p.id
     extra = {k: v for k, v in data.items() if k not in ("format", "version", "robot", "gait", "provenance", "primitives")}
     return PrimitiveLibrary(robot=robot, gait=gait, provenance=dict(prov), primitives=tuple(prims), extra=extra)
 
@@ -450,9 +477,7 @@ def save_library(lib: PrimitiveLibrary, path: str | Path, pose_decimals: int = 6
     """Write ``lib`` as ``arcnav.primitives`` v1 JSON (atomic replace)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    tmp.write_text(json.dumps(library_to_dict(lib, pose_decimals), indent=1) + "\n", encoding="utf-8")
-    tmp.replace(p)
+    atomic_write_text(p, json.dumps(library_to_dict(lib, pose_decimals), indent=1) + "\n")
 
 
 def default_library_path(robot: str = "robophysical", calibrated: bool = True) -> Path:

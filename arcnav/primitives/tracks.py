@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from arcnav.errors import InputError
 from arcnav.primitives.library import DIRECTIONS
-from arcnav.textio import read_text_file
+from arcnav.textio import atomic_write_text, read_text_file
 
 __all__ = ["REQUIRED_COLUMNS", "Trial", "read_tracks", "parse_tracks", "write_tracks"]
 
@@ -264,6 +264,4 @@ def write_tracks(trials: Iterable[Trial], path: str | Path, comments: Sequence[s
             h, tl = tr.head_xy_m[j], tr.tail_xy_m[j]
             w.writerow([tr.trial_id, f"{tr.a3_deg:g}", f"{tr.k1:g}", f"{tr.t_s[j]:.4f}",
                         _fmt(h[0]), _fmt(h[1]), _fmt(tl[0]), _fmt(tl[1]), tr.direction, *ext])
-    tmp = p.with_suffix(p.suffix + ".tmp")
-    tmp.write_text(buf.getvalue(), encoding="utf-8")
-    tmp.replace(p)
+    atomic_write_text(p, buf.getvalue())

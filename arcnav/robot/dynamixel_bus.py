@@ -406,11 +406,26 @@ class DynamixelBus:
                 continue
             self.alerts = frozenset(i for i, e in errors.items() if e & ALERT_BIT)
             return out
-        # name the servo: the first one that does not answer a plain read
+        raise self._blame(f"sync read of {what} failed: {last}")
+
+    def _blame(self, message: str) -> HardwareError:
+        """The error to raise after a failed group transaction: name the servo that is gone, or the bus.
+
+        Pings servos in bus order: the first that does not answer while a later
+        one does is the lost servo; when the first three (or all) do not answer,
+        the whole bus is silent.
+        """
+        missing: list[int] = []
         for i in self.ids:
             if self.ping(i) is None:
-                raise HardwareError(self.port_name, i, f"sync read of {what} failed: {last}")
-        raise HardwareError(self.port_name, None, f"sync read of {what} failed: {last}")
+                missing.append(i)
+                if len(missing) >= min(3, len(self.ids)) and len(missing) == self.ids.index(i) + 1:
+                    return HardwareError(self.port_name, None, f"{message}; no servo answers (the bus is silent)")
+            elif missing:
+                return HardwareError(self.port_name, missing[0], message)
+        if missing:
+            return HardwareError(self.port_name, None if len(missing) == len(self.ids) else missing[0], message)
+        return HardwareError(self.port_name, None, message)
 
     def read_present_ticks(self) -> dict[int, int]:
         """Sync read present positions (132/4): ``{id: ticks}`` (signed)."""
