@@ -79,3 +79,36 @@ def test_emulate_prints_a_usable_port():
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_check_shows_torque(capsys):
+    with DynamixelEmulator.from_servo_map(SMAP) as emu:
+        from arcnav.robot.dynamixel_bus import DynamixelBus  # noqa: PLC0415
+
+        with DynamixelBus.open(emu.port_name, SMAP.ids) as bus:
+            bus.set_torque(True, ids=[3])
+        code = run(["robot", "check", "--port", emu.port_name, "--servo-map", str(MAP)])
+    out = capsys.readouterr().out
+    assert code == 0
+    cells = {}
+    for ln in out.splitlines():
+        parts = [c.strip() for c in re.split(r"[│|]", ln) if c.strip()]
+        if parts and parts[0].startswith("yaw_"):
+            cells[parts[0]] = parts
+    assert cells["yaw_3"][4] == "on" and cells["yaw_2"][4] == "off"
+
+
+def test_emulate_with_faults_prints_them_and_the_torque_state(capsys):
+    code = run(["robot", "emulate", "--servo-map", str(MAP), "--duration-s", "0.3", "--fault", "3:overheat@0",
+                "--fault", "*:silent=0.1@0"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "faults: 3:overheat@0, *:silent=0.1@0" in err
+    assert "stopped; torque on: none" in err
+
+
+def test_emulate_bad_fault_spec_is_one_line_exit_2(capsys):
+    assert run(["robot", "emulate", "--servo-map", str(MAP), "--fault", "3:smoke@1"]) == 2
+    assert "--fault" in _one_error_line(capsys)
+    assert run(["robot", "emulate", "--servo-map", str(MAP), "--fault", "99:drop@1"]) == 2
+    assert "no servo 99" in _one_error_line(capsys)

@@ -82,8 +82,21 @@ def register(app: typer.Typer) -> None:
                                                 help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
     ) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
+        # everything the run needs is imported before the signal guard is installed: a signal that lands
+        # inside an import would leave a half-initialised module behind for the shutdown to trip over
+        import arcnav.execution.runner  # noqa: F401, PLC0415
+        import arcnav.execution.step  # noqa: F401, PLC0415
+        import arcnav.maps  # noqa: F401, PLC0415
+        import arcnav.planning.planner  # noqa: F401, PLC0415
         from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
         from arcnav.textio import LineLog  # noqa: PLC0415
+
+        if robot == "sim":
+            import arcnav.robot.simulated  # noqa: F401, PLC0415
+        elif robot == "dynamixel":
+            import arcnav.robot.hardware  # noqa: F401, PLC0415
+        if rrd is not None:
+            import arcnav.viz.run_rerun  # noqa: F401, PLC0415
 
         # -- flags, checked before anything is read or moves ------------------------------------
         if robot not in ROBOTS:
@@ -112,6 +125,10 @@ def register(app: typer.Typer) -> None:
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
                 what = final["reason"] if final else f"interrupted ({name})"
+                if log_fh is not None and log_fh.lines == 0:   # interrupted before anything was logged
+                    _early_log(log_fh, map_path, library, planner, header_of(robot, world, map_path, seed, noise,
+                                                                               turn_scale, drift, tracker),
+                               "interrupted", f"interrupted ({name}) before the run started", guard)
                 where = f"; {log_path} ends with the 'interrupted' line" if log_fh is not None else ""
                 print(f"arcnav: run: {what}{where}", file=sys.stderr, flush=True)
                 raise typer.Exit(exc.exit_code if isinstance(exc, Interrupted) else 130) from None
@@ -143,9 +160,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
-    header = {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
-              "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
-                      "tracker": tracker} if robot == "sim" else None}
+    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker)
     opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
     query = None
     env = None
@@ -186,7 +201,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         query = Query(s, g, tol_xy, min(tol_th, math.pi))
     except InputError as exc:
         if log_fh is not None:   # the log says what happened, even for bad input
-            _bad_input_log(log_fh, map_path, library, planner, opts, header, exc.one_line(), guard)
+            _early_log(log_fh, map_path, library, planner, header, "error", f"bad input: {exc.one_line()}", guard)
         raise
     console = Console(stderr=True)
     try:
@@ -252,15 +267,23 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     return 1
 
 
-def _bad_input_log(log_fh: Any, map_path: str, library: Path | None, planner: str, opts: Any, header: dict,
-                   reason: str, guard: Any) -> None:
-    """A header (what is known) and a final line ``error`` for a run refused for bad input."""
+def header_of(robot: str, world: str | None, map_path: str, seed: int, noise: float, turn_scale: float, drift: float,
+              tracker: bool) -> dict[str, Any]:
+    """The CLI's part of the log header (``robot``, ``world``, ``sim``)."""
+    return {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
+            "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
+                    "tracker": tracker} if robot == "sim" else None}
+
+
+def _early_log(log_fh: Any, map_path: str, library: Path | None, planner: str, header: dict, status: str,
+               reason: str, guard: Any) -> None:
+    """A header (what is known) and a final line for a run that ended before its query was known."""
     from arcnav.execution.runner import RUN_FORMAT, RUN_VERSION  # noqa: PLC0415
 
     head = {"format": RUN_FORMAT, "version": RUN_VERSION, "type": "header", "map": map_path,
             "library": None if library is None else str(library), "planner": planner, "start": None, "goal": None,
             "goal_tolerance": None, "options": None, "plan": None, **header}
-    final = {"type": "final", "status": "error", "reason": f"bad input: {reason}", "cycles": 0, "replans": 0,
+    final = {"type": "final", "status": status, "reason": reason, "cycles": 0, "replans": 0,
              "contacts": 0, "contact_points": [], "final_estimate": None, "final_error": None, "true_pose": None,
              "true_error": None, "true_reached": None, "counters": {}, "faults": [], "fault_details": [],
              "shutdown": None, "success": False}
