@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import subprocess
 import sys
 import tempfile
@@ -54,6 +55,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+_TIMES = re.compile(r"((?:planned|replanned) in )[0-9.]+ s")  # wall-clock times in the CLI's text
+
+
 def _untimed(d: Any) -> Any:
     """``d`` without the fields that are wall-clock measurements, and with the checkout's path as ``<repo>``."""
     if isinstance(d, dict):
@@ -61,7 +65,7 @@ def _untimed(d: Any) -> Any:
     if isinstance(d, list):
         return [_untimed(v) for v in d]
     if isinstance(d, str):
-        return d.replace(str(ROOT), "<repo>")
+        return _TIMES.sub(r"\1<s> s", d.replace(str(ROOT), "<repo>"))
     return d
 
 
@@ -180,7 +184,7 @@ def _first_difference(a: Any, b: Any, where: str = "") -> str | None:
 
 
 def compare(a_path: str, b_path: str) -> int:
-    a, b = json.loads(Path(a_path).read_text()), json.loads(Path(b_path).read_text())
+    a, b = (_untimed(json.loads(Path(p).read_text())) for p in (a_path, b_path))
     n_diff = n_same = 0
     for section in ("plans", "runs"):
         if section not in a or section not in b:

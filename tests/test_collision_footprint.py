@@ -126,7 +126,7 @@ def test_instantaneous_body_bulk_model_is_the_grown_rectangle():
 def _gm_points(lib, prim, u):
     """World (start-frame) vertices of every segment rectangle and leg end at fractional sample u."""
     poses = F.interpolate_poses(prim.poses, u)
-    rects, legs, radius = F._gm_body_parts(lib, prim, 2 * np.pi * u / (prim.poses.shape[0] - 1))
+    rects, legs, radius = F.gm_body_parts(lib, prim, 2 * np.pi * u / (prim.poses.shape[0] - 1))
     return np.concatenate([F._place(poses, rects).reshape(-1, 2), F._place(poses, legs).reshape(-1, 2)]), radius
 
 
@@ -153,7 +153,7 @@ def test_gm_instantaneous_body_covers_every_phase():
     prim = lib.by_id("f+20.0_k0.0")
     body = F.instantaneous_body(lib, prim, margin_m=0.01)
     phases = np.linspace(0.0, 2 * np.pi, 500)
-    rects, legs, _ = F._gm_body_parts(lib, prim, phases)
+    rects, legs, _ = F.gm_body_parts(lib, prim, phases)
     pts = np.concatenate([rects.reshape(-1, 2), legs.reshape(-1, 2)])
     assert np.all(shapely.covers(body, shapely.points(pts)))
     assert body.covers(F.bulk_rectangle(lib))
@@ -199,6 +199,6 @@ def test_library_wide_instantaneous_body_covers_every_primitive():
     body = F.instantaneous_body(lib, None, margin_m=0.0, n_phases=32, max_exact=2)  # built from a subset
     phases = np.linspace(0.0, 2 * np.pi, 32, endpoint=False)
     for prim in lib.primitives:
-        rects, legs, radius = F._gm_body_parts(lib, prim, phases)
+        rects, legs, radius = F.gm_body_parts(lib, prim, phases)
         pts = F._outline_samples(rects, legs, radius)
         assert np.all(shapely.covers(body.buffer(TOL), shapely.points(pts))), prim.id

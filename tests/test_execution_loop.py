@@ -14,7 +14,7 @@ from planning_fixtures import open_map, small_library, wall_map
 from shapely.geometry import Polygon
 
 from arcnav import se2
-from arcnav.execution.model import CycleCommand, Observation
+from arcnav.execution.robot_interface import CycleCommand, Observation
 from arcnav.execution.runner import run
 from arcnav.execution.step import ExecEnv, ExecutorOptions, map_with_contacts, start, step
 from arcnav.maps import load_map
@@ -239,7 +239,7 @@ def test_shipped_hidden_obstacle_demo():
 
 
 def test_contact_on_a_known_obstacle_adds_nothing_a_new_one_adds_a_disc_beyond_it(lib, turning):
-    from arcnav.execution.model import Contact  # noqa: PLC0415
+    from arcnav.execution.robot_interface import Contact  # noqa: PLC0415
     from arcnav.execution.step import step  # noqa: PLC0415
 
     m, env, plan, s, _ = turning
@@ -262,7 +262,7 @@ def test_contact_on_a_known_obstacle_adds_nothing_a_new_one_adds_a_disc_beyond_i
 
 
 def test_known_obstacle_contacts_that_stop_two_cycles_running_become_news(lib, turning):
-    from arcnav.execution.model import Contact  # noqa: PLC0415
+    from arcnav.execution.robot_interface import Contact  # noqa: PLC0415
     from arcnav.execution.step import step  # noqa: PLC0415
 
     m, env, plan, s, _ = turning

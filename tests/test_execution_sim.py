@@ -8,7 +8,7 @@ import pytest
 import shapely
 
 from arcnav import se2
-from arcnav.execution.model import CycleCommand, Robot
+from arcnav.execution.robot_interface import CycleCommand, Robot
 from arcnav.maps.model import Map
 from arcnav.primitives.analytic import analytic_library
 from arcnav.robot.simulated import SimulatedRobot, true_track

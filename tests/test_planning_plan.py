@@ -20,8 +20,8 @@ from arcnav.planning.plan import (
     plan_summary,
     plan_to_dict,
     rle_sequence,
-    step_displacement,
 )
+from arcnav.primitives.interpolation import displacement
 
 FORMAT_KEYS = {"format", "version", "status", "map", "library", "planner", "start", "goal", "goal_tolerance",
                "steps", "path", "cycles", "length_m", "planning_time_s", "expansions"}
@@ -47,7 +47,7 @@ def test_steps_chain_by_composition(lib):
 
 
 def test_interpolated_a3_is_linear_between_neighbours(lib):
-    d, nearest = step_displacement(lib, 7.3, 0.0, "forward")
+    d, nearest = displacement(lib, 7.3, 0.0, "forward")
     lo, hi = lib.by_id("f+7.0_k0.0"), lib.by_id("f+8.0_k0.0")
     assert np.allclose(d, 0.7 * lo.displacement + 0.3 * hi.displacement)
     assert nearest.id == lo.id
@@ -56,7 +56,7 @@ def test_interpolated_a3_is_linear_between_neighbours(lib):
     track, _ = cycle_track(lib, 7.3, 0.0, "forward")
     assert np.allclose(track[0], 0.0) and np.allclose(track[-1], d)
     with pytest.raises(ValueError):
-        step_displacement(lib, 25.0, 0.0, "forward")
+        displacement(lib, 25.0, 0.0, "forward")
 
 
 def test_path_samples_every_cycle_and_joins_steps(lib):

@@ -12,14 +12,16 @@ import pytest
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.execution.model import CycleCommand, Robot
+from arcnav.execution.robot_interface import CycleCommand, Robot
 from arcnav.gm.robot import gait_from_dict, robot_from_dict
 from arcnav.primitives.library import default_library_path, load_library
+from arcnav.robot.clock import ManualClock
 from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError
 from arcnav.robot.emulator import DynamixelEmulator
-from arcnav.robot.hardware import DynamixelRobot, ManualClock, UdpTracker, cycle_pose
+from arcnav.robot.hardware import DynamixelRobot, cycle_pose
 from arcnav.robot.joints import joint_targets
 from arcnav.robot.servomap import FaultActions, load_servo_map
+from arcnav.robot.udp_tracker import UdpTracker
 
 REPO = Path(__file__).resolve().parents[1]
 SMAP = dataclasses.replace(load_servo_map(REPO / "robots" / "robophysical.servos.yaml"), control_rate_hz=25.0)
@@ -291,7 +293,8 @@ def test_udp_tracker_newest_fix_and_age():
 
 def test_robot_with_tracker_and_open_close(rig):
     emu, _, clock, _ = rig
-    robot = DynamixelRobot.open(emu.port_name, SMAP, LIB, pose_source="udp:0", contact_source="none", clock=clock)
+    robot = DynamixelRobot.open(emu.port_name, SMAP, LIB, pose_source=UdpTracker(0, clock=clock), close_pose_source=True,
+                                contact_source=None, clock=clock)
     try:
         assert all(emu.torque(i) for i in SMAP.ids)
         tr = robot.pose_source

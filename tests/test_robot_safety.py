@@ -18,13 +18,14 @@ import numpy as np
 import pytest
 from robot_rig import LIB, exec_env, servo_map, short_library, straight_plan
 
-from arcnav.execution.model import Fault
+from arcnav.execution.robot_interface import Fault
 from arcnav.execution.runner import run
 from arcnav.execution.signals import Interrupted, SignalGuard
 from arcnav.execution.step import ExecutorOptions, start
+from arcnav.robot.clock import ManualClock, MonotonicClock
 from arcnav.robot.dynamixel_bus import DynamixelBus
 from arcnav.robot.emulator import DynamixelEmulator, FaultSpec
-from arcnav.robot.hardware import DynamixelRobot, ManualClock, MonotonicClock
+from arcnav.robot.hardware import DynamixelRobot
 from arcnav.robot.servomap import FaultActions
 
 SMAP = servo_map(25.0)           # 100 ticks per 4 s cycle (manual clock: instantaneous)
@@ -273,7 +274,7 @@ def test_a_loop_that_cannot_keep_its_rate_warns_once_and_keeps_the_period():
     emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
     try:
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=MonotonicClock())
-        from arcnav.execution.model import CycleCommand  # noqa: PLC0415
+        from arcnav.execution.robot_interface import CycleCommand  # noqa: PLC0415
 
         obs = [robot.execute(CycleCommand(k, 0.0, 0.0, "forward")) for k in range(3)]
         robot.close()

@@ -43,11 +43,12 @@ def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, t
         raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
     try:
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
+        from arcnav.robot.udp_tracker import UdpTracker  # noqa: PLC0415
     except ImportError as exc:
         raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
-    source = f"udp:{tracker_port}" if tracker_port is not None else "dead-reckoning"
-    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, start_pose=tuple(start),
-                               transaction_guard=transaction_guard)
+    source = UdpTracker(tracker_port) if tracker_port is not None else None  # None: dead reckoning
+    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, close_pose_source=True,
+                               start_pose=tuple(start), transaction_guard=transaction_guard)
 
 
 def register(app: typer.Typer) -> None:

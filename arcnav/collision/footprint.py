@@ -262,9 +262,6 @@ def gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
     return rects, legs, radius
 
 
-# robot/simulated.py (issue 9's file) still imports the old name; it moves to gm_body_parts with it
-_gm_body_parts = gm_body_parts
-
 
 def _place(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.float64]:
     """Transform body-frame points ``(S, ..., 2)`` by per-sample poses ``(S, 3)``."""

@@ -37,19 +37,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
-from arcnav.planning.plan import _resample, cycle_track, step_displacement
+from arcnav.arrays import readonly
+from arcnav.primitives.interpolation import displacement, pose_after
 from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = ["Estimate", "cycle_displacement", "cycle_sigma", "predict", "update", "compose_jacobians"]
 
 #: Process noise per cycle when the library gives no sigma (m, m, rad): small, not zero.
 DEFAULT_SIGMA = (0.005, 0.005, math.radians(1.0))
-
-
-def _ro(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.array(a, dtype=float, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)
@@ -65,8 +60,8 @@ class Estimate:
         c = np.array(self.cov, dtype=float).reshape(3, 3)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(c))):
             raise ValueError("estimate must be finite")
-        object.__setattr__(self, "pose", _ro(p))
-        object.__setattr__(self, "cov", _ro(0.5 * (c + c.T)))
+        object.__setattr__(self, "pose", readonly(p))
+        object.__setattr__(self, "cov", readonly(0.5 * (c + c.T)))
 
     @classmethod
     def at(cls, pose: Sequence[float], sigma: Sequence[float] = (0.0, 0.0, 0.0)) -> Estimate:
@@ -96,27 +91,15 @@ def cycle_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, directio
                        fraction: float = 1.0) -> NDArray[np.float64]:
     """The library's displacement ``(3,)`` of one cycle, or of its first ``fraction`` (0..1).
 
-    A whole cycle is the plan format's displacement (:func:`step_displacement`);
-    a part of one is the library's pose track at that fraction of the cycle
-    (linear between samples, heading unwrapped).
+    :func:`arcnav.primitives.interpolation.pose_after`: a whole cycle is the
+    plan format's displacement, a part of one the pose track at that fraction.
     """
-    f = float(min(max(fraction, 0.0), 1.0))
-    if f >= 1.0 - 1e-12:
-        d, _ = step_displacement(lib, a3_deg, k1, direction)
-        return np.array(d, dtype=float)
-    if f <= 0.0:
-        return np.zeros(3)
-    track, _ = cycle_track(lib, a3_deg, k1, direction)
-    t = _resample(track, track.shape[0])  # heading unwrapped
-    u = np.linspace(0.0, 1.0, t.shape[0])
-    out = np.array([np.interp(f, u, t[:, j]) for j in range(3)])
-    out[2] = se2.wrap_angle(out[2])
-    return out
+    return pose_after(lib, a3_deg, k1, direction, fraction)
 
 
 def cycle_sigma(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> NDArray[np.float64]:
     """One-cycle sigma ``(3,)`` at ``a3_deg``: the nearest library entry's, else :data:`DEFAULT_SIGMA`."""
-    _, nearest = lib.interpolate(a3_deg, k1, direction)
+    _, nearest = displacement(lib, a3_deg, k1, direction)
     if nearest.sigma is None:
         return np.array(DEFAULT_SIGMA)
     return nearest.sigma.as_array()

@@ -31,9 +31,10 @@ from typing import IO, Any
 import numpy as np
 
 from arcnav import se2
-from arcnav.execution.model import Fault, Observation, Robot, ShutdownReport
+from arcnav.execution.robot_interface import Fault, Observation, Robot, ShutdownReport
 from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, step
-from arcnav.planning.plan import goal_reached, plan_to_dict
+from arcnav.planning.goal import CHECK_SLACK
+from arcnav.planning.plan import plan_to_dict
 from arcnav.planning.problem import Query
 from arcnav.textio import LineLog, OutputError
 
@@ -184,7 +185,7 @@ def _final_record(state: ExecState, status: str, reason: str, cycles: int, conta
         "final_estimate": _f(state.estimate.pose),
         "final_error": final_error(state.estimate.pose, q.goal),
         "true_pose": _f(true_pose), "true_error": final_error(true_pose, q.goal),
-        "true_reached": None if true_pose is None else bool(goal_reached(true_pose, q.goal, q.tol_xy_m, q.tol_theta_rad)),
+        "true_reached": None if true_pose is None else q.region.contains(true_pose, slack=CHECK_SLACK),
         "counters": dict(state.counters),
     }
     if hasattr(robot, "collisions"):

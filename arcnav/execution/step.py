@@ -62,6 +62,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 from types import MappingProxyType
 from typing import Any
 
@@ -71,23 +72,36 @@ import shapely
 from arcnav import se2
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate, cycle_displacement, cycle_sigma, predict, update
-from arcnav.execution.model import CycleCommand, Observation
+from arcnav.execution.robot_interface import CycleCommand, Observation
 from arcnav.maps import raster
 from arcnav.maps.arcnav_yaml import circle_polygon
 from arcnav.maps.model import Map
-from arcnav.planning.analytic import compose_fixed
-from arcnav.planning.plan import Plan, goal_reached
+from arcnav.planning.goal import CHECK_SLACK, GoalRegion
+from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
+from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
 
 log = logging.getLogger(__name__)
 
 __all__ = [
-    "ExecutorOptions", "ExecState", "ExecEnv", "ContextCache", "map_with_contacts", "start", "step",
+    "ExecutorOptions", "ExecState", "ExecEnv", "ContextCache", "ReplanReason", "map_with_contacts", "start", "step",
     "plan_deviation",
 ]
 
 STATUSES = ("running", "reached", "failed", "finished")
+_REACHED = "goal reached (estimate within the tolerance)"
+
+
+class ReplanReason(StrEnum):
+    """Why the executor made a plan; the value is what the run log says (``replan_reason``, ``plans``)."""
+
+    INITIAL = "initial"              # the plan the run started with
+    CONTACT = "contact"              # an antenna contact added an obstacle
+    DEVIATION = "deviation"          # the estimate is off the plan by more than the thresholds
+    BLOCKED = "blocked"              # no next cycle is free from the estimate
+    PLAN_ENDED = "plan ended"        # the plan ran out short of the goal
+    GOAL_NOT_SURE = "goal not sure"  # the plan ran out inside the tolerance but not surely
 
 
 @dataclass(frozen=True)
@@ -229,8 +243,7 @@ class ExecState:
     ``plan`` is the current plan; ``index`` the next step of it to run (the
     step whose start pose the robot should now be at); ``contacts`` the world
     contact points so far; ``plans`` every plan with the cycle it was made at
-    and why (``"initial"``, ``"contact"``, ``"deviation"``, ``"blocked"``,
-    ``"plan ended"``, ``"goal not sure"``); ``last`` what the latest step did (deviation, replan
+    and why (a :class:`ReplanReason`); ``last`` what the latest step did (deviation, replan
     reason, planning time, correction); ``counters`` totals for the run.
     """
 
@@ -246,8 +259,8 @@ class ExecState:
     last_command: CycleCommand | None = None
     backoff_left: int = 0
     known_streak: int = 0
-    pending_replan: str | None = None
-    plans: tuple[tuple[int, str, Plan], ...] = ()
+    pending_replan: ReplanReason | None = None
+    plans: tuple[tuple[int, ReplanReason, Plan], ...] = ()
     last: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     counters: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
 
@@ -277,7 +290,7 @@ def start(plan: Plan, options: ExecutorOptions | None = None, estimate: Estimate
     opts = options or ExecutorOptions()
     est = estimate or Estimate.at(plan.start, opts.initial_sigma)
     q = Query(plan.start, plan.goal, plan.goal_tol_xy_m, min(plan.goal_tol_theta_rad, math.pi))
-    return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, "initial", plan),),
+    return ExecState(plan=plan, index=0, estimate=est, query=q, plans=((0, ReplanReason.INITIAL, plan),),
                      counters={"contacts": 0, "corrections": 0, "backoffs": 0, "retries": 0, "known_contacts": 0,
                                "observed": 0, "dead_reckoned": 0})
 
@@ -319,7 +332,7 @@ def _is_known(m: Map, p: Sequence[float], tol_m: float) -> bool:
     return bool(not m.obstacles.is_empty and shapely.dwithin(m.obstacles, shapely.Point(p[0], p[1]), tol_m))
 
 
-def _command(state: ExecState, a3_deg: float, k1: float, direction: str) -> CycleCommand:
+def _command(state: ExecState, a3_deg: float, k1: float, direction: Direction) -> CycleCommand:
     return CycleCommand(cycle=state.cycle, a3_deg=float(a3_deg), k1=float(k1), direction=direction)
 
 
@@ -328,47 +341,45 @@ def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: 
     return replace(state, last_command=cmd, cycle=state.cycle + 1, last=last, **changes), cmd
 
 
-def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: str, target: Sequence[float],
+def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: Direction, target: Sequence[float],
              step_deg: float, planned_a3_deg: float, exact_tries: int = 6) -> float | None:
     """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
 
-    Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3.
+    Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3, each
+    cycle's displacement by the plan format's rule (:class:`~arcnav.primitives.interpolation.DisplacementTable`).
     Free: the planner's conservative check; when no candidate passes it, the
     ``exact_tries`` best are checked exactly (python-fcl, the cycle's swept footprint).
     """
     lib = ctx.index
-    sel = lib.select(k1, direction)
-    if not sel:
+    if not lib.select(k1, direction):
         return None
-    a_lo, a_hi = sel[0].a3_deg, sel[-1].a3_deg
+    tab = lib.table(k1, direction)
+    a_lo, a_hi = float(tab.a3_deg[0]), float(tab.a3_deg[-1])
     n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
-    a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), [p.a3_deg for p in sel],
-                                   [min(max(planned_a3_deg, a_lo), a_hi)]]))
-    entries = np.array([p.a3_deg for p in sel])
-    D = lib.displacements(sel)
-    disp = np.stack([np.interp(a3, entries, D[:, j]) for j in range(3)], axis=-1)
-    ends = compose_fixed(est_pose, disp)
-    half_l = 0.5 * lib.body_length_m
+    a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), tab.a3_deg, [min(max(planned_a3_deg, a_lo), a_hi)]]))
+    ends = se2.compose_fast(est_pose, tab.at(a3))
+    half_l = 0.5 * ctx.lib.body_length_m
     cost = (ends[:, 0] - target[0]) ** 2 + (ends[:, 1] - target[1]) ** 2 \
         + (half_l * se2.angle_diff(ends[:, 2], target[2])) ** 2
     order = np.argsort(cost, kind="stable")
     for j in order:
-        if ctx.check_cycle(est_pose, float(a3[j]), k1, direction):
+        if ctx.cycles.check(est_pose, Control(float(a3[j]), k1, direction)):
             return float(a3[j])
     # the conservative check finds none (a tight plan, a small deviation): the best few, checked exactly
     for j in order[:exact_tries]:
-        if not ctx.exact.collides(ctx.cycle_footprint(float(a3[j]), k1, direction), est_pose):
+        if not ctx.exact.collides(ctx.cycles.footprint(Control(float(a3[j]), k1, direction)), est_pose):
             return float(a3[j])
     return None
 
 
-def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext, why: str,
-            last: dict[str, Any], tol: tuple[float, float] | None = None) -> ExecState:
+def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext, why: ReplanReason,
+            last: dict[str, Any], goal: GoalRegion | None = None) -> ExecState:
+    """Plan from the estimate to ``goal`` (default: the query's) on the working map; a failed state when it cannot."""
     if state.replans >= opts.max_replans:
         return replace(state, status="failed", reason=f"needed a replan ({why}) after {state.replans} replans (the limit)",
                        last=dict(last, replan=why))
-    tol_xy, tol_th = tol if tol is not None else (state.query.tol_xy_m, state.query.tol_theta_rad)
-    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, tol_xy, tol_th)
+    g = goal if goal is not None else state.query.region
+    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, g.tol_xy_m, g.tol_theta_rad)
     t0 = time.perf_counter()
     try:
         plan = _plan(ctx, q, env)
@@ -387,7 +398,7 @@ def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Planning
 
 def _can_back_off(ctx: PlanningContext, pose: Sequence[float], k1: float) -> bool:
     """Whether a straight backward cycle from ``pose`` is free (exact check of its swept footprint)."""
-    sel = ctx.lib.select(k1, "backward")
+    sel = ctx.lib.select(k1, BACKWARD)
     if not sel:
         return False
     straight = min(sel, key=lambda p: abs(p.a3_deg))
@@ -401,18 +412,51 @@ def _plan(ctx: PlanningContext, q: Query, env: ExecEnv) -> Plan:
     return plan_query(ctx, q, env.planner, map_name=env.map_name)
 
 
+Step = tuple["ExecState", CycleCommand | None]
+
+
 def step(state: ExecState, observation: Observation | None, env: ExecEnv,
-         options: ExecutorOptions | None = None) -> tuple[ExecState, CycleCommand | None]:
-    """One cycle of the closed loop (module doc); ``(new state, next command or None when done)``."""
+         options: ExecutorOptions | None = None) -> Step:
+    """One cycle of the closed loop (module doc); ``(new state, next command or None when done)``.
+
+    The phases, in order: :func:`_estimate_phase` (a), :func:`_fault_phase`
+    (a'), :func:`_goal_phase` (b), the cycle limit, :func:`_contact_phase`
+    (c), :func:`_backoff_phase`, :func:`_replan_phase` (d) and
+    :func:`_run_phase` (e). Each of (a')-(d) may end the step with its
+    result; the others return the state the next phase starts from.
+    """
     opts = options or ExecutorOptions()
     if state.status != "running":
         return state, None
-    lib = env.library
+    state = _estimate_phase(state, observation, env.library, opts)
+    last: dict[str, Any] = {"deviation": plan_deviation(state.estimate.pose, state.target_pose)}
+    done = _fault_phase(state, observation, last)
+    if done is not None:
+        return done
+    if opts.open_loop:
+        return _open_loop(state, last)
+    done, tighten = _goal_phase(state, opts, last)
+    if done is not None:
+        return done
+    if state.cycle >= opts.max_cycles:
+        return replace(state, status="failed", reason=f"goal not reached within {opts.max_cycles} cycles",
+                       last=last), None
+    state = _contact_phase(state, observation, env, opts, last)
+    # backward cycles are blind (the antennae are at the head): once the map is known to be wrong
+    # somewhere, plans go forward only (the back-off cycles are checked exactly)
+    ctx = env.context(state.contacts, opts.contact_radius_m,
+                      backward=None if (not state.contacts or opts.replan_backward) else False)
+    state, done = _backoff_phase(state, ctx, env, last)
+    if done is not None:
+        return done
+    return _replan_phase(state, env, opts, ctx, last, tighten)
+
+
+def _estimate_phase(state: ExecState, obs: Observation | None, lib: PrimitiveLibrary,
+                    opts: ExecutorOptions) -> ExecState:
+    """(a) Predict with the cycle that ran (the part of it), update with the observed pose."""
     est = state.estimate
     counters = dict(state.counters)
-    last: dict[str, Any] = {}
-    obs = observation
-    # (a) the estimate
     if obs is not None and state.last_command is not None:
         c = state.last_command
         f = 1.0 if obs.completed else float(obs.fraction)
@@ -425,114 +469,130 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             counters = _bump(counters, observed=1)
         else:
             counters = _bump(counters, dead_reckoned=1)
-    state = replace(state, estimate=est, counters=counters)
-    dev = plan_deviation(est.pose, state.target_pose)
-    last["deviation"] = dev
-    # (a') hardware faults that stop the robot: nothing else matters (open loop too)
-    if obs is not None:
-        stops = [f for f in obs.faults if f.stop]
-        if stops:
-            more = f" (+{len(stops) - 1} more)" if len(stops) > 1 else ""
-            return replace(state, status="failed", reason=f"hardware fault: {stops[0].message}{more}",
-                           counters=_bump(state.counters, faults=len(stops)), last=last), None
-    # (b) the goal
-    goal_tighten: tuple[float, float] | None = None
+    return replace(state, estimate=est, counters=counters)
+
+
+def _fault_phase(state: ExecState, obs: Observation | None, last: dict[str, Any]) -> Step | None:
+    """(a') Hardware faults that stop the robot: nothing else matters (open loop too)."""
+    stops = [f for f in obs.faults if f.stop] if obs is not None else []
+    if not stops:
+        return None
+    more = f" (+{len(stops) - 1} more)" if len(stops) > 1 else ""
+    return replace(state, status="failed", reason=f"hardware fault: {stops[0].message}{more}",
+                   counters=_bump(state.counters, faults=len(stops)), last=last), None
+
+
+def _goal_phase(state: ExecState, opts: ExecutorOptions,
+                last: dict[str, Any]) -> tuple[Step | None, GoalRegion | None]:
+    """(b) ``(reached, None)``, or ``(None, the shrunk goal region to plan to)`` when the plan has
+    run out inside the tolerance but not surely, or ``(None, None)``: carry on."""
     q = state.query
-    if opts.open_loop:
-        return _open_loop(state, last)
-    if goal_reached(est.pose, q.goal, q.tol_xy_m, q.tol_theta_rad):
-        # sure enough (k sigma inside the tolerance), or nothing left of the plan to get surer with
-        sig = est.sigma
-        k = opts.goal_margin_sigma
-        margin_xy = k * float(math.hypot(sig[0], sig[1]))
-        sure = goal_reached(est.pose, q.goal, max(1e-9, q.tol_xy_m - margin_xy),
-                            q.tol_theta_rad if q.tol_theta_rad >= math.pi else max(1e-9, q.tol_theta_rad - k * sig[2]))
-        if sure:
-            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
-                           last=last), None
-        if state.index >= len(state.plan.steps):
-            # the plan has run out inside the tolerance but not surely: a few cycles more toward
-            # the goal, planned to the tolerance shrunk by the margin (at most goal_replans times)
-            tight_xy = q.tol_xy_m - margin_xy
-            tight_th = q.tol_theta_rad if q.tol_theta_rad >= math.pi else q.tol_theta_rad - k * float(sig[2])
-            if (state.counters.get("goal_replans", 0) < opts.goal_replans and state.replans < opts.max_replans
-                    and tight_xy >= 0.3 * q.tol_xy_m and tight_th >= 0.3 * q.tol_theta_rad):
-                goal_tighten = (tight_xy, tight_th)
-            else:
-                return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
-                               last=last), None
-    if state.cycle >= opts.max_cycles:
-        return replace(state, status="failed", reason=f"goal not reached within {opts.max_cycles} cycles",
-                       last=last), None
-    # (c) contacts
+    region = q.region
+    pose = state.estimate.pose
+    if not region.contains(pose, slack=CHECK_SLACK):
+        return None, None
+    # sure enough (k sigma inside the tolerance), or nothing left of the plan to get surer with
+    sig = state.estimate.sigma
+    k = opts.goal_margin_sigma
+    margin_xy = k * float(math.hypot(sig[0], sig[1]))
+    if region.shrunk(margin_xy, k * sig[2]).contains(pose, slack=CHECK_SLACK):
+        return (replace(state, status="reached", reason=_REACHED, last=last), None), None
+    if state.index >= len(state.plan.steps):
+        # the plan has run out inside the tolerance but not surely: a few cycles more toward
+        # the goal, planned to the tolerance shrunk by the margin (at most goal_replans times)
+        tight_xy = q.tol_xy_m - margin_xy
+        tight_th = q.tol_theta_rad if q.tol_theta_rad >= math.pi else q.tol_theta_rad - k * float(sig[2])
+        if (state.counters.get("goal_replans", 0) < opts.goal_replans and state.replans < opts.max_replans
+                and tight_xy >= 0.3 * q.tol_xy_m and tight_th >= 0.3 * q.tol_theta_rad):
+            return None, GoalRegion(q.goal, tight_xy, tight_th)
+        return (replace(state, status="reached", reason=_REACHED, last=last), None), None
+    return None, None
+
+
+def _contact_phase(state: ExecState, obs: Observation | None, env: ExecEnv, opts: ExecutorOptions,
+                   last: dict[str, Any]) -> ExecState:
+    """(c) New antenna contacts become disc obstacles (and a pending replan, a back-off); known ones are counted."""
+    if obs is None or not obs.contacts:
+        return replace(state, known_streak=0) if state.known_streak else state
+    lib = env.library
+    est = state.estimate
     contacts = state.contacts
-    if obs is not None and obs.contacts:
-        head_x = 0.5 * lib.body_length_m
-        touched = _contact_world(obs, est, head_x)
-        centres = _contact_world(obs, est, head_x, opts.contact_radius_m)
-        known = [_is_known(env.map, p, opts.known_contact_tol_m) for p in touched]
-        if all(known) and state.known_streak >= 1:
-            # stopped by "known" obstacles twice running: no progress, so treat them as news
-            known = [False] * len(known)
-        pts = [c for c, k in zip(centres, known, strict=True) if not k]
-        new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
-                                     for q0 in contacts)]
-        counters = _bump(state.counters, contacts=len(obs.contacts), known_contacts=sum(known))
-        if pts:
-            back = opts.backoff_cycles if lib.select(env.planner_options.k1, "backward") else 0
-            state = replace(state, contacts=contacts + tuple(new), pending_replan="contact", backoff_left=back,
-                            counters=counters, known_streak=0)
-        else:  # only obstacles the map already has: nothing new to plan around
-            state = replace(state, counters=counters, known_streak=state.known_streak + 1)
-        contacts = state.contacts
-        last["contacts_world"] = pts
-        last["known_contacts_world"] = [p for p, k in zip(touched, known, strict=True) if k]
-    elif state.known_streak:
-        state = replace(state, known_streak=0)
-    # backward cycles are blind (the antennae are at the head): once the map is known to be wrong
-    # somewhere, plans go forward only (the back-off cycles are checked exactly)
-    ctx = env.context(contacts, opts.contact_radius_m,
-                      backward=None if (not contacts or opts.replan_backward) else False)
+    head_x = 0.5 * lib.body_length_m
+    touched = _contact_world(obs, est, head_x)
+    centres = _contact_world(obs, est, head_x, opts.contact_radius_m)
+    known = [_is_known(env.map, p, opts.known_contact_tol_m) for p in touched]
+    if all(known) and state.known_streak >= 1:
+        # stopped by "known" obstacles twice running: no progress, so treat them as news
+        known = [False] * len(known)
+    pts = [c for c, k in zip(centres, known, strict=True) if not k]
+    new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
+                                 for q0 in contacts)]
+    counters = _bump(state.counters, contacts=len(obs.contacts), known_contacts=sum(known))
+    if pts:
+        back = opts.backoff_cycles if lib.select(env.planner_options.k1, BACKWARD) else 0
+        state = replace(state, contacts=contacts + tuple(new), pending_replan=ReplanReason.CONTACT,
+                        backoff_left=back, counters=counters, known_streak=0)
+    else:  # only obstacles the map already has: nothing new to plan around
+        state = replace(state, counters=counters, known_streak=state.known_streak + 1)
+    last["contacts_world"] = pts
+    last["known_contacts_world"] = [p for p, k in zip(touched, known, strict=True) if k]
+    return state
+
+
+def _backoff_phase(state: ExecState, ctx: PlanningContext, env: ExecEnv,
+                   last: dict[str, Any]) -> tuple[ExecState, Step | None]:
+    """Back off with a straight backward cycle while a back-off is pending and the front is blocked."""
+    if state.backoff_left <= 0:
+        return state, None
+    # the planner's check is conservative near the body (it may call a pose next to a
+    # contact blocked both ways): backing off along the body axis is decided exactly
+    pose = state.estimate.pose
     k1 = env.planner_options.k1
-    if state.backoff_left > 0:
-        # the planner's check is conservative near the body (it may call a pose next to a
-        # contact blocked both ways): backing off along the body axis is decided exactly
-        retry = state.pending_replan not in (None, "contact")  # backing off to retry a failed replan
-        front_blocked = retry or not ctx.check_cycle(est.pose, 0.0, k1, "forward")
-        if front_blocked and _can_back_off(ctx, est.pose, k1):
-            cmd = _command(state, 0.0, k1, "backward")
-            return _send(state, cmd, dict(last, backoff=True), backoff_left=state.backoff_left - 1,
-                         counters=_bump(state.counters, backoffs=1))
-        state = replace(state, backoff_left=0)
-    # (d) replanning
+    retry = state.pending_replan not in (None, ReplanReason.CONTACT)  # backing off to retry a failed replan
+    front_blocked = retry or not ctx.cycles.check(pose, Control(0.0, k1, FORWARD))
+    if front_blocked and _can_back_off(ctx, pose, k1):
+        cmd = _command(state, 0.0, k1, BACKWARD)
+        return state, _send(state, cmd, dict(last, backoff=True), backoff_left=state.backoff_left - 1,
+                            counters=_bump(state.counters, backoffs=1))
+    return replace(state, backoff_left=0), None
+
+
+def _replan_reason(state: ExecState, opts: ExecutorOptions, last: dict[str, Any],
+                   tighten: GoalRegion | None) -> ReplanReason | None:
     why = state.pending_replan
-    if why is None and goal_tighten is not None:  # the plan has ended: deviating from it is moot
-        why = "goal not sure"
+    dev = last["deviation"]
+    if why is None and tighten is not None:  # the plan has ended: deviating from it is moot
+        why = ReplanReason.GOAL_NOT_SURE
     if why is None and (dev[0] > opts.replan_xy_m or dev[1] > opts.replan_theta_rad):
-        why = "deviation"
+        why = ReplanReason.DEVIATION
     if why is None and state.index >= len(state.plan.steps):
-        why = "plan ended"
+        why = ReplanReason.PLAN_ENDED
+    return why
+
+
+def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext,
+                  last: dict[str, Any], tighten: GoalRegion | None) -> Step:
+    """(d) Plan again when there is a reason (:class:`ReplanReason`), else correct the next step's A3; then (e)."""
+    est = state.estimate
+    k1 = env.planner_options.k1
+    why = _replan_reason(state, opts, last, tighten)
     a3 = None
     if why is None:
         stp = state.plan.steps[state.index]
         if opts.correction:
             a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg)
-        elif ctx.check_cycle(est.pose, stp.a3_deg, stp.k1, stp.direction) or \
-                not ctx.exact.collides(ctx.cycle_footprint(stp.a3_deg, stp.k1, stp.direction), est.pose):
+        elif ctx.cycles.check(est.pose, stp.control) or \
+                not ctx.exact.collides(ctx.cycles.footprint(stp.control), est.pose):
             a3 = stp.a3_deg
         if a3 is None:
-            why = "blocked"
-    if why == "goal not sure" and goal_tighten is not None:
+            why = ReplanReason.BLOCKED
+    if why == ReplanReason.GOAL_NOT_SURE and tighten is not None:
         st = replace(state, counters=_bump(state.counters, goal_replans=1))
-        new = _replan(st, env, opts, ctx, why, last, tol=goal_tighten)
+        new = _replan(st, env, opts, ctx, why, last, goal=tighten)
         if new.status != "running" or not new.plan.steps:
             # nothing to walk (or no plan): the estimate is within the tolerance all the same
-            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)",
-                           replans=new.replans, last=dict(new.last)), None
-        why = None
-        state = new
-        last = dict(state.last)
-        a3 = state.plan.steps[0].a3_deg
+            return replace(state, status="reached", reason=_REACHED, replans=new.replans, last=dict(new.last)), None
+        return _run_phase(new, new.plan.steps[0].a3_deg, dict(new.last))
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
         if failed.status != "running" and failed.replans > state.replans \
@@ -542,21 +602,24 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
             log.info("cycle %d: %s; backing off to retry", state.cycle, failed.reason)
             st = replace(state, replans=failed.replans, pending_replan=why, backoff_left=opts.backoff_cycles - 1,
                          counters=_bump(state.counters, retries=1, backoffs=1))
-            return _send(st, _command(st, 0.0, k1, "backward"),
+            return _send(st, _command(st, 0.0, k1, BACKWARD),
                          dict(failed.last, backoff=True, replan_failed=failed.reason))
         state = failed
         if state.status != "running":
             return state, None
-        last = dict(state.last)
         if not state.plan.steps:
-            return replace(state, status="reached", reason="goal reached (estimate within the tolerance)"), None
-        stp = state.plan.steps[0]
-        a3 = stp.a3_deg
-    # (e) run the next plan step (corrected A3)
+            return replace(state, status="reached", reason=_REACHED), None
+        return _run_phase(state, state.plan.steps[0].a3_deg, dict(state.last))
+    assert a3 is not None
+    return _run_phase(state, a3, last)
+
+
+def _run_phase(state: ExecState, a3_deg: float, last: dict[str, Any]) -> Step:
+    """(e) Run the next plan step with ``a3_deg`` (the corrected A3)."""
     stp = state.plan.steps[state.index]
-    corrected = abs(float(a3) - stp.a3_deg) > 1e-9
+    corrected = abs(float(a3_deg) - stp.a3_deg) > 1e-9
     last = dict(last, planned_a3_deg=stp.a3_deg, corrected=corrected)
-    cmd = _command(state, float(a3), stp.k1, stp.direction)
+    cmd = _command(state, float(a3_deg), stp.k1, stp.direction)
     return _send(state, cmd, last, index=state.index + 1,
                  counters=_bump(state.counters, corrections=int(corrected)))
 

@@ -87,10 +87,6 @@ class FineTable:
         return se2.compose(p, self.powers[:n_max])
 
 
-# execution/step.py still imports this name (it moves to se2.compose_fast with issue 9's files)
-compose_fixed = se2.compose_fast
-
-
 def one_shot(pose: Sequence[float], goal: GoalRegion, tables: Sequence[FineTable],
              n_max: int = 2) -> list[list[Control]]:
     """Candidate control sequences (best first) that end in the aimed goal region (:meth:`GoalRegion.aimed`).

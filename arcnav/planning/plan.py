@@ -25,14 +25,12 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.arrays import readonly
-from arcnav.planning.goal import CHECK_SLACK, GoalRegion
 from arcnav.primitives.control import FORWARD, Control, Direction
 from arcnav.primitives.interpolation import (
     A3_EXACT_TOL_DEG,
     LibraryIndex,
     cycle_track,
     displacement,
-    resample_track,
 )
 from arcnav.primitives.library import PrimitiveLibrary
 
@@ -45,15 +43,7 @@ __all__ = [
     "plan_to_dict",
     "plan_summary",
     "rle_sequence",
-    "goal_reached",
 ]
-
-# Still imported from here by the executor and the robots (issue 9's files); their home is
-# arcnav.primitives.interpolation, where those files will import them from.
-IndexedLibrary = LibraryIndex
-_resample = resample_track
-step_displacement = displacement
-
 
 @dataclass(frozen=True)
 class PlanStep:
@@ -234,9 +224,3 @@ def plan_summary(plan: Plan) -> str:
     lines.append(", ".join(extra))
     lines.append("gaits: " + (rle_sequence(plan.steps) or "(none: start is within the goal tolerance)"))
     return "\n".join(lines)
-
-
-def goal_reached(pose: Sequence[float], goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float) -> bool:
-    """Whether ``pose`` is within the goal tolerance (a finished plan's check: :data:`~.goal.CHECK_SLACK`)."""
-    g = (float(goal[0]), float(goal[1]), float(goal[2]))
-    return GoalRegion(g, tol_xy_m, tol_theta_rad).contains(pose, slack=CHECK_SLACK)

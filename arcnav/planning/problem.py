@@ -302,10 +302,3 @@ class PlanningContext:
     def fits_at(self, pose: Sequence[float]) -> bool:
         """Whether at least one successor cycle from ``pose`` is collision-free (conservative check)."""
         return self.cycles.fits_at(pose)
-
-    # -- still called by execution/step.py (issue 9's file); it moves to ctx.cycles with it ------
-    def check_cycle(self, pose: Sequence[float], a3_deg: float, k1: float, direction: str) -> bool:
-        return self.cycles.check(pose, Control(a3_deg, k1, Direction(direction)))
-
-    def cycle_footprint(self, a3_deg: float, k1: float, direction: str) -> Polygon:
-        return self.cycles.footprint(Control(a3_deg, k1, Direction(direction)))

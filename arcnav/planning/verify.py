@@ -20,7 +20,8 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.errors import NoSolutionError
-from arcnav.planning.plan import Plan, goal_reached, step_poses
+from arcnav.planning.goal import CHECK_SLACK, GoalRegion
+from arcnav.planning.plan import Plan, step_poses
 from arcnav.planning.problem import PlanningContext
 from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import displacement
@@ -71,7 +72,7 @@ def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, bod
         if not _close(st.end_pose, end):
             problems.append(f"step {k} end {list(st.end_pose)} != start composed with displacement {end.tolist()}")
         pose = np.asarray(st.end_pose, dtype=float)
-    if not goal_reached(pose, plan.goal, plan.goal_tol_xy_m, plan.goal_tol_theta_rad):
+    if not GoalRegion(plan.goal, plan.goal_tol_xy_m, plan.goal_tol_theta_rad).contains(pose, slack=CHECK_SLACK):
         problems.append(f"last pose {pose.tolist()} is not within the goal tolerance of {list(plan.goal)}")
     exact = ctx.exact
     min_clear = math.inf
@@ -83,7 +84,7 @@ def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, bod
             min_clear = min(min_clear, exact.min_distance_m(fp, st.start_pose))
     n_poses = 0
     if body_poses:
-        L, W = lib.body_length_m, lib.body_width_m
+        L, W = ctx.lib.body_length_m, ctx.lib.body_width_m
         rect = Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
         for k, st in enumerate(plan.steps):
             for p in step_poses(lib, st):

@@ -100,7 +100,7 @@ class LibraryIndex:
     ``select(k1, direction)``, the entries' A3 values and
     :class:`DisplacementTable` per ``(k1, direction)``, and the results of
     :func:`displacement` / :func:`cycle_track` per control (read-only). Build
-    one per planning context; the library's own attributes pass through.
+    one per planning context (``lib`` is the library itself).
     """
 
     _MEMO_MAX = 8192  # continuous A3 values are unbounded: start over past this many
@@ -145,9 +145,6 @@ class LibraryIndex:
                 raise ValueError(f"no primitives with k1={k1} direction={direction}")
             tab = self._tables[key] = DisplacementTable.of(sel)
         return tab
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.lib, name)
 
 
 

@@ -1,4 +1,7 @@
-"""The Dynamixel robot: runs gait cycles on real servos (:class:`arcnav.execution.model.Robot`).
+"""The Dynamixel robot: runs gait cycles on real servos (:class:`arcnav.execution.robot_interface.Robot`).
+
+Its clock is :mod:`arcnav.robot.clock`, its external pose source
+:mod:`arcnav.robot.udp_tracker`.
 
 :class:`DynamixelRobot` streams one gait cycle of joint targets
 (:mod:`arcnav.robot.joints`, converted to ticks by the servo map) at the servo
@@ -20,7 +23,7 @@ error status, input voltage and temperature of every servo against the servo
 map's limits. A fault whose kind the servo map's ``fault_actions`` marks
 ``stop`` (all by default; a lost servo or bus always) ends the cycle there:
 the robot writes nothing more, and the :class:`Observation` carries the
-:class:`~arcnav.execution.model.Fault` objects (``warn`` faults are only
+:class:`~arcnav.execution.robot_interface.Fault` objects (``warn`` faults are only
 carried and logged). The executor then ends the run and the runner releases
 the robot: :meth:`DynamixelRobot.close` turns torque off best effort on every
 servo (:meth:`~arcnav.robot.bus.ServoBus.torque_off_all`) and reports which
@@ -36,77 +39,41 @@ and the executor dead-reckons; the robot keeps its own dead-reckoned estimate
 only to stamp contacts) or a :class:`UdpTracker` (an external tracker sending
 ``t,x,y,theta`` lines to a localhost UDP port; the newest fix is used with a
 stated sigma). Contact source: the servo map's antenna (a present load whose
-force reaches ``contact_force_n`` is a :class:`~arcnav.execution.model.Contact`
+force reaches ``contact_force_n`` is a :class:`~arcnav.execution.robot_interface.Contact`
 at the antenna tip, side from the load sign; ``stop_force_n`` stops the cycle).
 """
 from __future__ import annotations
 
 import logging
 import math
-import socket
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.execution.model import Contact, CycleCommand, Fault, Observation, ShutdownReport
+from arcnav.execution.robot_interface import Contact, CycleCommand, Fault, Observation, ShutdownReport
 from arcnav.gm.body import body_shape
-from arcnav.planning.plan import cycle_track
+from arcnav.primitives.control import Control
+from arcnav.primitives.interpolation import pose_after
 from arcnav.primitives.library import PrimitiveLibrary, load_library
 from arcnav.robot.bus import ServoBus
+from arcnav.robot.clock import Clock, MonotonicClock
 from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError, describe_hardware_error
 from arcnav.robot.joints import GaitModel
 from arcnav.robot.servomap import TICKS_PER_TURN, Antenna, ServoMap, load_servo_map
+from arcnav.robot.udp_tracker import UdpTracker
 
-__all__ = ["Clock", "MonotonicClock", "ManualClock", "UdpTracker", "CycleReport", "DynamixelRobot",
-           "cycle_pose", "smoothstep"]
+__all__ = ["CycleReport", "DynamixelRobot", "cycle_pose", "smoothstep"]
 
 log = logging.getLogger(__name__)
 _TICK_RAD = 2.0 * math.pi / TICKS_PER_TURN
 MIN_TICKS_PER_CYCLE = 8          # fewer targets per cycle than this is not a gait
 MAX_TICKS_PER_CYCLE = 200_000    # nor is a cycle of more than this many (a wrong period or rate)
-
-
-class Clock(Protocol):
-    """Time base of the control loop (seconds)."""
-
-    def now(self) -> float: ...
-
-    def sleep_until(self, t_s: float) -> None: ...
-
-
-class MonotonicClock:
-    """Wall time (``time.monotonic``) with real sleeps."""
-
-    def now(self) -> float:
-        return time.monotonic()
-
-    def sleep_until(self, t_s: float) -> None:
-        dt = t_s - time.monotonic()
-        if dt > 0:
-            time.sleep(dt)
-
-
-class ManualClock:
-    """A clock that only moves when slept on (tests, offline runs): ``sleep_until`` jumps to ``t_s``."""
-
-    def __init__(self, start_s: float = 0.0) -> None:
-        self._t = float(start_s)
-
-    def now(self) -> float:
-        return self._t
-
-    def sleep_until(self, t_s: float) -> None:
-        self._t = max(self._t, float(t_s))
-
-    def advance(self, dt_s: float) -> None:
-        self._t += max(0.0, float(dt_s))
 
 
 def smoothstep(x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -118,97 +85,15 @@ def smoothstep(x: NDArray[np.float64]) -> NDArray[np.float64]:
 def cycle_pose(library: PrimitiveLibrary, command: CycleCommand, fraction: float) -> NDArray[np.float64]:
     """Body pose ``[x, y, theta]`` after ``fraction`` of the command's cycle, in the cycle's start frame.
 
-    The cycle's pose track by the plan format's rule
-    (:func:`arcnav.planning.plan.cycle_track`: linear in ``a3_deg`` between
-    the two neighbouring entries), linear in the phase between its samples;
-    ``fraction = 1`` gives the cycle's displacement. Raises
-    :class:`InputError` when the command is outside the library.
+    :func:`arcnav.primitives.interpolation.pose_after` (the plan format's rule:
+    linear in ``a3_deg`` between the two neighbouring entries, linear in the
+    phase between the track's samples; ``fraction = 1`` is the cycle's
+    displacement). Raises :class:`InputError` when the command is outside the library.
     """
     try:
-        track, _ = cycle_track(library, float(command.a3_deg), float(command.k1), command.direction)
+        return pose_after(library, float(command.a3_deg), float(command.k1), command.direction, fraction)
     except (ValueError, KeyError) as exc:
         raise InputError("command", f"cycle {command.cycle}: {exc}") from None
-    track = np.array(track, dtype=float)
-    track[:, 2] = np.unwrap(track[:, 2])
-    s = np.linspace(0.0, 1.0, len(track))
-    f = float(np.clip(fraction, 0.0, 1.0))
-    out = np.array([np.interp(f, s, track[:, k]) for k in range(3)])
-    out[2] = float(se2.wrap_angle(out[2]))
-    return out
-
-
-class UdpTracker:
-    """External pose fixes from a UDP socket on localhost.
-
-    Each datagram holds one or more lines ``t,x,y,theta`` (s, m, m, rad; world
-    frame); malformed lines are counted (``rejected``) and logged, never
-    raised. :meth:`latest` returns the newest fix (largest ``t``) if it arrived
-    within ``max_age_s`` (by ``clock``), with ``sigma`` ``(x_m, y_m, theta_rad)``.
-
-    Parameters
-    ----------
-    port : int
-        UDP port to bind (0: any free port; read it back from ``port``).
-    sigma : (3,) floats
-        Standard deviation of a fix (m, m, rad), as the tracker states it.
-    max_age_s : float
-        Fixes older than this are ignored.
-    """
-
-    def __init__(self, port: int = 0, host: str = "127.0.0.1", sigma: Sequence[float] = (0.005, 0.005, 0.01),
-                 max_age_s: float = 1.0, clock: Clock | None = None) -> None:
-        self.sigma = tuple(float(s) for s in sigma)
-        if len(self.sigma) != 3 or any(not (s > 0 and math.isfinite(s)) for s in self.sigma):
-            raise InputError("tracker", f"sigma must be three positive numbers, got {sigma!r}")
-        self.max_age_s = float(max_age_s)
-        self.clock: Clock = clock or MonotonicClock()
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._sock.bind((host, int(port)))
-        except OSError as exc:
-            self._sock.close()
-            raise InputError(f"udp://{host}:{port}", f"cannot bind the tracker socket ({exc.strerror or exc})") from None
-        self._sock.setblocking(False)
-        self.host, self.port = self._sock.getsockname()[:2]
-        self._fix: tuple[float, tuple[float, float, float]] | None = None
-        self._received_s = -math.inf
-        self.rejected = 0
-        self.accepted = 0
-
-    def poll(self) -> None:
-        """Drain the socket, keeping the newest fix."""
-        while True:
-            try:
-                data = self._sock.recv(65536)
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError:
-                return
-            for line in data.decode("utf-8", "replace").splitlines():
-                if not line.strip():
-                    continue
-                try:
-                    t, x, y, th = (float(v) for v in line.split(","))
-                    if not all(math.isfinite(v) for v in (t, x, y, th)):
-                        raise ValueError("not finite")
-                except ValueError:
-                    self.rejected += 1
-                    log.warning("tracker: ignored line %r (want t,x,y,theta)", line[:80])
-                    continue
-                self.accepted += 1
-                if self._fix is None or t >= self._fix[0]:
-                    self._fix = (t, (x, y, float(se2.wrap_angle(th))))
-                    self._received_s = self.clock.now()
-
-    def latest(self) -> tuple[float, tuple[float, float, float], tuple[float, float, float]] | None:
-        """``(t, pose, sigma)`` of the newest fresh fix, or ``None``."""
-        self.poll()
-        if self._fix is None or self.clock.now() - self._received_s > self.max_age_s:
-            return None
-        return self._fix[0], self._fix[1], self.sigma  # type: ignore[return-value]
-
-    def close(self) -> None:
-        self._sock.close()
 
 
 @dataclass(frozen=True)
@@ -280,7 +165,7 @@ class DynamixelRobot:
         elif isinstance(contact_source, Antenna):
             self.antenna = contact_source
         else:
-            raise InputError("--contact-source", f"unknown contact source {contact_source!r} (antenna or none)")
+            raise ValueError(f"unknown contact source {contact_source!r} ('antenna', an Antenna or None)")
         self.clock: Clock = clock or MonotonicClock()
         self.read_every = int(read_every or servo_map.read_every)
         if self.read_every < 1:
@@ -302,7 +187,7 @@ class DynamixelRobot:
         self._ids = tuple(s.id for s in self._servos)
         self._names = tuple(s.name for s in self._servos)
         self._estimate = np.asarray(start_pose, dtype=float).reshape(3)
-        self._prev_control: tuple[float, float, str] | None = None
+        self._prev_control: Control | None = None
         self._held_rad: NDArray[np.float64] | None = None     # gait-servo angles to blend from
         self._last_goal: NDArray[np.int64] | None = None      # last written goal ticks (all servos)
         self._owns_pose_source = False
@@ -317,8 +202,9 @@ class DynamixelRobot:
     # -- construction -------------------------------------------------------------------
     @classmethod
     def open(cls, port: str, servo_map_path: str | Path | ServoMap, library: PrimitiveLibrary | str | Path,
-             pose_source: UdpTracker | str | None = None, contact_source: str | None = "auto",
-             clock: Clock | None = None, transaction_guard: Any = None, **kwargs: Any) -> DynamixelRobot:
+             pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "auto",
+             clock: Clock | None = None, transaction_guard: Any = None, close_pose_source: bool = False,
+             **kwargs: Any) -> DynamixelRobot:
         """Open the port, check every servo and make the robot ready (torque on, holding its shape).
 
         Parameters
@@ -329,14 +215,16 @@ class DynamixelRobot:
             The servo-map YAML (``robots/robophysical.servos.yaml``).
         library : PrimitiveLibrary or path
             The primitive library the plan was made with (its robot must match the map).
-        pose_source : None, "dead-reckoning", "udp:PORT" or a UdpTracker
-            ``udp:PORT`` binds a :class:`UdpTracker` on ``127.0.0.1:PORT`` (closed with the robot).
-        contact_source : "auto", "antenna" or None
-            ``"antenna"`` needs an ``antenna`` joint in the servo map; ``None`` or ``"none"``: no
+        pose_source : None or UdpTracker
+            ``None``: dead reckoning.
+        contact_source : "auto", "antenna", an Antenna or None
+            ``"antenna"`` needs an ``antenna`` joint in the servo map; ``None``: no
             contacts; ``"auto"`` (default): the antenna if the map has one, else none.
         clock : Clock, optional
         transaction_guard : callable returning a context manager, optional
             Entered around every bus transaction (the CLI's signal guard).
+        close_pose_source : bool
+            Close ``pose_source`` with the robot (also when opening fails).
         **kwargs
             ``read_every``, ``blend_fraction``, ``start_pose`` (see the class).
 
@@ -346,25 +234,16 @@ class DynamixelRobot:
         smap = servo_map_path if isinstance(servo_map_path, ServoMap) else load_servo_map(servo_map_path)
         lib = library if isinstance(library, PrimitiveLibrary) else load_library(library)
         smap.check_robot(int(lib.robot["n_segments"]))
-        owns = False
-        if pose_source in (None, "dead-reckoning", "none"):
-            src = None
-        elif isinstance(pose_source, str) and pose_source.startswith("udp:"):
-            try:
-                udp_port = int(pose_source[4:])
-            except ValueError:
-                raise InputError("--pose-source", f"want udp:PORT, got {pose_source!r}") from None
-            src = UdpTracker(udp_port, clock=clock)
-            owns = True
-        elif isinstance(pose_source, UdpTracker):
-            src = pose_source
-        else:
-            raise InputError("--pose-source", f"unknown pose source {pose_source!r} (dead-reckoning or udp:PORT)")
+        src = pose_source
+        owns = bool(close_pose_source and src is not None)
         if contact_source == "auto":
             contact_source = "antenna" if smap.antenna is not None else None
-        if contact_source == "none":
-            contact_source = None
-        bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate, transaction_guard=transaction_guard)
+        try:
+            bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate, transaction_guard=transaction_guard)
+        except BaseException:
+            if owns and src is not None:
+                src.close()
+            raise
         robot = None
         try:
             robot = cls(bus, smap, lib, pose_source=src, contact_source=contact_source, clock=clock, **kwargs)
@@ -406,7 +285,7 @@ class DynamixelRobot:
         """Reset the dead-reckoned estimate (world pose) used to stamp contacts."""
         self._estimate = np.asarray(pose, dtype=float).reshape(3)
 
-    def _angles(self, control: tuple[float, float, str], phases: NDArray[np.float64]) -> NDArray[np.float64]:
+    def _angles(self, control: Control, phases: NDArray[np.float64]) -> NDArray[np.float64]:
         """``(K, S)`` gait-servo angles (rad) of a control at cycle fractions ``phases``."""
         by_name = self.model.targets(control[0], control[1], control[2], phases).by_name()
         return np.stack([by_name[s.name] for s in self.gait_servos], axis=-1)

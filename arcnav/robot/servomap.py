@@ -150,7 +150,7 @@ class FaultActions:
     tracking_error: bool = True
 
     def stops(self, kind: str) -> bool:
-        """Whether a fault of ``kind`` (:data:`arcnav.execution.model.FAULT_KINDS`) stops the run."""
+        """Whether a fault of ``kind`` (:data:`arcnav.execution.robot_interface.FAULT_KINDS`) stops the run."""
         if kind in ("servo_lost", "bus"):
             return True
         if kind == "rate":

@@ -1,8 +1,8 @@
 """A simulated robot for the closed loop: library motion with noise and model error, an antenna, a tracker.
 
-:class:`SimulatedRobot` implements :class:`arcnav.execution.model.Robot`. One
+:class:`SimulatedRobot` implements :class:`arcnav.execution.robot_interface.Robot`. One
 cycle at a (continuous) A3 runs the library's pose track for it (the plan
-format's linear rule between entries, :func:`arcnav.planning.plan.cycle_track`)
+format's linear rule between entries, :func:`arcnav.primitives.interpolation.cycle_track`)
 with, in the cycle's start body frame:
 
 * **systematic model error**: ``turn_scale`` multiplies the heading change of
@@ -52,10 +52,11 @@ from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
-from arcnav.collision.footprint import _gm_body_parts, resolve_body_model
-from arcnav.execution.model import Contact, CycleCommand, Observation
+from arcnav.collision.footprint import gm_body_parts, resolve_body_model
+from arcnav.execution.robot_interface import Contact, CycleCommand, Observation
 from arcnav.maps.model import Map
-from arcnav.planning.plan import cycle_track
+from arcnav.primitives.control import FORWARD
+from arcnav.primitives.interpolation import cycle_track
 from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = ["SimulatedRobot", "true_track"]
@@ -168,7 +169,7 @@ class SimulatedRobot:
         local = true_track(track, self.turn_scale, self.drift_m_per_cycle, eps)
         world = se2.compose(self.pose, local)
         u = np.linspace(0.0, 1.0, world.shape[0])
-        stop, touched = self._antenna(world) if c.direction == "forward" else (None, [])
+        stop, touched = self._antenna(world) if c.direction == FORWARD else (None, [])
         n_run = world.shape[0] if stop is None else stop + 1
         run = world[:n_run]
         hits = self._body_hits(nearest, run, u[:n_run])
@@ -215,7 +216,7 @@ class SimulatedRobot:
         key = (prim.id, poses.shape[0])
         parts = self._parts.get(key)
         if parts is None:
-            parts = _gm_body_parts(self.lib, prim, 2.0 * np.pi * u)
+            parts = gm_body_parts(self.lib, prim, 2.0 * np.pi * u)
             self._parts[key] = parts
         rects, legs, radius = parts
         rects = rects[: poses.shape[0]]

@@ -1,4 +1,4 @@
-"""Values passed around the closed loop, and the robot interface.
+"""The robot interface the executor drives, and the values passed around the closed loop.
 
 The executor runs whole gait cycles. Each cycle it sends one
 :class:`CycleCommand` (an A3, ``k1`` and direction, exactly a plan step's
@@ -17,9 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
-__all__ = ["Control", "CycleCommand", "Contact", "Fault", "FAULT_KINDS", "Observation", "Robot", "ShutdownReport"]
+from arcnav.primitives.control import DIRECTIONS, Control, Direction
 
-Control = tuple[float, float, str]  # (a3_deg, k1, direction), as in a plan step
+__all__ = ["CycleCommand", "Contact", "Fault", "FAULT_KINDS", "Observation", "Robot", "ShutdownReport"]
 
 
 @dataclass(frozen=True)
@@ -33,15 +33,16 @@ class CycleCommand:
     cycle: int
     a3_deg: float
     k1: float
-    direction: str  # "forward" | "backward"
+    direction: Direction
 
     def __post_init__(self) -> None:
-        if self.direction not in ("forward", "backward"):
+        if self.direction not in DIRECTIONS:
             raise ValueError(f"direction must be 'forward' or 'backward', got {self.direction!r}")
+        object.__setattr__(self, "direction", Direction(self.direction))
 
     @property
     def control(self) -> Control:
-        return (float(self.a3_deg), float(self.k1), self.direction)
+        return Control(float(self.a3_deg), float(self.k1), self.direction)
 
 
 @dataclass(frozen=True)
