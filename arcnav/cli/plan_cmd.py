@@ -10,70 +10,15 @@ Exit codes (formats.md): 0 solved; 1 no plan (reason on stderr); 2 bad input.
 from __future__ import annotations
 
 import json
-import math
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 
-from arcnav.cli.args import check_outputs, check_plan_flags, parse_floats
+from arcnav.cli.args import check_outputs, check_plan_flags
+from arcnav.cli.common import library_flag, resolve_query, spinner
 from arcnav.errors import InputError
 from arcnav.textio import atomic_output, atomic_write_text
-
-
-def _triple(text: str, flag: str) -> tuple[float, float, float]:
-    x, y, deg = parse_floats(text, flag, 3, "X,Y,DEG")
-    return x, y, math.radians(deg)
-
-
-def _pair(text: str, flag: str) -> tuple[float, float]:
-    a, b = parse_floats(text, flag, 2, "XY_M,DEG")
-    if not (a > 0 and b > 0):
-        raise InputError(flag, f"tolerances must be positive, got {text!r}")
-    return a, math.radians(min(b, 180.0))
-
-
-@contextmanager
-def _spinner(text: str, delay_s: float = 1.0) -> Iterator[None]:
-    """A rich spinner on stderr that appears only when the work takes longer than ``delay_s``."""
-    import threading  # noqa: PLC0415
-
-    from rich.console import Console  # noqa: PLC0415
-
-    console = Console(stderr=True)
-    if not console.is_terminal:
-        yield
-        return
-    stop = threading.Event()
-    status_holder: list = []
-
-    def run() -> None:
-        if stop.wait(delay_s):
-            return
-        st = console.status(text)
-        st.start()
-        status_holder.append(st)
-        stop.wait()
-        st.stop()
-
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        th.join()
-
-
-def _library(path: Path | None):
-    from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
-
-    p = path if path is not None else default_library_path()
-    if path is None and not Path(p).exists():
-        raise InputError(p, "the default primitive library is missing: give --library FILE")
-    return load_library(p), str(p)
 
 
 def register(app: typer.Typer) -> None:
@@ -107,10 +52,10 @@ def register(app: typer.Typer) -> None:
         tree: bool = typer.Option(False, "--tree", help="Also log the search tree to the Rerun recording."),
     ) -> None:
         """Plan a sequence of gait cycles from start to goal on MAP."""
-        from arcnav.maps import load_map, validate_scenario  # noqa: PLC0415
+        from arcnav.maps import load_map  # noqa: PLC0415
         from arcnav.planning.plan import plan_summary, plan_to_dict  # noqa: PLC0415
         from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions, PlanningContext, Query  # noqa: PLC0415
+        from arcnav.planning.problem import PlannerOptions, PlanningContext  # noqa: PLC0415
 
         if planner not in PLANNERS:
             raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
@@ -120,29 +65,18 @@ def register(app: typer.Typer) -> None:
         opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
                               time_limit_s=time_limit)
         m = load_map(map_path, resolution_m=resolution)
-        sc = m.scenario
-        if (start is None or goal is None) and sc is None:
-            raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
-        s = _triple(start, "--start") if start is not None else tuple(sc.start)
-        g = _triple(goal, "--goal") if goal is not None else tuple(sc.goal)
-        if goal_tol is not None:
-            tol_xy, tol_th = _pair(goal_tol, "--goal-tol")
-        elif sc is not None and goal is None:
-            tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
-        else:
-            tol_xy, tol_th = 0.25, math.pi
-        validate_scenario(m, s, g, source=map_path)
-        lib, lib_name = _library(library)
+        query = resolve_query(m, map_path, start, goal, goal_tol)
+        lib, lib_name = library_flag(library)
         if planner.startswith("ompl-"):
             from arcnav.planning import ompl_adapter  # noqa: PLC0415
 
             ompl_adapter.set_seed(seed)
-        with _spinner("planning ..."):
+        with spinner("planning ..."):
             ctx = PlanningContext(m, lib, opts, lib_name)
             t_prep = time.perf_counter()
             ctx.prepare()
             prep_s = time.perf_counter() - t_prep
-            result = plan_query(ctx, Query(s, g, tol_xy, min(tol_th, math.pi)), planner, map_name=map_path,
+            result = plan_query(ctx, query, planner, map_name=map_path,
                                 record_tree=tree and (rrd is not None or view))
         d = plan_to_dict(result)
         d["preparation_time_s"] = prep_s
@@ -204,7 +138,7 @@ def register(app: typer.Typer) -> None:
         names = [p.strip() for p in planners.split(",") if p.strip()]
         check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, seed=seed)
         check_outputs((("--log", log), ("--json", json_out)))
-        lib, lib_name = _library(library)
+        lib, lib_name = library_flag(library)
         opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit)
         sets = bench_mod.default_map_sets() if not maps else list(maps)
         from rich.console import Console  # noqa: PLC0415

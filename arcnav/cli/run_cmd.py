@@ -31,7 +31,7 @@ from typing import Any
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.plan_cmd import _library, _pair, _spinner, _triple
+from arcnav.cli.common import library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel")
@@ -155,10 +155,10 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.signals import Interrupted  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
-    from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
+    from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
     from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
-    from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
     header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker)
@@ -180,33 +180,23 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         if planner not in PLANNERS:
             raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
         m = load_map(map_path, resolution_m=resolution)
-        sc = m.scenario
-        if (start is None or goal is None) and sc is None:
-            raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
-        s = _triple(start, "--start") if start is not None else tuple(sc.start)
-        g = _triple(goal, "--goal") if goal is not None else tuple(sc.goal)
-        if goal_tol is not None:
-            tol_xy, tol_th = _pair(goal_tol, "--goal-tol")
-        elif sc is not None and goal is None:
-            tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
-        else:
-            tol_xy, tol_th = 0.25, math.pi
-        validate_scenario(m, s, g, source=map_path)
-        lib, lib_name = _library(library)
+        q = resolve_query(m, map_path, start, goal, goal_tol)
+        s = q.start
+        lib, lib_name = library_flag(library)
         true_map = m
         if robot == "sim" and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name)
-        query = Query(s, g, tol_xy, min(tol_th, math.pi))
+        query = q
     except InputError as exc:
         if log_fh is not None:   # the log says what happened, even for bad input
             _early_log(log_fh, map_path, library, planner, header, "error", f"bad input: {exc.one_line()}", guard)
         raise
     console = Console(stderr=True)
     try:
-        with _spinner("planning ..."):
+        with spinner("planning ..."):
             ctx = env.context(())
             plan = plan_query(ctx, query, planner, map_name=map_path)
     except NoSolutionError as exc:

@@ -1,0 +1,95 @@
+"""What ``arcnav plan`` and ``arcnav run`` share: the query flags, the library flag, the spinner."""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from arcnav.cli.args import parse_floats
+from arcnav.errors import InputError
+
+__all__ = ["pose_flag", "tolerance_flag", "resolve_query", "library_flag", "spinner"]
+
+
+def pose_flag(text: str, flag: str) -> tuple[float, float, float]:
+    """``X,Y,DEG`` -> ``(x, y, theta_rad)``."""
+    x, y, deg = parse_floats(text, flag, 3, "X,Y,DEG")
+    return x, y, math.radians(deg)
+
+
+def tolerance_flag(text: str, flag: str) -> tuple[float, float]:
+    """``XY_M,DEG`` -> ``(tol_xy_m, tol_theta_rad)`` (degrees above 180 mean any heading)."""
+    a, b = parse_floats(text, flag, 2, "XY_M,DEG")
+    if not (a > 0 and b > 0):
+        raise InputError(flag, f"tolerances must be positive, got {text!r}")
+    return a, math.radians(min(b, 180.0))
+
+
+def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, goal_tol: str | None) -> Any:
+    """The planning :class:`~arcnav.planning.problem.Query` of the flags, the map's scenario filling in.
+
+    ``--start`` / ``--goal`` default to the scenario's; ``--goal-tol`` to the
+    scenario's when the goal is the scenario's, else 0.25 m and any heading.
+    Checks both poses against the map (:func:`arcnav.maps.validate_scenario`);
+    raises :class:`InputError` naming the map or the flag.
+    """
+    from arcnav.maps import validate_scenario  # noqa: PLC0415
+    from arcnav.planning.problem import Query  # noqa: PLC0415
+
+    sc = m.scenario
+    if (start is None or goal is None) and sc is None:
+        raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
+    s = pose_flag(start, "--start") if start is not None else tuple(sc.start)
+    g = pose_flag(goal, "--goal") if goal is not None else tuple(sc.goal)
+    if goal_tol is not None:
+        tol_xy, tol_th = tolerance_flag(goal_tol, "--goal-tol")
+    elif sc is not None and goal is None:
+        tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
+    else:
+        tol_xy, tol_th = 0.25, math.pi
+    validate_scenario(m, s, g, source=map_path)
+    return Query(s, g, tol_xy, min(tol_th, math.pi))
+
+
+@contextmanager
+def spinner(text: str, delay_s: float = 1.0) -> Iterator[None]:
+    """A rich spinner on stderr that appears only when the work takes longer than ``delay_s``."""
+    import threading  # noqa: PLC0415
+
+    from rich.console import Console  # noqa: PLC0415
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        yield
+        return
+    stop = threading.Event()
+    status_holder: list = []
+
+    def run() -> None:
+        if stop.wait(delay_s):
+            return
+        st = console.status(text)
+        st.start()
+        status_holder.append(st)
+        stop.wait()
+        st.stop()
+
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        th.join()
+
+
+def library_flag(path: Path | None) -> tuple[Any, str]:
+    """The ``--library`` file (default: the shipped one) loaded, and its name."""
+    from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
+
+    p = path if path is not None else default_library_path()
+    if path is None and not Path(p).exists():
+        raise InputError(p, "the default primitive library is missing: give --library FILE")
+    return load_library(p), str(p)
