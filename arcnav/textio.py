@@ -14,15 +14,17 @@ way is cut back to the last whole line before the error is raised.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import tempfile
 from collections.abc import Iterator
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 from arcnav.errors import InputError
 
-__all__ = ["read_text_file", "OutputError", "atomic_write_text", "atomic_write_bytes", "atomic_output",
+__all__ = ["read_text_file", "read_document", "read_mapping", "OutputError", "atomic_write_text", "atomic_write_bytes", "atomic_output",
            "check_writable", "LineLog"]
 
 
@@ -220,3 +222,36 @@ def read_text_file(path: str | PathLike[str], what: str, source: str | None = No
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(src, f"is not UTF-8 text (byte {exc.start})") from None
+
+
+def read_document(path: str | PathLike[str], what: str, fmt: str | None = None) -> Any:
+    """The parsed JSON or YAML document of a file (``fmt`` ``"json"`` / ``"yaml"``; default by the
+    suffix: ``.json`` is JSON, anything else YAML).
+
+    Raises :class:`InputError` naming the file: those of :func:`read_text_file`,
+    ``not valid JSON: <why> at line L column C`` or ``not valid YAML at line L``.
+    """
+    p = Path(path)
+    text = read_text_file(p, what)
+    kind = fmt if fmt is not None else ("json" if p.suffix.lower() == ".json" else "yaml")
+    if kind == "json":
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputError(p, f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    import yaml  # noqa: PLC0415
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise InputError(p, f"not valid YAML{where}") from None
+
+
+def read_mapping(path: str | PathLike[str], what: str, fmt: str | None = None) -> dict[str, Any]:
+    """:func:`read_document` of a file whose document must be a mapping (``InputError`` otherwise)."""
+    data = read_document(path, what, fmt)
+    if not isinstance(data, dict):
+        raise InputError(Path(path), f"must contain a mapping, got {type(data).__name__}")
+    return data

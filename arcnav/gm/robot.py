@@ -18,7 +18,6 @@ file.
 """
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
-from arcnav.textio import read_text_file
+from arcnav.textio import read_mapping
 
 __all__ = [
     "LEG_TEMPLATES",
@@ -499,25 +498,7 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
 # -- files ---------------------------------------------------------------------------
 
 def _read_mapping(path: str | Path) -> dict[str, Any]:
-    p = Path(path)
-    text = read_text_file(p, "robot or gait file")
-    if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(p, f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    else:
-        import yaml  # noqa: PLC0415
-
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise InputError(p, f"not valid YAML{where}") from None
-    if not isinstance(data, dict):
-        raise InputError(p, f"must contain a mapping, got {type(data).__name__}")
-    return data
+    return read_mapping(path, "robot or gait file")
 
 
 def load_robot_file(path: str | Path) -> tuple[Robot, Gait | None]:

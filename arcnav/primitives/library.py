@@ -25,7 +25,7 @@ from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.errors import InputError
 from arcnav.primitives.control import DIRECTIONS, FORWARD, Direction
-from arcnav.textio import atomic_write_text, read_text_file
+from arcnav.textio import atomic_write_text, read_document
 
 __all__ = [
     "FORMAT",
@@ -450,12 +450,7 @@ def library_to_dict(lib: PrimitiveLibrary, pose_decimals: int = 6) -> dict[str, 
 def load_library(path: str | Path) -> PrimitiveLibrary:
     """Read and validate a library file; raise :class:`InputError` naming it."""
     p = Path(path)
-    text = read_text_file(p, "primitive library file")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(p, f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    return library_from_dict(data, source=str(p))
+    return library_from_dict(read_document(p, "primitive library file", "json"), source=str(p))
 
 
 def save_library(lib: PrimitiveLibrary, path: str | Path, pose_decimals: int = 6) -> None:

@@ -47,7 +47,7 @@ from numpy.typing import NDArray
 
 from arcnav.errors import InputError
 from arcnav.robot.joints import joint_names
-from arcnav.textio import read_text_file
+from arcnav.textio import read_document
 
 __all__ = [
     "FORMAT", "VERSION", "TICKS_PER_TURN", "CENTRE_TICKS", "MODELS", "BAUD_RATES",
@@ -372,14 +372,5 @@ def servo_map_from_dict(data: Any, source: str = "<servo map>") -> ServoMap:
 
 def load_servo_map(path: str | Path) -> ServoMap:
     """Read and validate a servo-map YAML file (raises :class:`InputError` naming it)."""
-    import yaml  # noqa: PLC0415
-
     p = Path(path)
-    text = read_text_file(p, "servo map")
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise InputError(p, f"not valid YAML{where}") from None
-    return servo_map_from_dict(data, source=str(p))
+    return servo_map_from_dict(read_document(p, "servo map", "yaml"), source=str(p))
