@@ -22,13 +22,16 @@ leading shape broadcasts) and return arrays of the broadcast shape.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "PoseLike",
+    "SE2Array",
     "Pose2",
     "wrap_angle",
     "wrap_scalar",
@@ -37,6 +40,7 @@ __all__ = [
     "compose",
     "compose_one",
     "compose_fast",
+    "pose_tuple",
     "inverse",
     "relative",
     "exp",
@@ -48,6 +52,7 @@ __all__ = [
 ]
 
 SE2Array = NDArray[np.float64]  # shape (..., 3): [x, y, theta]
+PoseLike: TypeAlias = Sequence[float] | NDArray[np.floating[Any]]  # one pose [x, y, theta]: a sequence or a (3,) array
 TWO_PI = 2.0 * np.pi
 _TWO_PI_F = 2.0 * math.pi
 _SMALL = 1e-9
@@ -122,6 +127,11 @@ def compose_fast(T_a_b: NDArray[np.float64], T_b_c: NDArray[np.float64]) -> SE2A
     out[..., 1] = T_a_b[..., 1] + s * T_b_c[..., 0] + c * T_b_c[..., 1]
     out[..., 2] = wrap_angle(th + T_b_c[..., 2])
     return out
+
+
+def pose_tuple(pose: PoseLike) -> tuple[float, float, float]:
+    """One pose as a tuple of three Python floats (for frozen values and JSON), angle as given."""
+    return (float(pose[0]), float(pose[1]), float(pose[2]))
 
 
 def inverse(T_a_b: ArrayLike) -> SE2Array:

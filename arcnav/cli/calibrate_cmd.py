@@ -147,7 +147,7 @@ def register(app: typer.Typer) -> None:
         T = sim.period_s if period_s is None else float(period_s)
         with _progress() as bar:
             task = bar.add_task("measuring trials", total=len(trials) + 2)
-            tm = []
+            tm: list[Any] = []
             for tr in trials:
                 tm.extend(measure_trials([tr], MeasureOptions(period_s=T)))
                 bar.advance(task)

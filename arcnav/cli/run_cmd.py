@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -225,7 +226,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
 
-    def on_cycle(rec: dict, st: Any) -> None:
+    def on_cycle(rec: Mapping[str, Any], st: Any) -> None:
         est = rec["estimate"]
         msg = (f"cycle {rec['cycle']:4d}  a3 {rec['command']['a3_deg']:+6.2f} {rec['command']['direction'][:3]}  "
                f"est ({est[0]:6.2f}, {est[1]:6.2f}, {math.degrees(est[2]):6.1f} deg)")
@@ -286,7 +287,7 @@ def _early_log(log_fh: Any, map_path: str, library: Path | None, planner: str, h
         pass
 
 
-def _why(fin: dict) -> str:
+def _why(fin: Mapping[str, Any]) -> str:
     """Why a run that did not succeed failed, in one line."""
     parts = []
     status = fin["status"]
@@ -304,7 +305,7 @@ def _why(fin: dict) -> str:
     return "; ".join(parts) or fin["reason"]
 
 
-def _summary(fin: dict, robot: str) -> None:
+def _summary(fin: Mapping[str, Any], robot: str) -> None:
     err = fin.get("final_error") or {}
     lines = [f"status: {fin['status']} ({fin['reason']})",
              f"cycles: {fin['cycles']}, replans: {fin['replans']}, contacts: {fin['contacts']}"]

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import fcl
@@ -38,6 +37,7 @@ from shapely.geometry import Polygon
 from arcnav import se2
 from arcnav.collision.footprint import max_radius_m
 from arcnav.maps.model import Map
+from arcnav.se2 import PoseLike
 
 __all__ = ["FclBody", "FclWorld", "polygon_mesh", "polygon_parts"]
 
@@ -101,7 +101,7 @@ def polygon_mesh(poly: Polygon, soup_z: float) -> fcl.BVHModel:
     return m
 
 
-def _transform(pose: Sequence[float]) -> fcl.Transform:
+def _transform(pose: PoseLike) -> fcl.Transform:
     th = float(pose[2])
     c, s = math.cos(th), math.sin(th)
     R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -121,7 +121,7 @@ class FclBody:
         self.radius_m = max_radius_m(polygon)
         self.object = fcl.CollisionObject(polygon_mesh(polygon, _BODY_SOUP_Z), _transform((0.0, 0.0, 0.0)))
 
-    def place(self, pose: Sequence[float]) -> fcl.CollisionObject:
+    def place(self, pose: PoseLike) -> fcl.CollisionObject:
         self.object.setTransform(_transform(pose))
         return self.object
 
@@ -187,7 +187,7 @@ class FclWorld:
         return b
 
     # -- queries ------------------------------------------------------------------
-    def collides(self, shape: Polygon | FclBody, pose: Sequence[float]) -> bool:
+    def collides(self, shape: Polygon | FclBody, pose: PoseLike) -> bool:
         """Whether ``shape`` (its own frame) placed at world ``pose`` meets an obstacle or the outside."""
         obj = self.body(shape).place(pose)
         data = fcl.CollisionData()
@@ -206,7 +206,7 @@ class FclWorld:
             out[k] = data.result.is_collision
         return out
 
-    def min_distance_m(self, shape: Polygon | FclBody, pose: Sequence[float]) -> float:
+    def min_distance_m(self, shape: Polygon | FclBody, pose: PoseLike) -> float:
         """Distance (m) from the placed shape to the nearest obstacle or the map edge (0 if touching)."""
         obj = self.body(shape).place(pose)
         data = fcl.DistanceData()

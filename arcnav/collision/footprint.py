@@ -88,7 +88,7 @@ def fill_holes(geom: Any) -> Polygon:
     parts = [p for p in shapely.get_parts(geom) if shapely.get_type_id(p) == 3 and not p.is_empty]
     if not parts:
         raise ValueError("footprint geometry is empty")
-    shells = shapely.union_all([Polygon(p.exterior) for p in parts])
+    shells: Any = shapely.union_all([Polygon(p.exterior) for p in parts])
     if shells.geom_type == "Polygon":
         return Polygon(shells.exterior)
     return Polygon(shells.convex_hull.exterior)
@@ -199,7 +199,7 @@ def _hulls_of_consecutive(pts: NDArray[np.float64]) -> NDArray[Any]:
         pair = pts.reshape(p, v, 2)
     else:
         pair = np.concatenate([pts[:-1], pts[1:]], axis=2).reshape((s - 1) * p, 2 * v, 2)
-    return shapely.convex_hull(shapely.multipoints(pair))
+    return np.asarray(shapely.convex_hull(shapely.multipoints(pair)))
 
 
 def _union_strips(pts: NDArray[np.float64]) -> Any:
@@ -232,6 +232,7 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     gm = _gm_module()
     usable = gm is not None and lib.gait.get("leg_template") not in (None, "none")
     if usable:
+        assert gm is not None
         try:
             gm.robot_from_dict(lib.robot)
             gm.gait_from_dict(lib.gait)

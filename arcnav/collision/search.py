@@ -45,6 +45,7 @@ from arcnav.maps.model import Map
 from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import LibraryIndex, cycle_track, resample_track
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
@@ -75,7 +76,7 @@ def pose_footprint(lib: PrimitiveLibrary | LibraryIndex, primitives: Sequence[Pr
     lib = lib.lib if isinstance(lib, LibraryIndex) else lib
     grow = DEFAULT_MARGIN_M + max(0.0, float(margin_m))
     parts = [instantaneous_body(lib, p, grow) for p in primitives]
-    u = shapely.union_all(parts)
+    u: Any = shapely.union_all(parts)
     return Polygon(u.exterior) if u.geom_type == "Polygon" else Polygon(u.convex_hull.exterior)
 
 
@@ -210,7 +211,7 @@ class SearchChecker:
         r = np.clip(((y - self._oy) * self._inv_h).astype(np.int64), 0, self._H - 1)
         return self._flat[r * self._W + c]
 
-    def check_all(self, pose: Sequence[float]) -> NDArray[np.bool_]:
+    def check_all(self, pose: PoseLike) -> NDArray[np.bool_]:
         """Free flags ``(n,)`` of every footprint started at ``pose``."""
         x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
         x0, y0, x1, y1 = self._inner
@@ -290,11 +291,11 @@ class CycleChecker:
         self._entries: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
 
     # -- successors (the search's expansion) ------------------------------------------
-    def check_all(self, pose: Sequence[float]) -> NDArray[np.bool_]:
+    def check_all(self, pose: PoseLike) -> NDArray[np.bool_]:
         """Free flags ``(n,)`` of every successor cycle from ``pose``."""
         return self.batch.check_all(pose)
 
-    def fits_at(self, pose: Sequence[float]) -> bool:
+    def fits_at(self, pose: PoseLike) -> bool:
         """Whether at least one successor cycle from ``pose`` is free."""
         return bool(self.batch.check_all(np.asarray(pose, dtype=float)).any())
 
@@ -357,7 +358,7 @@ class CycleChecker:
             self._entries[key] = (fp, c, r)
         return fp
 
-    def check(self, pose: Sequence[float], control: Control) -> bool:
+    def check(self, pose: PoseLike, control: Control) -> bool:
         """Whether one cycle (any A3) started at world ``pose`` is free."""
         _, c, r = self.entry(control)
         P = se2.apply(np.asarray(pose, dtype=float), c)
@@ -404,7 +405,7 @@ class CycleChecker:
         pick[straight.id] = straight
         return disc_cover(pose_footprint(self.index, list(pick.values()), self.margin_m))
 
-    def check_pose(self, pose: Sequence[float]) -> bool:
+    def check_pose(self, pose: PoseLike) -> bool:
         """The instantaneous body (phase envelope of the straight and the two extreme forward successors,
         grown like the footprints) at one world pose (the geometric planners' state check)."""
         c, r = self._pose_discs

@@ -48,7 +48,7 @@ def place_polygons(polygon: Polygon, poses: NDArray[np.float64]) -> NDArray[Any]
     """``polygon`` (hole-free, its own frame) placed at each pose of ``(K, 3)``."""
     ring = np.asarray(polygon.exterior.coords)[:, :2]
     pts = se2.apply(poses[:, None, :], ring[None, :, :])
-    return shapely.polygons(pts)
+    return np.asarray(shapely.polygons(pts))
 
 
 class StrTreeChecker:

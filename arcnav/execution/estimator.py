@@ -30,7 +30,6 @@ plan's chained poses when the commands are the plan's.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +39,7 @@ from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.primitives.interpolation import displacement, pose_after
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 __all__ = ["Estimate", "cycle_displacement", "cycle_sigma", "predict", "update", "compose_jacobians"]
 
@@ -64,7 +64,7 @@ class Estimate:
         object.__setattr__(self, "cov", readonly(0.5 * (c + c.T)))
 
     @classmethod
-    def at(cls, pose: Sequence[float], sigma: Sequence[float] = (0.0, 0.0, 0.0)) -> Estimate:
+    def at(cls, pose: PoseLike, sigma: PoseLike = (0.0, 0.0, 0.0)) -> Estimate:
         """An estimate at ``pose`` with independent standard deviations ``sigma`` (m, m, rad)."""
         return cls(np.asarray(pose, dtype=float), np.diag(np.square(np.asarray(sigma, dtype=float))))
 
@@ -77,7 +77,7 @@ class Estimate:
         return [float(v) for v in self.pose]
 
 
-def compose_jacobians(pose: Sequence[float], d: Sequence[float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def compose_jacobians(pose: PoseLike, d: PoseLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Jacobians ``(Jx, Jd)`` (each 3 x 3) of ``se2.compose(pose, d)`` in the module's error state."""
     th = float(pose[2])
     c, s = math.cos(th), math.sin(th)
@@ -105,7 +105,7 @@ def cycle_sigma(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str)
     return nearest.sigma.as_array()
 
 
-def predict(est: Estimate, d: Sequence[float], sigma: Sequence[float], fraction: float = 1.0,
+def predict(est: Estimate, d: PoseLike, sigma: PoseLike, fraction: float = 1.0,
             scale: float = 1.0) -> Estimate:
     """Compose ``est`` with displacement ``d`` ``(3,)``; process noise ``(scale sigma)^2 fraction``.
 
@@ -119,7 +119,7 @@ def predict(est: Estimate, d: Sequence[float], sigma: Sequence[float], fraction:
     return Estimate(pose, cov)
 
 
-def update(est: Estimate, z: Sequence[float], sigma_z: Sequence[float]) -> Estimate:
+def update(est: Estimate, z: PoseLike, sigma_z: PoseLike) -> Estimate:
     """Kalman update with an observed world pose ``z`` ``(3,)`` of standard deviation ``sigma_z``."""
     z = np.asarray(z, dtype=float)
     r = np.diag(np.square(np.asarray(sigma_z, dtype=float)))

@@ -36,6 +36,7 @@ from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, step
 from arcnav.planning.goal import CHECK_SLACK
 from arcnav.planning.plan import plan_to_dict
 from arcnav.planning.problem import Query
+from arcnav.se2 import PoseLike
 from arcnav.textio import LineLog, OutputError
 
 log = logging.getLogger(__name__)
@@ -80,7 +81,7 @@ class RunResult:
         return bool(self.final.get("success"))
 
 
-def final_error(pose: Sequence[float] | None, goal: Sequence[float]) -> dict[str, float] | None:
+def final_error(pose: PoseLike | None, goal: PoseLike) -> dict[str, float] | None:
     """``{"xy_m", "theta_rad"}`` from ``pose`` to ``goal`` (None without a pose)."""
     if pose is None:
         return None
@@ -176,7 +177,7 @@ def _shutdown_text(report: ShutdownReport | None) -> str:
 
 
 def _final_record(state: ExecState, status: str, reason: str, cycles: int, contacts: int,
-                  true_pose: Sequence[float] | None, robot: Any, faults: Sequence[Fault] = (),
+                  true_pose: PoseLike | None, robot: Any, faults: Sequence[Fault] = (),
                   shutdown: ShutdownReport | None = None) -> dict[str, Any]:
     q = state.query
     rec: dict[str, Any] = {
@@ -288,7 +289,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
             pending = sys.exc_info()[1]
             if pending is not None:   # the CLI reports the outcome of the shutdown with the exception
                 with contextlib.suppress(AttributeError, TypeError):
-                    pending.run_final = final  # type: ignore[union-attr]
+                    setattr(pending, "run_final", final)  # noqa: B010  (any exception type, maybe read-only)
             if not out.broken:
                 try:
                     out.write(final)

@@ -81,6 +81,7 @@ from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
@@ -279,7 +280,7 @@ class ExecState:
         return steps[-1].end_pose if steps else self.plan.start
 
 
-def plan_deviation(pose: Sequence[float], target: Sequence[float]) -> tuple[float, float]:
+def plan_deviation(pose: PoseLike, target: PoseLike) -> tuple[float, float]:
     """``(|dxy| m, |dtheta| rad)`` between two world poses."""
     return (float(math.hypot(pose[0] - target[0], pose[1] - target[1])),
             float(abs(se2.angle_diff(pose[2], target[2]))))
@@ -324,7 +325,7 @@ def _contact_world(obs: Observation, est: Estimate, head_x_m: float, depth_m: fl
     return out
 
 
-def _is_known(m: Map, p: Sequence[float], tol_m: float) -> bool:
+def _is_known(m: Map, p: PoseLike, tol_m: float) -> bool:
     """Whether a touched point is on an obstacle of the planning map (or its edge), within ``tol_m``."""
     xmin, ymin, xmax, ymax = m.bounds
     if min(p[0] - xmin, xmax - p[0], p[1] - ymin, ymax - p[1]) <= tol_m:
@@ -341,7 +342,7 @@ def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: 
     return replace(state, last_command=cmd, cycle=state.cycle + 1, last=last, **changes), cmd
 
 
-def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: Direction, target: Sequence[float],
+def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: Direction, target: PoseLike,
              step_deg: float, planned_a3_deg: float, exact_tries: int = 6) -> float | None:
     """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
 
@@ -379,7 +380,7 @@ def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Planning
         return replace(state, status="failed", reason=f"needed a replan ({why}) after {state.replans} replans (the limit)",
                        last=dict(last, replan=why))
     g = goal if goal is not None else state.query.region
-    q = Query(tuple(float(v) for v in state.estimate.pose), state.query.goal, g.tol_xy_m, g.tol_theta_rad)
+    q = Query(se2.pose_tuple(state.estimate.pose), state.query.goal, g.tol_xy_m, g.tol_theta_rad)
     t0 = time.perf_counter()
     try:
         plan = _plan(ctx, q, env)
@@ -396,7 +397,7 @@ def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Planning
                    last=dict(last, replan=why, planning_time_s=dt))
 
 
-def _can_back_off(ctx: PlanningContext, pose: Sequence[float], k1: float) -> bool:
+def _can_back_off(ctx: PlanningContext, pose: PoseLike, k1: float) -> bool:
     """Whether a straight backward cycle from ``pose`` is free (exact check of its swept footprint)."""
     sel = ctx.lib.select(k1, BACKWARD)
     if not sel:

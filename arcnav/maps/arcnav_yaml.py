@@ -146,8 +146,9 @@ def _scenarios(d: Any, source: str) -> list[Scenario]:
 
 def vector_resolution(resolution_m: Any, doc: Mapping[str, Any], source: str) -> float:
     """Raster cell of a vector map: the flag, else the file's ``resolution_m``, else the default."""
-    if resolution_m is not None:
-        return check_resolution(resolution_m, source)
+    res = check_resolution(resolution_m, source)
+    if res is not None:
+        return res
     if doc.get("resolution_m") is not None:
         return positive(doc["resolution_m"], source, "'resolution_m'")
     return DEFAULT_RESOLUTION_M

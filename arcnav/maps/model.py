@@ -104,7 +104,8 @@ class Map:
     @property
     def shape(self) -> tuple[int, int]:
         """``(H, W)`` in cells."""
-        return self.occupied.shape  # type: ignore[return-value]
+        h, w = self.occupied.shape
+        return int(h), int(w)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:

@@ -7,7 +7,7 @@ input (exit 2), not a planning failure.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -16,7 +16,7 @@ import shapely
 from arcnav.errors import InputError
 from arcnav.maps._fields import check_keys, describe, get_mapping, number_list, positive
 from arcnav.maps.model import Map, Scenario
-from arcnav.se2 import wrap_angle
+from arcnav.se2 import PoseLike, wrap_angle
 
 __all__ = ["validate_pose", "validate_scenario", "scenario_from_dict", "scenario_to_dict"]
 
@@ -25,11 +25,11 @@ TOLERANCE_KEYS = ("xy_m", "theta_deg")
 RASTER_FORMATS = ("ros", "movingai")
 
 
-def _fmt(pose: Sequence[float]) -> str:
+def _fmt(pose: PoseLike) -> str:
     return f"({pose[0]:.3f}, {pose[1]:.3f})"
 
 
-def validate_pose(map_: Map, pose: Sequence[float], what: str = "start", source: str | None = None) -> None:
+def validate_pose(map_: Map, pose: PoseLike, what: str = "start", source: str | None = None) -> None:
     """Raise InputError if the pose's position is outside ``map_`` or not free.
 
     Parameters
@@ -74,7 +74,7 @@ def validate_pose(map_: Map, pose: Sequence[float], what: str = "start", source:
         raise InputError(src, f"{what} {_fmt((x, y))} is inside an obstacle")
 
 
-def validate_scenario(map_: Map, start: Sequence[float], goal: Sequence[float], source: str | None = None) -> None:
+def validate_scenario(map_: Map, start: PoseLike, goal: PoseLike, source: str | None = None) -> None:
     """Raise InputError if ``start`` or ``goal`` is outside ``map_`` or inside an obstacle.
 
     ``source`` names the file or flag to blame (default: the map file).

@@ -28,6 +28,7 @@ from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import LibraryIndex, displacement_table
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 __all__ = ["MAX_POWER", "FineTable", "one_shot", "track_reference"]
 
@@ -87,7 +88,7 @@ class FineTable:
         return se2.compose(p, self.powers[:n_max])
 
 
-def one_shot(pose: Sequence[float], goal: GoalRegion, tables: Sequence[FineTable],
+def one_shot(pose: PoseLike, goal: GoalRegion, tables: Sequence[FineTable],
              n_max: int = 2) -> list[list[Control]]:
     """Candidate control sequences (best first) that end in the aimed goal region (:meth:`GoalRegion.aimed`).
 
@@ -152,7 +153,7 @@ def _resample_by_length(ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
     return ref, cum
 
 
-def track_reference(start: Sequence[float], ref: NDArray[np.float64], ref_dirs: NDArray[np.int64],
+def track_reference(start: PoseLike, ref: NDArray[np.float64], ref_dirs: NDArray[np.int64],
                     goal: GoalRegion, tables: Mapping[Direction, FineTable], n_final: int = 2,
                     heading_weight_m: float = 0.3,
                     max_cycles: int | None = None,

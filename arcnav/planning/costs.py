@@ -78,8 +78,8 @@ class CostModel:
         bwd = np.array([p.direction == BACKWARD for p in successors], dtype=bool)
         costs = model.base(bwd) + model.turn(a3)
         for d in straight:
-            sel = bwd if d == BACKWARD else ~bwd
-            costs[sel] += model.arc_excess(np.hypot(disp[sel, 0], disp[sel, 1]), d)
+            mask = bwd if d == BACKWARD else ~bwd
+            costs[mask] += model.arc_excess(np.hypot(disp[mask, 0], disp[mask, 1]), d)
         object.__setattr__(model, "successor_costs", readonly(costs))
         return model
 

@@ -23,7 +23,6 @@ Two named margins, each for one reason:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -31,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.se2 import PoseLike
 
 __all__ = ["SEARCH_MARGIN", "CHECK_SLACK", "GoalRegion"]
 
@@ -50,7 +50,7 @@ class GoalRegion:
     def any_heading(self) -> bool:
         return self.tol_theta_rad >= math.pi
 
-    def contains(self, pose: Sequence[float], slack: float = 0.0) -> bool:
+    def contains(self, pose: PoseLike, slack: float = 0.0) -> bool:
         """Whether ``pose`` is within the tolerance (plus ``slack``)."""
         if math.hypot(float(pose[0]) - self.goal[0], float(pose[1]) - self.goal[1]) > self.tol_xy_m + slack:
             return False
@@ -74,7 +74,7 @@ class GoalRegion:
         return replace(self, tol_xy_m=max(floor, self.tol_xy_m - xy_m),
                        tol_theta_rad=self.tol_theta_rad if self.any_heading else max(floor, self.tol_theta_rad - theta_rad))
 
-    def distance_m(self, pose: Sequence[float]) -> float:
+    def distance_m(self, pose: PoseLike) -> float:
         """Distance (m) from ``pose``'s position to the goal position."""
         return math.hypot(float(pose[0]) - self.goal[0], float(pose[1]) - self.goal[1])
 

@@ -34,6 +34,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from arcnav.collision.search import DistanceField
+from arcnav.se2 import PoseLike
 
 __all__ = ["CorridorGrid", "Heuristic"]
 
@@ -43,6 +44,11 @@ __all__ = ["CorridorGrid", "Heuristic"]
 _MOVES = ((0, 1), (1, 0), (1, 1), (1, -1), (1, 2), (2, 1), (1, -2), (2, -1))
 _KNIGHT_VIA = {(1, 2): ((0, 1), (1, 1)), (2, 1): ((1, 0), (1, 1)),
                (1, -2): ((0, -1), (1, -1)), (2, -1): ((1, 0), (1, -1))}
+
+
+def _dijkstra(graph: Any, source: int, limit: float = np.inf) -> NDArray[np.float64]:
+    """Directed Dijkstra distances from one node (``inf`` beyond ``limit``)."""
+    return np.asarray(dijkstra(graph, directed=True, indices=np.array([source]), limit=limit)[0])
 
 
 @dataclass(frozen=True)
@@ -152,7 +158,7 @@ class CorridorGrid:
             return out
         limit = np.inf
         if start_xy is None:
-            d = dijkstra(self.graph, directed=True, indices=gid)
+            d = _dijkstra(self.graph, gid)
         else:
             # What can matter for a search from the start: cells up to a little more than the
             # start's own distance d_s (weighted A* does not expand cells whose cost-to-go exceeds
@@ -164,18 +170,18 @@ class CorridorGrid:
             sid = int(self.ids[sr, sc])
             e = math.hypot(start_xy[0] - goal_xy[0], start_xy[1] - goal_xy[1])
             limit = 1.25 * e + 8.0
-            d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
+            d = _dijkstra(self.graph, gid, limit)
             d_s = float(d[sid]) if sid >= 0 else math.inf
             if not math.isfinite(d_s):
                 limit = 3.0 * e + 20.0
-                d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
+                d = _dijkstra(self.graph, gid, limit)
                 d_s = float(d[sid]) if sid >= 0 else math.inf
                 if not math.isfinite(d_s):
-                    d = dijkstra(self.graph, directed=True, indices=gid)
+                    d = _dijkstra(self.graph, gid)
                     limit = np.inf
             if math.isfinite(limit) and 1.1 * d_s + 4.0 > limit:
                 limit = 1.25 * d_s + 8.0
-                d = dijkstra(self.graph, directed=True, indices=gid, limit=limit)
+                d = _dijkstra(self.graph, gid, limit)
         out[self.passable] = d
         if np.isfinite(limit):
             # cells beyond the limit are at least `limit` away: a valid lower bound
@@ -196,7 +202,7 @@ class Heuristic:
 
     def __init__(self, grid: CorridorGrid, dist2d: NDArray[np.float64], goal: tuple[float, float, float],
                  step_m: float, tol_xy_m: float, tol_theta_rad: float,
-                 curve_distance: Callable[[NDArray[np.float64], NDArray[np.float64]], float] | None,
+                 curve_distance: Callable[[PoseLike, PoseLike], float] | None,
                  r_min_m: float, curve_window_m: float) -> None:
         self.grid = grid
         self.goal = np.asarray(goal, dtype=float)

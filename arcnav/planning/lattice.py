@@ -38,7 +38,7 @@ import heapq
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,6 +52,7 @@ from arcnav.planning.goal import SEARCH_MARGIN
 from arcnav.planning.heuristics import Heuristic
 from arcnav.planning.problem import PlanningContext, Query
 from arcnav.primitives.control import Control, Direction
+from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
@@ -392,7 +393,7 @@ class GoalFlood:
     def closed(self) -> bool:
         return not self._frontier
 
-    def near(self, pose: Sequence[float]) -> bool:
+    def near(self, pose: PoseLike) -> bool:
         """Whether the flood reached ``pose``'s cell x bin or one next to it (the start inside the pocket)."""
         g = self._grid
         d = np.array([-1.0, 0.0, 1.0])

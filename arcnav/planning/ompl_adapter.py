@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav.planning.goal import SEARCH_MARGIN
+from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
@@ -64,7 +65,7 @@ class CurveDistance:
         self._a = self._space.allocState()
         self._b = self._space.allocState()
 
-    def __call__(self, a: Sequence[float], b: Sequence[float]) -> float:
+    def __call__(self, a: PoseLike, b: PoseLike) -> float:
         sa, sb = self._a, self._b
         sa.setX(float(a[0]))
         sa.setY(float(a[1]))
@@ -96,7 +97,7 @@ class CurvePath:
         self._o = self._space.allocState()
         self.spacing_m = float(spacing_m)
 
-    def __call__(self, a: Sequence[float], b: Sequence[float]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    def __call__(self, a: PoseLike, b: PoseLike) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         sp = self._space
         for s, p in ((self._a, a), (self._b, b)):
             s.setX(float(p[0]))
@@ -166,8 +167,8 @@ def _se2_bounds(ob: Any, bounds: tuple[float, float, float, float]) -> Any:
     return b
 
 
-def solve_control(planner: str, bounds: tuple[float, float, float, float], start: Sequence[float],
-                  goal: Sequence[float], tol_xy_m: float, tol_theta_rad: float,
+def solve_control(planner: str, bounds: tuple[float, float, float, float], start: PoseLike,
+                  goal: PoseLike, tol_xy_m: float, tol_theta_rad: float,
                   displacements: NDArray[np.float64], cycle_free: Callable[[NDArray[np.float64], int], bool],
                   time_limit_s: float) -> OmplResult:
     """Control-based planning with one primitive per control.
@@ -217,7 +218,7 @@ def solve_control(planner: str, bounds: tuple[float, float, float, float], start
     gx, gy, gth = (float(v) for v in goal)
     free_heading = tol_theta_rad >= math.pi
 
-    class _Goal(ob.GoalRegion):
+    class _Goal(ob.GoalRegion):  # type: ignore[name-defined]  # ob (OMPL) is untyped: its classes are not types to mypy
         def __init__(self, si_: Any) -> None:
             super().__init__(si_)
             self.setThreshold(SEARCH_MARGIN * tol_xy_m)
@@ -258,7 +259,7 @@ def solve_control(planner: str, bounds: tuple[float, float, float, float], start
 
 
 def solve_geometric(planner: str, radius_m: float, reverse: bool, bounds: tuple[float, float, float, float],
-                    start: Sequence[float], goal: Sequence[float], goal_threshold_m: float,
+                    start: PoseLike, goal: PoseLike, goal_threshold_m: float,
                     pose_free: Callable[[float, float, float], bool], time_limit_s: float,
                     resolution_m: float = 0.05) -> OmplResult:
     """RRTConnect / RRT* in the Reeds-Shepp (``reverse``) or Dubins space.

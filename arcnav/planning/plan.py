@@ -33,6 +33,7 @@ from arcnav.primitives.interpolation import (
     displacement,
 )
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 __all__ = [
     "PlanStep",
@@ -74,7 +75,7 @@ class PlanStep:
                 "end_pose": [float(v) for v in self.end_pose], "interpolated": bool(self.interpolated)}
 
 
-def make_steps(lib: PrimitiveLibrary | LibraryIndex, start: Sequence[float],
+def make_steps(lib: PrimitiveLibrary | LibraryIndex, start: PoseLike,
                controls: Sequence[Control | tuple[float, float, str]]) -> tuple[PlanStep, ...]:
     """Chain ``controls`` = ``[(a3_deg, k1, direction), ...]`` from ``start`` into steps.
 
@@ -101,7 +102,7 @@ def step_poses(lib: PrimitiveLibrary | LibraryIndex, step: PlanStep) -> NDArray[
     return poses
 
 
-def plan_path(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep], start: Sequence[float]) -> NDArray[np.float64]:
+def plan_path(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep], start: PoseLike) -> NDArray[np.float64]:
     """The world path ``(N, 3)``: every step's poses, joints not repeated."""
     if not steps:
         return np.asarray(start, dtype=float).reshape(1, 3)

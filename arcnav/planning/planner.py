@@ -150,7 +150,7 @@ def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> t
     res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.successors.r_min_m, _reverse(ctx), ctx.map.bounds,
                                        q.start, goal, 0.5 * q.tol_xy_m, lambda x, y, th: cycles.check_pose((x, y, th)),
                                        0.8 * budget)
-    if not res.solved or res.curve is None:
+    if not res.solved or res.curve is None or res.curve_dirs is None:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
     ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.region, ctx.fine_tables,
                             n_final=ctx.opts.approach_cycles)

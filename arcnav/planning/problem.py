@@ -51,6 +51,7 @@ from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import LibraryIndex
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
@@ -299,6 +300,6 @@ class PlanningContext:
                                  f"{what} ({pose[0]:.3f}, {pose[1]:.3f}, {math.degrees(pose[2]):.1f} deg): the robot's body "
                                  f"({L:g} x {W:g} m) overlaps an obstacle or the map edge there")
 
-    def fits_at(self, pose: Sequence[float]) -> bool:
+    def fits_at(self, pose: PoseLike) -> bool:
         """Whether at least one successor cycle from ``pose`` is collision-free (conservative check)."""
         return self.cycles.fits_at(pose)

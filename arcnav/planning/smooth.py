@@ -50,6 +50,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,6 +62,7 @@ from arcnav.planning.analytic import MAX_POWER, FineTable
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, Control, Direction
+from arcnav.se2 import PoseLike
 
 __all__ = ["RunGrid", "SmoothResult", "turn_flips", "smooth_controls"]
 
@@ -113,7 +115,7 @@ def turn_flips(controls: Sequence[Control]) -> int:
     return sum(1 for a, b in itertools.pairwise(senses) if a != b)
 
 
-def _chain(tables: Mapping[Direction, FineTable], start: Sequence[float], controls: Sequence[Control]) -> NDArray[np.float64]:
+def _chain(tables: Mapping[Direction, FineTable], start: PoseLike, controls: Sequence[Control]) -> NDArray[np.float64]:
     """Poses ``(N + 1, 3)`` of ``controls`` chained from ``start`` (linear A3 interpolation, formats.md)."""
     n = len(controls)
     a3 = np.array([c[0] for c in controls], dtype=float)
@@ -213,7 +215,7 @@ class RunGrid:
     a3: NDArray[np.float64]
     ends: dict[int, NDArray[np.float64]]
     cost: dict[int, NDArray[np.float64]]
-    trees: dict[int, cKDTree]
+    trees: dict[int, Any]  # L -> cKDTree of the end positions
 
     @classmethod
     def build(cls, costs: CostModel, tab: FineTable, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
@@ -307,7 +309,7 @@ def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.in
     return i[same & has_flip]
 
 
-def smooth_controls(start: Sequence[float], goal: GoalRegion, controls: Sequence[Control], *, costs: CostModel,
+def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Control], *, costs: CostModel,
                     cycles: CycleChecker, tables: Mapping[Direction, FineTable], grids: Mapping[Direction, RunGrid],
                     evaluations: int = 4000, time_limit_s: float = 1.0) -> SmoothResult:
     """A lower-cost, still collision-free and goal-reaching rewrite of ``controls`` (module doc).

@@ -11,7 +11,6 @@ every result; a failure is a bug, reported as :class:`PlanVerificationError`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +24,7 @@ from arcnav.planning.plan import Plan, step_poses
 from arcnav.planning.problem import PlanningContext
 from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import displacement
+from arcnav.se2 import PoseLike
 
 __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
 
@@ -49,7 +49,7 @@ class VerifyReport:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _close(a: Sequence[float], b: Sequence[float], tol: float = CHAIN_TOL) -> bool:
+def _close(a: PoseLike, b: PoseLike, tol: float = CHAIN_TOL) -> bool:
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     d[2] = se2.wrap_angle(d[2])
     return bool(np.abs(d).max() <= tol)

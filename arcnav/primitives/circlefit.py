@@ -179,6 +179,7 @@ def fit_circle(xy: ArrayLike, min_arc_rad: float = math.radians(3.0), f_scale_m:
 
     H = int(wobble_harmonics) if (t_s is not None and period_s) else 0
     if H > 0:
+        assert period_s is not None
         tt = np.asarray(t_s, dtype=float).reshape(-1)
         w = 2.0 * math.pi / float(period_s)
         B = np.column_stack([f(h * w * (tt - tt[0])) for h in range(1, H + 1) for f in (np.cos, np.sin)])

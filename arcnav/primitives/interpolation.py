@@ -120,7 +120,7 @@ class LibraryIndex:
                 self._memo.clear()
             hit = make()
             self._memo[key] = hit
-        return hit  # type: ignore[no-any-return]
+        return hit
 
     def select(self, k1: float | None = None, direction: str | None = None) -> tuple[Primitive, ...]:
         key = (None if k1 is None else round(float(k1), 9), direction)

@@ -412,11 +412,11 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
         raise InputError(src, f"primitive ids must be unique ({dup!r} appears {ids.count(dup)} times)")
     seen: dict[tuple[float, float, str], str] = {}
     for p in prims:
-        key = (round(p.a3_deg, 9), round(p.k1, 9), p.direction)
-        if key in seen:
-            raise InputError(src, f"primitives {seen[key]!r} and {p.id!r} are both a3_deg {p.a3_deg:g}, k1 {p.k1:g}, "
+        setting = (round(p.a3_deg, 9), round(p.k1, 9), str(p.direction))
+        if setting in seen:
+            raise InputError(src, f"primitives {seen[setting]!r} and {p.id!r} are both a3_deg {p.a3_deg:g}, k1 {p.k1:g}, "
                                   f"{p.direction}: each (a3_deg, k1, direction) must appear once")
-        seen[key] = p.id
+        seen[setting] = p.id
     extra = {k: v for k, v in data.items() if k not in ("format", "version", "robot", "gait", "provenance", "primitives")}
     return PrimitiveLibrary(robot=robot, gait=gait, provenance=dict(prov), primitives=tuple(prims), extra=extra)
 

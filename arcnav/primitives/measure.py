@@ -60,7 +60,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -166,6 +166,16 @@ class Measurement:
         return d
 
 
+def _linear_residual(A: NDArray[np.float64], b: NDArray[np.float64]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """``c -> A c - b`` (a robust linear fit's residual for scipy's least_squares)."""
+    return lambda c: A @ c - b
+
+
+def _constant(J: NDArray[np.float64]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """``c -> J`` (the residual's Jacobian, constant for a linear fit)."""
+    return lambda c: J
+
+
 def hampel_mask(t_s: NDArray[np.float64], xy: NDArray[np.float64], half_window: int, n_mad: float) -> NDArray[np.bool_]:
     """``(N,)`` True where a point of a 2-D track is an outlier.
 
@@ -216,7 +226,7 @@ def _fit_heading(t: NDArray[np.float64], psi: NDArray[np.float64], period_s: flo
     coef0, *_ = np.linalg.lstsq(A, psi, rcond=None)
     r0 = psi - A @ coef0
     fs = max(2.0 * robust_scale(r0), 1e-5)
-    sol = least_squares(lambda c: A @ c - psi, coef0, jac=lambda c: A, loss="soft_l1", f_scale=fs)
+    sol = least_squares(_linear_residual(A, psi), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
     return sol.x, A
 
 
@@ -258,7 +268,7 @@ def _fit_offset(t: NDArray[np.float64], g: NDArray[np.float64], period_s: float,
     A = np.column_stack(cols)
     coef0, *_ = np.linalg.lstsq(A, g, rcond=None)
     fs = max(2.0 * robust_scale(g - A @ coef0), 1e-6)
-    sol = least_squares(lambda c: A @ c - g, coef0, jac=lambda c: A, loss="soft_l1", f_scale=fs)
+    sol = least_squares(_linear_residual(A, g), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
     return float(sol.x[0])
 
 
@@ -282,7 +292,7 @@ def _line_direction(p: NDArray[np.float64], t: NDArray[np.float64], d0: NDArray[
     A = np.column_stack(cols)
     coef0, *_ = np.linalg.lstsq(A, lat, rcond=None)
     fs = max(2.0 * robust_scale(lat - A @ coef0), 1e-6)
-    sol = least_squares(lambda q: A @ q - lat, coef0, jac=lambda q: A, loss="soft_l1", f_scale=fs)
+    sol = least_squares(_linear_residual(A, lat), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
     d = d0 + sol.x[1] * n
     return d / np.hypot(*d)
 

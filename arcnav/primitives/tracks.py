@@ -30,6 +30,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -167,8 +168,8 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
     has_dir = "direction" in idx
     extra_cols = [h for h in header if h and h not in REQUIRED_COLUMNS and h != "direction"]
 
-    order: list[str] = []
-    rows: dict[str, dict] = {}
+    order: list[tuple[str, float, float, str]] = []
+    rows: dict[tuple[str, float, float, str], dict[str, Any]] = {}
     n_partial = 0
     reader = csv.reader(io.StringIO("\n".join(lines[body_start + 1:])), delimiter=delim)
     try:
@@ -196,12 +197,12 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
                 direction = row[idx["direction"]].strip().lower() or "forward"
                 if direction not in DIRECTIONS:
                     raise InputError(src, f"line {line}: column 'direction' must be forward or backward, got {direction!r}")
-            key = (tid, a3, k1, direction)
-            rec = rows.get(key)
+            setting = (tid, a3, k1, direction)
+            rec = rows.get(setting)
             if rec is None:
-                rec = rows[key] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
-                                   "extra": {c: row[idx[c]].strip() for c in extra_cols}}
-                order.append(key)
+                rec = rows[setting] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
+                                       "extra": {c: row[idx[c]].strip() for c in extra_cols}}
+                order.append(setting)
             elif t <= rec["t"][-1]:
                 raise InputError(src, f"line {line}: t_s must increase within trial {tid!r} "
                                       f"({rec['t'][-1]:g} -> {t:g})")
@@ -222,9 +223,9 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
         tid = key[0]
         if n_settings[tid] > 1:  # the same id reused for several settings ("trial 1..5 per A3")
             tid = f"{tid}@a3={rec['a3']:g},k1={rec['k1']:g},{rec['dir']}"
-        m = np.array(rec["m"], dtype=float)
+        marks = np.array(rec["m"], dtype=float)
         out.append(Trial(trial_id=tid, a3_deg=rec["a3"], k1=rec["k1"], direction=rec["dir"],
-                         t_s=np.array(rec["t"]), head_xy_m=m[:, 0:2], tail_xy_m=m[:, 2:4],
+                         t_s=np.array(rec["t"]), head_xy_m=marks[:, 0:2], tail_xy_m=marks[:, 2:4],
                          first_line=rec["line"], extra=rec["extra"]))
     return tuple(out)
 

@@ -542,7 +542,7 @@ class DynamixelEmulator:
             out = []
             for t in targets:
                 s = self.servos[t]
-                out.append(_status(t, s.error_flag, s.table[0:2] + s.table[6:7]))
+                out.append(_status(t, s.error_flag, bytes(s.table[0:2] + s.table[6:7])))
             return out
         if inst == INST["sync_write"]:
             if sid != BROADCAST_ID or len(p) < 4:

@@ -67,6 +67,7 @@ from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError, describe_har
 from arcnav.robot.joints import GaitModel
 from arcnav.robot.servomap import TICKS_PER_TURN, Antenna, ServoMap, load_servo_map
 from arcnav.robot.udp_tracker import UdpTracker
+from arcnav.se2 import PoseLike
 
 __all__ = ["CycleReport", "DynamixelRobot", "cycle_pose", "smoothstep"]
 
@@ -149,7 +150,7 @@ class DynamixelRobot:
     def __init__(self, bus: ServoBus, servo_map: ServoMap, library: PrimitiveLibrary,
                  pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "antenna",
                  clock: Clock | None = None, read_every: int | None = None, blend_fraction: float = 0.25,
-                 start_pose: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+                 start_pose: PoseLike = (0.0, 0.0, 0.0)) -> None:
         self.bus = bus
         self.servo_map = servo_map
         self.library = library
@@ -281,7 +282,7 @@ class DynamixelRobot:
         """The robot's own dead-reckoned world pose (reset by tracker fixes and :meth:`set_pose`)."""
         return (float(self._estimate[0]), float(self._estimate[1]), float(self._estimate[2]))
 
-    def set_pose(self, pose: Sequence[float]) -> None:
+    def set_pose(self, pose: PoseLike) -> None:
         """Reset the dead-reckoned estimate (world pose) used to stamp contacts."""
         self._estimate = np.asarray(pose, dtype=float).reshape(3)
 
@@ -441,7 +442,7 @@ class DynamixelRobot:
             fix = self.pose_source.latest()
             if fix is not None:
                 _, p, sigma = fix
-                pose = tuple(float(v) for v in p)
+                pose = se2.pose_tuple(p)
                 self._estimate = np.array(pose)
         n_run = self.n_ticks if completed else int(stopped_at or 0)
         report = CycleReport(cycle=command.cycle, ticks=n_run, reads=reads, fraction=fraction, tracking_error_rad=max_err,

@@ -58,6 +58,7 @@ from arcnav.maps.model import Map
 from arcnav.primitives.control import FORWARD
 from arcnav.primitives.interpolation import cycle_track
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 __all__ = ["SimulatedRobot", "true_track"]
 
@@ -65,7 +66,7 @@ log = logging.getLogger(__name__)
 
 
 def true_track(track: NDArray[np.float64], turn_scale: float = 1.0, drift_m: float = 0.0,
-               eps: Sequence[float] = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+               eps: PoseLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
     """The simulated body track ``(M, 3)`` (start frame) of a library track with model error and noise."""
     t = np.asarray(track, dtype=float)
     if turn_scale != 1.0:
@@ -114,7 +115,7 @@ class SimulatedRobot:
     """
 
     def __init__(self, true_map: Map, library: PrimitiveLibrary, rng: np.random.Generator,
-                 start_pose: Sequence[float] = (0.0, 0.0, 0.0), *, noise: float = 1.0, turn_scale: float = 1.0,
+                 start_pose: PoseLike = (0.0, 0.0, 0.0), *, noise: float = 1.0, turn_scale: float = 1.0,
                  drift_m_per_cycle: float = 0.0, tracker: bool = True,
                  tracker_sigma: Sequence[float] = (0.01, 0.01, math.radians(1.0)),
                  antenna_length_m: float = 0.3, antenna_angles_rad: Sequence[float] = (math.radians(-30.0), math.radians(30.0)),
@@ -140,7 +141,7 @@ class SimulatedRobot:
         half_l, half_w = 0.5 * library.body_length_m, 0.5 * library.body_width_m
         self.body = body if body is not None else shapely.box(-half_l, -half_w, half_l, half_w)
         self.gm_body = body is None and resolve_body_model(library) == "gm"
-        self._parts: dict[str, Any] = {}
+        self._parts: dict[tuple[str, int], Any] = {}
         xmin, ymin, xmax, ymax = true_map.bounds
         pad = 10.0 * max(xmax - xmin, ymax - ymin)
         outside = shapely.box(xmin - pad, ymin - pad, xmax + pad, ymax + pad).difference(shapely.box(xmin, ymin, xmax, ymax))
@@ -175,7 +176,7 @@ class SimulatedRobot:
         hits = self._body_hits(nearest, run, u[:n_run])
         if np.any(hits):
             self.collisions += int(np.sum(hits))
-            self.collision_poses.extend(tuple(float(v) for v in p) for p in run[hits])
+            self.collision_poses.extend(se2.pose_tuple(p) for p in run[hits])
         self.true_poses.append(run.copy())
         self.pose = run[-1].copy()
         fraction = 1.0 if stop is None else float(u[stop])
@@ -185,13 +186,13 @@ class SimulatedRobot:
         if self.tracker:
             z = self.pose + self.rng.normal(0.0, 1.0, 3) * np.asarray(self.tracker_sigma)
             z[2] = se2.wrap_angle(z[2])
-            obs_pose = tuple(float(v) for v in z)
-        pac = obs_pose if obs_pose is not None else tuple(float(v) for v in self.pose)
+            obs_pose = se2.pose_tuple(z)
+        pac = obs_pose if obs_pose is not None else se2.pose_tuple(self.pose)
         contacts = tuple(Contact(point_body_m=(float(pb[0]), float(pb[1])), force_n=float(force), phase=fraction,
                                  pose_at_contact=pac) for pb, force in touched)
         return Observation(cycle=c.cycle, completed=stop is None, fraction=fraction, pose=obs_pose,
-                           pose_sigma=self.tracker_sigma if self.tracker else None, contacts=contacts,
-                           t_s=self.t_s, true_pose=tuple(float(v) for v in self.pose))
+                           pose_sigma=se2.pose_tuple(self.tracker_sigma) if self.tracker else None, contacts=contacts,
+                           t_s=self.t_s, true_pose=se2.pose_tuple(self.pose))
 
     def stop(self) -> None:
         self.stopped = True
@@ -203,7 +204,7 @@ class SimulatedRobot:
     @staticmethod
     def _place(poly: Polygon, poses: NDArray[np.float64]) -> NDArray[Any]:
         xy = np.asarray(poly.exterior.coords)
-        return shapely.polygons(se2.apply(poses[:, None, :], xy[None, :, :]))
+        return np.asarray(shapely.polygons(se2.apply(poses[:, None, :], xy[None, :, :])))
 
     def _inside(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
         frame = shapely.box(*self.map.bounds)
@@ -225,9 +226,9 @@ class SimulatedRobot:
         pl = se2.apply(poses[:, None, None, :], legs)    # (S, 2N, 2, 2)
         polys = shapely.polygons(pr)
         lines = shapely.linestrings(pl)
-        hit_r = shapely.intersects(self.blocked, polys).any(axis=1)
-        hit_l = shapely.dwithin(self.blocked, lines, radius).any(axis=1)
-        return hit_r | hit_l
+        hit_r = np.asarray(shapely.intersects(self.blocked, polys)).any(axis=1)
+        hit_l = np.asarray(shapely.dwithin(self.blocked, lines, radius)).any(axis=1)
+        return np.asarray(hit_r | hit_l)
 
     def antenna_segments(self) -> NDArray[np.float64]:
         """The antennae in the body frame, ``(A, 2, 2)``: head ``(L/2, 0)`` and tip of each (m)."""
@@ -245,8 +246,8 @@ class SimulatedRobot:
         """
         ants = self.antenna_segments()
         ends = se2.apply(world[:, None, None, :], ants[None, :, :, :])  # (S, A, 2, 2)
-        segs = shapely.linestrings(ends)
-        touch = shapely.intersects(self.blocked, segs)                    # (S, A)
+        segs = np.asarray(shapely.linestrings(ends))
+        touch = np.asarray(shapely.intersects(self.blocked, segs))        # (S, A)
         if not np.any(touch):
             return None, []
         depth = np.zeros(touch.shape)

@@ -249,7 +249,8 @@ def corrected_primitive(p: Primitive, sim: TrialMeasurement, corr: SettingCorrec
                                        extra=extra)
 
 
-def _fold_nodes(x: Sequence[float], v: Sequence[float], odd: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def _fold_nodes(x: Sequence[float] | NDArray[np.float64], v: Sequence[float] | NDArray[np.float64],
+                odd: bool) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Fold ``(x, v)`` onto ``|x|`` (``v`` sign-flipped when ``odd``) and average equal ``|x|``."""
     acc: dict[float, list[float]] = {}
     for xi, vi in zip(x, v, strict=True):

@@ -8,12 +8,12 @@ parametric ``c1 x + c2 s tanh(x / s)``, or a plain scale) and
 """
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import PchipInterpolator
 from scipy.optimize import least_squares
 
@@ -126,7 +126,7 @@ def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]
     return np.abs(x[keep]), np.sign(x[keep]) * y[keep], w[keep]
 
 
-def fit_monotone_odd(x: Sequence[float], y: Sequence[float], w: Sequence[float], kind: str = "pchip") -> MonotoneOddMap:
+def fit_monotone_odd(x: ArrayLike, y: ArrayLike, w: ArrayLike, kind: str = "pchip") -> MonotoneOddMap:
     """Fit an odd monotone map ``y ~ g(x)`` by weighted least squares.
 
     Parameters
@@ -156,12 +156,9 @@ def fit_monotone_odd(x: Sequence[float], y: Sequence[float], w: Sequence[float],
             c1, c2, s = q
             return sw * (c1 * X + c2 * s * np.tanh(X / s) - Y)
 
-        best = None
-        for s0 in (0.5 * xm, xm, 3 * xm):
-            sol = least_squares(res, np.array([0.2 * c_lin, 0.8 * c_lin, s0]),
-                                bounds=([0.0, 0.0, xm / 50], [np.inf, np.inf, 100 * xm]))
-            if best is None or sol.cost < best.cost:
-                best = sol
+        sols = [least_squares(res, np.array([0.2 * c_lin, 0.8 * c_lin, s0]),
+                              bounds=([0.0, 0.0, xm / 50], [np.inf, np.inf, 100 * xm])) for s0 in (0.5 * xm, xm, 3 * xm)]
+        best = min(sols, key=lambda sol: sol.cost)  # the first of equal costs, as before
         return MonotoneOddMap("tanh", tuple(float(v) for v in best.x))
     if kind != "pchip":
         raise ValueError(f"unknown model {kind!r}; one of {MODELS}")
@@ -215,7 +212,7 @@ class OddPiecewise:
                 "x_nodes": list(self.x_nodes), "y_nodes": list(self.y_nodes)}
 
     @classmethod
-    def fit(cls, x: Sequence[float], y: Sequence[float], w: Sequence[float], even: bool = False) -> OddPiecewise:
+    def fit(cls, x: ArrayLike, y: ArrayLike, w: ArrayLike, even: bool = False) -> OddPiecewise:
         xa, ya, wa = (np.asarray(v, dtype=float) for v in (x, y, w))
         if even:
             X, Y, W = np.abs(xa), ya, wa
