@@ -64,13 +64,13 @@ def test_run_reaches_the_goal_past_a_hidden_box(files, tmp_path, capsys):
     reader = RrdReader(rrd)
     chunks = reader.stream().to_chunks()
     ents = {str(c.entity_path) for c in chunks}
-    for e in ("/world/map/occupancy", "/world/plan/path", "/world/replan/path", "/world/run/estimate",
+    for e in ("/world/map/occupancy", "/world/plan/path", "/world/plan/past", "/world/run/estimate",
               "/world/run/true", "/world/run/observed", "/world/run/contacts", "/world/run/body",
               "/world/true_map/obstacles", "/metrics/deviation_m"):
         assert e in ents, e
     est_rows = sum(c.num_rows for c in chunks if str(c.entity_path) == "/world/run/estimate" and "cycle" in c.timeline_names)
     assert est_rows == len(cycles)
-    replans = sum(c.num_rows for c in chunks if str(c.entity_path) == "/world/replan/path" and "replan" in c.timeline_names)
+    replans = sum(c.num_rows for c in chunks if str(c.entity_path) == "/world/plan/path" and "replan" in c.timeline_names)
     assert replans == lines[-1]["replans"]
 
 

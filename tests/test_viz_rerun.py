@@ -9,49 +9,22 @@ import numpy as np
 import pytest
 import shapely
 from rerun.chunk import RrdReader
+from rrd_reading import Recording
 from shapely.geometry import Polygon
 from test_viz_cases import BOXES, box_map, chained_plan, library
 
 from arcnav import se2
+from arcnav.viz import palette as pal
+from arcnav.viz.rerun_common import unit_of
 from arcnav.viz.rerun_log import OCCUPIED_U8, UNKNOWN_U8, log_map_recording, log_plan_recording, occupancy_image
 
 STATIC_PLAN_ENTITIES = {
     "/world", "/world/map/occupancy", "/world/map/obstacles", "/world/map/bounds",
-    "/world/plan/start", "/world/plan/goal", "/world/plan/goal_tolerance", "/world/plan/path",
-    "/world/plan/arcs", "/log/summary", "/log/plan",
+    "/world/plan/start", "/world/plan/goal", "/world/plan/goal_tolerance", "/world/plan/labels", "/world/plan/path",
+    "/world/plan/arcs", "/world/plan/cycle_starts", "/log/summary", "/log/plan", "/legend",
 }
 CYCLE_ENTITIES = {"/world/robot/footprint", "/world/robot/pose", "/metrics/a3_deg", "/metrics/heading_deg",
                   "/log/steps"}
-
-
-class Recording:
-    """The recording store of an .rrd file, as chunks grouped by entity."""
-
-    def __init__(self, path):
-        reader = RrdReader(path)
-        self.recordings = reader.recordings()
-        self.chunks = reader.stream().to_chunks()
-        self.summary = reader.stream().collect().summary()
-
-    @property
-    def entities(self) -> set[str]:
-        return {str(c.entity_path) for c in self.chunks if not str(c.entity_path).startswith("/__")}
-
-    def of(self, entity: str, static: bool | None = None):
-        return [c for c in self.chunks if str(c.entity_path) == entity
-                and (static is None or c.is_static == static)]
-
-    def column(self, entity: str, name: str, static: bool | None = None) -> list:
-        """All rows of one column (component or timeline) of ``entity``, in time order of its chunks."""
-        rows = []
-        for c in self.of(entity, static):
-            rb = c.to_record_batch()
-            if name in rb.schema.names:
-                rows.extend(rb.column(name).to_pylist())
-        return rows
-
-    def rows_on(self, entity: str, timeline: str) -> int:
-        return sum(c.num_rows for c in self.of(entity) if timeline in c.timeline_names)
 
 
 @pytest.fixture(scope="module")
@@ -260,7 +233,7 @@ def test_recordings_are_independent_and_reproducible(case, tmp_path):
     assert mp.recordings[0].recording_id != p1.recordings[0].recording_id
     # The map recording holds the map and nothing of the plans logged around it.
     assert mp.entities == {"/world", "/world/map/occupancy", "/world/map/obstacles", "/world/map/bounds",
-                           "/log/summary"}
+                           "/log/summary", "/legend"}
     assert all(c.is_static for c in mp.chunks)
     a = p1.column("/world/plan/path", "LineStrips2D:strips")
     b = p2.column("/world/plan/path", "LineStrips2D:strips")
@@ -270,7 +243,7 @@ def test_recordings_are_independent_and_reproducible(case, tmp_path):
 def test_blueprint_is_in_the_file(plan_rrd):
     path, _ = plan_rrd
     bps = RrdReader(path).blueprints()
-    assert len(bps) == 1 and bps[0].application_id == "arcnav"
+    assert len(bps) == 1 and bps[0].application_id == "arcnav_plan"
 
 
 @pytest.mark.skipif(shutil.which("rerun") is None, reason="the rerun CLI is not on PATH")
@@ -300,3 +273,110 @@ def test_real_ros_map_recording_keeps_every_cell(tmp_path):
     assert int((img == OCCUPIED_U8).sum()) == int((m.occupied & ~m.unknown).sum())
     (tx, ty, _), = rec.column("/world/map/occupancy", "Transform3D:translation")[0]
     assert np.allclose([tx, ty], m.origin_xy_m, atol=1e-6)
+
+
+# -- what the views rely on -----------------------------------------------------------
+
+def test_each_kind_has_its_own_application_id(case, plan_rrd, tmp_path):
+    """A viewer keeps one blueprint per application id: a plan and a map must not share one."""
+    m, _, _ = case
+    _, plan = plan_rrd
+    log_map_recording(tmp_path / "m.rrd", m)
+    mp = Recording(tmp_path / "m.rrd")
+    assert plan.application_id == "arcnav_plan" and plan.blueprint.application_ids == ["arcnav_plan"]
+    assert mp.application_id == "arcnav_map" and mp.blueprint.application_ids == ["arcnav_map"]
+
+
+def test_plan_blueprint_opens_paused_on_the_cycle_timeline(plan_rrd):
+    _, rec = plan_rrd
+    bp = rec.blueprint
+    assert bp.component("/time_panel", "TimePanelBlueprint:timeline") == "cycle"
+    assert bp.component("/time_panel", "TimePanelBlueprint:play_state") == 1  # paused
+    assert 0 < bp.component("/time_panel", "TimePanelBlueprint:fps") <= 5  # a person can follow it
+    (view,) = bp.views("2D")
+    assert view["origin"] == "/" and view["contents"] == ["/world/**"]
+
+
+def _scalar_entities(rec: Recording) -> set[str]:
+    return {e for e in rec.entities if any("Scalars:scalars" in c.to_record_batch().schema.names for c in rec.of(e))}
+
+
+def check_plots(rec: Recording) -> None:
+    """Every scalar series is named and coloured and in exactly one plot; no plot mixes units."""
+    scalars = _scalar_entities(rec)
+    assert scalars
+    plots = rec.blueprint.views("TimeSeries")
+    seen: list[str] = []
+    for v in plots:
+        assert all(not q.endswith("**") for q in v["contents"]), v  # explicit entities, not a subtree
+        units = {unit_of(e) for e in v["contents"]}
+        assert len(units) == 1, (v["name"], units)
+        assert f"({units.pop()})" in v["name"], v["name"]  # the unit is in the plot's title
+        seen.extend(v["contents"])
+    assert sorted(seen) == sorted(scalars)  # each series in one plot, every plot's series exist
+    for e in scalars:
+        names = rec.column(e, "SeriesLines:names", static=True)
+        colors = rec.column(e, "SeriesLines:colors", static=True)
+        assert names and names[0] and names[0][0].strip(), e
+        assert colors and colors[0], e
+
+
+def test_plan_series_are_named_one_unit_per_plot(plan_rrd):
+    _, rec = plan_rrd
+    check_plots(rec)
+    assert {v["name"] for v in rec.blueprint.views("TimeSeries")} == {"A3 per cycle (deg)", "heading at cycle start (deg)"}
+
+
+def test_plan_path_is_drawn_as_turn_sense_arcs(case, plan_rrd):
+    """Each arc has its step's turn-sense colour and lies above the (thinner) path line."""
+    _, plan, lib = case
+    _, rec = plan_rrd
+    colors = rec.column("/world/plan/arcs", "LineStrips2D:colors")[0]
+    for c, step in zip(colors, plan["steps"], strict=True):
+        dth = se2.wrap_angle(step["end_pose"][2] - step["start_pose"][2])
+        want = pal.TURN_STRAIGHT if abs(step["a3_deg"]) < 1e-9 else (pal.TURN_CCW if dth > 0 else pal.TURN_CW)
+        rgba = tuple(int(c).to_bytes(4, "big"))
+        assert rgba == want, (step["primitive"], rgba)
+    order = {e: rec.column(e, "LineStrips2D:draw_order")[0][0] for e in ("/world/plan/arcs", "/world/plan/path")}
+    assert order["/world/plan/arcs"] > order["/world/plan/path"]
+    radii = {e: rec.column(e, "LineStrips2D:radii")[0][0] for e in ("/world/plan/arcs", "/world/plan/path")}
+    # ui radii are stored negative: a larger magnitude is a wider line
+    assert abs(radii["/world/plan/arcs"]) > 2 * abs(radii["/world/plan/path"])
+
+
+def check_goal_tolerance(rec: Recording, goal, tol_xy_m: float, tol_theta_rad: float) -> None:
+    strips = [np.asarray(s) for s in rec.column("/world/plan/goal_tolerance", "LineStrips2D:strips")[0]]
+    circle = [s for s in strips if len(s) > 10]
+    assert len(circle) == 1
+    assert np.allclose(np.hypot(*(circle[0] - np.asarray(goal[:2])).T), tol_xy_m, atol=1e-5)
+    rays = [s for s in strips if len(s) == 2]
+    if tol_theta_rad < np.pi:
+        angles = sorted(float(se2.wrap_angle(np.arctan2(*(r[1] - r[0])[::-1]) - goal[2])) for r in rays)
+        assert np.allclose(angles, [-tol_theta_rad, tol_theta_rad], atol=1e-5)
+    else:
+        assert not rays
+
+
+def test_plan_goal_tolerance_circle_and_heading_rays(case, plan_rrd, tmp_path):
+    _, plan, lib = case
+    _, rec = plan_rrd
+    check_goal_tolerance(rec, plan["goal"], plan["goal_tolerance"]["xy_m"], plan["goal_tolerance"]["theta_rad"])
+    m = case[0]
+    tight = dict(plan, goal_tolerance={"xy_m": 0.3, "theta_rad": 0.4})
+    log_plan_recording(tmp_path / "t.rrd", m, tight, lib)
+    check_goal_tolerance(Recording(tmp_path / "t.rrd"), plan["goal"], 0.3, 0.4)
+
+
+def test_start_goal_labels_are_dark_and_off_the_arrows(case, plan_rrd):
+    _, plan, lib = case
+    _, rec = plan_rrd
+    labels = rec.column("/world/plan/labels", "Points2D:labels")[0]
+    pts = np.asarray(rec.column("/world/plan/labels", "Points2D:positions")[0])
+    assert labels == ["start", "goal"]
+    arrow_m = 0.6 * lib.body_length_m
+    for p, pose in zip(pts, (plan["start"], plan["goal"]), strict=True):
+        a = np.asarray(pose[:2])
+        b = a + arrow_m * np.array([np.cos(pose[2]), np.sin(pose[2])])
+        assert shapely.LineString([a, b]).distance(shapely.Point(p)) > 0.2 * arrow_m
+    (c,) = rec.column("/world/plan/labels", "Points2D:colors")[0]
+    assert max(int(c).to_bytes(4, "big")[:3]) < 80  # dark text on the light free space

@@ -174,7 +174,8 @@ def register(app: typer.Typer) -> None:
         if rrd is not None:
             from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
-            log_run_recording(rrd, m, lib, result, true_map=true_map if true_map is not m else None)
+            log_run_recording(rrd, m, lib, result, true_map=true_map if true_map is not m else None,
+                              contact_radius_m=opts.contact_radius_m)
         _summary(fin, robot)
         collided = robot == "sim" and int(fin.get("collisions", 0)) > 0
         if fin["status"] == "reached" and not collided:

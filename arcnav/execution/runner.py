@@ -97,7 +97,7 @@ def _cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: 
         "estimate": _f(state.estimate.pose), "estimate_sigma": _f(state.estimate.sigma),
         "observed_pose": _f(obs.pose), "true_pose": _f(obs.true_pose),
         "contacts": [{"point_body_m": _f(c.point_body_m), "force_n": float(c.force_n), "phase": float(c.phase),
-                      "side": c.side} for c in obs.contacts],
+                      "side": c.side, "pose_at_contact": _f(c.pose_at_contact)} for c in obs.contacts],
         "contacts_world": _f(last.get("contacts_world", [])),
         "known_contacts_world": _f(last.get("known_contacts_world", [])),
         "deviation": None if dev is None else {"xy_m": float(dev[0]), "theta_rad": float(dev[1])},

@@ -2,207 +2,130 @@
 
 Every call builds its own :class:`rerun.RecordingStream` (never the global
 one), writes it to an ``.rrd`` file and/or spawns a viewer, and closes it.
+Streams, the blueprint, the map and the start/goal entities come from
+:mod:`arcnav.viz.rerun_common` (application ids ``arcnav_map`` and
+``arcnav_plan``); colours from :mod:`arcnav.viz.palette`.
 
 Entity tree (world metres, y up)::
 
-    world                      static Transform3D scale (1, -1, 1): see below
+    world                      static Transform3D scale (1, -1, 1) (see rerun_common)
     world/map/occupancy        static Image (row 0 = bottom row of Map.occupied)
                                + Transform3D translation = origin, scale = resolution
     world/map/obstacles        static LineStrips2D, obstacle outlines
     world/map/bounds           static LineStrips2D, the raster's outer edge
     world/plan/start, goal     static Arrows2D
-    world/plan/goal_tolerance  static LineStrips2D circle of radius goal_tolerance.xy_m
-    world/plan/path            static LineStrips2D, the whole path
-    world/plan/arcs            static LineStrips2D, one strip per cycle's primitive arc
+    world/plan/goal_tolerance  static LineStrips2D: circle of radius goal_tolerance.xy_m
+                               (+ two rays at the heading tolerance when it is below pi)
+    world/plan/labels          static Points2D: the "start" and "goal" labels behind the arrows
+    world/plan/path            static LineStrips2D, the whole path (thin, under the arcs)
+    world/plan/arcs            static LineStrips2D, one strip per cycle's primitive arc,
+                               coloured by turn sense (palette.turn_color)
+    world/plan/cycle_starts    static Points2D, the poses where cycles meet
     world/search/tree          static LineStrips2D (edges) or Points2D (expanded poses)
     world/robot/footprint      timeline cycle (+ time): body footprint of each cycle
     world/robot/pose           timeline cycle (+ time): Arrows2D at each cycle start
     world/robot/body           timeline time only: bulk rectangle at every path pose
-    metrics/a3_deg, metrics/heading_deg   timeline cycle (+ time): Scalars
-    log/summary (static), log/steps (cycle)   TextLog
+    metrics/a3_deg, metrics/heading_deg   timeline cycle (+ time): Scalars, one plot each
+    legend (static TextDocument), log/summary, log/plan (static), log/steps (cycle)   TextLog
 
-Timelines: ``cycle`` (sequence: gait cycle index k, step k starts at k) and
-``time`` (duration: cycle index x the library's ``period_s``; path poses in
-between get fractional cycle indices).
-
-Why the flip on ``world``: Rerun's 2D view draws +y downwards (image
-convention) and ignores ViewCoordinates. Data stay in world metres under
-``world``; the one static ``Transform3D(scale=[1, -1, 1])`` on ``world`` makes
-the map appear with y up in the ``Spatial2DView`` whose origin is ``/``.
-Image pixel ``(col, row)`` covers ``[col, col + 1) x [row, row + 1)`` in the
-image entity's frame, so scaling by ``resolution_m`` and translating by
-``origin_xy_m`` puts ``Map.occupied[row, col]`` (row 0 at the bottom) exactly on
-its cell, with no flip of the raster itself.
+Timelines: ``cycle`` (sequence: gait cycle index k, step k starts at k; the
+default) and ``time`` (duration: cycle index x the library's ``period_s``;
+path poses in between get fractional cycle indices).
 """
 from __future__ import annotations
 
-import hashlib
 import logging
-import uuid
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
-from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
-from arcnav.viz.plan_geometry import PlanGeometry, circle_ring, geometry_rings, plan_geometry, rectangle_ring
+from arcnav.viz import palette as pal
+from arcnav.viz import rerun_common as rc
+from arcnav.viz.plan_geometry import PlanGeometry, plan_geometry, rectangle_ring
+from arcnav.viz.rerun_common import WORLD_FLIP_SCALE, DrawOrder, Plot, Radius, occupancy_image
 
 __all__ = [
     "APP_ID",
     "WORLD_FLIP_SCALE",
+    "FREE_U8",
+    "OCCUPIED_U8",
+    "UNKNOWN_U8",
+    "PLAN_PLOTS",
     "occupancy_image",
     "log_map_recording",
     "log_plan_recording",
+    "log_plan_arcs",
 ]
 
 log = logging.getLogger(__name__)
 
-APP_ID = "arcnav"
-#: Scale logged on ``world`` so that the 2D view shows y up.
-WORLD_FLIP_SCALE = (1.0, -1.0, 1.0)
-#: Grey levels of the occupancy image (free, occupied, unknown).
-FREE_U8, OCCUPIED_U8, UNKNOWN_U8 = 235, 40, 150
+#: Application id of plan recordings.
+APP_ID = rc.APP_IDS["plan"]
+FREE_U8, OCCUPIED_U8, UNKNOWN_U8 = pal.FREE_U8, pal.OCCUPIED_U8, pal.UNKNOWN_U8
 #: Above this many search-tree edges/poses, a regular subsample is logged.
 MAX_TREE_ITEMS = 300_000
-
-_C_OBST = (170, 30, 30, 255)
-_C_BOUNDS = (90, 90, 90, 255)
-_C_PATH = (30, 90, 220, 255)
-_C_ARC_CCW = (235, 140, 20, 255)
-_C_ARC_CW = (150, 60, 200, 255)
-_C_ARC_STRAIGHT = (40, 160, 80, 255)
-_C_START = (20, 170, 60, 255)
-_C_GOAL = (220, 30, 30, 255)
-_C_FOOT = (30, 90, 220, 200)
-_C_BODY = (0, 40, 120, 255)
-_C_TREE = (120, 120, 120, 90)
-
-_DRAW_IMAGE, _DRAW_TREE, _DRAW_OBST, _DRAW_ARCS, _DRAW_PATH, _DRAW_FOOT, _DRAW_POSE = (
-    -10.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
-_THIN, _LINE, _THICK = rr.Radius.ui_points(0.5), rr.Radius.ui_points(1.0), rr.Radius.ui_points(2.0)
+#: The time-series views of a plan recording (one unit each).
+PLAN_PLOTS = (
+    Plot("A3 per cycle (deg)", ("/metrics/a3_deg",)),
+    Plot("heading at cycle start (deg)", ("/metrics/heading_deg",)),
+)
 
 
 # -- helpers ---------------------------------------------------------------
 
-def occupancy_image(map: Map) -> NDArray[np.uint8]:
-    """The greyscale ``(H, W)`` image logged for ``map``: row 0 = ``Map.occupied`` row 0 (bottom)."""
-    img = np.full(map.shape, FREE_U8, dtype=np.uint8)
-    img[map.occupied] = OCCUPIED_U8
-    img[map.unknown] = UNKNOWN_U8
-    return img
+def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static: bool = True) -> None:
+    """A plan's path drawn as its arcs under ``base`` (``path``, ``arcs``, ``cycle_starts``).
+
+    The arcs are thick and coloured by turn sense, the path a thin dark line
+    under them (visible only where an arc is missing), and small dark dots mark
+    the poses where cycles meet, so that two cycles of one sense stay apart.
+    With ``static=False`` the entities are logged at the stream's current time
+    (a run's plan in force).
+    """
+    rec.log(f"{base}/path", rr.LineStrips2D([geo.path[:, :2]], colors=pal.PATH, radii=Radius.HAIR,
+                                            draw_order=DrawOrder.PATH), static=static)
+    if geo.n_steps:
+        rec.log(f"{base}/arcs",
+                rr.LineStrips2D(list(geo.arcs), colors=[pal.turn_color(a, d) for a, d in zip(geo.a3_deg, geo.directions,
+                                                                                             strict=True)],
+                                radii=Radius.ARC,
+                                labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
+                                show_labels=False, draw_order=DrawOrder.ARCS), static=static)
+        ticks = np.vstack([geo.step_starts[:, :2], geo.step_ends[-1:, :2]])
+        rec.log(f"{base}/cycle_starts", rr.Points2D(ticks, colors=pal.CYCLE_TICK, radii=Radius.DOT,
+                                                    draw_order=DrawOrder.ARCS + 0.5), static=static)
+    elif not static:
+        rec.log(f"{base}/arcs", rr.Clear(recursive=False))
+        rec.log(f"{base}/cycle_starts", rr.Clear(recursive=False))
 
 
-def _recording_id(*parts: Any) -> str:
-    """A deterministic recording id from the content (same input -> same id)."""
-    h = hashlib.sha256(repr(parts).encode("utf-8")).hexdigest()
-    return str(uuid.uuid5(uuid.NAMESPACE_URL, "arcnav:" + h))
+def _map_legend(map: Map) -> str:
+    return (f"**Map** `{Path(map.source).name}`\n\n"
+            "- light grey: free, black: occupied, mid grey: unknown cells\n"
+            "- dark red outlines: obstacles; grey frame: the map's bounds\n")
 
 
-def _new_stream(recording_id: str, name: str) -> rr.RecordingStream:
-    # send_properties=False: the default properties carry the wall-clock start
-    # time, which would make two recordings of the same plan differ.
-    rec = rr.RecordingStream(APP_ID, recording_id=recording_id, send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.set_log_tick_enabled(False)
-    return rec
-
-
-def _open_sinks(rec: rr.RecordingStream, path: str | Path | None, spawn: bool, blueprint: rrb.Blueprint) -> None:
-    if path is None and not spawn:
-        raise ValueError("give a path for the .rrd file, or spawn=True")
-    if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-    if spawn:
-        rec.spawn(connect=path is None, default_blueprint=blueprint)
-        if path is not None:
-            rec.set_sinks(rr.FileSink(str(path)), rr.GrpcSink(), default_blueprint=blueprint)
-    else:
-        rec.save(str(path), default_blueprint=blueprint)
-
-
-def _close(rec: rr.RecordingStream) -> None:
-    rec.flush()
-    rec.disconnect()
-
-
-def _spatial_view(map: Map, name: str) -> rrb.Spatial2DView:
-    xmin, ymin, xmax, ymax = map.bounds
-    pad = 0.02 * max(xmax - xmin, ymax - ymin)
-    # The view's frame is "/": y is flipped there (see module docstring).
-    bounds = rrb.VisualBounds2D(x_range=[xmin - pad, xmax + pad], y_range=[-ymax - pad, -ymin + pad])
-    return rrb.Spatial2DView(origin="/", contents="/world/**", name=name, visual_bounds=bounds)
-
-
-def _plan_blueprint(map: Map) -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            _spatial_view(map, "plan (world, y up)"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/metrics", name="A3 / heading per cycle"),
-                rrb.TextLogView(origin="/log", name="log"),
-                row_shares=[2, 1],
-            ),
-            column_shares=[3, 1],
-        ),
-        collapse_panels=False,
+def _plan_legend(map: Map, geo: PlanGeometry, plan: Mapping[str, Any], period_s: float) -> str:
+    tol = f"{geo.goal_tol_xy_m:g} m" + (f", {np.degrees(geo.goal_tol_theta_rad):.0f} deg"
+                                        if geo.goal_tol_theta_rad < np.pi else "")
+    return (
+        f"**Plan** on `{Path(map.source).name}`: {geo.cycles} cycles, {geo.length_m:.2f} m "
+        f"({plan.get('status', '?')}, {plan.get('planner', '?')})\n\n"
+        "- **arcs**, one per gait cycle, by the way the heading turns: **orange** CCW, **purple** CW, "
+        "**green** straight; dark dots where cycles meet\n"
+        "- **blue** outline: the body over the cycle at the time cursor; dark blue arrow: the pose at its start\n"
+        f"- **green** arrow: start; **red** arrow: goal; red circle: goal tolerance ({tol})\n"
+        "- dark red outlines: obstacles (black cells); mid grey cells: unknown\n\n"
+        "Timelines: `cycle` (one step per gait cycle; the plots' x axis) and `time` "
+        f"(cycle x {period_s:g} s: the body moves along the path). Opens paused; "
+        f"play runs {rc.PLAYBACK_FPS:g} cycles/s.\n"
     )
-
-
-def _map_blueprint(map: Map) -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            _spatial_view(map, "map (world, y up)"),
-            rrb.TextLogView(origin="/log", name="log"),
-            column_shares=[3, 1],
-        ),
-    )
-
-
-def _map_summary(map: Map) -> str:
-    h, w = map.shape
-    xmin, ymin, xmax, ymax = map.bounds
-    return (f"map {map.source} ({map.format}): {w} x {h} cells at {map.resolution_m:g} m, "
-            f"x [{xmin:g}, {xmax:g}] y [{ymin:g}, {ymax:g}] m, occupied {100 * map.occupied_fraction:.1f} %")
-
-
-def _log_map(rec: rr.RecordingStream, map: Map) -> None:
-    """Static map entities (the world flip, occupancy image, outlines, bounds)."""
-    rec.log("world", rr.Transform3D(scale=WORLD_FLIP_SCALE), static=True)
-    x0, y0 = map.origin_xy_m
-    res = map.resolution_m
-    rec.log(
-        "world/map/occupancy",
-        rr.Image(occupancy_image(map), color_model="L", draw_order=_DRAW_IMAGE),
-        rr.Transform3D(translation=[x0, y0, 0.0], scale=[res, res, 1.0]),
-        static=True,
-    )
-    rings = geometry_rings(map.obstacles)
-    if rings:
-        rec.log("world/map/obstacles",
-                rr.LineStrips2D(rings, colors=_C_OBST, radii=_LINE, draw_order=_DRAW_OBST), static=True)
-    xmin, ymin, xmax, ymax = map.bounds
-    edge = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]])
-    rec.log("world/map/bounds", rr.LineStrips2D([edge], colors=_C_BOUNDS, radii=_THIN, draw_order=_DRAW_OBST),
-            static=True)
-    rec.log("log/summary", rr.TextLog(_map_summary(map), level=rr.TextLogLevel.INFO), static=True)
-
-
-def _arc_color(a3_deg: float) -> tuple[int, int, int, int]:
-    if a3_deg > 1e-9:
-        return _C_ARC_CCW
-    if a3_deg < -1e-9:
-        return _C_ARC_CW
-    return _C_ARC_STRAIGHT
-
-
-def _arrow(pose: NDArray[np.float64], length_m: float) -> tuple[list[float], list[float]]:
-    return [float(pose[0]), float(pose[1])], [length_m * float(np.cos(pose[2])), length_m * float(np.sin(pose[2]))]
 
 
 def _log_tree(rec: rr.RecordingStream, tree: Any) -> None:
@@ -220,39 +143,23 @@ def _log_tree(rec: rr.RecordingStream, tree: Any) -> None:
         log.info("search tree: logging every %d-th of %d %s", stride, len(t), kind)
         t = t[::stride]
     if kind == "edges":
-        rec.log("world/search/tree", rr.LineStrips2D(t, colors=_C_TREE, radii=_THIN, draw_order=_DRAW_TREE),
+        rec.log("world/search/tree", rr.LineStrips2D(t, colors=pal.TREE, radii=Radius.HAIR, draw_order=DrawOrder.TREE),
                 static=True)
     else:
-        rec.log("world/search/tree", rr.Points2D(t[:, :2], colors=_C_TREE, radii=_LINE, draw_order=_DRAW_TREE),
-                static=True)
+        rec.log("world/search/tree", rr.Points2D(t[:, :2], colors=pal.TREE, radii=Radius.LINE,
+                                                 draw_order=DrawOrder.TREE), static=True)
 
 
 def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibrary,
               plan: Mapping[str, Any], tree: Any) -> None:
     arrow_m = 0.6 * library.body_length_m
-    o, v = _arrow(geo.start, arrow_m)
-    rec.log("world/plan/start", rr.Arrows2D(origins=[o], vectors=[v], colors=_C_START, radii=_THICK,
-                                            labels="start", draw_order=_DRAW_POSE), static=True)
-    o, v = _arrow(geo.goal, arrow_m)
-    rec.log("world/plan/goal", rr.Arrows2D(origins=[o], vectors=[v], colors=_C_GOAL, radii=_THICK,
-                                           labels="goal", draw_order=_DRAW_POSE), static=True)
-    if geo.goal_tol_xy_m > 0:
-        rec.log("world/plan/goal_tolerance",
-                rr.LineStrips2D([circle_ring(geo.goal[:2], geo.goal_tol_xy_m)], colors=_C_GOAL, radii=_LINE,
-                                draw_order=_DRAW_POSE), static=True)
-    rec.log("world/plan/path", rr.LineStrips2D([geo.path[:, :2]], colors=_C_PATH, radii=_LINE,
-                                               draw_order=_DRAW_PATH), static=True)
-    if geo.n_steps:
-        rec.log("world/plan/arcs",
-                rr.LineStrips2D(list(geo.arcs), colors=[_arc_color(a) for a in geo.a3_deg], radii=_THICK,
-                                labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
-                                show_labels=False, draw_order=_DRAW_ARCS), static=True)
+    rc.log_endpoints(rec, geo.start, geo.goal, geo.goal_tol_xy_m, geo.goal_tol_theta_rad, arrow_m)
+    log_plan_arcs(rec, "world/plan", geo)
     if tree is not None:
         _log_tree(rec, tree)
 
-    rec.log("metrics/a3_deg", rr.SeriesLines(names="A3 (deg)", colors=_C_ARC_CCW), static=True)
-    rec.log("metrics/heading_deg", rr.SeriesLines(names="heading at cycle start (deg, unwrapped)", colors=_C_PATH),
-            static=True)
+    rc.log_series(rec, "metrics/a3_deg", "A3 (deg)", pal.SERIES_A3, step="after")
+    rc.log_series(rec, "metrics/heading_deg", "heading at cycle start (deg, unwrapped)", pal.SERIES_HEADING)
     summary = (f"{plan.get('status', '?')} by {plan.get('planner', '?')}: {geo.cycles} cycles, "
                f"{geo.length_m:.2f} m, planning {float(plan.get('planning_time_s', float('nan'))):.3f} s, "
                f"{plan.get('expansions', '?')} expansions; library {plan.get('library', '?')}")
@@ -265,8 +172,8 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
     k_all = np.arange(n + 1)
     cycle_idx = [rr.TimeColumn("cycle", sequence=k_all[:n]), rr.TimeColumn("time", duration=k_all[:n] * period_s)]
     if n:
-        rec.log("world/robot/footprint", rr.LineStrips2D.from_fields(colors=_C_FOOT, radii=_LINE,
-                                                                     draw_order=_DRAW_FOOT), static=True)
+        rec.log("world/robot/footprint", rr.LineStrips2D.from_fields(colors=pal.FOOTPRINT, radii=Radius.LINE,
+                                                                     draw_order=DrawOrder.FOOTPRINT), static=True)
         strips = [r for rings in geo.footprints for r in rings]
         rec.send_columns("world/robot/footprint", indexes=cycle_idx,
                          columns=rr.LineStrips2D.columns(strips=strips).partition(
@@ -275,26 +182,26 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
         rec.send_columns("metrics/heading_deg", indexes=cycle_idx,
                          columns=rr.Scalars.columns(scalars=np.degrees(np.unwrap(geo.step_starts[:, 2]))))
         rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
-            text=[f"cycle {k}: {pid} a3 {a3:+.2f} deg {d}"
+            text=[f"cycle {k}: {pid}, A3 {a3:+.2f} deg {d} ({pal.turn_sense(a3, d)})"
                   for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, strict=True))],
             level=[rr.TextLogLevel.DEBUG] * n))
     # The pose arrow at every cycle start, and the end pose closing the last cycle.
     ends = geo.step_ends[-1:] if n else geo.path[-1:]
     poses = np.vstack([geo.step_starts, ends])
-    rec.log("world/robot/pose", rr.Arrows2D.from_fields(colors=_C_BODY, radii=_THICK, draw_order=_DRAW_POSE),
-            static=True)
+    rec.log("world/robot/pose", rr.Arrows2D.from_fields(colors=pal.BODY_PLAN, radii=Radius.ARROW,
+                                                        draw_order=DrawOrder.ESTIMATE), static=True)
+    o, v = rc.arrow_vectors(poses, arrow_m)
     rec.send_columns(
         "world/robot/pose",
         indexes=[rr.TimeColumn("cycle", sequence=k_all), rr.TimeColumn("time", duration=k_all * period_s)],
-        columns=rr.Arrows2D.columns(origins=poses[:, :2],
-                                    vectors=arrow_m * np.c_[np.cos(poses[:, 2]), np.sin(poses[:, 2])]),
+        columns=rr.Arrows2D.columns(origins=o, vectors=v),
     )
 
     # Smooth playback on `time` only: the bulk rectangle at every path pose.
     body = rectangle_ring(library.body_length_m, library.body_width_m)
     rects = se2.apply(geo.path[:, None, :], body[None, :, :])  # (P, 5, 2)
-    rec.log("world/robot/body", rr.LineStrips2D.from_fields(colors=_C_BODY, radii=_LINE, draw_order=_DRAW_POSE),
-            static=True)
+    rec.log("world/robot/body", rr.LineStrips2D.from_fields(colors=pal.BODY_PLAN, radii=Radius.LINE,
+                                                            draw_order=DrawOrder.BODY), static=True)
     rec.send_columns(
         "world/robot/body",
         indexes=[rr.TimeColumn("time", duration=geo.path_cycle * period_s)],
@@ -318,15 +225,17 @@ def log_map_recording(path: str | Path | None, map: Map, spawn: bool = False,
     recording_id : str, optional
         Default: derived from the map, so the same map gives the same id.
     """
-    rid = recording_id or _recording_id("map", map.source, map.shape, map.resolution_m, map.origin_xy_m,
-                                        int(map.occupied.sum()))
-    rec = _new_stream(rid, f"arcnav map {Path(map.source).name}")
-    _open_sinks(rec, path, spawn, _map_blueprint(map))
+    rid = recording_id or rc.recording_id("map", map.source, map.shape, map.resolution_m, map.origin_xy_m,
+                                          int(map.occupied.sum()))
+    name = f"arcnav map {Path(map.source).name}"
+    rec = rc.new_stream("map", rid)
+    rc.open_sinks(rec, path, spawn, rc.blueprint("map", map, f"map {Path(map.source).name} (world, y up)"))
     try:
-        rec.send_recording_name(f"arcnav map {Path(map.source).name}")
-        _log_map(rec, map)
+        rec.send_recording_name(name)
+        rc.log_map(rec, map)
+        rc.log_legend(rec, _map_legend(map))
     finally:
-        _close(rec)
+        rc.close_stream(rec)
 
 
 def log_plan_recording(
@@ -368,15 +277,19 @@ def log_plan_recording(
         Malformed plan dict or tree, or neither ``path`` nor ``spawn``.
     """
     geo = plan_geometry(plan, library, footprints)
-    rid = recording_id or _recording_id(
+    rid = recording_id or rc.recording_id(
         "plan", map.source, map.shape, geo.start.tolist(), geo.goal.tolist(), geo.primitive_ids,
         plan.get("planner"), round(geo.length_m, 9))
     name = f"arcnav plan {Path(map.source).name}"
-    rec = _new_stream(rid, name)
-    _open_sinks(rec, path, spawn, _plan_blueprint(map))
+    rec = rc.new_stream("plan", rid)
+    heading = np.degrees(np.unwrap(geo.step_starts[:, 2])) if geo.n_steps else []
+    plots = (Plot(PLAN_PLOTS[0].name, PLAN_PLOTS[0].entities, rc.padded_range(list(geo.a3_deg) + [0.0], 5.0)),
+             Plot(PLAN_PLOTS[1].name, PLAN_PLOTS[1].entities, rc.padded_range(heading, 10.0)))
+    rc.open_sinks(rec, path, spawn, rc.blueprint("plan", map, f"plan on {Path(map.source).name} (world, y up)", plots))
     try:
         rec.send_recording_name(name)
-        _log_map(rec, map)
+        rc.log_map(rec, map)
         _log_plan(rec, geo, library, plan, tree)
+        rc.log_legend(rec, _plan_legend(map, geo, plan, library.period_s))
     finally:
-        _close(rec)
+        rc.close_stream(rec)

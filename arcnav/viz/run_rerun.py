@@ -1,162 +1,395 @@
 """Rerun recording of a closed-loop run (``arcnav run --rrd``).
 
-Reuses :mod:`arcnav.viz.rerun_log` for the map (the same ``world`` flip and
-occupancy image) and :func:`~arcnav.viz.plan_geometry.plan_geometry` for plans.
+Uses :mod:`arcnav.viz.rerun_common` for the stream, blueprint (application id
+``arcnav_run``), map and start/goal, :func:`~arcnav.viz.rerun_log.log_plan_arcs`
+to draw plans as their turn-sense arcs, and :mod:`arcnav.viz.palette`.
+
+**Timelines.** ``cycle`` is the run log's ``cycle``: at ``k`` the view shows
+the state after cycle ``k`` ran (its pose, its contacts, the plan in force
+after any replan it caused; ``log/cycles`` says ``cycle k: ...``). The initial
+plan is in force from the start. ``replan`` (sequence 1, 2, ...) holds a
+snapshot of everything at the moment of each replan, so stepping through it
+shows each replan with the robot, contacts and metrics of that moment.
 
 Entity tree (world metres, y up)::
 
     world/map/...               static: the planning map (as ``arcnav plan --rrd``)
-    world/true_map/obstacles    static LineStrips2D: the simulated robot's true world (when it differs)
-    world/plan/path, arcs       static: the initial plan
-    world/replan/path           timelines replan (sequence: 1, 2, ...) and cycle: each replanned plan
-    world/run/estimate          timeline cycle: Arrows2D of the estimate after each cycle
-    world/run/true              timeline cycle: Arrows2D of the true pose (simulation)
-    world/run/observed          timeline cycle: Points2D of the observed pose
-    world/run/body              timeline cycle: bulk rectangle at the true (else estimated) pose
-    world/run/trace             timeline cycle: LineStrips2D estimate and true trace so far
-    world/run/contacts          timeline cycle: Points2D of every contact so far (world)
-    metrics/deviation_m, metrics/a3_deg   timeline cycle: Scalars
-    log/run (static), log/cycles (cycle)  TextLog
+    world/true_map/obstacles    static, dashed: obstacles only the true world has (simulation)
+    world/true_map/discovered   cycle: those an antenna has touched so far (solid)
+    world/plan/start, goal, goal_tolerance, labels   static
+    world/plan/path, arcs, cycle_starts   cycle + replan: the plan in force (turn-sense arcs)
+    world/plan/past             cycle + replan: the plans it replaced (thin, grey)
+    world/run/estimate          Arrows2D of the estimate after the cycle
+    world/run/true              Arrows2D of the true pose (simulation; thin, over the estimate)
+    world/run/observed          Points2D of the cycle's observed pose
+    world/run/body              bulk rectangle at the true (else estimated) pose
+    world/run/trace/estimate, trace/true   LineStrips2D so far; trace/observed Points2D so far
+    world/run/contacts          Points2D: every point an antenna touched so far (on the obstacle)
+    world/run/contact_discs     LineStrips2D: the contact discs the replanner avoided (circles)
+    world/run/known_contacts    Points2D: touches of obstacles the planning map has (nothing added)
+    metrics/a3_deg              the commanded A3
+    metrics/deviation_m, estimate_error_m, sigma_xy_m            one plot (m)
+    metrics/heading_deviation_deg, heading_error_deg              one plot (deg)
+    legend (static TextDocument), log/run (static), log/cycles (cycle)   TextLog
+
+**Where a contact touched.** The run log has each contact's point in the
+body frame at contact (``point_body_m``). The touched point in the world is
+that point placed at the true pose when the contact stopped the cycle and the
+true pose is known (simulation: it lies on the true obstacle's boundary),
+else at the pose the executor placed it with (the estimate when the contact
+stopped the cycle, else ``pose_at_contact``). The disc the executor added is
+``contacts_world`` (its centre) with ``contact_radius_m``.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
+import shapely
+from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.maps.model import Map
 from arcnav.planning.plan import plan_to_dict
 from arcnav.primitives.library import PrimitiveLibrary
-from arcnav.viz import rerun_log as rl
-from arcnav.viz.plan_geometry import geometry_rings, plan_geometry, rectangle_ring
+from arcnav.viz import palette as pal
+from arcnav.viz import rerun_common as rc
+from arcnav.viz.plan_geometry import PlanGeometry, circle_ring, geometry_rings, plan_geometry, rectangle_ring
+from arcnav.viz.rerun_common import DrawOrder, Plot, Radius
+from arcnav.viz.rerun_log import log_plan_arcs
 
-__all__ = ["log_run_recording"]
+__all__ = ["RUN_PLOTS", "DEFAULT_CONTACT_RADIUS_M", "log_run_recording", "touched_points", "hidden_obstacles"]
 
-_C_EST = (30, 90, 220, 255)
-_C_TRUE = (20, 20, 20, 255)
-_C_OBS = (40, 170, 60, 255)
-_C_CONTACT = (240, 20, 160, 255)
-_C_REPLAN = (235, 140, 20, 255)
-_C_TRUE_MAP = (120, 0, 0, 255)
+#: The executor's default contact disc radius (``ExecutorOptions.contact_radius_m``).
+DEFAULT_CONTACT_RADIUS_M = 0.2
+#: A hidden obstacle counts as discovered once a touched point is this close to it (m).
+DISCOVERED_TOL_M = 0.1
+#: The time-series views of a run recording (one unit each).
+RUN_PLOTS = (
+    Plot("A3 commanded (deg)", ("/metrics/a3_deg",)),
+    Plot("position: estimate from plan, estimate error, sigma (m)",
+         ("/metrics/deviation_m", "/metrics/estimate_error_m", "/metrics/sigma_xy_m")),
+    Plot("heading: estimate from plan, estimate error (deg)", ("/metrics/heading_deviation_deg", "/metrics/heading_error_deg")),
+)
+_SERIES = {
+    "metrics/a3_deg": ("A3 commanded", pal.SERIES_A3),
+    "metrics/deviation_m": ("from plan", pal.SERIES_DEVIATION),
+    "metrics/estimate_error_m": ("estimate error", pal.SERIES_EST_ERROR),
+    "metrics/sigma_xy_m": ("sigma", pal.SERIES_SIGMA),
+    "metrics/heading_deviation_deg": ("from plan", pal.SERIES_HEADING_DEVIATION),
+    "metrics/heading_error_deg": ("estimate error", pal.SERIES_EST_ERROR),
+}
 
 
-def _blueprint(m: Map) -> rrb.Blueprint:
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rl._spatial_view(m, "run (world, y up)"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="/metrics", name="deviation / A3 per cycle"),
-                rrb.TextLogView(origin="/log", name="log"),
-                row_shares=[2, 1],
-            ),
-            column_shares=[3, 1],
-        ),
-        collapse_panels=False,
+def _pose(p: Sequence[float] | None) -> NDArray[np.float64] | None:
+    return None if p is None else np.asarray(p, dtype=float)
+
+
+def touched_points(rec: Mapping[str, Any]) -> list[tuple[float, float, bool]]:
+    """World ``(x, y, is_true)`` of every contact of a run-log cycle record (module doc).
+
+    ``is_true``: placed at the true pose (simulation), else at the executor's pose for it.
+    """
+    out = []
+    est = np.asarray(rec["estimate"], dtype=float)
+    true = _pose(rec.get("true_pose"))
+    for c in rec.get("contacts") or ():
+        stopped = (not rec.get("completed", True)) and float(c.get("phase", 0.0)) >= float(rec.get("fraction", 1.0)) - 1e-6
+        if stopped and true is not None:
+            pose, is_true = true, True
+        elif stopped or c.get("pose_at_contact") is None:
+            pose, is_true = est, False
+        else:
+            pose, is_true = np.asarray(c["pose_at_contact"], dtype=float), False
+        p = se2.apply(pose, np.asarray(c["point_body_m"], dtype=float))
+        out.append((float(p[0]), float(p[1]), is_true))
+    return out
+
+
+def hidden_obstacles(planning: Map, true_map: Map) -> list[Any]:
+    """The obstacles of ``true_map`` that ``planning`` does not have, as shapely polygons.
+
+    The difference of the two obstacle sets, opened by half a planning-map cell
+    so that raster-vs-vector slivers along shared edges drop out.
+    """
+    if true_map.obstacles.is_empty:
+        return []
+    res = max(planning.resolution_m, true_map.resolution_m)
+    diff = shapely.difference(true_map.obstacles, planning.obstacles.buffer(0.5 * res, join_style="mitre"))
+    diff = diff.buffer(-0.5 * res, join_style="mitre").buffer(0.5 * res, join_style="mitre")
+    parts = [g for g in shapely.get_parts(diff) if not g.is_empty and g.area > (2.0 * res) ** 2]
+    return parts
+
+
+@dataclass
+class _Frame:
+    """What the view shows after one cycle (arrays in world metres)."""
+
+    est: NDArray[np.float64]
+    true: NDArray[np.float64] | None
+    observed: NDArray[np.float64] | None
+    n: int  # records up to and including this one
+
+
+class _RunLogger:
+    """Logs the per-cycle entities; the same calls serve the ``cycle`` rows and the ``replan`` snapshots."""
+
+    def __init__(self, rec: rr.RecordingStream, library: PrimitiveLibrary, recs: Sequence[Mapping[str, Any]]) -> None:
+        self.rec = rec
+        self.arrow_m = 0.6 * library.body_length_m
+        self.ring = rectangle_ring(library.body_length_m, library.body_width_m)
+        n = len(recs)
+        self.est = np.array([r["estimate"] for r in recs], dtype=float).reshape(n, 3)
+        self.true = np.array([r["true_pose"] if r.get("true_pose") is not None else [np.nan] * 3 for r in recs],
+                             dtype=float).reshape(n, 3)
+        self.obs = np.array([r["observed_pose"] if r.get("observed_pose") is not None else [np.nan] * 3 for r in recs],
+                            dtype=float).reshape(n, 3)
+
+    def styles(self) -> None:
+        rec = self.rec
+        rec.log("world/run/estimate", rr.Arrows2D.from_fields(colors=pal.ESTIMATE, radii=Radius.ARROW,
+                                                              draw_order=DrawOrder.ESTIMATE), static=True)
+        rec.log("world/run/true", rr.Arrows2D.from_fields(colors=pal.TRUTH, radii=Radius.THIN,
+                                                          draw_order=DrawOrder.TRUE_POSE), static=True)
+        rec.log("world/run/observed", rr.Points2D.from_fields(colors=pal.OBSERVED, radii=Radius.POINT,
+                                                              draw_order=DrawOrder.OBSERVED), static=True)
+        rec.log("world/run/trace/estimate", rr.LineStrips2D.from_fields(colors=pal.ESTIMATE, radii=Radius.LINE,
+                                                                        draw_order=DrawOrder.TRACE), static=True)
+        rec.log("world/run/trace/true", rr.LineStrips2D.from_fields(colors=pal.TRUTH, radii=Radius.THIN,
+                                                                    draw_order=DrawOrder.TRACE + 0.5), static=True)
+        rec.log("world/run/trace/observed", rr.Points2D.from_fields(colors=pal.OBSERVED, radii=Radius.HAIR,
+                                                                    draw_order=DrawOrder.TRACE + 0.7), static=True)
+        for ent, (name, col) in _SERIES.items():
+            rc.log_series(rec, ent, name, col, step="before" if ent == "metrics/a3_deg" else None)
+
+    def robot(self, i: int) -> None:
+        """Estimate, truth, observation, body and traces after record ``i``."""
+        rec = self.rec
+        o, v = rc.arrow_vectors(self.est[i], self.arrow_m)
+        rec.log("world/run/estimate", rr.Arrows2D(origins=o, vectors=v))
+        have_true = bool(np.all(np.isfinite(self.true[i])))
+        if have_true:
+            o, v = rc.arrow_vectors(self.true[i], self.arrow_m)
+            rec.log("world/run/true", rr.Arrows2D(origins=o, vectors=v))
+        if np.all(np.isfinite(self.obs[i])):
+            rec.log("world/run/observed", rr.Points2D([self.obs[i, :2]]))
+        else:
+            rec.log("world/run/observed", rr.Clear(recursive=False))
+        body_pose = self.true[i] if have_true else self.est[i]
+        rec.log("world/run/body", rr.LineStrips2D([se2.apply(body_pose, self.ring)],
+                                                  colors=pal.TRUTH if have_true else pal.ESTIMATE,
+                                                  radii=Radius.LINE, draw_order=DrawOrder.BODY))
+        rec.log("world/run/trace/estimate", rr.LineStrips2D([self.est[: i + 1, :2]]))
+        tr = self.true[: i + 1]
+        tr = tr[np.all(np.isfinite(tr), axis=1)]
+        if len(tr):
+            rec.log("world/run/trace/true", rr.LineStrips2D([tr[:, :2]]))
+        ob = self.obs[: i + 1]
+        ob = ob[np.all(np.isfinite(ob), axis=1)]
+        if len(ob):
+            rec.log("world/run/trace/observed", rr.Points2D(ob[:, :2]))
+
+    def metrics(self, r: Mapping[str, Any], i: int) -> None:
+        rec = self.rec
+        rec.log("metrics/a3_deg", rr.Scalars(float(r["command"]["a3_deg"])))
+        dev = r.get("deviation")
+        if dev is not None:
+            rec.log("metrics/deviation_m", rr.Scalars(float(dev["xy_m"])))
+            rec.log("metrics/heading_deviation_deg", rr.Scalars(math.degrees(float(dev["theta_rad"]))))
+        if np.all(np.isfinite(self.true[i])):
+            e = self.est[i] - self.true[i]
+            rec.log("metrics/estimate_error_m", rr.Scalars(float(np.hypot(e[0], e[1]))))
+            rec.log("metrics/heading_error_deg", rr.Scalars(math.degrees(float(se2.wrap_angle(e[2])))))
+        sig = r.get("estimate_sigma")
+        if sig is not None:
+            rec.log("metrics/sigma_xy_m", rr.Scalars(float(np.hypot(sig[0], sig[1]))))
+
+
+def _plan_entities(rec: rr.RecordingStream, current: PlanGeometry, past: Sequence[PlanGeometry]) -> None:
+    log_plan_arcs(rec, "world/plan", current, static=False)
+    if past:
+        rec.log("world/plan/past", rr.LineStrips2D([g.path[:, :2] for g in past], colors=pal.PLAN_PAST,
+                                                   radii=Radius.THIN, draw_order=DrawOrder.PAST_PLAN))
+    else:
+        rec.log("world/plan/past", rr.Clear(recursive=False))
+
+
+def _contact_entities(rec: rr.RecordingStream, touched: Sequence[Sequence[float]], discs: Sequence[Sequence[float]],
+                      known: Sequence[Sequence[float]], radius_m: float) -> None:
+    if touched:
+        rec.log("world/run/contacts", rr.Points2D(np.asarray(touched)[:, :2], colors=pal.CONTACT, radii=Radius.CONTACT,
+                                                  draw_order=DrawOrder.CONTACT))
+    if discs:
+        rec.log("world/run/contact_discs", rr.LineStrips2D([circle_ring(c, radius_m) for c in discs],
+                                                           colors=pal.CONTACT_DISC, radii=Radius.LINE,
+                                                           draw_order=DrawOrder.DISC))
+    if known:
+        rec.log("world/run/known_contacts", rr.Points2D(np.asarray(known), colors=pal.KNOWN_CONTACT,
+                                                        radii=Radius.POINT, draw_order=DrawOrder.CONTACT))
+
+
+def _discovered(rec: rr.RecordingStream, hidden: Sequence[Any], found: Sequence[int]) -> None:
+    if found:
+        rings = [r for k in found for r in geometry_rings(hidden[k])]
+        rec.log("world/true_map/discovered", rr.LineStrips2D(rings, colors=pal.DISCOVERED, radii=Radius.THICK,
+                                                             draw_order=DrawOrder.OBSTACLE + 1))
+
+
+def _cycle_text(r: Mapping[str, Any], touched: Sequence[tuple[float, float, bool]],
+                plan_cycles: int | None) -> tuple[str, str]:
+    cmd = r["command"]
+    text = f"cycle {r['cycle']}: A3 {cmd['a3_deg']:+.1f} deg {cmd['direction']}"
+    if r.get("corrected"):
+        text += " (corrected)"
+    if not r.get("completed", True):
+        text += f", stopped at {100 * float(r.get('fraction', 1.0)):.0f} %"
+    level = rr.TextLogLevel.DEBUG
+    for c, (x, y, _) in zip(r.get("contacts") or (), touched, strict=False):
+        text += f"; antenna contact ({c.get('side', '?')}, {float(c.get('force_n', 0.0)):.2f} N) at ({x:.2f}, {y:.2f})"
+        level = rr.TextLogLevel.WARN
+    if r.get("known_contacts_world"):
+        text += f" ({len(r['known_contacts_world'])} on mapped obstacles)"
+    if r.get("replanned"):
+        text += f"; replanned ({r.get('replan_reason')})"
+        text += f": {plan_cycles} cycles" if plan_cycles is not None else ": no new plan"
+        level = rr.TextLogLevel.WARN
+    if r.get("backoff"):
+        text += "; backing off next"
+    if r.get("status") not in (None, "running"):
+        text += f"; {r['status']}"
+        level = rr.TextLogLevel.INFO if r["status"] in ("reached", "finished") else rr.TextLogLevel.ERROR
+    return text, level
+
+
+def _legend(m: Map, true_map: Map | None, result: Any, n: int, radius_m: float, tol_xy_m: float,
+            tol_theta_rad: float) -> str:
+    fin = result.final
+    world = f" (true world `{Path(true_map.source).name}`)" if true_map is not None else ""
+    err = fin.get("true_error") or fin.get("final_error") or {}
+    which = "true pose" if fin.get("true_error") else "estimate"
+    err_s = f"; final error {float(err['xy_m']):.2f} m ({which})" if err else ""
+    tol = f"{tol_xy_m:g} m" + (f", {math.degrees(tol_theta_rad):.0f} deg" if tol_theta_rad < math.pi else "")
+    return (
+        f"**Run** on `{Path(m.source).name}`{world}: {fin.get('status', '?')} in {n} cycles, "
+        f"{fin.get('replans', 0)} replans, {fin.get('contacts', 0)} contacts{err_s}\n\n"
+        "- **arcs**: the plan in force, by the way the heading turns: **orange** CCW, **purple** CW, "
+        "**green** straight; light grey: the plans it replaced\n"
+        "- **blue** arrow and line: the executor's estimate; **black** arrow, body and line: the true pose "
+        "(simulation); **cyan** dots: the tracker's observations\n"
+        "- **magenta** dots: where an antenna touched; magenta rings: the contact discs the replanner "
+        f"avoided ({radius_m:g} m); grey dots: touches of mapped obstacles\n"
+        "- dashed dark red: obstacles the planning map does not have (true world only); "
+        "solid magenta once an antenna found them\n"
+        f"- **green** arrow: start; **red** arrow: goal; red circle: goal tolerance ({tol})\n\n"
+        "Timelines: `cycle` is the run log's cycle: at k, the state after cycle k ran (paused; play runs "
+        f"{rc.PLAYBACK_FPS:g} cycles/s). `replan`: the moment of each replan.\n"
     )
 
 
-def _arrow(poses: np.ndarray, length_m: float) -> tuple[np.ndarray, np.ndarray]:
-    return poses[:, :2], length_m * np.c_[np.cos(poses[:, 2]), np.sin(poses[:, 2])]
-
-
-def _pose_or_nan(p: Sequence[float] | None) -> list[float]:
-    return [float("nan")] * 3 if p is None else [float(v) for v in p]
-
-
 def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, result: Any,
-                      true_map: Map | None = None, recording_id: str | None = None) -> None:
-    """Write the ``.rrd`` of a run (:class:`arcnav.execution.runner.RunResult`); see the module doc."""
+                      true_map: Map | None = None, recording_id: str | None = None,
+                      contact_radius_m: float | None = None) -> None:
+    """Write the ``.rrd`` of a run (module doc).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.rrd`` file to write (parents created).
+    m : Map
+        The planning map.
+    library : PrimitiveLibrary
+    result : arcnav.execution.runner.RunResult
+    true_map : Map, optional
+        The simulated robot's true world when it differs from ``m``.
+    recording_id : str, optional
+        Default: derived from the run (the same run gives the same id).
+    contact_radius_m : float, optional
+        The executor's contact disc radius (default :data:`DEFAULT_CONTACT_RADIUS_M`).
+    """
+    radius_m = DEFAULT_CONTACT_RADIUS_M if contact_radius_m is None else float(contact_radius_m)
     state = result.state
     recs = list(result.records)
-    rid = recording_id or rl._recording_id("run", m.source, len(recs), state.status, state.replans,
-                                           [r["estimate"] for r in recs[-1:]])
+    n = len(recs)
+    rid = recording_id or rc.recording_id("run", m.source, n, state.status, state.replans,
+                                          [r["estimate"] for r in recs[-1:]])
     name = f"arcnav run {Path(m.source).name}"
-    rec = rl._new_stream(rid, name)
-    rl._open_sinks(rec, path, False, _blueprint(m))
+    rec = rc.new_stream("run", rid)
+    rc.open_sinks(rec, path, False, rc.blueprint("run", m, f"run on {Path(m.source).name} (world, y up)", RUN_PLOTS))
     try:
         rec.send_recording_name(name)
-        rl._log_map(rec, m)
-        if true_map is not None:
-            rings = geometry_rings(true_map.obstacles)
-            if rings:
-                rec.log("world/true_map/obstacles",
-                        rr.LineStrips2D(rings, colors=_C_TRUE_MAP, radii=rl._THIN, draw_order=rl._DRAW_OBST),
-                        static=True)
+        rc.log_map(rec, m)
+        hidden = hidden_obstacles(m, true_map) if true_map is not None else []
+        if hidden:
+            rings = [r for g in hidden for r in geometry_rings(g)]
+            rec.log("world/true_map/obstacles",
+                    rr.LineStrips2D(rc.dashed_rings(rings, 0.08, 0.06), colors=pal.OBSTACLE_HIDDEN, radii=Radius.LINE,
+                                    draw_order=DrawOrder.HIDDEN), static=True)
+        q = state.query
         plans = state.plans
-        first = plan_geometry(plan_to_dict(plans[0][2]), library)
-        rec.log("world/plan/path", rr.LineStrips2D([first.path[:, :2]], colors=rl._C_PATH, radii=rl._LINE,
-                                                   draw_order=rl._DRAW_PATH), static=True)
-        if first.n_steps:
-            rec.log("world/plan/arcs", rr.LineStrips2D(list(first.arcs), colors=[rl._arc_color(a) for a in first.a3_deg],
-                                                       radii=rl._THICK, draw_order=rl._DRAW_ARCS), static=True)
+        geos = [plan_geometry(plan_to_dict(p), library) for _, _, p in plans]
         arrow_m = 0.6 * library.body_length_m
-        o, v = _arrow(np.asarray([plans[0][2].start, plans[0][2].goal]), arrow_m)
-        rec.log("world/plan/endpoints", rr.Arrows2D(origins=o, vectors=v, colors=[rl._C_START, rl._C_GOAL],
-                                                    labels=["start", "goal"], radii=rl._THICK), static=True)
-        for k, (cycle, why, plan) in enumerate(plans[1:], start=1):
-            geo = plan_geometry(plan_to_dict(plan), library)
-            rec.set_time("replan", sequence=k)
-            rec.set_time("cycle", sequence=int(cycle))
-            rec.log("world/replan/path", rr.LineStrips2D([geo.path[:, :2]], colors=_C_REPLAN, radii=rl._LINE,
-                                                         labels=[f"replan {k} ({why})"], draw_order=rl._DRAW_PATH))
-            rec.log("log/cycles", rr.TextLog(f"cycle {cycle}: replan {k} ({why}): {plan.cycles} cycles",
-                                             level=rr.TextLogLevel.WARN))
-        rec.reset_time()
-        n = len(recs)
+        rc.log_endpoints(rec, plans[0][2].start, q.goal, q.tol_xy_m, q.tol_theta_rad, arrow_m)
         rec.log("log/run", rr.TextLog(f"{result.final['status']}: {result.final['reason']}; {n} cycles, "
                                       f"{state.replans} replans, {result.final['contacts']} contacts",
                                       level=rr.TextLogLevel.INFO), static=True)
+        rc.log_legend(rec, _legend(m, true_map, result, n, radius_m, q.tol_xy_m, q.tol_theta_rad))
+        # The plan in force from the start (until a replan after cycle 0 replaces it).
+        rec.set_time("cycle", sequence=0)
+        _plan_entities(rec, geos[0], [])
         if n == 0:
             return
-        cyc = np.array([r["cycle"] for r in recs]) + 1  # the pose after cycle k is at k + 1
-        idx = [rr.TimeColumn("cycle", sequence=cyc)]
-        est = np.array([r["estimate"] for r in recs], dtype=float)
-        tru = np.array([_pose_or_nan(r["true_pose"]) for r in recs], dtype=float)
-        obs = np.array([_pose_or_nan(r["observed_pose"]) for r in recs], dtype=float)
-        for ent, poses, col in (("world/run/estimate", est, _C_EST), ("world/run/true", tru, _C_TRUE)):
-            ok = np.all(np.isfinite(poses), axis=1)
-            if not ok.any():
-                continue
-            rec.log(ent, rr.Arrows2D.from_fields(colors=col, radii=rl._THICK, draw_order=rl._DRAW_POSE), static=True)
-            o, v = _arrow(poses[ok], arrow_m)
-            rec.send_columns(ent, indexes=[rr.TimeColumn("cycle", sequence=cyc[ok])],
-                             columns=rr.Arrows2D.columns(origins=o, vectors=v))
-        ok = np.all(np.isfinite(obs), axis=1)
-        if ok.any():
-            rec.log("world/run/observed", rr.Points2D.from_fields(colors=_C_OBS, radii=rl._THICK), static=True)
-            rec.send_columns("world/run/observed", indexes=[rr.TimeColumn("cycle", sequence=cyc[ok])],
-                             columns=rr.Points2D.columns(positions=obs[ok, :2]))
-        body_pose = np.where(np.all(np.isfinite(tru), axis=1)[:, None], tru, est)
-        ring = rectangle_ring(library.body_length_m, library.body_width_m)
-        rects = se2.apply(body_pose[:, None, :], ring[None, :, :])
-        rec.log("world/run/body", rr.LineStrips2D.from_fields(colors=_C_TRUE, radii=rl._LINE,
-                                                              draw_order=rl._DRAW_FOOT), static=True)
-        rec.send_columns("world/run/body", indexes=idx, columns=rr.LineStrips2D.columns(strips=rects))
-        contacts: list[list[float]] = []
+        # Plans made after cycle k carry cycle k + 1 (the executor's next cycle).
+        made_after = {int(c) - 1: j for j, (c, _, _) in enumerate(plans) if j > 0}
+        lg = _RunLogger(rec, library, recs)
+        lg.styles()
+        touched_all: list[tuple[float, float, bool]] = []
+        discs: list[tuple[float, float]] = []
+        known: list[tuple[float, float]] = []
+        found: list[int] = []
+        disc_set = {tuple(c) for c in state.contacts}
+        current, past = 0, []
+        replan_k = 0
         for i, r in enumerate(recs):
-            rec.set_time("cycle", sequence=int(cyc[i]))
-            strips = [est[: i + 1, :2]]
-            if np.all(np.isfinite(tru[: i + 1])):
-                strips.append(tru[: i + 1, :2])
-            rec.log("world/run/trace", rr.LineStrips2D(strips, colors=[_C_EST, _C_TRUE][: len(strips)], radii=rl._THIN))
-            if r["contacts_world"]:
-                contacts.extend(r["contacts_world"])
-                rec.log("world/run/contacts", rr.Points2D(np.array(contacts), colors=_C_CONTACT,
-                                                          radii=rr.Radius.ui_points(5.0)))
-            dev = r["deviation"]
-            if dev is not None:
-                rec.log("metrics/deviation_m", rr.Scalars(float(dev["xy_m"])))
-            rec.log("metrics/a3_deg", rr.Scalars(float(r["command"]["a3_deg"])))
-            text = f"cycle {r['cycle']}: a3 {r['command']['a3_deg']:+.2f} {r['command']['direction']}"
-            if r["contacts"]:
-                text += f", {len(r['contacts'])} contact(s)"
-            if r["replanned"]:
-                text += f", replanned ({r['replan_reason']})"
-            rec.log("log/cycles", rr.TextLog(text, level=rr.TextLogLevel.DEBUG))
+            k = int(r["cycle"])
+            rec.reset_time()
+            rec.set_time("cycle", sequence=k)
+            touched = touched_points(r)
+            touched_all.extend(touched)
+            new_discs = [tuple(c) for c in r.get("contacts_world") or () if tuple(c) in disc_set and tuple(c) not in discs]
+            discs.extend(new_discs)
+            known.extend(tuple(p) for p in r.get("known_contacts_world") or ())
+            newly = [h for h, g in enumerate(hidden) if h not in found and any(
+                shapely.dwithin(g, shapely.Point(x, y), DISCOVERED_TOL_M) for x, y, _ in touched)]
+            found.extend(newly)
+            j = made_after.get(k)
+            if j is not None:
+                past.append(geos[current])
+                current = j
+            lg.robot(i)
+            lg.metrics(r, i)
+            if touched or new_discs or r.get("known_contacts_world"):
+                _contact_entities(rec, touched_all, discs, known, radius_m)
+            if newly:
+                _discovered(rec, hidden, found)
+            if j is not None:
+                _plan_entities(rec, geos[current], past)
+            text, level = _cycle_text(r, touched, geos[j].cycles if j is not None else None)
+            rec.log("log/cycles", rr.TextLog(text, level=level))
+            if r.get("replanned"):
+                # A snapshot of this moment on the `replan` timeline.
+                replan_k += 1
+                rec.reset_time()
+                rec.set_time("replan", sequence=replan_k)
+                _plan_entities(rec, geos[current], past)
+                lg.robot(i)
+                lg.metrics(r, i)
+                _contact_entities(rec, touched_all, discs, known, radius_m)
+                _discovered(rec, hidden, found)
+                rec.log("log/cycles", rr.TextLog(text, level=level))
     finally:
-        rl._close(rec)
+        rc.close_stream(rec)
