@@ -16,7 +16,7 @@ of the map image, and from each other:
   then solid magenta ("discovered"); the antenna contact points magenta, the
   contact discs the replanner avoided magenta rings; touches of obstacles the
   map already had grey;
-* **start and goal**: green and red arrows; the goal tolerance red (a circle
+* **start and goal**: black and red arrows; the goal tolerance red (a circle
   of the position tolerance, two rays at the heading tolerance).
 
 Pure constants and small functions: nothing here imports rerun or matplotlib.
@@ -75,7 +75,8 @@ CONTACT_DISC: RGBA = (215, 0, 125, 200)
 KNOWN_CONTACT: RGBA = (110, 110, 110, 255)
 
 # -- start, goal, labels ----------------------------------------------------------
-START: RGBA = (0, 140, 60, 255)
+#: Black, not green: green is the straight arcs (the start is where the true pose began).
+START: RGBA = (25, 25, 25, 255)
 GOAL: RGBA = (205, 20, 20, 255)
 GOAL_TOLERANCE: RGBA = (205, 20, 20, 220)
 #: Text of labels drawn in the map (dark on the light free space).

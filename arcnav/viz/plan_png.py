@@ -23,6 +23,7 @@ from PIL import Image
 
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.viz import palette as pal
 from arcnav.viz.plan_geometry import geometry_rings, plan_geometry
 
 __all__ = ["plan_figure", "render_plan_png", "occupancy_display"]
@@ -34,11 +35,13 @@ FREE_GREY, OCCUPIED_GREY, UNKNOWN_GREY = 1.0, 0.2, 0.65
 #: Colours in the palette PNG (enough for the antialiased lines).
 PNG_COLORS = 256
 
-_C_OBST = "#a01e1e"
-_C_PATH = "#1e5adc"
-_C_FOOT = "#5a8cf0"
-_C_START = "#14aa3c"
-_C_GOAL = "#dc1e1e"
+_C_OBST = pal.hex_color(pal.OBSTACLE)
+_C_PATH = pal.hex_color(pal.PATH)
+_C_FOOT = pal.hex_color(pal.FOOTPRINT)
+_C_START = pal.hex_color(pal.START)
+_C_GOAL = pal.hex_color(pal.GOAL)
+_C_TURN = {sense: pal.hex_color(c) for sense, c in (("ccw", pal.TURN_CCW), ("cw", pal.TURN_CW),
+                                                     ("straight", pal.TURN_STRAIGHT))}
 
 
 def occupancy_display(map: Map) -> np.ndarray:
@@ -69,7 +72,8 @@ def plan_figure(
     Occupancy (grey), obstacle outlines, the body footprint at each cycle
     start (light; the swept footprint of the step's primitive when
     ``footprints`` maps primitive ids to shapely polygons in the start body
-    frame, else the bulk rectangle), the path with a dot at each cycle start,
+    frame, else the bulk rectangle), the path drawn as its cycles' arcs coloured
+    by turn sense (:mod:`arcnav.viz.palette`) with a dot at each cycle start,
     start and goal arrows and the goal tolerance circle; axes in metres,
     title with the cycle count and length. The one axes is ``fig.axes[0]``.
     """
@@ -85,11 +89,14 @@ def plan_figure(
         ax.add_collection(LineCollection(rings, colors=_C_OBST, linewidths=0.8, zorder=2))
     foot = [r for rs in geo.start_footprints for r in rs]
     if foot:
-        ax.add_collection(PolyCollection(foot, facecolors=_C_FOOT, edgecolors=_C_FOOT, alpha=0.25,
-                                         linewidths=0.5, zorder=3))
-    ax.plot(geo.path[:, 0], geo.path[:, 1], "-", color=_C_PATH, lw=1.6, zorder=4)
+        ax.add_collection(PolyCollection(foot, facecolors=_C_FOOT, edgecolors="none", alpha=0.08, zorder=3))
+    # The path drawn as its arcs, by turn sense (arcnav.viz.palette), dark dots where cycles meet.
+    ax.plot(geo.path[:, 0], geo.path[:, 1], "-", color=_C_PATH, lw=0.6, zorder=4)
+    senses = [pal.turn_sense(a, d) for a, d in zip(geo.a3_deg, geo.directions, strict=True)]
     if geo.n_steps:
-        ax.plot(geo.step_starts[:, 0], geo.step_starts[:, 1], "o", color=_C_PATH, ms=2.5, zorder=4)
+        ax.add_collection(LineCollection(list(geo.arcs), colors=[_C_TURN[t] for t in senses], linewidths=2.2,
+                                         capstyle="butt", zorder=4.5))
+        ax.plot(geo.step_starts[:, 0], geo.step_starts[:, 1], "o", color=_C_PATH, ms=2.0, zorder=4.6)
     arrow_m = max(0.6 * library.body_length_m, 0.03 * max(xmax - xmin, ymax - ymin))
     _arrow(ax, geo.start, arrow_m, _C_START)
     _arrow(ax, geo.goal, arrow_m, _C_GOAL)
@@ -105,8 +112,10 @@ def plan_figure(
     ax.set_title(f"{name}: {geo.cycles} cycles, {geo.length_m:.2f} m ({plan.get('planner', 'plan')})", fontsize=10)
     handles = [
         Patch(facecolor=str(OCCUPIED_GREY), edgecolor=_C_OBST, label="obstacle"),
-        Line2D([], [], color=_C_PATH, lw=1.6, marker="o", ms=2.5, label="path (dot: cycle start)"),
-        Patch(facecolor=_C_FOOT, edgecolor=_C_FOOT, alpha=0.4, label="body at cycle start"),
+        *[Line2D([], [], color=_C_TURN[t], lw=2.2, label=f"cycle: {name}") for t, name in
+          (("ccw", "CCW"), ("cw", "CW"), ("straight", "straight")) if t in senses],
+        Line2D([], [], color=_C_PATH, lw=0, marker="o", ms=2.5, label="cycle start"),
+        Patch(facecolor=_C_FOOT, edgecolor="none", alpha=0.3, label="body at cycle start"),
         Line2D([], [], color=_C_START, lw=2.0, marker=">", label="start"),
         Line2D([], [], color=_C_GOAL, lw=2.0, marker=">", label="goal"),
         Line2D([], [], color=_C_GOAL, lw=1.0, ls="--", label=f"goal tolerance {geo.goal_tol_xy_m:g} m"),

@@ -117,14 +117,12 @@ def _plan_legend(map: Map, geo: PlanGeometry, plan: Mapping[str, Any], period_s:
     return (
         f"**Plan** on `{Path(map.source).name}`: {geo.cycles} cycles, {geo.length_m:.2f} m "
         f"({plan.get('status', '?')}, {plan.get('planner', '?')})\n\n"
-        "- **arcs**, one per gait cycle, by the way the heading turns: **orange** CCW, **purple** CW, "
-        "**green** straight; dark dots where cycles meet\n"
-        "- **blue** outline: the body over the cycle at the time cursor; dark blue arrow: the pose at its start\n"
-        f"- **green** arrow: start; **red** arrow: goal; red circle: goal tolerance ({tol})\n"
-        "- dark red outlines: obstacles (black cells); mid grey cells: unknown\n\n"
-        "Timelines: `cycle` (one step per gait cycle; the plots' x axis) and `time` "
-        f"(cycle x {period_s:g} s: the body moves along the path). Opens paused; "
-        f"play runs {rc.PLAYBACK_FPS:g} cycles/s.\n"
+        "- one arc per gait cycle: **orange** CCW, **purple** CW, **green** straight; dots where cycles meet\n"
+        "- **blue**: the body over the cycle at the time cursor, and its start pose\n"
+        f"- **black** / **red** arrows: start / goal; red circle (and rays): goal tolerance ({tol})\n"
+        "- dark red outlines: obstacles; mid grey cells: unknown\n\n"
+        f"`cycle`: one step per gait cycle (opens paused; play runs {rc.PLAYBACK_FPS:g} cycles/s); "
+        f"`time`: cycle x {period_s:g} s, the body moving along the path.\n"
     )
 
 

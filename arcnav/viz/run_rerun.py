@@ -23,6 +23,7 @@ Entity tree (world metres, y up)::
     world/run/true              Arrows2D of the true pose (simulation; thin, over the estimate)
     world/run/observed          Points2D of the cycle's observed pose
     world/run/body              bulk rectangle at the true (else estimated) pose
+    world/run/antenna           the cycle's contacts: head to touched point (cleared after)
     world/run/trace/estimate, trace/true   LineStrips2D so far; trace/observed Points2D so far
     world/run/contacts          Points2D: every point an antenna touched so far (on the obstacle)
     world/run/contact_discs     LineStrips2D: the contact discs the replanner avoided (circles)
@@ -63,7 +64,8 @@ from arcnav.viz.plan_geometry import PlanGeometry, circle_ring, geometry_rings, 
 from arcnav.viz.rerun_common import DrawOrder, Plot, Radius
 from arcnav.viz.rerun_log import log_plan_arcs
 
-__all__ = ["RUN_PLOTS", "DEFAULT_CONTACT_RADIUS_M", "log_run_recording", "touched_points", "hidden_obstacles"]
+__all__ = ["RUN_PLOTS", "DEFAULT_CONTACT_RADIUS_M", "log_run_recording", "touched_points", "antenna_strips",
+           "hidden_obstacles"]
 
 #: The executor's default contact disc radius (``ExecutorOptions.contact_radius_m``).
 DEFAULT_CONTACT_RADIUS_M = 0.2
@@ -90,11 +92,8 @@ def _pose(p: Sequence[float] | None) -> NDArray[np.float64] | None:
     return None if p is None else np.asarray(p, dtype=float)
 
 
-def touched_points(rec: Mapping[str, Any]) -> list[tuple[float, float, bool]]:
-    """World ``(x, y, is_true)`` of every contact of a run-log cycle record (module doc).
-
-    ``is_true``: placed at the true pose (simulation), else at the executor's pose for it.
-    """
+def _contact_poses(rec: Mapping[str, Any]) -> list[tuple[NDArray[np.float64], NDArray[np.float64], bool]]:
+    """``(world pose, point_body_m, is_true)`` of each contact of a cycle record (module doc)."""
     out = []
     est = np.asarray(rec["estimate"], dtype=float)
     true = _pose(rec.get("true_pose"))
@@ -106,9 +105,25 @@ def touched_points(rec: Mapping[str, Any]) -> list[tuple[float, float, bool]]:
             pose, is_true = est, False
         else:
             pose, is_true = np.asarray(c["pose_at_contact"], dtype=float), False
-        p = se2.apply(pose, np.asarray(c["point_body_m"], dtype=float))
+        out.append((pose, np.asarray(c["point_body_m"], dtype=float), is_true))
+    return out
+
+
+def touched_points(rec: Mapping[str, Any]) -> list[tuple[float, float, bool]]:
+    """World ``(x, y, is_true)`` of every contact of a run-log cycle record (module doc).
+
+    ``is_true``: placed at the true pose (simulation), else at the executor's pose for it.
+    """
+    out = []
+    for pose, pb, is_true in _contact_poses(rec):
+        p = se2.apply(pose, pb)
         out.append((float(p[0]), float(p[1]), is_true))
     return out
+
+
+def antenna_strips(rec: Mapping[str, Any], head_x_m: float) -> list[NDArray[np.float64]]:
+    """World ``(2, 2)`` segments from the head ``(head_x_m, 0)`` (body frame) to each touched point."""
+    return [se2.apply(pose, np.array([[head_x_m, 0.0], pb])) for pose, pb, _ in _contact_poses(rec)]
 
 
 def hidden_obstacles(planning: Map, true_map: Map) -> list[Any]:
@@ -142,11 +157,13 @@ class _RunLogger:
     def __init__(self, rec: rr.RecordingStream, library: PrimitiveLibrary, recs: Sequence[Mapping[str, Any]]) -> None:
         self.rec = rec
         self.arrow_m = 0.6 * library.body_length_m
+        self.head_x_m = 0.5 * library.body_length_m
         self.ring = rectangle_ring(library.body_length_m, library.body_width_m)
         n = len(recs)
         self.est = np.array([r["estimate"] for r in recs], dtype=float).reshape(n, 3)
         self.true = np.array([r["true_pose"] if r.get("true_pose") is not None else [np.nan] * 3 for r in recs],
                              dtype=float).reshape(n, 3)
+        self._had_antenna = False
         self.obs = np.array([r["observed_pose"] if r.get("observed_pose") is not None else [np.nan] * 3 for r in recs],
                             dtype=float).reshape(n, 3)
 
@@ -167,9 +184,16 @@ class _RunLogger:
         for ent, (name, col) in _SERIES.items():
             rc.log_series(rec, ent, name, col, step="before" if ent == "metrics/a3_deg" else None)
 
-    def robot(self, i: int) -> None:
-        """Estimate, truth, observation, body and traces after record ``i``."""
+    def robot(self, i: int, r: Mapping[str, Any]) -> None:
+        """Estimate, truth, observation, body, antennae in contact and traces after record ``i`` (``r``)."""
         rec = self.rec
+        ants = antenna_strips(r, self.head_x_m)
+        if ants:
+            rec.log("world/run/antenna", rr.LineStrips2D(ants, colors=pal.CONTACT, radii=Radius.THICK,
+                                                         draw_order=DrawOrder.CONTACT - 0.5))
+        elif i == 0 or self._had_antenna:
+            rec.log("world/run/antenna", rr.Clear(recursive=False))
+        self._had_antenna = bool(ants)
         o, v = rc.arrow_vectors(self.est[i], self.arrow_m)
         rec.log("world/run/estimate", rr.Arrows2D(origins=o, vectors=v))
         have_true = bool(np.all(np.isfinite(self.true[i])))
@@ -277,17 +301,15 @@ def _legend(m: Map, true_map: Map | None, result: Any, n: int, radius_m: float, 
     return (
         f"**Run** on `{Path(m.source).name}`{world}: {fin.get('status', '?')} in {n} cycles, "
         f"{fin.get('replans', 0)} replans, {fin.get('contacts', 0)} contacts{err_s}\n\n"
-        "- **arcs**: the plan in force, by the way the heading turns: **orange** CCW, **purple** CW, "
-        "**green** straight; light grey: the plans it replaced\n"
-        "- **blue** arrow and line: the executor's estimate; **black** arrow, body and line: the true pose "
-        "(simulation); **cyan** dots: the tracker's observations\n"
-        "- **magenta** dots: where an antenna touched; magenta rings: the contact discs the replanner "
-        f"avoided ({radius_m:g} m); grey dots: touches of mapped obstacles\n"
-        "- dashed dark red: obstacles the planning map does not have (true world only); "
-        "solid magenta once an antenna found them\n"
-        f"- **green** arrow: start; **red** arrow: goal; red circle: goal tolerance ({tol})\n\n"
-        "Timelines: `cycle` is the run log's cycle: at k, the state after cycle k ran (paused; play runs "
-        f"{rc.PLAYBACK_FPS:g} cycles/s). `replan`: the moment of each replan.\n"
+        "- plan in force: **orange** CCW, **purple** CW, **green** straight arcs; grey: the plans it replaced\n"
+        "- **blue**: the estimate (arrow, trace); **black**: the true pose, body and trace; **cyan**: observations\n"
+        "- **magenta**: where an antenna touched (dots; the antenna itself in the cycle it touched), "
+        f"the discs the replanner avoided (rings, {radius_m:g} m); "
+        "grey dots: touches of mapped obstacles\n"
+        "- dashed dark red: obstacles only the true world has; magenta once an antenna found them\n"
+        f"- **black** / **red** arrows: start / goal; red circle (and rays): goal tolerance ({tol})\n\n"
+        "`cycle` is the run log's cycle (at k: after cycle k ran); `replan`: each replan. "
+        f"Opens paused; play runs {rc.PLAYBACK_FPS:g} cycles/s.\n"
     )
 
 
@@ -370,7 +392,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
             if j is not None:
                 past.append(geos[current])
                 current = j
-            lg.robot(i)
+            lg.robot(i, r)
             lg.metrics(r, i)
             if touched or new_discs or r.get("known_contacts_world"):
                 _contact_entities(rec, touched_all, discs, known, radius_m)
@@ -386,7 +408,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
                 rec.reset_time()
                 rec.set_time("replan", sequence=replan_k)
                 _plan_entities(rec, geos[current], past)
-                lg.robot(i)
+                lg.robot(i, r)
                 lg.metrics(r, i)
                 _contact_entities(rec, touched_all, discs, known, radius_m)
                 _discovered(rec, hidden, found)
