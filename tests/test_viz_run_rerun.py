@@ -13,6 +13,7 @@ import pytest
 import shapely
 from planning_fixtures import small_library
 from rrd_reading import Recording
+from test_execution_cli import MAP  # the 14 x 8 m open map with the scenario (1.5, 4) -> (12, 4)
 from test_viz_rerun import check_goal_tolerance, check_plots
 
 from arcnav import se2
@@ -26,16 +27,6 @@ from arcnav.robot.simulated import SimulatedRobot
 from arcnav.viz import palette as pal
 from arcnav.viz.run_rerun import hidden_obstacles, log_run_recording, touched_points
 
-MAP = """format: arcnav.map
-version: 1
-bounds: [0.0, 0.0, 14.0, 8.0]
-resolution_m: 0.1
-{obstacles}
-scenario:
-  start: [1.5, 4.0, 0.0]
-  goal: [12.0, 4.0, 0.0]
-  goal_tolerance: {{xy_m: 0.3, theta_deg: 30}}
-"""
 HIDDEN_BOX = (6.2, 4.0, 0.4, 2.0)  # centre x, y, size x, y: on the straight route, not in the planning map
 
 

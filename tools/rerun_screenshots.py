@@ -192,7 +192,7 @@ def _cycle_of(at: str, store_span: tuple[int, int] | None) -> str:
 
 def demo(client: ViewerClient, work: Path, out: Path, palette: bool = True) -> list[Path]:
     """The README figures: the wall-corner plan, and the run past the hidden crate (seed 0), streamed
-    into one viewer one after the other; the run at its first contact (zoomed on it) and at its end."""
+    into one viewer one after the other; the run at its first contact (zoomed on it and the goal) and at its end."""
     from arcnav.cli.main import run  # noqa: PLC0415
 
     plan, rrd, log_path = work / "wall_corner_plan.rrd", work / "wall_corner_run.rrd", work / "run.jsonl"
@@ -205,11 +205,13 @@ def demo(client: ViewerClient, work: Path, out: Path, palette: bool = True) -> l
     records = [json.loads(x) for x in log_path.read_text().splitlines()]
     contact = next(r for r in records if r.get("type") == "cycle" and r["contacts"])
     x, y = contact["estimate"][:2]
+    gx, gy = records[0]["goal"][:2]
+    box = (min(x, gx) - 2.0, min(y, gy) - 1.6, max(x, gx) + 1.0, max(y, gy) + 1.0)
     shots = [shoot(client, load(client, plan, stream=True), "12", out / "rerun_plan.png", palette)]
     store = load(client, rrd, stream=True)
     shots.append(shoot(client, store, "end", out / "rerun_run_end.png", palette))
     shots.append(shoot(client, store, str(contact["cycle"]), out / "rerun_run_contact.png", palette,
-                       zoom=(x - 2.0, y - 1.6, x + 3.0, y + 2.4)))
+                       zoom=box))
     return shots
 
 

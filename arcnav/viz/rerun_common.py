@@ -48,7 +48,7 @@ from arcnav.viz import palette as pal
 from arcnav.viz.plan_geometry import circle_ring, geometry_rings
 
 __all__ = [
-    "APP_IDS", "WORLD_FLIP_SCALE", "PLAYBACK_FPS", "DEFAULT_TIMELINE",
+    "APP_IDS", "WORLD_FLIP_SCALE", "PLAYBACK_FPS", "DEFAULT_TIMELINE", "ARROW_BODY_FRACTION",
     "DrawOrder", "Radius", "Plot", "unit_of", "padded_range",
     "occupancy_image", "recording_id", "new_stream", "open_sinks", "close_stream", "blueprint",
     "log_map", "log_endpoints", "goal_tolerance_strips", "log_legend", "log_series",
@@ -63,6 +63,8 @@ WORLD_FLIP_SCALE = (1.0, -1.0, 1.0)
 DEFAULT_TIMELINE = "cycle"
 #: Cycles per second when the user presses play on the ``cycle`` timeline.
 PLAYBACK_FPS = 2.0
+#: Length of pose arrows as a fraction of the body length (short: they lie on the first arcs).
+ARROW_BODY_FRACTION = 0.4
 
 
 class DrawOrder:
@@ -73,9 +75,9 @@ class DrawOrder:
     HIDDEN = 8.0
     OBSTACLE = 10.0
     PAST_PLAN = 12.0
+    FOOTPRINT = 13.0  # under the arcs: the turn sense stays readable where the body is
     PATH = 14.0
     ARCS = 15.0
-    FOOTPRINT = 18.0
     DISC = 20.0
     TRACE = 22.0
     BODY = 24.0
@@ -96,6 +98,8 @@ class Radius:
     ARC = rr.Radius.ui_points(2.5)
     THICK = rr.Radius.ui_points(2.0)
     ARROW = rr.Radius.ui_points(2.5)
+    #: Start and goal arrows: thinner than the arcs they lie on, so the arc's colour shows on both sides.
+    ENDPOINT = rr.Radius.ui_points(1.0)
     DOT = rr.Radius.ui_points(2.0)
     POINT = rr.Radius.ui_points(3.0)
     CONTACT = rr.Radius.ui_points(4.5)
@@ -294,7 +298,7 @@ def log_endpoints(rec: rr.RecordingStream, start: Any, goal: Any, tol_xy_m: floa
     s, g = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     for name, pose, col in (("start", s, pal.START), ("goal", g, pal.GOAL)):
         o, v = arrow_vectors(pose, arrow_m)
-        rec.log(f"world/plan/{name}", rr.Arrows2D(origins=o, vectors=v, colors=col, radii=Radius.ARROW,
+        rec.log(f"world/plan/{name}", rr.Arrows2D(origins=o, vectors=v, colors=col, radii=Radius.ENDPOINT,
                                                  draw_order=DrawOrder.ENDPOINTS), static=True)
     strips = goal_tolerance_strips(g, tol_xy_m, tol_theta_rad, max(tol_xy_m, arrow_m))
     if strips:

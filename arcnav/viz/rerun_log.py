@@ -1,4 +1,4 @@
-"""Rerun recordings of maps and plans (``arcnav plan --rrd``, ``arcnav map info --rrd``).
+"""Rerun recordings of maps and plans (``arcnav plan --rrd``; :func:`log_map_recording` for a map alone).
 
 Every call builds its own :class:`rerun.RecordingStream` (never the global
 one), writes it to an ``.rrd`` file and/or spawns a viewer, and closes it.
@@ -150,7 +150,7 @@ def _log_tree(rec: rr.RecordingStream, tree: Any) -> None:
 
 def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibrary,
               plan: Mapping[str, Any], tree: Any) -> None:
-    arrow_m = 0.6 * library.body_length_m
+    arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
     rc.log_endpoints(rec, geo.start, geo.goal, geo.goal_tol_xy_m, geo.goal_tol_theta_rad, arrow_m)
     log_plan_arcs(rec, "world/plan", geo)
     if tree is not None:

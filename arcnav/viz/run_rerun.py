@@ -156,7 +156,7 @@ class _RunLogger:
 
     def __init__(self, rec: rr.RecordingStream, library: PrimitiveLibrary, recs: Sequence[Mapping[str, Any]]) -> None:
         self.rec = rec
-        self.arrow_m = 0.6 * library.body_length_m
+        self.arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
         self.head_x_m = 0.5 * library.body_length_m
         self.ring = rectangle_ring(library.body_length_m, library.body_width_m)
         n = len(recs)
@@ -354,7 +354,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         q = state.query
         plans = state.plans
         geos = [plan_geometry(plan_to_dict(p), library) for _, _, p in plans]
-        arrow_m = 0.6 * library.body_length_m
+        arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
         rc.log_endpoints(rec, plans[0][2].start, q.goal, q.tol_xy_m, q.tol_theta_rad, arrow_m)
         rec.log("log/run", rr.TextLog(f"{result.final['status']}: {result.final['reason']}; {n} cycles, "
                                       f"{state.replans} replans, {result.final['contacts']} contacts",
