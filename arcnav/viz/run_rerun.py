@@ -284,6 +284,9 @@ def _cycle_text(r: Mapping[str, Any], touched: Sequence[tuple[float, float, bool
         level = rr.TextLogLevel.WARN
     if r.get("backoff"):
         text += "; backing off next"
+    if r.get("faults"):
+        text += "; faults: " + "; ".join(str(f) for f in r["faults"])
+        level = rr.TextLogLevel.ERROR
     if r.get("status") not in (None, "running"):
         text += f"; {r['status']}"
         level = rr.TextLogLevel.INFO if r["status"] in ("reached", "finished") else rr.TextLogLevel.ERROR
@@ -298,8 +301,11 @@ def _legend(m: Map, true_map: Map | None, result: Any, n: int, radius_m: float, 
     which = "true pose" if fin.get("true_error") else "estimate"
     err_s = f"; final error {float(err['xy_m']):.2f} m ({which})" if err else ""
     tol = f"{tol_xy_m:g} m" + (f", {math.degrees(tol_theta_rad):.0f} deg" if tol_theta_rad < math.pi else "")
+    outcome = str(fin.get("status", "?"))
+    if "success" in fin:
+        outcome += " (a success)" if fin["success"] else " (not a success)"
     return (
-        f"**Run** on `{Path(m.source).name}`{world}: {fin.get('status', '?')} in {n} cycles, "
+        f"**Run** on `{Path(m.source).name}`{world}: {outcome} in {n} cycles, "
         f"{fin.get('replans', 0)} replans, {fin.get('contacts', 0)} contacts{err_s}\n\n"
         "- plan in force: **orange** CCW, **purple** CW, **green** straight arcs; grey: the plans it replaced\n"
         "- **blue**: the estimate (arrow, trace); **black**: the true pose, body and trace; **cyan**: observations\n"
