@@ -15,7 +15,7 @@ from test_viz_cases import BOXES, box_map, chained_plan, library
 
 from arcnav import se2
 from arcnav.viz import palette as pal
-from arcnav.viz.rerun_common import ARROW_BODY_FRACTION, unit_of
+from arcnav.viz.rerun_common import ENDPOINT_BODY_FRACTION, unit_of
 from arcnav.viz.rerun_log import OCCUPIED_U8, UNKNOWN_U8, log_map_recording, log_plan_recording, occupancy_image
 
 STATIC_PLAN_ENTITIES = {
@@ -373,7 +373,7 @@ def test_start_goal_labels_are_dark_and_off_the_arrows(case, plan_rrd):
     labels = rec.column("/world/plan/labels", "Points2D:labels")[0]
     pts = np.asarray(rec.column("/world/plan/labels", "Points2D:positions")[0])
     assert labels == ["start", "goal"]
-    arrow_m = ARROW_BODY_FRACTION * lib.body_length_m
+    arrow_m = ENDPOINT_BODY_FRACTION * lib.body_length_m
     for p, pose in zip(pts, (plan["start"], plan["goal"]), strict=True):
         a = np.asarray(pose[:2])
         b = a + arrow_m * np.array([np.cos(pose[2]), np.sin(pose[2])])

@@ -49,6 +49,7 @@ from arcnav.viz.plan_geometry import circle_ring, geometry_rings
 
 __all__ = [
     "APP_IDS", "WORLD_FLIP_SCALE", "PLAYBACK_FPS", "DEFAULT_TIMELINE", "ARROW_BODY_FRACTION",
+    "ENDPOINT_BODY_FRACTION",
     "DrawOrder", "Radius", "Plot", "unit_of", "padded_range",
     "occupancy_image", "recording_id", "new_stream", "open_sinks", "close_stream", "blueprint",
     "log_map", "log_endpoints", "goal_tolerance_strips", "log_legend", "log_series",
@@ -63,8 +64,10 @@ WORLD_FLIP_SCALE = (1.0, -1.0, 1.0)
 DEFAULT_TIMELINE = "cycle"
 #: Cycles per second when the user presses play on the ``cycle`` timeline.
 PLAYBACK_FPS = 2.0
-#: Length of pose arrows as a fraction of the body length (short: they lie on the first arcs).
+#: Length of pose arrows as a fraction of the body length (short: they lie on the arcs).
 ARROW_BODY_FRACTION = 0.4
+#: Length of the start and goal arrows as a fraction of the body length.
+ENDPOINT_BODY_FRACTION = 0.6
 
 
 class DrawOrder:
@@ -99,7 +102,7 @@ class Radius:
     THICK = rr.Radius.ui_points(2.0)
     ARROW = rr.Radius.ui_points(2.5)
     #: Start and goal arrows: thinner than the arcs they lie on, so the arc's colour shows on both sides.
-    ENDPOINT = rr.Radius.ui_points(1.0)
+    ENDPOINT = rr.Radius.ui_points(1.25)
     DOT = rr.Radius.ui_points(2.0)
     POINT = rr.Radius.ui_points(3.0)
     CONTACT = rr.Radius.ui_points(4.5)
@@ -293,17 +296,24 @@ def goal_tolerance_strips(goal: Any, tol_xy_m: float, tol_theta_rad: float,
 
 
 def log_endpoints(rec: rr.RecordingStream, start: Any, goal: Any, tol_xy_m: float, tol_theta_rad: float,
-                  arrow_m: float) -> None:
-    """Static start and goal arrows, the goal tolerance, and their labels (dark text beside, not over, the arrows)."""
+                  body_length_m: float) -> None:
+    """Static start and goal arrows, the goal tolerance, and their labels (below the poses, not over the arrows).
+
+    The goal arrow is thick (nothing lies under it); the start arrow is thin,
+    so the first arc's colour shows on both sides of it. The heading
+    tolerance rays are thin and reach past the circle, so the arrow between
+    them stays the goal's heading.
+    """
     s, g = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
-    for name, pose, col in (("start", s, pal.START), ("goal", g, pal.GOAL)):
+    arrow_m = ENDPOINT_BODY_FRACTION * body_length_m
+    for name, pose, col, radius in (("start", s, pal.START, Radius.ENDPOINT), ("goal", g, pal.GOAL, Radius.ARROW)):
         o, v = arrow_vectors(pose, arrow_m)
-        rec.log(f"world/plan/{name}", rr.Arrows2D(origins=o, vectors=v, colors=col, radii=Radius.ENDPOINT,
+        rec.log(f"world/plan/{name}", rr.Arrows2D(origins=o, vectors=v, colors=col, radii=radius,
                                                  draw_order=DrawOrder.ENDPOINTS), static=True)
-    strips = goal_tolerance_strips(g, tol_xy_m, tol_theta_rad, max(tol_xy_m, arrow_m))
+    strips = goal_tolerance_strips(g, tol_xy_m, tol_theta_rad, max(tol_xy_m, 0.0) + 0.6 * arrow_m)
     if strips:
         rec.log("world/plan/goal_tolerance",
-                rr.LineStrips2D(strips, colors=pal.GOAL_TOLERANCE, radii=Radius.LINE, draw_order=DrawOrder.ENDPOINTS),
+                rr.LineStrips2D(strips, colors=pal.GOAL_TOLERANCE, radii=Radius.THIN, draw_order=DrawOrder.ENDPOINTS),
                 static=True)
     # Labels below each pose (under the tolerance circle for the goal), so they hide neither arrow.
     drop = 0.35 * arrow_m

@@ -151,7 +151,7 @@ def _log_tree(rec: rr.RecordingStream, tree: Any) -> None:
 def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibrary,
               plan: Mapping[str, Any], tree: Any) -> None:
     arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
-    rc.log_endpoints(rec, geo.start, geo.goal, geo.goal_tol_xy_m, geo.goal_tol_theta_rad, arrow_m)
+    rc.log_endpoints(rec, geo.start, geo.goal, geo.goal_tol_xy_m, geo.goal_tol_theta_rad, library.body_length_m)
     log_plan_arcs(rec, "world/plan", geo)
     if tree is not None:
         _log_tree(rec, tree)

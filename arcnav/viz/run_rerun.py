@@ -360,8 +360,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         q = state.query
         plans = state.plans
         geos = [plan_geometry(plan_to_dict(p), library) for _, _, p in plans]
-        arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
-        rc.log_endpoints(rec, plans[0][2].start, q.goal, q.tol_xy_m, q.tol_theta_rad, arrow_m)
+        rc.log_endpoints(rec, plans[0][2].start, q.goal, q.tol_xy_m, q.tol_theta_rad, library.body_length_m)
         rec.log("log/run", rr.TextLog(f"{result.final['status']}: {result.final['reason']}; {n} cycles, "
                                       f"{state.replans} replans, {result.final['contacts']} contacts",
                                       level=rr.TextLogLevel.INFO), static=True)
