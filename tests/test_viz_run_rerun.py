@@ -7,6 +7,7 @@ and with the true world's geometry (shapely), not with the viz code.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -202,3 +203,20 @@ def test_no_hidden_obstacles_when_the_worlds_agree(run_case):
     m, world, *_ = run_case
     assert hidden_obstacles(world, world) == []
     assert hidden_obstacles(m, m) == []
+
+
+def test_cycles_without_an_observation_show_none(run_case, tmp_path):
+    """Dead-reckoned cycles (no observation) clear the observed point instead of keeping the last one."""
+    m, world, lib, result, opts, _ = run_case
+    recs = [dict(r, observed_pose=None) if r["cycle"] % 2 else r for r in result.records]
+    log_run_recording(tmp_path / "dr.rrd", m, lib, replace(result, records=tuple(recs)), true_map=world)
+    rec = Recording(tmp_path / "dr.rrd")
+    rows = dict(rec.timed("/world/run/observed", "Points2D:positions", "cycle"))
+    for r in recs:
+        pts = rows[r["cycle"]]
+        if r["observed_pose"] is None:
+            assert pts == [], r["cycle"]
+        else:
+            assert np.allclose(pts[0], r["observed_pose"][:2], atol=1e-5)
+    trail = rec.latest("/world/run/trace/observed", "Points2D:positions", "cycle")
+    assert len(trail) == sum(r["observed_pose"] is not None for r in recs)

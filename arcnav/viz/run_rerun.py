@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -141,31 +140,26 @@ def hidden_obstacles(planning: Map, true_map: Map) -> list[Any]:
     return parts
 
 
-@dataclass
-class _Frame:
-    """What the view shows after one cycle (arrays in world metres)."""
-
-    est: NDArray[np.float64]
-    true: NDArray[np.float64] | None
-    observed: NDArray[np.float64] | None
-    n: int  # records up to and including this one
-
-
 class _RunLogger:
-    """Logs the per-cycle entities; the same calls serve the ``cycle`` rows and the ``replan`` snapshots."""
+    """The per-cycle entities: as columns on ``cycle`` (:meth:`columns`), or one cycle's rows at the
+    stream's current time (:meth:`robot`, :meth:`metrics`: the ``replan`` snapshots)."""
 
     def __init__(self, rec: rr.RecordingStream, library: PrimitiveLibrary, recs: Sequence[Mapping[str, Any]]) -> None:
         self.rec = rec
+        self.recs = recs
         self.arrow_m = rc.ARROW_BODY_FRACTION * library.body_length_m
         self.head_x_m = 0.5 * library.body_length_m
         self.ring = rectangle_ring(library.body_length_m, library.body_width_m)
         n = len(recs)
+        nan3 = [np.nan] * 3
+        self.cycles = np.array([int(r["cycle"]) for r in recs], dtype=np.int64)
         self.est = np.array([r["estimate"] for r in recs], dtype=float).reshape(n, 3)
-        self.true = np.array([r["true_pose"] if r.get("true_pose") is not None else [np.nan] * 3 for r in recs],
-                             dtype=float).reshape(n, 3)
-        self._had_antenna = False
-        self.obs = np.array([r["observed_pose"] if r.get("observed_pose") is not None else [np.nan] * 3 for r in recs],
-                            dtype=float).reshape(n, 3)
+        self.true = np.array([r.get("true_pose") or nan3 for r in recs], dtype=float).reshape(n, 3)
+        self.obs = np.array([r.get("observed_pose") or nan3 for r in recs], dtype=float).reshape(n, 3)
+        self.has_true = np.all(np.isfinite(self.true), axis=1)
+        self.has_obs = np.all(np.isfinite(self.obs), axis=1)
+        self.any_true = bool(self.has_true.any())
+        self.body_pose = np.where(self.has_true[:, None], self.true, self.est)
 
     def styles(self) -> None:
         rec = self.rec
@@ -175,6 +169,10 @@ class _RunLogger:
                                                           draw_order=DrawOrder.TRUE_POSE), static=True)
         rec.log("world/run/observed", rr.Points2D.from_fields(colors=pal.OBSERVED, radii=Radius.POINT,
                                                               draw_order=DrawOrder.OBSERVED), static=True)
+        rec.log("world/run/body", rr.LineStrips2D.from_fields(colors=pal.TRUTH if self.any_true else pal.ESTIMATE,
+                                                              radii=Radius.LINE, draw_order=DrawOrder.BODY), static=True)
+        rec.log("world/run/antenna", rr.LineStrips2D.from_fields(colors=pal.CONTACT, radii=Radius.THICK,
+                                                                 draw_order=DrawOrder.CONTACT - 0.5), static=True)
         rec.log("world/run/trace/estimate", rr.LineStrips2D.from_fields(colors=pal.ESTIMATE, radii=Radius.LINE,
                                                                         draw_order=DrawOrder.TRACE), static=True)
         rec.log("world/run/trace/true", rr.LineStrips2D.from_fields(colors=pal.TRUTH, radii=Radius.THIN,
@@ -184,54 +182,85 @@ class _RunLogger:
         for ent, (name, col) in _SERIES.items():
             rc.log_series(rec, ent, name, col, step="before" if ent == "metrics/a3_deg" else None)
 
+    # -- one value per cycle -----------------------------------------------------------
+    def _series(self) -> dict[str, tuple[NDArray[np.bool_], NDArray[np.float64]]]:
+        """Each metric: which records have it, and its values there."""
+        recs = self.recs
+        dev = [r.get("deviation") for r in recs]
+        has_dev = np.array([d is not None for d in dev], dtype=bool)
+        sig = [r.get("estimate_sigma") for r in recs]
+        has_sig = np.array([s_ is not None for s_ in sig], dtype=bool)
+        err = self.est - self.true
+        return {
+            "metrics/a3_deg": (np.ones(len(recs), dtype=bool), np.array([float(r["command"]["a3_deg"]) for r in recs])),
+            "metrics/deviation_m": (has_dev, np.array([float(d["xy_m"]) for d in dev if d is not None])),
+            "metrics/heading_deviation_deg": (has_dev, np.degrees([float(d["theta_rad"]) for d in dev if d is not None])),
+            "metrics/estimate_error_m": (self.has_true, np.hypot(err[self.has_true, 0], err[self.has_true, 1])),
+            "metrics/heading_error_deg": (self.has_true, np.degrees(se2.wrap_angle(err[self.has_true, 2]))),
+            "metrics/sigma_xy_m": (has_sig, np.array([float(np.hypot(x[0], x[1])) for x in sig if x is not None])),
+        }
+
+    def columns(self) -> None:
+        """Everything per cycle on the ``cycle`` timeline, one ``send_columns`` per entity."""
+        rec, n, cyc = self.rec, len(self.recs), self.cycles
+        if n == 0:
+            return
+
+        def idx(mask: NDArray[np.bool_] | None = None) -> list[rr.TimeColumn]:
+            return [rr.TimeColumn("cycle", sequence=cyc if mask is None else cyc[mask])]
+
+        o, v = rc.arrow_vectors(self.est, self.arrow_m)
+        rec.send_columns("world/run/estimate", indexes=idx(), columns=rr.Arrows2D.columns(origins=o, vectors=v))
+        if self.any_true:
+            o, v = rc.arrow_vectors(self.true[self.has_true], self.arrow_m)
+            rec.send_columns("world/run/true", indexes=idx(self.has_true),
+                             columns=rr.Arrows2D.columns(origins=o, vectors=v))
+        # one point, or none (no observation: the previous one must not linger)
+        rec.send_columns("world/run/observed", indexes=idx(), columns=rr.Points2D.columns(
+            positions=self.obs[self.has_obs, :2].reshape(-1, 2)).partition(self.has_obs.astype(int)))
+        rects = se2.apply(self.body_pose[:, None, :], self.ring[None, :, :])
+        rec.send_columns("world/run/body", indexes=idx(), columns=rr.LineStrips2D.columns(strips=list(rects)))
+        ants = [antenna_strips(r, self.head_x_m) for r in self.recs]
+        if any(ants):
+            rec.send_columns("world/run/antenna", indexes=idx(), columns=rr.LineStrips2D.columns(
+                strips=[a for row in ants for a in row]).partition([len(row) for row in ants]))
+        rec.send_columns("world/run/trace/estimate", indexes=idx(),
+                         columns=rr.LineStrips2D.columns(strips=[self.est[: i + 1, :2] for i in range(n)]))
+        if self.any_true:
+            rec.send_columns("world/run/trace/true", indexes=idx(), columns=rr.LineStrips2D.columns(
+                strips=[self.true[: i + 1][self.has_true[: i + 1], :2] for i in range(n)]))
+        if self.has_obs.any():
+            seen = np.cumsum(self.has_obs)
+            pts = self.obs[self.has_obs, :2]
+            rec.send_columns("world/run/trace/observed", indexes=idx(), columns=rr.Points2D.columns(
+                positions=np.concatenate([pts[: k] for k in seen]).reshape(-1, 2)).partition(seen))
+        for ent, (mask, values) in self._series().items():
+            if mask.any():
+                rec.send_columns(ent, indexes=idx(mask), columns=rr.Scalars.columns(scalars=values))
+
+    # -- one cycle at the current time (replan snapshots) ------------------------------
     def robot(self, i: int, r: Mapping[str, Any]) -> None:
         """Estimate, truth, observation, body, antennae in contact and traces after record ``i`` (``r``)."""
         rec = self.rec
         ants = antenna_strips(r, self.head_x_m)
-        if ants:
-            rec.log("world/run/antenna", rr.LineStrips2D(ants, colors=pal.CONTACT, radii=Radius.THICK,
-                                                         draw_order=DrawOrder.CONTACT - 0.5))
-        elif i == 0 or self._had_antenna:
-            rec.log("world/run/antenna", rr.Clear(recursive=False))
-        self._had_antenna = bool(ants)
+        rec.log("world/run/antenna", rr.LineStrips2D(ants) if ants else rr.Clear(recursive=False))
         o, v = rc.arrow_vectors(self.est[i], self.arrow_m)
         rec.log("world/run/estimate", rr.Arrows2D(origins=o, vectors=v))
-        have_true = bool(np.all(np.isfinite(self.true[i])))
-        if have_true:
+        if self.has_true[i]:
             o, v = rc.arrow_vectors(self.true[i], self.arrow_m)
             rec.log("world/run/true", rr.Arrows2D(origins=o, vectors=v))
-        if np.all(np.isfinite(self.obs[i])):
-            rec.log("world/run/observed", rr.Points2D([self.obs[i, :2]]))
-        else:
-            rec.log("world/run/observed", rr.Clear(recursive=False))
-        body_pose = self.true[i] if have_true else self.est[i]
-        rec.log("world/run/body", rr.LineStrips2D([se2.apply(body_pose, self.ring)],
-                                                  colors=pal.TRUTH if have_true else pal.ESTIMATE,
-                                                  radii=Radius.LINE, draw_order=DrawOrder.BODY))
+        rec.log("world/run/observed", rr.Points2D([self.obs[i, :2]]) if self.has_obs[i] else rr.Clear(recursive=False))
+        rec.log("world/run/body", rr.LineStrips2D([se2.apply(self.body_pose[i], self.ring)]))
         rec.log("world/run/trace/estimate", rr.LineStrips2D([self.est[: i + 1, :2]]))
-        tr = self.true[: i + 1]
-        tr = tr[np.all(np.isfinite(tr), axis=1)]
-        if len(tr):
-            rec.log("world/run/trace/true", rr.LineStrips2D([tr[:, :2]]))
-        ob = self.obs[: i + 1]
-        ob = ob[np.all(np.isfinite(ob), axis=1)]
-        if len(ob):
-            rec.log("world/run/trace/observed", rr.Points2D(ob[:, :2]))
+        if self.has_true[: i + 1].any():
+            rec.log("world/run/trace/true", rr.LineStrips2D([self.true[: i + 1][self.has_true[: i + 1], :2]]))
+        if self.has_obs[: i + 1].any():
+            rec.log("world/run/trace/observed", rr.Points2D(self.obs[: i + 1][self.has_obs[: i + 1], :2]))
 
-    def metrics(self, r: Mapping[str, Any], i: int) -> None:
-        rec = self.rec
-        rec.log("metrics/a3_deg", rr.Scalars(float(r["command"]["a3_deg"])))
-        dev = r.get("deviation")
-        if dev is not None:
-            rec.log("metrics/deviation_m", rr.Scalars(float(dev["xy_m"])))
-            rec.log("metrics/heading_deviation_deg", rr.Scalars(math.degrees(float(dev["theta_rad"]))))
-        if np.all(np.isfinite(self.true[i])):
-            e = self.est[i] - self.true[i]
-            rec.log("metrics/estimate_error_m", rr.Scalars(float(np.hypot(e[0], e[1]))))
-            rec.log("metrics/heading_error_deg", rr.Scalars(math.degrees(float(se2.wrap_angle(e[2])))))
-        sig = r.get("estimate_sigma")
-        if sig is not None:
-            rec.log("metrics/sigma_xy_m", rr.Scalars(float(np.hypot(sig[0], sig[1]))))
+    def metrics(self, i: int) -> None:
+        for ent, (mask, values) in self._series().items():
+            if mask[i]:
+                self.rec.log(ent, rr.Scalars(float(values[int(mask[: i].sum())])))
 
 
 def _plan_entities(rec: rr.RecordingStream, current: PlanGeometry, past: Sequence[PlanGeometry]) -> None:
@@ -374,6 +403,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         made_after = {int(c) - 1: j for j, (c, _, _) in enumerate(plans) if j > 0}
         lg = _RunLogger(rec, library, recs)
         lg.styles()
+        lg.columns()
         touched_all: list[tuple[float, float, bool]] = []
         discs: list[tuple[float, float]] = []
         known: list[tuple[float, float]] = []
@@ -397,8 +427,6 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
             if j is not None:
                 past.append(geos[current])
                 current = j
-            lg.robot(i, r)
-            lg.metrics(r, i)
             if touched or new_discs or r.get("known_contacts_world"):
                 _contact_entities(rec, touched_all, discs, known, radius_m)
             if newly:
@@ -414,7 +442,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
                 rec.set_time("replan", sequence=replan_k)
                 _plan_entities(rec, geos[current], past)
                 lg.robot(i, r)
-                lg.metrics(r, i)
+                lg.metrics(i)
                 _contact_entities(rec, touched_all, discs, known, radius_m)
                 _discovered(rec, hidden, found)
                 rec.log("log/cycles", rr.TextLog(text, level=level))
