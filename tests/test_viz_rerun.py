@@ -21,10 +21,10 @@ from arcnav.viz.rerun_log import OCCUPIED_U8, UNKNOWN_U8, log_map_recording, log
 STATIC_PLAN_ENTITIES = {
     "/world", "/world/map/occupancy", "/world/map/obstacles", "/world/map/bounds",
     "/world/plan/start", "/world/plan/goal", "/world/plan/goal_tolerance", "/world/plan/labels", "/world/plan/path",
-    "/world/plan/arcs", "/world/plan/cycle_starts", "/log/summary", "/log/plan", "/legend",
+    "/world/plan/arcs", "/world/plan/cycle_starts", "/legend",
 }
 CYCLE_ENTITIES = {"/world/robot/footprint", "/world/robot/pose", "/metrics/a3_deg", "/metrics/heading_deg",
-                  "/log/steps"}
+                  "/log/steps", "/log/summary", "/log/plan"}
 
 
 @pytest.fixture(scope="module")
@@ -380,3 +380,14 @@ def test_start_goal_labels_are_dark_and_off_the_arrows(case, plan_rrd):
         assert shapely.LineString([a, b]).distance(shapely.Point(p)) > 0.2 * arrow_m
     (c,) = rec.column("/world/plan/labels", "Points2D:colors")[0]
     assert max(int(c).to_bytes(4, "big")[:3]) < 80  # dark text on the light free space
+
+
+def test_summary_lines_are_in_the_log_at_cycle_0(plan_rrd):
+    """The viewer's text log shows no static rows: the map and plan summaries are rows at cycle 0."""
+    _, rec = plan_rrd
+    for e in ("/log/summary", "/log/plan"):
+        (row,) = rec.timed(e, "TextLog:text", "cycle")
+        assert row[0] == 0 and row[1][0], e
+    assert "solved" in rec.timed("/log/plan", "TextLog:text", "cycle")[0][1][0]
+    (log_view,) = rec.blueprint.views("TextLog")
+    assert log_view["origin"] == "/log"

@@ -226,11 +226,23 @@ def padded_range(values: Any, step: float, pad: float = 0.1) -> tuple[float, flo
     return (float(np.floor((lo - pad * span) / step) * step), float(np.ceil((hi + pad * span) / step) * step))
 
 
+def _log_view(kind: str) -> rrb.TextLogView:
+    """The text log: cycle, level (WARN: contacts and replans) and message; no entity-path column eating the width."""
+    enc = rrb.encodings
+    timelines = [] if kind == "map" else [enc.TimelineColumn(DEFAULT_TIMELINE)] + (
+        [enc.TimelineColumn("time", visible=False)] if kind == "plan" else [])
+    return rrb.TextLogView(origin="/log", name="log", columns=rrb.TextLogColumns(
+        timeline_columns=timelines,
+        text_log_columns=[enc.TextLogColumn(enc.TextLogColumnKind.EntityPath, visible=False),
+                          enc.TextLogColumn(enc.TextLogColumnKind.LogLevel),
+                          enc.TextLogColumn(enc.TextLogColumnKind.Body)]))
+
+
 def blueprint(kind: str, map: Map, title: str, plots: Sequence[Plot] = ()) -> rrb.Blueprint:
     """The layout of a recording of ``kind`` (module doc): one builder for maps, plans and runs."""
     side: list[Any] = [_plot_view(p) for p in plots]
     side.append(rrb.Tabs(rrb.TextDocumentView(origin="/legend", name="how to read"),
-                         rrb.TextLogView(origin="/log", name="log"), active_tab=0 if kind != "map" else 1))
+                         _log_view(kind), active_tab=0))
     shares = [2.0] * len(plots) + [3.0 if plots else 1.0]
     return rrb.Blueprint(
         rrb.Horizontal(_spatial_view(map, title), rrb.Vertical(*side, row_shares=shares), column_shares=[2.4, 1.0]),
@@ -251,8 +263,10 @@ def map_summary(map: Map) -> str:
             f"x [{xmin:g}, {xmax:g}] y [{ymin:g}, {ymax:g}] m, occupied {100 * map.occupied_fraction:.1f} %")
 
 
-def log_map(rec: rr.RecordingStream, map: Map) -> None:
-    """Static map entities: the world flip, occupancy image, obstacle outlines, bounds, the summary line."""
+def log_map(rec: rr.RecordingStream, map: Map, static_summary: bool = True) -> None:
+    """Static map entities: the world flip, occupancy image, obstacle outlines, bounds; and the summary
+    line ``log/summary``, static or (``static_summary=False``) at the stream's current time: the text
+    log view shows no static rows, so recordings with a ``cycle`` timeline log it at cycle 0."""
     rec.log("world", rr.Transform3D(scale=WORLD_FLIP_SCALE), static=True)
     x0, y0 = map.origin_xy_m
     res = map.resolution_m
@@ -271,7 +285,7 @@ def log_map(rec: rr.RecordingStream, map: Map) -> None:
     edge = np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax], [xmin, ymin]])
     rec.log("world/map/bounds", rr.LineStrips2D([edge], colors=pal.BOUNDS, radii=Radius.THIN,
                                                 draw_order=DrawOrder.OBSTACLE), static=True)
-    rec.log("log/summary", rr.TextLog(map_summary(map), level=rr.TextLogLevel.INFO), static=True)
+    rec.log("log/summary", rr.TextLog(map_summary(map), level=rr.TextLogLevel.INFO), static=static_summary)
 
 
 def arrow_vectors(poses: Any, length_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -26,7 +26,7 @@ Entity tree (world metres, y up)::
     world/robot/pose           timeline cycle (+ time): Arrows2D at each cycle start
     world/robot/body           timeline time only: bulk rectangle at every path pose
     metrics/a3_deg, metrics/heading_deg   timeline cycle (+ time): Scalars, one plot each
-    legend (static TextDocument), log/summary, log/plan (static), log/steps (cycle)   TextLog
+    legend (static TextDocument); TextLog log/summary, log/plan (at cycle 0), log/steps (cycle)
 
 Timelines: ``cycle`` (sequence: gait cycle index k, step k starts at k; the
 default) and ``time`` (duration: cycle index x the library's ``period_s``;
@@ -106,7 +106,7 @@ def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static:
 
 
 def _map_legend(map: Map) -> str:
-    return (f"**Map** `{Path(map.source).name}`\n\n"
+    return (f"**Map** `{Path(map.source).name}`: {rc.map_summary(map)}\n\n"
             "- light grey: free, black: occupied, mid grey: unknown cells\n"
             "- dark red outlines: obstacles; grey frame: the map's bounds\n")
 
@@ -161,7 +161,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
     summary = (f"{plan.get('status', '?')} by {plan.get('planner', '?')}: {geo.cycles} cycles, "
                f"{geo.length_m:.2f} m, planning {float(plan.get('planning_time_s', float('nan'))):.3f} s, "
                f"{plan.get('expansions', '?')} expansions; library {plan.get('library', '?')}")
-    rec.log("log/plan", rr.TextLog(summary, level=rr.TextLogLevel.INFO), static=True)
+    rec.log("log/plan", rr.TextLog(summary, level=rr.TextLogLevel.INFO))  # at cycle 0 (see rc.log_map)
 
     # Per-cycle data as columns (one row per cycle; fast for long plans). Styles
     # are static components; the per-cycle rows carry only the data.
@@ -286,7 +286,9 @@ def log_plan_recording(
     rc.open_sinks(rec, path, spawn, rc.blueprint("plan", map, f"plan on {Path(map.source).name} (world, y up)", plots))
     try:
         rec.send_recording_name(name)
-        rc.log_map(rec, map)
+        rec.set_time("cycle", sequence=0)
+        rec.set_time("time", duration=0.0)
+        rc.log_map(rec, map, static_summary=False)
         _log_plan(rec, geo, library, plan, tree)
         rc.log_legend(rec, _plan_legend(map, geo, plan, library.period_s))
     finally:

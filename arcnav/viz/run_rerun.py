@@ -379,7 +379,8 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
     rc.open_sinks(rec, path, False, rc.blueprint("run", m, f"run on {Path(m.source).name} (world, y up)", RUN_PLOTS))
     try:
         rec.send_recording_name(name)
-        rc.log_map(rec, m)
+        rec.set_time("cycle", sequence=0)
+        rc.log_map(rec, m, static_summary=False)
         hidden = hidden_obstacles(m, true_map) if true_map is not None else []
         if hidden:
             rings = [r for g in hidden for r in geometry_rings(g)]
@@ -392,10 +393,9 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         rc.log_endpoints(rec, plans[0][2].start, q.goal, q.tol_xy_m, q.tol_theta_rad, library.body_length_m)
         rec.log("log/run", rr.TextLog(f"{result.final['status']}: {result.final['reason']}; {n} cycles, "
                                       f"{state.replans} replans, {result.final['contacts']} contacts",
-                                      level=rr.TextLogLevel.INFO), static=True)
+                                      level=rr.TextLogLevel.INFO))
         rc.log_legend(rec, _legend(m, true_map, result, n, radius_m, q.tol_xy_m, q.tol_theta_rad))
         # The plan in force from the start (until a replan after cycle 0 replaces it).
-        rec.set_time("cycle", sequence=0)
         _plan_entities(rec, geos[0], [])
         if n == 0:
             return
