@@ -67,15 +67,33 @@ class Recording:
         return rows[-1][1] if rows else None
 
 
+def _union_kinds(u: Any) -> list[str]:
+    names = {code: u.type.field(i).name for i, code in enumerate(u.type.type_codes)}
+    return [names[t] for t in u.type_codes.to_pylist()]
+
+
+def _time_ranges(col: Any) -> dict[str, tuple[str, str]]:
+    """``{timeline: (start kind, end kind)}`` of the last row of a ``VisibleTimeRanges:ranges`` column."""
+    col = col.combine_chunks() if hasattr(col, "combine_chunks") else col
+    items = col[len(col) - 1].values
+    rng = items.field("range")
+    return dict(zip(items.field("timeline").to_pylist(),
+                    zip(_union_kinds(rng.field("start")), _union_kinds(rng.field("end")), strict=True), strict=True))
+
+
 class Blueprint:
     """The blueprint store of an .rrd file: ``entity -> {component column: last value}``."""
 
     def __init__(self, reader: RrdReader) -> None:
         self.application_ids = [b.application_id for b in reader.blueprints()]
         self.parts: dict[str, dict[str, Any]] = defaultdict(dict)
+        #: view path -> {timeline: (start kind, end kind)} of its VisibleTimeRanges ("Infinite", ...)
+        self.time_ranges: dict[str, dict[str, tuple[str, str]]] = {}
         for b in reader.blueprints():
             for c in reader.stream(store=b).to_chunks():
                 rb = c.to_record_batch()
+                if "VisibleTimeRanges:ranges" in rb.schema.names:
+                    self.time_ranges[str(c.entity_path).rsplit("/", 1)[0]] = _time_ranges(rb.column("VisibleTimeRanges:ranges"))
                 for name in rb.schema.names:
                     if ":" in name:
                         vals = [v for v in rb.column(name).to_pylist() if v is not None]

@@ -312,6 +312,9 @@ def check_plots(rec: Recording) -> None:
         units = {unit_of(e) for e in v["contents"]}
         assert len(units) == 1, (v["name"], units)
         assert f"({units.pop()})" in v["name"], v["name"]  # the unit is in the plot's title
+        # the whole timeline, not a window about the cursor
+        ranges = rec.blueprint.time_ranges[v["path"]]
+        assert ranges["cycle"] == ranges["time"] == ("Infinite", "Infinite"), ranges
         seen.extend(v["contents"])
     assert sorted(seen) == sorted(scalars)  # each series in one plot, every plot's series exist
     for e in scalars:
