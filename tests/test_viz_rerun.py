@@ -394,3 +394,14 @@ def test_summary_lines_are_in_the_log_at_cycle_0(plan_rrd):
     assert "solved" in rec.timed("/log/plan", "TextLog:text", "cycle")[0][1][0]
     (log_view,) = rec.blueprint.views("TextLog")
     assert log_view["origin"] == "/log"
+
+
+def test_turn_sense_is_the_way_the_heading_turns_both_directions():
+    """Oracle: the sign of each library cycle's heading change, forward and backward (w1 flipped)."""
+    from planning_fixtures import small_library
+
+    lib = small_library()
+    assert {p.direction for p in lib} == {"forward", "backward"}
+    for p in lib:
+        want = "straight" if p.a3_deg == 0 else ("ccw" if p.dtheta_rad > 0 else "cw")
+        assert pal.turn_sense(p.a3_deg, p.direction) == want, p.id
