@@ -102,7 +102,7 @@ def cylinder_phi_nodes(robot: Robot, gait: Gait, n_phi: int, switch_aware: bool 
     of its own thin cell, where :func:`area_turning` evaluates the gait.
     """
     d = TWO_PI / n_phi
-    nodes = (np.arange(n_phi) + 0.5) * d
+    nodes = np.asarray((np.arange(n_phi) + 0.5) * d, dtype=np.float64)
     if not switch_aware:
         return nodes
     h = d / 20.0

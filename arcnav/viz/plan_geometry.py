@@ -59,7 +59,7 @@ def rectangle_ring(length_m: float, width_m: float) -> NDArray[np.float64]:
     return np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw], [hl, hw]])
 
 
-def circle_ring(center_xy: Sequence[float], radius_m: float, n: int = 65) -> NDArray[np.float64]:
+def circle_ring(center_xy: Sequence[float] | NDArray[np.float64], radius_m: float, n: int = 65) -> NDArray[np.float64]:
     """Closed ring ``(n, 2)`` approximating a circle (first point repeated last)."""
     t = np.linspace(0.0, 2.0 * np.pi, n)
     return np.stack([center_xy[0] + radius_m * np.cos(t), center_xy[1] + radius_m * np.sin(t)], axis=-1)
@@ -237,14 +237,14 @@ def _step_arcs(library: PrimitiveLibrary, ids: Sequence[str], starts: NDArray[np
         idx = np.flatnonzero(~exact & (twist_len == m))
         u = np.linspace(0.0, 1.0, int(m))[None, :, None]
         tracks = se2.exp(u * se2.log(rel[idx])[:, None, :])
-        for j, k in enumerate(idx):
+        for j, k in enumerate(idx.tolist()):
             locals_[k] = tracks[j]
     out: list[NDArray[np.float64]] = [np.empty((0, 2))] * n
     lengths = np.array([len(t) for t in locals_])  # type: ignore[arg-type]
     for m in np.unique(lengths):
         idx = np.flatnonzero(lengths == m)
-        world = se2.compose(starts[idx][:, None, :], np.stack([locals_[k] for k in idx]))
-        for j, k in enumerate(idx):
+        world = se2.compose(starts[idx][:, None, :], np.stack([locals_[k] for k in idx]))  # type: ignore[misc]  # all set above
+        for j, k in enumerate(idx.tolist()):
             out[k] = _ro(world[j, :, :2])
     return out
 

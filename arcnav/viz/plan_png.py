@@ -144,6 +144,7 @@ def render_plan_png(
     """
     fig = plan_figure(map, plan, library, footprints, dpi=dpi, size_in=size_in)
     canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)  # plan_figure draws on the Agg canvas
     canvas.draw()
     rgb = np.asarray(canvas.buffer_rgba())[..., :3]
     img = Image.fromarray(np.ascontiguousarray(rgb)).quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT)

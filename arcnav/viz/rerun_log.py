@@ -203,7 +203,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
     rec.send_columns(
         "world/robot/body",
         indexes=[rr.TimeColumn("time", duration=geo.path_cycle * period_s)],
-        columns=rr.LineStrips2D.columns(strips=rects),
+        columns=rr.LineStrips2D.columns(strips=rects),  # type: ignore[arg-type]  # (P, 5, 2) arrays: rerun takes them, its hints omit them
     )
 
 
@@ -280,7 +280,7 @@ def log_plan_recording(
         plan.get("planner"), round(geo.length_m, 9))
     name = f"arcnav plan {Path(map.source).name}"
     rec = rc.new_stream("plan", rid)
-    heading = np.degrees(np.unwrap(geo.step_starts[:, 2])) if geo.n_steps else []
+    heading: Any = np.degrees(np.unwrap(geo.step_starts[:, 2])) if geo.n_steps else []
     plots = (Plot(PLAN_PLOTS[0].name, PLAN_PLOTS[0].entities, rc.padded_range(list(geo.a3_deg) + [0.0], 5.0)),
              Plot(PLAN_PLOTS[1].name, PLAN_PLOTS[1].entities, rc.padded_range(heading, 10.0)))
     rc.open_sinks(rec, path, spawn, rc.blueprint("plan", map, f"plan on {Path(map.source).name} (world, y up)", plots))

@@ -294,7 +294,7 @@ def _discovered(rec: rr.RecordingStream, hidden: Sequence[Any], found: Sequence[
 
 
 def _cycle_text(r: Mapping[str, Any], touched: Sequence[tuple[float, float, bool]],
-                plan_cycles: int | None) -> tuple[str, str]:
+                plan_cycles: int | None) -> tuple[str, rr.TextLogLevel]:
     cmd = r["command"]
     text = f"cycle {r['cycle']}: A3 {cmd['a3_deg']:+.1f} deg {cmd['direction']}"
     if r.get("corrected"):
