@@ -28,6 +28,7 @@ import typer
 
 from arcnav.cli.args import check_outputs, parse_floats
 from arcnav.errors import InputError
+from arcnav.primitives.control import DIRECTIONS, FORWARD
 from arcnav.textio import atomic_output, atomic_write_text
 
 log = logging.getLogger(__name__)
@@ -265,7 +266,7 @@ def register(app: typer.Typer) -> None:
 
             with atomic_output(plot, f"--plot {plot}") as tmp:
                 plot_calibration(res, sim, tmp, title=f"paper-statement calibration of {lib_path.name}",
-                                 settings=[(0.0, "forward")], paper=True)
+                                 settings=[(0.0, FORWARD)], paper=True)
         chk = res.checks.get("paper", {})
         typer.echo(f"wrote {out}: {len(res.library)} primitives fitted to the paper's statements; "
                    f"dtheta(20 deg) = {chk.get('dtheta_at_20deg_deg') or float('nan'):.2f} deg/cycle, "
@@ -300,7 +301,7 @@ def register(app: typer.Typer) -> None:
         )
         from arcnav.primitives.tracks import write_tracks  # noqa: PLC0415
 
-        if direction not in ("forward", "backward"):
+        if direction not in DIRECTIONS:
             raise InputError("--direction", f"must be forward or backward, got {direction!r}")
         if trials < 1 or cycles < 1 or not (fps > 0 and math.isfinite(fps)):
             raise InputError("--trials", "need --trials >= 1, --cycles >= 1 and --fps > 0")

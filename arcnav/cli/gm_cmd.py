@@ -9,6 +9,7 @@ import numpy as np
 import typer
 
 from arcnav.errors import InputError
+from arcnav.primitives.control import DIRECTIONS
 from arcnav.textio import atomic_write_text
 
 gm_app = typer.Typer(help="Geometric-mechanics simulation and gait analysis.", no_args_is_help=True,
@@ -121,7 +122,7 @@ def simulate_cmd(
     from arcnav.gm.integrate import simulate_three_wave  # noqa: PLC0415
     from arcnav.primitives.library import arc_parameters  # noqa: PLC0415
 
-    if direction not in ("forward", "backward"):
+    if direction not in DIRECTIONS:
         raise InputError("--direction", f"expected forward or backward, got {direction!r}")
     if not (math.isfinite(a3_deg) and math.isfinite(k1)) or steps < 8:
         raise InputError("--a3", "A3 and k1 must be finite and --steps >= 8")

@@ -9,6 +9,7 @@ import typer
 
 from arcnav.cli.args import check_outputs, parse_floats
 from arcnav.errors import InputError
+from arcnav.primitives.control import DIRECTIONS
 from arcnav.textio import atomic_output
 
 primitives_app = typer.Typer(help="Build, print and plot primitive libraries.", no_args_is_help=True,
@@ -65,7 +66,7 @@ def build_cmd(
     a3s = np.round(np.arange(-n, n + 1) * a3_step_deg, 10)
     k1s = parse_floats(k1, "--k1")
     dirs = tuple(d.strip() for d in directions.split(",") if d.strip())
-    if not dirs or any(d not in ("forward", "backward") for d in dirs):
+    if not dirs or any(d not in DIRECTIONS for d in dirs):
         raise InputError("--directions", f"expected forward and/or backward, got {directions!r}")
     out_path = out if out is not None else Path("primitives") / f"{rob.name}.gm-sim.json"
     console = Console(stderr=True)
@@ -91,7 +92,7 @@ def show_cmd(
     from arcnav.primitives.library import load_library  # noqa: PLC0415
 
     lib = load_library(file)
-    if direction is not None and direction not in ("forward", "backward"):
+    if direction is not None and direction not in DIRECTIONS:
         raise InputError("--direction", f"expected forward or backward, got {direction!r}")
     prims = lib.select(k1, direction)
     if not prims:

@@ -49,6 +49,7 @@ from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
+from arcnav.primitives.control import DIRECTIONS
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 __all__ = [
@@ -503,7 +504,7 @@ def instantaneous_body(
     if len(prims) > max_exact:
         core = []
         for k1 in sorted({p.k1 for p in prims}):
-            for d in ("forward", "backward"):
+            for d in DIRECTIONS:
                 group = sorted((p for p in prims if p.k1 == k1 and p.direction == d), key=lambda p: p.a3_deg)
                 if group:
                     pick = np.unique(np.rint(np.linspace(0, len(group) - 1, min(max_exact, len(group)))).astype(int))

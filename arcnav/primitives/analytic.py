@@ -20,6 +20,7 @@ from datetime import date
 import numpy as np
 
 from arcnav import se2
+from arcnav.primitives.control import BACKWARD, FORWARD
 from arcnav.primitives.library import Primitive, PrimitiveLibrary, Sigma
 
 __all__ = ["arc_poses", "analytic_library", "primitive_id"]
@@ -93,11 +94,11 @@ def analytic_library(
             dth = call(dtheta_rad, a, np.radians)
             g = call(gamma_rad, a, lambda _a: 0.0)
             kappa = dth / s
-            dirs = [("forward", s, kappa)]
+            dirs = [(FORWARD, s, kappa)]
             if backward:
                 # Backward: travel -s along a circle that turns the heading by -dth.
                 sb = -s * backward_step_scale
-                dirs.append(("backward", sb, kappa * s / (s * backward_step_scale)))
+                dirs.append((BACKWARD, sb, kappa * s / (s * backward_step_scale)))
             for direction, length, kap in dirs:
                 poses = arc_poses(length, kap, g, n_poses)
                 prims.append(

@@ -37,7 +37,7 @@ def build_library(
     gait: Gait,
     a3_deg: ArrayLike | None = None,
     k1_values: Sequence[float] = (0.0, 0.2, 0.4),
-    directions: Sequence[str] = ("forward", "backward"),
+    directions: Sequence[str] = DIRECTIONS,
     steps_per_cycle: int = 360,
     poses_per_cycle: int = 33,
     progress: Callable[[int, int], None] | None = None,

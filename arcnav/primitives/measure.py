@@ -69,6 +69,7 @@ from scipy.optimize import least_squares
 
 from arcnav import se2
 from arcnav.primitives.circlefit import fit_circle, robust_scale
+from arcnav.primitives.control import BACKWARD
 from arcnav.primitives.tracks import Trial
 
 __all__ = ["MeasureOptions", "TrialMeasurement", "Measurement", "measure_trial", "measure_trials",
@@ -428,7 +429,7 @@ def measure_trial(trial: Trial, options: MeasureOptions) -> TrialMeasurement:
     if not straight and circ.orientation != (1 if dtheta > 0 else -1):
         flags.append("orientation_mismatch")
         straight = True
-    back = trial.direction == "backward"
+    back = trial.direction == BACKWARD
     if straight:
         flags.append("straight")
         d = _line_direction(bulk, tt, np.array(circ.line.direction), T, options.harmonics)

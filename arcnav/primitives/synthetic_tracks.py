@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.primitives.control import BACKWARD, FORWARD
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 from arcnav.primitives.tracks import Trial
 
@@ -140,7 +141,7 @@ def markers_matching(library: PrimitiveLibrary, separation_m: float, tolerance: 
     own = marker_model_for(library)
     if not math.isfinite(separation_m) or separation_m <= 0:
         return own, type(own).__name__.strip("_")
-    sel = [p for p in library.primitives if p.direction == "forward"] or list(library.primitives)
+    sel = [p for p in library.primitives if p.direction == FORWARD] or list(library.primitives)
     ref = min(sel, key=lambda p: abs(p.a3_deg))
     sep = model_separation_m(own, ref)
     if abs(separation_m / sep - 1.0) <= tolerance:
@@ -171,7 +172,7 @@ def arc_displacement(arc_length_m: float, dtheta_rad: float, gamma_rad: float, d
     half = 0.5 * abs(dtheta_rad)
     chord = s * (math.sin(half) / half if half > 1e-12 else 1.0)
     a = gamma_rad + 0.5 * dtheta_rad
-    sgn = -1.0 if direction == "backward" else 1.0
+    sgn = -1.0 if direction == BACKWARD else 1.0
     return np.array([sgn * chord * math.cos(a), sgn * chord * math.sin(a), float(se2.wrap_angle(dtheta_rad))])
 
 
@@ -304,7 +305,7 @@ def synthetic_trials(
     a3_deg: Sequence[float],
     rng: np.random.Generator,
     k1: float = 0.0,
-    direction: str = "forward",
+    direction: str = FORWARD,
     n_trials: int = 5,
     noise: TrackNoise = TrackNoise(),
     spread: TrialSpread = TrialSpread(),

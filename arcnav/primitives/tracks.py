@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.primitives.control import FORWARD
 from arcnav.primitives.library import DIRECTIONS
 from arcnav.textio import atomic_write_text, read_text_file
 
@@ -192,9 +193,9 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
                 if math.isnan(m[a]) != math.isnan(m[b]):
                     n_partial += 1
                     m[a] = m[b] = math.nan
-            direction = "forward"
+            direction: str = FORWARD
             if has_dir:
-                direction = row[idx["direction"]].strip().lower() or "forward"
+                direction = row[idx["direction"]].strip().lower() or FORWARD
                 if direction not in DIRECTIONS:
                     raise InputError(src, f"line {line}: column 'direction' must be forward or backward, got {direction!r}")
             setting = (tid, a3, k1, direction)

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.primitives.calibration.odd_maps import MODELS, MonotoneOddMap, OddPiecewise, fit_monotone_odd
+from arcnav.primitives.control import BACKWARD, FORWARD
 from arcnav.primitives.library import Primitive, PrimitiveLibrary, Sigma
 from arcnav.primitives.measure import Measurement, MeasureOptions, TrialMeasurement, measure_trial
 from arcnav.primitives.synthetic_tracks import (
@@ -44,7 +45,7 @@ log = logging.getLogger(__name__)
 
 def _fwd(dtheta_sim: float, direction: str) -> float:
     """Forward-sense heading change: negated for a backward cycle (see ``SettingCorrection``)."""
-    return -dtheta_sim if direction == "backward" else dtheta_sim
+    return -dtheta_sim if direction == BACKWARD else dtheta_sim
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class SettingCorrection:
             rh *= float(self.transfer_curvature(dtheta_sim))
         return rg / rh if rh > 1e-12 else 1.0
 
-    def gamma_shift(self, dtheta_sim: float, direction: str = "forward") -> float:
+    def gamma_shift(self, dtheta_sim: float, direction: str = FORWARD) -> float:
         """Added to the simulated body gamma: ``dgamma(x)`` plus the transfer term (``x`` forward-sense)."""
         x = _fwd(dtheta_sim, direction)
         d = float(self.gamma_offset(x))

@@ -18,6 +18,7 @@ from arcnav.errors import InputError
 from arcnav.primitives.calibration.correction import Correction, SettingCorrection, apply_correction, measure_library, refine_transfer
 from arcnav.primitives.calibration.odd_maps import MonotoneOddMap, OddPiecewise
 from arcnav.primitives.calibration.pipeline import CalibrationResult, library_checks
+from arcnav.primitives.control import FORWARD
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.primitives.synthetic_tracks import (
     MarkerModel,
@@ -119,7 +120,7 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
     src = sim_source or "--library"
     mk = markers if markers is not None else marker_model_for(sim)
     T = sim.period_s
-    fwd = sim.select(0.0, "forward")
+    fwd = sim.select(0.0, FORWARD)
     base = [p for p in fwd if 0.0 < p.a3_deg <= 20.0 + 1e-9]
     zero = [p for p in fwd if abs(p.a3_deg) < 1e-9]
     if not base or not zero:
