@@ -9,7 +9,7 @@ from numpy.typing import DTypeLike, NDArray
 __all__ = ["readonly"]
 
 
-def readonly(a: Any, dtype: DTypeLike = float) -> NDArray[Any]:
+def readonly(a: Any, dtype: DTypeLike | None = float) -> NDArray[Any]:
     """A read-only copy of ``a`` as an array of ``dtype`` (``None``: keep ``a``'s dtype).
 
     For frozen values that hold arrays: the copy cannot alias the caller's

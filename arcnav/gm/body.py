@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.arrays import readonly
 from arcnav.gm.chain import kinematics
 from arcnav.gm.robot import Gait, Robot
 from arcnav.gm.shape import shape_bases, three_wave_path
@@ -14,10 +15,6 @@ from arcnav.gm.shape import shape_bases, three_wave_path
 __all__ = ["BodyShape", "body_shape"]
 
 
-def _ro(a: NDArray) -> NDArray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -48,7 +45,7 @@ class BodyShape:
 
     def __post_init__(self) -> None:
         for name in ("phases_rad", "seg_centers", "seg_headings", "hips", "feet", "stance", "markers"):
-            object.__setattr__(self, name, _ro(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name), dtype=None))
 
     def parts(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The body's rigid parts at every phase, each in its instant's body frame.

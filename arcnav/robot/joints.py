@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.arrays import readonly
 from arcnav.gm.chain import leg_phase, shoulder_angle
 from arcnav.gm.robot import Gait, Robot, gait_from_dict, robot_from_dict
 from arcnav.gm.shape import shape_bases, three_wave_path
@@ -38,10 +39,6 @@ SIDES = ("L", "R")
 TWO_PI = 2.0 * math.pi
 
 
-def _ro(a: NDArray) -> NDArray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -63,7 +60,7 @@ class JointTargets:
 
     def __post_init__(self) -> None:
         for name in ("phases", "yaw_rad", "pitch_rad", "shoulder_rad", "step_rad", "stance"):
-            object.__setattr__(self, name, _ro(getattr(self, name)))
+            object.__setattr__(self, name, readonly(getattr(self, name), dtype=None))
 
     @property
     def n_segments(self) -> int:

@@ -27,6 +27,7 @@ import shapely
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.arrays import readonly
 from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = [
@@ -47,10 +48,6 @@ MAX_OUTLINE_VERTICES = 200_000
 MAX_BODY_POSES_PER_CYCLE = 9
 
 
-def _ro(a: Any) -> NDArray[np.float64]:
-    out = np.array(a, dtype=float, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def rectangle_ring(length_m: float, width_m: float) -> NDArray[np.float64]:
@@ -245,7 +242,7 @@ def _step_arcs(library: PrimitiveLibrary, ids: Sequence[str], starts: NDArray[np
         idx = np.flatnonzero(lengths == m)
         world = se2.compose(starts[idx][:, None, :], np.stack([locals_[k] for k in idx]))  # type: ignore[misc]  # all set above
         for j, k in enumerate(idx.tolist()):
-            out[k] = _ro(world[j, :, :2])
+            out[k] = readonly(world[j, :, :2])
     return out
 
 
@@ -303,12 +300,12 @@ def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
         for pid, poly in footprints.items():
             fp_body[pid] = geometry_rings(poly)
     arcs = _step_arcs(library, ids, step_starts, step_ends)
-    rects = _ro(se2.apply(path[:, None, :], body[None, :, :]))  # (P, 5, 2) bulk body at every path pose
+    rects = readonly(se2.apply(path[:, None, :], body[None, :, :]))  # (P, 5, 2) bulk body at every path pose
     fps = []
     start_fps = []
     for k in range(n):
         if ids[k] in fp_body:
-            rings = tuple(_ro(r) for r in place_rings(step_starts[k], fp_body[ids[k]]))
+            rings = tuple(readonly(r) for r in place_rings(step_starts[k], fp_body[ids[k]]))
             fps.append(rings)
             start_fps.append(rings)
             continue
@@ -317,8 +314,8 @@ def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
                             .round().astype(int))
             fps.append(tuple(rects[sel]))
         else:
-            fps.append((_ro(se2.apply(step_starts[k], body)), _ro(se2.apply(step_ends[k], body))))
-        start_fps.append((_ro(se2.apply(step_starts[k], body)),))
+            fps.append((readonly(se2.apply(step_starts[k], body)), readonly(se2.apply(step_ends[k], body))))
+        start_fps.append((readonly(se2.apply(step_starts[k], body)),))
 
     if "length_m" in plan:
         length = float(plan["length_m"])
@@ -326,9 +323,9 @@ def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
         length = float(np.hypot(*np.diff(path[:, :2], axis=0).T).sum()) if len(path) > 1 else 0.0
     b.setflags(write=False)
     return PlanGeometry(
-        start=_ro(start), goal=_ro(goal), goal_tol_xy_m=tol_xy, goal_tol_theta_rad=tol_th,
-        path=_ro(path), path_cycle=_ro(path_cycle), boundaries=b,
-        step_starts=_ro(step_starts), step_ends=_ro(step_ends), a3_deg=_ro(a3),
+        start=readonly(start), goal=readonly(goal), goal_tol_xy_m=tol_xy, goal_tol_theta_rad=tol_th,
+        path=readonly(path), path_cycle=readonly(path_cycle), boundaries=b,
+        step_starts=readonly(step_starts), step_ends=readonly(step_ends), a3_deg=readonly(a3),
         primitive_ids=ids, directions=dirs, arcs=tuple(arcs), footprints=tuple(fps),
         start_footprints=tuple(start_fps), cycles=int(plan.get("cycles", n)), length_m=length,
     )
