@@ -60,7 +60,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -167,14 +167,26 @@ class Measurement:
         return d
 
 
-def _linear_residual(A: NDArray[np.float64], b: NDArray[np.float64]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-    """``c -> A c - b`` (a robust linear fit's residual for scipy's least_squares)."""
-    return lambda c: A @ c - b
+def _robust_fit(first_cols: list[NDArray[np.float64]], tc: NDArray[np.float64], y: NDArray[np.float64],
+                period_s: float, harmonics: int, scale_floor: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Robust (soft-L1) linear fit of ``y`` on ``first_cols`` plus ``harmonics`` of the gait period at
+    ``tc``, started from the least-squares fit; returns ``(coefficients, design matrix)``."""
+    w = 2.0 * math.pi / period_s
+    cols = list(first_cols)
+    for h in range(1, harmonics + 1):
+        cols += [np.cos(h * w * tc), np.sin(h * w * tc)]
+    A = np.column_stack(cols)
+    coef0, *_ = np.linalg.lstsq(A, y, rcond=None)
+    fs = max(2.0 * robust_scale(y - A @ coef0), scale_floor)
 
+    def residual(c: NDArray[np.float64]) -> NDArray[np.float64]:
+        return A @ c - y
 
-def _constant(J: NDArray[np.float64]) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-    """``c -> J`` (the residual's Jacobian, constant for a linear fit)."""
-    return lambda c: J
+    def jacobian(c: NDArray[np.float64]) -> NDArray[np.float64]:
+        return A
+
+    sol = least_squares(residual, coef0, jac=jacobian, loss="soft_l1", f_scale=fs)
+    return sol.x, A
 
 
 def hampel_mask(t_s: NDArray[np.float64], xy: NDArray[np.float64], half_window: int, n_mad: float) -> NDArray[np.bool_]:
@@ -219,16 +231,7 @@ def _fit_heading(t: NDArray[np.float64], psi: NDArray[np.float64], period_s: flo
                  harmonics: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Robust fit of ``theta0 + omega t + sum_h (a_h cos + b_h sin)(h 2 pi t / T)``; returns (coef, design)."""
     tc = t - t[0]
-    w = 2.0 * math.pi / period_s
-    cols = [np.ones_like(tc), tc]
-    for h in range(1, harmonics + 1):
-        cols += [np.cos(h * w * tc), np.sin(h * w * tc)]
-    A = np.column_stack(cols)
-    coef0, *_ = np.linalg.lstsq(A, psi, rcond=None)
-    r0 = psi - A @ coef0
-    fs = max(2.0 * robust_scale(r0), 1e-5)
-    sol = least_squares(_linear_residual(A, psi), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
-    return sol.x, A
+    return _robust_fit([np.ones_like(tc), tc], tc, psi, period_s, harmonics, 1e-5)
 
 
 def wobble_period(t: NDArray[np.float64], detrended: NDArray[np.float64], period_s: float,
@@ -262,15 +265,8 @@ def wobble_period(t: NDArray[np.float64], detrended: NDArray[np.float64], period
 def _fit_offset(t: NDArray[np.float64], g: NDArray[np.float64], period_s: float, harmonics: int) -> float:
     """Robust mean of ``g(t)`` net of its gait-frequency harmonics (soft-L1)."""
     tc = t - t[0]
-    w = 2.0 * math.pi / period_s
-    cols = [np.ones_like(tc)]
-    for h in range(1, harmonics + 1):
-        cols += [np.cos(h * w * tc), np.sin(h * w * tc)]
-    A = np.column_stack(cols)
-    coef0, *_ = np.linalg.lstsq(A, g, rcond=None)
-    fs = max(2.0 * robust_scale(g - A @ coef0), 1e-6)
-    sol = least_squares(_linear_residual(A, g), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
-    return float(sol.x[0])
+    coef, _ = _robust_fit([np.ones_like(tc)], tc, g, period_s, harmonics, 1e-6)
+    return float(coef[0])
 
 
 def _line_direction(p: NDArray[np.float64], t: NDArray[np.float64], d0: NDArray[np.float64], period_s: float,
@@ -286,15 +282,8 @@ def _line_direction(p: NDArray[np.float64], t: NDArray[np.float64], d0: NDArray[
     along = (p - c) @ d0
     lat = (p - c) @ n
     tc = t - t[0]
-    w = 2.0 * math.pi / period_s
-    cols = [np.ones_like(tc), along]
-    for h in range(1, harmonics + 1):
-        cols += [np.cos(h * w * tc), np.sin(h * w * tc)]
-    A = np.column_stack(cols)
-    coef0, *_ = np.linalg.lstsq(A, lat, rcond=None)
-    fs = max(2.0 * robust_scale(lat - A @ coef0), 1e-6)
-    sol = least_squares(_linear_residual(A, lat), coef0, jac=_constant(A), loss="soft_l1", f_scale=fs)
-    d = d0 + sol.x[1] * n
+    coef, _ = _robust_fit([np.ones_like(tc), along], tc, lat, period_s, harmonics, 1e-6)
+    d = d0 + coef[1] * n
     return d / np.hypot(*d)
 
 
