@@ -35,7 +35,7 @@ from arcnav.textio import atomic_write_text
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Run", "MapSetResult", "BenchResult", "default_map_sets", "select_queries", "run_benchmark",
+__all__ = ["Run", "MapSetResult", "BenchResult", "default_map_sets", "select_queries", "usable_scenarios", "run_benchmark",
            "write_ompl_log", "format_table", "result_to_dict"]
 
 _PROPS = (("solved", "BOOLEAN"), ("time", "REAL"), ("cycles", "INTEGER"), ("length", "REAL"),
@@ -115,6 +115,21 @@ def select_queries(scen: Sequence[Scenario], resolution_m: float, n: int, min_le
     return [pool[i] for i in idx]
 
 
+def usable_scenarios(m: Map, ctx: PlanningContext, scenarios: Sequence[Scenario]) -> list[Scenario]:
+    """The scenarios that are valid input on ``m`` and where the robot fits at the start (one free cycle)."""
+    from arcnav.maps import validate_scenario  # noqa: PLC0415
+
+    def usable(s: Scenario) -> bool:
+        try:
+            validate_scenario(m, s.start, s.goal)
+            ctx.validate_query(Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi)))
+        except InputError:
+            return False
+        return ctx.fits_at(s.start)
+
+    return [s for s in scenarios if usable(s)]
+
+
 def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: PrimitiveLibrary, library_name: str,
                   opts: PlannerOptions, resolution_m: float = 0.5, n_queries: int = 50, min_length_m: float = 8.0,
                   max_length_m: float = 40.0, seed: int = 0,
@@ -124,7 +139,7 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
     ``on_run(map_name, query_index, n_queries, run)`` is called after each run
     (progress display).
     """
-    from arcnav.maps import load_map, validate_scenario  # noqa: PLC0415
+    from arcnav.maps import load_map  # noqa: PLC0415
     from arcnav.planning import ompl_adapter  # noqa: PLC0415
     from arcnav.planning.planner import PLANNERS, available_planners  # noqa: PLC0415
 
@@ -148,24 +163,14 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
         t0 = time.perf_counter()
         ctx.prepare()
         prep = time.perf_counter() - t0
-
-        def usable(s: Scenario, m: Map = m, ctx: PlanningContext = ctx) -> bool:
-            # the query must be valid input, and the robot must fit at the start (one free cycle)
-            try:
-                validate_scenario(m, s.start, s.goal)
-                ctx.validate_query(Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi)))
-            except InputError:
-                return False
-            return ctx.fits_at(s.start)
-
         if is_movingai:
-            pool = [s for s in m.scenarios if usable(s)]
+            pool = usable_scenarios(m, ctx, m.scenarios)
             skipped = len([s for s in m.scenarios if _length(s, resolution_m) is not None
                            and min_length_m <= _length(s, resolution_m) <= max_length_m]) - \
                 len([s for s in pool if min_length_m <= _length(s, resolution_m) <= max_length_m])
             valid = select_queries(pool, resolution_m, n_queries, min_length_m, max_length_m)
         else:
-            valid = [s for s in m.scenarios if usable(s)]
+            valid = usable_scenarios(m, ctx, m.scenarios)
             skipped = len(m.scenarios) - len(valid)
         ms = MapSetResult(Path(path).stem, str(path), valid, skipped=skipped)
         ms.prep_time_s = prep
