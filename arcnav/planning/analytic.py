@@ -18,6 +18,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,7 @@ from scipy.spatial import cKDTree
 from arcnav import se2
 from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
-from arcnav.primitives.interpolation import LibraryIndex, displacement_table
+from arcnav.primitives.interpolation import DisplacementTable, LibraryIndex, displacement_table
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.se2 import PoseLike
 
@@ -74,6 +75,11 @@ class FineTable:
         for arr in (a3, d, pw):
             arr.setflags(write=False)
         return cls(Direction(direction), float(k1), a3, d, pw)
+
+    def at(self, a3_deg: Any) -> NDArray[np.float64]:
+        """One cycle's displacement ``(..., 3)`` at ``a3_deg (...)``: the plan format's linear rule on this
+        table's grid (which holds the library's entries, so the same as on the entries; exact on the grid)."""
+        return DisplacementTable(self.a3_deg, self.disp).at(a3_deg)
 
     @cached_property
     def end_tree(self) -> cKDTree:

@@ -123,8 +123,7 @@ def _chain(tables: Mapping[Direction, FineTable], start: PoseLike, controls: Seq
     for d, t in tables.items():
         sel = np.array([c[2] == d for c in controls], dtype=bool)
         if sel.any():
-            for j in range(3):
-                disp[sel, j] = np.interp(a3[sel], t.a3_deg, t.disp[:, j])
+            disp[sel] = t.at(a3[sel])
     poses = np.empty((n + 1, 3))
     x, y, th = (float(v) for v in start)
     poses[0] = (x, y, th)
@@ -221,7 +220,7 @@ class RunGrid:
     def build(cls, costs: CostModel, tab: FineTable, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
         a3 = np.arange(math.ceil(2 * tab.a3_deg[0]), math.floor(2 * tab.a3_deg[-1]) + 1, 1.0) / 2
         n = len(a3)
-        disp = np.stack([np.interp(a3, tab.a3_deg, tab.disp[:, j]) for j in range(3)], axis=-1)
+        disp = tab.at(a3)
         cyc = costs.cycle(a3, tab.direction, np.hypot(disp[:, 0], disp[:, 1]))
         powers = [np.zeros_like(disp)]
         for _ in range(max(lengths)):

@@ -89,10 +89,6 @@ class DisplacementTable:
         a = np.asarray(a3_deg, dtype=float)
         return np.stack([np.interp(a, self.a3_deg, self.disp[:, j]) for j in range(3)], axis=-1)
 
-    def chords_at(self, a3_deg: Any) -> NDArray[np.float64]:
-        """Chord lengths ``|(dx, dy)|`` at ``a3_deg``, interpolated linearly between the entries' chords (m)."""
-        return np.interp(np.asarray(a3_deg, dtype=float), self.a3_deg, np.hypot(self.disp[:, 0], self.disp[:, 1]))
-
 
 class LibraryIndex:
     """A :class:`~arcnav.primitives.library.PrimitiveLibrary` with its look-ups memoised.
