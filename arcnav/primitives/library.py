@@ -154,6 +154,11 @@ class Primitive:
         return np.array([self.dx_m, self.dy_m, self.dtheta_rad])
 
     @property
+    def curvature_per_m(self) -> float:
+        """Signed curvature of the cycle's arc (1/m; the sign of ``dtheta_rad``, 0 when straight)."""
+        return 0.0 if self.radius_m is None else math.copysign(1.0 / self.radius_m, self.dtheta_rad)
+
+    @property
     def sense(self) -> str:
         """``"CCW"``, ``"CW"`` or ``"FWD"``/``"BWD"`` (straight) for summaries."""
         if self.a3_deg > 0:

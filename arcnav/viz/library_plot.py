@@ -5,7 +5,6 @@ arc length per cycle; one line per ``(k1, direction)``.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +29,7 @@ def plot_library(lib: PrimitiveLibrary, out: str | Path, title: str = "") -> Pat
             sel = lib.select(k1, d)
             a3 = np.array([p.a3_deg for p in sel])
             dth = np.degrees([p.dtheta_rad for p in sel])
-            curv = np.array([0.0 if p.radius_m is None else math.copysign(1.0 / p.radius_m, p.dtheta_rad) for p in sel])
+            curv = np.array([p.curvature_per_m for p in sel])
             gam = np.degrees([p.gamma_rad for p in sel])
             arc = np.array([p.arc_length_m for p in sel]) / bl
             lab = f"k1={k1:g} {d}"

@@ -47,7 +47,7 @@ def library_checks(library: PrimitiveLibrary, tol_rad: float = 1e-6) -> dict[str
             sel = library.select(k1, d)
             a = np.array([p.a3_deg for p in sel])
             dth = np.array([p.dtheta_rad for p in sel])
-            kap = np.array([0.0 if p.radius_m is None else math.copysign(1.0 / p.radius_m, p.dtheta_rad) for p in sel])
+            kap = np.array([p.curvature_per_m for p in sel])
             sgn = 1.0 if np.sum(dth * a) >= 0 else -1.0
             mono_d = bool(np.all(np.diff(sgn * dth) >= -tol_rad))
             mono_k = bool(np.all(np.diff(sgn * kap) >= -tol_rad * 10))
