@@ -117,3 +117,24 @@ def test_malformed_robot_files(tmp_path, text, msg):
 def test_unknown_robot_name():
     with pytest.raises(InputError, match="unknown robot"):
         get_robot("wall-e")
+
+
+def test_series_profiles_evaluate_round_trip_and_reject_bad_terms():
+    import numpy as np
+
+    from arcnav.gm.robot import symmetric_series_profile
+
+    phi = np.linspace(0, 2 * np.pi, 13)
+    p = TurningProfile.series(0.5, ((1, -0.3, 0.0), (2, 0.2, math.pi / 2)))
+    np.testing.assert_allclose(p.value(phi), 0.5 - 0.3 * np.sin(phi) + 0.2 * np.cos(2 * phi), atol=1e-12)
+    np.testing.assert_allclose(p.derivative(phi), -0.3 * np.cos(phi) - 0.4 * np.sin(2 * phi), atol=1e-12)
+    assert "cos(2 phi)" in p.describe()
+    g = default_gait("robophysical").with_(turning_profile=p)
+    assert gait_from_dict(json.loads(json.dumps(gait_to_dict(g)))) == g
+    s = symmetric_series_profile(2.0, -1.0, 0.5)
+    assert s.peak() == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose(s.value(np.pi - phi), s.value(phi), atol=1e-12)   # time-reversal symmetric
+    with pytest.raises(ValueError, match="harmonic"):
+        TurningProfile.series(0.0, ((0, 1.0, 0.0),))
+    with pytest.raises(InputError, match="turning_terms"):
+        gait_from_dict({"turning_profile": "series", "turning_terms": [[1, "x", 0]]}, source="g.yaml")

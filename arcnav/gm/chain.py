@@ -39,7 +39,9 @@ class Kinematics:
     ``hips (K, N, 2, 2)`` and ``feet (K, N, 2, 2)`` (axis 2: left, right),
     ``stance (K, N, 2)`` bool, ``markers (K, 2, 2)`` (head, tail),
     ``dfeet (K, D, N, 2, 2)`` derivatives of the feet along the ``D``
-    tangents, ``shoulder_rad (K, N, 2)``.
+    tangents, ``shoulder_rad (K, N, 2)``, ``foot_height (K, N, 2)`` the
+    height of each foot above flat ground with the body level (0 in stance,
+    ``leg_length sin(step_lift sin^2(pi s'))`` in swing, :func:`foot_height`).
     """
 
     seg_centers: NDArray[np.float64]
@@ -50,6 +52,7 @@ class Kinematics:
     markers: NDArray[np.float64]
     dfeet: NDArray[np.float64]
     shoulder_rad: NDArray[np.float64]
+    foot_height: NDArray[np.float64]
 
 
 def _perp(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -79,6 +82,22 @@ def shoulder_angle(gait: Gait, psi: NDArray[np.float64]) -> tuple[NDArray[np.flo
     db = np.where(stance, -th0 * np.pi * np.sin(np.pi * s) / (TWO_PI * D),
                   th0 * np.pi * np.sin(np.pi * s2) / (TWO_PI * (1.0 - D)))
     return b, db, stance
+
+
+def foot_height(robot: Robot, gait: Gait, psi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Height of the feet above flat ground (m) at leg phases ``psi`` with the body level.
+
+    0 in stance; in swing the stepping joint lifts the leg by
+    ``gait.step_lift_rad sin^2(pi s')`` (``s'`` the normalised phase within
+    swing, the profile ``arcnav.robot.joints`` drives), which raises the foot
+    by ``leg_length sin(lift)``. Only the ``static`` load model uses it (a
+    swing foot near touch-down or lift-off can catch a tipping body).
+    """
+    D = gait.duty_factor
+    m = np.mod(psi, TWO_PI)
+    s2 = (m - TWO_PI * D) / (TWO_PI * (1.0 - D))
+    lift = np.where(m < TWO_PI * D, 0.0, gait.step_lift_rad * np.sin(np.pi * s2) ** 2)
+    return robot.leg_length_m * np.sin(lift)
 
 
 def kinematics(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],
@@ -181,4 +200,5 @@ def kinematics(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[
         markers=to_body(markers),
         dfeet=dfeet_b,
         shoulder_rad=b,
+        foot_height=foot_height(robot, gait, psi),
     )

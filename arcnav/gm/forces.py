@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SolveInfo", "solve_body_velocity", "solve_body_velocity_scipy", "dissipated_power", "net_wrench"]
+__all__ = ["SolveInfo", "solve_body_velocity", "solve_body_velocity_scipy", "dissipated_power", "net_wrench", "solve_sym3"]
 
 _EPS_SCHEDULE = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
 _STEPS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.0)
@@ -87,11 +87,12 @@ def _grad_hess_t(xi, px, py, ux, uy, w, eps2):
     return g, h
 
 
-def _solve3(h, g):
-    """Solve the symmetric 3x3 systems ``H x = g`` (entries ``h = (00, 01, 11, 02, 12, 22)``) by cofactors."""
+def solve_sym3(h, g, reg: float = 1e-14):
+    """Solve the symmetric 3x3 systems ``H x = g`` (entries ``h = (00, 01, 11, 02, 12, 22)``, each ``(K,)``,
+    ``g (3, K)``) by cofactors, with ``reg`` times the trace added to the diagonal."""
     h00, h01, h11, h02, h12, h22 = h
     tr = h00 + h11 + h22
-    reg = 1e-14 * tr
+    reg = reg * tr
     h00, h11, h22 = h00 + reg, h11 + reg, h22 + reg
     c00 = h11 * h22 - h12 * h12
     c01 = h02 * h12 - h01 * h22
@@ -105,6 +106,9 @@ def _solve3(h, g):
     x1 = (c01 * g[0] + c11 * g[1] + c12 * g[2]) / det
     x2 = (c02 * g[0] + c12 * g[1] + c22 * g[2]) / det
     return np.stack([x0, x1, x2])
+
+
+_solve3 = solve_sym3
 
 
 def _viscous_start_t(px, py, ux, uy, w):

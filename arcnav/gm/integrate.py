@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from arcnav import se2
 from arcnav.gm.chain import kinematics
 from arcnav.gm.forces import solve_body_velocity
+from arcnav.gm.loads import load_shares
 from arcnav.gm.robot import Gait, Robot
 from arcnav.gm.shape import shape_bases, three_wave_path
 
@@ -65,8 +66,9 @@ def foot_problem(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArra
                  dw: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Feet ``p (K, F, 2)``, shape-driven foot velocities ``u (K, F, 2)`` and load shares ``(K, F)``.
 
-    Equal normal loads over the stance feet. Raises ``ValueError`` if some
-    instant has no foot in stance.
+    The load shares follow ``gait.normal_load`` (:func:`arcnav.gm.loads.load_shares`;
+    rows sum to 1, zero for swing and lifted feet). Raises ``ValueError`` if
+    some instant has no foot in stance.
     """
     w = np.asarray(w, dtype=float)
     dw = np.asarray(dw, dtype=float)
@@ -75,12 +77,8 @@ def foot_problem(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArra
     F = robot.n_feet
     p = kin.feet.reshape(K, F, 2)
     u = kin.dfeet[:, 0].reshape(K, F, 2)
-    st = kin.stance.reshape(K, F).astype(float)
-    n_st = st.sum(-1)
-    if np.any(n_st == 0):
-        raise ValueError("no foot in stance at some instant: the quasi-static body velocity is undefined "
-                         "(raise the duty factor)")
-    return p, u, st / n_st[:, None]
+    phase = np.arctan2(w[:, 1], w[:, 0]) if gait.normal_load == "table" else None
+    return p, u, load_shares(robot, gait, kin, phase)
 
 
 def body_velocity(robot: Robot, gait: Gait, bases: NDArray[np.float64], w: NDArray[np.float64],

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
+from arcnav.gm.loads import LOAD_MODELS, LoadTable
 from arcnav.textio import read_text_file
 
 __all__ = [
@@ -44,12 +45,13 @@ __all__ = [
     "robot_to_dict",
     "gait_from_dict",
     "gait_to_dict",
+    "symmetric_series_profile",
     "load_robot_file",
     "load_gait_file",
 ]
 
 LEG_TEMPLATES = ("antiphase", "inphase")
-PROFILE_KINDS = ("sin", "offset-sin", "constant", "harmonic", "callable")
+PROFILE_KINDS = ("sin", "offset-sin", "constant", "harmonic", "series", "callable")
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,10 @@ class Robot:
     ``leg_length_m`` from the hip. The head marker is ``head_marker_offset_m``
     ahead of segment 1's centre, the tail marker ``tail_marker_offset_m``
     behind segment N's centre (along the segment axis).
+    ``leg_mass_fraction`` of ``mass_kg`` is in the legs (the rest in the
+    segments) and ``foot_stiffness_n_per_m`` is each foot's vertical stiffness
+    (``None``: stiff feet, the rigid limit); both matter only to the
+    ``static`` load model (:mod:`arcnav.gm.loads`).
     """
 
     name: str
@@ -73,6 +79,8 @@ class Robot:
     head_marker_offset_m: float = 0.0
     tail_marker_offset_m: float = 0.0
     description: str = ""
+    leg_mass_fraction: float = 0.25
+    foot_stiffness_n_per_m: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_segments, (int, np.integer)) or isinstance(self.n_segments, bool):
@@ -87,6 +95,12 @@ class Robot:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
                 raise ValueError(f"{name} must be a finite number, got {v!r}")
+        v = self.leg_mass_fraction
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v < 1.0):
+            raise ValueError(f"leg_mass_fraction must be in [0, 1), got {v!r}")
+        v = self.foot_stiffness_n_per_m
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"foot_stiffness_n_per_m must be a positive number or None, got {v!r}")
 
     @property
     def body_length_m(self) -> float:
@@ -117,6 +131,8 @@ class TurningProfile:
     * ``"offset-sin"``: ``offset + sin_amplitude * sin(phi + phase_rad)``,
     * ``"constant"``: ``offset`` (a constant turning wave),
     * ``"harmonic"``: ``offset + sin_amplitude * sin(harmonic * phi + phase_rad)``,
+    * ``"series"``: ``offset + sum_i amplitude_i * sin(h_i phi + phase_i)`` over
+      ``terms = ((h_i, amplitude_i, phase_i), ...)`` (the other fields unused),
     * ``"callable"``: any function (cannot be written to a file).
     """
 
@@ -127,6 +143,7 @@ class TurningProfile:
     phase_rad: float = 0.0
     func: Callable[[np.ndarray], np.ndarray] | None = field(default=None, compare=False)
     label: str = ""
+    terms: tuple[tuple[int, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in PROFILE_KINDS:
@@ -141,6 +158,19 @@ class TurningProfile:
             object.__setattr__(self, "sin_amplitude", 0.0)
         elif self.kind == "offset-sin":
             object.__setattr__(self, "harmonic", 1)
+        elif self.kind == "series":
+            terms = []
+            for t in self.terms:
+                if len(t) != 3:
+                    raise ValueError(f"a series term is (harmonic, amplitude, phase_rad), got {t!r}")
+                h, a, ph = t
+                if isinstance(h, bool) or not float(h).is_integer() or int(h) < 1:
+                    raise ValueError(f"series harmonic must be a positive integer, got {h!r}")
+                if not (math.isfinite(float(a)) and math.isfinite(float(ph))):
+                    raise ValueError(f"series amplitude and phase must be finite, got {t!r}")
+                terms.append((int(h), float(a), float(ph)))
+            object.__setattr__(self, "terms", tuple(terms))
+            object.__setattr__(self, "sin_amplitude", 0.0)
         if not isinstance(self.harmonic, (int, np.integer)) or self.harmonic < 1:
             raise ValueError(f"turning profile harmonic must be a positive integer, got {self.harmonic!r}")
 
@@ -164,6 +194,11 @@ class TurningProfile:
                    sin_amplitude=sin_amplitude)
 
     @classmethod
+    def series(cls, offset: float, terms: tuple[tuple[int, float, float], ...]) -> TurningProfile:
+        """``offset + sum amplitude sin(h phi + phase)`` over ``terms = ((h, amplitude, phase_rad), ...)``."""
+        return cls(kind="series", offset=offset, terms=tuple(terms))
+
+    @classmethod
     def from_callable(cls, func: Callable[[np.ndarray], np.ndarray], label: str = "") -> TurningProfile:
         return cls(kind="callable", func=func, label=label or getattr(func, "__name__", "callable"))
 
@@ -174,6 +209,11 @@ class TurningProfile:
         if self.kind == "callable":
             assert self.func is not None
             return np.broadcast_to(np.asarray(self.func(phi), dtype=float), phi.shape).copy()
+        if self.kind == "series":
+            out = np.full(phi.shape, float(self.offset))
+            for h, a, ph in self.terms:
+                out = out + a * np.sin(h * phi + ph)
+            return out
         return self.offset + self.sin_amplitude * np.sin(self.harmonic * phi + self.phase_rad)
 
     def derivative(self, phi: np.ndarray) -> np.ndarray:
@@ -182,6 +222,11 @@ class TurningProfile:
         if self.kind == "callable":
             h = 1e-6
             return (self.value(phi + h) - self.value(phi - h)) / (2 * h)
+        if self.kind == "series":
+            out = np.zeros(phi.shape)
+            for hh, a, ph in self.terms:
+                out = out + a * hh * np.cos(hh * phi + ph)
+            return out
         return self.sin_amplitude * self.harmonic * np.cos(self.harmonic * phi + self.phase_rad)
 
     def peak(self, n: int = 3600) -> float:
@@ -202,6 +247,16 @@ class TurningProfile:
             return f"{self.label}(phi)"
         if self.kind == "constant":
             return f"{self.offset:g}"
+        if self.kind == "series":
+            parts = [f"{self.offset:.4g}"] if self.offset != 0 or not self.terms else []
+            for h, a, ph in self.terms:
+                hs = "" if h == 1 else f"{h} "
+                if abs(ph - math.pi / 2) < 1e-12:
+                    parts.append(f"{a:.4g} cos({hs}phi)")
+                    continue
+                phs = "" if ph == 0 else f" + {math.degrees(ph):g} deg"
+                parts.append(f"{a:.4g} sin({hs}phi{phs})")
+            return " + ".join(parts).replace("+ -", "- ")
         h = "" if self.harmonic == 1 else f"{self.harmonic} "
         ph = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
         amp = "" if self.sin_amplitude == 1 else f"{self.sin_amplitude:g} "
@@ -211,10 +266,13 @@ class TurningProfile:
     def to_dict(self) -> dict[str, Any]:
         if self.kind == "callable":
             raise ValueError("a callable turning profile cannot be written to a file")
-        return {"turning_profile": self.kind, "turning_offset": float(self.offset),
-                "turning_sin_amplitude": float(self.sin_amplitude),
-                "turning_harmonic": int(self.harmonic), "turning_phase_rad": float(self.phase_rad),
-                "turning_formula": f"w3 = A3 * ({self.describe()})"}
+        d = {"turning_profile": self.kind, "turning_offset": float(self.offset),
+             "turning_sin_amplitude": float(self.sin_amplitude),
+             "turning_harmonic": int(self.harmonic), "turning_phase_rad": float(self.phase_rad),
+             "turning_formula": f"w3 = A3 * ({self.describe()})"}
+        if self.kind == "series":
+            d["turning_terms"] = [[int(h), float(a), float(ph)] for h, a, ph in self.terms]
+        return d
 
 
 @dataclass(frozen=True)
@@ -235,6 +293,11 @@ class Gait:
     ``poses_per_cycle`` the number of body poses stored per primitive.
     ``solver_eps_rel`` smooths ``|v|`` as ``sqrt(|v|^2 + eps^2)`` with ``eps``
     relative to the instant's rms foot speed.
+    ``normal_load`` is the load model of the stance feet (``equal``,
+    ``static`` or ``table``, :mod:`arcnav.gm.loads`); ``load_table`` holds the
+    table of the ``table`` model. ``step_lift_rad`` is the stepping joint's
+    lift at mid-swing (``sin^2`` profile); the planar model ignores it except
+    for the ``static`` loads, where a low swing foot can catch a tipping body.
     """
 
     k0: float = 1.0
@@ -252,6 +315,8 @@ class Gait:
     steps_per_cycle: int = 360
     solver_eps_rel: float = 1e-6
     normal_load: str = "equal"
+    load_table: LoadTable | None = None
+    step_lift_rad: float = math.radians(25.0)
 
     def __post_init__(self) -> None:
         if self.leg_template not in LEG_TEMPLATES:
@@ -262,13 +327,19 @@ class Gait:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be positive, got {v!r}")
+        if not (math.isfinite(self.step_lift_rad) and 0.0 <= self.step_lift_rad < math.pi / 2):
+            raise ValueError(f"step_lift_rad must be in [0, pi/2), got {self.step_lift_rad!r}")
         for name in ("shoulder_amplitude_rad", "body_leg_phase_rad", "start_phase_rad", "backward_start_phase_rad"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
         if self.poses_per_cycle < 2 or self.steps_per_cycle < 8:
             raise ValueError("poses_per_cycle must be >= 2 and steps_per_cycle >= 8")
-        if self.normal_load != "equal":
-            raise ValueError(f"normal_load must be 'equal' (the only model implemented), got {self.normal_load!r}")
+        if self.normal_load not in LOAD_MODELS:
+            raise ValueError(f"normal_load must be one of {', '.join(LOAD_MODELS)}, got {self.normal_load!r}")
+        if (self.normal_load == "table") != (self.load_table is not None):
+            raise ValueError("normal_load 'table' needs a load table (normal_load_table), and only it takes one")
+        if self.load_table is not None and not isinstance(self.load_table, LoadTable):
+            raise ValueError("load_table must be a LoadTable")
         if not (0 < self.solver_eps_rel < 1):
             raise ValueError(f"solver_eps_rel must be in (0, 1), got {self.solver_eps_rel!r}")
         if not isinstance(self.turning_profile, TurningProfile):
@@ -288,16 +359,23 @@ class Gait:
 # 1.2 m, Major Tom 1.8 m); widths, hip width and leg length are assumed
 # (hip width 0.5 Ls, leg length 0.6 Ls as in ../shared/docs/gm-model.md's
 # prototype). Markers: at the centres of the head and the last segment.
+# Loads (the `static` model only): 25 % of the mass in the legs and a foot stiffness of
+# kp / l^2 = 40 N m/rad / (0.144 m)^2 = 1929 N/m, a leg held up by a position-servoed
+# stepping joint (the MuJoCo study of ../shared/docs/mujoco-plant.md: 25 % legs, 40 N m/rad);
+# Major Tom: the same relative sink W / (k l), k = 1929 * 5 / 1.5 = 6430 N/m, so that its
+# library stays the robophysical one scaled by 1.5. All assumed (docs/gm-analysis.md).
 ROBOTS: Mapping[str, Robot] = {
     "robophysical": Robot(
         name="robophysical", n_segments=5, segment_length_m=0.24, segment_width_m=0.10,
-        hip_width_m=0.12, leg_length_m=0.144, mass_kg=2.0,
-        description="5-segment robophysical model of the seed paper (about 1.2 m, 2 kg); widths and legs assumed",
+        hip_width_m=0.12, leg_length_m=0.144, mass_kg=2.0, leg_mass_fraction=0.25, foot_stiffness_n_per_m=1929.0,
+        description="5-segment robophysical model of the seed paper (about 1.2 m, 2 kg); widths, legs, leg mass and "
+                    "foot stiffness assumed",
     ),
     "major_tom": Robot(
         name="major_tom", n_segments=5, segment_length_m=0.36, segment_width_m=0.15,
-        hip_width_m=0.18, leg_length_m=0.216, mass_kg=10.0,
-        description="Ground Control Robotics' Major Tom (5 links, 1.8 m, 10 kg); widths and legs assumed",
+        hip_width_m=0.18, leg_length_m=0.216, mass_kg=10.0, leg_mass_fraction=0.25, foot_stiffness_n_per_m=6430.0,
+        description="Ground Control Robotics' Major Tom (5 links, 1.8 m, 10 kg); widths, legs, leg mass and foot "
+                    "stiffness assumed",
     ),
 }
 DEFAULT_ROBOT = "robophysical"
@@ -324,6 +402,17 @@ def symmetric_profile(beta_deg: float, sign: float = -1.0) -> TurningProfile:
     if s < 1e-12:
         return TurningProfile.constant(sign)
     return TurningProfile.harmonic_wave(2, math.pi / 2, offset=sign * c / (c + s), sin_amplitude=-sign * s / (c + s))
+
+
+def symmetric_series_profile(c: float, a: float, b: float) -> TurningProfile:
+    """``f = (c + a sin(phi) + b cos(2 phi)) / peak``: the time-reversal-symmetric family
+    (``f(pi - phi) = f(phi)``) of ``arcnav.gm.robust``, normalised to peak ``|f| = 1``."""
+    phi = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
+    peak = float(np.max(np.abs(c + a * np.sin(phi) + b * np.cos(2 * phi))))
+    if not peak > 0:
+        raise ValueError("the profile is identically zero")
+    terms = tuple(t for t in ((1, a / peak, 0.0), (2, b / peak, math.pi / 2)) if t[1] != 0.0)
+    return TurningProfile.series(c / peak, terms)
 
 
 DEFAULT_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
@@ -405,7 +494,7 @@ def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:
     kw["segment_width_m"] = width
     for key in ("hip_width_m", "leg_length_m"):
         kw[key] = _get_num(source, d, key, required=True)
-    for key in ("mass_kg", "head_marker_offset_m", "tail_marker_offset_m"):
+    for key in ("mass_kg", "head_marker_offset_m", "tail_marker_offset_m", "leg_mass_fraction", "foot_stiffness_n_per_m"):
         v = _get_num(source, d, key)
         if v is not None:
             kw[key] = v
@@ -441,6 +530,9 @@ def gait_to_dict(gait: Gait) -> dict[str, Any]:
         "steps_per_cycle": int(gait.steps_per_cycle),
         "solver_eps_rel": float(gait.solver_eps_rel),
         "normal_load": gait.normal_load,
+        "step_lift_rad": float(gait.step_lift_rad),
+        **({"normal_load_table": {**gait.load_table.to_dict(), "source": gait.load_table.source}}
+           if gait.load_table is not None else {}),
         "body_wave": "w1 = +/-amplitude cos(phi) (minus: backward), w2 = amplitude sin(phi)",
         "cw_rule": "A3 < 0: the shape variable (w1, w2, w3) of |A3| negated (the mirror gait)",
         "s3_basis": "cos(2 pi k1 (j - N/2) / N), j = 1..N-1",
@@ -458,7 +550,8 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
         raise InputError(source, f"gait must be a mapping, got {type(d).__name__}")
     kw: dict[str, Any] = {}
     for key in ("k0", "amplitude_rad", "period_s", "duty_factor", "shoulder_amplitude_rad",
-                "body_leg_phase_rad", "solver_eps_rel", "start_phase_rad", "backward_start_phase_rad"):
+                "body_leg_phase_rad", "solver_eps_rel", "start_phase_rad", "backward_start_phase_rad",
+                "step_lift_rad"):
         v = _get_num(source, d, key)
         if v is not None:
             kw[key] = v
@@ -476,6 +569,10 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
             kw[key] = d[key]
     if "leg_template" in kw and kw["leg_template"] not in LEG_TEMPLATES:
         raise InputError(source, f"'leg_template' must be one of {', '.join(LEG_TEMPLATES)}, got {kw['leg_template']!r}")
+    if "normal_load" in kw and kw["normal_load"] not in LOAD_MODELS:
+        raise InputError(source, f"'normal_load' must be one of {', '.join(LOAD_MODELS)}, got {kw['normal_load']!r}")
+    if d.get("normal_load_table") is not None:
+        kw["load_table"] = _load_table(d["normal_load_table"], source)
     kind = d.get("turning_profile", "constant")
     if not isinstance(kind, str):
         raise InputError(source, f"'turning_profile' must be a string, got {kind!r}")
@@ -489,11 +586,32 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
         v = _get_num(source, d, key, kind=k)
         if v is not None:
             pk[name] = v
+    if kind == "series":
+        terms = d.get("turning_terms")
+        if not isinstance(terms, list) or not all(isinstance(t, list) and len(t) == 3 for t in terms):
+            raise InputError(source, "'turning_terms' must be a list of [harmonic, amplitude, phase_rad] for a 'series' profile")
+        for t in terms:
+            if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in t):
+                raise InputError(source, f"'turning_terms' entries must be numbers, got {t!r}")
+        pk["terms"] = tuple(tuple(t) for t in terms)
     try:
         kw["turning_profile"] = TurningProfile(**pk)
         return Gait(**kw)
     except ValueError as exc:
         raise InputError(source, str(exc)) from None
+
+
+def _load_table(v: Any, source: str) -> LoadTable:
+    """``normal_load_table``: an embedded table (mapping) or a file path (relative to the gait file)."""
+    if isinstance(v, Mapping):
+        return LoadTable.from_dict(v, source=str(v.get("source", source)))
+    if isinstance(v, str) and v:
+        p = Path(v)
+        if not p.is_absolute():
+            base = Path(source).parent if Path(source).exists() else Path.cwd()
+            p = base / p
+        return LoadTable.read(p)
+    raise InputError(source, f"'normal_load_table' must be a mapping or a file path, got {v!r}")
 
 
 # -- files ---------------------------------------------------------------------------

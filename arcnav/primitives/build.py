@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from arcnav.gm.integrate import effective_steps, simulate_three_wave
+from arcnav.gm.loads import describe_load_model
 from arcnav.gm.robot import Gait, Robot, gait_to_dict, robot_to_dict
 from arcnav.primitives.library import DIRECTIONS, Primitive, PrimitiveLibrary, arc_parameters
 
@@ -93,8 +94,9 @@ def build_library(
         "source": "gm-sim",
         "created": _dt.datetime.now(_dt.UTC).date().isoformat(),
         "tool": TOOL,
-        "model": "geometric mechanics, quasi-static isotropic Coulomb friction, equal normal loads "
+        "model": f"geometric mechanics, quasi-static isotropic Coulomb friction, {g.normal_load} normal loads "
                  "(../shared/docs/gm-model.md; choices in docs/gm-analysis.md)",
+        "normal_load": _load_provenance(robot, g),
         "body_frame": "origin = mean of segment centres, heading = mean segment heading",
         "pose_sampling": f"poses at linspace(0, 2 pi, {poses_per_cycle}) of the gait phase",
         "steps_per_cycle": S,
@@ -107,6 +109,17 @@ def build_library(
         provenance.update(provenance_extra)
     return PrimitiveLibrary(robot=robot_to_dict(robot), gait=gait_to_dict(g), provenance=provenance,
                             primitives=tuple(prims))
+
+
+def _load_provenance(robot: Robot, gait: Gait) -> dict:
+    """The load model and its rule, with the parameters it used."""
+    d: dict = {"model": gait.normal_load, "rule": describe_load_model(robot, gait)}
+    if gait.normal_load == "static":
+        d.update({"mass_kg": robot.mass_kg, "leg_mass_fraction": robot.leg_mass_fraction,
+                  "foot_stiffness_n_per_m": robot.foot_stiffness_n_per_m, "step_lift_rad": gait.step_lift_rad})
+    elif gait.normal_load == "table" and gait.load_table is not None:
+        d["table_source"] = gait.load_table.source
+    return d
 
 
 def _choices(gait: Gait) -> dict:
