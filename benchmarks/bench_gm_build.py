@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/bench_gm_build.py [--repeats 3] [--naive-instants 400]
+    python benchmarks/bench_gm_build.py [--repeats 3] [--naive-instants 400] [--normal-load equal|static]
 
 Prints the median wall time of the full build (3 k1 x 41 A3 x 2 directions at
 >= 360 steps per cycle, the shipped robophysical library), the time of a naive
@@ -10,7 +10,9 @@ build that solves every instant with its own ``scipy.optimize.minimize`` call
 (measured on a sample of instants of the same build and scaled to the full
 instant count; the naive full build would take tens of minutes), and the ratio.
 Also the batched solver alone on the same sample, so the per-instant ratio of
-the two solvers is measured like with like.
+the two solvers is measured like with like. The build runs with the gait's own
+normal-load model, and (for comparison, in the same process) with the other of
+``equal`` / ``static``; ``--normal-load`` overrides the first.
 """
 from __future__ import annotations
 
@@ -38,10 +40,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--naive-instants", type=int, default=400)
     ap.add_argument("--robot", default="robophysical")
+    ap.add_argument("--normal-load", choices=("equal", "static"), default=None,
+                    help="load model of the timed build (default: the shipped gait's)")
     args = ap.parse_args()
 
     robot = get_robot(args.robot)
     gait = default_gait(robot)
+    if args.normal_load is not None:
+        gait = gait.with_(normal_load=args.normal_load)
     a3 = np.arange(-20, 20.5, 1)
     k1s = (0.0, 0.2, 0.4)
     dirs = ("forward", "backward")
@@ -61,9 +67,19 @@ def main() -> None:
         cpu.append(time.process_time() - c0)
     t_build = statistics.median(times)
     assert len(lib) == n_cases
-    print(f"full build (batched Newton): median {t_build:.2f} s wall over {args.repeats} runs "
+    print(f"full build (batched Newton, {gait.normal_load} loads): median {t_build:.2f} s wall over {args.repeats} runs "
           f"({', '.join(f'{t:.2f}' for t in times)}); median CPU time {statistics.median(cpu):.2f} s "
           "(all threads; wall time is longer when other processes share the cores)")
+    other = gait.with_(normal_load="static" if gait.normal_load == "equal" else "equal")
+    t_other, c_other = [], []
+    for _ in range(args.repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        build_library(robot, other, a3_deg=a3, k1_values=k1s, directions=dirs, steps_per_cycle=360, poses_per_cycle=33)
+        t_other.append(time.perf_counter() - t0)
+        c_other.append(time.process_time() - c0)
+    print(f"same build with {other.normal_load} loads: median {statistics.median(t_other):.2f} s wall, CPU "
+          f"{statistics.median(c_other):.2f} s; {gait.normal_load} / {other.normal_load} wall ratio "
+          f"{t_build / statistics.median(t_other):.2f}")
 
     # a sample of the build's own instants, spread over cases and phases
     rng = np.random.default_rng(0)

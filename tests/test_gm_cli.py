@@ -24,7 +24,8 @@ def test_bad_input_is_exit_2(capsys, argv):
 
 def test_analyze_quick_writes_figures_and_summary(tmp_path, capsys):
     assert run(["gm", "analyze", "--quick", "--out", str(tmp_path)]) == 0
-    for name in ("height_cylinder.png", "height_plane.png", "turning_vs_a3.png", "offset_delta_choice.png"):
+    for name in ("height_cylinder.png", "height_plane.png", "turning_vs_a3.png", "offset_delta.png", "load_models.png",
+                 "robust_choice.png", "loads_cycle.png", "physics.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     data = json.loads((tmp_path / "summary.json").read_text())
     anti = data["profiles"]["antiphase"]["0"]

@@ -196,10 +196,17 @@ def test_static_loads_lift_pulling_feet_and_handle_degenerate_supports():
 STATIC = GAIT.with_(normal_load="static")
 
 
+@pytest.mark.parametrize("stiffness", [None, 1929.0])
+def test_static_loads_give_exact_mirrors(stiffness):
+    rob = dataclasses.replace(ROBOT, foot_stiffness_n_per_m=stiffness)
+    cases = [(s * math.radians(a), k1, d) for a in (12.0, 20.0) for s in (1, -1) for k1 in (0.2, 0.4)
+             for d in ("forward", "backward")]
+    res = simulate_three_wave(rob, STATIC, cases, steps_per_cycle=192, poses_per_cycle=2)
+    D = res.displacement.reshape(2, 2, -1, 3)
+    np.testing.assert_allclose(D[:, 1], D[:, 0] * [1, -1, -1], atol=1e-9)
+
+
 def test_static_loads_keep_the_symmetries_and_rate_independence():
-    cases = [(math.radians(a), 0.2, "forward") for a in (12.0, -12.0)]
-    res = simulate_three_wave(ROBOT, STATIC, cases, steps_per_cycle=128, poses_per_cycle=2)
-    np.testing.assert_allclose(res.displacement[1], res.displacement[0] * [1, -1, -1], atol=1e-9)
     from arcnav.gm.robot import TurningProfile  # noqa: PLC0415
 
     sin = STATIC.with_(turning_profile=TurningProfile.sin())

@@ -38,6 +38,7 @@ __all__ = [
     "choose_profile",
     "AnalysisResult",
     "run_analysis",
+    "stiffness_sweep",
     "two_wave_offset_turning",
     "delta_sensitivity",
     "linear_r2",
@@ -262,46 +263,90 @@ def choose_profile(robot: Robot, gait: Gait, betas_deg: Sequence[float] = tuple(
 
 @dataclass(frozen=True)
 class AnalysisResult:
-    """Everything ``arcnav gm analyze`` reports (angles in radians, lengths in metres)."""
+    """Everything ``arcnav gm analyze`` reports (angles in radians, lengths in metres, unless ``_deg``)."""
 
     robot: Robot
     gait: Gait
     profile_names: tuple[str, ...]
     a3_deg: NDArray[np.float64]
     table: Mapping[tuple[str, float], NDArray[np.float64]]     # (template, k1) -> (P, L, 3)
-    choice: ProfileChoice
     offsets_deg: NDArray[np.float64]
     offset_dirs_rad: NDArray[np.float64]
     offset_disp: NDArray[np.float64]                             # (O, D, 3)
     deltas_deg: NDArray[np.float64]
-    delta_disp: NDArray[np.float64]                              # (n_delta, 2, 3)
+    delta_disp: Mapping[str, NDArray[np.float64]]                # load model -> (n_delta, 2, 3), robust profile
     cylinders: Mapping[float, tuple]                             # k1 -> (CylinderConnection, H)
     plane: tuple                                                 # (PlaneConnection, H)
     linear_vs_exact: Mapping[str, tuple[float, ...]]             # profile -> (column, tangent, exact) at 5 and 20 deg
+    load_models: tuple                                           # robust.LoadVariant, the compared load models
+    load_profile_names: tuple[str, ...]
+    load_table: Mapping[tuple[str, float], NDArray[np.float64]]  # (load model, k1) -> (P, L, 3)
+    slopes: Mapping[tuple[str, float], NDArray[np.float64]]      # (load model, k1) -> small-A3 slopes of 1, sin, cos 2phi
+    search: object                                               # robust.RobustSearch
+    check: object | None                                         # robust.ProfileCheck of the robust choice
+    library_check: object                                        # robust.ProfileCheck of the gait's own profile
+    plant: list                                                  # robust.plant_comparison rows
+    loads_cycle: Mapping[float, tuple]                           # A3 deg -> (phases, StaticLoads) of the robust choice
+    stiffness_sweep: Mapping[str, object]                        # foot stiffness -> dtheta of the plant's and robust profiles
 
 
-def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -> AnalysisResult:
-    """All sweeps of the analysis. ``progress(step, total, label)`` is called between stages."""
+def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None, table_gait: Gait | None = None
+                 ) -> AnalysisResult:
+    """All sweeps of the analysis. ``progress(step, total, label)`` is called between stages.
+
+    ``table_gait``: a gait with ``normal_load = "table"`` to compare as a further load model.
+    """
+    from arcnav.gm.chain import kinematics  # noqa: PLC0415
     from arcnav.gm.height import cylinder_connection, cylinder_height, line_integral, plane_connection, plane_height  # noqa: PLC0415
+    from arcnav.gm.loads import GRAVITY_M_S2, centre_of_mass, static_loads  # noqa: PLC0415
+    from arcnav.gm.physics_reference import plant_profiles  # noqa: PLC0415
+    from arcnav.gm.robust import (  # noqa: PLC0415
+        linear_slopes,
+        load_model_variants,
+        plant_comparison,
+        robust_profile_search,
+        turning_by_load_model,
+        verify_profile,
+    )
 
     steps = 128 if quick else 192
-    total = 7
+    total = 9
     tick = (lambda i, label: progress(i, total, label)) if progress else (lambda i, label: None)
+    variants = load_model_variants(robot, gait, table_gait)
+    tick(0, "robust profile search")
+    search = robust_profile_search(
+        robot, gait, variants, coarse_deg=20.0 if quick else 10.0, refine_deg=10.0 if quick else 2.5,
+        n_refine=1 if quick else 3, coarse_a3_deg=(0, 1, 4, 10, 20) if quick else (0, 1, 2, 4, 8, 12, 16, 20),
+        fine_a3_deg=np.arange(0.0, 20.01, 4.0 if quick else 1.0), steps_per_cycle=steps,
+        coarse_k1=(0.0, 0.4), progress=(lambda label: tick(0, label)))
+    robust_prof = search.chosen_profile
+    tick(1, "robust profile: check")
+    kw = {"a3_deg": np.arange(0.0, 20.01, 4.0 if quick else 1.0), "steps_per_cycle": steps if quick else 384}
+    if quick:
+        kw["directions"] = ("forward",)
+    check = verify_profile(variants, robust_prof, **kw) if robust_prof is not None else None
+    library_check = verify_profile(variants, gait.turning_profile, **kw)
+    tick(2, "profiles x load models")
     profiles = dict(standard_profiles())
-    profiles["chosen: " + gait.turning_profile.describe()] = gait.turning_profile
+    first = plant_profiles()["-0.733 + 0.267 cos 2phi (first shipped)"]
+    profiles["-0.733 + 0.267 cos 2phi (first shipped)"] = first
+    if gait.turning_profile != first:
+        profiles["library: " + gait.turning_profile.describe()] = gait.turning_profile
+    if robust_prof is not None:
+        profiles["robust choice: " + robust_prof.describe()] = robust_prof
     a3 = np.arange(0.0, 20.01, 4.0 if quick else 2.0)
-    tick(0, "profiles x templates")
-    table = template_table(robot, gait, profiles, a3, steps_per_cycle=steps)
-    tick(1, "profile family (choice)")
-    choice = choose_profile(robot, gait, betas_deg=tuple(range(0, 46, 15 if quick else 5)),
-                            a3_deg=np.arange(0.0, 20.01, 2.0 if quick else 1.0),
-                            steps_per_cycle=steps if quick else 384)
-    tick(2, "two-wave offset")
+    load_table = turning_by_load_model(variants, list(profiles.values()), a3, (0.0, 0.4), "forward", steps)
+    slopes = linear_slopes(variants, (0.0, 0.2, 0.4), steps)
+    tick(3, "profiles x templates")
+    table = template_table(robot, gait, profiles, a3, k1_values=(0.0,) if quick else (0.0, 0.2, 0.4), steps_per_cycle=steps)
+    tick(4, "two-wave offset")
     offs, dirs, odisp = two_wave_offset_turning(robot, gait, (5.0, 10.0, 15.0, 20.0), 12 if quick else 24, steps)
-    tick(3, "body-leg phase")
+    tick(5, "body-leg phase")
     deltas = np.arange(0.0, 360.0, 15.0 if quick else 5.0)
-    ddisp = delta_sensitivity(robot, gait, deltas, 20.0, 0.0, steps)
-    tick(4, "height functions")
+    prof_d = robust_prof if robust_prof is not None else gait.turning_profile
+    ddisp = {v.name: delta_sensitivity(v.robot, v.gait.with_(turning_profile=prof_d), deltas, 20.0, 0.0, steps)
+             for v in variants if v.in_criterion}
+    tick(6, "height functions")
     cyl = {}
     for k1 in (0.0, 0.2, 0.4):
         conn = cylinder_connection(robot, gait, k1, n_phi=72 if quick else 144, w3_max_rad=np.radians(25.0),
@@ -309,10 +354,10 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -
         cyl[k1] = (conn, cylinder_height(conn))
     pc = plane_connection(robot, gait, np.radians(55.0), 24 if quick else 48)
     plane = (pc, plane_height(pc))
-    tick(5, "linearised vs exact")
+    tick(7, "linearised vs exact, physics reference")
     lin = {}
-    names = ["A3 (constant)", "A3 sin(phi)", "A3 cos(2 phi)", "A3 (2 + cos(2 phi))/3",
-             "chosen: " + gait.turning_profile.describe()]
+    names = ["A3 (constant)", "A3 sin(phi)", "A3 cos(2 phi)", "A3 (2 + cos(2 phi))/3"] + \
+        [n for n in profiles if n.startswith(("library", "robust"))]
     amps = (5.0, 20.0)
     exact = profile_turning(robot, gait, [profiles[n] for n in names], np.array(amps), 0.0, "forward", steps)
     for i, n in enumerate(names):
@@ -324,6 +369,45 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None) -
             nq = 240 if quick else 480
             row += [line_integral(*args, n=nq), line_integral(*args, n=nq, tangent=True), float(exact[i, j, 2])]
         lin[n] = tuple(row)
-    tick(6, "done")
-    return AnalysisResult(robot, gait, tuple(profiles), a3, table, choice, offs, dirs, odisp, deltas, ddisp,
-                          cyl, plane, lin)
+    plant = plant_comparison(variants, steps if quick else 384)
+    loads_cycle = {}
+    g_static = gait.with_(normal_load="static", turning_profile=prof_d, load_table=None)
+    phases = (np.arange(2 * steps) + 0.5) * 2 * np.pi / (2 * steps)
+    for amp in (0.0, 20.0):
+        w, _ = three_wave_path(g_static, math.radians(amp), "forward", phases)
+        kin = kinematics(robot, g_static, shape_bases(robot.n_segments, gait.k0, 0.0), w)
+        K = len(phases)
+        loads_cycle[amp] = (phases, static_loads(kin.feet.reshape(K, -1, 2), kin.stance.reshape(K, -1),
+                                                 centre_of_mass(robot, kin), robot.mass_kg * GRAVITY_M_S2,
+                                                 heights=kin.foot_height.reshape(K, -1),
+                                                 foot_stiffness_n_per_m=robot.foot_stiffness_n_per_m))
+    sweep = stiffness_sweep(robot, gait, {**plant_profiles(), **({"robust choice": robust_prof} if robust_prof else {})},
+                            steps_per_cycle=steps)
+    tick(8, "done")
+    return AnalysisResult(robot, gait, tuple(profiles), a3, table, offs, dirs, odisp, deltas, ddisp, cyl, plane, lin,
+                          variants, tuple(profiles), load_table, slopes, search, check, library_check, plant, loads_cycle,
+                          sweep)
+
+
+def stiffness_sweep(robot: Robot, gait: Gait, profiles: Mapping[str, TurningProfile],
+                    stiffness_n_per_m: Sequence[float | None] = (500.0, 1000.0, 2000.0, 4000.0, 10000.0, 30000.0, None),
+                    a3_deg: Sequence[float] = (5.0, 10.0, 20.0), k1: float = 0.0, steps_per_cycle: int = 192) -> dict:
+    """Static loads with each foot stiffness (``None``: rigid): dtheta (deg) of each profile at ``a3_deg`` and the
+    straight gait's dx (BL). The robot's own stiffness is added to the list. Returns a JSON-able dict."""
+    import dataclasses  # noqa: PLC0415
+
+    ks = list(stiffness_n_per_m)
+    if robot.foot_stiffness_n_per_m is not None and robot.foot_stiffness_n_per_m not in ks:
+        ks.append(robot.foot_stiffness_n_per_m)
+    ks = sorted(ks, key=lambda k: math.inf if k is None else k)
+    a3 = np.array([0.0, *a3_deg])
+    g = gait.with_(normal_load="static", load_table=None)
+    out: dict = {"a3_deg": list(a3_deg), "k1": k1, "stiffness_n_per_m": ks, "robot_stiffness_n_per_m": robot.foot_stiffness_n_per_m,
+                 "dtheta_deg": {n: [] for n in profiles}, "straight_dx_bl": []}
+    for k in ks:
+        rob = dataclasses.replace(robot, foot_stiffness_n_per_m=k)
+        d = profile_turning(rob, g, list(profiles.values()), a3, k1, "forward", steps_per_cycle)
+        for i, n in enumerate(profiles):
+            out["dtheta_deg"][n].append(np.degrees(d[i, 1:, 2]).tolist())
+        out["straight_dx_bl"].append(float(d[0, 0, 0]) / robot.body_length_m)
+    return out

@@ -122,7 +122,8 @@ def _viscous_start_t(px, py, ux, uy, w):
 
 def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: NDArray[np.float64],
                         eps_rel: float = 1e-6, iters_per_eps: int = 2, final_iters: int = 4,
-                        return_info: bool = False, block: int = 4096, workers: int | None = None):
+                        return_info: bool = False, block: int = 4096, workers: int | None = None,
+                        _grouped: bool = False):
     """Body twist minimising the dissipated power, for ``K`` instants at once.
 
     Parameters
@@ -156,6 +157,17 @@ def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: 
     weight = np.asarray(weight, dtype=float)
     K = p.shape[0]
     kw = dict(eps_rel=eps_rel, iters_per_eps=iters_per_eps, final_iters=final_iters)
+    # a block carries as many foot columns as its most loaded instant: group instants by their number of
+    # loaded feet (zero-weight columns add exact zeros, so an instant's result does not depend on its block)
+    n_loaded = np.count_nonzero(weight > 0, axis=-1)
+    if not _grouped and K > 1 and np.any(n_loaded != n_loaded[0]):
+        order = np.argsort(n_loaded, kind="stable")
+        res = solve_body_velocity(p[order], u[order], weight[order], eps_rel=eps_rel, iters_per_eps=iters_per_eps,
+                                  final_iters=final_iters, return_info=True, block=block, workers=workers,
+                                  _grouped=True)
+        xi = np.empty_like(res[0])
+        xi[order] = res[0]
+        return (xi, res[1]) if return_info else xi
     if block >= K:
         xi, info = _solve_block(p, u, weight, **kw)
     else:

@@ -291,6 +291,16 @@ def _plate(a1: NDArray, a2: NDArray, h: NDArray, cand: NDArray, start: NDArray, 
             if hard.any():
                 t[hard] = _exact_step(pi[:, hard], sa1[:, hard], sa2[:, hard], sc[:, hard], step[:, hard], delta[idx][hard])
             q[:, idx] = q[:, idx] + t * step
+    # polish: on the converged piece (the feet in contact) the plate solves a linear system exactly; solving it
+    # directly leaves rounding error only, so mirrored bodies get mirrored loads to ~1e-15, not to the tolerance
+    pen = _pen(a1, a2, h, q)
+    act = cand & (pen > 0)
+    hh = np.where(act, h, 0.0)
+    rhs = np.stack([delta + hh.sum(0), (hh * a1).sum(0), (hh * a2).sum(0)])
+    qp = solve_sym3(_hess(a1, a2, act), rhs, reg=1e-15)
+    pp = _pen(a1, a2, h, qp)
+    keep = (act.sum(0) >= 3) & np.all(~cand | ((pp > 0) == act), axis=0) & np.all(np.isfinite(qp), axis=0)
+    q = np.where(keep, qp, q)
     return q, iters
 
 
@@ -361,15 +371,15 @@ def static_loads(feet: NDArray[np.float64], stance: NDArray[np.bool_], com: NDAr
     iters = 0
     groups = []
     if foot_stiffness_n_per_m is not None:
-        groups.append((~rest, cand, [W / foot_stiffness_n_per_m]))
+        groups.append((~rest, cand, [W / foot_stiffness_n_per_m], False))
     else:
         # rigid limit: over the stance polygon only stance feet touch (the sink scale drops out); a tipping
         # body is caught by swing feet, with a sink of 1e-8 body scales (nanometres: the loads agree with
         # 1e-9 to 2e-8 of the weight; smaller sinks reach the floating-point floor)
-        groups.append((~tip, s, [1.0]))
+        groups.append((~tip, s, [1.0], False))
         if heights is not None:
-            groups.append((tip & ~rest, cand, [_RIGID_SINK * float(np.median(L))]))
-    for sel, cset, sinks in groups:
+            groups.append((tip & ~rest, cand, [_RIGID_SINK * float(np.median(L))], True))
+    for sel, cset, sinks, rigid_limit in groups:
         if not sel.any():
             continue
         cs = cset[sel].T
@@ -378,6 +388,16 @@ def static_loads(feet: NDArray[np.float64], stance: NDArray[np.bool_], com: NDAr
         iters += it
         pen = _pen(sa1, sa2, h[sel].T, q)
         pos = np.where(cs & (pen > 0), pen, 0.0)
+        if rigid_limit:
+            # rigid limit of a tipping body: the plate rests on the contact set C and the loads are the limit of
+            # the order-sink penetrations, the minimum-norm statics on C; computed directly, since the tiny sink
+            # leaves the penetrations with a relative rounding error of ~1e-9
+            act = pos > 0
+            lam = solve_sym3(_hess(sa1, sa2, act), np.stack([np.ones(act.shape[1]), np.zeros(act.shape[1]),
+                                                              np.zeros(act.shape[1])]), reg=1e-15)
+            mn = np.where(act, lam[0] + lam[1] * sa1 + lam[2] * sa2, 0.0)
+            good = (act.sum(0) >= 3) & np.all(~act | (mn > 0), axis=0) & np.all(np.isfinite(mn), axis=0)
+            pos = np.where(good, mn, pos)
         shares[sel] = (pos / pos.sum(0)).T                              # exact weight (the residual is below tol)
     if rest.any():
         shares[rest] = _edge_loads(dx[rest], dy[rest], cand[rest])

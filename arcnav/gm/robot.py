@@ -46,6 +46,8 @@ __all__ = [
     "gait_from_dict",
     "gait_to_dict",
     "symmetric_series_profile",
+    "robust_family_profile",
+    "ROBUST_TURNING_PROFILE",
     "load_robot_file",
     "load_gait_file",
 ]
@@ -415,6 +417,18 @@ def symmetric_series_profile(c: float, a: float, b: float) -> TurningProfile:
     return TurningProfile.series(c / peak, terms)
 
 
+def robust_family_profile(theta_deg: float, psi_deg: float) -> TurningProfile:
+    """The member of ``c + a sin(phi) + b cos(2 phi)`` at sphere angles ``(theta, psi)`` (``arcnav.gm.robust``):
+    ``c = sin theta cos psi``, ``a = sin theta sin psi``, ``b = cos theta``, normalised to peak 1."""
+    t, p = math.radians(theta_deg), math.radians(psi_deg)
+    return symmetric_series_profile(math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t))
+
+
+# The robust choice of `arcnav gm analyze` (gm.robust.robust_profile_search; docs/gm-analysis.md sec. 4):
+# the member of c + a sin(phi) + b cos(2 phi) that turns the same way with |dtheta| strictly increasing on
+# A3 = 1..20 deg under equal and static loads for k1 = 0, 0.2, 0.4, with the most worst-case turning at 20 deg.
+ROBUST_PROFILE_ANGLES_DEG = (70.0, 325.0)
+ROBUST_TURNING_PROFILE = robust_family_profile(*ROBUST_PROFILE_ANGLES_DEG)
 DEFAULT_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
 DEFAULT_BODY_LEG_PHASE_RAD = math.radians(113.0)
 DEFAULT_START_PHASE_RAD = math.radians(122.28830151727365)
