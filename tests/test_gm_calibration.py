@@ -12,6 +12,7 @@ from arcnav.gm.robot import symmetric_profile
 
 ROBOT = get_robot("robophysical")
 GAIT = default_gait(ROBOT)
+EQUAL = GAIT.with_(normal_load="equal")   # delta and the first profile were chosen under equal loads (docs sec. 4, 5)
 
 
 def test_start_phases_are_the_roots_of_the_lateral_offset():
@@ -32,7 +33,7 @@ def test_body_leg_phase_is_the_fastest_straight_gait():
     best = math.degrees(GAIT.body_leg_phase_rad)
     dist = []
     for d in np.concatenate([[best], deltas]):
-        g = GAIT.with_(body_leg_phase_rad=math.radians(float(d)))
+        g = EQUAL.with_(body_leg_phase_rad=math.radians(float(d)))
         e = straight_displacements(ROBOT, g, np.array([0.0]), "forward", 192)[0]
         dist.append(math.hypot(e[0], e[1]))
     assert dist[0] >= max(dist[1:])
@@ -40,6 +41,6 @@ def test_body_leg_phase_is_the_fastest_straight_gait():
 
 def test_a_larger_beta_would_not_be_monotone():
     a3 = np.arange(0.0, 20.01, 2.5)
-    d = profile_turning(ROBOT, GAIT, [symmetric_profile(20.0), symmetric_profile(35.0)], a3, 0.0, "forward", 192)
+    d = profile_turning(ROBOT, EQUAL, [symmetric_profile(20.0), symmetric_profile(35.0)], a3, 0.0, "forward", 192)
     assert is_strictly_monotone(d[0, :, 2])
     assert not is_strictly_monotone(d[1, :, 2])

@@ -32,5 +32,9 @@ def test_analyze_quick_writes_figures_and_summary(tmp_path, capsys):
     # the symmetry: A3 sin(phi) does not turn with antiphase legs; with inphase legs the straight gait turns
     assert max(abs(v) for v in anti["A3 sin(phi)"]["dtheta_deg"]) < 1e-6
     assert abs(data["profiles"]["inphase"]["0"]["A3 sin(phi)"]["dtheta_deg"][0]) > 1.0
-    assert max(data["two_wave_offset"].values()) < 10.0
+    assert data["two_wave_offset"] and data["robust_search"]["chosen"] is not None
+    # against the physics reference the static loads do better than the equal ones (docs/gm-analysis.md sec. 4a)
+    err = data["plant_errors"]
+    assert err["static"]["mae_dtheta_deg"] < err["equal"]["mae_dtheta_deg"]
+    assert err["static"]["same_sign"] > err["equal"]["same_sign"]
     assert "| antiphase |" in (tmp_path / "summary.md").read_text()

@@ -15,27 +15,29 @@ ROBOT = get_robot("robophysical")
 GAIT = default_gait(ROBOT)
 
 
-@pytest.fixture(scope="module")
-def cyl():
+@pytest.fixture(scope="module", params=["equal", "static"])
+def cyl(request):
     # switch-aware phi nodes: every contact switch sits at the centre of its own thin cell
-    conn = cylinder_connection(ROBOT, GAIT, 0.2, n_phi=240, w3_max_rad=math.radians(21), n_w=61, switch_aware=True)
-    return conn, cylinder_height(conn)
+    g = GAIT.with_(normal_load=request.param)
+    conn = cylinder_connection(ROBOT, g, 0.2, n_phi=240, w3_max_rad=math.radians(21), n_w=61, switch_aware=True)
+    return conn, cylinder_height(conn), g
 
 
 @pytest.mark.parametrize("profile", [TurningProfile.constant(1.0), GAIT.turning_profile,
                                      TurningProfile.harmonic_wave(2, 0.3, offset=0.4, sin_amplitude=0.6)])
 @pytest.mark.parametrize("a3_deg", [8.0, 20.0])
 def test_area_under_the_curve_equals_the_line_integral(cyl, profile, a3_deg):
-    conn, H = cyl
+    conn, H, g = cyl
     a = math.radians(a3_deg) / profile.peak()
     area = area_turning(H, conn, lambda p: a * profile.value(p))
-    line = line_integral(ROBOT, GAIT, 0.2, lambda p: a * profile.value(p), lambda p: a * profile.derivative(p), n=480)
+    line = line_integral(ROBOT, g, 0.2, lambda p: a * profile.value(p), lambda p: a * profile.derivative(p), n=480)
     assert abs(line) > math.radians(0.5)
-    assert area == pytest.approx(line, rel=0.01)
+    # static loads: swing feet take load gradually at phases that move with w3, off the switch-aware nodes
+    assert area == pytest.approx(line, rel=0.01 if g.normal_load == "equal" else 0.025)
 
 
 def test_sin_profile_encloses_no_area(cyl):
-    conn, H = cyl
+    conn, H, _ = cyl
     a = math.radians(20)
     assert abs(area_turning(H, conn, lambda p: a * np.sin(p))) < 1e-3 * math.radians(1)
 
@@ -50,8 +52,8 @@ def test_height_function_symmetry():
 
 def test_constant_profile_height_prediction_matches_the_exact_cycle(cyl):
     """w3 constant: the shape velocity is the e_phi column itself, rotation adds up exactly (SO(2) is abelian)."""
-    conn, H = cyl
-    g = GAIT.with_(turning_profile=TurningProfile.constant(1.0), start_phase_rad=0.0)
+    conn, H, g0 = cyl
+    g = g0.with_(turning_profile=TurningProfile.constant(1.0), start_phase_rad=0.0)
     exact = simulate_three_wave(ROBOT, g, [(math.radians(15), 0.2, "forward")], steps_per_cycle=480).displacement[0, 2]
     area = area_turning(H, conn, lambda p: np.full_like(p, math.radians(15)))
     assert area == pytest.approx(exact, rel=0.02)

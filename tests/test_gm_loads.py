@@ -198,7 +198,7 @@ STATIC = GAIT.with_(normal_load="static")
 
 @pytest.mark.parametrize("stiffness", [None, 1929.0])
 def test_static_loads_give_exact_mirrors(stiffness):
-    rob = dataclasses.replace(ROBOT, foot_stiffness_n_per_m=stiffness)
+    rob = dataclasses.replace(ROBOT, foot_stiffness_n_per_m=stiffness, rigid_feet=stiffness is None)
     cases = [(s * math.radians(a), k1, d) for a in (12.0, 20.0) for s in (1, -1) for k1 in (0.2, 0.4)
              for d in ("forward", "backward")]
     res = simulate_three_wave(rob, STATIC, cases, steps_per_cycle=192, poses_per_cycle=2)
@@ -227,6 +227,13 @@ def test_static_loads_keep_the_symmetries_and_rate_independence():
 def test_static_and_robot_fields_round_trip_through_the_library_sections():
     rob = dataclasses.replace(ROBOT, leg_mass_fraction=0.3, foot_stiffness_n_per_m=2500.0)
     assert robot_from_dict(json.loads(json.dumps(robot_to_dict(rob)))) == rob
+    rigid = dataclasses.replace(ROBOT, rigid_feet=True)
+    assert robot_from_dict(json.loads(json.dumps(robot_to_dict(rigid)))) == rigid and rigid.foot_stiffness is None
+    # a robot that states no stiffness gets the shipped robots' relative sink
+    bare = robot_from_dict({k: v for k, v in robot_to_dict(ROBOT).items() if k != "foot_stiffness_n_per_m"})
+    assert bare.foot_stiffness_n_per_m is None and bare.foot_stiffness == pytest.approx(1929.0)
+    big = dataclasses.replace(bare, mass_kg=10.0, segment_length_m=0.36, leg_length_m=0.216, hip_width_m=0.18)
+    assert big.foot_stiffness == pytest.approx(get_robot("major_tom").foot_stiffness, rel=1e-3)
     g = STATIC.with_(step_lift_rad=0.3)
     assert gait_from_dict(json.loads(json.dumps(gait_to_dict(g)))) == g
     with pytest.raises(InputError, match="normal_load"):

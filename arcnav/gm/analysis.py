@@ -380,7 +380,7 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None, t
         loads_cycle[amp] = (phases, static_loads(kin.feet.reshape(K, -1, 2), kin.stance.reshape(K, -1),
                                                  centre_of_mass(robot, kin), robot.mass_kg * GRAVITY_M_S2,
                                                  heights=kin.foot_height.reshape(K, -1),
-                                                 foot_stiffness_n_per_m=robot.foot_stiffness_n_per_m))
+                                                 foot_stiffness_n_per_m=robot.foot_stiffness))
     sweep = stiffness_sweep(robot, gait, {**plant_profiles(), **({"robust choice": robust_prof} if robust_prof else {})},
                             steps_per_cycle=steps)
     tick(8, "done")
@@ -397,15 +397,15 @@ def stiffness_sweep(robot: Robot, gait: Gait, profiles: Mapping[str, TurningProf
     import dataclasses  # noqa: PLC0415
 
     ks = list(stiffness_n_per_m)
-    if robot.foot_stiffness_n_per_m is not None and robot.foot_stiffness_n_per_m not in ks:
-        ks.append(robot.foot_stiffness_n_per_m)
+    if robot.foot_stiffness is not None and robot.foot_stiffness not in ks:
+        ks.append(robot.foot_stiffness)
     ks = sorted(ks, key=lambda k: math.inf if k is None else k)
     a3 = np.array([0.0, *a3_deg])
     g = gait.with_(normal_load="static", load_table=None)
-    out: dict = {"a3_deg": list(a3_deg), "k1": k1, "stiffness_n_per_m": ks, "robot_stiffness_n_per_m": robot.foot_stiffness_n_per_m,
+    out: dict = {"a3_deg": list(a3_deg), "k1": k1, "stiffness_n_per_m": ks, "robot_stiffness_n_per_m": robot.foot_stiffness,
                  "dtheta_deg": {n: [] for n in profiles}, "straight_dx_bl": []}
     for k in ks:
-        rob = dataclasses.replace(robot, foot_stiffness_n_per_m=k)
+        rob = dataclasses.replace(robot, foot_stiffness_n_per_m=k, rigid_feet=k is None)
         d = profile_turning(rob, g, list(profiles.values()), a3, k1, "forward", steps_per_cycle)
         for i, n in enumerate(profiles):
             out["dtheta_deg"][n].append(np.degrees(d[i, 1:, 2]).tolist())

@@ -536,7 +536,7 @@ def load_shares(robot: Robot, gait: Gait, kin: Kinematics, body_phase_rad: NDArr
     if model == "static":
         com = centre_of_mass(robot, kin)
         return static_loads(kin.feet.reshape(K, F, 2), st, com, weight_n=robot.mass_kg * GRAVITY_M_S2,
-                            heights=kin.foot_height.reshape(K, F), foot_stiffness_n_per_m=robot.foot_stiffness_n_per_m).shares
+                            heights=kin.foot_height.reshape(K, F), foot_stiffness_n_per_m=robot.foot_stiffness).shares
     if model == "table":
         table = gait.load_table
         if table is None:
@@ -559,11 +559,12 @@ def describe_load_model(robot: Robot, gait: Gait) -> str:
     if model == "equal":
         return "equal: every stance foot carries the same normal load (gm-model.md sec. 4)"
     if model == "static":
-        k = robot.foot_stiffness_n_per_m
+        k = robot.foot_stiffness
+        how = "stated" if robot.foot_stiffness_n_per_m is not None else "derived from the shipped robots' relative sink"
         feet = ("rigid feet (the limit: the minimum-norm non-negative loads on the stance feet; swing feet only "
                 "catch a body that would tip)" if k is None else
-                f"foot stiffness {k:g} N/m (sink {robot.mass_kg * GRAVITY_M_S2 / k * 1000:.1f} mm under the whole "
-                f"weight), swing feet at their step-lift heights touch when the plate reaches them")
+                f"foot stiffness {k:.4g} N/m ({how}; sink {robot.mass_kg * GRAVITY_M_S2 / k * 1000:.1f} mm under the "
+                f"whole weight), swing feet at their step-lift heights touch when the plate reaches them")
         return (f"static: rigid body on a compliant foundation of equal foot stiffness (loads proportional to the "
                 f"penetration of a rigid plate that balances weight and moments; feet that would pull are lifted); "
                 f"{feet}; mass {robot.mass_kg:g} kg, {100 * robot.leg_mass_fraction:g} % of it in the legs at the "

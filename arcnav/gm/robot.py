@@ -28,11 +28,12 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
-from arcnav.gm.loads import LOAD_MODELS, LoadTable
+from arcnav.gm.loads import GRAVITY_M_S2, LOAD_MODELS, LoadTable
 from arcnav.textio import read_text_file
 
 __all__ = [
     "LEG_TEMPLATES",
+    "RELATIVE_FOOT_SINK",
     "PROFILE_KINDS",
     "Robot",
     "TurningProfile",
@@ -53,6 +54,9 @@ __all__ = [
 ]
 
 LEG_TEMPLATES = ("antiphase", "inphase")
+# the shipped robophysical robot's sink under its whole weight on one foot, relative to its leg length
+# (2 kg * g / 1929 N/m / 0.144 m): the foot stiffness of a robot that does not state one
+RELATIVE_FOOT_SINK = 2.0 * 9.80665 / 1929.0 / 0.144
 PROFILE_KINDS = ("sin", "offset-sin", "constant", "harmonic", "series", "callable")
 
 
@@ -67,8 +71,9 @@ class Robot:
     behind segment N's centre (along the segment axis).
     ``leg_mass_fraction`` of ``mass_kg`` is in the legs (the rest in the
     segments) and ``foot_stiffness_n_per_m`` is each foot's vertical stiffness
-    (``None``: stiff feet, the rigid limit); both matter only to the
-    ``static`` load model (:mod:`arcnav.gm.loads`).
+    (``None``: not stated, derived with the shipped robots' relative sink,
+    :attr:`foot_stiffness`); ``rigid_feet`` takes the rigid limit instead. They
+    matter only to the ``static`` load model (:mod:`arcnav.gm.loads`).
     """
 
     name: str
@@ -83,6 +88,7 @@ class Robot:
     description: str = ""
     leg_mass_fraction: float = 0.25
     foot_stiffness_n_per_m: float | None = None
+    rigid_feet: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_segments, (int, np.integer)) or isinstance(self.n_segments, bool):
@@ -103,6 +109,22 @@ class Robot:
         v = self.foot_stiffness_n_per_m
         if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"foot_stiffness_n_per_m must be a positive number or None, got {v!r}")
+        if not isinstance(self.rigid_feet, (bool, np.bool_)):
+            raise ValueError(f"rigid_feet must be true or false, got {self.rigid_feet!r}")
+
+    @property
+    def foot_stiffness(self) -> float | None:
+        """The foot stiffness the ``static`` loads use (N/m), ``None`` for rigid feet.
+
+        Stated (``foot_stiffness_n_per_m``), or derived from the mass and leg
+        length with the shipped robots' relative sink: the whole weight on one
+        foot sinks it by :data:`RELATIVE_FOOT_SINK` of the leg length.
+        """
+        if self.rigid_feet:
+            return None
+        if self.foot_stiffness_n_per_m is not None:
+            return float(self.foot_stiffness_n_per_m)
+        return self.mass_kg * GRAVITY_M_S2 / (RELATIVE_FOOT_SINK * self.leg_length_m)
 
     @property
     def body_length_m(self) -> float:
@@ -429,7 +451,10 @@ def robust_family_profile(theta_deg: float, psi_deg: float) -> TurningProfile:
 # A3 = 1..20 deg under equal and static loads for k1 = 0, 0.2, 0.4, with the most worst-case turning at 20 deg.
 ROBUST_PROFILE_ANGLES_DEG = (70.0, 325.0)
 ROBUST_TURNING_PROFILE = robust_family_profile(*ROBUST_PROFILE_ANGLES_DEG)
-DEFAULT_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
+# the first libraries' profile (equal loads only; turns the other way under static loads and in the plant)
+FIRST_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
+DEFAULT_TURNING_PROFILE = FIRST_TURNING_PROFILE
+DEFAULT_NORMAL_LOAD = "equal"
 DEFAULT_BODY_LEG_PHASE_RAD = math.radians(113.0)
 DEFAULT_START_PHASE_RAD = math.radians(122.28830151727365)
 DEFAULT_BACKWARD_START_PHASE_RAD = math.radians(57.711698513474836)
@@ -455,6 +480,7 @@ def default_gait(robot: Robot | str) -> Gait:
     extra = dict(_DEFAULT_GAITS.get(name, {}))
     return Gait(turning_profile=DEFAULT_TURNING_PROFILE, body_leg_phase_rad=DEFAULT_BODY_LEG_PHASE_RAD,
                 start_phase_rad=DEFAULT_START_PHASE_RAD, backward_start_phase_rad=DEFAULT_BACKWARD_START_PHASE_RAD,
+                normal_load=DEFAULT_NORMAL_LOAD,
                 **extra)
 
 
@@ -514,6 +540,10 @@ def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:
             kw[key] = v
     if "description" in d:
         kw["description"] = str(d["description"])
+    if d.get("rigid_feet") is not None:
+        if not isinstance(d["rigid_feet"], bool):
+            raise InputError(source, f"'rigid_feet' must be true or false, got {d['rigid_feet']!r}")
+        kw["rigid_feet"] = d["rigid_feet"]
     # other fields are allowed (library files carry more) and ignored
     try:
         robot = Robot(**kw)
@@ -602,7 +632,11 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
             pk[name] = v
     if kind == "series":
         terms = d.get("turning_terms")
-        if not isinstance(terms, list) or not all(isinstance(t, list) and len(t) == 3 for t in terms):
+
+        def _seq(x: Any) -> bool:
+            return isinstance(x, (list, tuple))
+
+        if not _seq(terms) or not all(_seq(t) and len(t) == 3 for t in terms):
             raise InputError(source, "'turning_terms' must be a list of [harmonic, amplitude, phase_rad] for a 'series' profile")
         for t in terms:
             if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in t):

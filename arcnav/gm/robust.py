@@ -56,8 +56,8 @@ def load_model_variants(robot: Robot, gait: Gait, table_gait: Gait | None = None
     """``equal`` and ``static`` (the criterion), ``static, rigid feet`` (sensitivity) and ``table`` if given."""
     out = [LoadVariant("equal", robot, gait.with_(normal_load="equal", load_table=None), True),
            LoadVariant("static", robot, gait.with_(normal_load="static", load_table=None), True)]
-    if robot.foot_stiffness_n_per_m is not None:
-        out.append(LoadVariant("static, rigid feet", dataclasses.replace(robot, foot_stiffness_n_per_m=None),
+    if not robot.rigid_feet:
+        out.append(LoadVariant("static, rigid feet", dataclasses.replace(robot, rigid_feet=True),
                                gait.with_(normal_load="static", load_table=None), False))
     if table_gait is not None:
         out.append(LoadVariant("table", robot, table_gait, False))

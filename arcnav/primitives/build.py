@@ -8,6 +8,7 @@ model choices in its ``provenance``.
 from __future__ import annotations
 
 import datetime as _dt
+import logging
 import math
 from collections.abc import Callable, Sequence
 
@@ -22,6 +23,7 @@ from arcnav.primitives.library import DIRECTIONS, Primitive, PrimitiveLibrary, a
 __all__ = ["build_library", "primitive_id", "TOOL"]
 
 TOOL = "arcnav 0.1"
+logger = logging.getLogger(__name__)
 
 
 def primitive_id(direction: str, a3_deg: float, k1: float) -> str:
@@ -70,6 +72,10 @@ def build_library(
         Provenance ``source = "gm-sim"``.
     """
     a3s = np.arange(-20, 20.5, 1.0) if a3_deg is None else np.atleast_1d(np.asarray(a3_deg, dtype=float))
+    if gait.normal_load == "static" and robot.foot_stiffness_n_per_m is None and not robot.rigid_feet:
+        logger.warning("%s: static loads with no foot_stiffness_n_per_m: %.4g N/m derived from the shipped robots' "
+                       "relative sink (docs/gm-analysis.md sec. 1a); state the robot's foot stiffness", robot.name,
+                       robot.foot_stiffness)
     for d in directions:
         if d not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {d!r}")
@@ -116,7 +122,8 @@ def _load_provenance(robot: Robot, gait: Gait) -> dict:
     d: dict = {"model": gait.normal_load, "rule": describe_load_model(robot, gait)}
     if gait.normal_load == "static":
         d.update({"mass_kg": robot.mass_kg, "leg_mass_fraction": robot.leg_mass_fraction,
-                  "foot_stiffness_n_per_m": robot.foot_stiffness_n_per_m, "step_lift_rad": gait.step_lift_rad})
+                  "foot_stiffness_n_per_m": robot.foot_stiffness, "foot_stiffness_stated": robot.foot_stiffness_n_per_m is not None,
+                  "rigid_feet": robot.rigid_feet, "step_lift_rad": gait.step_lift_rad})
     elif gait.normal_load == "table" and gait.load_table is not None:
         d["table_source"] = gait.load_table.source
     return d

@@ -256,7 +256,7 @@ def fig_loads_cycle(res: AnalysisResult, out: Path) -> Path:
         ax.grid(True, alpha=0.3)
     axes[0, 0].set_ylabel("normal load (N)")
     axes[0, -1].legend(fontsize=6, ncol=2)
-    stiff = res.robot.foot_stiffness_n_per_m
+    stiff = res.robot.foot_stiffness
     fig.suptitle(f"{res.robot.name}: static normal loads (compliant foundation, foot stiffness "
                  f"{'rigid' if stiff is None else f'{stiff:g} N/m'}, weight {sl.weight_n:.1f} N); solid left, dashed right",
                  fontsize=9)
