@@ -332,7 +332,9 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None, t
     profiles["-0.733 + 0.267 cos 2phi (first shipped)"] = first
     if gait.turning_profile != first:
         profiles["library: " + gait.turning_profile.describe()] = gait.turning_profile
-    if robust_prof is not None:
+    phi_chk = np.linspace(0.0, TWO_PI, 97)
+    if robust_prof is not None and not np.allclose(robust_prof.value(phi_chk), gait.turning_profile.value(phi_chk),
+                                                   atol=1e-6):
         profiles["robust choice: " + robust_prof.describe()] = robust_prof
     a3 = np.arange(0.0, 20.01, 4.0 if quick else 2.0)
     load_table = turning_by_load_model(variants, list(profiles.values()), a3, (0.0, 0.4), "forward", steps)
