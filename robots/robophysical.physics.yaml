@@ -128,4 +128,4 @@ sources:
   obstacles: assumed (walls taller than the robot; the map edge closed by walls as the planner treats it)
   tracker.marker_noise_m: assumed (an overhead camera tracking two markers)
   tracker.camera_fps: assumed (the seed paper's overhead camera rate is not given; 30 fps)
-  terrains: assumed (the seed paper names carpet and outdoor grounds but gives no friction or softness; these are typical values, not measurements)
+  terrains: assumed (the seed paper names carpet and outdoor grounds but gives no friction or softness; these are typical values, not measurements. Carpet 0.5 because at 0.6 and above the 2 kg model's 1.5 N m yaw servos saturate at A3 = 20 deg, lagging 9-18 deg behind their goals, while the paper's robot walked its carpet arcs)

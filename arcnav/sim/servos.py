@@ -192,6 +192,13 @@ class MujocoBus:
     def is_open(self) -> bool:
         return self._open
 
+    @property
+    def alerts(self) -> frozenset[int]:
+        """Servos with a latched hardware error (their status packets would carry the alert bit)."""
+        if not self._errors.any():
+            return frozenset()
+        return frozenset(i for k, i in enumerate(self.ids) if self._errors[k] and not self._dropped[k])
+
     def close(self) -> None:
         self._open = False
 
@@ -284,6 +291,10 @@ class MujocoBus:
         self._check_all("hardware error status")
         v = round(self._voltage, 1)
         return {i: (int(self._errors[k]), v, int(round(self._temp[k]))) for k, i in enumerate(self.ids)}
+
+    def read_hardware_error(self, servo_id: int) -> int:
+        self._check([servo_id])
+        return int(self._errors[self._col[servo_id]])
 
     def read_load_permille(self, servo_id: int) -> int:
         self._check([servo_id])
