@@ -53,6 +53,8 @@ def build_app() -> typer.Typer:
     robot_cmd.register(app)
     from arcnav.cli import run_cmd  # noqa: PLC0415  (closed-loop execution)
     run_cmd.register(app)
+    from arcnav.cli import sim_cmd  # noqa: PLC0415  (the MuJoCo plant; imports mujoco only when run)
+    sim_cmd.register(app)
     return app
 
 
