@@ -40,6 +40,9 @@ def _robot_and_physics(robot: str | None, physics: Path | None, library: Path | 
     from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
     from arcnav.sim.physics import load_physics, physics_path_for  # noqa: PLC0415
 
+    robot_is_file = robot is not None and Path(robot).suffix.lower() in (".yaml", ".yml", ".json")
+    if robot_is_file and physics is None:
+        physics = physics_path_for(Path(robot))   # a robot file without a physics file: say so first
     if library is not None:
         lib_path = Path(library)
     else:
@@ -49,14 +52,9 @@ def _robot_and_physics(robot: str | None, physics: Path | None, library: Path | 
         lib_path = default_library_path(name, calibrated=False)
     lib = load_library(lib_path)
     lib_robot = str(lib.robot.get("name", ""))
-    if robot is not None and Path(robot).suffix.lower() not in (".yaml", ".yml", ".json") and robot != lib_robot:
+    if robot is not None and not robot_is_file and robot != lib_robot:
         raise InputError(lib_path, f"is a library of robot {lib_robot!r}, not {robot!r}")
-    if physics is not None:
-        phys_path = Path(physics)
-    elif robot is not None and Path(robot).suffix.lower() in (".yaml", ".yml", ".json"):
-        phys_path = physics_path_for(Path(robot))
-    else:
-        phys_path = physics_path_for(lib_robot)
+    phys_path = Path(physics) if physics is not None else physics_path_for(lib_robot)
     spec = load_physics(phys_path)
     if spec.robot != lib_robot:
         raise InputError(phys_path, f"is for robot {spec.robot!r}, the library's robot is {lib_robot!r}")
