@@ -8,7 +8,7 @@ import math
 import pytest
 from planning_fixtures import open_map
 from rerun.chunk import RrdReader
-from sim_helpers import DT_S, gm_library
+from sim_helpers import DT_S, GM_LIB, gm_library
 from test_execution_loop import _documented_fields
 
 from arcnav.cli.main import run as cli
@@ -84,3 +84,24 @@ def test_experiment_cli_writes_tracks_and_a_recording(tmp_path, capsys):
     assert "SIMULATED" in out.read_text().splitlines()[3]
     ents = {str(c.entity_path) for c in RrdReader(rrd).stream().to_chunks()}
     assert {"/world/physics/segments", "/world/physics/feet", "/world/physics/antenna", "/world/physics/legs"} <= ents
+
+
+def test_arcnav_run_robot_mujoco_end_to_end(tmp_path, capsys):
+    mp = tmp_path / "open.yaml"
+    mp.write_text("format: arcnav.map\nversion: 1\nbounds: [0.0, 0.0, 8.0, 5.0]\nresolution_m: 0.05\n"
+                  "obstacles:\n  boxes:\n    - {centre: [6.5, 4.0], size: [0.5, 0.5], yaw_deg: 0}\n"
+                  "scenario:\n  start: [2.0, 2.5, 0.0]\n  goal: [3.0, 2.5, 0.0]\n"
+                  "  goal_tolerance: {xy_m: 0.35, theta_deg: 60}\n", encoding="utf-8")
+    log = tmp_path / "run.jsonl"
+    code = cli(["run", str(mp), "--robot", "mujoco", "--library", str(GM_LIB), "--terrain", "linoleum",
+                "--max-cycles", "8", "--log", str(log), "--seed", "2"])
+    out = capsys.readouterr()
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    assert lines[0]["robot"] == "mujoco" and lines[0]["sim"]["terrain"] == "linoleum"
+    assert lines[-1]["type"] == "final" and lines[-1]["collisions"] == 0
+    assert code == (0 if lines[-1]["success"] else 1), out.err
+    assert "body-obstacle contact" in out.out
+    assert cli(["run", str(mp), "--robot", "mujoco", "--terrain", "mud"]) == 2
+    assert "unknown terrain 'mud'" in capsys.readouterr().err
+    assert cli(["run", str(mp), "--robot", "sim", "--terrain", "carpet"]) == 2
+    assert "--terrain, --friction and --physics are for --robot mujoco" in capsys.readouterr().err

@@ -1,10 +1,15 @@
 """``arcnav run MAP``: plan, then execute the plan in closed loop on a simulated or a real robot.
 
 ``arcnav run MAP [--start X,Y,DEG] [--goal X,Y,DEG] [--goal-tol XY_M,DEG] [--library FILE]
-[--resolution M] [--planner NAME] [--time-limit S] [--robot sim|dynamixel] [--world TRUE_MAP]
+[--resolution M] [--planner NAME] [--time-limit S] [--robot sim|dynamixel|mujoco] [--world TRUE_MAP]
 [--seed N] [--noise K] [--turn-scale F] [--drift M] [--tracker/--no-tracker] [--no-correction]
 [--open-loop] [--max-cycles N] [--log RUN.jsonl] [--rrd RUN.rrd] [--json FINAL_PLAN.json]
-[--port DEV --servo-map FILE [--tracker-port N]]``
+[--port DEV --servo-map FILE [--tracker-port N]] [--terrain NAME] [--friction MU] [--physics FILE]``
+
+``--robot mujoco`` runs the same ``DynamixelRobot`` on the MuJoCo plant (:mod:`arcnav.sim`): the
+library's robot with its physics file, the true world's obstacles as geoms, ``--terrain`` /
+``--friction``, the overhead-tracker stand-in (``--no-tracker``: dead reckoning) and, with
+``--servo-map``, a servo map of the robot's software other than the plant's true wiring.
 
 Exit codes: 0 the goal was reached (on the simulated robot: its *true* pose, with
 no body collision); 1 not reached (planner failure, cycle limit, a hardware fault
@@ -34,7 +39,8 @@ from arcnav.cli.args import check_number, check_outputs, check_plan_flags
 from arcnav.cli.plan_cmd import _library, _pair, _spinner, _triple
 from arcnav.errors import InputError, NoSolutionError
 
-ROBOTS = ("sim", "dynamixel")
+ROBOTS = ("sim", "dynamixel", "mujoco")
+SIMULATORS = ("sim", "mujoco")
 
 
 def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None,
@@ -63,7 +69,8 @@ def register(app: typer.Typer) -> None:
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
-        robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel", help="The robot to run."),
+        robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
+                                  help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise (0 .. 2^63-1)."),
         noise: float = typer.Option(1.0, "--noise", metavar="K", help="Per-cycle noise: K x the library's sigma (sim)."),
@@ -77,9 +84,14 @@ def register(app: typer.Typer) -> None:
         rrd: Path | None = typer.Option(None, "--rrd", metavar="RUN.rrd", help="Write a Rerun recording of the run."),
         json_out: Path | None = typer.Option(None, "--json", metavar="FINAL_PLAN.json", help="Write the last plan (arcnav.plan v1)."),
         port: str | None = typer.Option(None, "--port", metavar="DEV", help="Serial port of the Dynamixel bus."),
-        servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE", help="Servo map file (dynamixel)."),
+        servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE",
+                                              help="Servo map file (dynamixel; mujoco: the software's, default the plant's wiring)."),
         tracker_port: int | None = typer.Option(None, "--tracker-port", metavar="N",
                                                 help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
+        terrain: str | None = typer.Option(None, "--terrain", metavar="NAME", help="mujoco: terrain preset of the physics file."),
+        friction: float | None = typer.Option(None, "--friction", metavar="MU", help="mujoco: override the terrain's friction."),
+        physics: Path | None = typer.Option(None, "--physics", metavar="FILE",
+                                            help="mujoco: physics file (default robots/<robot>.physics.yaml)."),
     ) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
         # everything the run needs is imported before the signal guard is installed: a signal that lands
@@ -95,6 +107,8 @@ def register(app: typer.Typer) -> None:
             import arcnav.robot.simulated  # noqa: F401, PLC0415
         elif robot == "dynamixel":
             import arcnav.robot.hardware  # noqa: F401, PLC0415
+        elif robot == "mujoco":
+            import arcnav.sim  # noqa: F401, PLC0415
         if rrd is not None:
             import arcnav.viz.run_rerun  # noqa: F401, PLC0415
 
@@ -109,10 +123,16 @@ def register(app: typer.Typer) -> None:
         check_number("--drift", drift)
         if tracker_port is not None and not 1 <= tracker_port <= 65535:
             raise InputError("--tracker-port", f"must be a UDP port in 1..65535, got {tracker_port}")
-        if robot != "sim" and world is not None:
-            raise InputError("--world", "a true world is for the simulated robot only (--robot sim)")
+        if robot not in SIMULATORS and world is not None:
+            raise InputError("--world", "a true world is for the simulated robots only (--robot sim or mujoco)")
         if robot == "sim" and (port is not None or servo_map is not None or tracker_port is not None):
             raise InputError("--robot", "--port, --servo-map and --tracker-port are for --robot dynamixel")
+        if robot == "mujoco" and (port is not None or tracker_port is not None):
+            raise InputError("--robot", "--port and --tracker-port are for --robot dynamixel (mujoco has its own bus and tracker)")
+        if robot != "mujoco" and (terrain is not None or friction is not None or physics is not None):
+            raise InputError("--robot", "--terrain, --friction and --physics are for --robot mujoco")
+        if friction is not None:
+            check_number("--friction", friction, positive=True)
         check_outputs((("--log", log_path), ("--rrd", rrd), ("--json", json_out)))
 
         with SignalGuard() as guard:
@@ -120,14 +140,16 @@ def register(app: typer.Typer) -> None:
             try:
                 code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
                             seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
-                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard)
+                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
+                            plant={"terrain": terrain, "friction": friction, "physics": physics})
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
                 what = final["reason"] if final else f"interrupted ({name})"
                 if log_fh is not None and log_fh.lines == 0:   # interrupted before anything was logged
                     _early_log(log_fh, map_path, library, planner, header_of(robot, world, map_path, seed, noise,
-                                                                               turn_scale, drift, tracker),
+                                                                               turn_scale, drift, tracker,
+                                                                               {"terrain": terrain, "friction": friction}),
                                "interrupted", f"interrupted ({name}) before the run started", guard)
                 where = f"; {log_path} ends with the 'interrupted' line" if log_fh is not None else ""
                 print(f"arcnav: run: {what}{where}", file=sys.stderr, flush=True)
@@ -145,7 +167,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
          resolution: float | None, planner: str, time_limit: float, robot: str, world: str | None, seed: int,
          noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
          max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
-         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any) -> int:
+         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
+         plant: dict[str, Any] | None = None) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
@@ -160,7 +183,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
-    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker)
+    plant = plant or {}
+    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker, plant)
     opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
     query = None
     env = None
@@ -193,7 +217,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         validate_scenario(m, s, g, source=map_path)
         lib, lib_name = _library(library)
         true_map = m
-        if robot == "sim" and world is not None:
+        if robot in SIMULATORS and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
@@ -224,6 +248,12 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
 
             bot = SimulatedRobot(true_map, lib, np.random.default_rng(seed), s, noise=noise, turn_scale=turn_scale,
                                  drift_m_per_cycle=drift, tracker=tracker)
+        elif robot == "mujoco":
+            from arcnav.sim import open_mujoco_robot  # noqa: PLC0415
+
+            bot = open_mujoco_robot(lib, physics=plant.get("physics"), world=true_map, terrain=plant.get("terrain"),
+                                    friction=plant.get("friction"), start_pose=s, seed=seed, tracker=tracker,
+                                    servo_map=servo_map, record_rate_hz=10.0 if rrd is not None else None)
         else:
             bot = _dynamixel(port, servo_map, lib, s, tracker_port, guard.critical)
     except Interrupted as exc:
@@ -258,8 +288,15 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     if rrd is not None:
         from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
+        extra = None
+        if robot == "mujoco" and getattr(bot, "recorder", None) is not None:
+            from arcnav.viz.physics_rerun import log_physics_body  # noqa: PLC0415
+
+            frames = bot.recorder.frames()
+            extra = lambda rec: log_physics_body(rec, frames, float(lib.robot["segment_length_m"]),  # noqa: E731
+                                                 float(lib.robot["segment_width_m"]))
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
-            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None)
+            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None, extra=extra)
     _summary(fin, robot)
     if fin.get("success"):
         return 0
@@ -268,8 +305,14 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
 
 
 def header_of(robot: str, world: str | None, map_path: str, seed: int, noise: float, turn_scale: float, drift: float,
-              tracker: bool) -> dict[str, Any]:
+              tracker: bool, plant: dict[str, Any] | None = None) -> dict[str, Any]:
     """The CLI's part of the log header (``robot``, ``world``, ``sim``)."""
+    if robot == "mujoco":
+        p = plant or {}
+        return {"robot": robot, "world": world or map_path,
+                "sim": {"seed": seed, "tracker": tracker, "plant": "mujoco", "terrain": p.get("terrain"),
+                        "friction": p.get("friction"),
+                        "physics": None if p.get("physics") is None else str(p["physics"])}}
     return {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
             "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
                     "tracker": tracker} if robot == "sim" else None}
@@ -324,6 +367,8 @@ def _summary(fin: dict, robot: str) -> None:
         lines.append(f"final error (true pose): {te['xy_m']:.3f} m, {math.degrees(te['theta_rad']):.1f} deg")
     if robot == "sim":
         lines.append(f"collisions (sim, sampled poses): {fin.get('collisions', 0)}")
+    elif robot == "mujoco":
+        lines.append(f"body-obstacle contact (plant, {fin.get('collisions', 0)} monitor samples)")
     if fin.get("faults"):
         lines.append(f"faults: {len(fin['faults'])}: " + "; ".join(fin["faults"][:5])
                      + (" ..." if len(fin["faults"]) > 5 else ""))

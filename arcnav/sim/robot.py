@@ -31,6 +31,7 @@ from arcnav.robot.joints import GaitModel
 from arcnav.robot.servomap import ServoMap, load_servo_map
 from arcnav.sim.physics import PhysicsSpec, load_physics, physics_path_for
 from arcnav.sim.plant import Plant
+from arcnav.sim.record import BodyRecorder
 from arcnav.sim.servos import MujocoBus
 from arcnav.sim.tracker import PlantClock, PlantTracker
 from arcnav.sim.world import height_field, obstacle_shapes, wall_shapes
@@ -49,6 +50,7 @@ class MujocoRobot(DynamixelRobot):
         self.plant = plant
         self.plant_bus = bus
         self.tracker = tracker
+        self.recorder: BodyRecorder | None = None
 
     def execute(self, command: CycleCommand) -> Observation:
         obs = super().execute(command)
@@ -119,7 +121,7 @@ def open_mujoco_robot(library: PrimitiveLibrary, *, physics: str | Path | Physic
                       servo_map: ServoMap | str | Path | None = None, wiring: ServoMap | str | Path | None = None,
                       timestep_s: float | None = None, walls: bool = True, contact_source: str | None = "auto",
                       start_shape: Mapping[str, float] | None = None, tracker_frame: str = "body",
-                      **robot_kwargs: Any) -> MujocoRobot:
+                      record_rate_hz: float | None = None, **robot_kwargs: Any) -> MujocoRobot:
     """The robot of ``library`` as a MuJoCo plant driven by ``DynamixelRobot``, ready to run.
 
     Parameters
@@ -150,6 +152,8 @@ def open_mujoco_robot(library: PrimitiveLibrary, *, physics: str | Path | Physic
         As for ``DynamixelRobot.open``.
     start_shape : mapping, optional
         Joint angles (rad) the robot stands in at the start (default straight, legs out, feet down).
+    record_rate_hz : float, optional
+        Record the physics body at this rate (``robot.recorder``, for Rerun).
     **robot_kwargs
         ``read_every``, ``blend_fraction`` for ``DynamixelRobot``.
     """
@@ -169,6 +173,9 @@ def open_mujoco_robot(library: PrimitiveLibrary, *, physics: str | Path | Physic
     bot = MujocoRobot(plant, bus, smap, library, trk, contact_source=contact_source,
                       start_pose=tuple(float(v) for v in start_pose), **robot_kwargs)
     bot.prepare()
+    if record_rate_hz:
+        bot.recorder = BodyRecorder(plant, record_rate_hz)
+        bot.recorder.attach()
     log.info("mujoco plant: %s, terrain %s (friction %.2f), %d obstacle geoms, dt %.1f ms", plant.robot.name,
              plant.terrain.name, plant.terrain.friction, len(plant.obstacles), 1e3 * plant.dt_s)
     return bot

@@ -20,7 +20,7 @@ Entity tree (world metres, y up)::
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -69,8 +69,13 @@ def _pose_or_nan(p: Sequence[float] | None) -> list[float]:
 
 
 def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, result: Any,
-                      true_map: Map | None = None, recording_id: str | None = None) -> None:
-    """Write the ``.rrd`` of a run (:class:`arcnav.execution.runner.RunResult`); see the module doc."""
+                      true_map: Map | None = None, recording_id: str | None = None,
+                      extra: Callable[[rr.RecordingStream], None] | None = None) -> None:
+    """Write the ``.rrd`` of a run (:class:`arcnav.execution.runner.RunResult`); see the module doc.
+
+    ``extra(rec)`` logs more into the same recording (the MuJoCo plant's physics body,
+    :func:`arcnav.viz.physics_rerun.log_physics_body`).
+    """
     state = result.state
     recs = list(result.records)
     rid = recording_id or rl._recording_id("run", m.source, len(recs), state.status, state.replans,
@@ -81,6 +86,8 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
     try:
         rec.send_recording_name(name)
         rl._log_map(rec, m)
+        if extra is not None:
+            extra(rec)
         if true_map is not None:
             rings = geometry_rings(true_map.obstacles)
             if rings:
