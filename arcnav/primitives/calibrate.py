@@ -104,7 +104,12 @@ def _pava(y: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]
 
 @dataclass(frozen=True)
 class MonotoneOddMap:
-    """An odd, monotone non-decreasing map ``g(x) = sign(x) G(|x|)``, ``G(0) = 0``.
+    """An odd, monotone map ``g(x) = sense sign(x) G(|x|)``, ``G(0) = 0``, ``G`` non-decreasing.
+
+    ``sense`` is ``+1`` (``g`` non-decreasing: the measurement turns the way the
+    simulation does) or ``-1`` (``g`` non-increasing: the measured turning has the
+    opposite sign to the simulated one, e.g. a robot for which ``A3 > 0`` turns
+    CW while the model says CCW). It is fitted, never assumed.
 
     ``kind``:
 
@@ -119,6 +124,11 @@ class MonotoneOddMap:
     params: tuple[float, ...] = ()
     x_nodes: tuple[float, ...] = ()
     y_nodes: tuple[float, ...] = ()
+    sense: int = 1
+
+    def __post_init__(self) -> None:
+        if self.sense not in (1, -1):
+            raise ValueError(f"sense must be 1 or -1, got {self.sense!r}")
 
     def _G(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.kind == "identity":
@@ -143,21 +153,21 @@ class MonotoneOddMap:
 
     def __call__(self, x: Any) -> Any:
         a = np.asarray(x, dtype=float)
-        out = np.sign(a) * self._G(np.abs(a))
+        out = self.sense * np.sign(a) * self._G(np.abs(a))
         return float(out) if out.ndim == 0 else out
 
     def slope0(self) -> float:
-        """``g'(0)`` (the limit of ``g(x) / x``)."""
+        """``g'(0)`` (the limit of ``g(x) / x``; negative when ``sense`` is -1)."""
         if self.kind == "identity":
-            return 1.0
+            return float(self.sense)
         if self.kind == "linear":
-            return float(self.params[0])
+            return self.sense * float(self.params[0])
         if self.kind == "tanh":
-            return float(self.params[0] + self.params[1])
+            return self.sense * float(self.params[0] + self.params[1])
         if not self.x_nodes:
             return 0.0
         h = 1e-6 * self.x_nodes[0]
-        return float(self._G(np.array([h]))[0] / h)
+        return self.sense * float(self._G(np.array([h]))[0] / h)
 
     def ratio(self, x: Any) -> Any:
         """``g(x) / x`` with its limit ``g'(0)`` at ``x = 0``."""
@@ -168,7 +178,7 @@ class MonotoneOddMap:
         return float(out) if out.ndim == 0 else out
 
     def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"kind": self.kind}
+        d: dict[str, Any] = {"kind": self.kind, "sense": self.sense}
         if self.params:
             d["params"] = list(self.params)
         if self.x_nodes:
@@ -178,7 +188,8 @@ class MonotoneOddMap:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> MonotoneOddMap:
-        return cls(str(d["kind"]), tuple(d.get("params", ())), tuple(d.get("x_nodes", ())), tuple(d.get("y_nodes", ())))
+        return cls(str(d["kind"]), tuple(d.get("params", ())), tuple(d.get("x_nodes", ())), tuple(d.get("y_nodes", ())),
+                   int(d.get("sense", 1)))
 
 
 def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]):
@@ -191,6 +202,11 @@ def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]
 
 def fit_monotone_odd(x: Sequence[float], y: Sequence[float], w: Sequence[float], kind: str = "pchip") -> MonotoneOddMap:
     """Fit an odd monotone map ``y ~ g(x)`` by weighted least squares.
+
+    The map's sense comes from the data: ``-1`` (non-increasing) when the
+    weighted correlation of the folded points is negative (the measurement
+    turns the other way than the simulation), else ``+1``; the fit is then of
+    ``sense * y`` by a non-decreasing ``G``.
 
     Parameters
     ----------
@@ -205,6 +221,13 @@ def fit_monotone_odd(x: Sequence[float], y: Sequence[float], w: Sequence[float],
     X, Y, W = _fold(np.asarray(x), np.asarray(y), np.asarray(w))
     if len(X) == 0:
         raise ValueError("no measurement where the simulation turns: nothing to fit")
+    sense = -1 if float(np.sum(W * X * Y)) < 0 else 1
+    fitted = _fit_nondecreasing(X, sense * Y, W, kind)
+    return fitted if sense == 1 else MonotoneOddMap(fitted.kind, fitted.params, fitted.x_nodes, fitted.y_nodes, -1)
+
+
+def _fit_nondecreasing(X: NDArray[np.float64], Y: NDArray[np.float64], W: NDArray[np.float64], kind: str) -> MonotoneOddMap:
+    """``G`` non-decreasing with ``G(0) = 0`` fitted to folded points ``(X > 0, Y)``."""
     if kind == "linear":
         c = max(float(np.sum(W * X * Y) / np.sum(W * X * X)), 0.0)
         return MonotoneOddMap("linear", (c,))
@@ -312,6 +335,13 @@ class SettingCorrection:
         (``None`` when no straight gait was measured): used for primitives that do not turn
         in the simulation instead of the limit ``g'(0) / h'(0)``.
     measured : the measurements it was fitted to.
+    arc_length_ratio, arc_ratio_below_rad : measured / simulated arc length per cycle as an
+        even function of dtheta_sim, used instead of ``[g(x)/x] / [h(k)/k]`` for
+        ``|dtheta_sim| <= arc_ratio_below_rad``: when some measured setting's curvature was not
+        measurable (a trial too straight for the circle fit), up to that setting's simulated turn
+        or the first one with a measured curvature, whichever is larger; there ``h`` is only
+        extrapolated and says nothing (a robot whose arcs are too wide for the circle fit still
+        has a measured arc length). ``inf`` when no curvature was measured at all.
     """
 
     dtheta: MonotoneOddMap
@@ -324,6 +354,8 @@ class SettingCorrection:
     measured: tuple[tuple[float, float, str], ...] = ()
     transfer_curvature: OddPiecewise | None = None
     transfer_gamma: OddPiecewise | None = None
+    arc_length_ratio: OddPiecewise | None = None
+    arc_ratio_below_rad: float = 0.0
 
     def arc_ratio(self, dtheta_sim: float, curvature_sim: float) -> float:
         """Calibrated / simulated arc length per cycle: ``[g(x)/x] / ([h(k)/k] f(x))``.
@@ -333,8 +365,13 @@ class SettingCorrection:
         """
         if abs(dtheta_sim) < 1e-9 and self.straight_step_ratio is not None:
             return float(self.straight_step_ratio)
-        rg = float(self.dtheta.ratio(dtheta_sim))
-        rh = float(self.curvature.ratio(curvature_sim))
+        if (self.arc_length_ratio is not None and self.arc_length_ratio.x_nodes
+                and abs(dtheta_sim) <= self.arc_ratio_below_rad + 1e-12):
+            return float(self.arc_length_ratio(dtheta_sim))
+        # |g(x)/x| / |h(k)/k|: when the measurement turns the other way both maps reverse the sense
+        # (g(x)/x and h(k)/k both negative); the arc length keeps its sign
+        rg = abs(float(self.dtheta.ratio(dtheta_sim)))
+        rh = abs(float(self.curvature.ratio(curvature_sim)))
         if self.transfer_curvature is not None and self.transfer_curvature.x_nodes:
             rh *= float(self.transfer_curvature(dtheta_sim))
         return rg / rh if rh > 1e-12 else 1.0
@@ -349,10 +386,12 @@ class SettingCorrection:
 
     def to_dict(self) -> dict[str, Any]:
         return {"straight_step_ratio": self.straight_step_ratio,
+                "arc_length_ratio": None if self.arc_length_ratio is None else self.arc_length_ratio.to_dict(),
+                "arc_ratio_below_rad": self.arc_ratio_below_rad if math.isfinite(self.arc_ratio_below_rad) else None,
                 "transfer_curvature": None if self.transfer_curvature is None else self.transfer_curvature.to_dict(),
                 "transfer_gamma_rad": None if self.transfer_gamma is None else self.transfer_gamma.to_dict(),
-                "straight_step_limit_ratio": (self.dtheta.slope0() / self.curvature.slope0()
-                                              if self.curvature.slope0() > 1e-12 else None),
+                "straight_step_limit_ratio": (abs(self.dtheta.slope0() / self.curvature.slope0())
+                                              if abs(self.curvature.slope0()) > 1e-12 else None),
                 "dtheta": self.dtheta.to_dict(), "curvature": self.curvature.to_dict(),
                 "gamma_offset": self.gamma_offset.to_dict(), "sigma_dtheta_rad": self.sigma_dtheta.to_dict(),
                 "sigma_arc_length_rel": self.sigma_arc_rel.to_dict(), "sigma_gamma_rad": self.sigma_gamma.to_dict(),
@@ -426,10 +465,21 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
     floor_dth = math.radians(0.25)
     floor_k = 0.02 * max(float(np.max(np.abs(y_k), initial=0.0)), 1e-3)
     g = fit_monotone_odd(x_dth, y_dth, _weights(std_dth, n, floor_dth), model)
+    # where a setting's curvature could not be measured, h says nothing: the arc length follows the measured one
+    arc_sim = np.array([b.arc_length_m for b in s])
+    ok = arc_sim > 1e-9
+    arc_meas = OddPiecewise.fit(x_dth[ok], np.array([a.arc_length_m for a in m])[ok] / arc_sim[ok], n[ok], even=True)
+    unmeasured = np.abs(x_dth[~ck])
+    below = 0.0
+    if unmeasured.size:   # up to the next setting whose curvature was measured, h is only an extrapolation
+        top = float(unmeasured.max())
+        beyond = np.abs(x_dth[ck])[np.abs(x_dth[ck]) > top + 1e-12]
+        below = float(beyond.min()) if beyond.size else math.inf
     try:
         h = fit_monotone_odd(x_k, y_k, _weights(std_k, n[ck], floor_k), model)
     except ValueError:
-        h = MonotoneOddMap("identity")
+        h = MonotoneOddMap("identity", sense=g.sense)
+        below = math.inf
     x_fwd = np.array([_fwd(b.dtheta_rad, a.direction) for a, b in zip(m, s, strict=True)])
     dg = OddPiecewise.fit(x_fwd, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s, strict=True)]), n)
     sd = OddPiecewise.fit(x_dth, std_dth, n, even=True)
@@ -441,7 +491,8 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
     if straight:
         w = np.array([a.n_trials for a, _ in straight], dtype=float)
         ratio = float(np.sum(w * [a.arc_length_m / b.arc_length_m for a, b in straight]) / np.sum(w))
-    return SettingCorrection(g, h, dg, sd, sa, sg, ratio, tuple(x.key for x in m))
+    return SettingCorrection(g, h, dg, sd, sa, sg, ratio, tuple(x.key for x in m), arc_length_ratio=arc_meas,
+                             arc_ratio_below_rad=below if below > 1e-9 else 0.0)
 
 
 def fit_correction(measurements: Sequence[Measurement], sim_measured: Sequence[TrialMeasurement],
@@ -729,7 +780,8 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
         if abs(sm.dtheta_rad) > 1e-9 and sm.dtheta_rad * m.dtheta_rad < 0 and abs(m.dtheta_rad) > max(2 * se, math.radians(0.5)):
             warn.append(f"A3={m.a3_deg:g} k1={m.k1:g} {m.direction}: measured heading change "
                         f"{math.degrees(m.dtheta_rad):+.2f} deg/cycle has the opposite sign to the simulation's "
-                        f"{math.degrees(sm.dtheta_rad):+.2f}: check the sign convention of A3 (positive = CCW)")
+                        f"{math.degrees(sm.dtheta_rad):+.2f}: the calibrated library turns the measured way "
+                        f"(if that is not what the robot did, check the sign convention of A3 in the tracks)")
     for w in warn:
         log.warning("%s: %s", source, w)
     return CalibrationResult(cal, corr, tuple(usable), tuple(unused), tuple(sim_meas), tuple(cal_meas), tuple(res),
