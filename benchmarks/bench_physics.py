@@ -15,13 +15,18 @@ world, the overhead-tracker stand-in) runs each scenario's plan with
 * ``gm-closed``: the uncalibrated GM library (``primitives/robophysical.gm-sim.json``);
 * ``default-closed``: the shipped default library (``primitives/robophysical.calibrated.json``);
 * ``cal-open``: the calibrated library's plan replayed open loop;
-* ``KEY-closed`` / ``KEY-open`` for a library given as ``--lib KEY=PATH`` (another gait's
-  plant-calibrated library, say);
+* ``const-closed`` / ``const-open``: the same with the gait ``benchmarks/gaits/constant_turning.yaml``
+  (the shipped gait with a constant turning wave, which turns about 3 x more on the plant): its GM
+  library, the plant's experiments and their calibration are made into ``benchmarks/out/`` when
+  missing (or give ``--lib const=PATH``);
+* ``KEY-closed`` / ``KEY-open`` for a library given as ``--lib KEY=PATH``;
 
-for ``--seeds`` seeds (tracker noise) on the physics file's default terrain, and ``cal-closed``
-for ``--sweep-seeds`` seeds on each ``--sweep-terrains`` terrain (with the carpet-calibrated
-library: the robot taken to another ground). One plan per scenario and library (the planner's
-smoothing has a time budget, so plans are made once and shared by the seeds). A run succeeds when
+for ``--seeds`` seeds (tracker noise) on the physics file's default terrain, and ``--sweep-config``
+(default ``const-closed``) for ``--sweep-seeds`` seeds on each ``--sweep-terrains`` terrain (with the
+carpet-calibrated library: the robot taken to another ground). One plan per scenario and library (the planner's
+smoothing has a time budget, so plans are made once and shared by the seeds; ``--time-limit``,
+default 15 s, for the first plan and every replan: the weakly turning plant libraries need more than
+the CLI's 5 s on a loaded machine). A run succeeds when
 the true pose is within the goal tolerance and no segment or leg touched an obstacle (antenna
 contacts allowed). Runs stop at ``max(60, 2.5 x the plan's cycles)`` cycles.
 
@@ -54,16 +59,19 @@ ROOT = Path(__file__).resolve().parents[1]
 _JOBS: list[dict] = []          # filled before the worker processes fork (they inherit it)
 
 
-def _make_calibrated(path: Path, terrain: str | None) -> None:
+def _make_calibrated(path: Path, sim: Path, gait: Path | None = None) -> None:
+    """Plant experiments of ``sim``'s gait (built from ``gait`` first when given) and their calibration."""
+    exe = [sys.executable, "-c", "from arcnav.cli.main import main; main()"]
+    if gait is not None and not sim.exists():
+        cmd = exe + ["primitives", "build", "--gait", str(gait), "--k1", "0", "--out", str(sim)]
+        print("building:", " ".join(cmd[3:]), flush=True)
+        subprocess.run(cmd, check=True)
     tracks = path.with_suffix(".tracks.csv")
-    exe = [sys.executable, "-m", "arcnav.cli.main"]
-    cmd = exe + ["sim", "experiment", "--k1", "0", "--trials", "5", "--out", str(tracks)]
-    if terrain:
-        cmd += ["--terrain", terrain]
-    print("making the plant-calibrated library:", " ".join(cmd[2:]), flush=True)
+    cmd = exe + ["sim", "experiment", "--library", str(sim), "--k1", "0", "--trials", "5", "--out", str(tracks),
+                 "--plot", str(path.with_suffix(".png"))]
+    print("plant experiments:", " ".join(cmd[3:]), flush=True)
     subprocess.run(cmd, check=True)
-    subprocess.run(exe + ["calibrate", str(tracks), "--library", str(ROOT / "primitives" / "robophysical.gm-sim.json"),
-                          "--out", str(path)], check=True)
+    subprocess.run(exe + ["calibrate", str(tracks), "--library", str(sim), "--out", str(path)], check=True)
 
 
 def _run_one(k: int) -> dict:
@@ -108,12 +116,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--sweep-seeds", type=int, default=3)
     ap.add_argument("--sweep-terrains", default="linoleum,rugose")
-    ap.add_argument("--configs", default="cal-closed,gm-closed,default-closed,cal-open")
+    ap.add_argument("--configs", default="const-closed,const-open,cal-closed,gm-closed,default-closed,cal-open")
+    ap.add_argument("--sweep-config", default="const-closed", help="the configuration run on the sweep terrains")
     ap.add_argument("--maps", nargs="*", default=sorted(glob.glob(str(ROOT / "maps" / "*.yaml"))))
     ap.add_argument("--cal-library", type=Path, default=ROOT / "benchmarks" / "out" / "robophysical.plant-calibrated.json")
     ap.add_argument("--lib", action="append", default=[], metavar="KEY=PATH",
                     help="another library, used by configs KEY-closed / KEY-open (e.g. a gait chosen on the plant)")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--time-limit", type=float, default=15.0, help="planning time limit, first plan and replans (s)")
     ap.add_argument("--tracking-faults", choices=("warn", "stop"), default="warn")
     ap.add_argument("--out", type=Path, default=None, help="also write every run as a JSON line here")
     args = ap.parse_args(argv)
@@ -127,9 +137,10 @@ def main(argv: list[str] | None = None) -> int:
     from arcnav.sim.physics import load_physics, physics_path_for
 
     spec = load_physics(physics_path_for("robophysical"))
+    out_dir = ROOT / "benchmarks" / "out"
     if not args.cal_library.exists():
         args.cal_library.parent.mkdir(parents=True, exist_ok=True)
-        _make_calibrated(args.cal_library, None)
+        _make_calibrated(args.cal_library, ROOT / "primitives" / "robophysical.gm-sim.json")
     libs = {"cal": args.cal_library, "gm": ROOT / "primitives" / "robophysical.gm-sim.json",
             "default": ROOT / "primitives" / "robophysical.calibrated.json"}
     for item in args.lib:
@@ -137,6 +148,12 @@ def main(argv: list[str] | None = None) -> int:
         if not key or not path or "-" in key:
             ap.error(f"--lib wants KEY=PATH with a KEY without '-', got {item!r}")
         libs[key] = Path(path)
+    if "const" not in libs:   # the constant turning wave's plant-calibrated library (made when missing)
+        libs["const"] = out_dir / "robophysical.constant.plant-calibrated.json"
+    if any(c.startswith("const-") for c in args.configs.split(",")) and not libs["const"].exists():
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _make_calibrated(libs["const"], out_dir / "robophysical.constant.gm-sim.json",
+                         ROOT / "benchmarks" / "gaits" / "constant_turning.yaml")
     sm = load_servo_map(spec.servo_map_path)
     if args.tracking_faults == "warn":
         sm = dataclasses.replace(sm, fault_actions=dataclasses.replace(sm.fault_actions, tracking_error=False))
@@ -151,9 +168,9 @@ def main(argv: list[str] | None = None) -> int:
         m = load_map(mp)
         sc = m.scenario
         q = Query(sc.start, sc.goal, sc.goal_tol_xy_m, min(sc.goal_tol_theta_rad, math.pi))
-        for key in sorted({c.split("-")[0] for c in configs} | ({"cal"} if sweep else set())):
+        for key in sorted({c.split("-")[0] for c in configs} | ({args.sweep_config.split("-")[0]} if sweep else set())):
             lib = loaded.setdefault(key, load_library(libs[key]))
-            env = ExecEnv(m, lib, PlannerOptions(), map_name=mp, library_name=str(libs[key]))
+            env = ExecEnv(m, lib, PlannerOptions(time_limit_s=args.time_limit), map_name=mp, library_name=str(libs[key]))
             t0 = time.perf_counter()
             try:
                 plan = plan_query(env.context(()), q)
@@ -170,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
                 _add_job(plans[(mp, key)], mp, cfg, mode == "open", seed, None, sm)
         for ter in sweep:
             for seed in range(args.sweep_seeds):
-                _add_job(plans[(mp, "cal")], mp, "cal-closed", False, seed, ter, sm)
+                key, mode = args.sweep_config.split("-")
+                _add_job(plans[(mp, key)], mp, args.sweep_config, mode == "open", seed, ter, sm)
     jobs = [k for k, j in enumerate(_JOBS) if j["plan"] is not None]
     print(f"{len(jobs)} runs ({len(_JOBS) - len(jobs)} without a plan)", flush=True)
     results: list[dict] = [{"map": j["map_name"], "config": j["config"], "terrain": j["terrain"] or "default",
@@ -209,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     print(head)
     print("|" + "---|" * 10)
     for ter in ["default"] + sweep:
-        for cfg in configs if ter == "default" else ["cal-closed"]:
+        for cfg in configs if ter == "default" else [args.sweep_config]:
             for mp in args.maps:
                 rows = [r for r in results if r["map"] == Path(mp).stem and r["config"] == cfg and r["terrain"] == ter]
                 if rows:

@@ -324,10 +324,13 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 
 
 def _label(step: PlanStep) -> str:
+    """``CCW 12deg``: the turning sense from the step's own heading change (never from the sign of A3:
+    a robot may turn CW for A3 > 0), the magnitude of A3."""
     a = step.a3_deg
     if abs(a) < 0.05:
         return "FWD" if step.direction == "forward" else "BWD"
-    sense = "CCW" if a > 0 else "CW"
+    turn = float(se2.angle_diff(step.end_pose[2], step.start_pose[2]))
+    sense = "CCW" if turn > 0 else ("CW" if turn < 0 else ("A3+" if a > 0 else "A3-"))
     mag = f"{abs(a):.0f}" if abs(abs(a) - round(abs(a))) < 0.05 else f"{abs(a):.1f}"
     suffix = "" if step.direction == "forward" else " BWD"
     return f"{sense} {mag}deg{suffix}"

@@ -157,10 +157,10 @@ class Primitive:
 
     @property
     def sense(self) -> str:
-        """``"CCW"``, ``"CW"`` or ``"FWD"``/``"BWD"`` (straight) for summaries."""
-        if self.a3_deg > 0:
+        """``"CCW"``, ``"CW"`` (from the sign of the heading change, never of A3) or ``"FWD"``/``"BWD"``."""
+        if self.dtheta_rad > 1e-9:
             return "CCW" if self.direction == "forward" else "CCW-BWD"
-        if self.a3_deg < 0:
+        if self.dtheta_rad < -1e-9:
             return "CW" if self.direction == "forward" else "CW-BWD"
         return "FWD" if self.direction == "forward" else "BWD"
 

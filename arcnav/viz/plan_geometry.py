@@ -204,6 +204,11 @@ class PlanGeometry:
     def n_steps(self) -> int:
         return len(self.primitive_ids)
 
+    @property
+    def turn_rad(self) -> NDArray[np.float64]:
+        """``(N,)`` heading change of each step (CCW positive): what its colour says, whatever A3's sign."""
+        return np.asarray(se2.angle_diff(self.step_ends[:, 2], self.step_starts[:, 2]), dtype=float).reshape(-1)
+
 
 def _step_arcs(library: PrimitiveLibrary, ids: Sequence[str], starts: NDArray[np.float64],
                ends: NDArray[np.float64]) -> list[NDArray[np.float64]]:

@@ -193,10 +193,11 @@ def _log_map(rec: rr.RecordingStream, map: Map) -> None:
     rec.log("log/summary", rr.TextLog(_map_summary(map), level=rr.TextLogLevel.INFO), static=True)
 
 
-def _arc_color(a3_deg: float) -> tuple[int, int, int, int]:
-    if a3_deg > 1e-9:
+def _arc_color(turn_rad: float) -> tuple[int, int, int, int]:
+    """Orange for a CCW arc, purple for CW, green straight: by the arc's heading change (not the sign of A3)."""
+    if turn_rad > 1e-9:
         return _C_ARC_CCW
-    if a3_deg < -1e-9:
+    if turn_rad < -1e-9:
         return _C_ARC_CW
     return _C_ARC_STRAIGHT
 
@@ -244,7 +245,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
                                                draw_order=_DRAW_PATH), static=True)
     if geo.n_steps:
         rec.log("world/plan/arcs",
-                rr.LineStrips2D(list(geo.arcs), colors=[_arc_color(a) for a in geo.a3_deg], radii=_THICK,
+                rr.LineStrips2D(list(geo.arcs), colors=[_arc_color(t) for t in geo.turn_rad], radii=_THICK,
                                 labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
                                 show_labels=False, draw_order=_DRAW_ARCS), static=True)
     if tree is not None:

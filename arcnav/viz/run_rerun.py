@@ -99,7 +99,7 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         rec.log("world/plan/path", rr.LineStrips2D([first.path[:, :2]], colors=rl._C_PATH, radii=rl._LINE,
                                                    draw_order=rl._DRAW_PATH), static=True)
         if first.n_steps:
-            rec.log("world/plan/arcs", rr.LineStrips2D(list(first.arcs), colors=[rl._arc_color(a) for a in first.a3_deg],
+            rec.log("world/plan/arcs", rr.LineStrips2D(list(first.arcs), colors=[rl._arc_color(t) for t in first.turn_rad],
                                                        radii=rl._THICK, draw_order=rl._DRAW_ARCS), static=True)
         arrow_m = 0.6 * library.body_length_m
         o, v = _arrow(np.asarray([plans[0][2].start, plans[0][2].goal]), arrow_m)
