@@ -296,7 +296,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             extra = lambda rec: log_physics_body(rec, frames, float(lib.robot["segment_length_m"]),  # noqa: E731
                                                  float(lib.robot["segment_width_m"]))
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
-            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None, extra=extra)
+            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None,
+                              contact_radius_m=opts.contact_radius_m, extra=extra)
     _summary(fin, robot)
     if fin.get("success"):
         return 0

@@ -97,10 +97,10 @@ def log_physics_body(rec: rr.RecordingStream, frames: BodyFrames, segment_length
 def log_body_recording(path: str | Path, frames: Sequence[BodyFrames], segment_length_m: float, segment_width_m: float,
                        name: str = "arcnav sim", notes: Sequence[str] = ()) -> Path:
     """Write a recording of physics bodies (e.g. an experiment's trials) to ``path``."""
-    from arcnav.viz.rerun_log import APP_ID, WORLD_FLIP_SCALE  # noqa: PLC0415
+    from arcnav.viz.rerun_common import WORLD_FLIP_SCALE  # noqa: PLC0415
 
     p = Path(path)
-    rec = rr.RecordingStream(APP_ID, recording_id=f"{name}-{len(frames)}", send_properties=False)
+    rec = rr.RecordingStream("arcnav_sim", recording_id=f"{name}-{len(frames)}", send_properties=False)
     rec.set_log_time_enabled(False)
     rec.set_log_tick_enabled(False)
     bp = rrb.Blueprint(rrb.Horizontal(
@@ -112,8 +112,8 @@ def log_body_recording(path: str | Path, frames: Sequence[BodyFrames], segment_l
     try:
         rec.send_recording_name(name)
         rec.log("world", rr.Transform3D(scale=WORLD_FLIP_SCALE), static=True)
-        for line in notes:
-            rec.log("log/notes", rr.TextLog(line, level=rr.TextLogLevel.INFO), static=True)
+        if notes:
+            rec.log("log/notes", rr.TextLog("\n".join(notes), level=rr.TextLogLevel.INFO), static=True)
         for f in frames:
             log_physics_body(rec, f, segment_length_m, segment_width_m)
     finally:
