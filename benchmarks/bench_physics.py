@@ -126,7 +126,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=15.0, help="planning time limit, first plan and replans (s)")
     ap.add_argument("--tracking-faults", choices=("warn", "stop"), default="warn")
     ap.add_argument("--out", type=Path, default=None, help="also write every run as a JSON line here")
+    ap.add_argument("--table", type=Path, default=None, help="only print the table of the runs in this JSON-lines file")
     args = ap.parse_args(argv)
+    if args.table is not None:
+        rows = [json.loads(x) for x in args.table.read_text(encoding="utf-8").splitlines() if x.strip()]
+        _print_table(rows, sorted({r["map"] for r in rows}), sorted({r["config"] for r in rows}),
+                     sorted({r["terrain"] for r in rows} - {"default"}), None)
+        return 0
 
     from arcnav.execution.step import ExecEnv
     from arcnav.maps import load_map
@@ -222,23 +228,27 @@ def main(argv: list[str] | None = None) -> int:
     if out is not None:
         out.close()
     print(f"\nall runs: {time.perf_counter() - t_all:.0f} s wall; load average now {os.getloadavg()[0]:.1f}\n")
+    _print_table(results, [Path(mp).stem for mp in args.maps], configs, sweep, args.sweep_config)
+    return 0
+
+
+def _print_table(results: list[dict], maps: list[str], configs: list[str], sweep: list[str], sweep_config: str | None) -> None:
     head = ("| scenario / config | success | median true error m | median cycles | replans | runs with body contact | "
             "runs with tracking fault | fault stops | median wall s | real-time factor |")
     print(head)
     print("|" + "---|" * 10)
     for ter in ["default"] + sweep:
-        for cfg in configs if ter == "default" else [args.sweep_config]:
-            for mp in args.maps:
-                rows = [r for r in results if r["map"] == Path(mp).stem and r["config"] == cfg and r["terrain"] == ter]
+        for cfg in configs if (ter == "default" or sweep_config is None) else [sweep_config]:
+            for mp in maps:
+                rows = [r for r in results if r["map"] == mp and r["config"] == cfg and r["terrain"] == ter]
                 if rows:
-                    print(_fmt_rows(rows, f"{Path(mp).stem} / {cfg}{'' if ter == 'default' else ' / ' + ter}"))
+                    print(_fmt_rows(rows, f"{mp} / {cfg}{'' if ter == 'default' else ' / ' + ter}"))
             rows = [r for r in results if r["config"] == cfg and r["terrain"] == ter]
             if rows:
                 print(_fmt_rows(rows, f"**all / {cfg}{'' if ter == 'default' else ' / ' + ter}**"))
     ph = [r["physics_s"] / r["wall_s"] for r in results if r["wall_s"] > 0]
     if ph:
         print(f"\nphysics share of the wall time (median over runs, planning included): {statistics.median(ph):.0%}")
-    return 0
 
 
 def _add_job(plan_entry: tuple, mp: str, cfg: str, open_loop: bool, seed: int, terrain: str | None, sm) -> None:

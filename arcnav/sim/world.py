@@ -19,6 +19,7 @@ Pure functions of their inputs (no MuJoCo here).
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -212,18 +213,28 @@ def obstacle_shapes(world: Map, height_m: float) -> list[StaticShape]:
     return out
 
 
-def wall_shapes(world: Map, height_m: float, thickness_m: float) -> list[StaticShape]:
-    """Four walls just outside the map's bounds (the planner's 'outside is blocked')."""
+def wall_shapes(world: Map, height_m: float, thickness_m: float, piece_m: float = 1.0) -> list[StaticShape]:
+    """Walls just outside the map's bounds (the planner's 'outside is blocked'), in pieces of at most
+    ``piece_m`` so that MuJoCo's broad phase can discard the far ones (one 30 m box overlaps everything)."""
     xmin, ymin, xmax, ymax = world.bounds
     t, hz = float(thickness_m), 0.5 * float(height_m)
-    w, h = xmax - xmin, ymax - ymin
-    cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
-    return [
-        StaticShape("box", (cx, ymin - 0.5 * t), (0.5 * w + t, 0.5 * t, hz), label="edge south"),
-        StaticShape("box", (cx, ymax + 0.5 * t), (0.5 * w + t, 0.5 * t, hz), label="edge north"),
-        StaticShape("box", (xmin - 0.5 * t, cy), (0.5 * t, 0.5 * h, hz), label="edge west"),
-        StaticShape("box", (xmax + 0.5 * t, cy), (0.5 * t, 0.5 * h, hz), label="edge east"),
-    ]
+    out: list[StaticShape] = []
+
+    def run(label: str, a: float, b: float, fixed: float, along_x: bool) -> None:
+        n = max(1, int(math.ceil((b - a) / piece_m)))
+        edges = np.linspace(a, b, n + 1)
+        for k, (lo, hi) in enumerate(itertools.pairwise(edges)):
+            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            if along_x:
+                out.append(StaticShape("box", (float(c), fixed), (float(h), 0.5 * t, hz), label=f"edge {label} {k}"))
+            else:
+                out.append(StaticShape("box", (fixed, float(c)), (0.5 * t, float(h), hz), label=f"edge {label} {k}"))
+
+    run("south", xmin - t, xmax + t, ymin - 0.5 * t, True)
+    run("north", xmin - t, xmax + t, ymax + 0.5 * t, True)
+    run("west", ymin, ymax, xmin - 0.5 * t, False)
+    run("east", ymin, ymax, xmax + 0.5 * t, False)
+    return out
 
 
 @dataclass(frozen=True)
