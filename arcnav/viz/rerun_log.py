@@ -92,8 +92,8 @@ def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static:
                                             draw_order=DrawOrder.PATH), static=static)
     if geo.n_steps:
         rec.log(f"{base}/arcs",
-                rr.LineStrips2D(list(geo.arcs), colors=[pal.turn_color(a, d) for a, d in zip(geo.a3_deg, geo.directions,
-                                                                                             strict=True)],
+                rr.LineStrips2D(list(geo.arcs), colors=[pal.turn_color(a, d, t) for a, d, t in zip(geo.a3_deg, geo.directions,
+                                                                                                   geo.turn_rad, strict=True)],
                                 radii=Radius.ARC,
                                 labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
                                 show_labels=False, draw_order=DrawOrder.ARCS), static=static)
@@ -180,8 +180,9 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
         rec.send_columns("metrics/heading_deg", indexes=cycle_idx,
                          columns=rr.Scalars.columns(scalars=np.degrees(np.unwrap(geo.step_starts[:, 2]))))
         rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
-            text=[f"cycle {k}: {pid}, A3 {a3:+.2f} deg {d} ({pal.turn_sense(a3, d)})"
-                  for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, strict=True))],
+            text=[f"cycle {k}: {pid}, A3 {a3:+.2f} deg {d} ({pal.turn_sense(a3, d, t)})"
+                  for k, (pid, a3, d, t) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, geo.turn_rad,
+                                                          strict=True))],
             level=[rr.TextLogLevel.DEBUG] * n))
     # The pose arrow at every cycle start, and the end pose closing the last cycle.
     ends = geo.step_ends[-1:] if n else geo.path[-1:]
