@@ -95,21 +95,25 @@ SERIES_SIGMA: RGBA = (0, 185, 225, 255)
 FREE_U8, OCCUPIED_U8, UNKNOWN_U8 = 235, 40, 150
 
 
-def turn_sense(a3_deg: float, direction: str = "forward") -> str:
+def turn_sense(a3_deg: float, direction: str = "forward", turn_rad: float | None = None) -> str:
     """The sense the heading turns in a cycle: ``"ccw"``, ``"cw"`` or ``"straight"`` (A3 = 0).
 
-    A3 > 0 turns counter-clockwise walking forward and clockwise walking
-    backward (the flipped w1 mirrors the turn).
+    ``turn_rad`` (the cycle's heading change, e.g. :attr:`PlanGeometry.turn_rad`) decides when given:
+    a robot may turn CW for A3 > 0 (the MuJoCo plant does), so nothing may assume the sign. Without
+    it, the GM model's convention: A3 > 0 turns counter-clockwise walking forward and clockwise
+    walking backward (the flipped w1 mirrors the turn).
     """
     if abs(a3_deg) <= STRAIGHT_A3_DEG:
         return "straight"
+    if turn_rad is not None:
+        return "ccw" if turn_rad > 0 else ("cw" if turn_rad < 0 else "straight")
     ccw = (a3_deg > 0) == (direction != "backward")
     return "ccw" if ccw else "cw"
 
 
-def turn_color(a3_deg: float, direction: str = "forward") -> RGBA:
+def turn_color(a3_deg: float, direction: str = "forward", turn_rad: float | None = None) -> RGBA:
     """The colour of a cycle's arc by the sense its heading turns (:func:`turn_sense`)."""
-    return {"ccw": TURN_CCW, "cw": TURN_CW, "straight": TURN_STRAIGHT}[turn_sense(a3_deg, direction)]
+    return {"ccw": TURN_CCW, "cw": TURN_CW, "straight": TURN_STRAIGHT}[turn_sense(a3_deg, direction, turn_rad)]
 
 
 def hex_color(rgba: RGBA) -> str:

@@ -63,6 +63,13 @@ class SettingCorrection:
         (``None`` when no straight gait was measured): used for primitives that do not turn
         in the simulation instead of the limit ``g'(0) / h'(0)``.
     measured : the measurements it was fitted to.
+    arc_length_ratio, arc_ratio_below_rad : measured / simulated arc length per cycle as an
+        even function of dtheta_sim, used instead of ``[g(x)/x] / [h(k)/k]`` for
+        ``|dtheta_sim| <= arc_ratio_below_rad``: when some measured setting's curvature was not
+        measurable (a trial too straight for the circle fit), up to that setting's simulated turn
+        or the first one with a measured curvature, whichever is larger; there ``h`` is only
+        extrapolated and says nothing (a robot whose arcs are too wide for the circle fit still
+        has a measured arc length). ``inf`` when no curvature was measured at all.
     """
 
     dtheta: MonotoneOddMap
@@ -75,6 +82,8 @@ class SettingCorrection:
     measured: tuple[tuple[float, float, str], ...] = ()
     transfer_curvature: OddPiecewise | None = None
     transfer_gamma: OddPiecewise | None = None
+    arc_length_ratio: OddPiecewise | None = None
+    arc_ratio_below_rad: float = 0.0
 
     def arc_ratio(self, dtheta_sim: float, curvature_sim: float) -> float:
         """Calibrated / simulated arc length per cycle: ``[g(x)/x] / ([h(k)/k] f(x))``.
@@ -84,8 +93,13 @@ class SettingCorrection:
         """
         if abs(dtheta_sim) < 1e-9 and self.straight_step_ratio is not None:
             return float(self.straight_step_ratio)
-        rg = float(self.dtheta.ratio(dtheta_sim))
-        rh = float(self.curvature.ratio(curvature_sim))
+        if (self.arc_length_ratio is not None and self.arc_length_ratio.x_nodes
+                and abs(dtheta_sim) <= self.arc_ratio_below_rad + 1e-12):
+            return float(self.arc_length_ratio(dtheta_sim))
+        # |g(x)/x| / |h(k)/k|: when the measurement turns the other way both maps reverse the sense
+        # (g(x)/x and h(k)/k both negative); the arc length keeps its sign
+        rg = abs(float(self.dtheta.ratio(dtheta_sim)))
+        rh = abs(float(self.curvature.ratio(curvature_sim)))
         if self.transfer_curvature is not None and self.transfer_curvature.x_nodes:
             rh *= float(self.transfer_curvature(dtheta_sim))
         return rg / rh if rh > 1e-12 else 1.0
@@ -100,10 +114,12 @@ class SettingCorrection:
 
     def to_dict(self) -> dict[str, Any]:
         return {"straight_step_ratio": self.straight_step_ratio,
+                "arc_length_ratio": None if self.arc_length_ratio is None else self.arc_length_ratio.to_dict(),
+                "arc_ratio_below_rad": self.arc_ratio_below_rad if math.isfinite(self.arc_ratio_below_rad) else None,
                 "transfer_curvature": None if self.transfer_curvature is None else self.transfer_curvature.to_dict(),
                 "transfer_gamma_rad": None if self.transfer_gamma is None else self.transfer_gamma.to_dict(),
-                "straight_step_limit_ratio": (self.dtheta.slope0() / self.curvature.slope0()
-                                              if self.curvature.slope0() > 1e-12 else None),
+                "straight_step_limit_ratio": (abs(self.dtheta.slope0() / self.curvature.slope0())
+                                              if abs(self.curvature.slope0()) > 1e-12 else None),
                 "dtheta": self.dtheta.to_dict(), "curvature": self.curvature.to_dict(),
                 "gamma_offset": self.gamma_offset.to_dict(), "sigma_dtheta_rad": self.sigma_dtheta.to_dict(),
                 "sigma_arc_length_rel": self.sigma_arc_rel.to_dict(), "sigma_gamma_rad": self.sigma_gamma.to_dict(),
@@ -177,10 +193,21 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
     floor_dth = math.radians(0.25)
     floor_k = 0.02 * max(float(np.max(np.abs(y_k), initial=0.0)), 1e-3)
     g = fit_monotone_odd(x_dth, y_dth, _weights(std_dth, n, floor_dth), model)
+    # where a setting's curvature could not be measured, h says nothing: the arc length follows the measured one
+    arc_sim = np.array([b.arc_length_m for b in s])
+    ok = arc_sim > 1e-9
+    arc_meas = OddPiecewise.fit(x_dth[ok], np.array([a.arc_length_m for a in m])[ok] / arc_sim[ok], n[ok], even=True)
+    unmeasured = np.abs(x_dth[~ck])
+    below = 0.0
+    if unmeasured.size:   # up to the next setting whose curvature was measured, h is only an extrapolation
+        top = float(unmeasured.max())
+        beyond = np.abs(x_dth[ck])[np.abs(x_dth[ck]) > top + 1e-12]
+        below = float(beyond.min()) if beyond.size else math.inf
     try:
         h = fit_monotone_odd(x_k, y_k, _weights(std_k, n[ck], floor_k), model)
     except ValueError:
-        h = MonotoneOddMap("identity")
+        h = MonotoneOddMap("identity", sense=g.sense)
+        below = math.inf
     x_fwd = np.array([_fwd(b.dtheta_rad, a.direction) for a, b in zip(m, s, strict=True)])
     dg = OddPiecewise.fit(x_fwd, np.array([a.gamma_rad - b.gamma_rad for a, b in zip(m, s, strict=True)]), n)
     sd = OddPiecewise.fit(x_dth, std_dth, n, even=True)
@@ -192,7 +219,8 @@ def _setting_correction(rows: list[tuple[Measurement, TrialMeasurement]], model:
     if straight:
         w = np.array([a.n_trials for a, _ in straight], dtype=float)
         ratio = float(np.sum(w * [a.arc_length_m / b.arc_length_m for a, b in straight]) / np.sum(w))
-    return SettingCorrection(g, h, dg, sd, sa, sg, ratio, tuple(x.key for x in m))
+    return SettingCorrection(g, h, dg, sd, sa, sg, ratio, tuple(x.key for x in m), arc_length_ratio=arc_meas,
+                             arc_ratio_below_rad=below if below > 1e-9 else 0.0)
 
 
 def fit_correction(measurements: Sequence[Measurement], sim_measured: Sequence[TrialMeasurement],

@@ -41,7 +41,12 @@ def _pava(y: NDArray[np.float64], w: NDArray[np.float64]) -> NDArray[np.float64]
 
 @dataclass(frozen=True)
 class MonotoneOddMap:
-    """An odd, monotone non-decreasing map ``g(x) = sign(x) G(|x|)``, ``G(0) = 0``.
+    """An odd, monotone map ``g(x) = sense sign(x) G(|x|)``, ``G(0) = 0``, ``G`` non-decreasing.
+
+    ``sense`` is ``+1`` (``g`` non-decreasing: the measurement turns the way the
+    simulation does) or ``-1`` (``g`` non-increasing: the measured turning has the
+    opposite sign to the simulated one, e.g. a robot for which ``A3 > 0`` turns
+    CW while the model says CCW). It is fitted, never assumed.
 
     ``kind``:
 
@@ -56,6 +61,11 @@ class MonotoneOddMap:
     params: tuple[float, ...] = ()
     x_nodes: tuple[float, ...] = ()
     y_nodes: tuple[float, ...] = ()
+    sense: int = 1
+
+    def __post_init__(self) -> None:
+        if self.sense not in (1, -1):
+            raise ValueError(f"sense must be 1 or -1, got {self.sense!r}")
 
     def _G(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.kind == "identity":
@@ -80,21 +90,21 @@ class MonotoneOddMap:
 
     def __call__(self, x: Any) -> Any:
         a = np.asarray(x, dtype=float)
-        out = np.sign(a) * self._G(np.abs(a))
+        out = self.sense * np.sign(a) * self._G(np.abs(a))
         return float(out) if out.ndim == 0 else out
 
     def slope0(self) -> float:
-        """``g'(0)`` (the limit of ``g(x) / x``)."""
+        """``g'(0)`` (the limit of ``g(x) / x``; negative when ``sense`` is -1)."""
         if self.kind == "identity":
-            return 1.0
+            return float(self.sense)
         if self.kind == "linear":
-            return float(self.params[0])
+            return self.sense * float(self.params[0])
         if self.kind == "tanh":
-            return float(self.params[0] + self.params[1])
+            return self.sense * float(self.params[0] + self.params[1])
         if not self.x_nodes:
             return 0.0
         h = 1e-6 * self.x_nodes[0]
-        return float(self._G(np.array([h]))[0] / h)
+        return self.sense * float(self._G(np.array([h]))[0] / h)
 
     def ratio(self, x: Any) -> Any:
         """``g(x) / x`` with its limit ``g'(0)`` at ``x = 0``."""
@@ -105,7 +115,7 @@ class MonotoneOddMap:
         return float(out) if out.ndim == 0 else out
 
     def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"kind": self.kind}
+        d: dict[str, Any] = {"kind": self.kind, "sense": self.sense}
         if self.params:
             d["params"] = list(self.params)
         if self.x_nodes:
@@ -115,7 +125,8 @@ class MonotoneOddMap:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> MonotoneOddMap:
-        return cls(str(d["kind"]), tuple(d.get("params", ())), tuple(d.get("x_nodes", ())), tuple(d.get("y_nodes", ())))
+        return cls(str(d["kind"]), tuple(d.get("params", ())), tuple(d.get("x_nodes", ())), tuple(d.get("y_nodes", ())),
+                   int(d.get("sense", 1)))
 
 
 def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]):
@@ -128,6 +139,11 @@ def _fold(x: NDArray[np.float64], y: NDArray[np.float64], w: NDArray[np.float64]
 
 def fit_monotone_odd(x: ArrayLike, y: ArrayLike, w: ArrayLike, kind: str = "pchip") -> MonotoneOddMap:
     """Fit an odd monotone map ``y ~ g(x)`` by weighted least squares.
+
+    The map's sense comes from the data: ``-1`` (non-increasing) when the
+    weighted correlation of the folded points is negative (the measurement
+    turns the other way than the simulation), else ``+1``; the fit is then of
+    ``sense * y`` by a non-decreasing ``G``.
 
     Parameters
     ----------
@@ -142,6 +158,13 @@ def fit_monotone_odd(x: ArrayLike, y: ArrayLike, w: ArrayLike, kind: str = "pchi
     X, Y, W = _fold(np.asarray(x), np.asarray(y), np.asarray(w))
     if len(X) == 0:
         raise ValueError("no measurement where the simulation turns: nothing to fit")
+    sense = -1 if float(np.sum(W * X * Y)) < 0 else 1
+    fitted = _fit_nondecreasing(X, sense * Y, W, kind)
+    return fitted if sense == 1 else MonotoneOddMap(fitted.kind, fitted.params, fitted.x_nodes, fitted.y_nodes, -1)
+
+
+def _fit_nondecreasing(X: NDArray[np.float64], Y: NDArray[np.float64], W: NDArray[np.float64], kind: str) -> MonotoneOddMap:
+    """``G`` non-decreasing with ``G(0) = 0`` fitted to folded points ``(X > 0, Y)``."""
     if kind == "linear":
         c = max(float(np.sum(W * X * Y) / np.sum(W * X * X)), 0.0)
         return MonotoneOddMap("linear", (c,))

@@ -205,7 +205,8 @@ def calibrate_library(sim: PrimitiveLibrary, measurements: Sequence[Measurement]
         if abs(sm.dtheta_rad) > 1e-9 and sm.dtheta_rad * m.dtheta_rad < 0 and abs(m.dtheta_rad) > max(2 * se, math.radians(0.5)):
             warn.append(f"A3={m.a3_deg:g} k1={m.k1:g} {m.direction}: measured heading change "
                         f"{math.degrees(m.dtheta_rad):+.2f} deg/cycle has the opposite sign to the simulation's "
-                        f"{math.degrees(sm.dtheta_rad):+.2f}: check the sign convention of A3 (positive = CCW)")
+                        f"{math.degrees(sm.dtheta_rad):+.2f}: the calibrated library turns the measured way "
+                        f"(if that is not what the robot did, check the sign convention of A3 in the tracks)")
     for w in warn:
         log.warning("%s: %s", source, w)
     return CalibrationResult(cal, corr, tuple(usable), tuple(unused), tuple(sim_meas), tuple(cal_meas), tuple(res),
