@@ -235,6 +235,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     state = exec_start(plan, opts)
     try:
+        bot: Any
         if robot == "sim":
             from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
 

@@ -41,7 +41,7 @@ def _robot_and_physics(robot: str | None, physics: Path | None, library: Path | 
     from arcnav.sim.physics import load_physics, physics_path_for  # noqa: PLC0415
 
     robot_is_file = robot is not None and Path(robot).suffix.lower() in (".yaml", ".yml", ".json")
-    if robot_is_file and physics is None:
+    if robot is not None and robot_is_file and physics is None:
         physics = physics_path_for(Path(robot))   # a robot file without a physics file: say so first
     if library is not None:
         lib_path = Path(library)

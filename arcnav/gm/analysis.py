@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -282,12 +283,12 @@ class AnalysisResult:
     load_profile_names: tuple[str, ...]
     load_table: Mapping[tuple[str, float], NDArray[np.float64]]  # (load model, k1) -> (P, L, 3)
     slopes: Mapping[tuple[str, float], NDArray[np.float64]]      # (load model, k1) -> small-A3 slopes of 1, sin, cos 2phi
-    search: object                                               # robust.RobustSearch
-    check: object | None                                         # robust.ProfileCheck of the robust choice
-    library_check: object                                        # robust.ProfileCheck of the gait's own profile
+    search: Any                                                  # robust.RobustSearch
+    check: Any                                                   # robust.ProfileCheck of the robust choice, or None
+    library_check: Any                                           # robust.ProfileCheck of the gait's own profile
     plant: list                                                  # robust.plant_comparison rows
     loads_cycle: Mapping[float, tuple]                           # A3 deg -> (phases, StaticLoads) of the robust choice
-    stiffness_sweep: Mapping[str, object]                        # foot stiffness -> dtheta of the plant's and robust profiles
+    stiffness_sweep: Mapping[str, Any]                           # foot stiffness -> dtheta of the plant's and robust profiles
 
 
 def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None, table_gait: Gait | None = None
@@ -321,7 +322,7 @@ def run_analysis(robot: Robot, gait: Gait, quick: bool = False, progress=None, t
         coarse_k1=(0.0, 0.4), progress=(lambda label: tick(0, label)))
     robust_prof = search.chosen_profile
     tick(1, "robust profile: check")
-    kw = {"a3_deg": np.arange(0.0, 20.01, 4.0 if quick else 1.0), "steps_per_cycle": steps if quick else 384}
+    kw: dict[str, Any] = {"a3_deg": np.arange(0.0, 20.01, 4.0 if quick else 1.0), "steps_per_cycle": steps if quick else 384}
     if quick:
         kw["directions"] = ("forward",)
     check = verify_profile(variants, robust_prof, **kw) if robust_prof is not None else None

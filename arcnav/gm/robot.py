@@ -280,10 +280,10 @@ class TurningProfile:
                 phs = "" if ph == 0 else f" + {math.degrees(ph):g} deg"
                 parts.append(f"{a:.4g} sin({hs}phi{phs})")
             return " + ".join(parts).replace("+ -", "- ")
-        h = "" if self.harmonic == 1 else f"{self.harmonic} "
-        ph = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
+        h_txt = "" if self.harmonic == 1 else f"{self.harmonic} "
+        ph_txt = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
         amp = "" if self.sin_amplitude == 1 else f"{self.sin_amplitude:g} "
-        s = f"{amp}sin({h}phi{ph})"
+        s = f"{amp}sin({h_txt}phi{ph_txt})"
         return s if self.offset == 0 else f"{self.offset:g} + {s}"
 
     def to_dict(self) -> dict[str, Any]:
@@ -635,7 +635,7 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
         def _seq(x: Any) -> bool:
             return isinstance(x, (list, tuple))
 
-        if not _seq(terms) or not all(_seq(t) and len(t) == 3 for t in terms):
+        if not isinstance(terms, (list, tuple)) or not all(_seq(t) and len(t) == 3 for t in terms):
             raise InputError(source, "'turning_terms' must be a list of [harmonic, amplitude, phase_rad] for a 'series' profile")
         for t in terms:
             if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in t):

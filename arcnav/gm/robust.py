@@ -21,6 +21,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -184,7 +185,7 @@ def _evaluate(members: NDArray[np.float64], variants: Sequence[LoadVariant], k1_
 def robust_profile_search(robot: Robot, gait: Gait, variants: Sequence[LoadVariant] | None = None,
                           k1_values: Sequence[float] = (0.0, 0.2, 0.4), coarse_deg: float = 10.0,
                           refine_deg: float = 2.5, n_refine: int = 3, coarse_a3_deg: Sequence[float] = (0, 1, 2, 4, 8, 12, 16, 20),
-                          fine_a3_deg: Sequence[float] | None = None, steps_per_cycle: int = 192,
+                          fine_a3_deg: Sequence[float] | NDArray[np.float64] | None = None, steps_per_cycle: int = 192,
                           coarse_k1: Sequence[float] = (0.0, 0.4),
                           progress: Callable[[str], None] | None = None) -> RobustSearch:
     """Search ``f = c + a sin(phi) + b cos(2 phi)`` for the most worst-case turning that is robust.
@@ -316,7 +317,7 @@ def plant_comparison(variants: Sequence[LoadVariant], steps_per_cycle: int = 384
     profs = plant_profiles()
     rows = []
     for case in plant_cases():
-        row = {"profile": case.profile, "a3_deg": case.a3_deg, "source": PLANT_SOURCE,
+        row: dict[str, Any] = {"profile": case.profile, "a3_deg": case.a3_deg, "source": PLANT_SOURCE,
                "plant_dtheta_deg": dict(zip((f"mu {m:g}" for m in PLANT_FRICTIONS), case.dtheta_deg, strict=True)),
                "plant_dx_bl": dict(zip((f"mu {m:g}" for m in PLANT_FRICTIONS), case.dx_bl, strict=True)),
                "gm_with_plant_loads_dtheta_deg": case.gm_loads_dtheta_deg, "gm": {}}

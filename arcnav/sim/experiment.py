@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.execution.robot_interface import CycleCommand
+from arcnav.primitives.control import Direction
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.primitives.tracks import Trial
 from arcnav.sim.physics import PhysicsSpec
@@ -126,7 +127,7 @@ def run_setting(library: PrimitiveLibrary, physics: PhysicsSpec, protocol: Exper
     else:
         plant, bus = plant_bus
     fps = physics.tracker.camera_fps if protocol.camera_fps is None else float(protocol.camera_fps)
-    cmds = [CycleCommand(c, a3, k1, direction) for c in range(protocol.settle_cycles + protocol.cycles)]
+    cmds = [CycleCommand(c, a3, k1, Direction(direction)) for c in range(protocol.settle_cycles + protocol.cycles)]
     shape = gait_shape(library, cmds[0], bus.wiring.step_lift_rad)
     out: list[TrialRecord] = []
     bodies: list[BodyFrames] = []
@@ -152,7 +153,10 @@ def run_setting(library: PrimitiveLibrary, physics: PhysicsSpec, protocol: Exper
         for c, cmd in enumerate(cmds):
             if c == protocol.settle_cycles:
                 t_meas = plant.time_s
-                remove = plant.add_sampler(fps, lambda p, cam=camera, out=frames: out.append((p.time_s, cam.measure_markers())))
+                def sample(p: Any, cam: Any = camera, out: list[Any] = frames) -> None:
+                    out.append((p.time_s, cam.measure_markers()))
+
+                remove = plant.add_sampler(fps, sample)
             obs = bot.execute(cmd)
             faults += [f"cycle {c}: {f.message}" for f in obs.faults]
             if not obs.completed:

@@ -177,20 +177,21 @@ def build_mjcf(ms: ModelSpec) -> str:
                                         "size": "0.012", "rgba": "0 1 1 1"})
         leg = i - 1
         for side in SIDES:
-            s = 1.0 if side == "L" else -1.0
-            hip = ET.SubElement(seg, "body", {"name": f"leg_{side}{leg}", "pos": _f(0, s * 0.5 * r.hip_width_m, 0)})
-            joint(hip, f"shoulder_{side}{leg}", (0, 0, 0), (0, 0, -s))
-            joint(hip, f"step_{side}{leg}", (0, 0, 0), (s, 0, 0))
+            sgn = 1.0 if side == "L" else -1.0
+            hip = ET.SubElement(seg, "body", {"name": f"leg_{side}{leg}", "pos": _f(0, sgn * 0.5 * r.hip_width_m, 0)})
+            joint(hip, f"shoulder_{side}{leg}", (0, 0, 0), (0, 0, -sgn))
+            joint(hip, f"step_{side}{leg}", (0, 0, 0), (sgn, 0, 0))
             ll = r.leg_length_m
-            _geom(hip, name=f"thigh_{side}{leg}", type="capsule", fromto=_f(0, 0, 0, 0, s * ll, 0), size=_f(b.leg_radius_m),
+            _geom(hip, name=f"thigh_{side}{leg}", type="capsule", fromto=_f(0, 0, 0, 0, sgn * ll, 0), size=_f(b.leg_radius_m),
                   mass=_f(_THIGH * m_leg), conaffinity=str(CONTYPE_OBSTACLE), material="leg", **robot_geom)
-            _geom(hip, name=f"shin_{side}{leg}", type="capsule", fromto=_f(0, s * ll, 0, 0, s * ll, -b.shin_length_m),
+            _geom(hip, name=f"shin_{side}{leg}", type="capsule", fromto=_f(0, sgn * ll, 0, 0, sgn * ll, -b.shin_length_m),
                   size=_f(b.leg_radius_m), mass=_f(_SHIN * m_leg), conaffinity=str(CONTYPE_OBSTACLE), material="leg",
                   **robot_geom)
-            _geom(hip, name=f"foot_{side}{leg}", type="sphere", pos=_f(0, s * ll, -b.shin_length_m), size=_f(b.foot_radius_m),
+            _geom(hip, name=f"foot_{side}{leg}", type="sphere", pos=_f(0, sgn * ll, -b.shin_length_m), size=_f(b.foot_radius_m),
                   mass=_f(_FOOT * m_leg), conaffinity=str(CONTYPE_GROUND | CONTYPE_OBSTACLE), material="leg", **robot_geom)
         if i == 1 and has_ant:
             a = w.antenna
+            assert a is not None
             half = 0.5 * a.length_m
             ab = ET.SubElement(seg, "body", {"name": "antenna", "pos": _f(0.5 * Ls, 0, 0)})
             joint(ab, "antenna", (0, 0, 0), (0, 0, 1))

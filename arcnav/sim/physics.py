@@ -283,7 +283,7 @@ _TOP_KEYS = {"format", "version", "robot", "servo_map", "description", "body", "
              "thermal", "overload", "contact", "simulation", "obstacles", "tracker", "terrains", "sources"}
 
 
-def _positive_fields(src: str, section: str, d: Mapping[str, Any], keys: set[str], zero_ok: set[str] = frozenset(),
+def _positive_fields(src: str, section: str, d: Mapping[str, Any], keys: set[str], zero_ok: frozenset[str] | set[str] = frozenset(),
                      limits: Mapping[str, tuple[float, float]] | None = None) -> dict[str, float]:
     out = {}
     for k in sorted(keys):

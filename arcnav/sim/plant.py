@@ -31,6 +31,7 @@ import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -66,7 +67,7 @@ class ChainGeometry:
         return np.array([0.5 * (h[0] + t[0]), 0.5 * (h[1] + t[1]), math.atan2(d[1], d[0])])
 
 
-def planar_chain(alpha_rad: Sequence[float], robot: Robot) -> ChainGeometry:
+def planar_chain(alpha_rad: Sequence[float] | NDArray[np.float64], robot: Robot) -> ChainGeometry:
     """The GM chain (segment 1 = head at the origin, heading 0) for joint yaw angles ``alpha_rad (N-1,)``."""
     a = np.asarray(alpha_rad, dtype=float).reshape(-1)
     if a.shape[0] != robot.n_segments - 1:
@@ -177,7 +178,7 @@ class Plant:
     def add_sampler(self, rate_hz: float, fn: Callable[[Plant], None]) -> Callable[[], None]:
         """Call ``fn(plant)`` at ``rate_hz`` (at the nearest step) from now on; returns a remover."""
         period = 1.0 / (float(rate_hz) * self.dt_s)
-        entry = [period, float(self._steps), fn]
+        entry: list[Any] = [period, float(self._steps), fn]
         self._samplers.append(entry)
         fn(self)
         entry[1] += period

@@ -9,6 +9,7 @@ times (experiments put their trials one after another on one timeline).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -58,7 +59,7 @@ class BodyRecorder:
         tip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "antenna_tip")
         self._antenna = (ids[0], ids[1], tip) if min(ids) >= 0 and tip >= 0 else None
         self._rows: list[tuple] = []
-        self._remove = None
+        self._remove: Callable[[], None] | None = None
 
     def attach(self) -> None:
         """Start sampling (again, after a plant reset)."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
@@ -174,7 +175,7 @@ def _circle(poly: Polygon) -> tuple[tuple[float, float], float] | None:
     return (float(c[0]), float(c[1])), float(r.mean())
 
 
-def _polygons(geom: object) -> list[Polygon]:
+def _polygons(geom: Any) -> list[Polygon]:
     if geom is None or getattr(geom, "is_empty", True):
         return []
     if isinstance(geom, Polygon):
