@@ -65,9 +65,16 @@ class GoalRegion:
         return ok
 
     def aimed(self) -> GoalRegion:
-        """The region the planners aim at: the tolerance times :data:`SEARCH_MARGIN` (a free heading stays free)."""
-        return replace(self, tol_xy_m=self.tol_xy_m * SEARCH_MARGIN,
-                       tol_theta_rad=self.tol_theta_rad if self.any_heading else self.tol_theta_rad * SEARCH_MARGIN)
+        """The region the planners aim at: the tolerance times :data:`SEARCH_MARGIN` (a free heading stays free).
+
+        Computed once per region (the search asks for it at every node near the goal).
+        """
+        hit = self.__dict__.get("_aimed")
+        if hit is None:
+            hit = GoalRegion(self.goal, self.tol_xy_m * SEARCH_MARGIN,
+                             self.tol_theta_rad if self.any_heading else self.tol_theta_rad * SEARCH_MARGIN)
+            object.__setattr__(self, "_aimed", hit)
+        return hit
 
     def shrunk(self, xy_m: float = 0.0, theta_rad: float = 0.0, floor: float = 1e-9) -> GoalRegion:
         """The tolerances less ``xy_m`` / ``theta_rad`` (never below ``floor``; a free heading stays free)."""

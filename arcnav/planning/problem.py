@@ -77,7 +77,7 @@ class Query:
         if not (self.tol_xy_m > 0 and self.tol_theta_rad > 0):
             raise ValueError("goal tolerances must be positive")
 
-    @property
+    @cached_property
     def region(self) -> GoalRegion:
         """The goal region (the goal and the tolerances)."""
         return GoalRegion(self.goal, self.tol_xy_m, self.tol_theta_rad)
