@@ -55,15 +55,18 @@ SE2Array = NDArray[np.float64]  # shape (..., 3): [x, y, theta]
 PoseLike: TypeAlias = Sequence[float] | NDArray[np.floating[Any]]  # one pose [x, y, theta]: a sequence or a (3,) array
 TWO_PI = 2.0 * np.pi
 _TWO_PI_F = 2.0 * math.pi
+_BELOW_PI = math.nextafter(math.pi, 0.0)  # the largest double below pi
 _SMALL = 1e-9
 
 
 def wrap_angle(angle_rad: ArrayLike) -> Any:
-    """Wrap angles (radians) to ``[-pi, pi)``. Scalars stay scalars."""
-    a = np.asarray(angle_rad, dtype=float)
-    w = np.mod(a + np.pi, TWO_PI) - np.pi
-    # np.mod can round a value just below pi+pi up to exactly 2 pi -> pi: fold back.
-    w = np.where(w >= np.pi, w - TWO_PI, w)
+    """Wrap angles (radians) to ``[-pi, pi)``. Scalars stay scalars.
+
+    ``(a + pi) mod 2 pi - pi``, which rounding can lift to exactly ``+pi`` for
+    an angle just below ``-pi``; that is taken to the largest double below
+    ``pi`` (the nearest angle inside the range), with one ``minimum``.
+    """
+    w = np.minimum(np.mod(np.asarray(angle_rad, dtype=float) + np.pi, TWO_PI) - np.pi, _BELOW_PI)
     if w.ndim == 0:
         return float(w)
     return w
@@ -72,7 +75,7 @@ def wrap_angle(angle_rad: ArrayLike) -> Any:
 def wrap_scalar(angle_rad: float) -> float:
     """:func:`wrap_angle` of one Python float with scalar arithmetic: the fast path for loops."""
     w = (angle_rad + math.pi) % _TWO_PI_F - math.pi
-    return w - _TWO_PI_F if w >= math.pi else w
+    return w if w < math.pi else _BELOW_PI
 
 
 def angle_diff(a_rad: ArrayLike, b_rad: ArrayLike) -> Any:

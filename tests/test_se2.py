@@ -39,7 +39,7 @@ def test_wrap_scalar_is_wrap_angle(a):
     assert w == se2.wrap_angle(a)
 
 
-def test_wrap_fast_paths_fold_back_at_pi():
+def test_wrap_fast_paths_never_return_plus_pi():
     # values whose (x + pi) mod 2 pi rounds up to exactly 2 pi: a bare fast path would return +pi
     edge = [np.pi, -np.pi, 3 * np.pi, -np.nextafter(np.pi, 0.0) - np.pi, np.nextafter(-np.pi, -4.0)]
     for a in edge:

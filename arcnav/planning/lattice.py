@@ -224,7 +224,7 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
     Dx, Dy, Dth = D[:, 0].copy(), D[:, 1].copy(), D[:, 2].copy()
     dir_change = cost_model.direction_change_cost
     steer_w = cost_model.steer_per_deg
-    check_all = ctx.cycles.check_all
+    check_all = ctx.cycles.batch.check_all
     cell, B = float(lattice.cell_m), int(lattice.heading_bins)
     key_of = _ClosedSet.of(ctx, lattice).keys
     gx, gy = q.goal[0], q.goal[1]
