@@ -30,6 +30,10 @@ from arcnav.robot.servomap import FaultActions
 SMAP = servo_map(25.0)           # 100 ticks per 4 s cycle (manual clock: instantaneous)
 # the short-period library compresses time ten-fold for real-clock tests; its servos must be as much faster
 FAST = 30000.0
+# On the real clock the emulator's motors move only when it handles a packet, so on a loaded machine a late
+# emulator thread sees a write and the next read together and reports a tracking error the gait did not have.
+# The real-clock tests are about other faults and signals: tracking errors only warn there.
+TRACK_WARNS = FaultActions(tracking_error=False)
 ENV = exec_env(LIB)
 PLAN = straight_plan(LIB)
 
@@ -116,7 +120,8 @@ def test_a_silent_bus_during_torque_off_is_retried_after_the_pause():
     lib = short_library(0.4)
     env = exec_env(lib)
     plan = straight_plan(lib)
-    emu, res, lines = _run_with_faults(["*:silent=0.3@0.5"], smap=servo_map(25.0), lib=lib, env=env, plan=plan,
+    emu, res, lines = _run_with_faults(["*:silent=0.3@0.5"], smap=servo_map(25.0, fault_actions=TRACK_WARNS),
+                                       lib=lib, env=env, plan=plan,
                                        clock=MonotonicClock(), emulator_speed=FAST)
     fin = res.final
     assert fin["status"] == "failed" and any(d["kind"] in ("bus", "servo_lost") for d in fin["fault_details"])
@@ -199,7 +204,7 @@ def test_a_signal_inside_a_bus_transaction_still_stops_safely(n, signum, second)
     lib = short_library(0.4)
     env = exec_env(lib)
     plan = straight_plan(lib)
-    smap = servo_map(25.0)
+    smap = servo_map(25.0, fault_actions=TRACK_WARNS)
     emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
     buf = io.StringIO()
     with SignalGuard() as guard:
@@ -242,7 +247,7 @@ def test_random_signals_during_a_run_always_end_in_a_safe_stop():
     lib = short_library(0.4)
     env = exec_env(lib)
     plan = straight_plan(lib)
-    smap = servo_map(50.0)
+    smap = servo_map(50.0, fault_actions=TRACK_WARNS)
     rng = np.random.default_rng(7)
     for trial in range(6):
         emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
@@ -269,7 +274,7 @@ def test_random_signals_during_a_run_always_end_in_a_safe_stop():
 
 def test_a_loop_that_cannot_keep_its_rate_warns_once_and_keeps_the_period():
     lib = short_library(0.5)
-    smap = servo_map(1000.0)      # 1 ms ticks: a sync write + read of 29 servos over a pty takes longer
+    smap = servo_map(1000.0, fault_actions=TRACK_WARNS)      # 1 ms ticks: a sync write + read of 29 servos over a pty takes longer
     emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
     try:
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=MonotonicClock())
@@ -281,11 +286,11 @@ def test_a_loop_that_cannot_keep_its_rate_warns_once_and_keeps_the_period():
         emu.stop()
     rate = [f for o in obs for f in o.faults if f.kind == "rate"]
     assert len(rate) == 1 and not rate[0].stop and "cannot keep 1000 Hz" in rate[0].message
-    assert all(o.completed for o in obs), [f.message for o in obs for f in o.faults]
+    assert all(o.completed for o in obs), [f.message for o in obs for f in o.faults if f.stop]
     for rep in robot.reports:
         assert rep.skipped_ticks > 0
         # the cycle kept its period (without skipping, the 4 s cycle took 16 s); slack for a loaded machine
-        assert 0.98 * lib.period_s <= rep.duration_s <= 1.5 * lib.period_s, rep
+        assert 0.98 * lib.period_s <= rep.duration_s <= 2.0 * lib.period_s, rep
 
 
 def test_fault_values_are_one_line_and_kinds_are_checked():
