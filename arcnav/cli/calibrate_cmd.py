@@ -188,8 +188,12 @@ def register(app: typer.Typer) -> None:
             if physical:
                 bar.update(task, description="physical fit (GM grid search)")
                 sub = bar.add_task("physical fit", total=1)
-                physical_out = physical_fit(sim, res.measurements, plain=res, markers=mk,
-                                            progress=lambda d, n: bar.update(sub, completed=d, total=n))
+                try:
+                    physical_out = physical_fit(sim, res.measurements, plain=res, markers=mk,
+                                                progress=lambda d, n: bar.update(sub, completed=d, total=n))
+                except InputError as exc:   # the core names what is wrong; the CLI names the file or flag
+                    where = {"library": str(lib_path), "measurements": str(tracks)}.get(exc.source or "", exc.source)
+                    raise InputError(where, f"--physical: {exc.message}") from None
                 fit["physical"] = physical_out
             bar.advance(task)
         save_library(cal, out)
@@ -232,8 +236,8 @@ def register(app: typer.Typer) -> None:
         from arcnav.primitives.calibration import paper_default_library  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
 
-        if not (0.0 <= rho <= 1.0):
-            raise InputError("--saturation-slope-ratio", f"must be in [0, 1], got {rho}")
+        if not (0.0 <= rho < 1.0):
+            raise InputError("--saturation-slope-ratio", f"must be in [0, 1) (1 contradicts the paper's arc-length decay), got {rho}")
         if not (sigma_deg >= 0 and gamma_bound_deg >= 0):
             raise InputError("--sigma-deg", "sigma and gamma bound must be non-negative")
         check_outputs((("--out", out), ("--report", report), ("--plot", plot)))

@@ -10,7 +10,7 @@ from typing import Any
 from arcnav.cli.args import parse_floats
 from arcnav.errors import InputError
 
-__all__ = ["pose_flag", "tolerance_flag", "resolve_query", "library_flag", "spinner"]
+__all__ = ["pose_flag", "tolerance_flag", "resolve_query", "library_flag", "check_planner", "check_k1", "spinner"]
 
 
 def pose_flag(text: str, flag: str) -> tuple[float, float, float]:
@@ -25,6 +25,23 @@ def tolerance_flag(text: str, flag: str) -> tuple[float, float]:
     if not (a > 0 and b > 0):
         raise InputError(flag, f"tolerances must be positive, got {text!r}")
     return a, math.radians(min(b, 180.0))
+
+
+def check_planner(planner: str) -> None:
+    """``--planner``: a known name, and one the installed OMPL can run (the core says the same about values)."""
+    from arcnav.planning.planner import PLANNERS, available_planners  # noqa: PLC0415
+
+    if planner not in PLANNERS:
+        raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+    if planner not in available_planners():
+        raise InputError("--planner", f"{planner}: the installed OMPL wheel does not bind it (no constructor)")
+
+
+def check_k1(lib: Any, lib_name: str, k1: float) -> None:
+    """``--k1``: one of the library's ``k1`` values."""
+    if not any(math.isclose(v, k1, abs_tol=1e-9) for v in lib.k1_values()):
+        have = ", ".join(f"{v:g}" for v in lib.k1_values())
+        raise InputError("--k1", f"{lib_name} has no primitives with k1={k1:g} (it has {have})")
 
 
 def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, goal_tol: str | None) -> Any:

@@ -16,8 +16,7 @@ from pathlib import Path
 import typer
 
 from arcnav.cli.args import check_outputs, check_plan_flags
-from arcnav.cli.common import library_flag, resolve_query, spinner
-from arcnav.errors import InputError
+from arcnav.cli.common import check_k1, check_planner, library_flag, resolve_query, spinner
 from arcnav.textio import atomic_output, atomic_write_text
 
 
@@ -54,11 +53,10 @@ def register(app: typer.Typer) -> None:
         """Plan a sequence of gait cycles from start to goal on MAP."""
         from arcnav.maps import load_map  # noqa: PLC0415
         from arcnav.planning.plan import plan_summary, plan_to_dict  # noqa: PLC0415
-        from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
+        from arcnav.planning.planner import plan_query  # noqa: PLC0415
         from arcnav.planning.problem import PlannerOptions, PlanningContext  # noqa: PLC0415
 
-        if planner not in PLANNERS:
-            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        check_planner(planner)
         check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step,
                          seed=seed)
         check_outputs((("--json", json_out), ("--rrd", rrd), ("--png", png)))
@@ -67,6 +65,7 @@ def register(app: typer.Typer) -> None:
         m = load_map(map_path, resolution_m=resolution)
         query = resolve_query(m, map_path, start, goal, goal_tol)
         lib, lib_name = library_flag(library)
+        check_k1(lib, lib_name, k1)
         if planner.startswith("ompl-"):
             from arcnav.planning import ompl_adapter  # noqa: PLC0415
 

@@ -37,7 +37,7 @@ from typing import Any
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.common import library_flag, resolve_query, spinner
+from arcnav.cli.common import check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel", "mujoco")
@@ -181,7 +181,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
     from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
-    from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
+    from arcnav.planning.planner import plan_query  # noqa: PLC0415
     from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
@@ -202,8 +202,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             pass
 
     try:
-        if planner not in PLANNERS:
-            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        check_planner(planner)
         m = load_map(map_path, resolution_m=resolution)
         q = resolve_query(m, map_path, start, goal, goal_tol)
         s = q.start

@@ -166,9 +166,9 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
                record_tree: bool = False, verify: bool = True) -> Plan:
     """Plan ``q`` with ``planner``; verified. Raises NoSolutionError / InputError."""
     if planner not in PLANNERS:
-        raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        raise InputError("planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
     if planner == "ompl-sst" and "SST" not in ompl_adapter.control_planners():
-        raise InputError("--planner", "ompl-sst: the installed OMPL wheel does not bind SST (no constructor)")
+        raise InputError("planner", "ompl-sst: the installed OMPL wheel does not bind SST (no constructor)")
     ctx.validate_query(q, map_name or None)
     ctx.prepare()  # per-map structures: not part of a query's planning time
     if planner in _GEOMETRIC:

@@ -113,26 +113,26 @@ class PlannerOptions:
 
     def __post_init__(self) -> None:
         if not (self.a3_step_deg > 0):
-            raise InputError("--a3-step", f"must be positive, got {self.a3_step_deg}")
+            raise InputError("PlannerOptions", f"a3_step_deg must be positive, got {self.a3_step_deg}")
         if not (self.weight >= 1.0):
-            raise InputError("--weight", f"must be at least 1, got {self.weight}")
+            raise InputError("PlannerOptions", f"weight must be at least 1, got {self.weight}")
         if self.risk_k < 0:
-            raise InputError("--risk", f"must be non-negative, got {self.risk_k}")
+            raise InputError("PlannerOptions", f"risk_k must be non-negative, got {self.risk_k}")
         if not (self.time_limit_s > 0):
-            raise InputError("--time-limit", f"must be positive, got {self.time_limit_s}")
+            raise InputError("PlannerOptions", f"time_limit_s must be positive, got {self.time_limit_s}")
         if self.steer_change_cost < 0 or self.turn_cost < 0:
             raise InputError("PlannerOptions", "turn_cost and steer_change_cost must be non-negative")
         if self.heading_bins < 8:
-            raise InputError("--heading-bins", f"must be at least 8, got {self.heading_bins}")
+            raise InputError("PlannerOptions", f"heading_bins must be at least 8, got {self.heading_bins}")
         if self.smooth_evaluations < 0 or self.smooth_evaluations_per_expansion < 0:
             raise InputError("PlannerOptions", "smooth_evaluations and smooth_evaluations_per_expansion must be non-negative")
         if self.smooth_time_limit_s is not None and not (self.smooth_time_limit_s > 0):
             raise InputError("PlannerOptions", f"smooth_time_limit_s must be positive, got {self.smooth_time_limit_s}")
         if self.cell_m is not None and not (self.cell_m > 0):
-            raise InputError("--cell", f"must be positive, got {self.cell_m}")
+            raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
 
 
-def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions) -> tuple[Primitive, ...]:
+def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> tuple[Primitive, ...]:
     """Library primitives the search expands: one ``k1``, A3 on a coarse subset.
 
     Forward (and backward unless disabled): A3 = 0, the multiples of
@@ -140,14 +140,14 @@ def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions) -> tuple[Prim
     """
     if not any(math.isclose(p.k1, opts.k1, abs_tol=1e-9) for p in lib.primitives):
         have = ", ".join(f"{v:g}" for v in lib.k1_values())
-        raise InputError("--k1", f"the library has no primitives with k1={opts.k1:g} (it has {have})")
+        raise InputError(library_name or "library", f"has no primitives with k1={opts.k1:g} (it has {have})")
     out: list[Primitive] = []
     dirs = [FORWARD] + ([BACKWARD] if opts.backward else [])
     for d in dirs:
         sel = lib.select(opts.k1, d)
         if not sel:
             if d is FORWARD:
-                raise InputError("--library", f"the library has no forward primitives with k1={opts.k1:g}")
+                raise InputError(library_name or "library", f"has no forward primitives with k1={opts.k1:g}")
             continue
         a3s = np.array([p.a3_deg for p in sel])
         keep = set()
@@ -193,11 +193,11 @@ class Successors:
 
     @classmethod
     def select(cls, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> Successors:
-        prims = select_successors(lib, opts)
+        prims = select_successors(lib, opts, library_name)
         disp = readonly(lib.displacements(prims))
         step_m = float(np.hypot(disp[:, 0], disp[:, 1]).max())
         if step_m <= 1e-6:
-            raise InputError(library_name or "--library", "the selected primitives do not move the robot")
+            raise InputError(library_name or "library", "the selected primitives do not move the robot")
         radii = [p.radius_m for p in lib.select(opts.k1, None) if p.radius_m is not None]
         return cls(prims, disp, readonly([p.direction == BACKWARD for p in prims], dtype=bool), step_m,
                    float(min(radii)) if radii else 1e6)

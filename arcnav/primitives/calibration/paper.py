@@ -116,8 +116,8 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
         paper's curves).
     """
     if not 0.0 <= rho < 1.0:
-        raise InputError("--saturation-slope-ratio", f"must be in [0, 1) (1 contradicts the paper's arc-length decay), got {rho}")
-    src = sim_source or "--library"
+        raise InputError("paper_default_library", f"rho must be in [0, 1) (1 contradicts the paper's arc-length decay), got {rho}")
+    src = sim_source or "library"
     mk = markers if markers is not None else marker_model_for(sim)
     T = sim.period_s
     fwd = sim.select(0.0, FORWARD)

@@ -50,10 +50,10 @@ def physical_fit(sim: PrimitiveLibrary, measurements: Sequence[Measurement], pla
         robot = gm.robot_from_dict(dict(sim.robot))
         gait0 = gm.gait_from_dict(dict(sim.gait))
     except (InputError, KeyError, TypeError, ValueError) as exc:
-        raise InputError("--library", f"--physical needs a GM-simulated library (robot and gait sections): {exc}") from None
+        raise InputError("library", f"the physical fit needs a GM-simulated library (robot and gait sections): {exc}") from None
     meas = [m for m in measurements if m.n_trials > 0]
     if not meas:
-        raise InputError("--physical", "no measurements")
+        raise InputError("measurements", "the physical fit has no measurements to fit")
     grid = dict(grid or {
         "body_leg_phase_rad": list(np.radians(np.arange(0, 360, 45))),
         "duty_factor": [0.4, 0.5, 0.6],
