@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import mujoco
 
-    from arcnav.execution.model import CycleCommand
+    from arcnav.execution.robot_interface import CycleCommand
     from arcnav.maps import load_map
     from arcnav.primitives.library import load_library
     from arcnav.robot.joints import GaitModel

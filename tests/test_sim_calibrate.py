@@ -13,7 +13,7 @@ import pytest
 from sim_helpers import DT_S, GM_LIB, gm_library
 
 from arcnav.cli.main import run as cli
-from arcnav.primitives.calibrate import calibrate_library, library_checks
+from arcnav.primitives.calibration import calibrate_library, library_checks
 from arcnav.primitives.library import Primitive, load_library, save_library
 from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials
 from arcnav.primitives.synthetic_tracks import TrialSpread, synthetic_trials

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from sim_helpers import DT_S, deg, gm_library, library_with_profile, walk
 
-from arcnav.execution.model import CycleCommand
+from arcnav.execution.robot_interface import CycleCommand
 from arcnav.robot.servomap import load_servo_map
 from arcnav.sim import open_mujoco_robot
 from arcnav.sim.physics import load_physics, physics_path_for

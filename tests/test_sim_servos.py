@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from sim_helpers import DT_S, gm_library
 
-from arcnav.execution.model import CycleCommand
+from arcnav.execution.robot_interface import CycleCommand
 from arcnav.maps.arcnav_yaml import read_arcnav_map
 from arcnav.robot.bus import ServoBus
 from arcnav.sim import open_mujoco_robot

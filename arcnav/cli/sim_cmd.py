@@ -41,7 +41,7 @@ def _robot_and_physics(robot: str | None, physics: Path | None, library: Path | 
     from arcnav.sim.physics import load_physics, physics_path_for  # noqa: PLC0415
 
     robot_is_file = robot is not None and Path(robot).suffix.lower() in (".yaml", ".yml", ".json")
-    if robot_is_file and physics is None:
+    if robot is not None and robot_is_file and physics is None:
         physics = physics_path_for(Path(robot))   # a robot file without a physics file: say so first
     if library is not None:
         lib_path = Path(library)
@@ -71,7 +71,7 @@ def _progress():
 
 def calibrate_to_trials(sim: Any, trials: Any, source: str) -> tuple[Any, Any]:
     """``(CalibrationResult, marker model)``: ``sim`` calibrated to ``trials`` as ``arcnav calibrate`` does."""
-    from arcnav.primitives.calibrate import calibrate_library  # noqa: PLC0415
+    from arcnav.primitives.calibration import calibrate_library  # noqa: PLC0415
     from arcnav.primitives.measure import MeasureOptions, aggregate, marker_separation_m, measure_trials  # noqa: PLC0415
     from arcnav.primitives.synthetic_tracks import markers_matching  # noqa: PLC0415
 

@@ -49,12 +49,14 @@ from numpy.typing import NDArray
 from shapely.geometry import Polygon
 
 from arcnav import se2
+from arcnav.primitives.control import DIRECTIONS
 from arcnav.primitives.library import Primitive, PrimitiveLibrary
 
 __all__ = [
     "BODY_MODELS",
     "DEFAULT_MARGIN_M",
     "resolve_body_model",
+    "gm_body_parts",
     "bulk_rectangle",
     "bulk_half_extents",
     "densify_poses",
@@ -87,7 +89,7 @@ def fill_holes(geom: Any) -> Polygon:
     parts = [p for p in shapely.get_parts(geom) if shapely.get_type_id(p) == 3 and not p.is_empty]
     if not parts:
         raise ValueError("footprint geometry is empty")
-    shells = shapely.union_all([Polygon(p.exterior) for p in parts])
+    shells: Any = shapely.union_all([Polygon(p.exterior) for p in parts])
     if shells.geom_type == "Polygon":
         return Polygon(shells.exterior)
     return Polygon(shells.convex_hull.exterior)
@@ -198,7 +200,7 @@ def _hulls_of_consecutive(pts: NDArray[np.float64]) -> NDArray[Any]:
         pair = pts.reshape(p, v, 2)
     else:
         pair = np.concatenate([pts[:-1], pts[1:]], axis=2).reshape((s - 1) * p, 2 * v, 2)
-    return shapely.convex_hull(shapely.multipoints(pair))
+    return np.asarray(shapely.convex_hull(shapely.multipoints(pair)))
 
 
 def _union_strips(pts: NDArray[np.float64]) -> Any:
@@ -231,6 +233,7 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     gm = _gm_module()
     usable = gm is not None and lib.gait.get("leg_template") not in (None, "none")
     if usable:
+        assert gm is not None
         try:
             gm.robot_from_dict(lib.robot)
             gm.gait_from_dict(lib.gait)
@@ -242,33 +245,24 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     return "gm" if usable else "bulk"
 
 
-def _gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
-                   phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Body parts in the BODY frame at ``phases_rad``.
+def gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
+                  phases_rad: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The GM body of ``lib``'s robot for ``prim`` at ``phases_rad``, in each instant's BODY frame.
 
-    Returns segment rectangle corners ``(S, N, 4, 2)``, leg end points
-    ``(S, 2N, 2, 2)`` (hip, foot) and the leg (foot) radius.
+    Segment rectangle corners ``(S, N, 4, 2)``, leg end points ``(S, 2N, 2, 2)``
+    (hip, foot) -- :meth:`arcnav.gm.body.BodyShape.parts` -- and the leg (foot)
+    radius (``robot.foot_radius_m``, default 1 cm). The robot must have a GM
+    morphology (:func:`resolve_body_model` gives ``"gm"``).
     """
     gm = _gm_module()
-    assert gm is not None
+    if gm is None:
+        raise ValueError("arcnav.gm is not available")
     robot = gm.robot_from_dict(lib.robot)
     gait = gm.gait_from_dict(lib.gait)
-    shape = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad)
-    centers = np.asarray(shape.seg_centers, dtype=float)          # (S, N, 2)
-    heads = np.asarray(shape.seg_headings, dtype=float)           # (S, N)
-    hips = np.asarray(shape.hips, dtype=float)                    # (S, N, 2, 2)
-    feet = np.asarray(shape.feet, dtype=float)                    # (S, N, 2, 2)
-    half_l = 0.5 * float(getattr(shape, "segment_length_m", lib.robot["segment_length_m"]))
-    half_w = 0.5 * float(getattr(shape, "segment_width_m", lib.robot.get("segment_width_m", lib.body_width_m)))
-    local = _rect_corners(half_l, half_w)                          # (4, 2)
-    c, s = np.cos(heads)[..., None], np.sin(heads)[..., None]
-    rx = centers[..., None, 0] + c * local[:, 0] - s * local[:, 1]
-    ry = centers[..., None, 1] + s * local[:, 0] + c * local[:, 1]
-    rects = np.stack([rx, ry], axis=-1)                            # (S, N, 4, 2)
-    n_s, n = heads.shape
-    legs = np.stack([hips.reshape(n_s, 2 * n, 2), feet.reshape(n_s, 2 * n, 2)], axis=2)  # (S, 2N, 2, 2)
+    rects, legs = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad).parts()
     radius = float(lib.robot.get("foot_radius_m", _DEFAULT_FOOT_RADIUS_M))
     return rects, legs, radius
+
 
 
 def _place(pose: NDArray[np.float64], pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -309,7 +303,7 @@ def _gm_placed(lib: PrimitiveLibrary, prim: Primitive, u: NDArray[np.float64]) -
     n_pose = prim.poses.shape[0]
     poses = interpolate_poses(prim.poses, u)
     # The library's poses sit at phases linspace(0, 2 pi, M): sample index u <-> phase.
-    rects, legs, radius = _gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
+    rects, legs, radius = gm_body_parts(lib, prim, 2.0 * np.pi * u / (n_pose - 1))
     return _place(poses, rects), _place(poses, legs), radius
 
 
@@ -460,7 +454,7 @@ def _phase_envelope(lib: PrimitiveLibrary, prims: Iterable[Primitive], phases: N
     """Union over ``phases`` and ``prims`` of the body-frame segment rectangles and leg capsules."""
     parts = []
     for prim in prims:
-        rects, legs, radius = _gm_body_parts(lib, prim, phases)
+        rects, legs, radius = gm_body_parts(lib, prim, phases)
         # Part by part: one union per segment / leg over the phases (faster in GEOS).
         for j in range(rects.shape[1]):
             parts.append(shapely.union_all(shapely.polygons(rects[:, j])))
@@ -510,7 +504,7 @@ def instantaneous_body(
     if len(prims) > max_exact:
         core = []
         for k1 in sorted({p.k1 for p in prims}):
-            for d in ("forward", "backward"):
+            for d in DIRECTIONS:
                 group = sorted((p for p in prims if p.k1 == k1 and p.direction == d), key=lambda p: p.a3_deg)
                 if group:
                     pick = np.unique(np.rint(np.linspace(0, len(group) - 1, min(max_exact, len(group)))).astype(int))
@@ -519,7 +513,7 @@ def instantaneous_body(
     resid = 0.0
     if len(core) < len(prims):
         core_ids = {p.id for p in core}
-        pts = [_outline_samples(*_gm_body_parts(lib, p, phases)) for p in prims if p.id not in core_ids]
+        pts = [_outline_samples(*gm_body_parts(lib, p, phases)) for p in prims if p.id not in core_ids]
         resid = _outside_distance(body, np.concatenate(pts))
     return _grow(body, margin_m, resid)
 

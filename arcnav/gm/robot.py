@@ -18,7 +18,6 @@ file.
 """
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -29,7 +28,7 @@ import numpy as np
 
 from arcnav.errors import InputError
 from arcnav.gm.loads import GRAVITY_M_S2, LOAD_MODELS, LoadTable
-from arcnav.textio import read_text_file
+from arcnav.textio import read_mapping
 
 __all__ = [
     "LEG_TEMPLATES",
@@ -281,10 +280,10 @@ class TurningProfile:
                 phs = "" if ph == 0 else f" + {math.degrees(ph):g} deg"
                 parts.append(f"{a:.4g} sin({hs}phi{phs})")
             return " + ".join(parts).replace("+ -", "- ")
-        h = "" if self.harmonic == 1 else f"{self.harmonic} "
-        ph = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
+        h_txt = "" if self.harmonic == 1 else f"{self.harmonic} "
+        ph_txt = "" if self.phase_rad == 0 else f" + {math.degrees(self.phase_rad):g} deg"
         amp = "" if self.sin_amplitude == 1 else f"{self.sin_amplitude:g} "
-        s = f"{amp}sin({h}phi{ph})"
+        s = f"{amp}sin({h_txt}phi{ph_txt})"
         return s if self.offset == 0 else f"{self.offset:g} + {s}"
 
     def to_dict(self) -> dict[str, Any]:
@@ -636,7 +635,7 @@ def gait_from_dict(d: Mapping[str, Any], source: str = "gait") -> Gait:
         def _seq(x: Any) -> bool:
             return isinstance(x, (list, tuple))
 
-        if not _seq(terms) or not all(_seq(t) and len(t) == 3 for t in terms):
+        if not isinstance(terms, (list, tuple)) or not all(_seq(t) and len(t) == 3 for t in terms):
             raise InputError(source, "'turning_terms' must be a list of [harmonic, amplitude, phase_rad] for a 'series' profile")
         for t in terms:
             if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in t):
@@ -665,25 +664,7 @@ def _load_table(v: Any, source: str) -> LoadTable:
 # -- files ---------------------------------------------------------------------------
 
 def _read_mapping(path: str | Path) -> dict[str, Any]:
-    p = Path(path)
-    text = read_text_file(p, "robot or gait file")
-    if p.suffix.lower() == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InputError(p, f"not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    else:
-        import yaml  # noqa: PLC0415
-
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}" if mark is not None else ""
-            raise InputError(p, f"not valid YAML{where}") from None
-    if not isinstance(data, dict):
-        raise InputError(p, f"must contain a mapping, got {type(data).__name__}")
-    return data
+    return read_mapping(path, "robot or gait file")
 
 
 def load_robot_file(path: str | Path) -> tuple[Robot, Gait | None]:

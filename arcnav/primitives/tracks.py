@@ -30,11 +30,14 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.primitives.control import FORWARD
 from arcnav.primitives.library import DIRECTIONS
 from arcnav.textio import atomic_write_text, read_text_file
 
@@ -47,10 +50,6 @@ _MARKER_COLUMNS = REQUIRED_COLUMNS[4:]
 _MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
 
 
-def _readonly(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    a = np.array(a, dtype=float, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True)
@@ -93,9 +92,9 @@ class Trial:
             raise ValueError(f"t_s, head_xy_m, tail_xy_m lengths differ: {len(t)}, {len(h)}, {len(tl)}")
         if self.direction not in DIRECTIONS:
             raise ValueError(f"direction must be one of {DIRECTIONS}, got {self.direction!r}")
-        object.__setattr__(self, "t_s", _readonly(t))
-        object.__setattr__(self, "head_xy_m", _readonly(h))
-        object.__setattr__(self, "tail_xy_m", _readonly(tl))
+        object.__setattr__(self, "t_s", readonly(t))
+        object.__setattr__(self, "head_xy_m", readonly(h))
+        object.__setattr__(self, "tail_xy_m", readonly(tl))
         object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
 
     @property
@@ -170,8 +169,8 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
     has_dir = "direction" in idx
     extra_cols = [h for h in header if h and h not in REQUIRED_COLUMNS and h != "direction"]
 
-    order: list[str] = []
-    rows: dict[str, dict] = {}
+    order: list[tuple[str, float, float, str]] = []
+    rows: dict[tuple[str, float, float, str], dict[str, Any]] = {}
     n_partial = 0
     reader = csv.reader(io.StringIO("\n".join(lines[body_start + 1:])), delimiter=delim)
     try:
@@ -194,17 +193,17 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
                 if math.isnan(m[a]) != math.isnan(m[b]):
                     n_partial += 1
                     m[a] = m[b] = math.nan
-            direction = "forward"
+            direction: str = FORWARD
             if has_dir:
-                direction = row[idx["direction"]].strip().lower() or "forward"
+                direction = row[idx["direction"]].strip().lower() or FORWARD
                 if direction not in DIRECTIONS:
                     raise InputError(src, f"line {line}: column 'direction' must be forward or backward, got {direction!r}")
-            key = (tid, a3, k1, direction)
-            rec = rows.get(key)
+            setting = (tid, a3, k1, direction)
+            rec = rows.get(setting)
             if rec is None:
-                rec = rows[key] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
-                                   "extra": {c: row[idx[c]].strip() for c in extra_cols}}
-                order.append(key)
+                rec = rows[setting] = {"a3": a3, "k1": k1, "dir": direction, "t": [], "m": [], "line": line,
+                                       "extra": {c: row[idx[c]].strip() for c in extra_cols}}
+                order.append(setting)
             elif t <= rec["t"][-1]:
                 raise InputError(src, f"line {line}: t_s must increase within trial {tid!r} "
                                       f"({rec['t'][-1]:g} -> {t:g})")
@@ -225,9 +224,9 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
         tid = key[0]
         if n_settings[tid] > 1:  # the same id reused for several settings ("trial 1..5 per A3")
             tid = f"{tid}@a3={rec['a3']:g},k1={rec['k1']:g},{rec['dir']}"
-        m = np.array(rec["m"], dtype=float)
+        marks = np.array(rec["m"], dtype=float)
         out.append(Trial(trial_id=tid, a3_deg=rec["a3"], k1=rec["k1"], direction=rec["dir"],
-                         t_s=np.array(rec["t"]), head_xy_m=m[:, 0:2], tail_xy_m=m[:, 2:4],
+                         t_s=np.array(rec["t"]), head_xy_m=marks[:, 0:2], tail_xy_m=marks[:, 2:4],
                          first_line=rec["line"], extra=rec["extra"]))
     return tuple(out)
 

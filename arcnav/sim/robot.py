@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
-from arcnav.execution.model import CycleCommand, Observation
+from arcnav.execution.robot_interface import CycleCommand, Observation
 from arcnav.gm.robot import robot_from_dict
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
