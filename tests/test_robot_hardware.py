@@ -13,6 +13,7 @@ import pytest
 from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.execution.robot_interface import CycleCommand, Robot
+from arcnav.gm import body_shape
 from arcnav.gm.robot import gait_from_dict, robot_from_dict
 from arcnav.primitives.library import default_library_path, load_library
 from arcnav.robot.clock import ManualClock
@@ -108,7 +109,7 @@ def test_cycles_follow_the_gait(rig):
 WARN_ALL = dataclasses.replace(SMAP, fault_actions=FaultActions(False, False, False, False))
 
 
-@pytest.mark.parametrize("rig", [50.0], indirect=True)
+@pytest.mark.parametrize("rig", [30.0], indirect=True)
 def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     emu, bus, clock, writes = rig
     robot = DynamixelRobot(bus, WARN_ALL, LIB, contact_source=None, clock=clock, read_every=5)
@@ -117,9 +118,9 @@ def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
     rep = robot.reports[-1]
     assert rep.reads == N // 5 and obs.completed
-    # a servo moves at most 50 ticks/s * period from its zero: the error is at least the rest
+    # a servo moves at most 30 ticks/s * period from its zero: the error is at least the rest
     end = writes[-1]
-    bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 50.0 * LIB.period_s
+    bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 30.0 * LIB.period_s
     assert bound > 0
     assert rep.tracking_error_rad >= bound * TICK_RAD
     assert rep.worst_joint
@@ -154,9 +155,10 @@ def test_changed_command_is_blended_not_jumped(rig):
     _, steady = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "forward"))
     max_step = np.abs(np.diff(steady, axis=0)).max()
     last = steady[-1]
-    _, blended = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    # the mirror gait starts half a body wave away (its shape is the negated one): a real jump to blend
+    _, blended = robot.cycle_targets(CycleCommand(1, -hi_a3, 0.0, "forward"))
     robot.blend_fraction = 0.0
-    _, jumped = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    _, jumped = robot.cycle_targets(CycleCommand(1, -hi_a3, 0.0, "forward"))
     step_blend = max(np.abs(blended[0] - last).max(), np.abs(np.diff(blended, axis=0)).max())
     step_jump = np.abs(jumped[0] - last).max()
     # a blend (1 - s) old + s new moves per tick at most the gaits' own step plus |ds| |new - old|,
@@ -193,7 +195,12 @@ def test_antenna_stop_force_stops_the_cycle(rig):
     (c,) = obs.contacts
     assert c.phase == pytest.approx(obs.fraction)
     assert c.force_n == pytest.approx(0.4 * 1.4 / 0.15)
-    assert c.side == "left"
+    # the side is that of the contact point off the body axis: the antenna tip ahead of the head at that phase
+    shape = body_shape(robot_from_dict(LIB.robot), gait_from_dict(LIB.gait), 15.0, 0.0, "forward",
+                       np.array([2 * math.pi * obs.fraction]))
+    h = float(shape.seg_headings[0, 0])
+    tip = shape.seg_centers[0, 0] + (0.5 * shape.segment_length_m + SMAP.antenna.length_m) * np.array([math.cos(h), math.sin(h)])
+    assert c.side == ("left" if tip[1] > 0 else "right") and abs(tip[1]) > 0.01
     # the contact point is ahead of the body, antenna length (and side offset) from the head's front
     assert c.point_body_m[0] > LIB.body_length_m / 2
     np.testing.assert_allclose(c.pose_at_contact, cycle_pose(LIB, cmd, obs.fraction), atol=1e-12)

@@ -405,12 +405,14 @@ DEFAULT_ROBOT = "robophysical"
 
 # The library's gait, derived by `arcnav gm analyze` (docs/gm-analysis.md; the
 # analysis recomputes every number below and the tests check them):
-# * body-leg phase offset: the fastest straight gait (gm.calibrate.best_body_leg_phase, 1 deg grid;
-#   the distance per cycle has two nearly equal maxima, 0.2456 BL at 113 deg and 173 deg);
-# * cycle start phases: the straight cycle has no lateral offset (gm.calibrate.straight_start_phase);
-# * turning profile: the time-reversal-symmetric member f = -(cos b - sin b cos 2 phi) / (cos b + sin b)
-#   of the family scan with the largest monotone turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4
-#   forward and backward (b = 20 deg; gm.analysis.choose_profile). The minus sign makes A3 > 0 turn CCW.
+# * body-leg phase offset: the fastest straight gait under equal loads (gm.calibrate.best_body_leg_phase,
+#   1 deg grid; 0.2456 BL at 113 deg and 173 deg); kept at 113 deg under static loads (docs sec. 5);
+# * normal loads: static (compliant foundation, the robot's foot stiffness; docs sec. 1a, 4a: it predicts
+#   the physics plant better than equal loads);
+# * turning profile: the member of c + a sin(phi) + b cos(2 phi) that turns the same way with |dtheta|
+#   strictly increasing under equal and static loads (gm.robust.robust_profile_search; docs sec. 4);
+# * cycle start phases: the straight cycle has no lateral offset under the static loads
+#   (gm.calibrate.straight_start_phase, 384 steps).
 _DEFAULT_GAITS: Mapping[str, Mapping[str, Any]] = {
     "robophysical": {"period_s": 4.0},
     "major_tom": {"period_s": 4.0},
@@ -452,11 +454,11 @@ ROBUST_PROFILE_ANGLES_DEG = (70.0, 325.0)
 ROBUST_TURNING_PROFILE = robust_family_profile(*ROBUST_PROFILE_ANGLES_DEG)
 # the first libraries' profile (equal loads only; turns the other way under static loads and in the plant)
 FIRST_TURNING_PROFILE = symmetric_profile(PROFILE_BETA_DEG)
-DEFAULT_TURNING_PROFILE = FIRST_TURNING_PROFILE
-DEFAULT_NORMAL_LOAD = "equal"
+DEFAULT_TURNING_PROFILE = ROBUST_TURNING_PROFILE
+DEFAULT_NORMAL_LOAD = "static"
 DEFAULT_BODY_LEG_PHASE_RAD = math.radians(113.0)
-DEFAULT_START_PHASE_RAD = math.radians(122.28830151727365)
-DEFAULT_BACKWARD_START_PHASE_RAD = math.radians(57.711698513474836)
+DEFAULT_START_PHASE_RAD = math.radians(106.65769845347097)
+DEFAULT_BACKWARD_START_PHASE_RAD = math.radians(73.34230155287678)
 
 
 def get_robot(name: str) -> Robot:

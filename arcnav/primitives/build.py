@@ -131,17 +131,21 @@ def _load_provenance(robot: Robot, gait: Gait) -> dict:
 
 def _choices(gait: Gait) -> dict:
     """Why the gait is what it is: the shipped choices, or a note for a caller's own gait."""
-    from arcnav.gm.robot import DEFAULT_BODY_LEG_PHASE_RAD, DEFAULT_TURNING_PROFILE  # noqa: PLC0415
+    from arcnav.gm.robot import DEFAULT_BODY_LEG_PHASE_RAD, DEFAULT_NORMAL_LOAD, DEFAULT_TURNING_PROFILE  # noqa: PLC0415
 
     if not (gait.leg_template == "antiphase" and gait.turning_profile == DEFAULT_TURNING_PROFILE
+            and gait.normal_load == DEFAULT_NORMAL_LOAD
             and math.isclose(gait.body_leg_phase_rad, DEFAULT_BODY_LEG_PHASE_RAD)):
         return {"note": "gait chosen by the caller (not the shipped gait of docs/gm-analysis.md)"}
     return {
         "leg_template": "antiphase: the only template whose A3 = 0 gait goes straight (inphase turns ~20 deg/cycle)",
-        "turning_profile": "w3 = A3 * (cos 2 phi + offset) family member with the largest monotone, near-linear "
-                           "turning at |w3| <= 20 deg over k1 = 0, 0.2, 0.4, forward and backward; "
-                           "A3 sin(phi) turns exactly 0 with antiphase legs (docs/gm-analysis.md sec. 2-4)",
-        "body_leg_phase": "the fastest straight gait (docs/gm-analysis.md sec. 5)",
+        "normal_load": "static (compliant foundation): predicts the MuJoCo plant's turning sign in 4 of 5 cases and "
+                       "its heading change 5x better than equal loads (docs/gm-analysis.md sec. 1a, 4a)",
+        "turning_profile": "w3 = A3 (c + a sin phi + b cos 2 phi) family member that turns the same way with |dtheta| "
+                           "strictly increasing on A3 = 1..20 deg under equal and static loads for k1 = 0, 0.2, 0.4, "
+                           "with the most worst-case turning at A3 = 20 deg; A3 sin(phi) turns exactly 0 with antiphase "
+                           "legs (docs/gm-analysis.md sec. 2-4)",
+        "body_leg_phase": "the fastest straight gait under equal loads, kept under static loads (docs/gm-analysis.md sec. 5)",
         "cycle_start": "the straight cycle has dy = 0 (docs/gm-analysis.md sec. 1)",
         "amplitude": "A3 bounds |w3| (the profile's peak |f| is 1)",
     }

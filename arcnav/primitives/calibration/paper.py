@@ -127,7 +127,10 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
         raise InputError(src, "needs forward k1 = 0 primitives at A3 = 0 and in (0, 20] deg to fit the paper's statements")
     sim_all = measure_library(sim, mk, T)
     x = np.array([sim_all[p.id].dtheta_rad for p in base])
-    xk = np.array([sim_all[p.id].curvature_per_m for p in base])
+    # curvature nodes: a simulated trial that turns but whose track the circle fit calls straight (a small
+    # turn within the body's lateral wobble) carries no curvature information, as in the correction's fit
+    ck = np.array([not sim_all[p.id].straight for p in base])
+    xk = np.array([sim_all[p.id].curvature_per_m for p in base])[ck]
     for name, v in (("heading change", x), ("curvature", xk)):
         if np.any(v <= 0) or np.any(np.diff(v) <= 0):
             raise InputError(src, f"the simulated {name} of forward k1 = 0 is not positive and strictly increasing in "
@@ -136,11 +139,13 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
     s0 = float(sim_all[zero[0].id].arc_length_m)
     a3 = np.array([p.a3_deg for p in base])
     y = np.atleast_1d(paper_target_dtheta(a3, rho))
-    yk = np.atleast_1d(paper_target_curvature(a3, s0, rho))
+    yk = np.atleast_1d(paper_target_curvature(a3, s0, rho))[ck]
     g = MonotoneOddMap("pchip", x_nodes=tuple(float(v) for v in x), y_nodes=tuple(float(v) for v in y))
     h = MonotoneOddMap("pchip", x_nodes=tuple(float(v) for v in xk), y_nodes=tuple(float(v) for v in yk))
     gam_sim = np.array([sim_all[p.id].gamma_rad for p in base])
-    bound = math.radians(gamma_bound_deg)
+    # clipped 0.01 deg inside the bound: the re-measured gamma lands within ~0.003 deg of its target, and the
+    # statement is "under" the bound (a GM library's gamma far outside it is moved a long way)
+    bound = max(math.radians(gamma_bound_deg) - math.radians(0.01), 0.0)
     dgam = np.clip(gam_sim, -bound, bound) - gam_sim
     sig = OddPiecewise((float(x[-1]),), (math.radians(sigma_dtheta_deg),), even=True)
     nil = OddPiecewise((float(x[-1]),), (0.0,), even=True)
@@ -177,7 +182,7 @@ def paper_default_library(sim: PrimitiveLibrary, rho: float = 0.5, sigma_dtheta_
     checks["paper"] = {
         "dtheta_at_20deg_deg": float(np.degrees(got[-1])) if math.isclose(a3[-1], 20.0) else None,
         "max_abs_dtheta_target_error_deg": float(np.degrees(np.max(np.abs(got - y)))),
-        "max_abs_curvature_target_error_per_m": float(np.max(np.abs(gk - yk))),
+        "max_abs_curvature_target_error_per_m": float(np.max(np.abs(gk[ck] - yk))),
         "max_abs_gamma_deg": float(np.degrees(np.max(np.abs([cal_meas[p.id].gamma_rad for p in base])))),
         "straight_step_m": float(cal_meas[zero[0].id].arc_length_m),
         "S4_arc_length_rel_spread_up_to_10deg": float(np.ptp(np.append(lo, s0)) / s0),
