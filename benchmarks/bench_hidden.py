@@ -2,7 +2,7 @@
 
 Usage (from the repository root)::
 
-    python benchmarks/bench_hidden.py [--crates 3] [--seeds 3] [--maps maps/*.yaml] [--contact-radius 0.2]
+    python benchmarks/bench_hidden.py [--crates 3] [--seeds 3] [--maps maps/*.yaml] [--contact-radius 0.25]
         [--workers 2]
 
 For every shipped ``maps/*.yaml`` scenario the default planner plans once on the
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--crates", type=int, default=3)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--maps", nargs="*", default=sorted(glob.glob(str(ROOT / "maps" / "*.yaml"))))
-    ap.add_argument("--contact-radius", type=float, default=0.2)
+    ap.add_argument("--contact-radius", type=float, default=0.25)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="seed of the crate placement")
     args = ap.parse_args(argv)

@@ -81,7 +81,9 @@ def test_plant_tracks_calibrate_to_their_own_heading_change(tmp_path, capsys):
         want = math.degrees(float(np.mean(independent[a3])))
         got = math.degrees(_select(lib, a3).dtheta_rad)
         assert abs(got - want) < max(1.0, 0.1 * abs(want)), (a3, got, want)
-        assert np.sign(got) == -np.sign(_select(gm, a3).dtheta_rad)   # the plant turns the other way than the GM
+        # the shipped (robust, issue 12) profile turns the GM's way on the plant too; the old profile, whose sign
+        # rested on equal loads, turned the other way (the opposite-sense calibration: the synthetic test above)
+        assert np.sign(got) == np.sign(_select(gm, a3).dtheta_rad)
     prov = json.loads(cal.read_text())["provenance"]
     assert prov["fitted_to"]["n_trials_used"] == 6
 

@@ -46,8 +46,12 @@ def test_plus_and_minus_a3_are_mirrors():
 
 def test_a3_sin_phi_does_not_turn():
     lib = library_with_profile("sin")
-    _, rel = walk(_bot(lib, a3=20.0), 20.0, 3)
-    assert np.all(np.abs(np.degrees(rel[1:, 2])) < 0.1), np.degrees(rel[1:, 2])
+    _, rel = walk(_bot(lib, a3=20.0), 20.0, 4)
+    turn = np.degrees(rel[1:, 2])   # a settling cycle, then 3 measured ones (the experiment protocol)
+    # the heading change per cycle (their mean) is nil; single cycles jitter by up to ~0.2 deg at the
+    # tests' coarse 4 ms step (contact chatter: within 0.07 deg at the physics file's 2 ms)
+    assert abs(turn.mean()) < 0.1, turn
+    assert np.all(np.abs(turn) < 0.3), turn
 
 
 HEADINGS = (0.0, 0.39, 0.785)

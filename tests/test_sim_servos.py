@@ -5,8 +5,10 @@ import math
 
 import numpy as np
 import pytest
+import shapely
 from sim_helpers import DT_S, gm_library
 
+from arcnav import se2
 from arcnav.execution.robot_interface import CycleCommand
 from arcnav.maps.arcnav_yaml import read_arcnav_map
 from arcnav.robot.bus import ServoBus
@@ -96,7 +98,13 @@ def test_an_antenna_touching_a_post_stops_the_forward_cycle_on_the_right_side(y_
     bot = open_mujoco_robot(gm_library(), world=_post_world(y_m), timestep_s=DT_S, tracker=False)
     obs = bot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
     assert not obs.completed and 0.0 < obs.fraction < 1.0
-    assert obs.contacts and obs.contacts[0].side == side
     ant = bot.servo_map.antenna
-    assert obs.contacts[0].force_n >= ant.contact_force_n
+    assert obs.contacts and all(c.force_n >= ant.contact_force_n for c in obs.contacts)
+    # the touch that stopped the cycle is on the post's side; a lighter touch before it may come while the
+    # head's swing has the antenna tip across the body axis, so every touched point is checked in the world:
+    # near this post (the mirrored one is 0.24 m away)
+    assert obs.contacts[-1].side == side
+    post = shapely.box(0.8, y_m - 0.05, 0.9, y_m + 0.05)
+    for c in obs.contacts:
+        assert post.distance(shapely.Point(se2.apply(c.pose_at_contact, c.point_body_m))) < 0.1, c
     assert bot.plant.antenna_contact_samples > 0 and bot.collisions == 0   # the antenna touched, the body did not

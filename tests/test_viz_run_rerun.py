@@ -220,3 +220,9 @@ def test_cycles_without_an_observation_show_none(run_case, tmp_path):
             assert np.allclose(pts[0], r["observed_pose"][:2], atol=1e-5)
     trail = rec.latest("/world/run/trace/observed", "Points2D:positions", "cycle")
     assert len(trail) == sum(r["observed_pose"] is not None for r in recs)
+
+
+def test_the_viewer_default_contact_radius_is_the_executors():
+    from arcnav.viz.run_rerun import DEFAULT_CONTACT_RADIUS_M  # noqa: PLC0415
+
+    assert ExecutorOptions().contact_radius_m == DEFAULT_CONTACT_RADIUS_M

@@ -122,6 +122,14 @@ class ExecutorOptions:
     this many times more to the tolerance shrunk by the margin before calling it reached;
     ``correction_step_deg`` -- A3 grid of the correction.
 
+    The contact disc is the executor's prior on the size of an obstacle it has touched but
+    cannot see: the antennae feel only ahead of the head, so when the replanned route passes
+    beside the obstacle, the part of it the disc does not cover is met blind. 0.25 m (a 0.5 m
+    obstacle) rather than 0.2: over random hidden crates 0.3-0.8 m across on the five shipped
+    maps (``benchmarks/bench_hidden.py``, two placements x 45 runs) it gave 45/45 and 41/45
+    runs without body contact, against 38/45 and 40/45 with 0.2 m; 0.3 m blocked a narrow
+    corridor's only way on (44/45, 41/45).
+
     Process noise per cycle is the library's sigma times
     ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance
     for model error the library's spread does not show: without it a filter
@@ -136,7 +144,7 @@ class ExecutorOptions:
     replan_xy_m: float = 0.25
     replan_theta_rad: float = math.radians(25.0)
     max_replans: int = 20
-    contact_radius_m: float = 0.2
+    contact_radius_m: float = 0.25
     backoff_cycles: int = 2
     max_cycles: int = 400
     open_loop: bool = False

@@ -67,7 +67,7 @@ __all__ = ["RUN_PLOTS", "DEFAULT_CONTACT_RADIUS_M", "log_run_recording", "touche
            "hidden_obstacles"]
 
 #: The executor's default contact disc radius (``ExecutorOptions.contact_radius_m``).
-DEFAULT_CONTACT_RADIUS_M = 0.2
+DEFAULT_CONTACT_RADIUS_M = 0.25
 #: A hidden obstacle counts as discovered once a touched point is this close to it (m).
 DISCOVERED_TOL_M = 0.1
 #: The time-series views of a run recording (one unit each).
