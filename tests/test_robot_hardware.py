@@ -149,26 +149,83 @@ def test_tracking_error_stops_the_cycle_at_once(rig):
 
 def test_changed_command_is_blended_not_jumped(rig):
     emu, bus, clock, writes = rig
-    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.25)
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.5)
     hi_a3 = LIB.a3_range_deg(0.0, "forward")[1]
     robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
     _, steady = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "forward"))
     max_step = np.abs(np.diff(steady, axis=0)).max()
     last = steady[-1]
-    # the mirror gait starts half a body wave away (its shape is the negated one): a real jump to blend
-    _, blended = robot.cycle_targets(CycleCommand(1, -hi_a3, 0.0, "forward"))
+    _, blended = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "forward"))
     robot.blend_fraction = 0.0
-    _, jumped = robot.cycle_targets(CycleCommand(1, -hi_a3, 0.0, "forward"))
+    _, jumped = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "forward"))
     step_blend = max(np.abs(blended[0] - last).max(), np.abs(np.diff(blended, axis=0)).max())
     step_jump = np.abs(jumped[0] - last).max()
     # a blend (1 - s) old + s new moves per tick at most the gaits' own step plus |ds| |new - old|,
     # with |ds| <= 1.5 / (blend ticks) for the smoothstep
     new_step = np.abs(np.diff(np.vstack([last, jumped]), axis=0))[1:].max()
-    bound = max(max_step, new_step) + 1.5 / (0.25 * N) * np.abs(jumped - steady).max()
+    bound = max(max_step, new_step) + 1.5 / (0.5 * N) * np.abs(jumped - steady).max()
     assert step_blend <= bound
-    assert step_jump > 4 * step_blend and step_jump > 5 * max_step
+    # the blend starts on the old gait (the jump starts on the new one, step_jump from it)
+    change = np.abs(jumped - steady).max()
+    assert np.abs(blended[0] - steady[0]).max() < 0.05 * change
+    assert step_jump > 0.5 * np.abs(jumped[0] - steady[0]).max()
     # after the blend window the targets are the new gait's
-    np.testing.assert_allclose(blended[N // 4:], jumped[N // 4:], atol=1e-12)
+    np.testing.assert_allclose(blended[N // 2:], jumped[N // 2:], atol=1e-12)
+
+
+def _names(kind):
+    return np.array([s.name.startswith(kind) for s in SMAP.gait_servos])
+
+
+def test_a3_through_zero_changes_only_the_turning_wave(rig):
+    """The mirror gait runs half a cycle later: +A3 -> -A3 keeps the body wave and every leg where they were."""
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.execute(CycleCommand(0, 1.0, 0.0, "forward"))
+    _, plus = robot.cycle_targets(CycleCommand(1, 1.0, 0.0, "forward"))
+    _, minus = robot.cycle_targets(CycleCommand(1, -1.0, 0.0, "forward"))
+    legs = _names("shoulder") | _names("step")
+    np.testing.assert_allclose(minus[:, legs], plus[:, legs], atol=1e-12)
+    yaw = _names("yaw")
+    assert np.abs(minus[:, yaw] - plus[:, yaw]).max() < math.radians(3.0)   # 2 deg of turning wave
+    # the GM model's own mirror gait (phase 0 half a body wave away) would swap every leg's stance and swing
+    robot.model = dataclasses.replace(robot.model, continuous_mirror=False)
+    _, gm_minus = robot.cycle_targets(CycleCommand(1, -1.0, 0.0, "forward"))
+    assert np.abs(gm_minus[N // 2:, legs] - plus[N // 2:, legs]).max() > math.radians(20.0)
+
+
+def test_the_mirror_cycle_is_the_gm_mirror_gait_half_a_cycle_later(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.execute(CycleCommand(0, -12.0, 0.2, "forward"))
+    phases, got = robot.cycle_targets(CycleCommand(1, -12.0, 0.2, "forward"))
+    by = joint_targets(robot_from_dict(LIB.robot), gait_from_dict(LIB.gait), -12.0, 0.2, "forward", phases + 0.5,
+                       SMAP.step_lift_rad).by_name()
+    np.testing.assert_allclose(got, np.stack([by[s.name] for s in SMAP.gait_servos], axis=-1), atol=1e-12)
+
+
+def test_a_cycle_from_rest_starts_with_the_joints_at_rest(rig):
+    """From standing (and on a change of walking direction) the gait's phase ramps up from zero speed."""
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.5)
+    robot.prepare()
+    cmd = CycleCommand(0, 16.0, 0.0, "forward")
+    _, first = robot.cycle_targets(cmd)
+    robot._prev_control = cmd.control
+    _, steady = robot.cycle_targets(CycleCommand(1, 16.0, 0.0, "forward"))
+    held = np.array([s.to_rad(s.zero_ticks) for s in SMAP.gait_servos])
+    # the first target is the held shape, the first steps are far smaller than the gait's, and from the
+    # end of the ramp on the cycle is the steady gait in phase
+    assert np.abs(first[0] - held).max() < math.radians(1.0)
+    gait_step = np.abs(np.diff(steady, axis=0)).max()
+    assert np.abs(first[1] - first[0]).max() < 0.3 * gait_step
+    np.testing.assert_allclose(first[N // 2:], steady[N // 2:], atol=1e-12)
+    assert np.all(first[:, _names("step")] >= -1e-12)   # no foot pushed below the ground
+    # forward -> backward: the wave stops and starts the other way, from the shape the robot is in
+    robot._prev_control = cmd.control
+    _, back = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "backward"))
+    np.testing.assert_allclose(back[0], steady[-1], atol=np.abs(np.diff(steady, axis=0)).max())
+    assert np.abs(back[1] - back[0]).max() < 0.3 * gait_step
 
 
 def test_first_cycle_starts_from_the_present_shape(rig):

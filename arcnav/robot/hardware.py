@@ -12,7 +12,31 @@ control period to follow) and keeps the cycle's tracking error
 ``max |goal - present|``. When the command changes between cycles (A3, k1 or
 direction) the shape is blended from the old gait to the new one over the
 first ``blend_fraction`` of the cycle (a smoothstep at equal phase, so the
-joints never jump); the first cycle blends from the shape the robot is in.
+joints never jump). A cycle from rest (the first one, the one after a cycle
+that stopped) and a change of walking direction (the body wave reverses: it
+must stop and start again) start the new gait from standing still
+(:func:`start_warp`: its phase speed ramps up over ``blend_fraction``) while
+the offset from the shape the robot is in to the gait's start fades out over
+the same fraction. On the plant an equal-phase blend of a forward and a
+backward gait (the wave running both ways at once) turned the robot by 12 to
+25 deg in that cycle, always clockwise; from rest, by 1 deg backing off and
+0-5 deg walking forward again. A cycle with ``A3 < 0`` runs the mirror gait half a cycle later
+(:class:`~arcnav.robot.joints.GaitModel`, ``continuous_mirror``), so a change
+of A3 changes only the turning wave, through zero too: body wave and legs go on
+as they were.
+
+Why half a cycle (``blend_fraction = 0.5``): the blend adds the change's own
+joint speed to the gait's, and the yaw servos have no torque to spare against
+the ground. On the MuJoCo plant (2XL430 at 12 V: 1.5 N m stall, 61 rpm no
+load; carpet) the worst change, a reversal A3 +-20 -> -+20 deg, left the yaw
+joints 15.8 deg behind their goals with a quarter-cycle blend (past the servo
+map's 15 deg stall limit), 15.3 with 3/8 of a cycle, 11.2 with half a cycle,
+7 with 5/8 or more; steady cycles at A3 = 20 lag 5.5 deg. Longer blends realise
+less of the change within the cycle (a reversal turns 5-11 deg less than a
+steady cycle with 5/8..1 of a cycle): half a cycle is the shortest blend that
+keeps the servos well inside their limit. What a changed command does in its
+first cycle is not the library's steady cycle either way; a library may carry
+a measured model of it (:mod:`arcnav.primitives.transitions`).
 
 Faults stop the robot at once. During a cycle: a tracking error above
 ``limits.max_tracking_error_deg`` (at the read that sees it), a servo whose
@@ -69,7 +93,7 @@ from arcnav.robot.servomap import TICKS_PER_TURN, Antenna, ServoMap, load_servo_
 from arcnav.robot.udp_tracker import UdpTracker
 from arcnav.se2 import PoseLike
 
-__all__ = ["CycleReport", "DynamixelRobot", "cycle_pose", "smoothstep"]
+__all__ = ["CycleReport", "DynamixelRobot", "cycle_pose", "smoothstep", "start_warp"]
 
 log = logging.getLogger(__name__)
 _TICK_RAD = 2.0 * math.pi / TICKS_PER_TURN
@@ -81,6 +105,24 @@ def smoothstep(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """``3 x^2 - 2 x^3`` on ``x`` clipped to [0, 1] (zero slope at both ends)."""
     x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
+
+
+def start_warp(phases: NDArray[np.float64], ramp: float) -> NDArray[np.float64]:
+    """The gait phase of a cycle that starts from rest: ``g(u)`` with ``g(0) = 0``, ``g'(0) = 0``,
+    ``g = u`` from ``ramp`` on (value and speed: the steady gait, in phase).
+
+    ``g(u) = u + ramp h(u / ramp)`` with ``h(x) = -x (1 - x)^2`` on ``[0, ramp]``: the phase speed
+    rises from 0 to 4/3 of the gait's (at ``2/3 ramp``) and back to 1 at ``ramp``. A cycle is a path
+    in shape space, and in the GM model (rate-independent friction) the path, not its timing,
+    decides the motion, so such a cycle moves about as a steady one does. An equal-phase blend from
+    a standing shape to the moving gait instead makes the joints catch up with a gait that is
+    already under way (about 1.7 x the gait's speed at a half-cycle blend).
+    """
+    u = np.asarray(phases, dtype=float)
+    if ramp <= 0:
+        return u
+    x = np.clip(u / ramp, 0.0, 1.0)
+    return np.where(u < ramp, u - ramp * x * (1.0 - x) ** 2, u)
 
 
 def cycle_pose(library: PrimitiveLibrary, command: CycleCommand, fraction: float) -> NDArray[np.float64]:
@@ -142,20 +184,24 @@ class DynamixelRobot:
     read_every : int, optional
         Read present positions every k-th tick (default: the servo map's).
     blend_fraction : float
-        Fraction of a cycle over which a changed command is blended in.
+        Fraction of a cycle over which a changed command is blended in (module doc: why 0.5).
+    continuous_mirror : bool
+        Run ``A3 < 0`` cycles as the mirror gait half a cycle later (module doc); False: the GM's
+        phase (the joint targets jump at A3 = 0).
     start_pose : (3,)
         Initial world pose of the dead-reckoned estimate (:meth:`set_pose` resets it).
     """
 
     def __init__(self, bus: ServoBus, servo_map: ServoMap, library: PrimitiveLibrary,
                  pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "antenna",
-                 clock: Clock | None = None, read_every: int | None = None, blend_fraction: float = 0.25,
-                 start_pose: PoseLike = (0.0, 0.0, 0.0)) -> None:
+                 clock: Clock | None = None, read_every: int | None = None, blend_fraction: float = 0.5,
+                 start_pose: PoseLike = (0.0, 0.0, 0.0), continuous_mirror: bool = True) -> None:
         self.bus = bus
         self.servo_map = servo_map
         self.library = library
         servo_map.check_robot(int(library.robot["n_segments"]))
-        self.model = GaitModel.from_library(library, lift_rad=servo_map.step_lift_rad)
+        self.model = GaitModel.from_library(library, lift_rad=servo_map.step_lift_rad,
+                                            continuous_mirror=continuous_mirror)
         self.pose_source = pose_source
         if contact_source == "antenna":
             if servo_map.antenna is None:
@@ -184,6 +230,7 @@ class DynamixelRobot:
                              f"ticks per {self.period_s:g} s gait cycle; at most {MAX_TICKS_PER_CYCLE} are allowed")
         self.dt_s = self.period_s / self.n_ticks
         self.gait_servos = servo_map.gait_servos
+        self._step_cols = np.array([k for k, sv in enumerate(self.gait_servos) if sv.name.startswith("step_")], dtype=np.int64)
         self._servos = servo_map.all_servos
         self._ids = tuple(s.id for s in self._servos)
         self._names = tuple(s.name for s in self._servos)
@@ -227,7 +274,7 @@ class DynamixelRobot:
         close_pose_source : bool
             Close ``pose_source`` with the robot (also when opening fails).
         **kwargs
-            ``read_every``, ``blend_fraction``, ``start_pose`` (see the class).
+            ``read_every``, ``blend_fraction``, ``start_pose``, ``continuous_mirror`` (see the class).
 
         Raises :class:`InputError` (bad files, the port) or :class:`HardwareError`
         (missing servos, communication), each one line.
@@ -297,18 +344,29 @@ class DynamixelRobot:
         Tick ``i`` writes the target for phase ``(i + 1) / n``.
         """
         phases = np.arange(1, self.n_ticks + 1) / self.n_ticks
-        new = self._angles(command.control, phases)
-        if self._prev_control is not None and self._prev_control == command.control:
-            return phases, new
-        if self._prev_control is not None:
-            old = self._angles(self._prev_control, phases)
+        ctrl, prev = command.control, self._prev_control
+        if self.blend_fraction <= 0 or (prev is not None and prev == ctrl):
+            return phases, self._angles(ctrl, phases)
+        s = smoothstep(phases / self.blend_fraction)[:, None]
+        if prev is not None and prev.direction == ctrl.direction:
+            # walking on: blend the old gait into the new one at equal phase (same wave, same legs)
+            return phases, (1.0 - s) * self._angles(prev, phases) + s * self._angles(ctrl, phases)
+        # from rest: the first cycle, a cycle after one that stopped, or a change of walking direction (the
+        # body wave reverses: it stops and starts again). The new gait starts from standing still (its phase
+        # ramps up, start_warp) while the offset from the shape the robot is in to the gait's start fades out.
+        if prev is not None:
+            held = self._angles(prev, np.ones(1))[0]
         else:
             assert self._held_rad is not None
-            old = np.broadcast_to(self._held_rad, new.shape)
-        if self.blend_fraction <= 0:
-            return phases, new
-        s = smoothstep(phases / self.blend_fraction)[:, None]
-        return phases, (1.0 - s) * old + s * new
+            held = self._held_rad
+        new = self._angles(ctrl, start_warp(phases, self.blend_fraction))
+        start = self._angles(ctrl, np.zeros(1))[0]
+        out = new + (1.0 - s) * (held - start)
+        # a stepping joint's angle is a lift (0: foot down, the gait never goes below): the fading offset of a
+        # lifted start must not push a foot into the ground
+        c = self._step_cols
+        out[:, c] = np.maximum(out[:, c], np.minimum(held[c], 0.0))
+        return phases, out
 
     def execute(self, command: CycleCommand) -> Observation:
         """Run one gait cycle (streamed at the control rate); stop early on an antenna stop force or a fault."""
@@ -471,7 +529,7 @@ class DynamixelRobot:
         assert self.antenna is not None
         ant = self.antenna
         shape = body_shape(self.model.robot, self.model.gait, command.a3_deg, command.k1, command.direction,
-                           np.array([2.0 * math.pi * phase]))
+                           2.0 * math.pi * self.model.gm_phase(command.a3_deg, np.array([phase])))
         c = shape.seg_centers[0, 0]
         h = float(shape.seg_headings[0, 0])
         front = c + 0.5 * shape.segment_length_m * np.array([math.cos(h), math.sin(h)])

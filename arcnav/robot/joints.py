@@ -18,6 +18,26 @@ shape the GM simulation assumes (:mod:`arcnav.gm.shape`, :mod:`arcnav.gm.chain`)
 A cycle's phase 0 is the primitive's phase 0 (the gait's
 ``start_phase_rad`` / ``backward_start_phase_rad`` body-wave phase), so the
 joint targets and the library's primitive poses describe the same cycle.
+
+**The mirror gait on a robot** (:class:`GaitModel`, ``continuous_mirror``).
+The GM model's mirror gait (``A3 < 0``) negates the whole shape ``w``, body
+wave included: its phase 0 is half a body wave away from the ``A3 >= 0``
+gaits' (``-(a cos phi, a sin phi) = (a cos(phi + pi), a sin(phi + pi))``), and
+its legs are half a leg cycle away. That makes the library's primitives exact
+mirrors, but the joint targets jump at ``A3 = 0``: a robot whose command goes
+from +0.5 to -0.5 deg would have to swap its body wave and every leg's stance
+and swing within one cycle (blended at equal phase, all legs pass through half
+lift together and the body straightens). On the MuJoCo plant that turned the
+robot by 6.4 deg in the cycle where the command changed from +1 to -1 deg (the
+steady cycles: 0.3 deg) with 12 deg tracking errors. So a robot runs the
+mirror gait *half a cycle later*: at cycle fraction ``u`` a cycle with
+``A3 < 0`` has the GM mirror gait's shape at ``u + 1/2``. Its body wave and
+legs are then those of every other forward gait at ``u`` (continuous in A3,
+only the turning wave changes sign: ``w3 = -|A3| f(phi + pi)``), and it is
+the same periodic gait, so its heading change per cycle is the library's
+exactly; its chord is the library's conjugated by the half-cycle pose
+(``P(1/2)^-1 D P(1/2)``, mirrored): 0.1-0.8 cm from the library's in the shipped GM library
+(A3 = 1..20 deg). :func:`joint_targets` itself stays the GM model's shape.
 """
 from __future__ import annotations
 
@@ -142,24 +162,34 @@ class GaitModel:
 
     Build it with :meth:`from_library` (or from the library's ``robot`` /
     ``gait`` dicts); ``targets(a3_deg, k1, direction, phases)`` is
-    :func:`joint_targets` with the stored lift.
+    :func:`joint_targets` with the stored lift, at the GM phase
+    :meth:`gm_phase` (with ``continuous_mirror``, the default, a cycle with
+    ``A3 < 0`` runs the mirror gait half a cycle later: module doc).
     """
 
     robot: Robot
     gait: Gait
     lift_rad: float = 0.0
+    continuous_mirror: bool = True
 
     @classmethod
     def from_dicts(cls, robot: Mapping, gait: Mapping, lift_rad: float = 0.0,
-                   source: str = "library") -> GaitModel:
+                   source: str = "library", continuous_mirror: bool = True) -> GaitModel:
         return cls(robot=robot_from_dict(robot, source=source), gait=gait_from_dict(gait, source=source),
-                   lift_rad=float(lift_rad))
+                   lift_rad=float(lift_rad), continuous_mirror=bool(continuous_mirror))
 
     @classmethod
-    def from_library(cls, library, lift_rad: float = 0.0) -> GaitModel:
+    def from_library(cls, library, lift_rad: float = 0.0, continuous_mirror: bool = True) -> GaitModel:
         """From a :class:`~arcnav.primitives.library.PrimitiveLibrary` (its robot and gait sections)."""
-        return cls.from_dicts(dict(library.robot), dict(library.gait), lift_rad=lift_rad)
+        return cls.from_dicts(dict(library.robot), dict(library.gait), lift_rad=lift_rad,
+                              continuous_mirror=continuous_mirror)
+
+    def gm_phase(self, a3_deg: float, phases: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """The GM model's cycle fraction of a command's cycle fractions (``+ 1/2`` for the mirror gait)."""
+        ph = np.asarray(phases, dtype=float)
+        return ph + 0.5 if (self.continuous_mirror and float(a3_deg) < 0.0) else ph
 
     def targets(self, a3_deg: float, k1: float, direction: str,
                 phases: NDArray[np.float64] | float) -> JointTargets:
-        return joint_targets(self.robot, self.gait, a3_deg, k1, direction, phases, self.lift_rad)
+        """Joint targets of the command's cycle at cycle fractions ``phases`` (``JointTargets.phases`` the GM's)."""
+        return joint_targets(self.robot, self.gait, a3_deg, k1, direction, self.gm_phase(a3_deg, phases), self.lift_rad)
