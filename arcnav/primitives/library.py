@@ -423,6 +423,10 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
                                   f"{p.direction}: each (a3_deg, k1, direction) must appear once")
         seen[setting] = p.id
     extra = {k: v for k, v in data.items() if k not in ("format", "version", "robot", "gait", "provenance", "primitives")}
+    if "transitions" in extra:   # the transition-cycle extension (arcnav.primitives.transitions): checked on load
+        from arcnav.primitives.transitions import model_from_dict  # noqa: PLC0415
+
+        model_from_dict(extra["transitions"], source=src)
     return PrimitiveLibrary(robot=robot, gait=gait, provenance=dict(prov), primitives=tuple(prims), extra=extra)
 
 
