@@ -63,6 +63,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -81,6 +82,7 @@ from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.primitives.transitions import TransitionModel, transition_displacement, transition_ends, transition_model
 from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
@@ -120,7 +122,10 @@ class ExecutorOptions:
     ``goal_margin_sigma`` -- the goal counts as reached this many sigma inside the tolerance;
     ``goal_replans`` -- when the plan runs out inside the tolerance but not that surely, plan
     this many times more to the tolerance shrunk by the margin before calling it reached;
-    ``correction_step_deg`` -- A3 grid of the correction.
+    ``correction_step_deg`` -- A3 grid of the correction;
+    ``use_transitions`` -- predict the first cycle after a change of command with the library's
+    transition model when it has one (:mod:`arcnav.primitives.transitions`), in the estimate and
+    the correction; False: every cycle is the library's steady one.
 
     The contact disc is the executor's prior on the size of an obstacle it has touched but
     cannot see: the antennae feel only ahead of the head, so when the replanned route passes
@@ -158,6 +163,7 @@ class ExecutorOptions:
     max_retries: int = 3
     known_contact_tol_m: float = 0.05
     replan_backward: bool = False
+    use_transitions: bool = True
 
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
@@ -224,6 +230,11 @@ class ExecEnv:
     library_name: str = ""
     cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
 
+    @cached_property
+    def transitions(self) -> TransitionModel | None:
+        """The library's transition model (:mod:`arcnav.primitives.transitions`), None without one."""
+        return transition_model(self.library)
+
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:
         """The planning context of the working map (the map plus discs at ``contacts``).
@@ -266,6 +277,7 @@ class ExecState:
     reason: str = ""
     cycle: int = 0
     last_command: CycleCommand | None = None
+    from_control: Control | None = None
     backoff_left: int = 0
     known_streak: int = 0
     pending_replan: ReplanReason | None = None
@@ -351,11 +363,13 @@ def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: 
 
 
 def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: Direction, target: PoseLike,
-             step_deg: float, planned_a3_deg: float, exact_tries: int = 6) -> float | None:
+             step_deg: float, planned_a3_deg: float, exact_tries: int = 6, transitions: TransitionModel | None = None,
+             previous: Control | None = None) -> float | None:
     """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
 
     Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3, each
-    cycle's displacement by the plan format's rule (:class:`~arcnav.primitives.interpolation.DisplacementTable`).
+    cycle's displacement by the plan format's rule (:class:`~arcnav.primitives.interpolation.DisplacementTable`),
+    composed with the transition model's excess after ``previous`` when there is one.
     Free: the planner's conservative check; when no candidate passes it, the
     ``exact_tries`` best are checked exactly (python-fcl, the cycle's swept footprint).
     """
@@ -366,7 +380,7 @@ def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: D
     a_lo, a_hi = float(tab.a3_deg[0]), float(tab.a3_deg[-1])
     n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
     a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), tab.a3_deg, [min(max(planned_a3_deg, a_lo), a_hi)]]))
-    ends = se2.compose_fast(est_pose, tab.at(a3))
+    ends = se2.compose_fast(est_pose, transition_ends(lib, transitions, previous, a3, k1, direction))
     half_l = 0.5 * ctx.lib.body_length_m
     cost = (ends[:, 0] - target[0]) ** 2 + (ends[:, 1] - target[1]) ** 2 \
         + (half_l * se2.angle_diff(ends[:, 2], target[2])) ** 2
@@ -437,7 +451,7 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     opts = options or ExecutorOptions()
     if state.status != "running":
         return state, None
-    state = _estimate_phase(state, observation, env.library, opts)
+    state = _estimate_phase(state, observation, env, opts)
     last: dict[str, Any] = {"deviation": plan_deviation(state.estimate.pose, state.target_pose)}
     done = _fault_phase(state, observation, last)
     if done is not None:
@@ -461,24 +475,34 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     return _replan_phase(state, env, opts, ctx, last, tighten)
 
 
-def _estimate_phase(state: ExecState, obs: Observation | None, lib: PrimitiveLibrary,
+def _estimate_phase(state: ExecState, obs: Observation | None, env: ExecEnv,
                     opts: ExecutorOptions) -> ExecState:
-    """(a) Predict with the cycle that ran (the part of it), update with the observed pose."""
+    """(a) Predict with the cycle that ran (the part of it; a transition cycle by the library's
+    transition model), update with the observed pose."""
+    lib = env.library
     est = state.estimate
     counters = dict(state.counters)
+    from_control = state.from_control
     if obs is not None and state.last_command is not None:
         c = state.last_command
         f = 1.0 if obs.completed else float(obs.fraction)
-        d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
-        sig = np.maximum(opts.process_noise_scale * cycle_sigma(lib, c.a3_deg, c.k1, c.direction),
-                         np.asarray(opts.min_process_sigma, dtype=float))
+        model = env.transitions if opts.use_transitions else None
+        d, ex_sig = transition_displacement(lib, model, state.from_control, c.control, f)
+        if ex_sig is None:
+            d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
+        sig = opts.process_noise_scale * cycle_sigma(lib, c.a3_deg, c.k1, c.direction)
+        if ex_sig is not None:
+            sig = np.hypot(sig, opts.process_noise_scale * ex_sig / math.sqrt(max(f, 1e-9)))   # predict: Q = sig^2 f
+            counters = _bump(counters, transitions=1)
+        sig = np.maximum(sig, np.asarray(opts.min_process_sigma, dtype=float))
         est = predict(est, d, sig, f)
+        from_control = c.control if obs.completed else None
         if obs.pose is not None and not opts.open_loop:
             est = update(est, obs.pose, obs.pose_sigma if obs.pose_sigma is not None else opts.tracker_sigma)
             counters = _bump(counters, observed=1)
         else:
             counters = _bump(counters, dead_reckoned=1)
-    return replace(state, estimate=est, counters=counters)
+    return replace(state, estimate=est, counters=counters, from_control=from_control)
 
 
 def _fault_phase(state: ExecState, obs: Observation | None, last: dict[str, Any]) -> Step | None:
@@ -589,7 +613,8 @@ def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Pl
     if why is None:
         stp = state.plan.steps[state.index]
         if opts.correction:
-            a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg)
+            a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg,
+                          transitions=env.transitions if opts.use_transitions else None, previous=state.from_control)
         elif ctx.cycles.check(est.pose, stp.control) or \
                 not ctx.exact.collides(ctx.cycles.footprint(stp.control), est.pose):
             a3 = stp.a3_deg
