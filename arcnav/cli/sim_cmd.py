@@ -6,6 +6,11 @@
   the seed paper's protocol on the plant (:mod:`arcnav.sim.experiment`), written as the tracks CSV
   ``arcnav calibrate`` reads; ``--plot`` draws heading change, curvature, arc length and gamma against
   A3 for the simulated library, the plant's measurements and the library calibrated to them.
+* ``arcnav sim transitions --library LIB --out LIB_OUT [--a3 LIST] [--k1 K] [--direction forward|backward|both]
+  [--no-backoff] [--trials N] [--terrain NAME] [--friction MU] [--seed N] [--timestep-s S] [--jobs N] [--blend F]``:
+  the first cycle after a change of command, measured on the plant for every pair of A3 values (and the
+  back-off's direction changes), written into a copy of the library as its transition model
+  (:mod:`arcnav.sim.transitions`, :mod:`arcnav.primitives.transitions`).
 * ``arcnav sim info [--robot NAME|FILE] [--physics FILE]``: the physics file, its terrains and every
   assumed value.
 * ``arcnav sim mjcf [--robot ...] [--terrain NAME] [--world MAP] --out MODEL.xml``: the generated MJCF
@@ -179,6 +184,89 @@ def register(app: typer.Typer) -> None:
             log_body_recording(rrd, result.body, float(r["segment_length_m"]), float(r["segment_width_m"]),
                                name=f"arcnav sim experiment {spec.robot}", notes=notes)
             typer.echo(f"wrote {rrd}")
+
+    @sim_app.command("transitions")
+    def transitions(
+        library: Path = typer.Option(..., "--library", metavar="LIB",
+                                     help="The library to extend (usually the one calibrated to the plant); its gait is walked."),
+        out: Path = typer.Option(..., "--out", metavar="LIB_OUT", help="Library file to write: LIB plus its transition model."),
+        physics: Path | None = typer.Option(None, "--physics", metavar="FILE", help="Physics file (default: the robot's)."),
+        a3: str = typer.Option("-20,-15,-10,-5,0,5,10,15,20", "--a3", metavar="LIST", help="A3 grid (deg, comma-separated)."),
+        k1: float = typer.Option(0.0, "--k1", metavar="K", help="k1 of the measured cycles."),
+        direction: str = typer.Option("forward", "--direction", metavar="forward|backward|both",
+                                      help="Directions whose A3 changes are measured."),
+        backoff: bool = typer.Option(True, "--backoff/--no-backoff",
+                                     help="Also forward -> straight backward -> forward (the executor's back-off)."),
+        trials: int = typer.Option(3, "--trials", metavar="N", help="Trials per pair."),
+        terrain: str | None = typer.Option(None, "--terrain", metavar="NAME", help="Terrain preset (default: the physics file's)."),
+        friction: float | None = typer.Option(None, "--friction", metavar="MU", help="Override the terrain's friction."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of start poses, friction spread and marker noise."),
+        timestep_s: float | None = typer.Option(None, "--timestep-s", metavar="S", help="Physics time step (default: the file's)."),
+        jobs: int = typer.Option(1, "--jobs", metavar="N", help="Worker processes (pairs run in parallel)."),
+        blend: float = typer.Option(0.5, "--blend", metavar="F", help="The robot's blend fraction (DynamixelRobot's default)."),
+    ) -> None:
+        """Measure transition cycles on the MuJoCo plant and write the library with its transition model."""
+        import numpy as np  # noqa: PLC0415
+
+        from arcnav.primitives.library import save_library  # noqa: PLC0415
+        from arcnav.primitives.transitions import with_transitions  # noqa: PLC0415
+        from arcnav.sim.transitions import TransitionProtocol, measure_transitions  # noqa: PLC0415
+
+        if direction not in DIRECTIONS:
+            raise InputError("--direction", f"must be forward, backward or both, got {direction!r}")
+        a3_list = tuple(parse_floats(a3, "--a3", form="A3 values in degrees"))
+        if any(abs(v) > 90 for v in a3_list) or len(set(a3_list)) < 2:
+            raise InputError("--a3", f"want at least two distinct A3 values in degrees within +-90, got {a3!r}")
+        for flag, v in (("--trials", trials), ("--jobs", jobs)):
+            if v < 1:
+                raise InputError(flag, f"must be at least 1, got {v}")
+        if not 0 <= seed <= MAX_SEED:
+            raise InputError("--seed", f"must be an integer in 0 .. 2^63-1, got {seed}")
+        check_number("--blend", blend)
+        if not 0.0 <= blend <= 1.0:
+            raise InputError("--blend", f"must be in [0, 1], got {blend:g}")
+        if timestep_s is not None:
+            check_number("--timestep-s", timestep_s, positive=True)
+            if timestep_s > 0.01:
+                raise InputError("--timestep-s", f"must be at most 0.01 s for this model, got {timestep_s:g}")
+        if friction is not None:
+            check_number("--friction", friction, positive=True)
+        check_outputs([("--out", out)])
+        lib, lib_path, spec = _robot_and_physics(None, physics, library)
+        spec.terrain(terrain, friction)
+        if not any(math.isclose(k1, v, abs_tol=1e-9) for v in lib.k1_values()):
+            raise InputError("--k1", f"{k1:g} is not in the library {lib_path} (k1 = {', '.join(f'{v:g}' for v in lib.k1_values())})")
+        dirs = DIRECTIONS[direction]
+        for d in dirs + (("forward", "backward") if backoff else ()):
+            if d not in lib.directions():
+                raise InputError("--direction" if d in dirs else "--backoff", f"the library {lib_path} has no {d} primitives")
+        lo, hi = lib.a3_range_deg(k1, "forward")
+        if min(a3_list) < lo - 1e-9 or max(a3_list) > hi + 1e-9:
+            raise InputError("--a3", f"A3 values must lie in the library's range [{lo:g}, {hi:g}] deg")
+        protocol = TransitionProtocol(a3_deg=a3_list, k1=k1, directions=dirs, backoff=backoff, trials=trials, seed=seed,
+                                      blend_fraction=blend)
+        pairs = protocol.pairs()
+        typer.echo(f"plant: {spec.robot}, {len(pairs)} transitions x {trials} trials x {protocol.settle_cycles + 2} cycles",
+                   err=True)
+        t0 = time.perf_counter()
+        try:
+            with _progress() as bar:
+                task = bar.add_task("transitions", total=len(pairs))
+                model, trials_out = measure_transitions(lib, spec, protocol, terrain=terrain, friction=friction,
+                                                        timestep_s=timestep_s, jobs=jobs, library_path=str(lib_path),
+                                                        progress=lambda d, n: bar.update(task, completed=d))
+        except ValueError as exc:
+            raise InputError(lib_path, str(exc)) from None
+        wall = time.perf_counter() - t0
+        save_library(with_transitions(lib, model), out)
+        worst = max((t.max_tracking_error_deg for t in trials_out), default=0.0)
+        faulted = [t for t in trials_out if t.faults]
+        ex = np.array([t.excess[2] for t in trials_out if t.excess is not None])
+        typer.echo(f"wrote {out}: {len(pairs)} transitions, {len(trials_out)} trials in {wall:.0f} s; excess heading "
+                   f"change per transition cycle median |{math.degrees(float(np.median(np.abs(ex)))):.2f}| deg, largest "
+                   f"|{math.degrees(float(np.abs(ex).max())):.2f}| deg; largest tracking error {worst:.1f} deg")
+        if faulted:
+            typer.echo(f"warning: {len(faulted)} trial(s) reported servo faults, e.g. {faulted[0].faults[0]}", err=True)
 
     @sim_app.command("info")
     def info(
