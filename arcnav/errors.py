@@ -27,6 +27,13 @@ class InputError(ArcnavError, ValueError):
         self.message = " ".join(str(message).split())  # always one line
         super().__init__(self.one_line())
 
+    def __reduce__(self) -> tuple:
+        # picklable (a worker process's error reaches the parent as itself); subclasses with other
+        # constructors pickle as they did
+        if type(self) is InputError:
+            return (InputError, (self.source, self.message))
+        return super().__reduce__()
+
     def one_line(self) -> str:
         if self.source:
             return f"{self.source}: {self.message}"
@@ -39,3 +46,8 @@ class NoSolutionError(ArcnavError):
     def __init__(self, reason: str) -> None:
         self.reason = " ".join(str(reason).split())
         super().__init__(self.reason)
+
+    def __reduce__(self) -> tuple:
+        if type(self) is NoSolutionError:
+            return (NoSolutionError, (self.reason,))
+        return super().__reduce__()
