@@ -23,6 +23,8 @@ limits:
   max_voltage_v: 12.8
   max_temperature_c: 70
   max_tracking_error_deg: 15   # a servo further than this from its goal (stalled, blocked) is a fault
+  tracking_lag_s: 0.2          # ... from every goal of the last 0.2 s (a loaded servo follows a fast goal late;
+                               #     assumed: the plant's yaw servos lag <= 0.16 s when a turn reverses)
 fault_actions:               # per limit: stop the run (default) or only warn; a lost servo always stops
   hardware_error: stop
   voltage: stop

@@ -126,9 +126,10 @@ def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     assert rep.worst_joint
     assert bound * TICK_RAD > math.radians(SMAP.limits.max_tracking_error_deg)   # so it is a fault
     (f,) = [f for f in rep.faults if f.kind == "tracking_error"]
-    # a warning reports the cycle's worst joint, at the end of the cycle
-    assert not f.stop and rep.worst_joint in f.message and f.joint == rep.worst_joint
-    assert f"{math.degrees(rep.tracking_error_rad):.1f} deg" in f.message
+    # a warning reports the cycle's worst joint (by the lag-tolerant error), at the end of the cycle
+    assert not f.stop and rep.lag_worst_joint in f.message and f.joint == rep.lag_worst_joint
+    assert f"{math.degrees(rep.lag_tracking_error_rad):.1f} deg" in f.message
+    assert math.radians(SMAP.limits.max_tracking_error_deg) < rep.lag_tracking_error_rad <= rep.tracking_error_rad
 
 
 @pytest.mark.parametrize("rig", [50.0], indirect=True)
@@ -140,7 +141,7 @@ def test_tracking_error_stops_the_cycle_at_once(rig):
     obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
     rep = robot.reports[-1]
     (f,) = obs.faults
-    assert f.kind == "tracking_error" and f.stop and f.joint == rep.worst_joint
+    assert f.kind == "tracking_error" and f.stop and f.joint == rep.lag_worst_joint
     assert not obs.completed and 0 < obs.fraction < 1
     # it stopped at the first read past the limit: nothing was written after it
     assert len(writes) == rep.ticks == 5 * rep.reads
@@ -395,3 +396,77 @@ def test_open_default_contact_source_follows_the_map():
             robot.close()
         with pytest.raises(InputError, match="needs an 'antenna' joint"):
             DynamixelRobot.open(emu.port_name, no_antenna, LIB, contact_source="antenna", clock=ManualClock())
+
+
+
+class _LateBus:
+    """The rig's bus, but every gait servo reports the goal it was sent ``lag`` writes ago (or a stuck one)."""
+
+    def __init__(self, bus, lag, stuck_id=None):
+        self._bus, self.lag, self.stuck_id, self.sent = bus, lag, stuck_id, []
+
+    def __getattr__(self, name):
+        return getattr(self._bus, name)
+
+    def write_goal_ticks(self, goals):
+        self.sent.append(dict(goals))
+        self._bus.write_goal_ticks(goals)
+
+    def read_present_ticks(self):
+        real = self._bus.read_present_ticks()
+        if not self.sent:
+            return real
+        late = self.sent[max(0, len(self.sent) - 1 - self.lag)]
+        out = {i: late.get(i, t) for i, t in real.items()}
+        if self.stuck_id is not None:
+            out[self.stuck_id] = self.sent[0][self.stuck_id]
+        return out
+
+
+def test_a_servo_following_late_is_not_stalled_one_stuck_is(rig):
+    """The tracking fault is judged against the goals of the last ``tracking_lag_s``: servos that follow their
+    goals 0.08 s late are far behind the latest goal on a fast gait, but following; a stuck one is a fault."""
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)                      # 25 ticks per cycle at 25 Hz: the joints move fast
+    assert SMAP.limits.tracking_lag_s >= 0.1
+    late = _LateBus(bus, lag=2)                   # 2 ticks = 0.08 s late
+    robot = DynamixelRobot(late, SMAP, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    obs = robot.execute(CycleCommand(1, 20.0, 0.0, "forward"))
+    rep = robot.reports[-1]
+    assert rep.tracking_error_rad > math.radians(SMAP.limits.max_tracking_error_deg)   # far behind the latest goal
+    assert rep.lag_tracking_error_rad < math.radians(1.0) and obs.completed and not obs.faults
+
+
+def test_without_a_lag_allowance_a_late_servo_is_a_fault(rig):
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)
+    strict = dataclasses.replace(SMAP, limits=dataclasses.replace(SMAP.limits, tracking_lag_s=0.0))
+    robot = DynamixelRobot(_LateBus(bus, lag=2), strict, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    obs = robot.execute(CycleCommand(1, 20.0, 0.0, "forward"))
+    assert any(f.kind == "tracking_error" and f.stop for f in obs.faults) and not obs.completed
+
+
+def test_a_stuck_servo_is_a_fault_with_the_lag_allowance(rig):
+    """A stuck servo is far from every recent goal."""
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)
+    yaw = next(sv for sv in SMAP.gait_servos if sv.name == "yaw_2")
+    robot = DynamixelRobot(_LateBus(bus, lag=2, stuck_id=yaw.id), SMAP, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    faults = []
+    for c in range(3):
+        obs = robot.execute(CycleCommand(c, 20.0, 0.0, "forward"))
+        faults += list(obs.faults)
+        if not obs.completed:
+            break
+    assert any(f.kind == "tracking_error" and f.stop and f.joint == "yaw_2" for f in faults)

@@ -39,7 +39,10 @@ first cycle is not the library's steady cycle either way; a library may carry
 a measured model of it (:mod:`arcnav.primitives.transitions`).
 
 Faults stop the robot at once. During a cycle: a tracking error above
-``limits.max_tracking_error_deg`` (at the read that sees it), a servo whose
+``limits.max_tracking_error_deg`` (at the read that sees it; the distance of the
+present position to the nearest goal written over the last ``limits.tracking_lag_s``,
+so a servo following late is not a stalled one: :class:`~arcnav.robot.servomap.ServoLimits`;
+the cycle reports keep the plain ``|goal - present|``), a servo whose
 status packets carry the alert bit (its hardware error status is read for the
 cause), a servo or the whole bus no longer answering (any communication
 failure mid-cycle), and every second and at the end of the cycle the hardware
@@ -148,7 +151,10 @@ class CycleReport:
     on joint ``worst_joint``; ``n_clamped`` counts targets clamped to servo
     limits; ``reads`` how many position reads were made; ``skipped_ticks``
     the targets skipped because the loop was late; ``duration_s`` the cycle's
-    length on the robot's clock.
+    length on the robot's clock; ``lag_tracking_error_rad`` (on ``lag_worst_joint``)
+    the largest distance of a present position to the nearest goal of the last
+    ``limits.tracking_lag_s`` (what the tracking fault is judged by; equal to
+    ``tracking_error_rad`` without a lag allowance).
     """
 
     cycle: int
@@ -161,6 +167,8 @@ class CycleReport:
     faults: tuple[Fault, ...]
     skipped_ticks: int = 0
     duration_s: float = 0.0
+    lag_tracking_error_rad: float = 0.0
+    lag_worst_joint: str = ""
 
 
 class DynamixelRobot:
@@ -238,6 +246,7 @@ class DynamixelRobot:
         self._prev_control: Control | None = None
         self._held_rad: NDArray[np.float64] | None = None     # gait-servo angles to blend from
         self._last_goal: NDArray[np.int64] | None = None      # last written goal ticks (all servos)
+        self._goal_history: list[NDArray[np.int64]] = []      # the goals of the tracking lag (latest last)
         self._owns_pose_source = False
         self._prepared = False
         self._torque_may_be_on = False
@@ -320,6 +329,7 @@ class DynamixelRobot:
         self._torque_may_be_on = True
         self.bus.set_torque(True)
         self._last_goal = goal
+        self._goal_history = []
         self._held_rad = np.array([s.to_rad(present[s.id]) for s in self.gait_servos])
         self._prepared = True
 
@@ -387,6 +397,11 @@ class DynamixelRobot:
         goal_prev = self._last_goal
         t0 = self.clock.now()
         max_err, worst, reads = 0.0, "", 0
+        lag_err, lag_worst = 0.0, ""
+        n_hist = 1 + max(0, int(round(self.servo_map.limits.tracking_lag_s / self.dt_s)))
+        # the goals written over the tracking lag, latest last (across cycles: a late servo may still be
+        # following the previous cycle's last goals)
+        history: list[NDArray[np.int64]] = self._goal_history[-n_hist:] or [goal_prev]
         contacts: list[Contact] = []
         faults: list[Fault] = []
         in_contact = False
@@ -396,22 +411,29 @@ class DynamixelRobot:
         stops = self.servo_map.fault_actions.stops
 
         def tracking_fault(stop: bool) -> Fault:
-            sid = ids[self._names.index(worst)]
-            return Fault("tracking_error", f"servo {sid} ({worst}): tracking error {math.degrees(max_err):.1f} deg "
-                         f"above {self.servo_map.limits.max_tracking_error_deg:g} deg (stalled or blocked)",
-                         servo_id=sid, joint=worst, stop=stop)
+            sid = ids[self._names.index(lag_worst)]
+            lim = self.servo_map.limits
+            within = f" of every goal of the last {lim.tracking_lag_s:g} s" if n_hist > 1 else ""
+            return Fault("tracking_error", f"servo {sid} ({lag_worst}): tracking error {math.degrees(lag_err):.1f} deg"
+                         f"{within} above {lim.max_tracking_error_deg:g} deg (stalled or blocked)",
+                         servo_id=sid, joint=lag_worst, stop=stop)
 
         def read_back() -> bool:
             """Read positions; True when a fault stops the cycle."""
-            nonlocal max_err, worst, reads
+            nonlocal max_err, worst, reads, lag_err, lag_worst
             present = self.bus.read_present_ticks()
-            err = np.abs(goal_prev - np.array([present[i] for i in ids]))
+            now = np.array([present[i] for i in ids])
+            err = np.abs(goal_prev - now)
             reads += 1
             k = int(np.argmax(err))
             if err[k] * _TICK_RAD > max_err:
                 max_err, worst = float(err[k] * _TICK_RAD), self._names[k]
+            lagged = np.min(np.abs(np.stack(history) - now[None, :]), axis=0) if n_hist > 1 else err
+            k = int(np.argmax(lagged))
+            if lagged[k] * _TICK_RAD > lag_err:
+                lag_err, lag_worst = float(lagged[k] * _TICK_RAD), self._names[k]
             halt = False
-            if max_err > max_track and stops("tracking_error"):   # (a warning is reported at the cycle's end)
+            if lag_err > max_track and stops("tracking_error"):   # (a warning is reported at the cycle's end)
                 faults.append(tracking_fault(True))
                 halt = True
             alerts = self.bus.alerts
@@ -449,6 +471,9 @@ class DynamixelRobot:
                         in_contact = False
                 self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist(), strict=True)))
                 goal_prev = ticks[i]
+                if n_hist > 1:
+                    history.append(goal_prev)
+                    del history[:-n_hist]
                 # the next tick is due at t0 + (i + 1) dt; a loop more than a tick late skips to the current one
                 late = int((self.clock.now() - t0) / self.dt_s) - (i + 1)
                 if late >= 1:
@@ -469,7 +494,7 @@ class DynamixelRobot:
             faults.append(self._lost_fault(exc))
             stopped_at = i
         duration = self.clock.now() - t0
-        if max_err > max_track and not any(f.kind == "tracking_error" for f in faults):
+        if lag_err > max_track and not any(f.kind == "tracking_error" for f in faults):
             faults.append(tracking_fault(False))
         if skipped and not self._rate_warned:
             self._rate_warned = True
@@ -492,6 +517,7 @@ class DynamixelRobot:
                 self._held_rad = self._angles(self._prev_control, np.array([1.0]))[0]
             self._prev_control = None
         self._last_goal = np.asarray(goal_prev, dtype=np.int64)
+        self._goal_history = history[-n_hist:] if stopped_at is None else []
         for f in faults:
             log.warning("cycle %d: %s%s", command.cycle, f.message, "" if f.stop else " (warning)")
         self._estimate = se2.compose(start_pose, cycle_pose(self.library, command, fraction))
@@ -505,7 +531,7 @@ class DynamixelRobot:
         n_run = self.n_ticks if completed else int(stopped_at or 0)
         report = CycleReport(cycle=command.cycle, ticks=n_run, reads=reads, fraction=fraction, tracking_error_rad=max_err,
                              worst_joint=worst, n_clamped=n_clamped, faults=tuple(faults), skipped_ticks=skipped,
-                             duration_s=float(duration))
+                             duration_s=float(duration), lag_tracking_error_rad=lag_err, lag_worst_joint=lag_worst)
         self.reports.append(report)
         log.info("cycle %d: %.0f %% done, tracking error %.2f deg (%s), %d faults, %d ticks skipped", command.cycle,
                  100 * fraction, math.degrees(max_err), worst or "-", len(faults), skipped)

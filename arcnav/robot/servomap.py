@@ -67,7 +67,7 @@ _TOP_KEYS = {"format", "version", "robot", "n_segments", "port", "control_rate_h
              "step_lift_deg", "limits", "fault_actions", "joints", "description"}
 _FAULT_ACTION_KEYS = {"hardware_error", "voltage", "temperature", "tracking_error"}
 _PORT_KEYS = {"baud_rate", "protocol"}
-_LIMIT_KEYS = {"min_voltage_v", "max_voltage_v", "max_temperature_c", "max_tracking_error_deg"}
+_LIMIT_KEYS = {"min_voltage_v", "max_voltage_v", "max_temperature_c", "max_tracking_error_deg", "tracking_lag_s"}
 _JOINT_KEYS = {"name", "id", "model", "sign", "zero_ticks", "min_ticks", "max_ticks"}
 _ANTENNA_KEYS = {"length_m", "side_offset_m", "stall_torque_nm", "contact_force_n", "stop_force_n"}
 _NAME_RE = re.compile(r"^(yaw|pitch)_(\d+)$|^(shoulder|step)_([LR])(\d+)$|^antenna$")
@@ -132,12 +132,20 @@ class Antenna:
 
 @dataclass(frozen=True)
 class ServoLimits:
-    """Fault limits checked every cycle (``max_tracking_error_deg``: largest ``|goal - present|``)."""
+    """Fault limits checked every cycle.
+
+    ``max_tracking_error_deg``: a servo further than this from its goal is stalled or blocked, where
+    "its goal" is the nearest of the goals written over the last ``tracking_lag_s`` (0: the latest
+    goal only). A loaded position servo follows a fast goal late, not off it: on the MuJoCo plant
+    the yaw servos run up to 15 deg behind the latest goal in the cycle that reverses a turn, but
+    within 2.3 deg of one of the goals of the last 0.16 s; a blocked servo is far from all of them.
+    """
 
     min_voltage_v: float = 10.0
     max_voltage_v: float = 12.8
     max_temperature_c: float = 70.0
     max_tracking_error_deg: float = 15.0
+    tracking_lag_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -316,7 +324,8 @@ def servo_map_from_dict(data: Any, source: str = "<servo map>") -> ServoMap:
     read_every = _num(src, "'read_every'", data.get("read_every", 1), int, 1, 1000)
     lift_deg = _num(src, "'step_lift_deg'", data.get("step_lift_deg", 25.0), lo=-90.0, hi=90.0)
     lim = _mapping(src, "'limits'", data.get("limits", {}), _LIMIT_KEYS)
-    limits = ServoLimits(**{k: _num(src, f"'limits.{k}'", v, positive=True) for k, v in lim.items()})
+    limits = ServoLimits(**{k: (_num(src, f"'limits.{k}'", v, lo=0.0, hi=2.0) if k == "tracking_lag_s"
+                                else _num(src, f"'limits.{k}'", v, positive=True)) for k, v in lim.items()})
     if limits.min_voltage_v >= limits.max_voltage_v:
         raise InputError(src, f"'limits.min_voltage_v' ({limits.min_voltage_v}) must be below max_voltage_v ({limits.max_voltage_v})")
     acts = _mapping(src, "'fault_actions'", data.get("fault_actions", {}), _FAULT_ACTION_KEYS)
