@@ -7,6 +7,7 @@ stderr (``arcnav: <file>: <problem>``) and exit code 2, and
 from __future__ import annotations
 
 from os import PathLike
+from typing import Any
 
 __all__ = ["ArcnavError", "InputError", "NoSolutionError"]
 
@@ -27,7 +28,7 @@ class InputError(ArcnavError, ValueError):
         self.message = " ".join(str(message).split())  # always one line
         super().__init__(self.one_line())
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> str | tuple[Any, ...]:
         # picklable (a worker process's error reaches the parent as itself); subclasses with other
         # constructors pickle as they did
         if type(self) is InputError:
@@ -47,7 +48,7 @@ class NoSolutionError(ArcnavError):
         self.reason = " ".join(str(reason).split())
         super().__init__(self.reason)
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> str | tuple[Any, ...]:
         if type(self) is NoSolutionError:
             return (NoSolutionError, (self.reason,))
         return super().__reduce__()
