@@ -5,6 +5,7 @@ Usage (from the repository root)::
     python benchmarks/bench_physics.py [--seeds 10] [--jobs 2] [--cal-library FILE]
         [--configs cal-closed,gm-closed,default-closed,cal-open] [--sweep-terrains linoleum,rugose]
         [--sweep-seeds 3] [--maps maps/*.yaml] [--tracking-faults warn|stop] [--out RESULTS.jsonl]
+        [--max-expansions 300000] [--time-limit 120]
 
 The plant (``arcnav.sim``: ``DynamixelRobot`` on the MuJoCo model, the planning map as the true
 world, the overhead-tracker stand-in) runs each scenario's plan with
@@ -23,10 +24,11 @@ world, the overhead-tracker stand-in) runs each scenario's plan with
 
 for ``--seeds`` seeds (tracker noise) on the physics file's default terrain, and ``--sweep-config``
 (default ``const-closed``) for ``--sweep-seeds`` seeds on each ``--sweep-terrains`` terrain (with the
-carpet-calibrated library: the robot taken to another ground). One plan per scenario and library (the planner's
-smoothing has a time budget, so plans are made once and shared by the seeds; ``--time-limit``,
-default 15 s, for the first plan and every replan: the weakly turning plant libraries need more than
-the CLI's 5 s on a loaded machine). A run succeeds when
+carpet-calibrated library: the robot taken to another ground). One plan per scenario and library, shared
+by the seeds. The planning budget (first plan and every replan) counts work, ``--max-expansions``
+(default 300 000 search expansions), so a result does not depend on the machine's load; ``--time-limit``
+(default 120 s) is only a safety stop (a seconds budget of 15 s once failed the forest's first plan
+for one library and not for another with the same primitives, under load). A run succeeds when
 the true pose is within the goal tolerance and no segment or leg touched an obstacle (antenna
 contacts allowed). Runs stop at ``max(60, 2.5 x the plan's cycles)`` cycles.
 
@@ -123,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lib", action="append", default=[], metavar="KEY=PATH",
                     help="another library, used by configs KEY-closed / KEY-open (e.g. a gait chosen on the plant)")
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--time-limit", type=float, default=15.0, help="planning time limit, first plan and replans (s)")
+    ap.add_argument("--time-limit", type=float, default=120.0, help="planning safety time limit, first plan and replans (s)")
+    ap.add_argument("--max-expansions", type=int, default=300_000, help="planning budget (search expansions)")
     ap.add_argument("--tracking-faults", choices=("warn", "stop"), default="warn")
     ap.add_argument("--out", type=Path, default=None, help="also write every run as a JSON line here")
     ap.add_argument("--table", type=Path, default=None, help="only print the table of the runs in this JSON-lines file")
@@ -166,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     sweep = [t.strip() for t in args.sweep_terrains.split(",") if t.strip()]
     print(f"plant: {spec.source}, default terrain {spec.default_terrain}, dt {spec.simulation.timestep_s * 1e3:g} ms; "
+          f"planning budget {args.max_expansions} expansions (safety stop {args.time_limit:g} s); "
           f"tracking faults: {args.tracking_faults}; {args.seeds} seeds; sweep {sweep} x {args.sweep_seeds} seeds; "
           f"jobs {args.jobs}; load average {os.getloadavg()[0]:.1f}", flush=True)
     plans: dict[tuple[str, str], tuple] = {}
@@ -176,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         q = Query(sc.start, sc.goal, sc.goal_tol_xy_m, min(sc.goal_tol_theta_rad, math.pi))
         for key in sorted({c.split("-")[0] for c in configs} | ({args.sweep_config.split("-")[0]} if sweep else set())):
             lib = loaded.setdefault(key, load_library(libs[key]))
-            env = ExecEnv(m, lib, PlannerOptions(time_limit_s=args.time_limit), map_name=mp, library_name=str(libs[key]))
+            popts = PlannerOptions(time_limit_s=args.time_limit, max_expansions=args.max_expansions)
+            env = ExecEnv(m, lib, popts, map_name=mp, library_name=str(libs[key]))
             t0 = time.perf_counter()
             try:
                 plan = plan_query(env.context(()), q)
