@@ -259,7 +259,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
-            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None)
+            log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None,
+                              contact_radius_m=opts.contact_radius_m)
     _summary(fin, robot)
     if fin.get("success"):
         return 0
