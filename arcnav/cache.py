@@ -1,0 +1,180 @@
+"""A content-keyed disk cache for preparation that depends only on its inputs (swept footprints, tables).
+
+Entries live under the user's cache directory (``platformdirs.user_cache_dir("arcnav")``,
+``ARCNAV_CACHE_DIR`` overrides it), one file per entry, named by the SHA-256 of
+everything the value depends on: the entry's kind and format version, arcnav's
+version and the caller's key material (the library content, the settings).
+Nothing is trusted: an entry is used only when its header (magic, format, the
+same key) and the SHA-256 of its payload check out and the caller's ``decode``
+accepts it; anything else (a truncated file, a flipped byte, an entry of an
+older format) is logged, rebuilt and replaced. Entries are written atomically
+(a temporary file in the same directory, fsync, rename), so processes that
+build the same entry at the same time never read a half-written one; the last
+rename wins and both wrote the same bytes. Payloads are bytes the caller
+encodes (WKB geometry, ``numpy.save`` arrays without pickle): a cache file is
+data, never code.
+
+:class:`DiskCache` ``(None)`` is a cache that stores nothing (``--no-cache``).
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import logging
+import os
+import struct
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from arcnav.textio import atomic_write_bytes
+
+__all__ = ["DiskCache", "default_cache_dir", "content_key", "pack_arrays", "unpack_arrays"]
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+_MAGIC = b"ARCNAVC1"
+_HEADER = struct.Struct("<8s32s32sQ")  # magic, key (sha256), payload sha256, payload length
+
+
+def default_cache_dir() -> Path:
+    """``$ARCNAV_CACHE_DIR`` or the user's cache directory for arcnav."""
+    env = os.environ.get("ARCNAV_CACHE_DIR")
+    if env:
+        return Path(env)
+    import platformdirs  # noqa: PLC0415
+
+    return Path(platformdirs.user_cache_dir("arcnav", appauthor=False))
+
+
+def _canonical(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _canonical(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return {"__array__": obj.dtype.str, "shape": list(obj.shape),
+                "sha256": hashlib.sha256(np.ascontiguousarray(obj).tobytes()).hexdigest()}
+    if isinstance(obj, (np.floating, float)):
+        return float(obj).hex()      # exact: 0.1 and 0.1000000001 are different keys
+    if isinstance(obj, (np.integer, int, bool, str)) or obj is None:
+        return obj.item() if isinstance(obj, np.generic) else obj
+    if isinstance(obj, bytes):
+        return {"__bytes__": hashlib.sha256(obj).hexdigest()}
+    raise TypeError(f"cannot key a cache entry on {type(obj).__name__}")
+
+
+def content_key(kind: str, version: int, material: Any) -> bytes:
+    """The 32-byte key of an entry: SHA-256 of kind, format version, arcnav's version and ``material``."""
+    from arcnav import __version__  # noqa: PLC0415
+
+    doc = json.dumps({"kind": kind, "version": int(version), "arcnav": __version__, "key": _canonical(material)},
+                     sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(doc.encode("utf-8")).digest()
+
+
+def pack_arrays(arrays: Mapping[str, NDArray[Any]]) -> bytes:
+    """Arrays as bytes (``numpy.savez``, no pickle)."""
+    buf = io.BytesIO()
+    np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return buf.getvalue()
+
+
+def unpack_arrays(data: bytes, names: Sequence[str] | None = None) -> dict[str, NDArray[Any]]:
+    """The arrays of :func:`pack_arrays` (raises ``ValueError`` on anything else; never unpickles)."""
+    with np.load(io.BytesIO(data), allow_pickle=False) as z:
+        out = {k: z[k] for k in z.files}
+    if names is not None and set(names) != set(out):
+        raise ValueError(f"expected arrays {sorted(names)}, got {sorted(out)}")
+    return out
+
+
+class DiskCache:
+    """Entries under ``root`` (``None``: a cache that never stores or finds anything)."""
+
+    def __init__(self, root: str | os.PathLike[str] | None) -> None:
+        self.root = None if root is None else Path(root)
+        self.hits = 0
+        self.misses = 0
+        self.rejected = 0
+
+    @classmethod
+    def default(cls, enabled: bool = True) -> DiskCache:
+        return cls(default_cache_dir() if enabled else None)
+
+    @property
+    def enabled(self) -> bool:
+        return self.root is not None
+
+    def path_of(self, kind: str, key: bytes) -> Path:
+        assert self.root is not None
+        h = key.hex()
+        return self.root / kind / h[:2] / f"{h}.bin"
+
+    def _read(self, path: Path, key: bytes) -> bytes | None:
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            log.warning("cache entry %s cannot be read (%s): rebuilding it", path, exc)
+            return None
+        n = _HEADER.size
+        if len(raw) < n:
+            log.warning("cache entry %s is truncated: rebuilding it", path)
+            self.rejected += 1
+            return None
+        magic, k, digest, length = _HEADER.unpack(raw[:n])
+        payload = raw[n:]
+        if magic != _MAGIC or k != key or length != len(payload) or hashlib.sha256(payload).digest() != digest:
+            log.warning("cache entry %s is corrupt or stale: rebuilding it", path)
+            self.rejected += 1
+            return None
+        return payload
+
+    def get_or_build(self, kind: str, version: int, material: Any, build: Callable[[], T],
+                     encode: Callable[[T], bytes], decode: Callable[[bytes], T]) -> T:
+        """The cached value for ``(kind, version, material)``, else ``build()`` (and store it)."""
+        if self.root is None:
+            return build()
+        key = content_key(kind, version, material)
+        path = self.path_of(kind, key)
+        payload = self._read(path, key)
+        if payload is not None:
+            try:
+                value = decode(payload)
+            except Exception as exc:  # noqa: BLE001  (a payload the decoder refuses is rebuilt, never trusted)
+                log.warning("cache entry %s does not decode (%s): rebuilding it", path, exc)
+                self.rejected += 1
+            else:
+                self.hits += 1
+                return value
+        self.misses += 1
+        value = build()
+        data = encode(value)
+        header = _HEADER.pack(_MAGIC, key, hashlib.sha256(data).digest(), len(data))
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(path, header + data)
+        except OSError as exc:
+            log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
+        except Exception as exc:  # noqa: BLE001  (OutputError: a read-only cache must not stop a plan)
+            log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
+        return value
+
+    def clear(self) -> int:
+        """Delete every entry; return how many."""
+        if self.root is None or not self.root.exists():
+            return 0
+        n = 0
+        for p in self.root.rglob("*.bin"):
+            with contextlib.suppress(OSError):
+                p.unlink()
+                n += 1
+        return n

@@ -1,0 +1,107 @@
+"""The disk cache: content keys, corrupt and stale entries rebuilt (never trusted), concurrent writers."""
+from __future__ import annotations
+
+import multiprocessing as mp
+
+import numpy as np
+import pytest
+
+from arcnav.cache import DiskCache, content_key, pack_arrays, unpack_arrays
+
+
+def _arrays(v):
+    return pack_arrays({"a": np.asarray(v, dtype=float)})
+
+
+def _decode(b):
+    return unpack_arrays(b, ["a"])["a"]
+
+
+def test_keys_depend_on_every_input():
+    k = content_key("fp", 1, {"x": 0.1, "lib": b"abc"})
+    assert k == content_key("fp", 1, {"lib": b"abc", "x": 0.1})   # order does not matter
+    assert k != content_key("fp", 2, {"x": 0.1, "lib": b"abc"})   # format version
+    assert k != content_key("tb", 1, {"x": 0.1, "lib": b"abc"})   # kind
+    assert k != content_key("fp", 1, {"x": 0.1000000000001, "lib": b"abc"})   # exact floats
+    assert k != content_key("fp", 1, {"x": 0.1, "lib": b"abd"})
+    a = np.arange(6.0)
+    assert content_key("fp", 1, a) != content_key("fp", 1, a.reshape(2, 3))
+    with pytest.raises(TypeError):
+        content_key("fp", 1, object())
+
+
+def test_hit_after_miss_and_disabled_cache_builds_every_time(tmp_path):
+    c = DiskCache(tmp_path)
+    calls = []
+    build = lambda: calls.append(1) or np.arange(4.0)  # noqa: E731
+    for _ in range(3):
+        v = c.get_or_build("t", 1, {"k": 1}, build, _arrays, _decode)
+        np.testing.assert_array_equal(v, np.arange(4.0))
+    assert (c.hits, c.misses, len(calls)) == (2, 1, 1)
+    off = DiskCache(None)
+    for _ in range(2):
+        off.get_or_build("t", 1, {"k": 1}, build, _arrays, _decode)
+    assert len(calls) == 3 and not off.enabled
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "empty", "other_key", "bad_payload"])
+def test_damaged_entries_are_rebuilt_never_trusted(tmp_path, damage):
+    c = DiskCache(tmp_path)
+    c.get_or_build("t", 1, {"k": 1}, lambda: np.arange(4.0), _arrays, _decode)
+    path = c.path_of("t", content_key("t", 1, {"k": 1}))
+    raw = path.read_bytes()
+    if damage == "truncate":
+        path.write_bytes(raw[:-7])
+    elif damage == "flip":
+        path.write_bytes(raw[:-3] + bytes([raw[-3] ^ 0xFF]) + raw[-2:])
+    elif damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "other_key":   # a valid entry of another key copied into this name
+        c.get_or_build("t", 1, {"k": 2}, lambda: np.arange(9.0), _arrays, _decode)
+        path.write_bytes(c.path_of("t", content_key("t", 1, {"k": 2})).read_bytes())
+    else:   # a consistent entry whose payload the decoder refuses
+        import hashlib  # noqa: PLC0415
+
+        from arcnav.cache import _HEADER, _MAGIC  # noqa: PLC0415
+
+        data = b"not an npz"
+        key = content_key("t", 1, {"k": 1})
+        path.write_bytes(_HEADER.pack(_MAGIC, key, hashlib.sha256(data).digest(), len(data)) + data)
+    c2 = DiskCache(tmp_path)
+    v = c2.get_or_build("t", 1, {"k": 1}, lambda: np.arange(4.0) + 1, _arrays, _decode)
+    np.testing.assert_array_equal(v, np.arange(4.0) + 1)   # rebuilt, not the damaged value
+    assert c2.rejected == 1
+    c3 = DiskCache(tmp_path)
+    np.testing.assert_array_equal(c3.get_or_build("t", 1, {"k": 1}, lambda: None, _arrays, _decode), np.arange(4.0) + 1)
+    assert c3.hits == 1
+
+
+def test_an_unwritable_cache_does_not_stop_the_work(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    c = DiskCache(blocker / "cache")   # its parent is a file: nothing can be created there
+    v = c.get_or_build("t", 1, {"k": 1}, lambda: np.arange(3.0), _arrays, _decode)
+    np.testing.assert_array_equal(v, np.arange(3.0))
+
+
+def _worker(root, n, out):
+    c = DiskCache(root)
+    got = []
+    for i in range(n):
+        v = c.get_or_build("t", 1, {"k": i % 5}, lambda i=i: np.full(20000, float(i % 5)), _arrays, _decode)
+        got.append(bool(np.all(v == float(i % 5))))
+    out.put((all(got), c.rejected))
+
+
+def test_concurrent_processes_never_read_a_half_written_entry(tmp_path):
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    procs = [ctx.Process(target=_worker, args=(str(tmp_path), 40, q)) for _ in range(4)]
+    for p in procs:
+        p.start()
+    results = [q.get(timeout=120) for _ in procs]
+    for p in procs:
+        p.join()
+    assert all(ok for ok, _ in results)
+    assert sum(rej for _, rej in results) == 0
+    assert not list(tmp_path.rglob("*.tmp*"))
