@@ -22,19 +22,25 @@ leading shape broadcasts) and return arrays of the broadcast shape.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "PoseLike",
+    "SE2Array",
     "Pose2",
     "wrap_angle",
+    "wrap_scalar",
     "angle_diff",
     "as_poses",
     "compose",
     "compose_one",
+    "compose_fast",
+    "pose_tuple",
     "inverse",
     "relative",
     "exp",
@@ -46,19 +52,30 @@ __all__ = [
 ]
 
 SE2Array = NDArray[np.float64]  # shape (..., 3): [x, y, theta]
+PoseLike: TypeAlias = Sequence[float] | NDArray[np.floating[Any]]  # one pose [x, y, theta]: a sequence or a (3,) array
 TWO_PI = 2.0 * np.pi
+_TWO_PI_F = 2.0 * math.pi
+_BELOW_PI = math.nextafter(math.pi, 0.0)  # the largest double below pi
 _SMALL = 1e-9
 
 
 def wrap_angle(angle_rad: ArrayLike) -> Any:
-    """Wrap angles (radians) to ``[-pi, pi)``. Scalars stay scalars."""
-    a = np.asarray(angle_rad, dtype=float)
-    w = np.mod(a + np.pi, TWO_PI) - np.pi
-    # np.mod can round a value just below pi+pi up to exactly 2 pi -> pi: fold back.
-    w = np.where(w >= np.pi, w - TWO_PI, w)
+    """Wrap angles (radians) to ``[-pi, pi)``. Scalars stay scalars.
+
+    ``(a + pi) mod 2 pi - pi``, which rounding can lift to exactly ``+pi`` for
+    an angle just below ``-pi``; that is taken to the largest double below
+    ``pi`` (the nearest angle inside the range), with one ``minimum``.
+    """
+    w = np.minimum(np.mod(np.asarray(angle_rad, dtype=float) + np.pi, TWO_PI) - np.pi, _BELOW_PI)
     if w.ndim == 0:
         return float(w)
     return w
+
+
+def wrap_scalar(angle_rad: float) -> float:
+    """:func:`wrap_angle` of one Python float with scalar arithmetic: the fast path for loops."""
+    w = (angle_rad + math.pi) % _TWO_PI_F - math.pi
+    return w if w < math.pi else _BELOW_PI
 
 
 def angle_diff(a_rad: ArrayLike, b_rad: ArrayLike) -> Any:
@@ -97,10 +114,27 @@ def compose_one(T_a_b: Any, T_b_c: Any) -> tuple[float, float, float]:
     ax, ay, at = float(T_a_b[0]), float(T_a_b[1]), float(T_a_b[2])
     bx, by, bt = float(T_b_c[0]), float(T_b_c[1]), float(T_b_c[2])
     c, s = math.cos(at), math.sin(at)
-    th = (at + bt + math.pi) % (2.0 * math.pi) - math.pi
-    if th >= math.pi:
-        th -= 2.0 * math.pi
-    return (ax + c * bx - s * by, ay + s * bx + c * by, th)
+    return (ax + c * bx - s * by, ay + s * bx + c * by, wrap_scalar(at + bt))
+
+
+def compose_fast(T_a_b: NDArray[np.float64], T_b_c: NDArray[np.float64]) -> SE2Array:
+    """:func:`compose` for float arrays without conversion or shape checks (the batched fast path).
+
+    ``T_a_b (..., 3)`` and ``T_b_c (..., 3)`` broadcast; the result is the same
+    as :func:`compose` bit for bit.
+    """
+    th = T_a_b[..., 2]
+    c, s = np.cos(th), np.sin(th)
+    out = np.empty(np.broadcast_shapes(T_a_b.shape, T_b_c.shape))
+    out[..., 0] = T_a_b[..., 0] + c * T_b_c[..., 0] - s * T_b_c[..., 1]
+    out[..., 1] = T_a_b[..., 1] + s * T_b_c[..., 0] + c * T_b_c[..., 1]
+    out[..., 2] = wrap_angle(th + T_b_c[..., 2])
+    return out
+
+
+def pose_tuple(pose: PoseLike) -> tuple[float, float, float]:
+    """One pose as a tuple of three Python floats (for frozen values and JSON), angle as given."""
+    return (float(pose[0]), float(pose[1]), float(pose[2]))
 
 
 def inverse(T_a_b: ArrayLike) -> SE2Array:

@@ -28,6 +28,7 @@ import typer
 
 from arcnav.cli.args import check_outputs, parse_floats
 from arcnav.errors import InputError
+from arcnav.primitives.control import DIRECTIONS, FORWARD
 from arcnav.textio import atomic_output, atomic_write_text
 
 log = logging.getLogger(__name__)
@@ -122,7 +123,7 @@ def register(app: typer.Typer) -> None:
                                     "or axis:HEAD_X_M,TAIL_X_M (body frame)."),
     ) -> None:
         """Calibrate a simulated primitive library to overhead-camera marker tracks."""
-        from arcnav.primitives.calibrate import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
+        from arcnav.primitives.calibration import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
         from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials  # noqa: PLC0415
         from arcnav.primitives.tracks import read_tracks  # noqa: PLC0415
@@ -147,7 +148,7 @@ def register(app: typer.Typer) -> None:
         T = sim.period_s if period_s is None else float(period_s)
         with _progress() as bar:
             task = bar.add_task("measuring trials", total=len(trials) + 2)
-            tm = []
+            tm: list[Any] = []
             for tr in trials:
                 tm.extend(measure_trials([tr], MeasureOptions(period_s=T)))
                 bar.advance(task)
@@ -187,8 +188,12 @@ def register(app: typer.Typer) -> None:
             if physical:
                 bar.update(task, description="physical fit (GM grid search)")
                 sub = bar.add_task("physical fit", total=1)
-                physical_out = physical_fit(sim, res.measurements, plain=res, markers=mk,
-                                            progress=lambda d, n: bar.update(sub, completed=d, total=n))
+                try:
+                    physical_out = physical_fit(sim, res.measurements, plain=res, markers=mk,
+                                                progress=lambda d, n: bar.update(sub, completed=d, total=n))
+                except InputError as exc:   # the core names what is wrong; the CLI names the file or flag
+                    where = {"library": str(lib_path), "measurements": str(tracks)}.get(exc.source or "", exc.source)
+                    raise InputError(where, f"--physical: {exc.message}") from None
                 fit["physical"] = physical_out
             bar.advance(task)
         save_library(cal, out)
@@ -228,11 +233,11 @@ def register(app: typer.Typer) -> None:
         gamma_bound_deg: float = typer.Option(4.0, "--gamma-bound-deg", help="|gamma| bound (deg)."),
     ) -> None:
         """Build the calibrated default library from the seed paper's published statements."""
-        from arcnav.primitives.calibrate import paper_default_library  # noqa: PLC0415
+        from arcnav.primitives.calibration import paper_default_library  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
 
-        if not (0.0 <= rho <= 1.0):
-            raise InputError("--saturation-slope-ratio", f"must be in [0, 1], got {rho}")
+        if not (0.0 <= rho < 1.0):
+            raise InputError("--saturation-slope-ratio", f"must be in [0, 1) (1 contradicts the paper's arc-length decay), got {rho}")
         if not (sigma_deg >= 0 and gamma_bound_deg >= 0):
             raise InputError("--sigma-deg", "sigma and gamma bound must be non-negative")
         check_outputs((("--out", out), ("--report", report), ("--plot", plot)))
@@ -265,7 +270,7 @@ def register(app: typer.Typer) -> None:
 
             with atomic_output(plot, f"--plot {plot}") as tmp:
                 plot_calibration(res, sim, tmp, title=f"paper-statement calibration of {lib_path.name}",
-                                 settings=[(0.0, "forward")], paper=True)
+                                 settings=[(0.0, FORWARD)], paper=True)
         chk = res.checks.get("paper", {})
         typer.echo(f"wrote {out}: {len(res.library)} primitives fitted to the paper's statements; "
                    f"dtheta(20 deg) = {chk.get('dtheta_at_20deg_deg') or float('nan'):.2f} deg/cycle, "
@@ -300,7 +305,7 @@ def register(app: typer.Typer) -> None:
         )
         from arcnav.primitives.tracks import write_tracks  # noqa: PLC0415
 
-        if direction not in ("forward", "backward"):
+        if direction not in DIRECTIONS:
             raise InputError("--direction", f"must be forward or backward, got {direction!r}")
         if trials < 1 or cycles < 1 or not (fps > 0 and math.isfinite(fps)):
             raise InputError("--trials", "need --trials >= 1, --cycles >= 1 and --fps > 0")

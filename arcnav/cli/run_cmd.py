@@ -1,10 +1,15 @@
 """``arcnav run MAP``: plan, then execute the plan in closed loop on a simulated or a real robot.
 
 ``arcnav run MAP [--start X,Y,DEG] [--goal X,Y,DEG] [--goal-tol XY_M,DEG] [--library FILE]
-[--resolution M] [--planner NAME] [--time-limit S] [--robot sim|dynamixel] [--world TRUE_MAP]
+[--resolution M] [--planner NAME] [--time-limit S] [--robot sim|dynamixel|mujoco] [--world TRUE_MAP]
 [--seed N] [--noise K] [--turn-scale F] [--drift M] [--tracker/--no-tracker] [--no-correction]
 [--open-loop] [--max-cycles N] [--log RUN.jsonl] [--rrd RUN.rrd] [--json FINAL_PLAN.json]
-[--port DEV --servo-map FILE [--tracker-port N]]``
+[--port DEV --servo-map FILE [--tracker-port N]] [--terrain NAME] [--friction MU] [--physics FILE]``
+
+``--robot mujoco`` runs the same ``DynamixelRobot`` on the MuJoCo plant (:mod:`arcnav.sim`): the
+library's robot with its physics file, the true world's obstacles as geoms, ``--terrain`` /
+``--friction``, the overhead-tracker stand-in (``--no-tracker``: dead reckoning) and, with
+``--servo-map``, a servo map of the robot's software other than the plant's true wiring.
 
 Exit codes: 0 the goal was reached (on the simulated robot: its *true* pose, with
 no body collision); 1 not reached (planner failure, cycle limit, a hardware fault
@@ -25,16 +30,18 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.plan_cmd import _library, _pair, _spinner, _triple
+from arcnav.cli.common import check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
-ROBOTS = ("sim", "dynamixel")
+ROBOTS = ("sim", "dynamixel", "mujoco")
+SIMULATORS = ("sim", "mujoco")
 
 
 def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None,
@@ -43,11 +50,12 @@ def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, t
         raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
     try:
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
+        from arcnav.robot.udp_tracker import UdpTracker  # noqa: PLC0415
     except ImportError as exc:
         raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
-    source = f"udp:{tracker_port}" if tracker_port is not None else "dead-reckoning"
-    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, start_pose=tuple(start),
-                               transaction_guard=transaction_guard)
+    source = UdpTracker(tracker_port) if tracker_port is not None else None  # None: dead reckoning
+    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, close_pose_source=True,
+                               start_pose=tuple(start), transaction_guard=transaction_guard)
 
 
 def register(app: typer.Typer) -> None:
@@ -63,7 +71,8 @@ def register(app: typer.Typer) -> None:
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
-        robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel", help="The robot to run."),
+        robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
+                                  help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise (0 .. 2^63-1)."),
         noise: float = typer.Option(1.0, "--noise", metavar="K", help="Per-cycle noise: K x the library's sigma (sim)."),
@@ -77,9 +86,14 @@ def register(app: typer.Typer) -> None:
         rrd: Path | None = typer.Option(None, "--rrd", metavar="RUN.rrd", help="Write a Rerun recording of the run."),
         json_out: Path | None = typer.Option(None, "--json", metavar="FINAL_PLAN.json", help="Write the last plan (arcnav.plan v1)."),
         port: str | None = typer.Option(None, "--port", metavar="DEV", help="Serial port of the Dynamixel bus."),
-        servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE", help="Servo map file (dynamixel)."),
+        servo_map: Path | None = typer.Option(None, "--servo-map", metavar="FILE",
+                                              help="Servo map file (dynamixel; mujoco: the software's, default the plant's wiring)."),
         tracker_port: int | None = typer.Option(None, "--tracker-port", metavar="N",
                                                 help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
+        terrain: str | None = typer.Option(None, "--terrain", metavar="NAME", help="mujoco: terrain preset of the physics file."),
+        friction: float | None = typer.Option(None, "--friction", metavar="MU", help="mujoco: override the terrain's friction."),
+        physics: Path | None = typer.Option(None, "--physics", metavar="FILE",
+                                            help="mujoco: physics file (default robots/<robot>.physics.yaml)."),
     ) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
         # everything the run needs is imported before the signal guard is installed: a signal that lands
@@ -95,6 +109,8 @@ def register(app: typer.Typer) -> None:
             import arcnav.robot.simulated  # noqa: F401, PLC0415
         elif robot == "dynamixel":
             import arcnav.robot.hardware  # noqa: F401, PLC0415
+        elif robot == "mujoco":
+            import arcnav.sim  # noqa: F401, PLC0415
         if rrd is not None:
             import arcnav.viz.run_rerun  # noqa: F401, PLC0415
 
@@ -109,10 +125,16 @@ def register(app: typer.Typer) -> None:
         check_number("--drift", drift)
         if tracker_port is not None and not 1 <= tracker_port <= 65535:
             raise InputError("--tracker-port", f"must be a UDP port in 1..65535, got {tracker_port}")
-        if robot != "sim" and world is not None:
-            raise InputError("--world", "a true world is for the simulated robot only (--robot sim)")
+        if robot not in SIMULATORS and world is not None:
+            raise InputError("--world", "a true world is for the simulated robots only (--robot sim or mujoco)")
         if robot == "sim" and (port is not None or servo_map is not None or tracker_port is not None):
             raise InputError("--robot", "--port, --servo-map and --tracker-port are for --robot dynamixel")
+        if robot == "mujoco" and (port is not None or tracker_port is not None):
+            raise InputError("--robot", "--port and --tracker-port are for --robot dynamixel (mujoco has its own bus and tracker)")
+        if robot != "mujoco" and (terrain is not None or friction is not None or physics is not None):
+            raise InputError("--robot", "--terrain, --friction and --physics are for --robot mujoco")
+        if friction is not None:
+            check_number("--friction", friction, positive=True)
         check_outputs((("--log", log_path), ("--rrd", rrd), ("--json", json_out)))
 
         with SignalGuard() as guard:
@@ -120,14 +142,16 @@ def register(app: typer.Typer) -> None:
             try:
                 code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
                             seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
-                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard)
+                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
+                            plant={"terrain": terrain, "friction": friction, "physics": physics})
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
                 what = final["reason"] if final else f"interrupted ({name})"
                 if log_fh is not None and log_fh.lines == 0:   # interrupted before anything was logged
                     _early_log(log_fh, map_path, library, planner, header_of(robot, world, map_path, seed, noise,
-                                                                               turn_scale, drift, tracker),
+                                                                               turn_scale, drift, tracker,
+                                                                               {"terrain": terrain, "friction": friction}),
                                "interrupted", f"interrupted ({name}) before the run started", guard)
                 where = f"; {log_path} ends with the 'interrupted' line" if log_fh is not None else ""
                 print(f"arcnav: run: {what}{where}", file=sys.stderr, flush=True)
@@ -145,7 +169,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
          resolution: float | None, planner: str, time_limit: float, robot: str, world: str | None, seed: int,
          noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
          max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
-         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any) -> int:
+         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
+         plant: dict[str, Any] | None = None) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
@@ -154,13 +179,14 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.signals import Interrupted  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
-    from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
+    from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
-    from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
-    from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
+    from arcnav.planning.planner import plan_query  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
-    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker)
+    plant = plant or {}
+    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker, plant)
     opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
     query = None
     env = None
@@ -176,36 +202,25 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             pass
 
     try:
-        if planner not in PLANNERS:
-            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        check_planner(planner)
         m = load_map(map_path, resolution_m=resolution)
-        sc = m.scenario
-        if (start is None or goal is None) and sc is None:
-            raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
-        s = _triple(start, "--start") if start is not None else tuple(sc.start)
-        g = _triple(goal, "--goal") if goal is not None else tuple(sc.goal)
-        if goal_tol is not None:
-            tol_xy, tol_th = _pair(goal_tol, "--goal-tol")
-        elif sc is not None and goal is None:
-            tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
-        else:
-            tol_xy, tol_th = 0.25, math.pi
-        validate_scenario(m, s, g, source=map_path)
-        lib, lib_name = _library(library)
+        q = resolve_query(m, map_path, start, goal, goal_tol)
+        s = q.start
+        lib, lib_name = library_flag(library)
         true_map = m
-        if robot == "sim" and world is not None:
+        if robot in SIMULATORS and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name)
-        query = Query(s, g, tol_xy, min(tol_th, math.pi))
+        query = q
     except InputError as exc:
         if log_fh is not None:   # the log says what happened, even for bad input
             _early_log(log_fh, map_path, library, planner, header, "error", f"bad input: {exc.one_line()}", guard)
         raise
     console = Console(stderr=True)
     try:
-        with _spinner("planning ..."):
+        with spinner("planning ..."):
             ctx = env.context(())
             plan = plan_query(ctx, query, planner, map_name=map_path)
     except NoSolutionError as exc:
@@ -219,11 +234,18 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     state = exec_start(plan, opts)
     try:
+        bot: Any
         if robot == "sim":
             from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
 
             bot = SimulatedRobot(true_map, lib, np.random.default_rng(seed), s, noise=noise, turn_scale=turn_scale,
                                  drift_m_per_cycle=drift, tracker=tracker)
+        elif robot == "mujoco":
+            from arcnav.sim import open_mujoco_robot  # noqa: PLC0415
+
+            bot = open_mujoco_robot(lib, physics=plant.get("physics"), world=true_map, terrain=plant.get("terrain"),
+                                    friction=plant.get("friction"), start_pose=s, seed=seed, tracker=tracker,
+                                    servo_map=servo_map, record_rate_hz=10.0 if rrd is not None else None)
         else:
             bot = _dynamixel(port, servo_map, lib, s, tracker_port, guard.critical)
     except Interrupted as exc:
@@ -234,7 +256,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
 
-    def on_cycle(rec: dict, st: Any) -> None:
+    def on_cycle(rec: Mapping[str, Any], st: Any) -> None:
         est = rec["estimate"]
         msg = (f"cycle {rec['cycle']:4d}  a3 {rec['command']['a3_deg']:+6.2f} {rec['command']['direction'][:3]}  "
                f"est ({est[0]:6.2f}, {est[1]:6.2f}, {math.degrees(est[2]):6.1f} deg)")
@@ -258,9 +280,16 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     if rrd is not None:
         from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
+        extra = None
+        if robot == "mujoco" and getattr(bot, "recorder", None) is not None:
+            from arcnav.viz.physics_rerun import log_physics_body  # noqa: PLC0415
+
+            frames = bot.recorder.frames()
+            extra = lambda rec: log_physics_body(rec, frames, float(lib.robot["segment_length_m"]),  # noqa: E731
+                                                 float(lib.robot["segment_width_m"]))
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
             log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None,
-                              contact_radius_m=opts.contact_radius_m)
+                              contact_radius_m=opts.contact_radius_m, extra=extra)
     _summary(fin, robot)
     if fin.get("success"):
         return 0
@@ -269,8 +298,14 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
 
 
 def header_of(robot: str, world: str | None, map_path: str, seed: int, noise: float, turn_scale: float, drift: float,
-              tracker: bool) -> dict[str, Any]:
+              tracker: bool, plant: dict[str, Any] | None = None) -> dict[str, Any]:
     """The CLI's part of the log header (``robot``, ``world``, ``sim``)."""
+    if robot == "mujoco":
+        p = plant or {}
+        return {"robot": robot, "world": world or map_path,
+                "sim": {"seed": seed, "tracker": tracker, "plant": "mujoco", "terrain": p.get("terrain"),
+                        "friction": p.get("friction"),
+                        "physics": None if p.get("physics") is None else str(p["physics"])}}
     return {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
             "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
                     "tracker": tracker} if robot == "sim" else None}
@@ -296,7 +331,7 @@ def _early_log(log_fh: Any, map_path: str, library: Path | None, planner: str, h
         pass
 
 
-def _why(fin: dict) -> str:
+def _why(fin: Mapping[str, Any]) -> str:
     """Why a run that did not succeed failed, in one line."""
     parts = []
     status = fin["status"]
@@ -314,7 +349,7 @@ def _why(fin: dict) -> str:
     return "; ".join(parts) or fin["reason"]
 
 
-def _summary(fin: dict, robot: str) -> None:
+def _summary(fin: Mapping[str, Any], robot: str) -> None:
     err = fin.get("final_error") or {}
     lines = [f"status: {fin['status']} ({fin['reason']})",
              f"cycles: {fin['cycles']}, replans: {fin['replans']}, contacts: {fin['contacts']}"]
@@ -325,6 +360,8 @@ def _summary(fin: dict, robot: str) -> None:
         lines.append(f"final error (true pose): {te['xy_m']:.3f} m, {math.degrees(te['theta_rad']):.1f} deg")
     if robot == "sim":
         lines.append(f"collisions (sim, sampled poses): {fin.get('collisions', 0)}")
+    elif robot == "mujoco":
+        lines.append(f"body-obstacle contact (plant, {fin.get('collisions', 0)} monitor samples)")
     if fin.get("faults"):
         lines.append(f"faults: {len(fin['faults'])}: " + "; ".join(fin["faults"][:5])
                      + (" ..." if len(fin["faults"]) > 5 else ""))

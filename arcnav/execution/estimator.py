@@ -30,26 +30,21 @@ plan's chained poses when the commands are the plan's.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
-from arcnav.planning.plan import _resample, cycle_track, step_displacement
+from arcnav.arrays import readonly
+from arcnav.primitives.interpolation import displacement, pose_after
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
 
 __all__ = ["Estimate", "cycle_displacement", "cycle_sigma", "predict", "update", "compose_jacobians"]
 
 #: Process noise per cycle when the library gives no sigma (m, m, rad): small, not zero.
 DEFAULT_SIGMA = (0.005, 0.005, math.radians(1.0))
-
-
-def _ro(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.array(a, dtype=float, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True)
@@ -65,11 +60,11 @@ class Estimate:
         c = np.array(self.cov, dtype=float).reshape(3, 3)
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(c))):
             raise ValueError("estimate must be finite")
-        object.__setattr__(self, "pose", _ro(p))
-        object.__setattr__(self, "cov", _ro(0.5 * (c + c.T)))
+        object.__setattr__(self, "pose", readonly(p))
+        object.__setattr__(self, "cov", readonly(0.5 * (c + c.T)))
 
     @classmethod
-    def at(cls, pose: Sequence[float], sigma: Sequence[float] = (0.0, 0.0, 0.0)) -> Estimate:
+    def at(cls, pose: PoseLike, sigma: PoseLike = (0.0, 0.0, 0.0)) -> Estimate:
         """An estimate at ``pose`` with independent standard deviations ``sigma`` (m, m, rad)."""
         return cls(np.asarray(pose, dtype=float), np.diag(np.square(np.asarray(sigma, dtype=float))))
 
@@ -82,7 +77,7 @@ class Estimate:
         return [float(v) for v in self.pose]
 
 
-def compose_jacobians(pose: Sequence[float], d: Sequence[float]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def compose_jacobians(pose: PoseLike, d: PoseLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Jacobians ``(Jx, Jd)`` (each 3 x 3) of ``se2.compose(pose, d)`` in the module's error state."""
     th = float(pose[2])
     c, s = math.cos(th), math.sin(th)
@@ -96,33 +91,21 @@ def cycle_displacement(lib: PrimitiveLibrary, a3_deg: float, k1: float, directio
                        fraction: float = 1.0) -> NDArray[np.float64]:
     """The library's displacement ``(3,)`` of one cycle, or of its first ``fraction`` (0..1).
 
-    A whole cycle is the plan format's displacement (:func:`step_displacement`);
-    a part of one is the library's pose track at that fraction of the cycle
-    (linear between samples, heading unwrapped).
+    :func:`arcnav.primitives.interpolation.pose_after`: a whole cycle is the
+    plan format's displacement, a part of one the pose track at that fraction.
     """
-    f = float(min(max(fraction, 0.0), 1.0))
-    if f >= 1.0 - 1e-12:
-        d, _ = step_displacement(lib, a3_deg, k1, direction)
-        return np.array(d, dtype=float)
-    if f <= 0.0:
-        return np.zeros(3)
-    track, _ = cycle_track(lib, a3_deg, k1, direction)
-    t = _resample(track, track.shape[0])  # heading unwrapped
-    u = np.linspace(0.0, 1.0, t.shape[0])
-    out = np.array([np.interp(f, u, t[:, j]) for j in range(3)])
-    out[2] = se2.wrap_angle(out[2])
-    return out
+    return pose_after(lib, a3_deg, k1, direction, fraction)
 
 
 def cycle_sigma(lib: PrimitiveLibrary, a3_deg: float, k1: float, direction: str) -> NDArray[np.float64]:
     """One-cycle sigma ``(3,)`` at ``a3_deg``: the nearest library entry's, else :data:`DEFAULT_SIGMA`."""
-    _, nearest = lib.interpolate(a3_deg, k1, direction)
+    _, nearest = displacement(lib, a3_deg, k1, direction)
     if nearest.sigma is None:
         return np.array(DEFAULT_SIGMA)
     return nearest.sigma.as_array()
 
 
-def predict(est: Estimate, d: Sequence[float], sigma: Sequence[float], fraction: float = 1.0,
+def predict(est: Estimate, d: PoseLike, sigma: PoseLike, fraction: float = 1.0,
             scale: float = 1.0) -> Estimate:
     """Compose ``est`` with displacement ``d`` ``(3,)``; process noise ``(scale sigma)^2 fraction``.
 
@@ -136,7 +119,7 @@ def predict(est: Estimate, d: Sequence[float], sigma: Sequence[float], fraction:
     return Estimate(pose, cov)
 
 
-def update(est: Estimate, z: Sequence[float], sigma_z: Sequence[float]) -> Estimate:
+def update(est: Estimate, z: PoseLike, sigma_z: PoseLike) -> Estimate:
     """Kalman update with an observed world pose ``z`` ``(3,)`` of standard deviation ``sigma_z``."""
     z = np.asarray(z, dtype=float)
     r = np.diag(np.square(np.asarray(sigma_z, dtype=float)))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SolveInfo", "solve_body_velocity", "solve_body_velocity_scipy", "dissipated_power", "net_wrench"]
+__all__ = ["SolveInfo", "solve_body_velocity", "solve_body_velocity_scipy", "dissipated_power", "net_wrench", "solve_sym3"]
 
 _EPS_SCHEDULE = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4, 3e-5, 1e-5)
 _STEPS = (1.0, 0.5, 0.25, 0.125, 0.0625, 0.0)
@@ -87,11 +87,12 @@ def _grad_hess_t(xi, px, py, ux, uy, w, eps2):
     return g, h
 
 
-def _solve3(h, g):
-    """Solve the symmetric 3x3 systems ``H x = g`` (entries ``h = (00, 01, 11, 02, 12, 22)``) by cofactors."""
+def solve_sym3(h, g, reg: float = 1e-14):
+    """Solve the symmetric 3x3 systems ``H x = g`` (entries ``h = (00, 01, 11, 02, 12, 22)``, each ``(K,)``,
+    ``g (3, K)``) by cofactors, with ``reg`` times the trace added to the diagonal."""
     h00, h01, h11, h02, h12, h22 = h
     tr = h00 + h11 + h22
-    reg = 1e-14 * tr
+    reg = reg * tr
     h00, h11, h22 = h00 + reg, h11 + reg, h22 + reg
     c00 = h11 * h22 - h12 * h12
     c01 = h02 * h12 - h01 * h22
@@ -107,6 +108,9 @@ def _solve3(h, g):
     return np.stack([x0, x1, x2])
 
 
+_solve3 = solve_sym3
+
+
 def _viscous_start_t(px, py, ux, uy, w):
     """Least-squares twist (minimum of ``sum w |v|^2``): the Newton start, ``(3, K)``."""
     qx, qy = -py, px
@@ -118,7 +122,8 @@ def _viscous_start_t(px, py, ux, uy, w):
 
 def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: NDArray[np.float64],
                         eps_rel: float = 1e-6, iters_per_eps: int = 2, final_iters: int = 4,
-                        return_info: bool = False, block: int = 4096, workers: int | None = None):
+                        return_info: bool = False, block: int = 4096, workers: int | None = None,
+                        _grouped: bool = False):
     """Body twist minimising the dissipated power, for ``K`` instants at once.
 
     Parameters
@@ -152,6 +157,17 @@ def solve_body_velocity(p: NDArray[np.float64], u: NDArray[np.float64], weight: 
     weight = np.asarray(weight, dtype=float)
     K = p.shape[0]
     kw = dict(eps_rel=eps_rel, iters_per_eps=iters_per_eps, final_iters=final_iters)
+    # a block carries as many foot columns as its most loaded instant: group instants by their number of
+    # loaded feet (zero-weight columns add exact zeros, so an instant's result does not depend on its block)
+    n_loaded = np.count_nonzero(weight > 0, axis=-1)
+    if not _grouped and K > 1 and np.any(n_loaded != n_loaded[0]):
+        order = np.argsort(n_loaded, kind="stable")
+        res = solve_body_velocity(p[order], u[order], weight[order], eps_rel=eps_rel, iters_per_eps=iters_per_eps,
+                                  final_iters=final_iters, return_info=True, block=block, workers=workers,
+                                  _grouped=True)
+        xi = np.empty_like(res[0])
+        xi[order] = res[0]
+        return (xi, res[1]) if return_info else xi
     if block >= K:
         xi, info = _solve_block(p, u, weight, **kw)
     else:

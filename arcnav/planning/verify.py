@@ -11,7 +11,6 @@ every result; a failure is a bug, reported as :class:`PlanVerificationError`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +19,12 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.errors import NoSolutionError
-from arcnav.planning.plan import Plan, goal_reached, step_displacement, step_poses
+from arcnav.planning.goal import CHECK_SLACK, GoalRegion
+from arcnav.planning.plan import Plan, step_poses
+from arcnav.planning.problem import PlanningContext
+from arcnav.primitives.control import FORWARD, Control
+from arcnav.primitives.interpolation import displacement
+from arcnav.se2 import PoseLike
 
 __all__ = ["VerifyReport", "PlanVerificationError", "verify_plan"]
 
@@ -45,14 +49,14 @@ class VerifyReport:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def _close(a: Sequence[float], b: Sequence[float], tol: float = CHAIN_TOL) -> bool:
+def _close(a: PoseLike, b: PoseLike, tol: float = CHAIN_TOL) -> bool:
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     d[2] = se2.wrap_angle(d[2])
     return bool(np.abs(d).max() <= tol)
 
 
-def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
-    """Re-check ``plan`` against the library and map of ``ctx`` (a PlanningContext)."""
+def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
+    """Re-check ``plan`` against the library and map of ``ctx`` (module doc)."""
     lib = ctx.index
     problems: list[str] = []
     pose = np.asarray(plan.start, dtype=float)
@@ -60,7 +64,7 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
         if not _close(st.start_pose, pose):
             problems.append(f"step {k} starts at {list(st.start_pose)}, previous end {pose.tolist()}")
         try:
-            d, _ = step_displacement(lib, st.a3_deg, st.k1, st.direction)
+            d, _ = displacement(lib, st.a3_deg, st.k1, st.direction)
         except ValueError as exc:
             problems.append(f"step {k}: {exc}")
             break
@@ -68,19 +72,19 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
         if not _close(st.end_pose, end):
             problems.append(f"step {k} end {list(st.end_pose)} != start composed with displacement {end.tolist()}")
         pose = np.asarray(st.end_pose, dtype=float)
-    if not goal_reached(pose, plan.goal, plan.goal_tol_xy_m, plan.goal_tol_theta_rad):
+    if not GoalRegion(plan.goal, plan.goal_tol_xy_m, plan.goal_tol_theta_rad).contains(pose, slack=CHECK_SLACK):
         problems.append(f"last pose {pose.tolist()} is not within the goal tolerance of {list(plan.goal)}")
     exact = ctx.exact
     min_clear = math.inf
     for k, st in enumerate(plan.steps):
-        fp = ctx.cycle_footprint(st.a3_deg, st.k1, st.direction)
+        fp = ctx.cycles.footprint(st.control)
         if exact.collides(fp, st.start_pose):
             problems.append(f"step {k} ({st.primitive}, a3 {st.a3_deg:.2f} deg) collides at {list(st.start_pose)}")
         elif clearance:
             min_clear = min(min_clear, exact.min_distance_m(fp, st.start_pose))
     n_poses = 0
     if body_poses:
-        L, W = lib.body_length_m, lib.body_width_m
+        L, W = ctx.lib.body_length_m, ctx.lib.body_width_m
         rect = Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
         for k, st in enumerate(plan.steps):
             for p in step_poses(lib, st):
@@ -89,7 +93,8 @@ def verify_plan(plan: Plan, ctx: Any, *, clearance: bool = True, body_poses: boo
                     problems.append(f"step {k}: body rectangle collides at {p.tolist()}")
                     break
     if not plan.steps:
-        min_clear = exact.min_distance_m(ctx.cycle_footprint(0.0, ctx.opts.k1, "forward"), plan.start) if clearance else math.inf
+        min_clear = exact.min_distance_m(ctx.cycles.footprint(Control(0.0, ctx.opts.k1, FORWARD)), plan.start) \
+            if clearance else math.inf
     return VerifyReport(
         ok=not problems, problems=tuple(problems),
         min_clearance_m=None if not math.isfinite(min_clear) else float(min_clear),

@@ -92,7 +92,7 @@ def plan_figure(
         ax.add_collection(PolyCollection(foot, facecolors=_C_FOOT, edgecolors="none", alpha=0.08, zorder=3))
     # The path drawn as its arcs, by turn sense (arcnav.viz.palette), dark dots where cycles meet.
     ax.plot(geo.path[:, 0], geo.path[:, 1], "-", color=_C_PATH, lw=0.6, zorder=4)
-    senses = [pal.turn_sense(a, d) for a, d in zip(geo.a3_deg, geo.directions, strict=True)]
+    senses = [pal.turn_sense(a, d, t) for a, d, t in zip(geo.a3_deg, geo.directions, geo.turn_rad, strict=True)]
     if geo.n_steps:
         ax.add_collection(LineCollection(list(geo.arcs), colors=[_C_TURN[t] for t in senses], linewidths=2.2,
                                          capstyle="butt", zorder=4.5))
@@ -144,6 +144,7 @@ def render_plan_png(
     """
     fig = plan_figure(map, plan, library, footprints, dpi=dpi, size_in=size_in)
     canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)  # plan_figure draws on the Agg canvas
     canvas.draw()
     rgb = np.asarray(canvas.buffer_rgba())[..., :3]
     img = Image.fromarray(np.ascontiguousarray(rgb)).quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT)

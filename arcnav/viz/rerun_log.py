@@ -92,8 +92,8 @@ def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static:
                                             draw_order=DrawOrder.PATH), static=static)
     if geo.n_steps:
         rec.log(f"{base}/arcs",
-                rr.LineStrips2D(list(geo.arcs), colors=[pal.turn_color(a, d) for a, d in zip(geo.a3_deg, geo.directions,
-                                                                                             strict=True)],
+                rr.LineStrips2D(list(geo.arcs), colors=[pal.turn_color(a, d, t) for a, d, t in zip(geo.a3_deg, geo.directions,
+                                                                                                   geo.turn_rad, strict=True)],
                                 radii=Radius.ARC,
                                 labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
                                 show_labels=False, draw_order=DrawOrder.ARCS), static=static)
@@ -180,8 +180,9 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
         rec.send_columns("metrics/heading_deg", indexes=cycle_idx,
                          columns=rr.Scalars.columns(scalars=np.degrees(np.unwrap(geo.step_starts[:, 2]))))
         rec.send_columns("log/steps", indexes=cycle_idx, columns=rr.TextLog.columns(
-            text=[f"cycle {k}: {pid}, A3 {a3:+.2f} deg {d} ({pal.turn_sense(a3, d)})"
-                  for k, (pid, a3, d) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, strict=True))],
+            text=[f"cycle {k}: {pid}, A3 {a3:+.2f} deg {d} ({pal.turn_sense(a3, d, t)})"
+                  for k, (pid, a3, d, t) in enumerate(zip(geo.primitive_ids, geo.a3_deg, geo.directions, geo.turn_rad,
+                                                          strict=True))],
             level=[rr.TextLogLevel.DEBUG] * n))
     # The pose arrow at every cycle start, and the end pose closing the last cycle.
     ends = geo.step_ends[-1:] if n else geo.path[-1:]
@@ -203,7 +204,7 @@ def _log_plan(rec: rr.RecordingStream, geo: PlanGeometry, library: PrimitiveLibr
     rec.send_columns(
         "world/robot/body",
         indexes=[rr.TimeColumn("time", duration=geo.path_cycle * period_s)],
-        columns=rr.LineStrips2D.columns(strips=rects),
+        columns=rr.LineStrips2D.columns(strips=rects),  # type: ignore[arg-type]  # (P, 5, 2) arrays: rerun takes them, its hints omit them
     )
 
 
@@ -280,7 +281,7 @@ def log_plan_recording(
         plan.get("planner"), round(geo.length_m, 9))
     name = f"arcnav plan {Path(map.source).name}"
     rec = rc.new_stream("plan", rid)
-    heading = np.degrees(np.unwrap(geo.step_starts[:, 2])) if geo.n_steps else []
+    heading: Any = np.degrees(np.unwrap(geo.step_starts[:, 2])) if geo.n_steps else []
     plots = (Plot(PLAN_PLOTS[0].name, PLAN_PLOTS[0].entities, rc.padded_range(list(geo.a3_deg) + [0.0], 5.0)),
              Plot(PLAN_PLOTS[1].name, PLAN_PLOTS[1].entities, rc.padded_range(heading, 10.0)))
     rc.open_sinks(rec, path, spawn, rc.blueprint("plan", map, f"plan on {Path(map.source).name} (world, y up)", plots))

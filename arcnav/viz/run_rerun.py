@@ -44,7 +44,7 @@ stopped the cycle, else ``pose_at_contact``). The disc the executor added is
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -294,7 +294,7 @@ def _discovered(rec: rr.RecordingStream, hidden: Sequence[Any], found: Sequence[
 
 
 def _cycle_text(r: Mapping[str, Any], touched: Sequence[tuple[float, float, bool]],
-                plan_cycles: int | None) -> tuple[str, str]:
+                plan_cycles: int | None) -> tuple[str, rr.TextLogLevel]:
     cmd = r["command"]
     text = f"cycle {r['cycle']}: A3 {cmd['a3_deg']:+.1f} deg {cmd['direction']}"
     if r.get("corrected"):
@@ -350,7 +350,8 @@ def _legend(m: Map, true_map: Map | None, result: Any, n: int, radius_m: float, 
 
 def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, result: Any,
                       true_map: Map | None = None, recording_id: str | None = None,
-                      contact_radius_m: float | None = None) -> None:
+                      contact_radius_m: float | None = None,
+                      extra: Callable[[rr.RecordingStream], None] | None = None) -> None:
     """Write the ``.rrd`` of a run (module doc).
 
     Parameters
@@ -367,6 +368,9 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         Default: derived from the run (the same run gives the same id).
     contact_radius_m : float, optional
         The executor's contact disc radius (default :data:`DEFAULT_CONTACT_RADIUS_M`).
+    extra : callable(rec), optional
+        Logs more into the same recording (the MuJoCo plant's physics body on the ``time``
+        timeline, :func:`arcnav.viz.physics_rerun.log_physics_body`).
     """
     radius_m = DEFAULT_CONTACT_RADIUS_M if contact_radius_m is None else float(contact_radius_m)
     state = result.state
@@ -381,6 +385,8 @@ def log_run_recording(path: str | Path, m: Map, library: PrimitiveLibrary, resul
         rec.send_recording_name(name)
         rec.set_time("cycle", sequence=0)
         rc.log_map(rec, m, static_summary=False)
+        if extra is not None:
+            extra(rec)
         hidden = hidden_obstacles(m, true_map) if true_map is not None else []
         if hidden:
             rings = [r for g in hidden for r in geometry_rings(g)]
