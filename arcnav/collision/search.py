@@ -96,7 +96,7 @@ class DistanceField:
     field: NDArray[np.float32]  # (Hs, Ws), row 0 at the bottom, includes a 1-cell blocked border
 
     @classmethod
-    def from_map(cls, m: Map, max_h_m: float = 0.08, max_cells: int = 9_000_000) -> DistanceField:
+    def from_map(cls, m: Map, max_h_m: float = 0.025, max_cells: int = 9_000_000) -> DistanceField:
         res = m.resolution_m
         s = max(1, int(math.ceil(res / max_h_m)))
         h, w = m.shape
@@ -175,7 +175,7 @@ class SearchChecker:
     ``index (K,)``. A cycle reported free is free (never a false "free").
     """
 
-    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.1) -> None:
+    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.05) -> None:
         self.dfield = dfield
         cs, rs, owner = [], [], []
         for k, fp in enumerate(footprints):
@@ -280,14 +280,15 @@ class CycleChecker:
     """
 
     def __init__(self, index: LibraryIndex, dfield: DistanceField, successors: Sequence[Primitive],
-                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float) -> None:
+                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float, spacing_m: float = 0.05) -> None:
         self.index = index
         self.dfield = dfield
         self.successors = tuple(successors)
         self.footprints = list(footprints)
         self.margin_m = float(margin_m)
         self.shape_slack_m = float(shape_slack_m)
-        self.batch = SearchChecker(dfield, self.footprints)
+        self.spacing_m = float(spacing_m)
+        self.batch = SearchChecker(dfield, self.footprints, spacing_m)
         self._entries: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
 
     # -- successors (the search's expansion) ------------------------------------------
@@ -403,7 +404,7 @@ class CycleChecker:
         pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
         straight = min(fwd, key=lambda p: abs(p.a3_deg))
         pick[straight.id] = straight
-        return disc_cover(pose_footprint(self.index, list(pick.values()), self.margin_m))
+        return disc_cover(pose_footprint(self.index, list(pick.values()), self.margin_m), self.spacing_m)
 
     def check_pose(self, pose: PoseLike) -> bool:
         """The instantaneous body (phase envelope of the straight and the two extreme forward successors,

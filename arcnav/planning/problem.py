@@ -109,6 +109,12 @@ class PlannerOptions:
     max_expansions: int = 5_000_000
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
     fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
+    # the search's conservative checker (arcnav.collision.search): how finely the distance field is sampled
+    # and the footprints are covered by discs. Each adds its own conservatism to every check (sqrt 2 x the
+    # field's cell, up to sqrt 2 x the disc spacing); at 0.1 m / 0.08 m a 0.85 m door was shut to the 0.64 m
+    # wide swept body, at 0.05 m / 0.025 m it is open (benchmarks/bench_indoor.py)
+    field_resolution_m: float = 0.025
+    disc_spacing_m: float = 0.05
     pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
 
     def __post_init__(self) -> None:
@@ -128,6 +134,8 @@ class PlannerOptions:
             raise InputError("PlannerOptions", "smooth_evaluations and smooth_evaluations_per_expansion must be non-negative")
         if self.smooth_time_limit_s is not None and not (self.smooth_time_limit_s > 0):
             raise InputError("PlannerOptions", f"smooth_time_limit_s must be positive, got {self.smooth_time_limit_s}")
+        if not (self.field_resolution_m > 0 and self.disc_spacing_m > 0):
+            raise InputError("PlannerOptions", "field_resolution_m and disc_spacing_m must be positive")
         if self.cell_m is not None and not (self.cell_m > 0):
             raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
 
@@ -239,14 +247,14 @@ class PlanningContext:
     # -- the parts ----------------------------------------------------------------------
     @cached_property
     def dfield(self) -> DistanceField:
-        return DistanceField.from_map(self.map)
+        return DistanceField.from_map(self.map, max_h_m=self.opts.field_resolution_m)
 
     @cached_property
     def cycles(self) -> CycleChecker:
         """The conservative checker of cycles (successors and any continuous A3)."""
         return CycleChecker(self.index, self.dfield, self.successors.primitives,
                             [self.library_footprint(p) for p in self.successors.primitives],
-                            self.margin_m, self.shape_slack_m)
+                            self.margin_m, self.shape_slack_m, spacing_m=self.opts.disc_spacing_m)
 
     @cached_property
     def shape_slack_m(self) -> float:
