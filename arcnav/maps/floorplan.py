@@ -23,7 +23,7 @@ random start heading and any goal heading (tolerance pi).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 from arcnav.textio import atomic_output, atomic_write_text
 
 __all__ = ["Room", "Door", "Floor", "generate_floor", "write_ros_map", "door_queries"]
+
+Pose = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -215,21 +217,20 @@ def write_ros_map(floor: Floor, yaml_path: str | Path) -> Path:
     return y
 
 
-def door_queries(floor: Floor, rng: np.random.Generator, n: int, fits: callable | None = None,
-                 wall_clear_m: float = 0.9, max_tries: int = 5000) -> list[tuple[tuple[float, float, float],
-                                                                               tuple[float, float, float]]]:
+def door_queries(floor: Floor, rng: np.random.Generator, n: int, fits: Callable[[Pose], bool] | None = None,
+                 wall_clear_m: float = 0.9, max_tries: int = 5000) -> list[tuple[Pose, Pose]]:
     """``n`` (start, goal) pairs in different rooms (so every path crosses a door), headings free.
 
     The start heading is uniform; the goal heading is drawn too but meant to be
     free (use a heading tolerance of pi). ``fits(pose) -> bool`` (e.g. a
     planning context's ``fits_at``) rejects poses where the robot does not fit.
     """
-    out = []
+    out: list[tuple[Pose, Pose]] = []
     for _ in range(max_tries):
         if len(out) == n:
             break
         a, b = rng.choice(len(floor.rooms), size=2, replace=False)
-        poses = []
+        poses: list[Pose] = []
         for i in (a, b):
             rm = floor.rooms[int(i)]
             x = float(rng.uniform(rm.x0 + wall_clear_m, rm.x1 - wall_clear_m))

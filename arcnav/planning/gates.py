@@ -50,7 +50,7 @@ class Gate:
         return (self.x + s_m * math.cos(self.axis_rad), self.y + s_m * math.sin(self.axis_rad), self.axis_rad)
 
 
-def _clearance(occ: NDArray[np.bool_], res: float) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def _clearance(occ: NDArray[np.bool_], res: float) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """Distance (m) of every cell centre to the nearest occupied cell's edge, and that cell's indices."""
     padded = np.pad(occ, 1, constant_values=True)
     d, ind = ndimage.distance_transform_edt(~padded, return_indices=True)
@@ -125,8 +125,8 @@ def find_gates(occupied: NDArray[np.bool_], origin_xy_m: tuple[float, float], re
         ends = []
         for s_end in (along[lo] - 0.3, along[hi] + 0.3):
             ex, ey = x0 + s_end * math.cos(axis), y0 + s_end * math.sin(axis)
-            ci, ri = int((ex - ox) / res), int((ey - oy) / res)
-            ends.append(0 <= ri < H and 0 <= ci < W and not occ[ri, ci] and d[ri, ci] > max_half_width_m)
+            ce, re_ = int((ex - ox) / res), int((ey - oy) / res)
+            ends.append(0 <= re_ < H and 0 <= ce < W and not occ[re_, ce] and d[re_, ce] > max_half_width_m)
         if not all(ends):
             continue
         gates.append(Gate(x0 + centre_s * math.cos(axis), y0 + centre_s * math.sin(axis),
