@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,7 +51,7 @@ class Gate:
         return (self.x + s_m * math.cos(self.axis_rad), self.y + s_m * math.sin(self.axis_rad), self.axis_rad)
 
 
-def _clearance(occ: NDArray[np.bool_], res: float) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+def _clearance(occ: NDArray[np.bool_], res: float) -> tuple[NDArray[np.float64], NDArray[Any]]:
     """Distance (m) of every cell centre to the nearest occupied cell's edge, and that cell's indices."""
     padded = np.pad(occ, 1, constant_values=True)
     d, ind = ndimage.distance_transform_edt(~padded, return_indices=True)
