@@ -49,8 +49,11 @@ def register(app: typer.Typer) -> None:
         a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Random seed of the sampling planners."),
         tree: bool = typer.Option(False, "--tree", help="Also log the search tree to the Rerun recording."),
+        no_cache: bool = typer.Option(False, "--no-cache",
+            help="Do not read or write the preparation cache (swept footprints and tables of the library)."),
     ) -> None:
         """Plan a sequence of gait cycles from start to goal on MAP."""
+        from arcnav.cache import DiskCache  # noqa: PLC0415
         from arcnav.maps import load_map  # noqa: PLC0415
         from arcnav.planning.plan import plan_summary, plan_to_dict  # noqa: PLC0415
         from arcnav.planning.planner import plan_query  # noqa: PLC0415
@@ -71,7 +74,7 @@ def register(app: typer.Typer) -> None:
 
             ompl_adapter.set_seed(seed)
         with spinner("planning ..."):
-            ctx = PlanningContext(m, lib, opts, lib_name)
+            ctx = PlanningContext(m, lib, opts, lib_name, disk_cache=DiskCache.default(enabled=not no_cache))
             t_prep = time.perf_counter()
             ctx.prepare()
             prep_s = time.perf_counter() - t_prep

@@ -91,6 +91,8 @@ def register(app: typer.Typer) -> None:
         tracker_port: int | None = typer.Option(None, "--tracker-port", metavar="N",
                                                 help="dynamixel: UDP port of an external pose tracker (else dead reckoning)."),
         terrain: str | None = typer.Option(None, "--terrain", metavar="NAME", help="mujoco: terrain preset of the physics file."),
+        no_cache: bool = typer.Option(False, "--no-cache",
+                                      help="Do not read or write the preparation cache (swept footprints and tables)."),
         friction: float | None = typer.Option(None, "--friction", metavar="MU", help="mujoco: override the terrain's friction."),
         physics: Path | None = typer.Option(None, "--physics", metavar="FILE",
                                             help="mujoco: physics file (default robots/<robot>.physics.yaml)."),
@@ -143,7 +145,7 @@ def register(app: typer.Typer) -> None:
                 code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
                             seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
                             log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
-                            plant={"terrain": terrain, "friction": friction, "physics": physics})
+                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache)
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
@@ -170,11 +172,12 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
          noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
          max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
          port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
-         plant: dict[str, Any] | None = None) -> int:
+         plant: dict[str, Any] | None = None, no_cache: bool = False) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
 
+    from arcnav.cache import DiskCache  # noqa: PLC0415
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
     from arcnav.execution.signals import Interrupted  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
@@ -212,7 +215,8 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
-        env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name)
+        env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name,
+                      disk_cache=DiskCache.default(enabled=not no_cache))
         query = q
     except InputError as exc:
         if log_fh is not None:   # the log says what happened, even for bad input

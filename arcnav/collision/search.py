@@ -52,6 +52,8 @@ log = logging.getLogger(__name__)
 __all__ = [
     "DistanceField",
     "disc_cover",
+    "disc_covers",
+    "pose_disc_cover",
     "SearchChecker",
     "CycleChecker",
     "cycle_footprint",
@@ -165,6 +167,28 @@ def disc_cover(poly: Polygon, spacing_m: float = 0.1) -> tuple[NDArray[np.float6
     return np.array(centres).reshape(-1, 2), np.array(radii)
 
 
+def pose_disc_cover(index: LibraryIndex, successors: Sequence[Primitive], margin_m: float,
+                    spacing_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Discs of the instantaneous body (phase envelope of the straight and the two extreme forward successors)."""
+    fwd = [p for p in successors if p.direction == FORWARD]
+    pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
+    straight = min(fwd, key=lambda p: abs(p.a3_deg))
+    pick[straight.id] = straight
+    return disc_cover(pose_footprint(index, list(pick.values()), margin_m), spacing_m)
+
+
+def disc_covers(footprints: Sequence[Polygon], spacing_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                                        NDArray[np.int64]]:
+    """The disc covers of ``footprints`` stacked: centres ``(D, 2)``, radii ``(D,)``, owner (footprint index) ``(D,)``."""
+    cs, rs, owner = [], [], []
+    for k, fp in enumerate(footprints):
+        c, r = disc_cover(fp, spacing_m)
+        cs.append(c)
+        rs.append(r)
+        owner.append(np.full(len(r), k, dtype=np.int64))
+    return np.concatenate(cs, axis=0), np.concatenate(rs), np.concatenate(owner)
+
+
 class SearchChecker:
     """Conservative batched collision check of cycles for the search.
 
@@ -175,19 +199,17 @@ class SearchChecker:
     ``index (K,)``. A cycle reported free is free (never a false "free").
     """
 
-    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.05) -> None:
+    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.05,
+                 discs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None = None) -> None:
         self.dfield = dfield
-        cs, rs, owner = [], [], []
-        for k, fp in enumerate(footprints):
-            c, r = disc_cover(fp, spacing_m)
-            cs.append(c)
-            rs.append(r)
-            owner.append(np.full(len(r), k))
-        self.centres = np.concatenate(cs, axis=0)
-        self.radii = np.concatenate(rs) + dfield.slack_m
-        self.owner = np.concatenate(owner)
+        centres, radii, owner = discs if discs is not None else disc_covers(footprints, spacing_m)
+        self.centres = np.asarray(centres, dtype=float)
+        self.radii = np.asarray(radii, dtype=float) + dfield.slack_m
+        self.owner = np.asarray(owner, dtype=np.int64)
         self.n = len(footprints)
-        counts = np.array([len(r) for r in rs])
+        counts = np.bincount(self.owner, minlength=self.n)
+        if np.any(counts == 0) or np.any(np.diff(self.owner) < 0):
+            raise ValueError("every footprint needs its discs, in footprint order")
         self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         # pad the field with a blocked border wider than any disc's reach, so
         # lookups from poses inside the map never need bounds checks
@@ -280,7 +302,9 @@ class CycleChecker:
     """
 
     def __init__(self, index: LibraryIndex, dfield: DistanceField, successors: Sequence[Primitive],
-                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float, spacing_m: float = 0.05) -> None:
+                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float, spacing_m: float = 0.05,
+                 discs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None = None,
+                 pose_discs: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
         self.index = index
         self.dfield = dfield
         self.successors = tuple(successors)
@@ -288,7 +312,9 @@ class CycleChecker:
         self.margin_m = float(margin_m)
         self.shape_slack_m = float(shape_slack_m)
         self.spacing_m = float(spacing_m)
-        self.batch = SearchChecker(dfield, self.footprints, spacing_m)
+        self.batch = SearchChecker(dfield, self.footprints, spacing_m, discs)
+        if pose_discs is not None:
+            self.__dict__["_pose_discs"] = pose_discs
         self._entries: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
 
     # -- successors (the search's expansion) ------------------------------------------
@@ -400,11 +426,7 @@ class CycleChecker:
 
     @cached_property
     def _pose_discs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        fwd = [p for p in self.successors if p.direction == FORWARD]
-        pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
-        straight = min(fwd, key=lambda p: abs(p.a3_deg))
-        pick[straight.id] = straight
-        return disc_cover(pose_footprint(self.index, list(pick.values()), self.margin_m), self.spacing_m)
+        return pose_disc_cover(self.index, self.successors, self.margin_m, self.spacing_m)
 
     def check_pose(self, pose: PoseLike) -> bool:
         """The instantaneous body (phase envelope of the straight and the two extreme forward successors,

@@ -70,6 +70,7 @@ import numpy as np
 import shapely
 
 from arcnav import se2
+from arcnav.cache import DiskCache
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate, cycle_displacement, cycle_sigma, predict, update
 from arcnav.execution.robot_interface import CycleCommand, Observation
@@ -189,6 +190,7 @@ class ContextCache:
         self.max_entries = int(max_entries)
         self._ctx: OrderedDict[tuple[Any, ...], PlanningContext] = OrderedDict()
         self.footprints: dict = {}
+        self.preps: dict[Any, Any] = {}  # the map-independent preparation per planner options (shared)
         self.built = 0
 
     def get(self, key: tuple[Any, ...], build: Callable[[dict], PlanningContext]) -> PlanningContext:
@@ -215,6 +217,7 @@ class ExecEnv:
     map_name: str = ""
     library_name: str = ""
     cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
+    disk_cache: DiskCache | None = field(default=None, compare=False, repr=False)  # the preparation's disk cache
 
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:
@@ -230,7 +233,9 @@ class ExecEnv:
 
         def build(fp: dict) -> PlanningContext:
             m = map_with_contacts(self.map, contacts, radius_m)
-            ctx = PlanningContext(m, self.library, opts, self.library_name, footprint_cache=fp)
+            ctx = PlanningContext(m, self.library, opts, self.library_name, footprint_cache=fp,
+                                  disk_cache=self.disk_cache, prep=self.cache.preps.get(opts))
+            self.cache.preps[opts] = ctx.prep
             ctx.prepare()
             return ctx
 

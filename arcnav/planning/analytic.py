@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from arcnav import se2
+from arcnav.planning.ballgrid import BallGrid
 from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import DisplacementTable, LibraryIndex, displacement_table
@@ -82,9 +82,9 @@ class FineTable:
         return DisplacementTable(self.a3_deg, self.disp).at(a3_deg)
 
     @cached_property
-    def end_tree(self) -> cKDTree:
-        """KD-tree of the end positions ``powers[m, i, :2]`` (flat index ``m * n + i``, ``n = len(a3_deg)``)."""
-        return cKDTree(np.asarray(self.powers[:, :, :2]).reshape(-1, 2))
+    def end_tree(self) -> BallGrid:
+        """Ball queries over the end positions ``powers[m, i, :2]`` (flat index ``m * n + i``, ``n = len(a3_deg)``)."""
+        return BallGrid(np.asarray(self.powers[:, :, :2]).reshape(-1, 2))
 
     def after(self, pose: NDArray[np.float64], n_max: int) -> NDArray[np.float64]:
         """Poses ``(..., n_max, n, 3)`` after ``1 .. n_max`` cycles of each A3 from ``pose (..., 3)``."""
@@ -120,10 +120,9 @@ def one_shot(pose: PoseLike, goal: GoalRegion, tables: Sequence[FineTable],
     free_heading = goal.any_heading
     for tab in tables:
         n = len(tab.a3_deg)
-        hits = tab.end_tree.query_ball_point((rx, ry), r_xy)
-        if not hits:
+        flat = tab.end_tree.query_ball_point((rx, ry), r_xy)
+        if not flat.size:
             continue
-        flat = np.asarray(hits, dtype=np.int64)
         m_idx, i_idx = flat // n, flat % n
         keep = m_idx < m_max
         if not keep.any():

@@ -46,7 +46,7 @@ from arcnav.planning.plan import Plan, make_steps, plan_path
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
-from arcnav.primitives.control import BACKWARD, Control
+from arcnav.primitives.control import BACKWARD, FORWARD, Control
 
 log = logging.getLogger(__name__)
 
@@ -147,9 +147,12 @@ def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> t
         goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
     budget = max(0.01, t_end - time.perf_counter())
     cycles = ctx.cycles
+    # the state check is the lattice's own: the swept body of the straight cycle from the state (the same
+    # footprint and the same conservative checker every lattice successor is tested with)
+    straight = Control(0.0, ctx.opts.k1, FORWARD)
     res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.successors.r_min_m, _reverse(ctx), ctx.map.bounds,
-                                       q.start, goal, 0.5 * q.tol_xy_m, lambda x, y, th: cycles.check_pose((x, y, th)),
-                                       0.8 * budget)
+                                       q.start, goal, 0.5 * q.tol_xy_m,
+                                       lambda x, y, th: cycles.check((x, y, th), straight), 0.8 * budget)
     if not res.solved or res.curve is None or res.curve_dirs is None:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
     ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.region, ctx.fine_tables,

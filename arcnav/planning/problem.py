@@ -38,15 +38,17 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.arrays import readonly
+from arcnav.cache import DiskCache
 from arcnav.collision.fcl_world import FclWorld
 from arcnav.collision.footprint import resolve_body_model
-from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint
+from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint, disc_covers, pose_disc_cover
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.planning.analytic import FineTable
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
+from arcnav.planning.prep import Prep, prepared
 from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import LibraryIndex
@@ -222,7 +224,8 @@ class PlanningContext:
     """Everything reusable for one (map, library, options): the named parts (module doc)."""
 
     def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
-                 footprint_cache: dict | None = None) -> None:
+                 footprint_cache: dict | None = None, disk_cache: DiskCache | None = None,
+                 prep: Prep | None = None) -> None:
         self.map = m
         self.lib = lib
         self.index = LibraryIndex(lib)
@@ -234,6 +237,9 @@ class PlanningContext:
         self.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.successors.step_m
         # library footprints depend on the library and margin only: shareable across maps
         self._lib_fp = footprint_cache if footprint_cache is not None else {}
+        self.disk_cache = disk_cache
+        if prep is not None:
+            self.__dict__["prep"] = prep
 
     def library_footprint(self, p: Primitive) -> Polygon:
         """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""
@@ -246,15 +252,36 @@ class PlanningContext:
 
     # -- the parts ----------------------------------------------------------------------
     @cached_property
+    def prep(self) -> Prep:
+        """The map-independent parts (footprints, disc covers, run grids), from the disk cache when given."""
+        return prepared(self.lib, [p.id for p in self.successors.primitives], self.opts, self._build_prep,
+                        self.disk_cache)
+
+    def _build_prep(self) -> Prep:
+        fps = tuple(self.library_footprint(p) for p in self.successors.primitives)
+        centres, radii, owner = disc_covers(fps, self.opts.disc_spacing_m)
+        pc, pr = pose_disc_cover(self.index, self.successors.primitives, self.margin_m, self.opts.disc_spacing_m)
+        ends: dict[str, dict[int, NDArray[np.float64]]] = {}
+        cost: dict[str, dict[int, NDArray[np.float64]]] = {}
+        if self.opts.smooth:
+            for d, t in self.fine_tables.items():
+                g = RunGrid.build(self.costs, t)
+                ends[str(d)], cost[str(d)] = dict(g.ends), dict(g.cost)
+        return Prep(fps, readonly(centres), readonly(radii), readonly(owner, dtype=np.int64), readonly(pc),
+                    readonly(pr), MappingProxyType(ends), MappingProxyType(cost))
+
+    @cached_property
     def dfield(self) -> DistanceField:
         return DistanceField.from_map(self.map, max_h_m=self.opts.field_resolution_m)
 
     @cached_property
     def cycles(self) -> CycleChecker:
         """The conservative checker of cycles (successors and any continuous A3)."""
-        return CycleChecker(self.index, self.dfield, self.successors.primitives,
-                            [self.library_footprint(p) for p in self.successors.primitives],
-                            self.margin_m, self.shape_slack_m, spacing_m=self.opts.disc_spacing_m)
+        prep = self.prep
+        return CycleChecker(self.index, self.dfield, self.successors.primitives, list(prep.footprints),
+                            self.margin_m, self.shape_slack_m, spacing_m=self.opts.disc_spacing_m,
+                            discs=(prep.disc_centres, prep.disc_radii, prep.disc_owner),
+                            pose_discs=(prep.pose_centres, prep.pose_radii))
 
     @cached_property
     def shape_slack_m(self) -> float:
@@ -285,7 +312,14 @@ class PlanningContext:
     @cached_property
     def run_grids(self) -> Mapping[Direction, RunGrid]:
         """Two-run window tables of the smoothing pass, per direction (:class:`~arcnav.planning.smooth.RunGrid`)."""
-        return MappingProxyType({d: RunGrid.build(self.costs, t) for d, t in self.fine_tables.items()})
+        prep = self.prep
+        out = {}
+        for d, t in self.fine_tables.items():
+            if str(d) in prep.run_ends:
+                out[d] = RunGrid.from_arrays(t, prep.run_ends[str(d)], prep.run_costs[str(d)])
+            else:
+                out[d] = RunGrid.build(self.costs, t)
+        return MappingProxyType(out)
 
     @cached_property
     def exact(self) -> FclWorld:

@@ -48,17 +48,17 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from arcnav import se2
 from arcnav.collision.search import CycleChecker
 from arcnav.planning.analytic import MAX_POWER, FineTable
+from arcnav.planning.ballgrid import BallGrid
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, Control, Direction
@@ -195,6 +195,27 @@ def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction
     return None
 
 
+class _LazyTrees(Mapping[int, Any]):
+    """Ball-query grids (:class:`~arcnav.planning.ballgrid.BallGrid`) of a run grid's end positions, one per window
+    length, each built the first time it is asked for."""
+
+    def __init__(self, ends: Mapping[int, NDArray[np.float64]]) -> None:
+        self._ends = ends
+        self._trees: dict[int, Any] = {}
+
+    def __getitem__(self, L: int) -> Any:
+        t = self._trees.get(L)
+        if t is None:
+            t = self._trees[L] = BallGrid(self._ends[L][..., :2].reshape(-1, 2))
+        return t
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self._ends)
+
+    def __len__(self) -> int:
+        return len(self._ends)
+
+
 @dataclass(frozen=True)
 class RunGrid:
     """Two-run windows of one direction on a half-degree A3 grid, in the window's start frame.
@@ -204,7 +225,7 @@ class RunGrid:
     ``a3[b]`` ``(L, n, n, 3)``, and ``cost[L]`` the matching cost (cycles,
     turning, arc excess, the steering change inside the window; ``inf`` for
     ``s == L`` with ``a != b``, which is the single run ``a x L``). Built once
-    per planning context (:meth:`PlanningContext.run_grids`), with a k-d tree
+    per planning context (:meth:`PlanningContext.run_grids`), with a ball-query grid
     of the end positions per ``L``, so a window's candidates are a ball query
     around its end (in its start frame), whatever its start pose.
     """
@@ -214,7 +235,7 @@ class RunGrid:
     a3: NDArray[np.float64]
     ends: dict[int, NDArray[np.float64]]
     cost: dict[int, NDArray[np.float64]]
-    trees: dict[int, Any]  # L -> cKDTree of the end positions
+    trees: Mapping[int, Any]  # L -> BallGrid of the end positions (built on first use: :class:`_LazyTrees`)
 
     @classmethod
     def build(cls, costs: CostModel, tab: FineTable, lengths: Sequence[int] = _WINDOWS) -> RunGrid:
@@ -226,7 +247,7 @@ class RunGrid:
         for _ in range(max(lengths)):
             powers.append(se2.compose_fast(powers[-1], disp))
         steer = costs.steer_per_deg * np.abs(a3[None, :] - a3[:, None])      # (a, b)
-        ends, cost, trees = {}, {}, {}
+        ends, cost = {}, {}
         for L in lengths:
             E = np.empty((L, n, n, 3))
             C = np.empty((L, n, n))
@@ -237,9 +258,20 @@ class RunGrid:
             for arr in (E, C):
                 arr.setflags(write=False)
             ends[L], cost[L] = E, C
-            trees[L] = cKDTree(E[..., :2].reshape(-1, 2))
         a3.setflags(write=False)
-        return cls(tab.direction, float(tab.k1), a3, ends, cost, trees)
+        return cls(tab.direction, float(tab.k1), a3, ends, cost, _LazyTrees(ends))
+
+    @classmethod
+    def from_arrays(cls, tab: FineTable, ends: Mapping[int, NDArray[np.float64]],
+                    cost: Mapping[int, NDArray[np.float64]]) -> RunGrid:
+        """The grid of :meth:`build` from its stored ``ends`` and ``cost`` (the ball-query grids rebuilt on use)."""
+        a3 = np.arange(math.ceil(2 * tab.a3_deg[0]), math.floor(2 * tab.a3_deg[-1]) + 1, 1.0) / 2
+        n = len(a3)
+        for L, E in ends.items():
+            if E.shape != (L, n, n, 3) or cost[L].shape != (L, n, n):
+                raise ValueError(f"stored run grid of length {L} has shape {E.shape}, expected {(L, n, n, 3)}")
+        a3.setflags(write=False)
+        return cls(tab.direction, float(tab.k1), a3, dict(ends), dict(cost), _LazyTrees(ends))
 
 
 def _two_runs(costs: CostModel, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64], L: int,
@@ -252,7 +284,7 @@ def _two_runs(costs: CostModel, g: RunGrid, p0: NDArray[np.float64], tgt: NDArra
     c0, s0 = math.cos(p0[2]), math.sin(p0[2])       # the target in the window's start frame
     dx, dy = tgt[0] - p0[0], tgt[1] - p0[1]
     rel = (c0 * dx + s0 * dy, -s0 * dx + c0 * dy, tgt[2] - p0[2])
-    idx = np.asarray(g.trees[L].query_ball_point(rel[:2], tol_m), dtype=np.int64)
+    idx = g.trees[L].query_ball_point(rel[:2], tol_m)
     if idx.size == 0:
         return None
     E = g.ends[L].reshape(-1, 3)[idx]

@@ -1,0 +1,181 @@
+"""Indoor benchmark: generated building floors with doorways, the shipped maps and the warehouse map.
+
+Usage (from the repository root)::
+
+    python benchmarks/bench_indoor.py [--floors 6] [--queries 8] [--time-limit 5] [--planners all]
+        [--workers 2] [--out benchmarks/results/indoor]
+
+What it runs, in one process pool on this machine, with the default library:
+
+* ``--floors`` building floors from :func:`arcnav.maps.floorplan.generate_floor`, seeds 0..N-1,
+  alternately 3 x 2 and 4 x 3 rooms of 5-9 m, walls 0.1-0.3 m, one or two doors of 0.8-1.4 m
+  per shared wall, furniture; written as ROS YAML + PGM at 0.05 m/cell (``--out``);
+  ``--queries`` queries per floor whose start and goal are in different rooms (every path
+  crosses a door), start heading random, goal heading free, 0.3 m tolerance;
+* the shipped ``maps/*.yaml`` scenarios and ``../shared/maps-real/warehouse.yaml`` with
+  ``--queries`` random far-apart queries (heading free);
+* every planner named (default: the lattice and every OMPL baseline this wheel can construct),
+  each with ``--time-limit`` seconds. Every planner checks the same swept body: the control
+  baselines test the lattice's successor footprints, the geometric ones the straight cycle's
+  swept footprint from each state, and every returned plan is verified with python-fcl.
+
+Prints per map set and planner: success (and the share of the queries any planner solved),
+median and p95 planning time, expansions per second (lattice), median cycles; then the goals
+(success >= 98 % of what any planner solves, median <= 0.3 s, p95 <= 2 s) and whether they
+are met. Timings are wall-clock on whatever else runs on the machine.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = ROOT.parent / "shared" / "maps-real"
+
+
+def _floor_jobs(n_floors: int, out: Path) -> list[tuple[str, str, int]]:
+    from arcnav.maps.floorplan import generate_floor, write_ros_map  # noqa: PLC0415
+
+    jobs = []
+    out.mkdir(parents=True, exist_ok=True)
+    for seed in range(n_floors):
+        cols, rows = (3, 2) if seed % 2 == 0 else (4, 3)
+        f = generate_floor(seed, cols=cols, rows=rows)
+        path = write_ros_map(f, out / f"floor_{seed:02d}.yaml")
+        jobs.append(("floors", str(path), seed))
+    return jobs
+
+
+def _queries(kind: str, path: str, seed: int, m, ctx, n: int):
+    from arcnav.maps.floorplan import door_queries, generate_floor  # noqa: PLC0415
+
+    rng = np.random.default_rng(1000 + seed)
+    if kind == "floors":
+        cols, rows = (3, 2) if seed % 2 == 0 else (4, 3)
+        f = generate_floor(seed, cols=cols, rows=rows)
+        return [(s, g, 0.3, math.pi) for s, g in door_queries(f, rng, n, fits=ctx.fits_at)]
+    if kind == "shipped" and m.scenario is not None:
+        sc = m.scenario
+        return [(sc.start, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad)]
+    x0, y0, x1, y1 = m.bounds
+    out = []
+    for _ in range(20000):
+        if len(out) == n:
+            break
+        s = (rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi))
+        g = (rng.uniform(x0, x1), rng.uniform(y0, y1), 0.0)
+        if math.hypot(s[0] - g[0], s[1] - g[1]) < 0.4 * math.hypot(x1 - x0, y1 - y0):
+            continue
+        if ctx.fits_at(s) and ctx.fits_at((g[0], g[1], 0.0)) and ctx.fits_at((g[0], g[1], math.pi / 2)):
+            out.append((s, g, 0.3, math.pi))
+    return out
+
+
+def _one_map(args: tuple[str, str, int, list[str], int, float]) -> list[dict]:
+    kind, path, seed, planners, n_queries, time_limit = args
+    from arcnav.errors import InputError, NoSolutionError  # noqa: PLC0415
+    from arcnav.maps import load_map  # noqa: PLC0415
+    from arcnav.planning.planner import plan_query  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions, PlanningContext, Query  # noqa: PLC0415
+    from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
+
+    lib = load_library(default_library_path())
+    m = load_map(path)
+    t0 = time.perf_counter()
+    ctx = PlanningContext(m, lib, PlannerOptions(time_limit_s=time_limit), "default")
+    ctx.prepare()
+    prep = time.perf_counter() - t0
+    rows = []
+    for qi, (s, g, tol, tol_th) in enumerate(_queries(kind, path, seed, m, ctx, n_queries)):
+        q = Query(tuple(s), tuple(g), tol, tol_th)
+        for pl in planners:
+            t = time.perf_counter()
+            row = {"set": kind, "map": Path(path).stem, "query": qi, "planner": pl, "prep_s": prep}
+            try:
+                r = plan_query(ctx, q, pl)
+                row.update(solved=True, time_s=r.planning_time_s, wall_s=time.perf_counter() - t,
+                           cycles=r.cycles, expansions=r.expansions)
+            except (NoSolutionError, InputError) as exc:
+                row.update(solved=False, time_s=time.perf_counter() - t, wall_s=time.perf_counter() - t,
+                           reason=str(getattr(exc, "reason", exc))[:120])
+            rows.append(row)
+    return rows
+
+
+def _table(rows: list[dict], planners: list[str]) -> tuple[list[str], dict]:
+    lines, figures = [], {}
+    by_set: dict[str, list[dict]] = {}
+    for r in rows:
+        by_set.setdefault(r["set"], []).append(r)
+    lines.append(f"{'set':8s} {'planner':16s} {'solved':>10s} {'of any':>7s} {'median s':>9s} {'p95 s':>7s} "
+                 f"{'exp/s':>7s} {'cycles':>7s}")
+    for st, rs in by_set.items():
+        keys = {(r["map"], r["query"]) for r in rs}
+        any_ok = {(r["map"], r["query"]) for r in rs if r["solved"]}
+        for pl in planners:
+            pr = [r for r in rs if r["planner"] == pl]
+            ok = [r for r in pr if r["solved"]]
+            ts = [r["time_s"] for r in pr]
+            of_any = 100.0 * len([r for r in ok if (r["map"], r["query"]) in any_ok]) / max(1, len(any_ok))
+            exps = sum(r.get("expansions", 0) for r in ok)
+            tsum = sum(r["time_s"] for r in ok)
+            med = statistics.median(ts) if ts else float("nan")
+            p95 = float(np.percentile(ts, 95)) if ts else float("nan")
+            cyc = statistics.median(r["cycles"] for r in ok) if ok else float("nan")
+            lines.append(f"{st:8s} {pl:16s} {len(ok):4d}/{len(pr):<5d} {of_any:6.1f}% {med:9.3f} {p95:7.3f} "
+                         f"{(exps / tsum if tsum and exps else 0):7.0f} {cyc:7.1f}")
+            figures[(st, pl)] = {"solved": len(ok), "n": len(pr), "of_any_pct": of_any, "median_s": med, "p95_s": p95,
+                                 "queries": len(keys), "any": len(any_ok)}
+    return lines, figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--floors", type=int, default=6)
+    ap.add_argument("--queries", type=int, default=8)
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--planners", default="all")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-shipped", action="store_true", help="floors only")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "indoor")
+    args = ap.parse_args(argv)
+    from arcnav.planning.planner import available_planners  # noqa: PLC0415
+
+    planners = list(available_planners()) if args.planners == "all" else [p.strip() for p in args.planners.split(",")]
+    jobs = [(k, p, s, planners, args.queries, args.time_limit) for k, p, s in _floor_jobs(args.floors, args.out)]
+    if not args.no_shipped:
+        jobs += [("shipped", p, 0, planners, args.queries, args.time_limit) for p in sorted(glob.glob(str(ROOT / "maps" / "*.yaml")))]
+        if (REAL / "warehouse.yaml").exists():
+            jobs.append(("warehouse", str(REAL / "warehouse.yaml"), 0, planners, args.queries, args.time_limit))
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
+        rows = [r for rs in ex.map(_one_map, jobs) for r in rs]
+    wall = time.perf_counter() - t0
+    (args.out / "results.json").write_text(json.dumps(rows, indent=1) + "\n")
+    lines, fig = _table(rows, planners)
+    print(f"indoor benchmark: {args.floors} floors x {args.queries} door-crossing queries, shipped maps, warehouse; "
+          f"{args.time_limit:g} s limit; {len(planners)} planners; {wall:.0f} s wall on {args.workers} workers")
+    print("every planner checks the lattice's swept-body footprints; every plan verified with python-fcl")
+    print("\n".join(lines))
+    lat = fig.get(("floors", "lattice"))
+    if lat:
+        ok = lat["of_any_pct"] >= 98.0 and lat["median_s"] <= 0.3 and lat["p95_s"] <= 2.0
+        print(f"goals on the floors: success {lat['of_any_pct']:.1f} % of any (>= 98), median {lat['median_s']:.3f} s "
+              f"(<= 0.3), p95 {lat['p95_s']:.3f} s (<= 2): {'met' if ok else 'NOT met'}")
+    fails = [r for r in rows if r["planner"] == "lattice" and not r["solved"]]
+    for r in fails:
+        print(f"  lattice failed: {r['map']} query {r['query']}: {r.get('reason')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
