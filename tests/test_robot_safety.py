@@ -20,13 +20,13 @@ from robot_rig import LIB, exec_env, servo_map, short_library, straight_plan
 
 from arcnav.execution.robot_interface import Fault
 from arcnav.execution.runner import run
-from arcnav.execution.signals import Interrupted, SignalGuard
 from arcnav.execution.step import ExecutorOptions, start
 from arcnav.robot.clock import ManualClock, MonotonicClock
 from arcnav.robot.dynamixel_bus import DynamixelBus
 from arcnav.robot.emulator import DynamixelEmulator, FaultSpec
 from arcnav.robot.hardware import DynamixelRobot
 from arcnav.robot.servomap import FaultActions
+from arcnav.signals import Interrupted, SignalGuard
 
 SMAP = servo_map(25.0)           # 100 ticks per 4 s cycle (manual clock: instantaneous)
 # the short-period library compresses time ten-fold for real-clock tests; its servos must be as much faster

@@ -23,7 +23,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import typer
 
 from arcnav.cli.args import check_outputs, parse_floats
@@ -53,6 +52,7 @@ def _display_path(p: Path) -> str:
 
 
 def _jsonable(obj: Any) -> Any:
+    import numpy as np  # noqa: PLC0415
     if isinstance(obj, Mapping):
         return {str(k): _jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -123,6 +123,8 @@ def register(app: typer.Typer) -> None:
                                     "or axis:HEAD_X_M,TAIL_X_M (body frame)."),
     ) -> None:
         """Calibrate a simulated primitive library to overhead-camera marker tracks."""
+        import numpy as np  # noqa: PLC0415
+
         from arcnav.primitives.calibration import MODELS, calibrate_library, physical_fit  # noqa: PLC0415
         from arcnav.primitives.library import load_library, save_library  # noqa: PLC0415
         from arcnav.primitives.measure import MeasureOptions, aggregate, measure_trials  # noqa: PLC0415
@@ -296,6 +298,8 @@ def register(app: typer.Typer) -> None:
                                     "else axis), gm, axis or axis:HEAD_X_M,TAIL_X_M; axis markers get --wobble-m."),
     ) -> None:
         """Write SYNTHETIC marker tracks of a known library (for tests and trials of the tool)."""
+        import numpy as np  # noqa: PLC0415
+
         from arcnav.primitives.library import default_library_path, load_library  # noqa: PLC0415
         from arcnav.primitives.synthetic_tracks import (  # noqa: PLC0415
             TrackNoise,

@@ -5,7 +5,6 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from arcnav.errors import InputError
@@ -28,6 +27,8 @@ def _f(x, fmt="+.2f") -> str:
 
 def _summary(res) -> tuple[str, dict]:
     """Markdown summary and a JSON-able dict of the analysis."""
+    import numpy as np  # noqa: PLC0415
+
     from arcnav.gm.analysis import is_strictly_monotone  # noqa: PLC0415
     from arcnav.gm.loads import describe_load_model  # noqa: PLC0415
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from arcnav.cli.args import check_outputs, parse_floats
@@ -49,6 +48,7 @@ def build_cmd(
     poses: int = typer.Option(33, "--poses", help="Body poses stored per primitive."),
 ) -> None:
     """Simulate the GM model and write a primitive library (arcnav.primitives v1)."""
+    import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
     from rich.progress import Progress  # noqa: PLC0415
 

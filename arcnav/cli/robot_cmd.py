@@ -88,9 +88,9 @@ def register(app: typer.Typer) -> None:
                  "or silent=S (the whole bus silent for S s; ID * or any). Repeatable."),
     ) -> None:
         """Emulate the map's servos on a pseudo-terminal; print the device to use as --port."""
-        from arcnav.execution.signals import SignalGuard  # noqa: PLC0415
         from arcnav.robot.emulator import DynamixelEmulator, FaultSpec  # noqa: PLC0415
         from arcnav.robot.servomap import load_servo_map  # noqa: PLC0415
+        from arcnav.signals import SignalGuard  # noqa: PLC0415
 
         smap = load_servo_map(servo_map)
         if not (speed > 0 and math.isfinite(speed)):

@@ -19,7 +19,7 @@ output that cannot be written (one line naming the file or flag); 130 / 143
 interrupted by SIGINT / SIGTERM (the robot is stopped and released, and the
 log's final line says so).
 
-Safety (see :mod:`arcnav.execution.signals`): SIGINT and SIGTERM lead to the
+Safety (see :mod:`arcnav.signals`): SIGINT and SIGTERM lead to the
 same shutdown, never inside a bus transaction; further signals are held until
 it has ended. Outputs are checked for writability before anything moves, the
 run log is opened before the first plan and keeps whole lines only, and the
@@ -100,11 +100,15 @@ def register(app: typer.Typer) -> None:
         """Plan on MAP and run the plan in closed loop (antenna contacts, replanning, A3 correction)."""
         # everything the run needs is imported before the signal guard is installed: a signal that lands
         # inside an import would leave a half-initialised module behind for the shutdown to trip over
+        import platformdirs  # noqa: F401, PLC0415  (the disk cache's directory)
+
         import arcnav.execution.runner  # noqa: F401, PLC0415
         import arcnav.execution.step  # noqa: F401, PLC0415
         import arcnav.maps  # noqa: F401, PLC0415
         import arcnav.planning.planner  # noqa: F401, PLC0415
-        from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
+        import arcnav.planning.prep  # noqa: F401, PLC0415
+        import arcnav.planning.service  # noqa: F401, PLC0415
+        from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
         from arcnav.textio import LineLog  # noqa: PLC0415
 
         if robot == "sim":
@@ -179,13 +183,13 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
 
     from arcnav.cache import DiskCache  # noqa: PLC0415
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
-    from arcnav.execution.signals import Interrupted  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
     from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
     from arcnav.planning.planner import plan_query  # noqa: PLC0415
     from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
+    from arcnav.signals import Interrupted  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
     plant = plant or {}

@@ -38,6 +38,7 @@ from arcnav import se2
 from arcnav.collision.footprint import max_radius_m
 from arcnav.maps.model import Map
 from arcnav.se2 import PoseLike
+from arcnav.signals import deferred
 
 __all__ = ["FclBody", "FclWorld", "polygon_mesh", "polygon_parts"]
 
@@ -191,7 +192,8 @@ class FclWorld:
         """Whether ``shape`` (its own frame) placed at world ``pose`` meets an obstacle or the outside."""
         obj = self.body(shape).place(pose)
         data = fcl.CollisionData()
-        self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+        with deferred():   # python-fcl calls back into Python: no signal may land in the callback
+            self.manager.collide(obj, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)
 
     def collides_many(self, shape: Polygon | FclBody, poses: Any) -> NDArray[np.bool_]:
@@ -202,7 +204,8 @@ class FclWorld:
         for k in range(p.shape[0]):
             obj = b.place(p[k])
             data = fcl.CollisionData()
-            self.manager.collide(obj, data, fcl.defaultCollisionCallback)
+            with deferred():
+                self.manager.collide(obj, data, fcl.defaultCollisionCallback)
             out[k] = data.result.is_collision
         return out
 
@@ -210,7 +213,8 @@ class FclWorld:
         """Distance (m) from the placed shape to the nearest obstacle or the map edge (0 if touching)."""
         obj = self.body(shape).place(pose)
         data = fcl.DistanceData()
-        self.manager.distance(obj, data, fcl.defaultDistanceCallback)
+        with deferred():
+            self.manager.distance(obj, data, fcl.defaultDistanceCallback)
         d = float(data.result.min_distance)
         if d <= 0.0 or self.collides(shape, pose):
             return 0.0

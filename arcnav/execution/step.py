@@ -49,18 +49,19 @@ Status values: ``running``, ``reached``, ``failed`` (with a reason) and, for
 an open-loop replay (``ExecutorOptions(open_loop=True)``: the plan's
 controls in order, observations ignored), ``finished``.
 
-Everything here is a frozen value except :class:`ContextCache`, the one
-deliberately mutable object: planning contexts (distance fields, footprints)
-are costly, so :class:`ExecEnv` keeps one per working map (a new context only
-when a contact changed the map) and shares the library footprints among them.
+Everything here is a frozen value except the planning service
+(:class:`~arcnav.planning.service.Planner`), the one deliberately mutable
+object: planning contexts (distance fields, footprints) are costly, so
+:class:`ExecEnv` plans through one service that keeps a context per working
+map (a new one only when a contact changed the map) and prepares the library
+once.
 """
 from __future__ import annotations
 
 import logging
 import math
 import time
-from collections import OrderedDict
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from types import MappingProxyType
@@ -80,6 +81,7 @@ from arcnav.maps.model import Map
 from arcnav.planning.goal import CHECK_SLACK, GoalRegion
 from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
+from arcnav.planning.service import Planner
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.se2 import PoseLike
@@ -87,7 +89,7 @@ from arcnav.se2 import PoseLike
 log = logging.getLogger(__name__)
 
 __all__ = [
-    "ExecutorOptions", "ExecState", "ExecEnv", "ContextCache", "ReplanReason", "map_with_contacts", "start", "step",
+    "ExecutorOptions", "ExecState", "ExecEnv", "ReplanReason", "map_with_contacts", "start", "step",
     "plan_deviation",
 ]
 
@@ -180,32 +182,6 @@ def map_with_contacts(m: Map, points: Sequence[Sequence[float]], radius_m: float
     return Map(m.source, m.format, m.resolution_m, m.origin_xy_m, occ, m.unknown, obstacles, m.scenarios, meta)
 
 
-class ContextCache:
-    """Planning contexts per working map (keyed by the contact points), least recently used first out.
-
-    Shares the library footprints (which do not depend on the map) among them.
-    """
-
-    def __init__(self, max_entries: int = 4) -> None:
-        self.max_entries = int(max_entries)
-        self._ctx: OrderedDict[tuple[Any, ...], PlanningContext] = OrderedDict()
-        self.footprints: dict = {}
-        self.preps: dict[Any, Any] = {}  # the map-independent preparation per planner options (shared)
-        self.built = 0
-
-    def get(self, key: tuple[Any, ...], build: Callable[[dict], PlanningContext]) -> PlanningContext:
-        ctx = self._ctx.get(key)
-        if ctx is None:
-            ctx = build(self.footprints)
-            self.built += 1
-            self._ctx[key] = ctx
-            while len(self._ctx) > self.max_entries:
-                self._ctx.popitem(last=False)
-        else:
-            self._ctx.move_to_end(key)
-        return ctx
-
-
 @dataclass(frozen=True)
 class ExecEnv:
     """What the executor plans with: the planning map, library, planner and options, the context cache."""
@@ -216,8 +192,13 @@ class ExecEnv:
     planner: str = "lattice"
     map_name: str = ""
     library_name: str = ""
-    cache: ContextCache = field(default_factory=ContextCache, compare=False, repr=False)
     disk_cache: DiskCache | None = field(default=None, compare=False, repr=False)  # the preparation's disk cache
+    planner_service: Planner | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.planner_service is None:   # the one service that prepares each working map once
+            object.__setattr__(self, "planner_service", Planner(self.library, self.planner_options, self.library_name,
+                                                                self.disk_cache, max_contexts=4))
 
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:
@@ -228,18 +209,14 @@ class ExecEnv:
         opts = self.planner_options
         if backward is not None and backward != opts.backward:
             opts = replace(opts, backward=bool(backward))
-        key = (round(float(radius_m), 6), opts.backward) + tuple((round(float(p[0]), 6), round(float(p[1]), 6))
-                                                                  for p in contacts)
-
-        def build(fp: dict) -> PlanningContext:
-            m = map_with_contacts(self.map, contacts, radius_m)
-            ctx = PlanningContext(m, self.library, opts, self.library_name, footprint_cache=fp,
-                                  disk_cache=self.disk_cache, prep=self.cache.preps.get(opts))
-            self.cache.preps[opts] = ctx.prep
-            ctx.prepare()
-            return ctx
-
-        return self.cache.get(key, build)
+        key = ("contacts", round(float(radius_m), 6)) + tuple((round(float(p[0]), 6), round(float(p[1]), 6))
+                                                              for p in contacts)
+        service = self.planner_service
+        assert service is not None
+        ctx = service.lookup(key, opts)
+        if ctx is None:
+            ctx = service.context(map_with_contacts(self.map, contacts, radius_m), opts, key=key)
+        return ctx
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from arcnav.planning.goal import SEARCH_MARGIN
 from arcnav.se2 import PoseLike
+from arcnav.signals import deferred
 
 log = logging.getLogger(__name__)
 
@@ -244,7 +245,8 @@ def solve_control(planner: str, bounds: tuple[float, float, float, float], start
         pl.setGoalBias(0.05)
     ss.setPlanner(pl)
     t0 = time.perf_counter()
-    status = ss.solve(float(time_limit_s))
+    with deferred():   # the validity callbacks run inside OMPL: a signal waits for the solve to end
+        status = ss.solve(float(time_limit_s))
     dt = time.perf_counter() - t0
     exact = bool(ss.haveExactSolutionPath())
     idx: tuple[int, ...] = ()
@@ -288,7 +290,8 @@ def solve_geometric(planner: str, radius_m: float, reverse: bool, bounds: tuple[
     pl = og.RRTConnect(si) if planner == "RRTConnect" else og.RRTstar(si)
     ss.setPlanner(pl)
     t0 = time.perf_counter()
-    status = ss.solve(float(time_limit_s))
+    with deferred():   # the validity callbacks run inside OMPL: a signal waits for the solve to end
+        status = ss.solve(float(time_limit_s))
     exact = bool(ss.haveExactSolutionPath())
     curve = dirs = None
     if exact:

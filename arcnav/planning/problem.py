@@ -28,7 +28,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 from types import MappingProxyType
 
@@ -57,7 +57,8 @@ from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_margin_m", "select_successors"]
+__all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_margin_m", "select_successors",
+           "SEARCH_ONLY_FIELDS"]
 
 
 @dataclass(frozen=True)
@@ -140,6 +141,12 @@ class PlannerOptions:
             raise InputError("PlannerOptions", "field_resolution_m and disc_spacing_m must be positive")
         if self.cell_m is not None and not (self.cell_m > 0):
             raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
+
+
+#: Options that only steer the search (limits, budgets, discretisation of its closed set), not any prepared part.
+SEARCH_ONLY_FIELDS = ("time_limit_s", "weight", "max_expansions", "fine_expansion_budget", "pocket_search",
+                      "smooth_evaluations", "smooth_evaluations_per_expansion", "smooth_time_limit_s", "cell_m",
+                      "heading_bins", "approach_cycles")
 
 
 def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> tuple[Primitive, ...]:
@@ -240,6 +247,20 @@ class PlanningContext:
         self.disk_cache = disk_cache
         if prep is not None:
             self.__dict__["prep"] = prep
+
+    def with_options(self, opts: PlannerOptions) -> PlanningContext:
+        """This context with ``opts``, sharing every prepared part, when ``opts`` differs from this
+        context's options only in :data:`SEARCH_ONLY_FIELDS` (limits and budgets of the search); raises
+        ``ValueError`` otherwise (the prepared parts would be wrong: build a new context)."""
+        changed = [f.name for f in fields(PlannerOptions) if getattr(opts, f.name) != getattr(self.opts, f.name)]
+        bad = [f for f in changed if f not in SEARCH_ONLY_FIELDS]
+        if bad:
+            raise ValueError(f"options {', '.join(bad)} change prepared parts: build a new context")
+        twin = object.__new__(PlanningContext)
+        twin.__dict__.update(self.__dict__)
+        twin.opts = opts
+        twin.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.successors.step_m
+        return twin
 
     def library_footprint(self, p: Primitive) -> Polygon:
         """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""

@@ -18,6 +18,14 @@ cannot cut the shutdown short. Exit code ``128 + signal``: 130 for SIGINT,
 
 Installing handlers is process state, so only the CLI does it (in the main
 thread, for the duration of one command: ``with SignalGuard() as guard:``).
+
+C code that calls back into Python (python-fcl's broad-phase callbacks, OMPL's
+validity checkers) must not receive the exception: Cython swallows an
+exception raised in a callback ("Exception ignored in ..."), so the stop would
+be lost. Such calls run inside :func:`deferred`, which holds signals for the
+block while a guard is installed (and does nothing otherwise). That one
+registry of the installed guard is the module's only state, as process-wide
+as the signal handlers themselves.
 """
 from __future__ import annotations
 
@@ -28,9 +36,16 @@ from collections.abc import Iterator, Sequence
 from types import FrameType
 from typing import Any
 
-__all__ = ["Interrupted", "SignalGuard"]
+__all__ = ["Interrupted", "SignalGuard", "deferred"]
 
 log = logging.getLogger(__name__)
+
+_INSTALLED: list[SignalGuard] = []   # the guard whose handlers are installed (innermost last)
+
+
+def deferred() -> contextlib.AbstractContextManager[None]:
+    """A block no signal interrupts while a guard is installed (module doc); raised when the block ends."""
+    return _INSTALLED[-1].critical() if _INSTALLED else contextlib.nullcontext()
 
 
 class Interrupted(KeyboardInterrupt):
@@ -67,6 +82,7 @@ class SignalGuard:
     def install(self) -> SignalGuard:
         for s in self.signals:
             self._old[s] = signal.signal(s, self._handle)
+        _INSTALLED.append(self)
         return self
 
     def restore(self) -> None:
@@ -74,6 +90,8 @@ class SignalGuard:
             with contextlib.suppress(ValueError, TypeError):
                 signal.signal(s, h)
         self._old.clear()
+        if self in _INSTALLED:
+            _INSTALLED.remove(self)
 
     def __enter__(self) -> SignalGuard:
         return self.install()

@@ -1,0 +1,217 @@
+"""A planner that keeps what it prepared: the library once, each map once, then only searches.
+
+For a robot or a GUI that asks for many plans (and for the executor, which
+replans on maps that grow contact discs), preparing per call wastes most of
+the time: :class:`Planner` holds the library, the map-independent preparation
+per planner options (:class:`~arcnav.planning.prep.Prep`: swept footprints, disc
+covers, run grids; optionally from a :class:`~arcnav.cache.DiskCache`) and
+the planning contexts of the last few maps (distance field, corridor grid,
+exact world), so a plan request costs only the search::
+
+    from arcnav.maps import load_map
+    from arcnav.planning.service import Planner
+    from arcnav.primitives.library import default_library_path, load_library
+
+    planner = Planner(load_library(default_library_path()))
+    m = load_map("maps/wall_corner.yaml")
+    plan = planner.plan(m, (2.0, 3.0, 0.0), (11.0, 9.0, 0.0), tol_xy_m=0.4)
+
+``arcnav serve MAP`` (:mod:`arcnav.cli.serve_cmd`) puts one in front of
+JSON lines on stdin/stdout; the executor's :class:`~arcnav.execution.step.ExecEnv`
+plans through one.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Hashable, Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+from arcnav.cache import DiskCache
+from arcnav.errors import InputError
+from arcnav.maps.model import Map
+from arcnav.planning.plan import Plan
+from arcnav.planning.prep import PREP_OPTION_FIELDS, Prep
+from arcnav.planning.problem import SEARCH_ONLY_FIELDS, PlannerOptions, PlanningContext, Query
+from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.se2 import PoseLike
+
+__all__ = ["Planner", "handle_request", "SERVE_FORMAT", "SERVE_VERSION"]
+
+log = logging.getLogger(__name__)
+
+
+class Planner:
+    """Plans on any map with one library, preparing each (map, options) once (module doc).
+
+    Parameters
+    ----------
+    library : PrimitiveLibrary
+    options : PlannerOptions, optional
+        The default options; :meth:`plan` and :meth:`context` accept others.
+    library_name : str
+        Named in errors and in the plans.
+    disk_cache : DiskCache, optional
+        Where the map-independent preparation is kept between processes.
+    max_contexts : int
+        How many map contexts are kept (least recently used first out).
+    """
+
+    def __init__(self, library: PrimitiveLibrary, options: PlannerOptions | None = None, library_name: str = "",
+                 disk_cache: DiskCache | None = None, max_contexts: int = 4) -> None:
+        self.library = library
+        self.options = options or PlannerOptions()
+        self.library_name = library_name
+        self.disk_cache = disk_cache
+        self.max_contexts = max(1, int(max_contexts))
+        self._footprints: dict[Any, Any] = {}
+        self._preps: dict[tuple[Any, ...], Prep] = {}   # by the options the preparation depends on
+        self._contexts: OrderedDict[tuple[Hashable, PlannerOptions], PlanningContext] = OrderedDict()
+        self._maps: dict[Hashable, Map] = {}   # keeps a map alive while its key (its id) is in use
+        self.contexts_built = 0
+
+    def context(self, m: Map, options: PlannerOptions | None = None, key: Hashable | None = None) -> PlanningContext:
+        """The prepared planning context of ``m`` (built on first use, then reused).
+
+        ``key`` names the map for the cache (default: the map object itself, by identity). Options
+        that differ only in :data:`~arcnav.planning.problem.SEARCH_ONLY_FIELDS` share one prepared context.
+        """
+        opts = options or self.options
+        mk: Hashable = ("id", id(m)) if key is None else key
+        base = replace(opts, **{f: getattr(PlannerOptions(), f) for f in SEARCH_ONLY_FIELDS})
+        ck = (mk, base)
+        ctx = self._contexts.get(ck)
+        if ctx is not None:
+            self._contexts.move_to_end(ck)
+            return ctx if ctx.opts == opts else ctx.with_options(opts)
+        pk = tuple(getattr(opts, f) for f in PREP_OPTION_FIELDS)
+        ctx = PlanningContext(m, self.library, base, self.library_name, footprint_cache=self._footprints,
+                              disk_cache=self.disk_cache, prep=self._preps.get(pk))
+        self._preps[pk] = ctx.prep
+        ctx.prepare()
+        self.contexts_built += 1
+        self._contexts[ck] = ctx
+        self._maps[mk] = m
+        while len(self._contexts) > self.max_contexts:
+            (old_mk, _), _ = self._contexts.popitem(last=False)
+            if not any(k[0] == old_mk for k in self._contexts):
+                self._maps.pop(old_mk, None)
+        return ctx if ctx.opts == opts else ctx.with_options(opts)
+
+    def lookup(self, key: Hashable, options: PlannerOptions | None = None) -> PlanningContext | None:
+        """The context prepared under ``key`` for these options, or ``None`` (nothing is built)."""
+        opts = options or self.options
+        base = replace(opts, **{f: getattr(PlannerOptions(), f) for f in SEARCH_ONLY_FIELDS})
+        ctx = self._contexts.get((key, base))
+        if ctx is None:
+            return None
+        self._contexts.move_to_end((key, base))
+        return ctx if ctx.opts == opts else ctx.with_options(opts)
+
+    def plan(self, m: Map, start: PoseLike, goal: PoseLike, tol_xy_m: float = 0.25, tol_theta_rad: float = math.pi,
+             planner: str = "lattice", options: PlannerOptions | None = None, map_name: str = "",
+             key: Hashable | None = None, **option_changes: Any) -> Plan:
+        """Plan from ``start`` to ``goal`` on ``m`` (raises NoSolutionError / InputError like ``plan_query``).
+
+        ``option_changes`` override fields of the options for this request (for example ``time_limit_s``).
+        """
+        from arcnav.planning.planner import plan_query  # noqa: PLC0415  (imports the OMPL adapter)
+
+        opts = options or self.options
+        if option_changes:
+            opts = replace(opts, **option_changes)
+        q = Query(_pose(start), _pose(goal), float(tol_xy_m), min(float(tol_theta_rad), math.pi))
+        return plan_query(self.context(m, opts, key), q, planner, map_name=map_name)
+
+
+def _pose(p: Sequence[float] | PoseLike) -> tuple[float, float, float]:
+    x, y, th = (float(v) for v in p)
+    return (x, y, th)
+
+
+# -- the JSON-lines protocol of `arcnav serve` ---------------------------------------------------------
+
+SERVE_FORMAT = "arcnav.serve"
+SERVE_VERSION = 1
+_REQUEST_KEYS = {"id", "op", "start", "goal", "goal_tolerance", "planner", "time_limit_s", "weight", "risk_k",
+                 "backward", "k1", "map"}
+
+
+def _request_pose(req: Mapping[str, Any], key: str) -> tuple[float, float, float]:
+    v = req.get(key)
+    if not isinstance(v, (list, tuple)) or len(v) != 3:
+        raise InputError(key, f"must be [x_m, y_m, theta_rad], got {v!r}")
+    try:
+        out = tuple(float(x) for x in v)
+    except (TypeError, ValueError):
+        raise InputError(key, f"must be three numbers, got {v!r}") from None
+    if not all(math.isfinite(x) for x in out):
+        raise InputError(key, f"must be finite numbers, got {v!r}")
+    return out  # type: ignore[return-value]
+
+
+def handle_request(planner: Planner, req: Any, maps: Mapping[str, tuple[Map, str]],
+                   default_map: str) -> dict[str, Any]:
+    """One ``arcnav serve`` request (a parsed JSON object) -> its response object (never raises for bad input).
+
+    ``maps`` names the maps the service knows (``map`` in a request picks one; default ``default_map``).
+    Response ``status``: ``solved`` (with ``plan``, an ``arcnav.plan`` v1 document), ``no_plan`` (with
+    ``reason``), ``error`` (a malformed request or bad input, with ``error``), or ``ok`` for ``op: ping``.
+    """
+    from arcnav.errors import NoSolutionError  # noqa: PLC0415
+    from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
+
+    rid = req.get("id") if isinstance(req, Mapping) else None
+    out: dict[str, Any] = {"format": SERVE_FORMAT, "version": SERVE_VERSION, "id": rid}
+    t0 = time.perf_counter()
+    try:
+        if not isinstance(req, Mapping):
+            raise InputError("request", "must be a JSON object")
+        unknown = sorted(str(k) for k in req if k not in _REQUEST_KEYS)
+        if unknown:
+            raise InputError("request", f"unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(_REQUEST_KEYS))})")
+        op = req.get("op", "plan")
+        if op == "ping":
+            out.update(status="ok", maps=sorted(maps))
+            return out
+        if op != "plan":
+            raise InputError("op", f"must be 'plan' or 'ping', got {op!r}")
+        name = str(req.get("map", default_map))
+        if name not in maps:
+            raise InputError("map", f"unknown map {name!r} (this service has {', '.join(sorted(maps))})")
+        m, map_name = maps[name]
+        start, goal = _request_pose(req, "start"), _request_pose(req, "goal")
+        tol = req.get("goal_tolerance", {"xy_m": 0.25, "theta_rad": math.pi})
+        if not isinstance(tol, Mapping) or not {"xy_m", "theta_rad"} >= set(tol):
+            raise InputError("goal_tolerance", "must be {\"xy_m\": ..., \"theta_rad\": ...}")
+        tol_xy = float(tol.get("xy_m", 0.25))
+        tol_th = float(tol.get("theta_rad", math.pi))
+        if not (tol_xy > 0 and tol_th > 0 and math.isfinite(tol_xy) and math.isfinite(tol_th)):
+            raise InputError("goal_tolerance", f"must be positive, got {dict(tol)!r}")
+        changes: dict[str, Any] = {}
+        for k in ("time_limit_s", "weight", "risk_k", "k1"):
+            if k in req:
+                v = float(req[k])
+                if not math.isfinite(v):
+                    raise InputError(k, f"must be finite, got {req[k]!r}")
+                changes[k] = v
+        if "backward" in req:
+            if not isinstance(req["backward"], bool):
+                raise InputError("backward", f"must be true or false, got {req['backward']!r}")
+            changes["backward"] = req["backward"]
+        from arcnav.maps import validate_scenario  # noqa: PLC0415
+
+        validate_scenario(m, start, goal, source=map_name)
+        plan = planner.plan(m, start, goal, tol_xy, tol_th, planner=str(req.get("planner", "lattice")),
+                            options=replace(planner.options, **changes), map_name=map_name, key=("map", name))
+        out.update(status="solved", plan=plan_to_dict(plan))
+    except NoSolutionError as exc:
+        out.update(status="no_plan", reason=exc.reason)
+    except (InputError, TypeError, ValueError) as exc:
+        msg = exc.one_line() if isinstance(exc, InputError) else str(exc)
+        out.update(status="error", error=" ".join(msg.split()))
+    out["wall_s"] = time.perf_counter() - t0
+    return out
