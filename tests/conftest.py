@@ -18,3 +18,8 @@ settings.register_profile(
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "arcnav"))
 os.environ.setdefault("MPLBACKEND", "Agg")
+# the preparation cache (arcnav/cache.py): one per test session, never the user's own
+if "ARCNAV_CACHE_DIR" not in os.environ:
+    import tempfile
+
+    os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="arcnav-test-cache-")

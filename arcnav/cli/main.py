@@ -55,6 +55,8 @@ def build_app() -> typer.Typer:
     run_cmd.register(app)
     from arcnav.cli import sim_cmd  # noqa: PLC0415  (the MuJoCo plant; imports mujoco only when run)
     sim_cmd.register(app)
+    from arcnav.cli import serve_cmd  # noqa: PLC0415  (the planning service)
+    serve_cmd.register(app)
     return app
 
 

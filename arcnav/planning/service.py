@@ -137,7 +137,7 @@ def _pose(p: Sequence[float] | PoseLike) -> tuple[float, float, float]:
 SERVE_FORMAT = "arcnav.serve"
 SERVE_VERSION = 1
 _REQUEST_KEYS = {"id", "op", "start", "goal", "goal_tolerance", "planner", "time_limit_s", "weight", "risk_k",
-                 "backward", "k1", "map"}
+                 "backward", "k1", "map", "seed"}
 
 
 def _request_pose(req: Mapping[str, Any], key: str) -> tuple[float, float, float]:
@@ -205,7 +205,15 @@ def handle_request(planner: Planner, req: Any, maps: Mapping[str, tuple[Map, str
         from arcnav.maps import validate_scenario  # noqa: PLC0415
 
         validate_scenario(m, start, goal, source=map_name)
-        plan = planner.plan(m, start, goal, tol_xy, tol_th, planner=str(req.get("planner", "lattice")),
+        planner_name = str(req.get("planner", "lattice"))
+        if planner_name.startswith("ompl-"):
+            seed = req.get("seed", 0)
+            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+                raise InputError("seed", f"must be an integer in [0, 2^31), got {seed!r}")
+            from arcnav.planning import ompl_adapter  # noqa: PLC0415
+
+            ompl_adapter.set_seed(seed)
+        plan = planner.plan(m, start, goal, tol_xy, tol_th, planner=planner_name,
                             options=replace(planner.options, **changes), map_name=map_name, key=("map", name))
         out.update(status="solved", plan=plan_to_dict(plan))
     except NoSolutionError as exc:
