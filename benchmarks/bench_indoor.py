@@ -42,26 +42,26 @@ ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "maps-real"
 
 
-def _floor_jobs(n_floors: int, out: Path) -> list[tuple[str, str, int]]:
+def _floor_jobs(n_floors: int, out: Path, doors: tuple[float, float] = (0.8, 1.4)) -> list[tuple[str, str, int]]:
     from arcnav.maps.floorplan import generate_floor, write_ros_map  # noqa: PLC0415
 
     jobs = []
     out.mkdir(parents=True, exist_ok=True)
     for seed in range(n_floors):
         cols, rows = (3, 2) if seed % 2 == 0 else (4, 3)
-        f = generate_floor(seed, cols=cols, rows=rows)
+        f = generate_floor(seed, cols=cols, rows=rows, door_m=doors)
         path = write_ros_map(f, out / f"floor_{seed:02d}.yaml")
         jobs.append(("floors", str(path), seed))
     return jobs
 
 
-def _queries(kind: str, path: str, seed: int, m, ctx, n: int):
+def _queries(kind: str, path: str, seed: int, m, ctx, n: int, doors: tuple[float, float]):
     from arcnav.maps.floorplan import door_queries, generate_floor  # noqa: PLC0415
 
     rng = np.random.default_rng(1000 + seed)
     if kind == "floors":
         cols, rows = (3, 2) if seed % 2 == 0 else (4, 3)
-        f = generate_floor(seed, cols=cols, rows=rows)
+        f = generate_floor(seed, cols=cols, rows=rows, door_m=doors)
         return [(s, g, 0.3, math.pi) for s, g in door_queries(f, rng, n, fits=ctx.fits_at)]
     if kind == "shipped" and m.scenario is not None:
         sc = m.scenario
@@ -80,8 +80,8 @@ def _queries(kind: str, path: str, seed: int, m, ctx, n: int):
     return out
 
 
-def _one_map(args: tuple[str, str, int, list[str], int, float]) -> list[dict]:
-    kind, path, seed, planners, n_queries, time_limit = args
+def _one_map(args: tuple[str, str, int, list[str], int, float, tuple[float, float]]) -> list[dict]:
+    kind, path, seed, planners, n_queries, time_limit, doors = args
     from arcnav.errors import InputError, NoSolutionError  # noqa: PLC0415
     from arcnav.maps import load_map  # noqa: PLC0415
     from arcnav.planning.planner import plan_query  # noqa: PLC0415
@@ -95,7 +95,7 @@ def _one_map(args: tuple[str, str, int, list[str], int, float]) -> list[dict]:
     ctx.prepare()
     prep = time.perf_counter() - t0
     rows = []
-    for qi, (s, g, tol, tol_th) in enumerate(_queries(kind, path, seed, m, ctx, n_queries)):
+    for qi, (s, g, tol, tol_th) in enumerate(_queries(kind, path, seed, m, ctx, n_queries, doors)):
         q = Query(tuple(s), tuple(g), tol, tol_th)
         for pl in planners:
             t = time.perf_counter()
@@ -146,16 +146,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planners", default="all")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-shipped", action="store_true", help="floors only")
+    ap.add_argument("--doors", default="0.8,1.4", metavar="LO,HI", help="clear door widths of the floors (m)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "indoor")
     args = ap.parse_args(argv)
     from arcnav.planning.planner import available_planners  # noqa: PLC0415
 
+    lo, hi = (float(v) for v in args.doors.split(","))
+    doors = (lo, hi)
     planners = list(available_planners()) if args.planners == "all" else [p.strip() for p in args.planners.split(",")]
-    jobs = [(k, p, s, planners, args.queries, args.time_limit) for k, p, s in _floor_jobs(args.floors, args.out)]
+    jobs = [(k, p, s, planners, args.queries, args.time_limit, doors) for k, p, s in _floor_jobs(args.floors, args.out, doors)]
     if not args.no_shipped:
-        jobs += [("shipped", p, 0, planners, args.queries, args.time_limit) for p in sorted(glob.glob(str(ROOT / "maps" / "*.yaml")))]
+        shipped = sorted(glob.glob(str(ROOT / "maps" / "*.yaml")))
+        jobs += [("shipped", p, 0, planners, args.queries, args.time_limit, doors) for p in shipped]
         if (REAL / "warehouse.yaml").exists():
-            jobs.append(("warehouse", str(REAL / "warehouse.yaml"), 0, planners, args.queries, args.time_limit))
+            jobs.append(("warehouse", str(REAL / "warehouse.yaml"), 0, planners, args.queries, args.time_limit, doors))
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
         rows = [r for rs in ex.map(_one_map, jobs) for r in rs]
@@ -166,15 +170,29 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.time_limit:g} s limit; {len(planners)} planners; {wall:.0f} s wall on {args.workers} workers")
     print("every planner checks the lattice's swept-body footprints; every plan verified with python-fcl")
     print("\n".join(lines))
-    lat = fig.get(("floors", "lattice"))
-    if lat:
-        ok = lat["of_any_pct"] >= 98.0 and lat["median_s"] <= 0.3 and lat["p95_s"] <= 2.0
-        print(f"goals on the floors: success {lat['of_any_pct']:.1f} % of any (>= 98), median {lat['median_s']:.3f} s "
-              f"(<= 0.3), p95 {lat['p95_s']:.3f} s (<= 2): {'met' if ok else 'NOT met'}")
+    all_lines, all_fig = _table([dict(r, set="all") for r in rows], planners)
+    print("\n".join(all_lines[1:]))
+    goals_met = True
+    for st in ("floors", "all"):
+        lat = (fig if st == "floors" else all_fig).get((st, "lattice"))
+        if lat:
+            ok = lat["of_any_pct"] >= 98.0 and lat["median_s"] <= 0.3 and lat["p95_s"] <= 2.0
+            goals_met = goals_met and ok
+            print(f"goals ({st}): success {lat['of_any_pct']:.1f} % of what any planner solves (>= 98), "
+                  f"median {lat['median_s']:.3f} s (<= 0.3), p95 {lat['p95_s']:.3f} s (<= 2): {'met' if ok else 'NOT met'}")
+    # the rule: the default planner never fails, inside its limit, a query a baseline solves inside it
+    solved_by: dict[tuple[str, int], list[str]] = {}
+    for r in rows:
+        if r["solved"] and r["planner"] != "lattice":
+            solved_by.setdefault((r["map"], r["query"]), []).append(r["planner"])
     fails = [r for r in rows if r["planner"] == "lattice" and not r["solved"]]
+    lost = [r for r in fails if (r["map"], r["query"]) in solved_by]
+    print(f"queries a baseline solved and the lattice did not: {len(lost)}")
     for r in fails:
-        print(f"  lattice failed: {r['map']} query {r['query']}: {r.get('reason')}")
-    return 0
+        by = solved_by.get((r["map"], r["query"]), [])
+        print(f"  lattice failed: {r['map']} query {r['query']}: {r.get('reason')}"
+              + (f" (solved by {', '.join(by)})" if by else " (no planner solved it)"))
+    return 0 if goals_met and not lost else 1
 
 
 if __name__ == "__main__":
