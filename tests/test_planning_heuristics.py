@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from planning_fixtures import small_library, wall_map
 from scipy.interpolate import RegularGridInterpolator
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from arcnav.planning.lattice import build_heuristic
@@ -46,7 +47,9 @@ def test_limited_dijkstra_is_exact_inside_and_a_lower_bound_outside(ctx, start, 
     lim = grid.distance_from(goal, start)
     gr, gc = grid.cell_of(np.array(goal))
     full = np.full(grid.passable.shape, np.inf)
-    full[grid.passable] = dijkstra(grid.graph, directed=True, indices=int(grid.ids[gr, gc]))
+    g = grid.graph   # oracle: SciPy's C Dijkstra on the same edges
+    m = csr_matrix((g.weights, g.indices, g.indptr), shape=(g.n_nodes, g.n_nodes))
+    full[grid.passable] = dijkstra(m, directed=True, indices=int(grid.ids[gr, gc]))
     sr, sc = grid.cell_of(np.array(start))
     assert lim[sr, sc] == pytest.approx(full[sr, sc])  # the start's own distance is exact
     fin = np.isfinite(full)

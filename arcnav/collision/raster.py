@@ -77,7 +77,6 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from scipy import ndimage
 from shapely import affinity
 from shapely.geometry import Polygon
 
@@ -333,6 +332,8 @@ class RasterChecker:
         self._idx_dtype = np.int32 if N.size < 2**31 else np.int64
         # EDT in metres from each cell centre to the nearest blocked cell centre.
         dt = np.zeros((hp, wp + 1), dtype=np.float32)
+        from scipy import ndimage  # noqa: PLC0415  (scipy.ndimage costs 0.3 s to import: only when used)
+
         dt[:, :wp] = ndimage.distance_transform_edt(~blocked) * res
         self._dt = dt.ravel()
         self._dt.setflags(write=False)

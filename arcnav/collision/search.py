@@ -36,10 +36,10 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from scipy import ndimage
 from shapely.geometry import Point, Polygon
 
 from arcnav import se2
+from arcnav.cache import DiskCache, pack_arrays, unpack_arrays
 from arcnav.collision.footprint import DEFAULT_MARGIN_M, footprint_from_library, instantaneous_body
 from arcnav.maps.model import Map
 from arcnav.primitives.control import FORWARD, Control
@@ -98,7 +98,33 @@ class DistanceField:
     field: NDArray[np.float32]  # (Hs, Ws), row 0 at the bottom, includes a 1-cell blocked border
 
     @classmethod
-    def from_map(cls, m: Map, max_h_m: float = 0.025, max_cells: int = 9_000_000) -> DistanceField:
+    def from_map(cls, m: Map, max_h_m: float = 0.025, max_cells: int = 9_000_000,
+                 disk_cache: DiskCache | None = None) -> DistanceField:
+        """The field of ``m``'s occupied cells (and the map edge), sub-cells at most ``max_h_m``.
+
+        With ``disk_cache`` the field is kept on disk keyed by the map's content (occupancy,
+        resolution, origin) and the settings: a second plan on the same map file reads it.
+        """
+        if disk_cache is not None and disk_cache.enabled:
+            occ = np.ascontiguousarray(m.occupied, dtype=bool)
+            material = {"occupied": occ, "resolution_m": float(m.resolution_m),
+                        "origin_xy_m": [float(v) for v in m.origin_xy_m], "max_h_m": float(max_h_m),
+                        "max_cells": int(max_cells)}
+
+            def decode(b: bytes) -> DistanceField:
+                a = unpack_arrays(b, ("origin", "h", "field"))
+                f = np.asarray(a["field"], dtype=np.float32)
+                if f.ndim != 2 or not np.all(np.isfinite(f)) or float(a["h"]) <= 0:
+                    raise ValueError("not a distance field")
+                f.setflags(write=False)
+                return cls((float(a["origin"][0]), float(a["origin"][1])), float(a["h"]), f)
+
+            return disk_cache.get_or_build(
+                "distance-field", 1, material, lambda: cls.from_map(m, max_h_m, max_cells),
+                lambda d: pack_arrays({"origin": np.array(d.origin_xy_m), "h": np.array(d.h_m), "field": d.field}),
+                decode)
+        from scipy import ndimage  # noqa: PLC0415  (costs 0.3 s to import: only on a cache miss)
+
         res = m.resolution_m
         s = max(1, int(math.ceil(res / max_h_m)))
         h, w = m.shape

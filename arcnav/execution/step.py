@@ -198,7 +198,8 @@ class ExecEnv:
     def __post_init__(self) -> None:
         if self.planner_service is None:   # the one service that prepares each working map once
             object.__setattr__(self, "planner_service", Planner(self.library, self.planner_options, self.library_name,
-                                                                self.disk_cache, max_contexts=4))
+                                                                self.disk_cache, max_contexts=4,
+                                                                cache_map_fields=False))
 
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:

@@ -7,7 +7,7 @@
   cells, and "no 8-connected passable path" proves the query unreachable.
 * :meth:`CorridorGrid.distance_from` (once per query): Dijkstra from the goal
   over passable cells, 16-connected (knight moves only between passable cells
-  on both sides of their midpoint) (``scipy.sparse.csgraph``), metres, limited to the
+  on both sides of their midpoint) (:class:`~arcnav.planning.gridgraph.Graph`), metres, limited to the
   region a search can plausibly need (sized from the start's own distance;
   cells beyond get the limit, a lower bound).
 * :meth:`CorridorGrid.fill_walls`: non-passable cells next to passable ones
@@ -25,15 +25,12 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from arcnav.collision.search import DistanceField
+from arcnav.planning.gridgraph import Graph
 from arcnav.se2 import PoseLike
 
 __all__ = ["CorridorGrid", "Heuristic"]
@@ -46,9 +43,31 @@ _KNIGHT_VIA = {(1, 2): ((0, 1), (1, 1)), (2, 1): ((1, 0), (1, 1)),
                (1, -2): ((0, -1), (1, -1)), (2, -1): ((1, 0), (1, -1))}
 
 
-def _dijkstra(graph: Any, source: int, limit: float = np.inf) -> NDArray[np.float64]:
-    """Directed Dijkstra distances from one node (``inf`` beyond ``limit``)."""
-    return np.asarray(dijkstra(graph, directed=True, indices=np.array([source]), limit=limit)[0])
+def _dijkstra(graph: Graph, source: int, limit: float = np.inf) -> NDArray[np.float64]:
+    """Dijkstra distances from one node (``inf`` beyond ``limit``)."""
+    return graph.dijkstra(source, limit)
+
+
+def _dilate3(a: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Binary dilation by a 3 x 3 square (outside the array counts as false)."""
+    H, W = a.shape
+    p = np.pad(a, 1, constant_values=False)
+    out = np.zeros_like(a)
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            out |= p[dr:dr + H, dc:dc + W]
+    return out
+
+
+def _min3(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """3 x 3 minimum filter, the edge repeated outside."""
+    H, W = a.shape
+    p = np.pad(a, 1, mode="edge")
+    out = a.copy()
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            np.minimum(out, p[dr:dr + H, dc:dc + W], out=out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -64,7 +83,7 @@ class CorridorGrid:
     radius_m: float
     passable: NDArray[np.bool_]
     ids: NDArray[np.int64]
-    graph: Any
+    graph: Graph
 
     @classmethod
     def build(cls, dfield: DistanceField, map_resolution_m: float, radius_m: float, target_cell_m: float = 0.25) -> CorridorGrid:
@@ -94,8 +113,7 @@ class CorridorGrid:
             src.append(ids[r[ok], c[ok]])
             dst.append(ids[r2[ok], c2[ok]])
             wt.append(np.full(int(ok.sum()), ww * cell))
-        one_way = csr_matrix((np.concatenate(wt), (np.concatenate(src), np.concatenate(dst))), shape=(n, n))
-        graph = (one_way + one_way.T).tocsr()  # both directions stored: directed Dijkstra skips symmetrising per call
+        graph = Graph.from_edges(n, np.concatenate(src), np.concatenate(dst), np.concatenate(wt), symmetric=True)
         passable.setflags(write=False)
         ids.setflags(write=False)
         return cls(dfield.origin_xy_m, cell, float(radius_m), passable, ids, graph)
@@ -107,9 +125,9 @@ class CorridorGrid:
         H, W = self.passable.shape
         P = np.pad(self.passable, 1, constant_values=False)
         off = np.array([dr * (W + 2) + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.int64)
-        near1 = ndimage.binary_dilation(P, structure=np.ones((3, 3), bool)) & ~P
+        near1 = _dilate3(P) & ~P
         near1[0, :] = near1[-1, :] = near1[:, 0] = near1[:, -1] = False  # the padding itself
-        near2 = ndimage.binary_dilation(near1, structure=np.ones((3, 3), bool)) & ~P & ~near1
+        near2 = _dilate3(near1) & ~P & ~near1
         near2[0, :] = near2[-1, :] = near2[:, 0] = near2[:, -1] = False
         r1 = np.flatnonzero(near1.ravel())
         r2 = np.flatnonzero(near2.ravel())
@@ -124,7 +142,7 @@ class CorridorGrid:
         diag = self.cell_m * math.sqrt(2.0)
         if bad[self.passable].any():  # unreached passable cells: the rings differ, filter the whole grid
             for _ in range(2):
-                nb = ndimage.minimum_filter(d, size=3, mode="nearest") + diag
+                nb = _min3(d) + diag
                 fill = (d >= big) & (nb < big)
                 d[fill] = nb[fill]
             return d
@@ -221,17 +239,32 @@ class Heuristic:
         self._u0 = grid.origin_xy_m[0] - 0.5 * grid.cell_m
         self._v0 = grid.origin_xy_m[1] - 0.5 * grid.cell_m
         self._inv_cell = 1.0 / grid.cell_m
+        # per cell (r, c): f(r, c), f(r, c+1) - f(r, c), f(r+1, c), f(r+1, c+1) - f(r+1, c) (edge repeated)
+        a = np.pad(self.dist2d, ((0, 1), (0, 1)), mode="edge")
+        Hd, Wd = self.dist2d.shape
+        self._corners = np.stack([a[:-1, :-1], a[:-1, 1:] - a[:-1, :-1], a[1:, :-1], a[1:, 1:] - a[1:, :-1]],
+                                 axis=-1).reshape(Hd * Wd, 4)
+        self._corner_w = Wd
+        self._hi = (float(Hd - 1), float(Wd - 1))
 
     def distance_m(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """Bilinearly interpolated corridor distance (m) at points ``(K, 2)``."""
         return self._distance_xy(xy[:, 0], xy[:, 1])
 
     def _distance_xy(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-        # one C call (the search calls this once per expansion): bilinear on the padded grid,
-        # coordinates outside it clamped to its edge
-        u = (x - self._u0) * self._inv_cell
-        v = (y - self._v0) * self._inv_cell
-        return ndimage.map_coordinates(self.dist2d, (v, u), order=1, mode="nearest", prefilter=False)
+        # bilinear on the padded grid, coordinates outside it clamped to its edge (the search calls
+        # this once per expansion: one gather of the four corners from a table built per query)
+        hi_v, hi_u = self._hi
+        v = np.clip((y - self._v0) * self._inv_cell, 0.0, hi_v)
+        u = np.clip((x - self._u0) * self._inv_cell, 0.0, hi_u)
+        r = v.astype(np.intp)
+        c = u.astype(np.intp)
+        fr = v - r
+        fc = u - c
+        q = self._corners[r * self._corner_w + c]
+        top = q[..., 0] + fc * q[..., 1]
+        bottom = q[..., 2] + fc * q[..., 3]
+        return top + fr * (bottom - top)
 
     def __call__(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         p = np.asarray(poses, dtype=float).reshape(-1, 3)

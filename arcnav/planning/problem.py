@@ -232,7 +232,7 @@ class PlanningContext:
 
     def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
                  footprint_cache: dict | None = None, disk_cache: DiskCache | None = None,
-                 prep: Prep | None = None) -> None:
+                 prep: Prep | None = None, cache_map_fields: bool = True) -> None:
         self.map = m
         self.lib = lib
         self.index = LibraryIndex(lib)
@@ -245,6 +245,7 @@ class PlanningContext:
         # library footprints depend on the library and margin only: shareable across maps
         self._lib_fp = footprint_cache if footprint_cache is not None else {}
         self.disk_cache = disk_cache
+        self.cache_map_fields = bool(cache_map_fields)   # the map's distance field on disk too (a map file)
         if prep is not None:
             self.__dict__["prep"] = prep
 
@@ -293,7 +294,8 @@ class PlanningContext:
 
     @cached_property
     def dfield(self) -> DistanceField:
-        return DistanceField.from_map(self.map, max_h_m=self.opts.field_resolution_m)
+        cache = self.disk_cache if self.cache_map_fields else None
+        return DistanceField.from_map(self.map, max_h_m=self.opts.field_resolution_m, disk_cache=cache)
 
     @cached_property
     def cycles(self) -> CycleChecker:

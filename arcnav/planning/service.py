@@ -58,15 +58,20 @@ class Planner:
         Where the map-independent preparation is kept between processes.
     max_contexts : int
         How many map contexts are kept (least recently used first out).
+    cache_map_fields : bool
+        Keep each map's distance field in ``disk_cache`` too (keyed by the map's content): right
+        for map files planned on again and again, wrong for maps made on the fly (the executor's
+        maps with contact discs), which would fill the cache with entries never read again.
     """
 
     def __init__(self, library: PrimitiveLibrary, options: PlannerOptions | None = None, library_name: str = "",
-                 disk_cache: DiskCache | None = None, max_contexts: int = 4) -> None:
+                 disk_cache: DiskCache | None = None, max_contexts: int = 4, cache_map_fields: bool = True) -> None:
         self.library = library
         self.options = options or PlannerOptions()
         self.library_name = library_name
         self.disk_cache = disk_cache
         self.max_contexts = max(1, int(max_contexts))
+        self.cache_map_fields = bool(cache_map_fields)
         self._footprints: dict[Any, Any] = {}
         self._preps: dict[tuple[Any, ...], Prep] = {}   # by the options the preparation depends on
         self._contexts: OrderedDict[tuple[Hashable, PlannerOptions], PlanningContext] = OrderedDict()
@@ -89,7 +94,8 @@ class Planner:
             return ctx if ctx.opts == opts else ctx.with_options(opts)
         pk = tuple(getattr(opts, f) for f in PREP_OPTION_FIELDS)
         ctx = PlanningContext(m, self.library, base, self.library_name, footprint_cache=self._footprints,
-                              disk_cache=self.disk_cache, prep=self._preps.get(pk))
+                              disk_cache=self.disk_cache, prep=self._preps.get(pk),
+                              cache_map_fields=self.cache_map_fields)
         self._preps[pk] = ctx.prep
         ctx.prepare()
         self.contexts_built += 1
