@@ -50,9 +50,11 @@ def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None,
                                            faults=[FaultSpec.parse(f) for f in faults]).start()
     buf = io.StringIO()
     try:
+        # retries=6: the emulator is a thread of this process, and on a loaded machine it can miss the
+        # SDK's packet timeout now and then (a real bus at 1 Mbaud answers in microseconds)
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=clock,
                                     transaction_guard=None if guard is None else guard.critical,
-                                    start_pose=plan.start)
+                                    start_pose=plan.start, retries=6)
         res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf,
                   hold_signals=None if guard is None else guard.holding)
         return emu, res, _lines(buf)

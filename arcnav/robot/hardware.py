@@ -205,7 +205,7 @@ class DynamixelRobot:
     def open(cls, port: str, servo_map_path: str | Path | ServoMap, library: PrimitiveLibrary | str | Path,
              pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "auto",
              clock: Clock | None = None, transaction_guard: Any = None, close_pose_source: bool = False,
-             **kwargs: Any) -> DynamixelRobot:
+             retries: int = 2, **kwargs: Any) -> DynamixelRobot:
         """Open the port, check every servo and make the robot ready (torque on, holding its shape).
 
         Parameters
@@ -226,6 +226,8 @@ class DynamixelRobot:
             Entered around every bus transaction (the CLI's signal guard).
         close_pose_source : bool
             Close ``pose_source`` with the robot (also when opening fails).
+        retries : int
+            Read retries of the bus (:class:`~arcnav.robot.dynamixel_bus.DynamixelBus`).
         **kwargs
             ``read_every``, ``blend_fraction``, ``start_pose`` (see the class).
 
@@ -240,7 +242,8 @@ class DynamixelRobot:
         if contact_source == "auto":
             contact_source = "antenna" if smap.antenna is not None else None
         try:
-            bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate, transaction_guard=transaction_guard)
+            bus = DynamixelBus.open(port, smap.ids, baud_rate=smap.baud_rate, retries=retries,
+                                    transaction_guard=transaction_guard)
         except BaseException:
             if owns and src is not None:
                 src.close()
