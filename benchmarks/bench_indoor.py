@@ -22,7 +22,8 @@ What it runs, in one process pool on this machine, with the default library:
 Prints per map set and planner: success (and the share of the queries any planner solved),
 median and p95 planning time, expansions per second (lattice), median cycles; then the goals
 (success >= 98 % of what any planner solves, median <= 0.3 s, p95 <= 2 s) and whether they
-are met. Timings are wall-clock on whatever else runs on the machine.
+are met. Timings are wall-clock on whatever else runs on the machine; the CPU-time columns
+(``time.process_time`` of the worker around each plan) are what the machine's load hardly changes.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ import argparse
 import glob
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -99,14 +101,15 @@ def _one_map(args: tuple[str, str, int, list[str], int, float, tuple[float, floa
         q = Query(tuple(s), tuple(g), tol, tol_th)
         for pl in planners:
             t = time.perf_counter()
+            c = time.process_time()
             row = {"set": kind, "map": Path(path).stem, "query": qi, "planner": pl, "prep_s": prep}
             try:
                 r = plan_query(ctx, q, pl)
                 row.update(solved=True, time_s=r.planning_time_s, wall_s=time.perf_counter() - t,
-                           cycles=r.cycles, expansions=r.expansions)
+                           cpu_s=time.process_time() - c, cycles=r.cycles, expansions=r.expansions)
             except (NoSolutionError, InputError) as exc:
                 row.update(solved=False, time_s=time.perf_counter() - t, wall_s=time.perf_counter() - t,
-                           reason=str(getattr(exc, "reason", exc))[:120])
+                           cpu_s=time.process_time() - c, reason=str(getattr(exc, "reason", exc))[:120])
             rows.append(row)
     return rows
 
@@ -117,7 +120,7 @@ def _table(rows: list[dict], planners: list[str]) -> tuple[list[str], dict]:
     for r in rows:
         by_set.setdefault(r["set"], []).append(r)
     lines.append(f"{'set':8s} {'planner':16s} {'solved':>10s} {'of any':>7s} {'median s':>9s} {'p95 s':>7s} "
-                 f"{'exp/s':>7s} {'cycles':>7s}")
+                 f"{'cpu med':>8s} {'cpu p95':>8s} {'exp/s':>7s} {'cycles':>7s}")
     for st, rs in by_set.items():
         keys = {(r["map"], r["query"]) for r in rs}
         any_ok = {(r["map"], r["query"]) for r in rs if r["solved"]}
@@ -130,10 +133,14 @@ def _table(rows: list[dict], planners: list[str]) -> tuple[list[str], dict]:
             tsum = sum(r["time_s"] for r in ok)
             med = statistics.median(ts) if ts else float("nan")
             p95 = float(np.percentile(ts, 95)) if ts else float("nan")
+            cs = [r.get("cpu_s", math.nan) for r in pr]
+            cmed = statistics.median(cs) if cs else float("nan")
+            cp95 = float(np.percentile(cs, 95)) if cs else float("nan")
             cyc = statistics.median(r["cycles"] for r in ok) if ok else float("nan")
             lines.append(f"{st:8s} {pl:16s} {len(ok):4d}/{len(pr):<5d} {of_any:6.1f}% {med:9.3f} {p95:7.3f} "
-                         f"{(exps / tsum if tsum and exps else 0):7.0f} {cyc:7.1f}")
+                         f"{cmed:8.3f} {cp95:8.3f} {(exps / tsum if tsum and exps else 0):7.0f} {cyc:7.1f}")
             figures[(st, pl)] = {"solved": len(ok), "n": len(pr), "of_any_pct": of_any, "median_s": med, "p95_s": p95,
+                                 "cpu_median_s": cmed, "cpu_p95_s": cp95,
                                  "queries": len(keys), "any": len(any_ok)}
     return lines, figures
 
@@ -179,7 +186,9 @@ def main(argv: list[str] | None = None) -> int:
             ok = lat["of_any_pct"] >= 98.0 and lat["median_s"] <= 0.3 and lat["p95_s"] <= 2.0
             goals_met = goals_met and ok
             print(f"goals ({st}): success {lat['of_any_pct']:.1f} % of what any planner solves (>= 98), "
-                  f"median {lat['median_s']:.3f} s (<= 0.3), p95 {lat['p95_s']:.3f} s (<= 2): {'met' if ok else 'NOT met'}")
+                  f"median {lat['median_s']:.3f} s (<= 0.3), p95 {lat['p95_s']:.3f} s (<= 2): {'met' if ok else 'NOT met'}"
+                  f" (CPU time: median {lat['cpu_median_s']:.3f} s, p95 {lat['cpu_p95_s']:.3f} s; "
+                  f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     # the issue's rule: the default planner never fails, inside its limit, a query a baseline solves inside it
     solved_by: dict[tuple[str, int], list[str]] = {}
     for r in rows:
