@@ -36,10 +36,10 @@ from typing import Any
 import numpy as np
 import shapely
 from numpy.typing import NDArray
-from scipy import ndimage
 from shapely.geometry import Point, Polygon
 
 from arcnav import se2
+from arcnav.cache import DiskCache, pack_arrays, unpack_arrays
 from arcnav.collision.footprint import DEFAULT_MARGIN_M, footprint_from_library, instantaneous_body
 from arcnav.maps.model import Map
 from arcnav.primitives.control import FORWARD, Control
@@ -52,6 +52,8 @@ log = logging.getLogger(__name__)
 __all__ = [
     "DistanceField",
     "disc_cover",
+    "disc_covers",
+    "pose_disc_cover",
     "SearchChecker",
     "CycleChecker",
     "cycle_footprint",
@@ -96,7 +98,33 @@ class DistanceField:
     field: NDArray[np.float32]  # (Hs, Ws), row 0 at the bottom, includes a 1-cell blocked border
 
     @classmethod
-    def from_map(cls, m: Map, max_h_m: float = 0.08, max_cells: int = 9_000_000) -> DistanceField:
+    def from_map(cls, m: Map, max_h_m: float = 0.025, max_cells: int = 9_000_000,
+                 disk_cache: DiskCache | None = None) -> DistanceField:
+        """The field of ``m``'s occupied cells (and the map edge), sub-cells at most ``max_h_m``.
+
+        With ``disk_cache`` the field is kept on disk keyed by the map's content (occupancy,
+        resolution, origin) and the settings: a second plan on the same map file reads it.
+        """
+        if disk_cache is not None and disk_cache.enabled:
+            occ = np.ascontiguousarray(m.occupied, dtype=bool)
+            material = {"occupied": occ, "resolution_m": float(m.resolution_m),
+                        "origin_xy_m": [float(v) for v in m.origin_xy_m], "max_h_m": float(max_h_m),
+                        "max_cells": int(max_cells)}
+
+            def decode(b: bytes) -> DistanceField:
+                a = unpack_arrays(b, ("origin", "h", "field"))
+                f = np.asarray(a["field"], dtype=np.float32)
+                if f.ndim != 2 or not np.all(np.isfinite(f)) or float(a["h"]) <= 0:
+                    raise ValueError("not a distance field")
+                f.setflags(write=False)
+                return cls((float(a["origin"][0]), float(a["origin"][1])), float(a["h"]), f)
+
+            return disk_cache.get_or_build(
+                "distance-field", 1, material, lambda: cls.from_map(m, max_h_m, max_cells),
+                lambda d: pack_arrays({"origin": np.array(d.origin_xy_m), "h": np.array(d.h_m), "field": d.field}),
+                decode)
+        from scipy import ndimage  # noqa: PLC0415  (costs 0.3 s to import: only on a cache miss)
+
         res = m.resolution_m
         s = max(1, int(math.ceil(res / max_h_m)))
         h, w = m.shape
@@ -165,6 +193,28 @@ def disc_cover(poly: Polygon, spacing_m: float = 0.1) -> tuple[NDArray[np.float6
     return np.array(centres).reshape(-1, 2), np.array(radii)
 
 
+def pose_disc_cover(index: LibraryIndex, successors: Sequence[Primitive], margin_m: float,
+                    spacing_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Discs of the instantaneous body (phase envelope of the straight and the two extreme forward successors)."""
+    fwd = [p for p in successors if p.direction == FORWARD]
+    pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
+    straight = min(fwd, key=lambda p: abs(p.a3_deg))
+    pick[straight.id] = straight
+    return disc_cover(pose_footprint(index, list(pick.values()), margin_m), spacing_m)
+
+
+def disc_covers(footprints: Sequence[Polygon], spacing_m: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                                        NDArray[np.int64]]:
+    """The disc covers of ``footprints`` stacked: centres ``(D, 2)``, radii ``(D,)``, owner (footprint index) ``(D,)``."""
+    cs, rs, owner = [], [], []
+    for k, fp in enumerate(footprints):
+        c, r = disc_cover(fp, spacing_m)
+        cs.append(c)
+        rs.append(r)
+        owner.append(np.full(len(r), k, dtype=np.int64))
+    return np.concatenate(cs, axis=0), np.concatenate(rs), np.concatenate(owner)
+
+
 class SearchChecker:
     """Conservative batched collision check of cycles for the search.
 
@@ -175,19 +225,17 @@ class SearchChecker:
     ``index (K,)``. A cycle reported free is free (never a false "free").
     """
 
-    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.1) -> None:
+    def __init__(self, dfield: DistanceField, footprints: Sequence[Polygon], spacing_m: float = 0.05,
+                 discs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None = None) -> None:
         self.dfield = dfield
-        cs, rs, owner = [], [], []
-        for k, fp in enumerate(footprints):
-            c, r = disc_cover(fp, spacing_m)
-            cs.append(c)
-            rs.append(r)
-            owner.append(np.full(len(r), k))
-        self.centres = np.concatenate(cs, axis=0)
-        self.radii = np.concatenate(rs) + dfield.slack_m
-        self.owner = np.concatenate(owner)
+        centres, radii, owner = discs if discs is not None else disc_covers(footprints, spacing_m)
+        self.centres = np.asarray(centres, dtype=float)
+        self.radii = np.asarray(radii, dtype=float) + dfield.slack_m
+        self.owner = np.asarray(owner, dtype=np.int64)
         self.n = len(footprints)
-        counts = np.array([len(r) for r in rs])
+        counts = np.bincount(self.owner, minlength=self.n)
+        if np.any(counts == 0) or np.any(np.diff(self.owner) < 0):
+            raise ValueError("every footprint needs its discs, in footprint order")
         self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         # pad the field with a blocked border wider than any disc's reach, so
         # lookups from poses inside the map never need bounds checks
@@ -280,14 +328,19 @@ class CycleChecker:
     """
 
     def __init__(self, index: LibraryIndex, dfield: DistanceField, successors: Sequence[Primitive],
-                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float) -> None:
+                 footprints: Sequence[Polygon], margin_m: float, shape_slack_m: float, spacing_m: float = 0.05,
+                 discs: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None = None,
+                 pose_discs: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
         self.index = index
         self.dfield = dfield
         self.successors = tuple(successors)
         self.footprints = list(footprints)
         self.margin_m = float(margin_m)
         self.shape_slack_m = float(shape_slack_m)
-        self.batch = SearchChecker(dfield, self.footprints)
+        self.spacing_m = float(spacing_m)
+        self.batch = SearchChecker(dfield, self.footprints, spacing_m, discs)
+        if pose_discs is not None:
+            self.__dict__["_pose_discs"] = pose_discs
         self._entries: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
 
     # -- successors (the search's expansion) ------------------------------------------
@@ -399,11 +452,7 @@ class CycleChecker:
 
     @cached_property
     def _pose_discs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        fwd = [p for p in self.successors if p.direction == FORWARD]
-        pick = {fwd[0].id: fwd[0], fwd[-1].id: fwd[-1]}
-        straight = min(fwd, key=lambda p: abs(p.a3_deg))
-        pick[straight.id] = straight
-        return disc_cover(pose_footprint(self.index, list(pick.values()), self.margin_m))
+        return pose_disc_cover(self.index, self.successors, self.margin_m, self.spacing_m)
 
     def check_pose(self, pose: PoseLike) -> bool:
         """The instantaneous body (phase envelope of the straight and the two extreme forward successors,

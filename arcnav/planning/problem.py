@@ -28,7 +28,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import cached_property
 from types import MappingProxyType
 
@@ -38,15 +38,17 @@ from shapely.geometry import Polygon
 
 from arcnav import se2
 from arcnav.arrays import readonly
+from arcnav.cache import DiskCache
 from arcnav.collision.fcl_world import FclWorld
 from arcnav.collision.footprint import resolve_body_model
-from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint
+from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint, disc_covers, pose_disc_cover
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.planning.analytic import FineTable
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
+from arcnav.planning.prep import Prep, prepared
 from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import LibraryIndex
@@ -55,7 +57,8 @@ from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_margin_m", "select_successors"]
+__all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_margin_m", "select_successors",
+           "SEARCH_ONLY_FIELDS"]
 
 
 @dataclass(frozen=True)
@@ -109,6 +112,12 @@ class PlannerOptions:
     max_expansions: int = 5_000_000
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
     fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
+    # the search's conservative checker (arcnav.collision.search): how finely the distance field is sampled
+    # and the footprints are covered by discs. Each adds its own conservatism to every check (sqrt 2 x the
+    # field's cell, up to sqrt 2 x the disc spacing); at 0.1 m / 0.08 m a 0.85 m door was shut to the 0.64 m
+    # wide swept body, at 0.05 m / 0.025 m it is open (benchmarks/bench_indoor.py)
+    field_resolution_m: float = 0.025
+    disc_spacing_m: float = 0.05
     pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
 
     def __post_init__(self) -> None:
@@ -128,8 +137,16 @@ class PlannerOptions:
             raise InputError("PlannerOptions", "smooth_evaluations and smooth_evaluations_per_expansion must be non-negative")
         if self.smooth_time_limit_s is not None and not (self.smooth_time_limit_s > 0):
             raise InputError("PlannerOptions", f"smooth_time_limit_s must be positive, got {self.smooth_time_limit_s}")
+        if not (self.field_resolution_m > 0 and self.disc_spacing_m > 0):
+            raise InputError("PlannerOptions", "field_resolution_m and disc_spacing_m must be positive")
         if self.cell_m is not None and not (self.cell_m > 0):
             raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
+
+
+#: Options that only steer the search (limits, budgets, discretisation of its closed set), not any prepared part.
+SEARCH_ONLY_FIELDS = ("time_limit_s", "weight", "max_expansions", "fine_expansion_budget", "pocket_search",
+                      "smooth_evaluations", "smooth_evaluations_per_expansion", "smooth_time_limit_s", "cell_m",
+                      "heading_bins", "approach_cycles")
 
 
 def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> tuple[Primitive, ...]:
@@ -214,7 +231,8 @@ class PlanningContext:
     """Everything reusable for one (map, library, options): the named parts (module doc)."""
 
     def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
-                 footprint_cache: dict | None = None) -> None:
+                 footprint_cache: dict | None = None, disk_cache: DiskCache | None = None,
+                 prep: Prep | None = None, cache_map_fields: bool = True) -> None:
         self.map = m
         self.lib = lib
         self.index = LibraryIndex(lib)
@@ -226,6 +244,24 @@ class PlanningContext:
         self.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.successors.step_m
         # library footprints depend on the library and margin only: shareable across maps
         self._lib_fp = footprint_cache if footprint_cache is not None else {}
+        self.disk_cache = disk_cache
+        self.cache_map_fields = bool(cache_map_fields)   # the map's distance field on disk too (a map file)
+        if prep is not None:
+            self.__dict__["prep"] = prep
+
+    def with_options(self, opts: PlannerOptions) -> PlanningContext:
+        """This context with ``opts``, sharing every prepared part, when ``opts`` differs from this
+        context's options only in :data:`SEARCH_ONLY_FIELDS` (limits and budgets of the search); raises
+        ``ValueError`` otherwise (the prepared parts would be wrong: build a new context)."""
+        changed = [f.name for f in fields(PlannerOptions) if getattr(opts, f.name) != getattr(self.opts, f.name)]
+        bad = [f for f in changed if f not in SEARCH_ONLY_FIELDS]
+        if bad:
+            raise ValueError(f"options {', '.join(bad)} change prepared parts: build a new context")
+        twin = object.__new__(PlanningContext)
+        twin.__dict__.update(self.__dict__)
+        twin.opts = opts
+        twin.cell_m = float(opts.cell_m) if opts.cell_m else 0.5 * self.successors.step_m
+        return twin
 
     def library_footprint(self, p: Primitive) -> Polygon:
         """Swept footprint (start frame) of library primitive ``p`` with this context's margin."""
@@ -238,15 +274,37 @@ class PlanningContext:
 
     # -- the parts ----------------------------------------------------------------------
     @cached_property
+    def prep(self) -> Prep:
+        """The map-independent parts (footprints, disc covers, run grids), from the disk cache when given."""
+        return prepared(self.lib, [p.id for p in self.successors.primitives], self.opts, self._build_prep,
+                        self.disk_cache)
+
+    def _build_prep(self) -> Prep:
+        fps = tuple(self.library_footprint(p) for p in self.successors.primitives)
+        centres, radii, owner = disc_covers(fps, self.opts.disc_spacing_m)
+        pc, pr = pose_disc_cover(self.index, self.successors.primitives, self.margin_m, self.opts.disc_spacing_m)
+        ends: dict[str, dict[int, NDArray[np.float64]]] = {}
+        cost: dict[str, dict[int, NDArray[np.float64]]] = {}
+        if self.opts.smooth:
+            for d, t in self.fine_tables.items():
+                g = RunGrid.build(self.costs, t)
+                ends[str(d)], cost[str(d)] = dict(g.ends), dict(g.cost)
+        return Prep(fps, readonly(centres), readonly(radii), readonly(owner, dtype=np.int64), readonly(pc),
+                    readonly(pr), MappingProxyType(ends), MappingProxyType(cost))
+
+    @cached_property
     def dfield(self) -> DistanceField:
-        return DistanceField.from_map(self.map)
+        cache = self.disk_cache if self.cache_map_fields else None
+        return DistanceField.from_map(self.map, max_h_m=self.opts.field_resolution_m, disk_cache=cache)
 
     @cached_property
     def cycles(self) -> CycleChecker:
         """The conservative checker of cycles (successors and any continuous A3)."""
-        return CycleChecker(self.index, self.dfield, self.successors.primitives,
-                            [self.library_footprint(p) for p in self.successors.primitives],
-                            self.margin_m, self.shape_slack_m)
+        prep = self.prep
+        return CycleChecker(self.index, self.dfield, self.successors.primitives, list(prep.footprints),
+                            self.margin_m, self.shape_slack_m, spacing_m=self.opts.disc_spacing_m,
+                            discs=(prep.disc_centres, prep.disc_radii, prep.disc_owner),
+                            pose_discs=(prep.pose_centres, prep.pose_radii))
 
     @cached_property
     def shape_slack_m(self) -> float:
@@ -277,7 +335,14 @@ class PlanningContext:
     @cached_property
     def run_grids(self) -> Mapping[Direction, RunGrid]:
         """Two-run window tables of the smoothing pass, per direction (:class:`~arcnav.planning.smooth.RunGrid`)."""
-        return MappingProxyType({d: RunGrid.build(self.costs, t) for d, t in self.fine_tables.items()})
+        prep = self.prep
+        out = {}
+        for d, t in self.fine_tables.items():
+            if str(d) in prep.run_ends:
+                out[d] = RunGrid.from_arrays(t, prep.run_ends[str(d)], prep.run_costs[str(d)])
+            else:
+                out[d] = RunGrid.build(self.costs, t)
+        return MappingProxyType(out)
 
     @cached_property
     def exact(self) -> FclWorld:
