@@ -33,7 +33,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--queries", type=int, default=20)
     ap.add_argument("--floors", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--other", default="0.05,0.1", metavar="FIELD_M,DISC_M",
+                    help="the setting compared with the default (default: the earlier coarse one)")
     args = ap.parse_args(argv)
+    of, od = (float(v) for v in args.other.split(","))
     from arcnav.errors import NoSolutionError  # noqa: PLC0415
     from arcnav.maps import load_map  # noqa: PLC0415
     from arcnav.maps.floorplan import door_queries, generate_floor, write_ros_map  # noqa: PLC0415
@@ -44,8 +47,8 @@ def main(argv: list[str] | None = None) -> int:
 
     lib = load_library(default_library_path())
     settings = {"fine (default)": PlannerOptions(time_limit_s=args.time_limit),
-                "coarse (0.05/0.1)": PlannerOptions(time_limit_s=args.time_limit, field_resolution_m=0.05,
-                                                    disc_spacing_m=0.1)}
+                f"other ({of:g}/{od:g})": PlannerOptions(time_limit_s=args.time_limit, field_resolution_m=of,
+                                                         disc_spacing_m=od)}
 
     def run(m, queries) -> dict[str, list[tuple[bool, float, int]]]:
         ctxs = {k: PlanningContext(m, lib, o, "default") for k, o in settings.items()}
@@ -71,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
             eps = sum(r[2] for r in ok) / max(1e-9, sum(r[1] for r in ok))
             print(f"{name:16s} {k:18s} solved {len(ok):3d}/{len(rs):<3d} median {meds[k]:.3f} s  {eps:7.0f} exp/s")
         a, b = meds.values()
-        print(f"{name:16s} median fine / coarse = {a / b:.2f}")
+        print(f"{name:16s} median default / other = {a / b:.2f}")
 
     for path in (REAL / "Berlin_0_256.map", REAL / "Denver_1_256.map"):
         if not path.exists():
