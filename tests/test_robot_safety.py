@@ -20,13 +20,13 @@ from robot_rig import LIB, exec_env, servo_map, short_library, straight_plan
 
 from arcnav.execution.robot_interface import Fault
 from arcnav.execution.runner import run
-from arcnav.execution.signals import Interrupted, SignalGuard
 from arcnav.execution.step import ExecutorOptions, start
 from arcnav.robot.clock import ManualClock, MonotonicClock
 from arcnav.robot.dynamixel_bus import DynamixelBus
 from arcnav.robot.emulator import DynamixelEmulator, FaultSpec
 from arcnav.robot.hardware import DynamixelRobot
 from arcnav.robot.servomap import FaultActions
+from arcnav.signals import Interrupted, SignalGuard
 
 SMAP = servo_map(25.0)           # 100 ticks per 4 s cycle (manual clock: instantaneous)
 # the short-period library compresses time ten-fold for real-clock tests; its servos must be as much faster
@@ -50,9 +50,11 @@ def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None,
                                            faults=[FaultSpec.parse(f) for f in faults]).start()
     buf = io.StringIO()
     try:
+        # retries=6: the emulator is a thread of this process, and on a loaded machine it can miss the
+        # SDK's packet timeout now and then (a real bus at 1 Mbaud answers in microseconds)
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=clock,
                                     transaction_guard=None if guard is None else guard.critical,
-                                    start_pose=plan.start)
+                                    start_pose=plan.start, retries=6)
         res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf,
                   hold_signals=None if guard is None else guard.holding)
         return emu, res, _lines(buf)
