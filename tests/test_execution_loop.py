@@ -138,9 +138,16 @@ def test_hidden_obstacle_contact_replan_and_goal_without_collision(lib):
     assert res.final["contacts"] >= 1 and res.state.replans >= 1
     reasons = [r["replan_reason"] for r in res.records if r["replanned"]]
     assert "contact" in reasons
-    # every contact point lies on the hidden box (within the tracker's noise)
-    for p in res.state.contacts:
+    # every touched point lies on the hidden box (within the tracker's noise), and every contact disc
+    # (centre one radius beyond its touched point) reaches it
+    from arcnav.viz.run_rerun import touched_points  # noqa: PLC0415
+
+    touched = [(x, y) for r in res.records for x, y, _ in touched_points(r)]
+    assert touched
+    for p in touched:
         assert hidden.distance(shapely.Point(p)) < 0.05
+    for p in res.state.contacts:
+        assert hidden.distance(shapely.Point(p)) < ExecutorOptions().contact_radius_m + 0.05
     assert bot.collisions == 0
     assert _body_never_overlaps(bot, world, lib) > 8 * len(res.records) - 1
     assert res.final["true_reached"]
