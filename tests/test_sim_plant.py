@@ -35,13 +35,31 @@ def test_straight_gait_goes_straight_and_forward_as_the_gm_says():
     assert np.all(np.abs(steady[:, 0] / gm - 1.0) < 0.25), steady[:, 0] / gm
 
 
+def _gm_mirror_bot(a3):
+    """The robot running the GM model's own mirror gait for A3 < 0 (phase 0 half a body wave away)."""
+    from arcnav.robot.joints import GaitModel  # noqa: PLC0415
+
+    lib = gm_library()
+    model = GaitModel.from_library(lib, lift_rad=math.radians(25.0), continuous_mirror=False)
+    by = model.targets(a3, 0.0, "forward", np.array([0.0])).by_name()
+    return _bot(a3=a3, start_shape={k: float(v[0]) for k, v in by.items()}, continuous_mirror=False)
+
+
 def test_plus_and_minus_a3_are_mirrors():
     _, a = walk(_bot(a3=15.0), 15.0, 3)
-    _, b = walk(_bot(a3=-15.0), -15.0, 3)
+    _, b = walk(_gm_mirror_bot(-15.0), -15.0, 3)
     assert abs(deg(a[-1, 2])) > 1.0                                   # it turns ...
     assert np.allclose(a[1:, 2], -b[1:, 2], atol=np.radians(0.05))     # ... and the mirror turns the other way
     assert np.allclose(a[1:, 1], -b[1:, 1], atol=2e-3)
     assert np.allclose(a[1:, 0], b[1:, 0], atol=2e-3)
+
+
+def test_the_robots_mirror_gait_half_a_cycle_later_turns_as_the_mirror():
+    """DynamixelRobot runs A3 < 0 half a cycle later (arcnav.robot.joints): the same periodic gait, so the same
+    heading change per cycle (the mean over the measured cycles; single cycles are cut at another phase)."""
+    _, a = walk(_bot(a3=15.0), 15.0, 4)
+    _, b = walk(_bot(a3=-15.0), -15.0, 4)
+    assert abs(deg(a[1:, 2].mean() + b[1:, 2].mean())) < 0.15, (np.degrees(a[1:, 2]), np.degrees(b[1:, 2]))
 
 
 def test_a3_sin_phi_does_not_turn():
