@@ -103,9 +103,12 @@ def test_contact_points_lie_on_the_true_obstacle_boundary(run_case):
     boundary = world.obstacles.boundary
     for p in pts:
         assert boundary.distance(shapely.Point(p)) < 0.01, p
-    # the discs' centres (what the run log's contacts_world holds) are not on it
+    # the discs' centres (what the run log's contacts_world holds) are not the touched points: each lies a
+    # disc radius beyond the nearest one (near a corner it may still be close to the boundary)
     centres = [c for r in result.records for c in r["contacts_world"]]
-    assert all(boundary.distance(shapely.Point(c)) > 0.1 for c in centres)
+    assert centres
+    r = ExecutorOptions().contact_radius_m
+    assert all(np.hypot(*(pts - np.asarray(c)).T).min() > 0.8 * r for c in centres)
 
 
 def test_contact_discs_are_the_discs_the_replanner_avoided(run_case):
