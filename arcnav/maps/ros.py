@@ -50,7 +50,7 @@ from arcnav.maps import raster
 from arcnav.maps._fields import describe, get_mapping, load_yaml, number, number_list, positive, read_text
 from arcnav.maps.model import Map
 
-__all__ = ["read_ros_map", "occupancy_values", "ROS_KEYS"]
+__all__ = ["read_ros_map", "occupancy_values", "grid_map", "ROS_KEYS"]
 
 log = logging.getLogger(__name__)
 
@@ -216,26 +216,52 @@ def read_ros_map(path: str | Path, unknown_is_free: bool = False, doc: Any = Non
         shade, alpha = _image_channels(img_path, source)
     values = occupancy_values(shade, alpha, p["mode"], p["negate"], p["occupied_thresh"], p["free_thresh"])
     values = values[::-1]  # image top row first -> row 0 at the bottom
-    unknown = values == -1
-    occupied = values == 100
-    if not unknown_is_free:
-        occupied = occupied | unknown
-    res = p["resolution"]
-    ox, oy, yaw = p["origin"]
-    h, w = values.shape
     meta: dict[str, Any] = {
         "image": str(img_path),
         "mode": p["mode"],
         "negate": p["negate"],
         "occupied_thresh": p["occupied_thresh"],
         "free_thresh": p["free_thresh"],
+    }
+    return grid_map(values, p["resolution"], p["origin"], source, unknown_is_free, meta)
+
+
+def grid_map(
+    values: NDArray[np.integer],
+    resolution_m: float,
+    origin: tuple[float, float, float] | list[float],
+    source: str,
+    unknown_is_free: bool = False,
+    meta: dict[str, Any] | None = None,
+    occupied_threshold: int = 100,
+) -> Map:
+    """A :class:`Map` from OccupancyGrid values, by the rules of the module doc.
+
+    ``values`` ``(H, W)`` are map_server's values (-1 unknown, 0..100), **row 0 at the
+    bottom** (as an ``nav_msgs/OccupancyGrid`` stores them); ``origin`` the pose
+    ``(x, y, yaw)`` of the lower-left corner of cell ``(0, 0)``. A cell is occupied
+    when its value is at least ``occupied_threshold`` (100: Nav2's
+    ``lethal_cost_threshold``), unknown when it is -1 (blocked unless
+    ``unknown_is_free``). :func:`read_ros_map` ends here; so does the ROS
+    bridge's OccupancyGrid reader (``arcnav.ros``).
+    """
+    values = np.asarray(values)
+    unknown = values == -1
+    occupied = values >= int(occupied_threshold)
+    if not unknown_is_free:
+        occupied = occupied | unknown
+    res = float(resolution_m)
+    ox, oy, yaw = (float(v) for v in origin)
+    h, w = values.shape
+    meta = dict(meta or {})
+    meta.update({
         "origin_yaw_rad": float(yaw),
         "image_shape": (h, w),
         "unknown_is_free": bool(unknown_is_free),
-        "occupied_known_cells": int((values == 100).sum()),
+        "occupied_known_cells": int((values >= int(occupied_threshold)).sum()),
         "unknown_cells": int(unknown.sum()),
-        "partial_cells": int(((values > 0) & (values < 100)).sum()),
-    }
+        "partial_cells": int(((values > 0) & (values < int(occupied_threshold))).sum()),
+    })
     if abs(math.remainder(yaw, 2 * math.pi)) < 1e-12:
         obstacles = raster.cells_to_geometry(occupied, (ox, oy), res)
         return Map(source, "ros", res, (ox, oy), occupied, unknown, obstacles, (), meta)

@@ -1,0 +1,593 @@
+"""``arcnav ros executor``: the closed loop of ``arcnav run``, fed from ROS topics (a node).
+
+The loop is the CLI's (:func:`arcnav.execution.step.step`: Kalman estimate, antenna contacts,
+replanning, one-variable A3 correction), run on a **worker thread** that owns the robot, so a
+gait cycle that takes seconds never blocks the node's callbacks; the callbacks only hand
+messages over (poses, contacts, driver reports, goals) and a watchdog timer checks the pose
+source. Robots (``robot`` parameter):
+
+* ``topic`` (default): the servo driver is another node (``arcnav ros sim`` is one): one gait
+  command per cycle on ``gait_command`` (``std_msgs/String`` JSON), its start and completion
+  read back from ``gait_status`` (:mod:`arcnav.ros.convert`, "Gait commands");
+* ``dynamixel``: drives :class:`~arcnav.robot.hardware.DynamixelRobot` on ``port`` with
+  ``servo_map`` itself, as ``arcnav run --robot dynamixel`` does (the pose topic is its pose
+  source; a stop request reaches a running cycle at its next control tick).
+
+Subscribes ``map`` (transient local), ``goal_pose`` (PoseStamped), ``initialpose``
+(PoseWithCovarianceStamped: the start when no pose topic is configured or before it
+publishes), the pose topic (``pose_topic``, ``pose_type``: PoseStamped, Odometry or
+PoseWithCovarianceStamped, in the map or odom frame; best-effort QoS so both kinds of
+publisher match) and the antenna topics (``antenna_topics``: ``geometry_msgs/WrenchStamped``,
+one per antenna at ``antenna_angles_deg`` from the head, ``contact_source: wrench``; or the
+servo map's antenna load with ``contact_source: servo`` on a Dynamixel robot).
+
+Publishes ``~/estimate`` (``nav_msgs/Odometry`` in the map frame, child ``base_link``, with the
+estimate's covariance; once at the start of a run and once per cycle), ``~/plan``
+(``nav_msgs/Path``), ``~/plan_markers``, ``~/plan_json`` (the plan in force, on every replan),
+``~/status`` (``std_msgs/String`` JSON: ``state`` ``waiting_for_map`` / ``preparing`` / ``ready`` /
+``running`` / ``reached`` / ``failed`` / ``interrupted`` / ``error`` / ``bad_input``, with the
+reason, cycle, faults), ``~/run_log`` (the ``arcnav.run`` lines: header, one per cycle, final;
+``docs/run-format.md``; ``log_path`` also writes them to a file) and ``/diagnostics``
+(``diagnostic_msgs/DiagnosticArray``: the executor, the pose source, the robot's faults).
+
+A ``goal_pose`` during a run replans from the current estimate at the end of the cycle in
+progress (whole cycles only). Safe stop, as the CLI does (README "Faults and the safe stop"):
+a fault the robot reports with ``stop``, a pose source silent for ``pose_timeout_s`` while a
+run is active (``pose source lost``), a driver that does not answer, or SIGINT/SIGTERM end the
+run: the robot is stopped and released (``Robot.stop()`` then ``Robot.close()``: torque off), the
+final status says why, and the node waits for the next goal (after a signal: exits).
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+from nav_msgs.msg import Path as PathMsg
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from arcnav import se2
+from arcnav.errors import InputError, NoSolutionError
+from arcnav.execution.estimator import Estimate
+from arcnav.execution.model import Fault, Robot
+from arcnav.execution.runner import RunResult, _cycle_record, _final_record, header_record
+from arcnav.execution.step import ContextCache, ExecEnv, ExecState, ExecutorOptions, step
+from arcnav.execution.step import start as exec_start
+from arcnav.maps.validate import validate_pose, validate_scenario
+from arcnav.planning.plan import Plan, plan_to_dict
+from arcnav.planning.problem import Query
+from arcnav.ros import convert
+from arcnav.ros.params import (
+    FRAME_PARAMS,
+    PLANNER_PARAMS,
+    Param,
+    declare,
+    frames_of,
+    goal_tolerance,
+    planner_options,
+    read,
+    validator,
+)
+from arcnav.ros.planner_node import MAP_QOS, pose_message_type
+from arcnav.ros.planning import load_library_param
+from arcnav.ros.robots import (
+    AbortableClock,
+    AbortFlag,
+    ContactMonitor,
+    PoseMonitor,
+    RobotPoseSource,
+    RunAborted,
+    TopicRobot,
+    WrenchContacts,
+)
+from arcnav.textio import LineLog, OutputError, atomic_output
+
+__all__ = ["ExecutorNode", "EXECUTOR_PARAMS"]
+
+log = logging.getLogger(__name__)
+
+EXECUTOR_PARAMS: tuple[Param, ...] = (
+    Param("robot", "topic", "topic: gait commands to a driver node; dynamixel: drive the servos on 'port' directly.",
+          choices=("topic", "dynamixel")),
+    Param("port", "", "dynamixel: serial port of the servo bus (U2D2, or an emulator's pty)."),
+    Param("servo_map", "", "dynamixel: the servo map file (robots/robophysical.servos.yaml)."),
+    Param("contact_source", "wrench", "wrench: the antenna topics; servo: the servo map's antenna load (dynamixel); "
+                                      "none.", choices=("wrench", "servo", "none")),
+    Param("map_topic", "map", "OccupancyGrid topic (transient local)."),
+    Param("goal_topic", "goal_pose", "Goal topic (PoseStamped); a new goal during a run replans."),
+    Param("initialpose_topic", "initialpose", "Start pose when there is no pose topic (PoseWithCovarianceStamped)."),
+    Param("pose_topic", "pose", "The pose source (motion capture, localisation); empty: dead reckoning only."),
+    Param("pose_type", "pose", "Message type of pose_topic.", choices=convert.POSE_TYPES),
+    Param("pose_timeout_s", 1.0, "A pose source silent this long during a run is lost: the robot stops safely (s).",
+          lo=0.05, hi=600.0),
+    Param("pose_wait_s", 0.5, "After a cycle, wait this long for a pose stamped after its end (s); else dead reckoning.",
+          lo=0.0, hi=60.0),
+    Param("pose_sigma", [0.01, 0.01, 1.0], "Standard deviation of a pose without covariance [x_m, y_m, theta_deg]."),
+    Param("antenna_topics", ["antenna/left", "antenna/right"], "WrenchStamped topic of each antenna (contact_source wrench)."),
+    Param("antenna_angles_deg", [30.0, -30.0], "Angle of each antenna to the body axis, from the head (deg, CCW positive)."),
+    Param("antenna_length_m", 0.3, "Length of the antennae (m).", lo=0.01, hi=10.0),
+    Param("contact_force_n", 0.2, "An antenna force from which a wrench sample is a contact (N).", lo=1e-6),
+    Param("gait_command_topic", "gait_command", "robot topic: where the gait commands go (std_msgs/String JSON)."),
+    Param("gait_status_topic", "gait_status", "robot topic: the driver's start/completion reports."),
+    Param("start_timeout_s", 2.0, "robot topic: a driver that does not start a cycle this fast is a fault (s).",
+          lo=0.01, hi=600.0),
+    Param("cycle_timeout_s", 0.0, "robot topic: a cycle not done after this long is a fault (s; 0: 2 gait periods + 2 s).",
+          lo=0.0),
+    Param("correction", True, "Correct A3 every cycle (false: --no-correction)."),
+    Param("max_cycles", 400, "Give up after this many cycles (--max-cycles).", lo=1),
+    Param("replan_xy_m", 0.25, "Deviation from the plan that triggers a replan (m).", lo=1e-3),
+    Param("replan_deg", 25.0, "Heading deviation that triggers a replan (deg).", lo=0.1, hi=180.0),
+    Param("max_replans", 20, "Replans allowed in a run.", lo=0),
+    Param("contact_radius_m", 0.2, "Radius of the obstacle disc added per antenna contact (m).", lo=1e-3),
+    Param("backoff_cycles", 2, "Straight backward cycles after a contact.", lo=0),
+    Param("goal_margin_sigma", 2.0, "The goal counts as reached this many sigma inside the tolerance.", lo=0.0),
+    Param("log_path", "", "Also write each run's arcnav.run log (JSON lines) to this file; empty: none."),
+    Param("rrd_path", "", "Write a Rerun recording of each run here when it ends; empty: none."),
+)
+
+
+def _deg3(v: Any) -> tuple[float, float, float]:
+    a = [float(x) for x in v]
+    if len(a) != 3 or not all(math.isfinite(x) and x > 0 for x in a):
+        raise InputError("parameter pose_sigma", f"must be three positive numbers [x_m, y_m, theta_deg], got {a}")
+    return (a[0], a[1], math.radians(a[2]))
+
+
+class ExecutorNode(Node):
+    """The executor node (module doc). ``shutdown(reason)`` stops a run safely and ends the worker."""
+
+    def __init__(self, node_name: str = "arcnav_executor", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        tables = (PLANNER_PARAMS, FRAME_PARAMS, EXECUTOR_PARAMS)
+        for t in tables:
+            declare(self, t)
+        self.add_on_set_parameters_callback(validator(self, tables))
+        v = read(self, EXECUTOR_PARAMS)
+        self._check_static(v)
+        self.frames = frames_of(read(self, FRAME_PARAMS))
+        self._cond = threading.Condition()
+        self._stop = False
+        self._map_msg: OccupancyGrid | None = None
+        self._map_seq = 0
+        self._env: tuple[int, ExecEnv] | None = None
+        self._goal: tuple[int, Any] | None = None
+        self._goal_seq = 0
+        self._initial: convert.PoseFix | None = None
+        self._running = False
+        self.abort = AbortFlag()
+        self._cache_fp: dict[str, dict] = {}
+        self.last_status: dict[str, Any] = {}
+        self.results: list[RunResult] = []
+        self.estimates_published = 0
+        self.map_topic = self.resolve_topic_name(v["map_topic"])
+        # topics
+        self.pub_est = self.create_publisher(Odometry, "~/estimate", 10)
+        self.pub_plan = self.create_publisher(PathMsg, "~/plan", 1)
+        self.pub_markers = self.create_publisher(MarkerArray, "~/plan_markers", 1)
+        self.pub_json = self.create_publisher(String, "~/plan_json", 1)
+        self.pub_status = self.create_publisher(String, "~/status", 10)
+        self.pub_log = self.create_publisher(String, "~/run_log", 50)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(OccupancyGrid, v["map_topic"], self._on_map, MAP_QOS)
+        self.create_subscription(PoseStamped, v["goal_topic"], self._on_goal, 10)
+        self.create_subscription(PoseWithCovarianceStamped, v["initialpose_topic"], self._on_initial, 10)
+        self.pose: PoseMonitor | None = None
+        if v["pose_topic"]:
+            self.pose = PoseMonitor(self.resolve_topic_name(v["pose_topic"]), v["pose_timeout_s"])
+            self.create_subscription(pose_message_type(v["pose_type"]), v["pose_topic"], self._on_pose,
+                                     qos_profile_sensor_data)
+        self.contacts: ContactMonitor | None = None
+        if v["contact_source"] == "wrench":
+            self._antenna_topics = [str(t) for t in v["antenna_topics"]]
+            self._antenna_angles = [math.radians(float(a)) for a in v["antenna_angles_deg"]]
+            if len(self._antenna_topics) != len(self._antenna_angles):
+                raise InputError("parameter antenna_angles_deg", f"needs one angle per antenna topic "
+                                 f"({len(self._antenna_topics)} topics, {len(self._antenna_angles)} angles)")
+            for i, topic in enumerate(self._antenna_topics):
+                self.create_subscription(WrenchStamped, topic, lambda m, i=i: self._on_wrench(i, m), qos_profile_sensor_data)
+        self.pub_cmd = self.create_publisher(String, v["gait_command_topic"], 10)
+        self._topic_robot: TopicRobot | None = None
+        self.create_subscription(String, v["gait_status_topic"], self._on_report, 10)
+        self.create_timer(0.05, self._watchdog)
+        self._status("waiting_for_map", f"waiting for an OccupancyGrid on {self.map_topic}")
+        self._worker = threading.Thread(target=self._work, name="arcnav-executor", daemon=True)
+        self._worker.start()
+
+    @staticmethod
+    def _check_static(v: Mapping[str, Any]) -> None:
+        if v["robot"] == "dynamixel" and not (v["port"] and v["servo_map"]):
+            raise InputError("parameter robot", "dynamixel needs the 'port' and 'servo_map' parameters")
+        if v["contact_source"] == "servo" and v["robot"] != "dynamixel":
+            raise InputError("parameter contact_source", "servo (the servo map's antenna) needs robot dynamixel")
+        _deg3(v["pose_sigma"])
+
+    # -- callbacks: hand over, never block ---------------------------------------------------------
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        with self._cond:
+            self._map_msg = msg
+            self._map_seq += 1
+            self._cond.notify_all()
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        with self._cond:
+            self._goal_seq += 1
+            self._goal = (self._goal_seq, msg)
+            self._cond.notify_all()
+
+    def _on_initial(self, msg: PoseWithCovarianceStamped) -> None:
+        try:
+            self._initial = convert.pose_from_msg(msg, self.frames, time.monotonic(), "initialpose")
+        except InputError as exc:
+            self._status("bad_input", f"initial pose ignored: {exc.one_line()}")
+
+    def _on_pose(self, msg: Any) -> None:
+        assert self.pose is not None
+        try:
+            self.pose.add(convert.pose_from_msg(msg, self.frames, time.monotonic(), self.pose.topic))
+        except InputError as exc:
+            if self.pose.rejected % 100 == 0:
+                self.get_logger().warning(f"pose ignored: {exc.one_line()}")
+            self.pose.reject(exc.one_line())
+
+    def _on_wrench(self, i: int, msg: WrenchStamped) -> None:
+        if self.contacts is not None:
+            spec = self.contacts.specs[i]
+            force, point = convert.contact_from_wrench(msg, spec)
+            self.contacts.add(i, convert.stamp_s(msg.header.stamp), force, point)
+
+    def _on_report(self, msg: String) -> None:
+        try:
+            rep = convert.parse_driver_report(msg.data)
+        except InputError as exc:
+            self.get_logger().warning(exc.one_line())
+            return
+        robot = self._topic_robot
+        if robot is not None:
+            robot.on_report(rep)
+
+    def _watchdog(self) -> None:
+        """A run whose pose source went silent is stopped (the worker sees the abort flag at once)."""
+        if not self._running or self.pose is None or self.abort.is_set:
+            return
+        age = self.pose.age_s()
+        if age > self.pose.timeout_s:
+            what = "no pose yet" if math.isinf(age) else f"no pose for {age:.2f} s"
+            self.abort.set(f"pose source lost: {what} on {self.pose.topic} (pose_timeout_s {self.pose.timeout_s:g})")
+
+    def now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- the worker --------------------------------------------------------------------------------
+    def _work(self) -> None:
+        done_map = 0
+        while True:
+            with self._cond:
+                while not self._stop and self._map_seq == done_map and self._goal is None:
+                    self._cond.wait(0.5)
+                if self._stop:
+                    return
+                new_map = self._map_msg if self._map_seq != done_map else None
+                seq = self._map_seq
+                goal = self._goal if new_map is None else None
+                if goal is not None:
+                    self._goal = None
+            try:
+                if new_map is not None:
+                    done_map = seq
+                    self._prepare(new_map, seq)
+                elif goal is not None:
+                    self._run_goal(*goal)
+            except Exception as exc:  # noqa: BLE001  (the node says what went wrong and waits for the next goal)
+                log.exception("executor worker")
+                self._status("error", f"{type(exc).__name__}: {exc}")
+
+    def _prepare(self, msg: OccupancyGrid, seq: int) -> None:
+        values = read(self, PLANNER_PARAMS)
+        self._status("preparing", f"preparing map {seq} ({msg.info.width} x {msg.info.height} cells)")
+        t0 = time.perf_counter()
+        try:
+            m = convert.map_from_grid(msg, self.map_topic, bool(values["unknown_is_free"]), int(values["occupied_threshold"]))
+            if values["resolution_m"] > 0:
+                m = convert.resample_map(m, float(values["resolution_m"]))
+            lib, lib_name = load_library_param(str(values["library"]))
+            cache = ContextCache()
+            cache.footprints = self._cache_fp.setdefault(lib_name, {})   # the library's footprints, shared by every map
+            env = ExecEnv(m, lib, planner_options(values), str(values["planner"]), map_name=self.map_topic,
+                          library_name=lib_name, cache=cache)
+            env.context(())
+        except InputError as exc:
+            self._status("bad_input", f"map ignored: {exc.one_line()}")
+            return
+        self._env = (seq, env)
+        v = read(self, EXECUTOR_PARAMS)
+        if v["contact_source"] == "wrench":   # the antennae start at the head of this library's robot
+            head = 0.5 * env.library.body_length_m
+            specs = [convert.AntennaSpec(t, (head, 0.0), a, float(v["antenna_length_m"]))
+                     for t, a in zip(self._antenna_topics, self._antenna_angles, strict=True)]
+            self.contacts = ContactMonitor(specs, float(v["contact_force_n"]))
+        self._status("ready", f"map {seq} prepared in {time.perf_counter() - t0:.2f} s")
+
+    def _exec_options(self, v: Mapping[str, Any]) -> ExecutorOptions:
+        sig = _deg3(v["pose_sigma"])
+        return ExecutorOptions(correction=bool(v["correction"]), max_cycles=int(v["max_cycles"]),
+                               replan_xy_m=float(v["replan_xy_m"]), replan_theta_rad=math.radians(float(v["replan_deg"])),
+                               max_replans=int(v["max_replans"]), contact_radius_m=float(v["contact_radius_m"]),
+                               backoff_cycles=int(v["backoff_cycles"]), goal_margin_sigma=float(v["goal_margin_sigma"]),
+                               tracker_sigma=sig, initial_sigma=sig)
+
+    def _start_pose(self, sigma: tuple[float, float, float]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Where the run starts: a fresh pose from the pose topic, else initialpose, else the last estimate."""
+        if self.pose is not None:
+            fix = self.pose.fresh()
+            if fix is None:
+                raise InputError(self.pose.topic, f"no pose within {self.pose.timeout_s:g} s: the pose source must "
+                                 f"publish before a run starts")
+            return fix.pose, fix.sigma or sigma
+        if self._initial is not None:
+            return self._initial.pose, self._initial.sigma or sigma
+        if self.results:
+            est = self.results[-1].state.estimate
+            return tuple(float(x) for x in est.pose), tuple(float(x) for x in est.sigma)  # type: ignore[return-value]
+        raise InputError("initialpose", "no start pose: publish initialpose (RViz 2D Pose Estimate) or set pose_topic")
+
+    def _open_robot(self, v: Mapping[str, Any], lib: Any, start: tuple[float, float, float]) -> Robot:
+        if v["robot"] == "topic":
+            robot = TopicRobot(lib, lambda text: self.pub_cmd.publish(String(data=text)), self.now_s, self.abort, self.pose,
+                               self.contacts, start, start_timeout_s=float(v["start_timeout_s"]),
+                               cycle_timeout_s=float(v["cycle_timeout_s"]) or None, pose_wait_s=float(v["pose_wait_s"]),
+                               command_topic=self.pub_cmd.topic_name)
+            self._topic_robot = robot
+            return robot
+        from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
+
+        src = RobotPoseSource(self.pose, _deg3(v["pose_sigma"])) if self.pose is not None else None
+        bot: Robot = DynamixelRobot.open(str(v["port"]), str(v["servo_map"]), lib, pose_source=src,  # type: ignore[arg-type]
+                                         contact_source="antenna" if v["contact_source"] == "servo" else None,
+                                         clock=AbortableClock(self.abort), start_pose=start)
+        if self.contacts is not None:
+            bot = WrenchContacts(bot, self.contacts, self.pose, lib, self.now_s, start)
+        return bot
+
+    def _run_goal(self, goal_seq: int, msg: PoseStamped) -> None:
+        if self._env is None:
+            self._status("bad_input", f"goal {goal_seq} ignored: no map yet on {self.map_topic}")
+            return
+        _, env = self._env
+        v = read(self, EXECUTOR_PARAMS)
+        pv = read(self, PLANNER_PARAMS)
+        self.frames = frames_of(read(self, FRAME_PARAMS))
+        try:
+            opts = self._exec_options(v)
+            gfix = convert.pose_from_msg(msg, self.frames, time.monotonic(), "goal")
+            start, sigma = self._start_pose(opts.initial_sigma)
+            tol = goal_tolerance(pv)
+            validate_scenario(env.map, start, gfix.pose, source=self.map_topic)
+        except InputError as exc:
+            self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}")
+            return
+        query = Query(start, gfix.pose, tol[0], min(tol[1], math.pi))
+        self._status("planning", f"goal {goal_seq}: planning from ({start[0]:.2f}, {start[1]:.2f})", goal_seq=goal_seq)
+        try:
+            from arcnav.planning.planner import plan_query  # noqa: PLC0415
+
+            plan = plan_query(env.context(()), query, env.planner, map_name=self.map_topic)
+        except InputError as exc:
+            self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}", goal_seq=goal_seq)
+            return
+        except NoSolutionError as exc:
+            self._status("failed", f"goal {goal_seq}: no plan: {exc.reason}", goal_seq=goal_seq)
+            return
+        self._run(env, plan, opts, v, Estimate.at(start, sigma), goal_seq)
+
+    def _take_goal(self) -> tuple[int, Any] | None:
+        with self._cond:
+            g, self._goal = self._goal, None
+            return g
+
+    def _retarget(self, state: ExecState, env: ExecEnv, goal_seq: int, msg: PoseStamped) -> ExecState:
+        """A new goal during a run: the next step replans to it from the estimate (reason ``new goal``)."""
+        try:
+            g = convert.pose_from_msg(msg, self.frames, time.monotonic(), "goal").pose
+            validate_pose(env.map, g, "goal", source=self.map_topic)
+        except InputError as exc:
+            self._status("bad_input", f"goal {goal_seq} ignored, the run goes on: {exc.one_line()}", goal_seq=goal_seq)
+            return state
+        tol = goal_tolerance(read(self, PLANNER_PARAMS))
+        q = Query(tuple(float(x) for x in state.estimate.pose), g, tol[0], min(tol[1], math.pi))  # type: ignore[arg-type]
+        self._status("running", f"goal {goal_seq}: new goal, replanning", goal_seq=goal_seq)
+        return replace(state, query=q, pending_replan="new goal", counters=dict(state.counters, goal_replans=0))
+
+    def _run(self, env: ExecEnv, plan: Plan, opts: ExecutorOptions, v: Mapping[str, Any], est0: Estimate,
+             goal_seq: int) -> None:
+        """One run to its end (module doc); the robot is stopped and released whatever happens."""
+        self.abort.clear()
+        with self._cond:
+            if self._stop:
+                self.abort.set("node shutdown", "interrupted")
+        header_extra = {"robot": f"ros:{v['robot']}", "world": None, "sim": None, "goal_seq": goal_seq}
+        state = exec_start(plan, opts, est0)
+        log_fh = None
+        if v["log_path"]:
+            try:
+                log_fh = LineLog.open(str(v["log_path"]), f"log_path {v['log_path']}")
+            except (InputError, OutputError) as exc:
+                self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}")
+                return
+        records: list[dict[str, Any]] = []
+        faults: list[Fault] = []
+        cycles = contacts = 0
+        status, reason = "error", "not started"
+        robot: Robot | None = None
+        self._running = True
+        try:
+            self._emit_log(log_fh, header_record(state, env, opts, header_extra))
+            robot = self._open_robot(v, env.library, tuple(float(x) for x in est0.pose))  # type: ignore[arg-type]
+            self._publish_plan(env, plan)
+            self._publish_estimate(state.estimate, None)
+            self._status("running", f"goal {goal_seq}: running {plan.cycles} cycles", goal_seq=goal_seq, cycle=0)
+            state, cmd = step(state, None, env, opts)
+            plans_seen = len(state.plans)
+            while cmd is not None:
+                self.abort.raise_if_set()
+                prev = state.estimate
+                obs = robot.execute(cmd)
+                cycles += 1
+                contacts += len(obs.contacts)
+                faults.extend(obs.faults)
+                newer = self._take_goal()
+                if newer is not None and state.status == "running":
+                    state = self._retarget(state, env, *newer)
+                t0 = time.perf_counter()
+                state, nxt = step(state, obs, env, opts)
+                rec = _cycle_record(cmd.control, obs, state, time.perf_counter() - t0)
+                records.append(rec)
+                self._emit_log(log_fh, rec)
+                self._publish_estimate(state.estimate, prev, obs.fraction)
+                if len(state.plans) != plans_seen:
+                    plans_seen = len(state.plans)
+                    self._publish_plan(env, state.plan)
+                self._status("running", f"cycle {rec['cycle']}: estimate ({rec['estimate'][0]:.2f}, "
+                                        f"{rec['estimate'][1]:.2f})" + (f", replanned ({rec['replan_reason']})"
+                                                                        if rec["replanned"] else ""),
+                             goal_seq=goal_seq, cycle=rec["cycle"], faults=rec.get("faults", []))
+                cmd = nxt
+            status, reason = state.status, state.reason
+        except RunAborted as exc:
+            status, reason = exc.status, exc.reason
+        except InputError as exc:   # the robot could not be prepared (port, servo map, servos)
+            status, reason = "error", f"the robot could not be prepared: {exc.one_line()}"
+        except Exception as exc:  # noqa: BLE001
+            log.exception("run")
+            status, reason = "error", f"{type(exc).__name__}: {exc}"
+        finally:
+            self._running = False
+            report = None
+            if robot is not None:
+                try:
+                    robot.stop()
+                except Exception as exc:  # noqa: BLE001  (the release matters more)
+                    log.warning("stopping the robot failed: %s", exc)
+                try:
+                    report = robot.close()
+                except Exception as exc:  # noqa: BLE001
+                    log.warning("releasing the robot failed: %s", exc)
+                if status not in ("reached",):
+                    reason = f"{reason}; robot stopped and released"
+                    if report is not None and not report.ok:
+                        reason += f", but servo(s) {', '.join(report.may_be_powered)} may still be powered"
+            self._topic_robot = None
+            final = _final_record(state, status, reason, cycles, contacts, None, robot, faults, report)
+            self._emit_log(log_fh, final)
+            if log_fh is not None:
+                log_fh.close()
+            result = RunResult(state=state, records=tuple(records), final=final)
+            self.results.append(result)
+            fin_err = final.get("final_error") or {}
+            self._status(status, f"goal {goal_seq}: {status}: {final['reason']}", goal_seq=goal_seq, cycles=cycles,
+                         replans=int(state.replans), final_error_m=fin_err.get("xy_m"),
+                         faults=final.get("faults", []))
+            if v["rrd_path"]:
+                self.write_recording(str(v["rrd_path"]), result)
+
+    def write_recording(self, path: str, result: RunResult | None = None, true_map: Any = None) -> None:
+        """A Rerun recording (``arcnav run --rrd``'s) of ``result`` (default the last run)."""
+        from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
+
+        res = result or (self.results[-1] if self.results else None)
+        if res is None or self._env is None:
+            return
+        env = self._env[1]
+        try:
+            with atomic_output(Path(path), f"rrd_path {path}") as tmp:
+                log_run_recording(tmp, env.map, env.library, res, true_map=true_map,
+                                  contact_radius_m=float(self.get_parameter("contact_radius_m").value))
+        except (InputError, OutputError) as exc:
+            self.get_logger().error(exc.one_line())
+
+    # -- publishing ----------------------------------------------------------------------------------
+    def _emit_log(self, fh: LineLog | None, rec: Mapping[str, Any]) -> None:
+        line = json.dumps(rec, allow_nan=False)
+        self.pub_log.publish(String(data=line))
+        if fh is not None and fh.broken is None:
+            try:
+                fh.write_line(line)
+            except OutputError as exc:
+                self.get_logger().error(exc.one_line())
+
+    def _publish_estimate(self, est: Estimate, prev: Estimate | None, fraction: float = 1.0) -> None:
+        twist = None
+        if prev is not None:
+            period = float(self._env[1].library.period_s) if self._env else 1.0
+            rel = se2.relative(np.asarray(prev.pose), np.asarray(est.pose))
+            twist = tuple(float(x) / max(period * max(fraction, 1e-3), 1e-9) for x in rel)
+        stamp = self.get_clock().now().to_msg()
+        self.pub_est.publish(convert.odometry_msg(est.pose, est.cov, self.frames, stamp, twist))
+        self.estimates_published += 1
+
+    def _publish_plan(self, env: ExecEnv, plan: Plan) -> None:
+        stamp = self.get_clock().now().to_msg()
+        doc = plan_to_dict(plan)
+        self.pub_plan.publish(convert.path_msg(plan.path, self.frames.map, stamp))
+        self.pub_markers.publish(convert.plan_markers(doc, env.library, self.frames.map, stamp,
+                                                      ns="arcnav_executor_plan"))
+        self.pub_json.publish(String(data=json.dumps(doc)))
+
+    def _status(self, state: str, message: str, **extra: Any) -> None:
+        d: dict[str, Any] = {"node": self.get_fully_qualified_name(), "state": state, "message": " ".join(message.split()),
+                             **extra}
+        if self.pose is not None:
+            age = self.pose.age_s()
+            d["pose_age_s"] = None if math.isinf(age) else round(age, 3)
+        self.last_status = d
+        logger = self.get_logger()
+        if state != "running" or "replanned" in message:
+            (logger.error if state in ("failed", "error", "bad_input", "interrupted") else logger.info)(d["message"])
+        self.pub_status.publish(String(data=json.dumps(d)))
+        level = DiagnosticStatus.OK[0]
+        if state in ("failed", "error", "bad_input", "interrupted"):
+            level = DiagnosticStatus.ERROR[0]
+        elif state == "waiting_for_map":
+            level = DiagnosticStatus.WARN[0]
+        name = self.get_fully_qualified_name()
+        st = [convert.diagnostic_status(f"{name}: executor", level, d["message"],
+                                        values={k: d[k] for k in ("state", "cycle", "goal_seq") if k in d})]
+        if self.pose is not None:
+            age = self.pose.age_s()
+            ok = age <= self.pose.timeout_s
+            st.append(convert.diagnostic_status(
+                f"{name}: pose source", DiagnosticStatus.OK[0] if ok else DiagnosticStatus.WARN[0],
+                f"{self.pose.topic}: " + ("fresh" if ok else ("no pose yet" if math.isinf(age) else f"silent for {age:.1f} s")),
+                values={"rejected": self.pose.rejected, "last_error": self.pose.last_error}))
+        if d.get("faults"):
+            st.append(convert.diagnostic_status(f"{name}: robot", DiagnosticStatus.ERROR[0] if state != "running"
+                                                else DiagnosticStatus.WARN[0], "; ".join(d["faults"])[:500],
+                                                values={"faults": d["faults"]}))
+        arr = DiagnosticArray(status=st)
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+    # -- shutdown ------------------------------------------------------------------------------------
+    def request_stop(self, reason: str, status: str = "interrupted") -> None:
+        """Stop a run at once (at the robot's next wait or control tick) and end the worker."""
+        self.abort.set(reason, status)
+        with self._cond:
+            self._stop = True
+            self._cond.notify_all()
+
+    def shutdown(self, reason: str = "node shutdown", timeout_s: float = 30.0) -> None:
+        self.request_stop(reason)
+        if self._worker.is_alive() and threading.current_thread() is not self._worker:
+            self._worker.join(timeout=timeout_s)
