@@ -93,6 +93,7 @@ from arcnav.ros.robots import (
     TopicRobot,
     WrenchContacts,
 )
+from arcnav.ros.session import node_log
 from arcnav.textio import LineLog, OutputError, atomic_output
 
 __all__ = ["ExecutorNode", "EXECUTOR_PARAMS"]
@@ -552,9 +553,8 @@ class ExecutorNode(Node):
             age = self.pose.age_s()
             d["pose_age_s"] = None if math.isinf(age) else round(age, 3)
         self.last_status = d
-        logger = self.get_logger()
         if state != "running" or "replanned" in message:
-            (logger.error if state in ("failed", "error", "bad_input", "interrupted") else logger.info)(d["message"])
+            node_log(self, "error" if state in ("failed", "error", "bad_input", "interrupted") else "info", d["message"])
         self.pub_status.publish(String(data=json.dumps(d)))
         level = DiagnosticStatus.OK[0]
         if state in ("failed", "error", "bad_input", "interrupted"):

@@ -23,6 +23,7 @@ from arcnav.maps.model import Map
 from arcnav.ros import convert
 from arcnav.ros.params import Param, declare, read
 from arcnav.ros.planner_node import MAP_QOS
+from arcnav.ros.session import node_log
 
 __all__ = ["MapPublisherNode", "MAP_PARAMS"]
 
@@ -71,7 +72,7 @@ class MapPublisherNode(Node):
         self._say("published", f"{m.source}: {w} x {h} cells at {m.resolution_m:g} m on {self.pub.topic_name}")
 
     def _say(self, state: str, message: str) -> None:
-        (self.get_logger().error if state == "bad_input" else self.get_logger().info)(message)
+        node_log(self, "error" if state == "bad_input" else "info", message)
         self.pub_status.publish(String(data=json.dumps({"node": self.get_fully_qualified_name(), "state": state,
                                                         "message": message})))
 

@@ -51,6 +51,7 @@ from arcnav.planning.plan import plan_to_dict
 from arcnav.ros import convert
 from arcnav.ros.params import FRAME_PARAMS, PLANNER_PARAMS, Param, declare, frames_of, goal_tolerance, planner_options, read, validator
 from arcnav.ros.planning import PlanningSetup
+from arcnav.ros.session import node_log
 
 __all__ = ["PlannerNode", "TOPIC_PARAMS", "MAP_QOS", "pose_message_type"]
 
@@ -216,8 +217,8 @@ class PlannerNode(Node):
         d = {"node": self.get_fully_qualified_name(), "state": state, "message": " ".join(message.split()), **extra}
         d = {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in d.items()}
         self.last_status = d
-        (self.get_logger().error if state in ("bad_input", "error") else
-         self.get_logger().warning if state == "no_plan" else self.get_logger().info)(d["message"])
+        node_log(self, "error" if state in ("bad_input", "error") else "warning" if state == "no_plan" else "info",
+                 d["message"])
         self.pub_status.publish(String(data=json.dumps(d)))
         level = {"bad_input": DiagnosticStatus.ERROR, "error": DiagnosticStatus.ERROR,
                  "no_plan": DiagnosticStatus.WARN, "waiting_for_map": DiagnosticStatus.WARN}.get(state, DiagnosticStatus.OK)

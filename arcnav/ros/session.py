@@ -24,7 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ["RosSession"]
+__all__ = ["RosSession", "node_log"]
 
 log = logging.getLogger(__name__)
 
@@ -81,3 +81,14 @@ class RosSession:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def node_log(node: Node, level: str, message: str) -> None:
+    """Log ``message`` on ``node``'s logger at ``level`` (rclpy wants one severity per call site)."""
+    logger = node.get_logger()
+    if level == "error":
+        logger.error(message)
+    elif level == "warning":
+        logger.warning(message)
+    else:
+        logger.info(message)

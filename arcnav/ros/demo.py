@@ -1,0 +1,126 @@
+"""``arcnav ros demo``: the whole simulated graph in one process, to try the nodes without a robot.
+
+Nodes (default names and topics, remappable with ``--ros-args``): ``arcnav_map`` publishes the
+planning map on ``map``; ``arcnav_planner`` plans the scenario (``plan``, ``plan_markers``,
+``plan_json``); ``arcnav_sim`` is the simulated robot's driver on the true world (``pose``,
+``antenna/left``, ``antenna/right``, ``gait_status``); ``arcnav_executor`` runs the closed loop
+with ``robot: topic``; ``arcnav_demo`` sends the scenario's start on ``initialpose`` and its
+goal on ``goal_pose`` once the planner and the executor have prepared the map. The demo ends
+when the executor's run ends, writes a Rerun recording of it (``--rrd``: the ``arcnav run
+--rrd`` views, with the true world's hidden obstacles), and says whether the *true* pose (the
+simulator's) reached the goal.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from arcnav.errors import InputError
+from arcnav.maps import load_map
+from arcnav.maps.model import Map
+from arcnav.ros import convert
+from arcnav.ros.executor_node import ExecutorNode
+from arcnav.ros.map_node import MapPublisherNode
+from arcnav.ros.planner_node import PlannerNode
+from arcnav.ros.session import RosSession
+from arcnav.ros.sim_node import SimRobotNode
+
+__all__ = ["DemoResult", "DemoGraph", "run_demo"]
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """What the demo's run did: the executor's final record, the planner's status, the simulator's truth."""
+
+    final: dict[str, Any]
+    planner_status: dict[str, Any]
+    true_pose: tuple[float, float, float]
+    true_error_m: float
+    true_reached: bool
+    wall_s: float
+    estimates: int
+
+    @property
+    def success(self) -> bool:
+        return self.final.get("status") == "reached" and self.true_reached
+
+
+class DemoGraph:
+    """The demo's nodes in ``session`` (module doc); ``overrides`` go to every arcnav node."""
+
+    def __init__(self, session: RosSession, map_path: str, world: str | None = None, time_scale: float = 20.0,
+                 seed: int = 0, namespace: str = "", overrides: dict[str, Any] | None = None) -> None:
+        self.session = session
+        self.map: Map = load_map(map_path)
+        if self.map.scenario is None:
+            raise InputError(map_path, "has no scenario (start, goal): the demo needs one")
+        self.world: Map = load_map(world) if world else self.map
+        kw: dict[str, Any] = {"context": session.context, "namespace": namespace}
+        extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
+        self.map_node = session.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=map_path)], **kw))
+        self.planner = session.add(PlannerNode(parameter_overrides=list(extra), **kw))
+        self.sim = session.add(SimRobotNode(true_map=self.world, parameter_overrides=[
+            Parameter("world", value=world or map_path), Parameter("time_scale", value=float(time_scale)),
+            Parameter("seed", value=int(seed))], **kw))
+        self.executor = session.add(ExecutorNode(parameter_overrides=list(extra), **kw))
+        self.client: Node = session.add(Node("arcnav_demo", **kw))
+        self.pub_goal = self.client.create_publisher(PoseStamped, "goal_pose", 10)
+        self.pub_start = self.client.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
+
+    def ready(self) -> bool:
+        return self.planner.last_status.get("state") == "ready" and self.executor.last_status.get("state") == "ready"
+
+    def send_scenario(self) -> None:
+        sc = self.map.scenario
+        assert sc is not None
+        stamp = self.client.get_clock().now().to_msg()
+        st = PoseWithCovarianceStamped()
+        st.header.frame_id, st.header.stamp = "map", stamp
+        st.pose.pose = convert.pose_msg(sc.start, "map", stamp).pose
+        self.pub_start.publish(st)
+        self.session.spin(timeout_s=0.2)   # the start first: the planner plans from the newest start
+        self.pub_goal.publish(convert.pose_msg(sc.goal, "map", stamp))
+
+
+def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, seed: int = 0, rrd: str | None = None,
+             timeout_s: float = 600.0, args: list[str] | None = None, domain_id: int | None = None,
+             on_ready: Any = None) -> DemoResult:
+    """Run the demo graph to the end of the executor's run (module doc)."""
+    t0 = time.monotonic()
+    with RosSession(args, domain_id) as session:
+        sc0 = load_map(map_path).scenario
+        tol = {} if sc0 is None else {"goal_tolerance_xy_m": float(sc0.goal_tol_xy_m),
+                                      "goal_tolerance_deg": math.degrees(sc0.goal_tol_theta_rad)}
+        g = DemoGraph(session, map_path, world, time_scale, seed, overrides=tol)
+        try:
+            if not session.spin(g.ready, timeout_s):
+                raise InputError("arcnav ros demo", f"the nodes did not prepare the map within {timeout_s:g} s")
+            if on_ready is not None:
+                on_ready(g)
+            g.send_scenario()
+            if not session.spin(lambda: bool(g.executor.results), max(1.0, timeout_s - (time.monotonic() - t0))):
+                g.executor.request_stop("the demo timed out", "failed")
+                session.spin(lambda: bool(g.executor.results), 30.0)
+        except KeyboardInterrupt as exc:   # SIGINT / SIGTERM: the executor stops the robot and says why
+            g.executor.shutdown(f"interrupted ({getattr(exc, 'signal_name', 'SIGINT')})")
+            raise
+        session.spin(timeout_s=0.2)   # the final messages (release, status) go out
+        res = g.executor.results[-1] if g.executor.results else None
+        final = dict(res.final) if res is not None else {"status": "error", "reason": "the run did not end"}
+        if rrd and res is not None:
+            g.executor.write_recording(rrd, res, true_map=g.world if g.world is not g.map else None)
+        sc = g.map.scenario
+        assert sc is not None
+        tp = g.sim.true_pose
+        err = math.hypot(tp[0] - sc.goal[0], tp[1] - sc.goal[1])
+        from arcnav.planning.plan import goal_reached  # noqa: PLC0415
+
+        reached = bool(goal_reached(tp, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad))
+        return DemoResult(final=final, planner_status=dict(g.planner.last_status), true_pose=tp, true_error_m=err,
+                          true_reached=reached, wall_s=time.monotonic() - t0, estimates=g.executor.estimates_published)
