@@ -354,10 +354,12 @@ class ExecutorNode(Node):
             return robot
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
 
-        src = RobotPoseSource(self.pose, _deg3(v["pose_sigma"])) if self.pose is not None else None
-        bot: Robot = DynamixelRobot.open(str(v["port"]), str(v["servo_map"]), lib, pose_source=src,  # type: ignore[arg-type]
-                                         contact_source="antenna" if v["contact_source"] == "servo" else None,
-                                         clock=AbortableClock(self.abort), start_pose=start)
+        dxl = DynamixelRobot.open(str(v["port"]), str(v["servo_map"]), lib, pose_source=None,
+                                  contact_source="antenna" if v["contact_source"] == "servo" else None,
+                                  clock=AbortableClock(self.abort), start_pose=start)
+        if self.pose is not None:   # the pose topic is its pose source (what open() makes of "udp:PORT")
+            dxl.pose_source = RobotPoseSource(self.pose, _deg3(v["pose_sigma"]))  # type: ignore[assignment]
+        bot: Robot = dxl
         if self.contacts is not None:
             bot = WrenchContacts(bot, self.contacts, self.pose, lib, self.now_s, start)
         return bot

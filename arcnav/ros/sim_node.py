@@ -18,7 +18,8 @@ against the true ``world``) or ``mujoco`` (the physics plant, :func:`arcnav.sim.
 when MuJoCo is installed). A cycle is played out in ``period_s / time_scale`` wall seconds
 (``time_scale`` 1: real time; the demo and the tests run faster): the pose moves along the
 cycle's true track. ``publish_pose: false`` (settable at run time) silences the pose topic,
-which is how the tests make a pose source fail.
+which is how the tests make a pose source fail. The tracker's error is drawn once per cycle
+from the seed, so a seeded run does the same whatever the machine's load.
 """
 from __future__ import annotations
 
@@ -109,7 +110,9 @@ class SimRobotNode(Node):
         head = 0.5 * self.library.body_length_m
         self.specs = [convert.AntennaSpec(t, (head, 0.0), a, float(v["antenna_length_m"]))
                       for t, a in zip(topics, self.angles, strict=True)]
-        self.rng = np.random.default_rng(int(v["seed"]))
+        self.seed = int(v["seed"])
+        self.rng = np.random.default_rng(self.seed)      # the motion's noise (one draw per cycle, in order)
+        self.cycles_run = 0
         self.time_scale = float(v["time_scale"])
         self.robot = self._model(v, pose0)
         self._pose = np.array(pose0, dtype=float)
@@ -175,7 +178,9 @@ class SimRobotNode(Node):
         if not bool(self.get_parameter("publish_pose").value):
             return
         p = self.true_pose
-        z = np.array(p) + self.rng.normal(0.0, 1.0, 3) * np.asarray(self.tracker_sigma)
+        # the tracker's error: one seeded draw per cycle, so a seeded run is the same whatever the timing
+        err = np.random.default_rng([self.seed, 1, self.cycles_run]).normal(0.0, 1.0, 3)
+        z = np.array(p) + err * np.asarray(self.tracker_sigma)
         z[2] = se2.wrap_angle(z[2])
         stamp = convert.time_msg(stamp_s)
         frame = str(self.get_parameter("map_frame").value)
@@ -258,6 +263,7 @@ class SimRobotNode(Node):
         with self._lock:
             self._cycle_active = False
         completed = obs.completed and played >= 1.0
+        self.cycles_run += 1
         fraction = obs.fraction * played
         contacts: dict[int, Contact] = {}
         if played < 1.0:
