@@ -168,7 +168,7 @@ def test_a_driver_that_never_answers_is_a_fault(graph):
     kw = {"namespace": ns, "context": s.context}
     mp = s.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=str(MAP))], **kw))
     ex = s.add(ExecutorNode(parameter_overrides=[Parameter("pose_topic", value=""), Parameter("start_timeout_s", value=0.3)],
-                            **kw))
+                            libraries=graph[1].libraries, **kw))
     w = Watcher(s, ns)
     assert s.spin(lambda: ex.last_status.get("state") == "ready", 60), ex.last_status
     st = convert.PoseWithCovarianceStamped()

@@ -53,6 +53,7 @@ def _serve(args: list[str], make: Callable[[Any], list[Any]]) -> None:
     session = _session(_ros_args(args))
     nodes: list[Any] = []
     with SignalGuard() as guard:
+        session.critical = guard.critical   # signals are raised between spin slices, never inside rclpy
         try:
             nodes = make(session)
             session.spin()
@@ -141,10 +142,13 @@ def register(app: typer.Typer) -> None:
         require_ros()
         from arcnav.ros.demo import run_demo  # noqa: PLC0415
 
-        args = _ros_args(list(ctx.args))
+        extra = list(ctx.args)
+        if map_path.startswith("--"):   # no MAP given: click took the first ROS argument for it
+            extra, map_path = [map_path, *extra], "maps/wall_corner.yaml"
+        args = _ros_args(extra)
         with SignalGuard() as guard:
             try:
-                res = run_demo(map_path, world, time_scale, seed, rrd, timeout, args=args)
+                res = run_demo(map_path, world, time_scale, seed, rrd, timeout, args=args, critical=guard.critical)
             except Interrupted as exc:
                 print(f"arcnav: ros demo: interrupted ({exc.signal_name}); robot stopped and released", file=sys.stderr,
                       flush=True)

@@ -28,6 +28,7 @@ from arcnav.ros import convert
 from arcnav.ros.executor_node import ExecutorNode
 from arcnav.ros.map_node import MapPublisherNode
 from arcnav.ros.planner_node import PlannerNode
+from arcnav.ros.planning import Libraries
 from arcnav.ros.session import RosSession
 from arcnav.ros.sim_node import SimRobotNode
 
@@ -64,11 +65,12 @@ class DemoGraph:
         kw: dict[str, Any] = {"context": session.context, "namespace": namespace}
         extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
         self.map_node = session.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=map_path)], **kw))
-        self.planner = session.add(PlannerNode(parameter_overrides=list(extra), **kw))
+        shared = Libraries()   # the library and its swept footprints, built once for both planning nodes
+        self.planner = session.add(PlannerNode(parameter_overrides=list(extra), libraries=shared, **kw))
         self.sim = session.add(SimRobotNode(true_map=self.world, parameter_overrides=[
             Parameter("world", value=world or map_path), Parameter("time_scale", value=float(time_scale)),
             Parameter("seed", value=int(seed))], **kw))
-        self.executor = session.add(ExecutorNode(parameter_overrides=list(extra), **kw))
+        self.executor = session.add(ExecutorNode(parameter_overrides=list(extra), libraries=shared, **kw))
         self.client: Node = session.add(Node("arcnav_demo", **kw))
         self.pub_goal = self.client.create_publisher(PoseStamped, "goal_pose", 10)
         self.pub_start = self.client.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
@@ -90,10 +92,10 @@ class DemoGraph:
 
 def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, seed: int = 0, rrd: str | None = None,
              timeout_s: float = 600.0, args: list[str] | None = None, domain_id: int | None = None,
-             on_ready: Any = None) -> DemoResult:
-    """Run the demo graph to the end of the executor's run (module doc)."""
+             on_ready: Any = None, critical: Any = None) -> DemoResult:
+    """Run the demo graph to the end of the executor's run (module doc); ``critical``: see :class:`RosSession`."""
     t0 = time.monotonic()
-    with RosSession(args, domain_id) as session:
+    with RosSession(args, domain_id, critical=critical) as session:
         sc0 = load_map(map_path).scenario
         tol = {} if sc0 is None else {"goal_tolerance_xy_m": float(sc0.goal_tol_xy_m),
                                       "goal_tolerance_deg": math.degrees(sc0.goal_tol_theta_rad)}

@@ -82,7 +82,7 @@ from arcnav.ros.params import (
     validator,
 )
 from arcnav.ros.planner_node import MAP_QOS, pose_message_type
-from arcnav.ros.planning import load_library_param
+from arcnav.ros.planning import Libraries
 from arcnav.ros.robots import (
     AbortableClock,
     AbortFlag,
@@ -150,7 +150,8 @@ def _deg3(v: Any) -> tuple[float, float, float]:
 class ExecutorNode(Node):
     """The executor node (module doc). ``shutdown(reason)`` stops a run safely and ends the worker."""
 
-    def __init__(self, node_name: str = "arcnav_executor", **kwargs: Any) -> None:
+    def __init__(self, node_name: str = "arcnav_executor", libraries: Libraries | None = None, **kwargs: Any) -> None:
+        """``libraries``: libraries and their footprints, to share with other nodes of the process (the demo)."""
         super().__init__(node_name, **kwargs)
         tables = (PLANNER_PARAMS, FRAME_PARAMS, EXECUTOR_PARAMS)
         for t in tables:
@@ -169,7 +170,7 @@ class ExecutorNode(Node):
         self._initial: convert.PoseFix | None = None
         self._running = False
         self.abort = AbortFlag()
-        self._cache_fp: dict[str, dict] = {}
+        self.libraries = libraries if libraries is not None else Libraries()
         self.last_status: dict[str, Any] = {}
         self.results: list[RunResult] = []
         self.estimates_published = 0
@@ -303,9 +304,9 @@ class ExecutorNode(Node):
             m = convert.map_from_grid(msg, self.map_topic, bool(values["unknown_is_free"]), int(values["occupied_threshold"]))
             if values["resolution_m"] > 0:
                 m = convert.resample_map(m, float(values["resolution_m"]))
-            lib, lib_name = load_library_param(str(values["library"]))
+            lib, lib_name = self.libraries.library(str(values["library"]))
             cache = ContextCache()
-            cache.footprints = self._cache_fp.setdefault(lib_name, {})   # the library's footprints, shared by every map
+            cache.footprints = self.libraries.footprints(lib_name)   # the library's footprints, shared by every map
             env = ExecEnv(m, lib, planner_options(values), str(values["planner"]), map_name=self.map_topic,
                           library_name=lib_name, cache=cache)
             env.context(())

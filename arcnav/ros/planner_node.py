@@ -50,7 +50,7 @@ from arcnav.maps.model import Map
 from arcnav.planning.plan import plan_to_dict
 from arcnav.ros import convert
 from arcnav.ros.params import FRAME_PARAMS, PLANNER_PARAMS, Param, declare, frames_of, goal_tolerance, planner_options, read, validator
-from arcnav.ros.planning import PlanningSetup
+from arcnav.ros.planning import Libraries, PlanningSetup
 from arcnav.ros.session import node_log
 
 __all__ = ["PlannerNode", "TOPIC_PARAMS", "MAP_QOS", "pose_message_type"]
@@ -75,13 +75,14 @@ def pose_message_type(kind: str) -> Any:
 class PlannerNode(Node):
     """The planner node (module doc). ``shutdown()`` stops its worker."""
 
-    def __init__(self, node_name: str = "arcnav_planner", **kwargs: Any) -> None:
+    def __init__(self, node_name: str = "arcnav_planner", libraries: Libraries | None = None, **kwargs: Any) -> None:
+        """``libraries``: libraries and their footprints, to share with other nodes of the process (the demo)."""
         super().__init__(node_name, **kwargs)
         for table in (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS):
             declare(self, table)
         self.add_on_set_parameters_callback(validator(self, (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS)))
         topics = read(self, TOPIC_PARAMS)
-        self.setup = PlanningSetup()
+        self.setup = PlanningSetup(libraries)
         self._cond = threading.Condition()
         self._map_msg: OccupancyGrid | None = None
         self._map_seq = 0

@@ -23,7 +23,7 @@ from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.primitives.library import PrimitiveLibrary, default_library_path, load_library
 
-__all__ = ["PlanningSetup", "Prepared", "load_library_param"]
+__all__ = ["Libraries", "PlanningSetup", "Prepared", "load_library_param"]
 
 log = logging.getLogger(__name__)
 
@@ -49,23 +49,42 @@ class Prepared:
     preparation_time_s: float
 
 
-class PlanningSetup:
-    """Library, map and options -> a :class:`Prepared` context (module doc). Thread-safe."""
+class Libraries:
+    """Libraries by ``library`` parameter value, each loaded once, with its swept-footprint cache.
+
+    Footprints depend on the library and the risk margin only, so every map's context shares
+    them; nodes of one process given the same :class:`Libraries` (the demo) share them too.
+    Thread-safe.
+    """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._libs: dict[str, tuple[PrimitiveLibrary, str]] = {}
-        self._footprints: dict[str, dict] = {}    # per library: footprints shared by every map's context
-        self._prepared: Prepared | None = None
+        self._footprints: dict[str, dict] = {}
 
     def library(self, path: str) -> tuple[PrimitiveLibrary, str]:
         with self._lock:
             hit = self._libs.get(path)
-        if hit is None:
-            hit = load_library_param(path)
-            with self._lock:
+            if hit is None:
+                hit = load_library_param(path)
                 self._libs[path] = hit
-        return hit
+            return hit
+
+    def footprints(self, name: str) -> dict:
+        with self._lock:
+            return self._footprints.setdefault(name, {})
+
+
+class PlanningSetup:
+    """Library, map and options -> a :class:`Prepared` context (module doc). Thread-safe."""
+
+    def __init__(self, libraries: Libraries | None = None) -> None:
+        self._lock = threading.Lock()
+        self.libraries = libraries if libraries is not None else Libraries()
+        self._prepared: Prepared | None = None
+
+    def library(self, path: str) -> tuple[PrimitiveLibrary, str]:
+        return self.libraries.library(path)
 
     def prepare(self, m: Map, map_seq: int, library_path: str, options: PlannerOptions) -> Prepared:
         """The context for ``m`` (message ``map_seq``) and ``options``: the cached one when nothing changed."""
@@ -75,7 +94,7 @@ class PlanningSetup:
         if cur is not None and cur.map_seq == map_seq and cur.options == options and cur.library is lib:
             return cur
         t0 = time.perf_counter()
-        ctx = PlanningContext(m, lib, options, name, footprint_cache=self._footprints.setdefault(name, {}))
+        ctx = PlanningContext(m, lib, options, name, footprint_cache=self.libraries.footprints(name))
         ctx.prepare()
         prep = Prepared(ctx, m, options, lib, name, map_seq, time.perf_counter() - t0)
         log.info("planning context for map %d prepared in %.2f s", map_seq, prep.preparation_time_s)

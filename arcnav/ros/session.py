@@ -2,9 +2,10 @@
 
 rclpy's own signal handlers are not installed (``SignalHandlerOptions.NO``): the CLI's
 :class:`~arcnav.execution.signals.SignalGuard` turns SIGINT and SIGTERM into one safe stop,
-as ``arcnav run`` does. :meth:`RosSession.spin` therefore waits in short slices (so a
-signal's handler runs within ``slice_s``) and the nodes' own shutdown (stop the robot,
-release it, say so on the status topics) runs before the context is shut down.
+as ``arcnav run`` does. :meth:`RosSession.spin` therefore waits in short slices, each inside
+the guard's ``critical()`` block, so a signal is raised within ``slice_s`` and only between
+slices (never inside rclpy's C++), and the nodes' own shutdown (stop the robot, release it,
+say so on the status topics) runs before the context is shut down.
 
 Discovery is whatever the environment says (``ROS_DOMAIN_ID``,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE``); ``domain_id`` overrides the domain (the tests use one
@@ -16,6 +17,7 @@ import contextlib
 import logging
 import time
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
 from typing import Any
 
 import rclpy
@@ -32,7 +34,12 @@ log = logging.getLogger(__name__)
 class RosSession:
     """A context, an executor and the nodes added to it (a context manager)."""
 
-    def __init__(self, args: Sequence[str] | None = None, domain_id: int | None = None) -> None:
+    def __init__(self, args: Sequence[str] | None = None, domain_id: int | None = None,
+                 critical: Callable[[], AbstractContextManager[Any]] | None = None) -> None:
+        """``critical``: entered around every slice of spinning (the CLI's ``SignalGuard.critical``), so a
+        signal is raised between slices, never inside rclpy (pybind11 turns an exception raised in its
+        C++ into a RuntimeError and leaves the executor in a bad state)."""
+        self.critical = critical or contextlib.nullcontext
         self.context = Context()
         rclpy.init(args=["arcnav", *args] if args is not None else None, context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
@@ -45,7 +52,8 @@ class RosSession:
         return node
 
     def spin_once(self, timeout_s: float = 0.05) -> None:
-        self.executor.spin_once(timeout_sec=timeout_s)
+        with self.critical():
+            self.executor.spin_once(timeout_sec=timeout_s)
 
     def spin(self, until: Callable[[], bool] | None = None, timeout_s: float | None = None, slice_s: float = 0.05) -> bool:
         """Spin until ``until()`` is true (True) or ``timeout_s`` passed (False); forever without either."""
@@ -55,7 +63,7 @@ class RosSession:
                 return True
             if t_end is not None and time.monotonic() >= t_end:
                 return False
-            self.executor.spin_once(timeout_sec=slice_s)
+            self.spin_once(slice_s)
         return until() if until is not None else False
 
     def close(self) -> None:
