@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from arcnav import se2
-from arcnav.execution.model import CycleCommand
+from arcnav.execution.robot_interface import CycleCommand
 from arcnav.primitives.library import load_library
 
 REPO = Path(__file__).resolve().parents[1]

@@ -30,13 +30,14 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.plan_cmd import _library, _pair, _spinner, _triple
+from arcnav.cli.common import check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel", "mujoco")
@@ -49,11 +50,12 @@ def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, t
         raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
     try:
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
+        from arcnav.robot.udp_tracker import UdpTracker  # noqa: PLC0415
     except ImportError as exc:
         raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
-    source = f"udp:{tracker_port}" if tracker_port is not None else "dead-reckoning"
-    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, start_pose=tuple(start),
-                               transaction_guard=transaction_guard)
+    source = UdpTracker(tracker_port) if tracker_port is not None else None  # None: dead reckoning
+    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, close_pose_source=True,
+                               start_pose=tuple(start), transaction_guard=transaction_guard)
 
 
 def register(app: typer.Typer) -> None:
@@ -177,10 +179,10 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.signals import Interrupted  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
-    from arcnav.maps import load_map, validate_pose, validate_scenario  # noqa: PLC0415
+    from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
-    from arcnav.planning.planner import PLANNERS, plan_query  # noqa: PLC0415
-    from arcnav.planning.problem import PlannerOptions, Query  # noqa: PLC0415
+    from arcnav.planning.planner import plan_query  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
     plant = plant or {}
@@ -200,36 +202,25 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             pass
 
     try:
-        if planner not in PLANNERS:
-            raise InputError("--planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+        check_planner(planner)
         m = load_map(map_path, resolution_m=resolution)
-        sc = m.scenario
-        if (start is None or goal is None) and sc is None:
-            raise InputError(map_path, "has no scenario: give --start X,Y,DEG and --goal X,Y,DEG")
-        s = _triple(start, "--start") if start is not None else tuple(sc.start)
-        g = _triple(goal, "--goal") if goal is not None else tuple(sc.goal)
-        if goal_tol is not None:
-            tol_xy, tol_th = _pair(goal_tol, "--goal-tol")
-        elif sc is not None and goal is None:
-            tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
-        else:
-            tol_xy, tol_th = 0.25, math.pi
-        validate_scenario(m, s, g, source=map_path)
-        lib, lib_name = _library(library)
+        q = resolve_query(m, map_path, start, goal, goal_tol)
+        s = q.start
+        lib, lib_name = library_flag(library)
         true_map = m
         if robot in SIMULATORS and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         popts = PlannerOptions(time_limit_s=time_limit)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name)
-        query = Query(s, g, tol_xy, min(tol_th, math.pi))
+        query = q
     except InputError as exc:
         if log_fh is not None:   # the log says what happened, even for bad input
             _early_log(log_fh, map_path, library, planner, header, "error", f"bad input: {exc.one_line()}", guard)
         raise
     console = Console(stderr=True)
     try:
-        with _spinner("planning ..."):
+        with spinner("planning ..."):
             ctx = env.context(())
             plan = plan_query(ctx, query, planner, map_name=map_path)
     except NoSolutionError as exc:
@@ -243,6 +234,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     state = exec_start(plan, opts)
     try:
+        bot: Any
         if robot == "sim":
             from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
 
@@ -264,7 +256,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
 
-    def on_cycle(rec: dict, st: Any) -> None:
+    def on_cycle(rec: Mapping[str, Any], st: Any) -> None:
         est = rec["estimate"]
         msg = (f"cycle {rec['cycle']:4d}  a3 {rec['command']['a3_deg']:+6.2f} {rec['command']['direction'][:3]}  "
                f"est ({est[0]:6.2f}, {est[1]:6.2f}, {math.degrees(est[2]):6.1f} deg)")
@@ -339,7 +331,7 @@ def _early_log(log_fh: Any, map_path: str, library: Path | None, planner: str, h
         pass
 
 
-def _why(fin: dict) -> str:
+def _why(fin: Mapping[str, Any]) -> str:
     """Why a run that did not succeed failed, in one line."""
     parts = []
     status = fin["status"]
@@ -357,7 +349,7 @@ def _why(fin: dict) -> str:
     return "; ".join(parts) or fin["reason"]
 
 
-def _summary(fin: dict, robot: str) -> None:
+def _summary(fin: Mapping[str, Any], robot: str) -> None:
     err = fin.get("final_error") or {}
     lines = [f"status: {fin['status']} ({fin['reason']})",
              f"cycles: {fin['cycles']}, replans: {fin['replans']}, contacts: {fin['contacts']}"]
