@@ -24,7 +24,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from arcnav.errors import InputError  # noqa: E402
-from arcnav.execution.model import Contact, CycleCommand, Fault  # noqa: E402
+from arcnav.execution.robot_interface import Contact, CycleCommand, Fault  # noqa: E402
 from arcnav.maps import load_map  # noqa: E402
 from arcnav.maps.ros import occupancy_values  # noqa: E402
 from arcnav.primitives.library import default_library_path, load_library  # noqa: E402

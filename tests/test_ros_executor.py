@@ -28,7 +28,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from arcnav.planning.plan import goal_reached  # noqa: E402
+from arcnav.planning.goal import GoalRegion  # noqa: E402
 from arcnav.ros import convert  # noqa: E402
 from arcnav.ros.executor_node import ExecutorNode  # noqa: E402
 from arcnav.ros.map_node import MapPublisherNode  # noqa: E402
@@ -99,7 +99,7 @@ def test_reaches_the_scenario_goal_through_a_hidden_obstacle(graph):
     res = _run(s, ex, n0)
     fin = res.final
     assert fin["status"] == "reached", fin["reason"]
-    assert goal_reached(sim.true_pose, goal, *TOL), sim.true_pose          # the simulator's truth, not the estimate
+    assert GoalRegion(goal, *TOL).contains(sim.true_pose), sim.true_pose          # the simulator's truth, not the estimate
     cycles = fin["cycles"]
     assert cycles >= 30
     assert len(w.estimates) - e0 == cycles + 1                            # the start, then one per cycle
@@ -130,7 +130,7 @@ def test_a_new_goal_during_a_run_replans_to_it(graph):
     res = _run(s, ex, n0)
     assert res.final["status"] == "reached", res.final["reason"]
     assert any(r.get("replan_reason") == "new goal" for r in res.records)
-    assert goal_reached(sim.true_pose, second, *TOL), sim.true_pose
+    assert GoalRegion(second, *TOL).contains(sim.true_pose), sim.true_pose
     assert len(ex.results) == n0 + 1                                      # one run, retargeted
 
 

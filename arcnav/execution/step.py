@@ -103,6 +103,7 @@ class ReplanReason(StrEnum):
     BLOCKED = "blocked"              # no next cycle is free from the estimate
     PLAN_ENDED = "plan ended"        # the plan ran out short of the goal
     GOAL_NOT_SURE = "goal not sure"  # the plan ran out inside the tolerance but not surely
+    NEW_GOAL = "new goal"            # the goal changed during the run (arcnav ros executor: a new goal_pose)
 
 
 @dataclass(frozen=True)

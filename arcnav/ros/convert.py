@@ -54,10 +54,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.execution.model import Contact, CycleCommand, Fault
+from arcnav.execution.robot_interface import Contact, CycleCommand, Fault
 from arcnav.maps import raster
 from arcnav.maps.model import Map
 from arcnav.maps.ros import grid_map
+from arcnav.primitives.control import Direction
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.viz import palette as pal
 from arcnav.viz.plan_geometry import circle_ring, plan_geometry
@@ -200,7 +201,7 @@ def resample_map(m: Map, resolution_m: float) -> Map:
 
 
 # -- poses ------------------------------------------------------------------------------------
-def pose_msg(pose: Sequence[float], frame_id: str, stamp: TimeMsg) -> PoseStamped:
+def pose_msg(pose: se2.PoseLike, frame_id: str, stamp: TimeMsg) -> PoseStamped:
     out = PoseStamped(header=Header(frame_id=frame_id, stamp=stamp))
     out.pose.position = Point(x=float(pose[0]), y=float(pose[1]), z=0.0)
     out.pose.orientation = yaw_to_quaternion(float(pose[2]))
@@ -345,7 +346,7 @@ def plan_markers(plan_doc: Mapping[str, Any], library: PrimitiveLibrary, frame_i
     return out
 
 
-def odometry_msg(pose: Sequence[float], cov3: NDArray[np.float64], frames: Frames, stamp: TimeMsg,
+def odometry_msg(pose: se2.PoseLike, cov3: NDArray[np.float64], frames: Frames, stamp: TimeMsg,
                  twist: Sequence[float] | None = None, twist_sigma: Sequence[float] | None = None) -> Odometry:
     """An estimate as ``nav_msgs/Odometry`` in the map frame, child ``base_link``.
 
@@ -448,7 +449,7 @@ def parse_gait_command(text: str) -> dict[str, Any]:
         raise InputError("gait_command", f"unknown action {action!r} (run, stop, release)")
     try:
         cmd = CycleCommand(cycle=int(d["cycle"]), a3_deg=float(d["a3_deg"]), k1=float(d["k1"]),
-                           direction=str(d["direction"]))
+                           direction=Direction(str(d["direction"])))
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError("gait_command", f"a run command needs cycle, a3_deg, k1, direction ({exc})") from None
     if not all(math.isfinite(v) for v in (cmd.a3_deg, cmd.k1)):
@@ -487,7 +488,7 @@ def parse_driver_report(text: str) -> dict[str, Any]:
 
 def _fault(d: Mapping[str, Any]) -> Fault:
     kind = str(d.get("kind", "bus"))
-    from arcnav.execution.model import FAULT_KINDS  # noqa: PLC0415
+    from arcnav.execution.robot_interface import FAULT_KINDS  # noqa: PLC0415
 
     if kind not in FAULT_KINDS:
         kind = "bus"

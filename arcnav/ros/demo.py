@@ -21,6 +21,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.maps import load_map
 from arcnav.maps.model import Map
@@ -121,8 +122,8 @@ def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, 
         assert sc is not None
         tp = g.sim.true_pose
         err = math.hypot(tp[0] - sc.goal[0], tp[1] - sc.goal[1])
-        from arcnav.planning.plan import goal_reached  # noqa: PLC0415
+        from arcnav.planning.goal import GoalRegion  # noqa: PLC0415
 
-        reached = bool(goal_reached(tp, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad))
+        reached = GoalRegion(se2.pose_tuple(sc.goal), sc.goal_tol_xy_m, sc.goal_tol_theta_rad).contains(tp)
         return DemoResult(final=final, planner_status=dict(g.planner.last_status), true_pose=tp, true_error_m=err,
                           true_reached=reached, wall_s=time.monotonic() - t0, estimates=g.executor.estimates_published)

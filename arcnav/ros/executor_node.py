@@ -62,9 +62,9 @@ from visualization_msgs.msg import MarkerArray
 from arcnav import se2
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate
-from arcnav.execution.model import Fault, Robot
+from arcnav.execution.robot_interface import Fault, Robot
 from arcnav.execution.runner import RunResult, _cycle_record, _final_record, header_record
-from arcnav.execution.step import ContextCache, ExecEnv, ExecState, ExecutorOptions, step
+from arcnav.execution.step import ContextCache, ExecEnv, ExecState, ExecutorOptions, ReplanReason, step
 from arcnav.execution.step import start as exec_start
 from arcnav.maps.validate import validate_pose, validate_scenario
 from arcnav.planning.plan import Plan, plan_to_dict
@@ -309,7 +309,8 @@ class ExecutorNode(Node):
             cache.footprints = self.libraries.footprints(lib_name)   # the library's footprints, shared by every map
             env = ExecEnv(m, lib, planner_options(values), str(values["planner"]), map_name=self.map_topic,
                           library_name=lib_name, cache=cache)
-            env.context(())
+            with self.libraries.building(lib_name):
+                env.context(())
         except InputError as exc:
             self._status("bad_input", f"map ignored: {exc.one_line()}")
             return
@@ -412,7 +413,7 @@ class ExecutorNode(Node):
         tol = goal_tolerance(read(self, PLANNER_PARAMS))
         q = Query(tuple(float(x) for x in state.estimate.pose), g, tol[0], min(tol[1], math.pi))  # type: ignore[arg-type]
         self._status("running", f"goal {goal_seq}: new goal, replanning", goal_seq=goal_seq)
-        return replace(state, query=q, pending_replan="new goal", counters=dict(state.counters, goal_replans=0))
+        return replace(state, query=q, pending_replan=ReplanReason.NEW_GOAL, counters=dict(state.counters, goal_replans=0))
 
     def _run(self, env: ExecEnv, plan: Plan, opts: ExecutorOptions, v: Mapping[str, Any], est0: Estimate,
              goal_seq: int) -> None:

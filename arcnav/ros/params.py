@@ -123,8 +123,7 @@ def planner_options(values: Mapping[str, Any]) -> PlannerOptions:
     """:class:`PlannerOptions` of the planner parameters (raises the planner's :class:`InputError`)."""
     return PlannerOptions(k1=float(values["k1"]), a3_step_deg=float(values["a3_step_deg"]),
                           backward=bool(values["backward"]), weight=float(values["weight"]),
-                          risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]),
-                          seed=int(values["seed"]))
+                          risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]))
 
 
 def goal_tolerance(values: Mapping[str, Any]) -> tuple[float, float]:

@@ -193,7 +193,7 @@ class PlannerNode(Node):
                          start=list(start.pose))
             t0 = time.perf_counter()
             plan = self.setup.plan(prep, start.pose, gfix.pose, goal_tolerance(values), str(values["planner"]),
-                                   self.map_topic)
+                                   self.map_topic, seed=int(values["seed"]))
             latency = time.perf_counter() - t0
         except InputError as exc:
             self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}", goal_seq=goal_seq, goal=list(gfix.pose))

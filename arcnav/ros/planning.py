@@ -61,6 +61,7 @@ class Libraries:
         self._lock = threading.Lock()
         self._libs: dict[str, tuple[PrimitiveLibrary, str]] = {}
         self._footprints: dict[str, dict] = {}
+        self._building: dict[str, threading.Lock] = {}
 
     def library(self, path: str) -> tuple[PrimitiveLibrary, str]:
         with self._lock:
@@ -73,6 +74,11 @@ class Libraries:
     def footprints(self, name: str) -> dict:
         with self._lock:
             return self._footprints.setdefault(name, {})
+
+    def building(self, name: str) -> threading.Lock:
+        """Held while a context of library ``name`` is prepared: a second node waits, then finds the footprints built."""
+        with self._lock:
+            return self._building.setdefault(name, threading.Lock())
 
 
 class PlanningSetup:
@@ -94,8 +100,9 @@ class PlanningSetup:
         if cur is not None and cur.map_seq == map_seq and cur.options == options and cur.library is lib:
             return cur
         t0 = time.perf_counter()
-        ctx = PlanningContext(m, lib, options, name, footprint_cache=self.libraries.footprints(name))
-        ctx.prepare()
+        with self.libraries.building(name):
+            ctx = PlanningContext(m, lib, options, name, footprint_cache=self.libraries.footprints(name))
+            ctx.prepare()
         prep = Prepared(ctx, m, options, lib, name, map_seq, time.perf_counter() - t0)
         log.info("planning context for map %d prepared in %.2f s", map_seq, prep.preparation_time_s)
         with self._lock:
@@ -109,7 +116,7 @@ class PlanningSetup:
 
     @staticmethod
     def plan(prep: Prepared, start: Sequence[float], goal: Sequence[float], tol: tuple[float, float], planner: str,
-             map_name: str) -> Plan:
+             map_name: str, seed: int = 0) -> Plan:
         """A verified plan from ``start`` to ``goal`` (InputError: bad start/goal; NoSolutionError: none)."""
         from arcnav.planning.planner import plan_query  # noqa: PLC0415  (imports ompl)
 
@@ -120,7 +127,7 @@ class PlanningSetup:
         if planner.startswith("ompl-"):
             from arcnav.planning import ompl_adapter  # noqa: PLC0415
 
-            ompl_adapter.set_seed(prep.options.seed)
+            ompl_adapter.set_seed(int(seed))
         return plan_query(prep.context, q, planner, map_name=map_name)
 
     @staticmethod
@@ -129,5 +136,5 @@ class PlanningSetup:
         out: dict[str, Any] = {}
         for st in plan.steps:
             if st.primitive not in out:
-                out[st.primitive] = prep.context.cycle_footprint(st.a3_deg, st.k1, st.direction)
+                out[st.primitive] = prep.context.cycles.footprint(st.control)
         return out

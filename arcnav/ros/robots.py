@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from arcnav import se2
-from arcnav.execution.model import Contact, CycleCommand, Fault, Observation, Robot, ShutdownReport
+from arcnav.execution.robot_interface import Contact, CycleCommand, Fault, Observation, Robot, ShutdownReport
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.robot.hardware import cycle_pose
 from arcnav.ros.convert import AntennaSpec, PoseFix

@@ -18,7 +18,7 @@ import logging
 import time
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
@@ -27,6 +27,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 __all__ = ["RosSession", "node_log"]
+
+N = TypeVar("N", bound=Node)
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +48,7 @@ class RosSession:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes: list[Node] = []
 
-    def add(self, node: Node) -> Node:
+    def add(self, node: N) -> N:
         self.nodes.append(node)
         self.executor.add_node(node)
         return node

@@ -38,7 +38,7 @@ from std_msgs.msg import String
 
 from arcnav import se2
 from arcnav.errors import InputError
-from arcnav.execution.model import Contact, CycleCommand, Observation
+from arcnav.execution.robot_interface import Contact, CycleCommand, Observation
 from arcnav.maps.model import Map
 from arcnav.ros import convert
 from arcnav.ros.params import Param, declare, read
