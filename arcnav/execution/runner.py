@@ -41,7 +41,8 @@ from arcnav.textio import LineLog, OutputError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "final_error", "write_unplanned_run"]
+__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "cycle_record", "final_record", "final_error",
+           "write_unplanned_run"]
 
 RUN_FORMAT = "arcnav.run"
 RUN_VERSION = 1
@@ -109,7 +110,8 @@ def _f_map(d: Mapping[str, Any]) -> dict[str, Any]:
     return {k: _f(v) for k, v in d.items()}
 
 
-def _cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: float) -> dict[str, Any]:
+def cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: float) -> dict[str, Any]:
+    """The log line of one cycle (``docs/run-format.md``); also for loops other than :func:`run` (``arcnav.ros``)."""
     last = state.last
     dev = last.get("deviation")
     rec: dict[str, Any] = {
@@ -176,9 +178,10 @@ def _shutdown_text(report: ShutdownReport | None) -> str:
     return f"robot stopped, torque off on all {report.confirmed_off} servos"
 
 
-def _final_record(state: ExecState, status: str, reason: str, cycles: int, contacts: int,
-                  true_pose: PoseLike | None, robot: Any, faults: Sequence[Fault] = (),
-                  shutdown: ShutdownReport | None = None) -> dict[str, Any]:
+def final_record(state: ExecState, status: str, reason: str, cycles: int, contacts: int,
+                 true_pose: PoseLike | None, robot: Any, faults: Sequence[Fault] = (),
+                 shutdown: ShutdownReport | None = None) -> dict[str, Any]:
+    """The log's last line (``docs/run-format.md``); also for loops other than :func:`run` (``arcnav.ros``)."""
     q = state.query
     rec: dict[str, Any] = {
         "type": "final", "status": status, "reason": reason, "cycles": int(cycles), "replans": int(state.replans),
@@ -255,7 +258,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
             t0 = time.perf_counter()
             state, nxt = step(state, obs, env, opts)
             dt = time.perf_counter() - t0
-            rec = _cycle_record(cmd.control, obs, state, dt)
+            rec = cycle_record(cmd.control, obs, state, dt)
             out.write(rec)
             records.append(rec)
             if on_cycle is not None:
@@ -285,7 +288,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
                 report = ShutdownReport(may_be_powered=("all (release failed)",), notes=(str(exc),))
             if status in ("interrupted", "error") or (report is not None and not report.ok):
                 reason = f"{reason}; {_shutdown_text(report)}"
-            final = _final_record(state, status, reason, cycles, contacts, true_pose, robot, faults, report)
+            final = final_record(state, status, reason, cycles, contacts, true_pose, robot, faults, report)
             pending = sys.exc_info()[1]
             if pending is not None:   # the CLI reports the outcome of the shutdown with the exception
                 with contextlib.suppress(AttributeError, TypeError):

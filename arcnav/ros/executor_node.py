@@ -63,7 +63,7 @@ from arcnav import se2
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate
 from arcnav.execution.robot_interface import Fault, Robot
-from arcnav.execution.runner import RunResult, _cycle_record, _final_record, header_record
+from arcnav.execution.runner import RunResult, cycle_record, final_record, header_record
 from arcnav.execution.step import ContextCache, ExecEnv, ExecState, ExecutorOptions, ReplanReason, step
 from arcnav.execution.step import start as exec_start
 from arcnav.maps.validate import validate_pose, validate_scenario
@@ -457,7 +457,7 @@ class ExecutorNode(Node):
                     state = self._retarget(state, env, *newer)
                 t0 = time.perf_counter()
                 state, nxt = step(state, obs, env, opts)
-                rec = _cycle_record(cmd.control, obs, state, time.perf_counter() - t0)
+                rec = cycle_record(cmd.control, obs, state, time.perf_counter() - t0)
                 records.append(rec)
                 self._emit_log(log_fh, rec)
                 self._publish_estimate(state.estimate, prev, obs.fraction)
@@ -494,7 +494,7 @@ class ExecutorNode(Node):
                     if report is not None and not report.ok:
                         reason += f", but servo(s) {', '.join(report.may_be_powered)} may still be powered"
             self._topic_robot = None
-            final = _final_record(state, status, reason, cycles, contacts, None, robot, faults, report)
+            final = final_record(state, status, reason, cycles, contacts, None, robot, faults, report)
             self._emit_log(log_fh, final)
             if log_fh is not None:
                 log_fh.close()
