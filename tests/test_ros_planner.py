@@ -210,6 +210,10 @@ def test_parameters_are_declared_with_descriptions_and_checked(graph):
     res = planner.set_parameters([Parameter("planner", value="dijkstra")])[0]  # not a planner
     assert not res.successful and "dijkstra" in res.reason
     assert planner.get_parameter("weight").value == 1.5
+    # a valid change prepares the last map again with it, before the next goal
+    assert planner.set_parameters([Parameter("weight", value=2.0)])[0].successful
+    assert s.spin(lambda: (p := planner.setup.prepared) is not None and p.options.weight == 2.0, 30)
+    assert planner.last_status["state"] == "ready"
 
 
 def test_odom_goal_is_placed_by_the_fixed_transform():

@@ -157,6 +157,7 @@ class ExecutorNode(Node):
         for t in tables:
             declare(self, t)
         self.add_on_set_parameters_callback(validator(self, tables))
+        self.add_post_set_parameters_callback(self._on_params_set)
         v = read(self, EXECUTOR_PARAMS)
         self._check_static(v)
         self.frames = frames_of(read(self, FRAME_PARAMS))
@@ -217,6 +218,14 @@ class ExecutorNode(Node):
         _deg3(v["pose_sigma"])
 
     # -- callbacks: hand over, never block ---------------------------------------------------------
+    def _on_params_set(self, params: list[Any]) -> None:
+        """A planner parameter changed: prepare the last map again with it (after the run in progress, if any)."""
+        if {p.name for p in params} & {p.name for p in PLANNER_PARAMS}:
+            with self._cond:
+                if self._map_msg is not None:
+                    self._map_seq += 1
+                    self._cond.notify_all()
+
     def _on_map(self, msg: OccupancyGrid) -> None:
         with self._cond:
             self._map_msg = msg
@@ -312,7 +321,7 @@ class ExecutorNode(Node):
             with self.libraries.building(lib_name):
                 env.context(())
         except InputError as exc:
-            self._status("bad_input", f"map ignored: {exc.one_line()}")
+            self._status("bad_input", f"map {seq} not prepared: {exc.one_line()}")
             return
         self._env = (seq, env)
         v = read(self, EXECUTOR_PARAMS)

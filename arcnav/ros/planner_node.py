@@ -81,6 +81,7 @@ class PlannerNode(Node):
         for table in (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS):
             declare(self, table)
         self.add_on_set_parameters_callback(validator(self, (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS)))
+        self.add_post_set_parameters_callback(self._on_params_set)
         topics = read(self, TOPIC_PARAMS)
         self.setup = PlanningSetup(libraries)
         self._cond = threading.Condition()
@@ -107,6 +108,14 @@ class PlannerNode(Node):
         self._worker.start()
 
     # -- callbacks (executor thread): parse, hand over, never block ---------------------------------
+    def _on_params_set(self, params: list[Any]) -> None:
+        """A planner parameter changed: prepare the last map again with it (the worker does, before the next goal)."""
+        if {p.name for p in params} & {p.name for p in PLANNER_PARAMS}:
+            with self._cond:
+                if self._map_msg is not None:
+                    self._map_seq += 1
+                    self._cond.notify_all()
+
     def _on_map(self, msg: OccupancyGrid) -> None:
         with self._cond:
             self._map_msg = msg
@@ -163,7 +172,7 @@ class PlannerNode(Node):
             self._maps = (seq, m)
             prep = self.setup.prepare(m, seq, str(values["library"]), planner_options(values))
         except InputError as exc:
-            self._status("bad_input", f"map ignored: {exc.one_line()}")
+            self._status("bad_input", f"map {seq} not prepared: {exc.one_line()}")
             return
         self._status("ready", f"map {seq} prepared in {prep.preparation_time_s:.2f} s", preparation_time_s=prep.preparation_time_s)
 
