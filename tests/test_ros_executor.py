@@ -167,7 +167,8 @@ def test_a_driver_that_never_answers_is_a_fault(graph):
     ns = f"/t{os.getpid()}_nodriver"
     kw = {"namespace": ns, "context": s.context}
     mp = s.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=str(MAP))], **kw))
-    ex = s.add(ExecutorNode(parameter_overrides=[Parameter("pose_topic", value=""), Parameter("start_timeout_s", value=0.3)],
+    ex = s.add(ExecutorNode(parameter_overrides=[Parameter("pose_topic", value=""), Parameter("start_timeout_s", value=0.3),
+                                                 Parameter("risk", value=1.0)],   # the graph's footprints serve
                             libraries=graph[1].libraries, **kw))
     w = Watcher(s, ns)
     assert s.spin(lambda: ex.last_status.get("state") == "ready", 60), ex.last_status

@@ -8,6 +8,7 @@ resolution) within 1e-6: the message reader and the file reader are different co
 from __future__ import annotations
 
 import array
+import functools
 import json
 import math
 import os
@@ -45,6 +46,7 @@ GOAL = (-4.0, -1.0, 0.0)
 pytestmark = pytest.mark.skipif(not WAREHOUSE.exists(), reason="shared real maps not present")
 
 
+@functools.lru_cache(maxsize=2)
 def map_server_grid(yaml_path: Path, frame: str = "map") -> OccupancyGrid:
     """The OccupancyGrid nav2_map_server publishes for a trinary map (its own rule, from the image)."""
     import yaml

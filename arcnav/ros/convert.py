@@ -25,13 +25,15 @@ strain gauge at the base measures), clipped to its length; otherwise at its tip.
 Gait commands (``std_msgs/String`` JSON, for a robot whose servo driver is another
 node; :func:`gait_command` / :func:`parse_driver_report`):
 
-* executor -> driver: ``{"action": "run", "cycle", "a3_deg", "k1", "direction", "period_s"}``
-  runs one gait cycle; ``{"action": "stop", "cycle", "reason"}`` holds the shape at once
-  (mid-cycle too); ``{"action": "release", "reason"}`` stops and turns torque off.
-* driver -> executor: ``{"cycle", "state": "started", "t_start"}`` when a cycle starts and
-  ``{"cycle", "state": "done", "completed", "fraction", "t_start", "t_end", "faults": [...]}``
-  when it ends (``t_*`` ROS time in seconds; each fault ``{"kind", "message", "servo_id",
-  "joint", "action": "stop" | "warn"}`` as in the run log).
+* executor -> driver: ``{"action": "run", "cycle", "a3_deg", "k1", "direction", "period_s",
+  "run"}`` runs one gait cycle (``cycle`` counts from 0 in each run, ``run`` numbers the runs);
+  ``{"action": "stop", "cycle", "reason"}`` holds the shape at once (mid-cycle too);
+  ``{"action": "release", "reason"}`` stops and turns torque off.
+* driver -> executor: ``{"cycle", "run", "state": "started", "t_start"}`` when a cycle starts and
+  ``{"cycle", "run", "state": "done", "completed", "fraction", "t_start", "t_end", "faults": [...]}``
+  when it ends: ``run`` echoed from the command (a report without it is matched by cycle only),
+  ``t_*`` ROS time in seconds, each fault ``{"kind", "message", "servo_id", "joint", "action":
+  "stop" | "warn"}`` as in the run log.
 """
 from __future__ import annotations
 
@@ -421,10 +423,13 @@ def wrench_msg(spec: AntennaSpec, contact: Contact | None, frame_id: str, stamp:
 
 
 # -- gait commands ----------------------------------------------------------------------------
-def gait_command(cmd: CycleCommand, period_s: float) -> str:
-    """The JSON of a ``run`` command (module doc)."""
-    return json.dumps({"action": "run", "cycle": int(cmd.cycle), "a3_deg": float(cmd.a3_deg), "k1": float(cmd.k1),
-                       "direction": cmd.direction, "period_s": float(period_s)})
+def gait_command(cmd: CycleCommand, period_s: float, run: int | None = None) -> str:
+    """The JSON of a ``run`` command (module doc); ``run`` numbers the executor's runs (cycles restart at 0)."""
+    d: dict[str, Any] = {"action": "run", "cycle": int(cmd.cycle), "a3_deg": float(cmd.a3_deg), "k1": float(cmd.k1),
+                         "direction": str(cmd.direction), "period_s": float(period_s)}
+    if run is not None:
+        d["run"] = int(run)
+    return json.dumps(d)
 
 
 def stop_command(action: str, cycle: int | None, reason: str) -> str:
@@ -454,13 +459,18 @@ def parse_gait_command(text: str) -> dict[str, Any]:
         raise InputError("gait_command", f"a run command needs cycle, a3_deg, k1, direction ({exc})") from None
     if not all(math.isfinite(v) for v in (cmd.a3_deg, cmd.k1)):
         raise InputError("gait_command", "a3_deg and k1 must be finite")
-    return {"action": "run", "command": cmd, "period_s": d.get("period_s")}
+    return {"action": "run", "command": cmd, "period_s": d.get("period_s"), "run": d.get("run")}
 
 
 def driver_report(cycle: int, state: str, t_start: float, t_end: float | None = None, completed: bool = True,
-                  fraction: float = 1.0, faults: Sequence[Fault] = ()) -> str:
-    """The JSON a driver publishes when a cycle starts (``state="started"``) or ends (``"done"``)."""
+                  fraction: float = 1.0, faults: Sequence[Fault] = (), run: int | None = None) -> str:
+    """The JSON a driver publishes when a cycle starts (``state="started"``) or ends (``"done"``).
+
+    ``run``: the command's ``run``, echoed (so a late report of an earlier run is never taken for this one's).
+    """
     d: dict[str, Any] = {"cycle": int(cycle), "state": state, "t_start": float(t_start)}
+    if run is not None:
+        d["run"] = int(run)
     if state == "done":
         d.update(completed=bool(completed), fraction=float(fraction), t_end=float(t_end if t_end is not None else t_start),
                  faults=[f.as_dict() for f in faults])
@@ -473,7 +483,8 @@ def parse_driver_report(text: str) -> dict[str, Any]:
         d = json.loads(text)
         cycle = int(d["cycle"])
         state = str(d["state"])
-        out: dict[str, Any] = {"cycle": cycle, "state": state, "t_start": float(d.get("t_start", math.nan))}
+        out: dict[str, Any] = {"cycle": cycle, "state": state, "t_start": float(d.get("t_start", math.nan)),
+                               "run": None if d.get("run") is None else int(d["run"])}
         if state == "done":
             frac = float(d.get("fraction", 1.0))
             out.update(completed=bool(d.get("completed", True)), fraction=min(max(frac, 0.0), 1.0),

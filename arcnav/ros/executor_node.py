@@ -135,7 +135,7 @@ EXECUTOR_PARAMS: tuple[Param, ...] = (
     Param("contact_radius_m", 0.2, "Radius of the obstacle disc added per antenna contact (m).", lo=1e-3),
     Param("backoff_cycles", 2, "Straight backward cycles after a contact.", lo=0),
     Param("goal_margin_sigma", 2.0, "The goal counts as reached this many sigma inside the tolerance.", lo=0.0),
-    Param("log_path", "", "Also write each run's arcnav.run log (JSON lines) to this file; empty: none."),
+    Param("log_path", "", "Also write each run's arcnav.run log (JSON lines) to this file (each run replaces it); empty: none."),
     Param("rrd_path", "", "Write a Rerun recording of each run here when it ends; empty: none."),
 )
 
@@ -360,7 +360,7 @@ class ExecutorNode(Node):
             robot = TopicRobot(lib, lambda text: self.pub_cmd.publish(String(data=text)), self.now_s, self.abort, self.pose,
                                self.contacts, start, start_timeout_s=float(v["start_timeout_s"]),
                                cycle_timeout_s=float(v["cycle_timeout_s"]) or None, pose_wait_s=float(v["pose_wait_s"]),
-                               command_topic=self.pub_cmd.topic_name)
+                               command_topic=self.pub_cmd.topic_name, run_id=len(self.results))
             self._topic_robot = robot
             return robot
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415

@@ -284,7 +284,8 @@ class TopicRobot:
     def __init__(self, library: PrimitiveLibrary, publish: Callable[[str], None], now_s: Callable[[], float],
                  abort: AbortFlag, pose: PoseMonitor | None, contacts: ContactMonitor | None,
                  start_pose: Sequence[float], *, start_timeout_s: float = 2.0, cycle_timeout_s: float | None = None,
-                 pose_wait_s: float = 0.5, contact_grace_s: float = 0.1, command_topic: str = "gait_command") -> None:
+                 pose_wait_s: float = 0.5, contact_grace_s: float = 0.1, command_topic: str = "gait_command",
+                 run_id: int | None = None) -> None:
         from arcnav.ros.convert import gait_command, stop_command  # noqa: PLC0415
 
         self._gait_command, self._stop_command = gait_command, stop_command
@@ -300,6 +301,7 @@ class TopicRobot:
         self.pose_wait_s = float(pose_wait_s)
         self.contact_grace_s = float(contact_grace_s)
         self.command_topic = command_topic
+        self.run_id = run_id
         self.reports = _Reports()
         self._estimate = tuple(float(v) for v in start_pose)
         self._last_cycle: int | None = None
@@ -307,7 +309,12 @@ class TopicRobot:
         self.dead_reckoned_cycles = 0
 
     def on_report(self, rep: dict[str, Any]) -> None:
-        """A parsed driver report (:func:`arcnav.ros.convert.parse_driver_report`), from the subscription."""
+        """A parsed driver report (:func:`arcnav.ros.convert.parse_driver_report`), from the subscription.
+
+        A report that names another run (a late one of an earlier run) is dropped.
+        """
+        if rep.get("run") is not None and self.run_id is not None and rep["run"] != self.run_id:
+            return
         self.reports.add(rep)
 
     def set_pose(self, pose: Sequence[float]) -> None:
@@ -318,7 +325,7 @@ class TopicRobot:
         cycle_pose(self.library, command, 1.0)   # validates the command before anything moves
         start_pose = self._estimate
         self._last_cycle = command.cycle
-        self.publish(self._gait_command(command, self.period_s))
+        self.publish(self._gait_command(command, self.period_s, self.run_id))
         started = self.reports.wait(command.cycle, "started", self.start_timeout_s, self.abort)
         if started is None:
             msg = (f"the gait driver did not start cycle {command.cycle} within {self.start_timeout_s:g} s "

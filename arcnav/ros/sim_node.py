@@ -218,19 +218,19 @@ class SimRobotNode(Node):
             if item is None:
                 return
             try:
-                self._cycle(item["command"])
+                self._cycle(item["command"], item.get("run"))
             except Exception as exc:  # noqa: BLE001  (a driver reports, it does not die)
                 log.exception("sim cycle")
                 self.get_logger().error(f"cycle failed: {exc}")
 
-    def _cycle(self, cmd: CycleCommand) -> None:
+    def _cycle(self, cmd: CycleCommand, run: int | None = None) -> None:
         self._stop_cycle.clear()
         if self.released:
             self.released = False
             self.get_logger().info("re-engaged after a release")
         start = np.array(self.true_pose)
         t_start = self.now_s()
-        self.pub_status.publish(String(data=convert.driver_report(cmd.cycle, "started", t_start)))
+        self.pub_status.publish(String(data=convert.driver_report(cmd.cycle, "started", t_start, run=run)))
         obs: Observation = self.robot.execute(cmd)
         true_end = np.asarray(obs.true_pose if obs.true_pose is not None else start, dtype=float)
         tracks = getattr(self.robot, "true_poses", None)
@@ -277,7 +277,7 @@ class SimRobotNode(Node):
         self._publish_wrenches(t_end, contacts)
         self._publish_pose(t_end)
         self.pub_status.publish(String(data=convert.driver_report(cmd.cycle, "done", t_start, t_end, completed, fraction,
-                                                                  obs.faults)))
+                                                                  obs.faults, run=run)))
 
     def shutdown(self) -> None:
         self._stop_cycle.set()
