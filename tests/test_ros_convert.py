@@ -214,3 +214,19 @@ def test_contacts_of_a_cycle_are_rising_edges_in_its_window():
     assert [c.phase for c in cs] == pytest.approx([0.25, 0.4])        # stamp / window x the fraction that ran
     assert cs[0].pose_at_contact == (1.0, 2.0, 0.0)                   # the pose topic's fix at the stamp
     assert cs[1].force_n == 2.0
+
+
+def test_reports_of_another_run_are_dropped():
+    from arcnav.ros.robots import AbortFlag, TopicRobot
+
+    lib = load_library(default_library_path())
+    sent: list[str] = []
+    robot = TopicRobot(lib, sent.append, lambda: 0.0, AbortFlag(), None, None, (0.0, 0.0, 0.0), run_id=2,
+                       start_timeout_s=0.05)
+    cmd = CycleCommand(0, 0.0, 0.0, "forward")
+    robot.on_report(convert.parse_driver_report(convert.driver_report(0, "started", 1.0, run=1)))   # a late one
+    obs = robot.execute(cmd)
+    assert json.loads(sent[0])["run"] == 2 and json.loads(sent[0])["cycle"] == 0
+    assert not obs.completed and obs.faults[0].kind == "bus"          # the earlier run's report did not count
+    assert json.loads(sent[-1])["action"] == "stop"
+    assert convert.parse_gait_command(sent[0])["run"] == 2

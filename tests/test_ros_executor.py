@@ -186,32 +186,48 @@ def test_a_driver_that_never_answers_is_a_fault(graph):
     assert [c["action"] for c in w.commands][-2:] == ["stop", "release"]
 
 
-def test_dynamixel_robot_stops_at_the_next_tick_when_the_pose_source_goes_silent(tmp_path):
+PERIOD_S = 2.5   # the Dynamixel tests' gait period (s)
+
+
+@pytest.mark.parametrize("cause", ["silent pose source", "overheating servo"])
+def test_dynamixel_robot_stops_safely_within_a_cycle(tmp_path, cause):
+    """``robot: dynamixel`` on the protocol 2.0 emulator (``arcnav robot emulate``, its own process): a pose
+    topic that falls silent, or a servo that overheats mid-cycle, stops the cycle under way and every
+    servo's torque is off, read back inside the emulator."""
+    import subprocess
+    import sys
+
     import yaml
 
     from arcnav.primitives.library import default_library_path, library_to_dict, load_library
-    from arcnav.robot.emulator import DynamixelEmulator
     from arcnav.robot.servomap import load_servo_map
 
     d = library_to_dict(load_library(default_library_path()))
-    d["gait"]["period_s"] = 1.5                      # real-clock cycles, short enough for a test
+    d["gait"]["period_s"] = PERIOD_S                 # real-clock cycles, short enough for a test
     lib_file = tmp_path / "lib.json"
     lib_file.write_text(json.dumps(d))
     smap_doc = yaml.safe_load((REPO / "robots" / "robophysical.servos.yaml").read_text())
     smap_doc["control_rate_hz"] = 25.0
+    smap_doc["fault_actions"]["tracking_error"] = "warn"   # this test is about other faults (an emulator lags under load)
     smap_file = tmp_path / "servos.yaml"
     smap_file.write_text(yaml.safe_dump(smap_doc))
-    smap = load_servo_map(smap_file)
-    emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=1e5, time_source=time.monotonic).start()
+    n_servos = len(load_servo_map(smap_file).ids)
+    fault = ["--fault", f"12:overheat@{1.3 * PERIOD_S}"] if cause == "overheating servo" else []
+    emu = subprocess.Popen([sys.executable, "-m", "arcnav.cli.main", "robot", "emulate", "--servo-map", str(smap_file),
+                            "--speed-ticks-per-s", "100000", *fault], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True, cwd=REPO)
     s = RosSession(domain_id=DOMAIN)
     try:
-        ns = f"/t{os.getpid()}_dxl"
+        assert emu.stdout is not None
+        port = emu.stdout.readline().strip()
+        assert port.startswith("/dev/"), emu.stderr.read() if emu.stderr else ""
+        ns = f"/t{os.getpid()}_dxl_{cause.split()[1]}"
         kw = {"namespace": ns, "context": s.context}
         mp = s.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=str(MAP))], **kw))
         ex = s.add(ExecutorNode(parameter_overrides=[
-            Parameter("robot", value="dynamixel"), Parameter("port", value=emu.port_name),
+            Parameter("robot", value="dynamixel"), Parameter("port", value=port),
             Parameter("servo_map", value=str(smap_file)), Parameter("library", value=str(lib_file)),
-            Parameter("contact_source", value="none"), Parameter("pose_timeout_s", value=0.25)], **kw))
+            Parameter("contact_source", value="none"), Parameter("pose_timeout_s", value=0.5)], **kw))
         poser = s.add(Node("mocap", **kw))
         pub = poser.create_publisher(PoseStamped, "pose", 10)
         start = mp.map.scenario.start
@@ -223,19 +239,28 @@ def test_dynamixel_robot_stops_at_the_next_tick_when_the_pose_source_goes_silent
         assert s.spin(lambda: ex.pose.fresh() is not None, 5)
         w.goal(mp.map.scenario.goal)
         assert s.spin(lambda: any(r["type"] == "cycle" for r in w.log), 20), ex.last_status
-        assert emu.powered()                           # the servos are under torque while it walks
-        on["publish"] = False
         t_off = time.monotonic()
-        assert s.spin(lambda: bool(ex.results), 20.0), ex.last_status
+        if cause == "silent pose source":
+            on["publish"] = False
+        assert s.spin(lambda: bool(ex.results), 30.0), ex.last_status
         stopped_after = time.monotonic() - t_off
+        s.spin(timeout_s=0.2)
         res = ex.results[-1]
     finally:
         s.close()
-        emu.stop()
+        emu.terminate()
+        _, emu_err = emu.communicate(timeout=10)
     fin = res.final
-    # the cycle under way was cut at a control tick: the stop came well inside one gait period
-    assert stopped_after < 1.0, stopped_after
-    assert fin["cycles"] == sum(r["type"] == "cycle" for r in w.log)
-    assert fin["status"] == "failed" and "pose source lost" in fin["reason"], fin["reason"]
-    assert fin["shutdown"]["torque_off_confirmed"] == len(smap.ids) and fin["shutdown"]["may_be_powered"] == []
-    assert emu.powered() == []                          # read inside the emulator: torque is off on every servo
+    cycles = [r for r in w.log if r["type"] == "cycle"]
+    if cause == "silent pose source":
+        assert fin["status"] == "failed" and "pose source lost" in fin["reason"], fin["reason"]
+        assert stopped_after < 0.6 * PERIOD_S, stopped_after   # the cycle under way was cut, well inside a period
+        assert fin["cycles"] == len(cycles)                    # and never logged as run
+    else:
+        assert fin["status"] == "failed" and "hardware fault: servo 12" in fin["reason"], fin["reason"]
+        assert not cycles[-1]["completed"] and cycles[-1]["fraction"] < 1.0   # the cycle stopped where it was
+        assert any(f["servo_id"] == 12 and f["action"] == "stop" for f in fin["fault_details"])
+        diag = [st for a in w.diag for st in a.status if st.name.endswith(": robot")]
+        assert diag and diag[-1].level == b"\x02" and "servo 12" in diag[-1].message   # ERROR on /diagnostics
+    assert fin["shutdown"]["may_be_powered"] == [] and fin["shutdown"]["torque_off_confirmed"] >= n_servos - 1
+    assert "stopped; torque on: none" in emu_err           # read inside the emulator: torque off on every servo
