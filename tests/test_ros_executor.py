@@ -15,6 +15,7 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")  # skipped only where the ROS extra is truly missing
@@ -184,6 +185,40 @@ def test_a_driver_that_never_answers_is_a_fault(graph):
     assert "did not start cycle 0" in res.final["reason"]
     assert res.final["faults"] and res.final["fault_details"][0]["kind"] == "bus"
     assert [c["action"] for c in w.commands][-2:] == ["stop", "release"]
+
+
+def test_an_odometry_pose_source_feeds_every_cycle(graph):
+    """``pose_type: odometry`` on both ends (a localisation node's ``nav_msgs/Odometry``): each cycle's
+    observation is the driver's pose after it, with the message's own covariance as its sigma."""
+    s, ex0, _, _ = graph
+    ns = f"/t{os.getpid()}_odom"
+    kw = {"namespace": ns, "context": s.context}
+    odom = [Parameter("pose_type", value="odometry")]
+    s.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=str(MAP))], **kw))
+    sim = s.add(SimRobotNode(parameter_overrides=odom + [Parameter("world", value=str(MAP)), Parameter("time_scale", value=200.0),
+                                                         Parameter("seed", value=4),
+                                                         Parameter("tracker_sigma", value=[0.004, 0.004, 0.5])], **kw))
+    ex = s.add(ExecutorNode(parameter_overrides=odom + TOL_PARAMS, libraries=ex0.libraries, **kw))
+    w = Watcher(s, ns)
+    published: list[tuple[float, float, float]] = []
+    w.node.create_subscription(Odometry, "pose", lambda m: published.append(
+        convert.pose_from_msg(m, convert.Frames(), 0.0).pose), 1000)
+    assert s.spin(lambda: ex.last_status.get("state") == "ready", 60), ex.last_status
+    assert s.spin(lambda: ex.pose.fresh() is not None, 5)
+    goal = (5.0, 3.5, 0.0)
+    w.goal(goal)
+    res = _run(s, ex, 0)
+    assert res.final["status"] == "reached", res.final["reason"]
+    assert GoalRegion(goal, *TOL).contains(sim.true_pose), sim.true_pose
+    cycles = [r for r in w.log if r["type"] == "cycle"]
+    assert len(cycles) == res.final["cycles"] >= 3
+    pub = np.array(published)
+    for r in cycles:                                   # each observation is one of the Odometry poses, not dead reckoning
+        z = r["observed_pose"]
+        assert z is not None
+        assert np.abs(pub - np.array(z)).max(axis=1).min() < 1e-9, r["cycle"]
+    fix = ex.pose.fresh()
+    assert fix is not None and fix.sigma == pytest.approx([0.004, 0.004, math.radians(0.5)], rel=1e-6)
 
 
 PERIOD_S = 2.5   # the Dynamixel tests' gait period (s)
