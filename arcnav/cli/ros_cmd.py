@@ -48,7 +48,7 @@ def _session(args: list[str]) -> Any:
 
 def _serve(args: list[str], make: Callable[[Any], list[Any]]) -> None:
     """Start the nodes ``make(session)`` builds and spin until SIGINT/SIGTERM (then stop safely)."""
-    from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
+    from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
 
     session = _session(_ros_args(args))
     nodes: list[Any] = []
@@ -133,8 +133,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """The simulated graph in one process: map, planner, simulated robot, executor, a goal; then a summary."""
         from arcnav.cli.args import check_number, check_outputs  # noqa: PLC0415
-        from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
         from arcnav.ros import require_ros  # noqa: PLC0415
+        from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
 
         check_number("--time-scale", time_scale, positive=True)
         check_number("--timeout", timeout, positive=True)

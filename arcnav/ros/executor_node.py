@@ -64,11 +64,12 @@ from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate
 from arcnav.execution.robot_interface import Fault, Robot
 from arcnav.execution.runner import RunResult, cycle_record, final_record, header_record
-from arcnav.execution.step import ContextCache, ExecEnv, ExecState, ExecutorOptions, ReplanReason, step
+from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, ReplanReason, step
 from arcnav.execution.step import start as exec_start
 from arcnav.maps.validate import validate_pose, validate_scenario
 from arcnav.planning.plan import Plan, plan_to_dict
 from arcnav.planning.problem import Query
+from arcnav.planning.service import Planner
 from arcnav.ros import convert
 from arcnav.ros.params import (
     FRAME_PARAMS,
@@ -314,10 +315,13 @@ class ExecutorNode(Node):
             if values["resolution_m"] > 0:
                 m = convert.resample_map(m, float(values["resolution_m"]))
             lib, lib_name = self.libraries.library(str(values["library"]))
-            cache = ContextCache()
-            cache.footprints = self.libraries.footprints(lib_name)   # the library's footprints, shared by every map
-            env = ExecEnv(m, lib, planner_options(values), str(values["planner"]), map_name=self.map_topic,
-                          library_name=lib_name, cache=cache)
+            opts = planner_options(values)
+            # the executor's own service (a context per working map, the contact discs' maps not cached on
+            # disk), with the library's footprints shared by every map and by the other nodes of the process
+            service = Planner(lib, opts, lib_name, max_contexts=4, cache_map_fields=False,
+                              footprint_cache=self.libraries.footprints(lib_name))
+            env = ExecEnv(m, lib, opts, str(values["planner"]), map_name=self.map_topic, library_name=lib_name,
+                          planner_service=service)
             with self.libraries.building(lib_name):
                 env.context(())
         except InputError as exc:

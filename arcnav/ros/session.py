@@ -1,7 +1,7 @@
 """One ROS 2 context per process: init, nodes, spinning, shutdown.
 
 rclpy's own signal handlers are not installed (``SignalHandlerOptions.NO``): the CLI's
-:class:`~arcnav.execution.signals.SignalGuard` turns SIGINT and SIGTERM into one safe stop,
+:class:`~arcnav.signals.SignalGuard` turns SIGINT and SIGTERM into one safe stop,
 as ``arcnav run`` does. :meth:`RosSession.spin` therefore waits in short slices, each inside
 the guard's ``critical()`` block, so a signal is raised within ``slice_s`` and only between
 slices (never inside rclpy's C++), and the nodes' own shutdown (stop the robot, release it,
