@@ -62,17 +62,22 @@ class Planner:
         Keep each map's distance field in ``disk_cache`` too (keyed by the map's content): right
         for map files planned on again and again, wrong for maps made on the fly (the executor's
         maps with contact discs), which would fill the cache with entries never read again.
+    footprint_cache : dict, optional
+        The library's swept footprints (they depend on the library and the margin only), to share
+        with other services of the same library (``arcnav.ros``: the planner and executor nodes of
+        one process); default: this service's own.
     """
 
     def __init__(self, library: PrimitiveLibrary, options: PlannerOptions | None = None, library_name: str = "",
-                 disk_cache: DiskCache | None = None, max_contexts: int = 4, cache_map_fields: bool = True) -> None:
+                 disk_cache: DiskCache | None = None, max_contexts: int = 4, cache_map_fields: bool = True,
+                 footprint_cache: dict[Any, Any] | None = None) -> None:
         self.library = library
         self.options = options or PlannerOptions()
         self.library_name = library_name
         self.disk_cache = disk_cache
         self.max_contexts = max(1, int(max_contexts))
         self.cache_map_fields = bool(cache_map_fields)
-        self._footprints: dict[Any, Any] = {}
+        self._footprints: dict[Any, Any] = footprint_cache if footprint_cache is not None else {}
         self._preps: dict[tuple[Any, ...], Prep] = {}   # by the options the preparation depends on
         self._contexts: OrderedDict[tuple[Hashable, PlannerOptions], PlanningContext] = OrderedDict()
         self._maps: dict[Hashable, Map] = {}   # keeps a map alive while its key (its id) is in use
