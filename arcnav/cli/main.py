@@ -55,6 +55,8 @@ def build_app() -> typer.Typer:
     run_cmd.register(app)
     from arcnav.cli import sim_cmd  # noqa: PLC0415  (the MuJoCo plant; imports mujoco only when run)
     sim_cmd.register(app)
+    from arcnav.cli import eval_cmd  # noqa: PLC0415  (sweeps: imports dask and pyarrow only when run)
+    eval_cmd.register(app)
     return app
 
 

@@ -1,0 +1,323 @@
+"""A sweep on ``dask.distributed``: submit the tasks, collect rows as they finish, retry tasks whose worker died.
+
+:func:`connect` gives a :class:`Cluster`: by default a ``LocalCluster`` on this machine (one worker
+process per core, one thread each, listening on 127.0.0.1 only, no dashboard), or a client of an
+existing scheduler (``--scheduler tcp://HOST:8786``, or the scheduler file a SLURM job wrote). Every
+worker gets :class:`EvalWorkerPlugin`, which keeps a :class:`~arcnav.eval.task.TaskCache` per worker
+process, so the tasks of one map share its planning context.
+
+:func:`run_sweep` keeps a window of tasks in flight (twice the cluster's threads), so an interrupted
+sweep wastes little and a cluster that grows (SLURM jobs starting) is used as it grows. Each finished
+task's row (and its run log, written by this process, so workers need not write anywhere) goes
+into the :class:`~arcnav.eval.table.ResultTable` as it arrives, inside ``critical()`` (the CLI's
+signal guard: Ctrl-C never tears a row). A task whose worker dies while running it (a crash, the
+OOM killer, a node lost) is submitted again, at most ``retries`` more times, then recorded with
+``status = "error"`` and the reason; on a ``LocalCluster`` the scheduler's own retry
+(``distributed.scheduler.allowed-failures``) is turned off so that this count is exact, and its
+nannies restart dead workers. On an existing cluster the scheduler's own setting applies first.
+
+What workers must be able to read: arcnav itself (the same version: a task from another version is
+refused, row ``error``), and at the same absolute paths as this machine, every map file (with a ROS
+map's image), true-world file and library the sweep names, and the shipped ``primitives/`` and
+``robots/`` files; a file that differs from the one the sweep was made with (its SHA-256) is
+refused. Workers write nothing: rows and logs come back to this process.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import AbstractContextManager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from arcnav.errors import InputError
+from arcnav.eval.table import ResultTable
+from arcnav.eval.task import Task, TaskResult, display_path
+from arcnav.textio import atomic_write_text
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Cluster", "connect", "SweepStats", "run_sweep", "Listener", "pending_tasks", "iter_rows"]
+
+@dataclass
+class Cluster:
+    """A Dask client and what to say about it; :meth:`close` ends what :func:`connect` started."""
+
+    client: Any
+    description: str
+    local: Any = None          # the LocalCluster we started (None: an existing cluster)
+    _config: Any = None
+
+    def threads(self) -> int:
+        try:
+            return int(sum(self.client.nthreads().values()))
+        except Exception:  # noqa: BLE001  (a scheduler that went away: the sweep reports it)
+            return 0
+
+    def workers(self) -> int:
+        try:
+            return len(self.client.nthreads())
+        except Exception:  # noqa: BLE001
+            return 0
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self.client.close(timeout=10)
+        if self.local is not None:
+            with contextlib.suppress(Exception):
+                self.local.close(timeout=10)
+        if self._config is not None:
+            self._config.__exit__(None, None, None)
+            self._config = None
+
+
+def _quiet_dask(verbose: bool) -> None:
+    """Dask's own warnings about lost workers would break the progress bar; the sweep reports them itself."""
+    level = logging.INFO if verbose else logging.CRITICAL
+    for name in ("distributed", "tornado"):
+        logging.getLogger(name).setLevel(level)
+
+
+def connect(workers: int | None = None, scheduler: str | None = None, scheduler_file: str | None = None,
+            timeout_s: float = 10.0, verbose: bool = False) -> Cluster:
+    """A LocalCluster of ``workers`` processes (default: the cores) or a client of an existing scheduler.
+
+    Raises :class:`InputError` naming the flag when the scheduler cannot be reached in ``timeout_s``.
+    """
+    import dask  # noqa: PLC0415
+    from dask.distributed import Client, LocalCluster  # noqa: PLC0415
+
+    from arcnav.eval.worker import PLUGIN_NAME, EvalWorkerPlugin, IgnoreInterrupt  # noqa: PLC0415
+
+    _quiet_dask(verbose)
+    if scheduler is not None or scheduler_file is not None:
+        flag, what = ("--scheduler", scheduler) if scheduler is not None else ("--scheduler-file", scheduler_file)
+        if scheduler_file is not None and not Path(scheduler_file).is_file():
+            raise InputError(flag, f"{scheduler_file}: no such scheduler file (dask scheduler --scheduler-file writes it)")
+        try:
+            client = Client(address=scheduler, scheduler_file=scheduler_file, timeout=f"{timeout_s}s",
+                            set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(flag, f"cannot reach a Dask scheduler at {what} within {timeout_s:g} s "
+                                   f"({' '.join(str(exc).split())[:160]})") from None
+        client.register_plugin(EvalWorkerPlugin(), name=PLUGIN_NAME)
+        info = client.scheduler_info(n_workers=-1) if _takes_n_workers(client) else client.scheduler_info()
+        return Cluster(client, f"the Dask scheduler at {info.get('address', what)} "
+                               f"({len(info.get('workers', {}))} workers now)")
+    n = int(workers) if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise InputError("--workers", f"must be at least 1, got {n}")
+    cfg = dask.config.set({"distributed.scheduler.allowed-failures": 0})   # our own bounded retry counts exactly
+    cfg.__enter__()
+    # the worker processes start with SIGINT ignored (a disposition they inherit), and IgnoreInterrupt keeps it so in
+    # the ones a nanny restarts: a Ctrl-C in the terminal reaches the whole process group, but it is the sweep's
+    old = _ignore_sigint()
+    try:
+        local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                             dashboard_address=None, silence_logs=logging.CRITICAL if not verbose else logging.INFO)
+        client = Client(local, set_as_default=False)
+        client.register_plugin(IgnoreInterrupt(), name=IgnoreInterrupt.name)
+        client.register_plugin(EvalWorkerPlugin(), name=PLUGIN_NAME)
+    except BaseException:
+        cfg.__exit__(None, None, None)
+        raise
+    finally:
+        _restore_sigint(old)
+    return Cluster(client, f"a LocalCluster of {n} worker process{'es' if n != 1 else ''} x 1 thread (127.0.0.1)",
+                   local, cfg)
+
+
+def _ignore_sigint() -> Any:
+    import signal  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _restore_sigint(old: Any) -> None:
+    import signal  # noqa: PLC0415
+
+    if old is not None:
+        signal.signal(signal.SIGINT, old)
+
+
+def _takes_n_workers(client: Any) -> bool:
+    import inspect  # noqa: PLC0415
+
+    return "n_workers" in inspect.signature(client.scheduler_info).parameters
+
+
+class Listener(Protocol):
+    """What the sweep tells its caller (the CLI's progress bar)."""
+
+    def started(self, total: int, skipped: int, where: str) -> None: ...
+    def finished(self, row: Mapping[str, Any]) -> None: ...
+    def note(self, message: str) -> None: ...
+
+
+@dataclass
+class SweepStats:
+    """What happened in a sweep."""
+
+    total: int = 0              # tasks of the spec
+    skipped: int = 0            # already in the table
+    done: int = 0               # finished now (any status)
+    errors: int = 0             # status "error" (the task could not run, or its worker died every time)
+    retried: int = 0            # submissions after a worker died
+    interrupted: bool = False
+    keys: list[str] = field(default_factory=list)
+
+
+def _log_file(logs: Path, t: Task) -> Path:
+    return logs / (f"{t.key}.plan.json" if t.kind == "plan" else f"{t.key}.jsonl")
+
+
+def _record(table: ResultTable, t: Task, res: TaskResult, logs: Path | None, attempts: int,
+            critical: Callable[[], AbstractContextManager[Any]]) -> dict[str, Any]:
+    row = dict(res.row)
+    row["attempts"] = attempts
+    with critical():
+        if logs is not None and res.log_text is not None:
+            f = _log_file(logs, t)
+            atomic_write_text(f, res.log_text, f"the log {f}")
+            row["log_path"] = display_path(f)
+        table.append(row)
+    return row
+
+
+def _error_row(t: Task, reason: str) -> TaskResult:
+    from datetime import UTC, datetime  # noqa: PLC0415
+
+    return TaskResult({**t.params(), "status": "error", "success": False, "reason": reason,
+                       "finished_at": datetime.now(UTC).isoformat(timespec="seconds")})
+
+
+def pending_tasks(tasks: Sequence[Task], table: ResultTable, retry_errors: bool = False) -> list[Task]:
+    """The tasks not yet in the table (with ``retry_errors``, also those recorded as ``error``)."""
+    return [t for t in tasks if t.key not in table or (retry_errors and table.rows[t.key].get("status") == "error")]
+
+
+def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None, *, logs: Path | None = None,
+              retries: int = 3, retry_errors: bool = False, listener: Listener | None = None,
+              critical: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
+              fn: Callable[[Task], TaskResult] | None = None) -> SweepStats:
+    """Run the tasks not yet in ``table`` on ``cluster`` (``None``: here, one after another); module doc.
+
+    ``fn`` is what runs one task (:func:`remote_task`; tests pass others). A KeyboardInterrupt
+    (Ctrl-C, the CLI's SIGTERM) cancels what is in flight and goes on after the table is flushed.
+    """
+    if fn is None:
+        from arcnav.eval.task import TaskCache, run_task  # noqa: PLC0415
+
+        if cluster is None:
+            cache = TaskCache()
+            fn = lambda t: run_task(t, cache)  # noqa: E731
+        else:
+            from arcnav.eval.worker import remote_task  # noqa: PLC0415
+
+            fn = remote_task
+    todo = pending_tasks(tasks, table, retry_errors)
+    st = SweepStats(total=len(tasks), skipped=len(tasks) - len(todo), keys=[t.key for t in tasks])
+    if logs is not None:
+        try:
+            logs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(str(logs), f"the log directory cannot be made ({exc.strerror or exc})") from None
+    where = "this process" if cluster is None else cluster.description
+    if listener is not None:
+        listener.started(len(todo), st.skipped, where)
+
+    def done(t: Task, res: TaskResult, attempts: int) -> None:
+        row = _record(table, t, res, logs, attempts, critical)
+        st.done += 1
+        st.errors += row.get("status") == "error"
+        if listener is not None:
+            listener.finished(row)
+
+    try:
+        if cluster is None:
+            for t in todo:
+                done(t, fn(t), 1)
+        else:
+            _on_dask(todo, cluster, retries, done, st, listener, fn)
+    except KeyboardInterrupt:
+        st.interrupted = True
+        raise
+    finally:
+        with critical():
+            table.flush(force=True)
+    return st
+
+
+def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callable[[Task, TaskResult, int], None],
+             st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult]) -> None:
+    from dask.distributed import as_completed  # noqa: PLC0415
+    from distributed.client import FutureCancelledError  # noqa: PLC0415
+    from distributed.scheduler import KilledWorker  # noqa: PLC0415
+
+    client = cluster.client
+    queue: deque[tuple[Task, int]] = deque((t, 1) for t in todo)
+    inflight: dict[Any, tuple[Task, int]] = {}
+    ac = as_completed(loop=client.loop)
+    threads: dict[str, float] = {"n": max(1, cluster.threads()), "at": time.monotonic()}
+    token = os.urandom(4).hex()
+
+    def window() -> int:
+        if time.monotonic() - threads["at"] > 2.0:
+            threads["n"], threads["at"] = max(1, cluster.threads()), time.monotonic()
+        return max(4, 2 * int(threads["n"]))
+
+    def top_up() -> None:
+        while queue and len(inflight) < window():
+            t, attempt = queue.popleft()
+            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False)
+            inflight[f] = (t, attempt)
+            ac.add(f)
+
+    top_up()
+    try:
+        for f in ac:
+            t, attempt = inflight.pop(f)
+            try:
+                res = f.result()
+            except KilledWorker as exc:
+                f.release()
+                if attempt <= retries:
+                    st.retried += 1
+                    if listener is not None:
+                        listener.note(f"a worker died while running {t.map.name} {t.query} seed {t.seed}: "
+                                      f"trying again ({attempt + 1} of {retries + 1})")
+                    queue.appendleft((t, attempt + 1))
+                    top_up()
+                    continue
+                res = _error_row(t, f"its worker died while running it, {attempt} time{'s' if attempt != 1 else ''} "
+                                    f"({' '.join(str(exc).split())[:200]})")
+            except FutureCancelledError:
+                f.release()
+                res = _error_row(t, "cancelled on the cluster")
+            except Exception as exc:  # noqa: BLE001  (a failure of the cluster, not of the task: recorded)
+                f.release()
+                res = _error_row(t, f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}")
+            else:
+                f.release()   # the result is ours now: a worker that dies later must not recompute it
+            done(t, res, attempt)
+            top_up()
+    finally:
+        if inflight:
+            with contextlib.suppress(Exception):
+                client.cancel(list(inflight), force=True)
+        inflight.clear()
+
+
+def iter_rows(table: ResultTable, keys: Iterable[str]) -> Iterator[Mapping[str, Any]]:
+    """The rows of ``keys`` (the sweep's tasks) that are in the table."""
+    for k in keys:
+        if k in table:
+            yield table.rows[k]
