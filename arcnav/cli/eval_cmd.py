@@ -253,7 +253,7 @@ def register(app: typer.Typer) -> None:
                     code = 1
             rows = table.select(t.key for t in tasks)
             table.close()
-            _report(rows, fig_dir, sw.name, markdown=False)
+            _report(rows, fig_dir, sw.name if spec is not None or name else table_path.stem, markdown=False)
             errs = [r for r in rows if r.get("status") == "error"]
             if errs:
                 print(f"arcnav: eval: {len(errs)} task(s) could not run (status 'error'), e.g. {errs[0]['reason']}",

@@ -6,8 +6,10 @@ existing scheduler (``--scheduler tcp://HOST:8786``, or the scheduler file a SLU
 worker gets :class:`EvalWorkerPlugin`, which keeps a :class:`~arcnav.eval.task.TaskCache` per worker
 process, so the tasks of one map share its planning context.
 
-:func:`run_sweep` keeps a window of tasks in flight (twice the cluster's threads), so an interrupted
-sweep wastes little and a cluster that grows (SLURM jobs starting) is used as it grows. Each finished
+:func:`run_sweep` keeps two tasks per worker thread in flight, so an interrupted sweep wastes little and
+a cluster that grows (SLURM jobs starting) is used as it grows; the tasks that share a planning
+context go to the workers that have built it (:class:`_Dispatch`), so a map's context is built by
+as few workers as keep every worker busy. Each finished
 task's row (and its run log, written by this process, so workers need not write anywhere) goes
 into the :class:`~arcnav.eval.table.ResultTable` as it arrives, inside ``critical()`` (the CLI's
 signal guard: Ctrl-C never tears a row). A task whose worker dies while running it (a crash, the
@@ -118,8 +120,11 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
     # the ones a nanny restarts: a Ctrl-C in the terminal reaches the whole process group, but it is the sweep's
     old = _ignore_sigint()
     try:
+        # no dashboard; the scheduler's small HTTP server (health, metrics) on a free port of 127.0.0.1, not on 8787 of
+        # every interface (a second sweep, or a dashboard of another cluster, would hold that)
         local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             dashboard_address=None, silence_logs=logging.CRITICAL if not verbose else logging.INFO)
+                             dashboard_address=None, scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                             silence_logs=logging.CRITICAL if not verbose else logging.INFO)
         client = Client(local, set_as_default=False)
         client.register_plugin(IgnoreInterrupt(), name=IgnoreInterrupt.name)
         client.register_plugin(EvalWorkerPlugin(), name=PLUGIN_NAME)
@@ -256,6 +261,92 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
     return st
 
 
+class _Dispatch:
+    """Which task goes to which worker next: the tasks of one planning context (:func:`context_group`) stay on the
+    workers that have built it, so each context is built by as few workers as keep them all busy.
+
+    Each worker gets at most two tasks per thread at a time (one running, one waiting), submitted with a loose
+    restriction to it (``workers=[addr], allow_other_workers=True``): when it dies, or another worker is idle and
+    steals, the task runs elsewhere. A free worker takes, in order: a task of a group it has already built;
+    a task of the largest group no worker has started; a task of the largest group left (a second worker joins
+    it, so the last group does not run on one worker while the others idle). Without known workers (an
+    existing cluster whose workers have not started yet) up to four tasks go out unrestricted.
+    """
+
+    def __init__(self, todo: Sequence[Task], cluster: Cluster) -> None:
+        from arcnav.eval.task import context_group  # noqa: PLC0415
+
+        self.group = context_group
+        self.cluster = cluster
+        self.queues: dict[Any, deque[tuple[Task, int]]] = {}
+        for t in todo:
+            self.queues.setdefault(context_group(t), deque()).append((t, 1))
+        self.warm: dict[str, set[Any]] = {}        # worker address -> the groups it has been given
+        self.busy: dict[str, int] = {}             # worker address -> tasks of ours in flight there
+        self.where: dict[Any, str | None] = {}     # future -> the worker it was given to
+        self.threads: dict[str, int] = {}
+        self.at = -1e9
+
+    def __bool__(self) -> bool:
+        return any(self.queues.values())
+
+    def again(self, t: Task, attempt: int) -> None:
+        self.queues.setdefault(self.group(t), deque()).appendleft((t, attempt))
+
+    def released(self, f: Any) -> None:
+        w = self.where.pop(f, None)
+        if w is not None and w in self.busy:
+            self.busy[w] = max(0, self.busy[w] - 1)
+
+    def _refresh(self) -> None:
+        if time.monotonic() - self.at < 1.0:
+            return
+        self.at = time.monotonic()
+        try:
+            self.threads = {str(w): int(n) for w, n in self.cluster.client.nthreads().items()}
+        except Exception:  # noqa: BLE001  (a scheduler that went away: the futures say so)
+            return
+        for w in list(self.busy):
+            if w not in self.threads:   # died (its nanny starts a new one, under a new address)
+                self.busy.pop(w)
+                self.warm.pop(w, None)
+
+    def _take(self, w: str | None) -> tuple[Task, int] | None:
+        live = {g: q for g, q in self.queues.items() if q}
+        if not live:
+            return None
+        if w is not None:
+            mine = [g for g in live if g in self.warm.get(w, ())]
+            if mine:
+                return live[max(mine, key=lambda g: len(live[g]))].popleft()
+            started = set().union(*self.warm.values()) if self.warm else set()
+            fresh = [g for g in live if g not in started]
+            if fresh:
+                g = max(fresh, key=lambda g: len(live[g]))
+                self.warm.setdefault(w, set()).add(g)
+                return live[g].popleft()
+            g = max(live, key=lambda g: len(live[g]))
+            self.warm.setdefault(w, set()).add(g)
+            return live[g].popleft()
+        return live[next(iter(live))].popleft()
+
+    def next(self) -> list[tuple[Task, int, str | None]]:
+        """The tasks to submit now, and the worker each is for (None: anywhere)."""
+        self._refresh()
+        out: list[tuple[Task, int, str | None]] = []
+        if not self.threads:
+            free = 4 - sum(1 for w in self.where.values() if w is None)
+            while free > 0 and (item := self._take(None)) is not None:
+                out.append((*item, None))
+                free -= 1
+            return out
+        for w, n in sorted(self.threads.items(), key=lambda x: self.busy.get(x[0], 0)):
+            while self.busy.get(w, 0) < 2 * n and (item := self._take(w)) is not None:
+                self.busy[w] = self.busy.get(w, 0) + 1
+                out.append((*item, w))
+        return out
+
+
 def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callable[[Task, TaskResult, int], None],
              st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult]) -> None:
     from dask.distributed import as_completed  # noqa: PLC0415
@@ -263,28 +354,28 @@ def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callabl
     from distributed.scheduler import KilledWorker  # noqa: PLC0415
 
     client = cluster.client
-    queue: deque[tuple[Task, int]] = deque((t, 1) for t in todo)
+    plan = _Dispatch(todo, cluster)
     inflight: dict[Any, tuple[Task, int]] = {}
     ac = as_completed(loop=client.loop)
-    threads: dict[str, float] = {"n": max(1, cluster.threads()), "at": time.monotonic()}
     token = os.urandom(4).hex()
 
-    def window() -> int:
-        if time.monotonic() - threads["at"] > 2.0:
-            threads["n"], threads["at"] = max(1, cluster.threads()), time.monotonic()
-        return max(4, 2 * int(threads["n"]))
-
     def top_up() -> None:
-        while queue and len(inflight) < window():
-            t, attempt = queue.popleft()
-            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False)
+        for t, attempt, w in plan.next():
+            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False,
+                              workers=None if w is None else [w], allow_other_workers=True)
             inflight[f] = (t, attempt)
+            plan.where[f] = w
             ac.add(f)
 
     top_up()
     try:
-        for f in ac:
+        while inflight:
+            try:
+                f = next(ac)
+            except StopIteration:
+                break
             t, attempt = inflight.pop(f)
+            plan.released(f)
             try:
                 res = f.result()
             except KilledWorker as exc:
@@ -294,7 +385,7 @@ def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callabl
                     if listener is not None:
                         listener.note(f"a worker died while running {t.map.name} {t.query} seed {t.seed}: "
                                       f"trying again ({attempt + 1} of {retries + 1})")
-                    queue.appendleft((t, attempt + 1))
+                    plan.again(t, attempt + 1)
                     top_up()
                     continue
                 res = _error_row(t, f"its worker died while running it, {attempt} time{'s' if attempt != 1 else ''} "

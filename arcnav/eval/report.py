@@ -221,12 +221,13 @@ def draw_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, title: 
             ax.errorbar(xpos, p, yerr=[[p - lo], [hi - p]], color="black", capsize=3, lw=1)
             ax.text(xpos, min(1.02, hi + 0.02), f"{k}/{len(g)}", ha="center", va="bottom", fontsize=7)
     ax.set_xticks(range(len(xs)), xs, rotation=20 if len(xs) > 3 else 0, ha="right" if len(xs) > 3 else "center")
-    ax.set_ylim(0, 1.12)
+    ax.set_ylim(0, 1.3)   # room above the bars for the legend: it never hides a bar
+    ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel("success (95 % Wilson interval)")
     ax.set_xlabel(xlab)
     ax.set_title(title or ("closed-loop success" if kind == "run" else "planner success"))
     if len(hs) > 1 or hs != ["all"]:
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(fontsize=8, loc="upper left", ncol=min(4, len(hs)), frameon=False)
     ax.grid(axis="y", alpha=0.3)
     save(fig, "success.png")
 

@@ -57,7 +57,7 @@ from arcnav.errors import InputError
 from arcnav.eval.task import KINDS, MODES, ROBOTS, FileRef, Task, code_version, display_path, file_digest
 
 __all__ = ["SPEC_FORMAT", "SPEC_VERSION", "MapEntry", "Sweep", "load_spec", "sweep_from_dict", "parse_seeds",
-           "expand", "SETTINGS", "flag_settings"]
+           "expand", "SETTINGS", "FLAGS", "flag_settings"]
 
 SPEC_FORMAT = "arcnav.eval"
 SPEC_VERSION = 1
@@ -259,6 +259,11 @@ SETTINGS: dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]] =
     "max_length_m": (_float(lambda f: f > 0, "positive"), 40.0, ()),
 }
 _ALIAS = {a: k for k, (_, _, al) in SETTINGS.items() for a in al}
+# the `arcnav eval` flag of each setting (for messages)
+FLAGS = {"maps": "--maps", "seeds": "--seeds", "robots": "--robot", "libraries": "--library", "planners": "--planner",
+         "modes": "--mode", "turn_scale": "--turn-scale", "drift_m": "--drift", "noise": "--noise", "terrains": "--terrain",
+         "tracker": "--no-tracker", "time_limit_s": "--time-limit", "max_cycles": "--max-cycles", "weight": "--weight",
+         "risk": "--risk", "resolution_m": "--resolution", "queries": "--queries"}
 _MAP_KEYS = {"path", "resolution_m", "queries", "min_length_m", "max_length_m", "world", "start", "goal", "goal_tol"}
 
 
@@ -380,7 +385,10 @@ def sweep_from_dict(doc: Any, source: str, base: Path, flags: Mapping[str, Any] 
     for k, v in flags.items():   # flags: one source each (the flag)
         if v is None:
             continue
-        fw.update(_settings({k: v}, _Where("--" + k.replace("_m", "").replace("_", "-") if k != "maps" else "--maps")))
+        key = _ALIAS.get(str(k), str(k))
+        if key not in SETTINGS:
+            raise InputError(f"--{k}", "is not a sweep setting")
+        fw[key] = v if key == "maps" else SETTINGS[key][0](v, _Where(FLAGS.get(key, "--" + key.replace("_", "-"))))
     cwd = Path.cwd()
     _paths(top, w, base)
     _paths(fw, _Where("--maps"), cwd)

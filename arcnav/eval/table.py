@@ -161,11 +161,13 @@ class ResultTable:
                     rows[str(r["key"])] = r
             jpath = p.with_name(p.name + ".journal")
             recovered = 0
-            if jpath.exists():
+            if jpath.exists():   # a journal is newer than the table it sits beside (a row run again with --retry-errors)
                 for r in _journal_rows(jpath):
-                    if r.get("key") and str(r["key"]) not in rows:
-                        rows[str(r["key"])] = _normalise(r)
-                        recovered += 1
+                    if r.get("key"):
+                        nr = _normalise(r)
+                        if rows.get(str(r["key"])) != nr:
+                            rows[str(r["key"])] = nr
+                            recovered += 1
             tab = cls(p, rows, None, fd, flush_s)
             if recovered or (jpath.exists() and not p.exists()):
                 log.warning("%s: %d row(s) recovered from the journal a stopped sweep left", p, recovered)

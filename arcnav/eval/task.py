@@ -47,7 +47,7 @@ from arcnav.errors import InputError, NoSolutionError
 log = logging.getLogger(__name__)
 
 __all__ = ["FileRef", "Task", "TaskResult", "TaskCache", "code_version", "file_digest", "run_task", "reproduce_command",
-           "KINDS", "ROBOTS", "MODES", "display_path"]
+           "KINDS", "ROBOTS", "MODES", "display_path", "context_group"]
 
 KINDS = ("plan", "run")
 ROBOTS = ("sim", "mujoco")
@@ -338,6 +338,14 @@ class TaskCache:
         return self._ctxs.get((t.map.path, t.map.sha256, t.resolution_m, t.library.sha256, opts), build)
 
 
+def context_group(t: Task) -> tuple[Any, ...]:
+    """What a task shares with others in a worker's :class:`TaskCache`: the map, the library and the planning
+    options its context is built for (building one takes seconds). The sweep sends the tasks of one group to
+    the workers that have built its context."""
+    opts = (t.planner, t.time_limit_s) if t.kind == "run" else (t.time_limit_s, t.weight, t.risk_k)
+    return (t.kind, t.map.sha256, t.resolution_m, t.library.sha256, *opts)
+
+
 def _library_name(t: Task) -> str:
     """The library's name as ``arcnav plan/run`` writes it into plans and logs (the path as given)."""
     if t.library.display == "default":
@@ -377,12 +385,15 @@ def _plan(t: Task, cache: TaskCache) -> TaskResult:
     if t.planner.startswith("ompl-"):
         ompl_adapter.set_seed(int(t.seed or 0))
     row: dict[str, Any] = {}
+    t0 = time.perf_counter()   # a failed plan's planning time: what it spent before giving up (as OMPL's benchmarks count it)
     try:
         plan = plan_query(ctx, q, t.planner, map_name=t.map.display)
     except PlanVerificationError as exc:
-        return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": True})
+        return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": True,
+                           "planning_time_s": time.perf_counter() - t0})
     except NoSolutionError as exc:
-        return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": False})
+        return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": False,
+                           "planning_time_s": time.perf_counter() - t0})
     st = plan.stats
     row.update(status="solved", success=True, reason="", verify_failed=False, cycles=plan.cycles,
                length_m=plan.length_m, planning_time_s=plan.planning_time_s, min_clearance_m=st.get("min_clearance_m"),

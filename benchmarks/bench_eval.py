@@ -1,0 +1,106 @@
+"""arcnav eval: the same seeded sweep in this process, then on a LocalCluster of 1 and of 2 workers (and more).
+
+Usage (from the repository root)::
+
+    python benchmarks/bench_eval.py [--seeds 8] [--maps maps/*.yaml] [--workers 1,2] [--repeats 3] [--kind run]
+
+The sweep is closed-loop runs (``--kind run``: every map's scenario x seeds, turn scale 1.2, the sim robot)
+or lattice + OMPL plans (``--kind plan``). Each configuration runs it ``--repeats`` times into a fresh
+table, with a fresh cluster each time, so every time includes what a real sweep pays once per worker
+(reading the maps, building the planning contexts) but not the cluster's start-up (printed apart).
+Prints the median wall time of each, the tasks per second, and the ratios: speed-up of N workers over
+1 worker and over the in-process baseline (all measured in this process, one after another). Every
+configuration must give the same outcome rows (the seeded tasks do not depend on where they ran):
+the script checks it and says so. The load average is printed before and after: on a shared machine
+the figures are only as good as the cores that were free.
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--kind", choices=("run", "plan"), default="run")
+    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--maps", nargs="*", default=sorted(glob.glob(str(ROOT / "maps" / "*.yaml"))))
+    ap.add_argument("--workers", default="1,2", help="comma-separated LocalCluster sizes")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-baseline", action="store_true", help="skip the in-process run")
+    args = ap.parse_args(argv)
+
+    from arcnav.eval.engine import connect, run_sweep
+    from arcnav.eval.spec import expand, sweep_from_dict
+    from arcnav.eval.table import ResultTable, outcome
+
+    spec: dict = {"kind": args.kind, "maps": args.maps, "seeds": f"0-{args.seeds - 1}"}
+    if args.kind == "run":
+        spec["turn_scale"] = [1.2]
+    else:
+        spec["planners"] = ["lattice", "ompl-rrtconnect"]
+    tasks = expand(sweep_from_dict(spec, "bench_eval", ROOT))
+    sizes = [int(x) for x in args.workers.split(",")]
+    print(f"{len(tasks)} {args.kind} tasks ({len(args.maps)} maps x {args.seeds} seeds); {os.cpu_count()} cores; "
+          f"load average {os.getloadavg()[0]:.2f}", flush=True)
+
+    results: dict[str, list[float]] = {}
+    outcomes: dict[str, dict] = {}
+    configs = ([] if args.no_baseline else ["in-process"]) + [f"{n} worker{'s' if n != 1 else ''}" for n in sizes]
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(args.repeats):
+            for cfg in configs:
+                table_path = Path(tmp) / f"{cfg.replace(' ', '_')}-{rep}.parquet"
+                cluster = None
+                t_start = 0.0
+                if cfg != "in-process":
+                    t0 = time.perf_counter()
+                    cluster = connect(workers=int(cfg.split()[0]))
+                    t_start = time.perf_counter() - t0
+                try:
+                    with ResultTable.open(table_path) as tab:
+                        t0 = time.perf_counter()
+                        st = run_sweep(tasks, tab, cluster)
+                        wall = time.perf_counter() - t0
+                        rows = dict(tab.rows)
+                finally:
+                    if cluster is not None:
+                        cluster.close()
+                if st.errors:
+                    print(f"  {cfg}: {st.errors} task(s) could not run, e.g. "
+                          f"{next(r['reason'] for r in rows.values() if r['status'] == 'error')}", file=sys.stderr)
+                    return 1
+                results.setdefault(cfg, []).append(wall)
+                outcomes.setdefault(cfg, {k: outcome(r) for k, r in rows.items()})
+                print(f"  repeat {rep + 1}: {cfg:>10}: {wall:7.2f} s ({len(tasks) / wall:5.2f} tasks/s)"
+                      + (f", cluster start-up {t_start:.2f} s" if cluster is not None else "")
+                      + f"; load average {os.getloadavg()[0]:.2f}", flush=True)
+
+    ref = next(iter(outcomes.values()))
+    same = all(o == ref for o in outcomes.values())
+    med = {c: statistics.median(v) for c, v in results.items()}
+    print(f"\nmedian wall time of {args.repeats} repeat(s), {len(tasks)} tasks:")
+    one = med.get("1 worker")
+    base = med.get("in-process")
+    for c, m in med.items():
+        extra = []
+        if one is not None and c != "1 worker" and c != "in-process":
+            extra.append(f"{one / m:.2f}x 1 worker")
+        if base is not None and c != "in-process":
+            extra.append(f"{base / m:.2f}x in-process")
+        print(f"  {c:>10}: {m:7.2f} s  {len(tasks) / m:5.2f} tasks/s  " + ", ".join(extra))
+    print(f"identical outcome rows in every configuration: {'yes' if same else 'NO'}")
+    print(f"load average at the end {os.getloadavg()[0]:.2f} (1 min)")
+    return 0 if same else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

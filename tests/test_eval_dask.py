@@ -1,0 +1,211 @@
+"""arcnav eval on a LocalCluster of 2 workers: a sweep gives the rows of its tasks run one by one here; a worker
+killed mid-sweep loses no row; a task that kills its worker every time is recorded as failed, with the reason;
+re-running a finished spec runs nothing; an interrupted sweep leaves a valid table that the same command
+completes; an unreachable scheduler is exit 2 with one line."""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+from eval_fixtures import cli, write_tiny_map
+
+from arcnav.eval.engine import connect, run_sweep
+from arcnav.eval.spec import expand, load_spec, sweep_from_dict
+from arcnav.eval.table import ResultTable, outcome, read_rows
+from arcnav.eval.task import TaskCache, run_task
+from arcnav.eval.worker import remote_task
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    c = connect(workers=2)
+    yield c
+    c.close()
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """Four closed-loop runs on the tiny map and, run one by one in this process, their rows."""
+    d = tmp_path_factory.mktemp("sweep")
+    write_tiny_map(d)
+    tasks = expand(sweep_from_dict({"kind": "run", "maps": ["tiny.yaml"], "seeds": "0-3", "turn_scale": [1.3]}, "s", d))
+    cache = TaskCache()
+    return d, tasks, {t.key: run_task(t, cache).row for t in tasks}
+
+
+class _Rows:
+    def __init__(self, on_row=None):
+        self.rows, self.notes, self.on_row = [], [], on_row
+
+    def started(self, total, skipped, where):
+        self.total = total
+
+    def finished(self, row):
+        self.rows.append(row)
+        if self.on_row is not None:
+            self.on_row(row)
+
+    def note(self, message):
+        self.notes.append(message)
+
+
+def test_a_sweep_gives_the_rows_of_its_tasks_run_one_by_one(cluster, sweep, tmp_path):
+    d, tasks, alone = sweep
+    with ResultTable.open(tmp_path / "t.parquet") as tab:
+        st = run_sweep(tasks, tab, cluster)
+    assert st.done == 4 and st.errors == 0 and st.retried == 0
+    rows = {r["key"]: r for r in read_rows(tmp_path / "t.parquet")}
+    assert set(rows) == set(alone)
+    for k, r in rows.items():
+        assert outcome(r) == outcome(alone[k])
+        assert r["worker"] != alone[k]["worker"]   # ran elsewhere
+    assert {r["worker"] for r in rows.values()} <= {f"{socket.gethostname()}:{p}" for p in cluster.client.run(os.getpid).values()}
+
+
+def test_killing_a_worker_mid_sweep_still_yields_every_row(cluster, sweep, tmp_path):
+    d, tasks, alone = sweep
+    client = cluster.client
+    killed = []
+
+    def slow(t):   # long enough that a worker is always in the middle of one
+        time.sleep(1.5)
+        return remote_task(t)
+
+    def kill_one(row):
+        if killed:
+            return
+        busy = [w for w, keys in client.processing().items() if keys]
+        pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+        os.kill(pid, signal.SIGKILL)
+        killed.append(pid)
+
+    listener = _Rows(kill_one)
+    with ResultTable.open(tmp_path / "t.parquet") as tab:
+        st = run_sweep(tasks, tab, cluster, retries=2, listener=listener, fn=slow)
+    assert killed and st.retried >= 1 and st.errors == 0
+    rows = {r["key"]: r for r in read_rows(tmp_path / "t.parquet")}
+    assert set(rows) == set(alone) and all(r["status"] != "error" for r in rows.values())
+    assert max(r["attempts"] for r in rows.values()) == 2
+    for k, r in rows.items():
+        assert outcome(r) == outcome(alone[k])   # a retried task gives the same row
+    assert any("a worker died" in n for n in listener.notes)
+    client.wait_for_workers(2, timeout=60)   # the nanny restarted it
+
+
+def test_a_task_that_kills_its_worker_every_time_is_recorded_as_failed(cluster, sweep, tmp_path):
+    d, tasks, alone = sweep
+    bad = tasks[1].key
+
+    def poison(t):
+        if t.key == bad:
+            os._exit(3)
+        return remote_task(t)
+
+    with ResultTable.open(tmp_path / "t.parquet") as tab:
+        st = run_sweep(tasks[:2], tab, cluster, retries=1, fn=poison)
+    rows = {r["key"]: r for r in read_rows(tmp_path / "t.parquet")}
+    assert st.errors == 1 and len(rows) == 2
+    assert rows[bad]["status"] == "error" and rows[bad]["attempts"] == 2
+    assert "its worker died while running it, 2 times" in rows[bad]["reason"]
+    assert rows[bad]["seed"] == tasks[1].seed and rows[bad]["command"]   # every parameter is still there
+    assert outcome(rows[tasks[0].key]) == outcome(alone[tasks[0].key])
+    cluster.client.wait_for_workers(2, timeout=60)
+
+
+def test_an_interrupted_sweep_leaves_a_valid_table_that_the_same_sweep_completes(cluster, sweep, tmp_path):
+    d, tasks, alone = sweep
+
+    def stop(row):
+        raise KeyboardInterrupt
+
+    with ResultTable.open(tmp_path / "t.parquet") as tab, pytest.raises(KeyboardInterrupt):
+        run_sweep(tasks, tab, cluster, listener=_Rows(stop))
+    first = read_rows(tmp_path / "t.parquet")
+    assert len(first) == 1 and outcome(first[0]) == outcome(alone[first[0]["key"]])
+    assert not (tmp_path / "t.parquet.journal").exists()
+    with ResultTable.open(tmp_path / "t.parquet") as tab:
+        st = run_sweep(tasks, tab, cluster)
+    assert st.skipped == 1 and st.done == 3
+    assert {r["key"] for r in read_rows(tmp_path / "t.parquet")} == set(alone)
+
+
+def test_rerunning_a_finished_spec_runs_nothing(cluster, tmp_path, capsys):
+    write_tiny_map(tmp_path)
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-1\nmodes: [closed, open]\nturn_scale: [1.3]\n")
+    addr = cluster.local.scheduler_address
+    code, out, err = cli(["eval", spec, "--scheduler", addr, "--no-figures"], capsys)
+    assert code == 0, err
+    table = tmp_path / "sweep.parquet"
+    rows = read_rows(table)
+    assert len(rows) == 4 and all(r["log_path"] for r in rows)
+    assert "4 tasks to run" in err and "closed" in out and "open" in out and "table: " in out
+    stamp = table.stat().st_mtime_ns
+    code, out, err = cli(["eval", spec, "--scheduler", "tcp://127.0.0.1:9", "--no-figures"], capsys)
+    assert code == 0, err   # nothing to run: no scheduler needed
+    assert "all 4 tasks are already in" in err and table.stat().st_mtime_ns == stamp
+    assert read_rows(table) == rows
+    code, out, err = cli(["eval", spec, "--seeds", "0-2", "--scheduler", addr, "--no-figures", "--no-logs"], capsys)
+    assert code == 0 and "2 tasks to run, 4 already in the table" in err
+    assert len(read_rows(table)) == 6
+
+
+def test_an_unreachable_scheduler_is_exit_2_with_one_line(tmp_path, capsys):
+    write_tiny_map(tmp_path)
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    code, out, err = cli(["eval", "--maps", tmp_path / "tiny.yaml", "--out", tmp_path / "t.parquet",
+                          "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1"], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and err.startswith("arcnav: error: --scheduler: cannot reach"), err
+    assert "Traceback" not in err
+    assert read_rows(tmp_path / "t.parquet") == [] if (tmp_path / "t.parquet").exists() else True
+
+
+def test_sigint_leaves_a_valid_table_and_the_same_command_completes(tmp_path, capsys):
+    write_tiny_map(tmp_path)
+    spec = tmp_path / "sweep.yaml"
+    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-11\n")
+    args = ["eval", str(spec), "--in-process", "--no-figures", "--no-logs"]
+    p = subprocess.Popen([sys.executable, "-m", "arcnav.cli.main", *args], cwd=tmp_path, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    journal = tmp_path / "sweep.parquet.journal"
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120 and p.poll() is None and (not journal.exists() or journal.read_text().count("\n") < 2):
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted (SIGINT)" in err and "a valid table" in err and "Traceback" not in err
+    n = len(read_rows(tmp_path / "sweep.parquet"))
+    assert 2 <= n < 12 and not journal.exists()
+    code, out, err = cli(args, capsys)   # the same command, here
+    assert code == 0, err
+    assert f"{12 - n} tasks to run, {n} already in the table" in err
+    assert len(read_rows(tmp_path / "sweep.parquet")) == 12
+    assert load_spec(spec).name == "sweep"
+
+
+def test_a_seeded_sweep_gives_the_same_table_on_1_and_2_workers(sweep, tmp_path, capsys):
+    """The CLI's own LocalCluster (--workers N): where a task ran changes none of its outcome."""
+    d, tasks, alone = sweep
+    spec = d / "sweep.yaml"
+    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-3\nturn_scale: [1.3]\n")
+    tables = {}
+    for n in (1, 2):
+        out = tmp_path / f"w{n}.parquet"
+        code, stdout, err = cli(["eval", spec, "--workers", n, "--out", out, "--no-figures", "--no-logs"], capsys)
+        assert code == 0, err
+        assert f"on a LocalCluster of {n} worker process" in err and "4 tasks to run" in err
+        tables[n] = {r["key"]: r for r in read_rows(out)}
+    assert set(tables[1]) == set(tables[2]) == set(alone)
+    assert len({r["worker"] for r in tables[1].values()}) == 1 and len({r["worker"] for r in tables[2].values()}) == 2
+    for k in alone:
+        assert outcome(tables[1][k]) == outcome(tables[2][k]) == outcome(alone[k])

@@ -1,0 +1,104 @@
+"""One eval task is one `arcnav run` / `arcnav plan`: the row says what the command in its `command` column says
+when a person runs it by hand; a seeded task gives the same row twice; a task never raises for its own problems."""
+from __future__ import annotations
+
+import json
+import shlex
+from dataclasses import replace
+
+import pytest
+from eval_fixtures import cli, final_line, write_tiny_map
+
+from arcnav.eval.spec import expand, sweep_from_dict
+from arcnav.eval.table import outcome
+from arcnav.eval.task import TaskCache, code_version, run_task
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tiny")
+    return write_tiny_map(d), d
+
+
+def _tasks(d, **settings):
+    return expand(sweep_from_dict({"kind": "run", "maps": ["tiny.yaml"], **settings}, "s", d))
+
+
+def test_a_run_task_is_the_arcnav_run_of_its_command(tiny, tmp_path, capsys):
+    _, d = tiny
+    tasks = _tasks(d, turn_scale=[1.3], tasks=[{"seeds": 1}, {"seeds": 4, "modes": "open"}])
+    cache = TaskCache()
+    for t in tasks:
+        row = run_task(t, cache).row
+        assert row["status"] != "error", row["reason"]
+        args = shlex.split(row["command"])
+        assert args[:2] == ["arcnav", "run"]
+        log = tmp_path / f"{t.key}.jsonl"
+        code, _, err = cli([*args[1:], "--log", log], capsys)
+        fin = final_line(log)
+        assert code == (0 if fin["success"] else 1), err
+        assert row["success"] == fin["success"] and row["status"] == fin["status"]
+        assert row["cycles"] == fin["cycles"] and row["replans"] == fin["replans"]
+        assert row["collisions"] == fin["collisions"] and row["true_reached"] == fin["true_reached"]
+        assert row["final_error_m"] == fin["true_error"]["xy_m"]
+        assert row["estimate_error_m"] == fin["final_error"]["xy_m"]
+        assert row["success"] == (t.mode == "closed")   # the tiny map makes the closed loop work and the open one miss
+
+
+def test_a_run_task_keeps_its_log_and_it_is_the_logs_of_arcnav_run(tiny, tmp_path, capsys):
+    _, d = tiny
+    t = replace(_tasks(d, seeds=[2], turn_scale=[1.2])[0], keep_log=True)
+    res = run_task(t)
+    mine = [json.loads(x) for x in res.log_text.splitlines()]
+    log = tmp_path / "by-hand.jsonl"
+    cli([*shlex.split(res.row["command"])[1:], "--log", log], capsys)
+    theirs = [json.loads(x) for x in log.read_text().splitlines()]
+    assert len(mine) == len(theirs)
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("step_time_s", "planning_time_s", "new_plan", "plan")}  # noqa: E731
+    assert [strip(r) for r in mine] == [strip(r) for r in theirs]
+    assert mine[0]["sim"] == theirs[0]["sim"] and mine[0]["robot"] == "sim"
+
+
+def test_a_plan_task_is_the_arcnav_plan_of_its_command(tiny, tmp_path, capsys):
+    _, d = tiny
+    tasks = expand(sweep_from_dict({"kind": "plan", "maps": ["tiny.yaml"], "seeds": [3], "time_limit_s": 2,
+                                    "planners": ["lattice", "ompl-rrtconnect"]}, "s", d))
+    assert [(t.planner, t.seed, t.weight) for t in tasks] == [("lattice", None, 1.5), ("ompl-rrtconnect", 3, 1.5)]
+    cache = TaskCache()
+    for t in tasks:
+        row = run_task(t, cache).row
+        args = shlex.split(row["command"])
+        out = tmp_path / f"{t.key}.json"
+        code, _, err = cli([*args[1:], "--json", out], capsys)
+        if not row["success"]:
+            assert code == 1 and row["reason"] in err
+            continue
+        assert code == 0, err
+        plan = json.loads(out.read_text())
+        assert row["cycles"] == plan["cycles"] and row["expansions"] == plan["expansions"]
+        assert row["length_m"] == pytest.approx(plan["length_m"], abs=1e-9)
+
+
+def test_a_seeded_task_gives_the_same_row_twice(tiny):
+    _, d = tiny
+    t = _tasks(d, seeds=[5], turn_scale=[1.25], drift_m=[0.01])[0]
+    cache = TaskCache()
+    a, b = run_task(t, cache).row, run_task(t, TaskCache()).row   # a cold cache: nothing carried over
+    c = run_task(t, cache).row   # a warm one changes nothing either
+    assert outcome(a) == outcome(b) == outcome(c)
+    assert a["smooth_stopped"] != "time limit"   # the planner's budgets counted work, not seconds
+
+
+def test_a_task_never_raises_for_its_own_problems(tiny, tmp_path):
+    m, d = tiny
+    t = _tasks(d)[0]
+    other = write_tiny_map(tmp_path)
+    changed = replace(t, map=replace(t.map, path=str(other), sha256="0" * 64))
+    row = run_task(changed).row
+    assert row["status"] == "error" and "differs from the one the sweep was made with" in row["reason"]
+    gone = replace(t, map=replace(t.map, path=str(tmp_path / "gone.yaml")))
+    row = run_task(gone).row
+    assert row["status"] == "error" and "workers must see it at" in row["reason"]
+    row = run_task(replace(t, code_version="0.0.1+gdeadbeef")).row
+    assert row["status"] == "error" and f"runs arcnav {code_version()}" in row["reason"]
+    assert row["key"] == replace(t, code_version="0.0.1+gdeadbeef").key and row["wall_s"] >= 0
