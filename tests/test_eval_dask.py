@@ -73,7 +73,7 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(cluster, sweep, tmp_p
     killed = []
 
     def slow(t):   # long enough that a worker is always in the middle of one
-        time.sleep(1.5)
+        time.sleep(1.0)
         return remote_task(t)
 
     def kill_one(row):
@@ -169,41 +169,55 @@ def test_an_unreachable_scheduler_is_exit_2_with_one_line(tmp_path, capsys):
     assert read_rows(tmp_path / "t.parquet") == [] if (tmp_path / "t.parquet").exists() else True
 
 
-def test_sigint_leaves_a_valid_table_and_the_same_command_completes(tmp_path, capsys):
+def _start_and_stop(cmd, cwd, journal, sig, lines=2):
+    """Start a sweep, wait until ``lines`` rows are journalled, send ``sig``; (exit code, stderr)."""
+    p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 120 and p.poll() is None and (not journal.exists() or journal.read_text().count("\n") < lines):
+        time.sleep(0.02)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    return p.returncode, err
+
+
+def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_completes(tmp_path, capsys):
     write_tiny_map(tmp_path)
     spec = tmp_path / "sweep.yaml"
-    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-11\n")
-    args = ["eval", str(spec), "--in-process", "--no-figures", "--no-logs"]
-    p = subprocess.Popen([sys.executable, "-m", "arcnav.cli.main", *args], cwd=tmp_path, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    journal = tmp_path / "sweep.parquet.journal"
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120 and p.poll() is None and (not journal.exists() or journal.read_text().count("\n") < 2):
-        time.sleep(0.02)
-    p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
+    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-11\nturn_scale: [1.3]\n")
+    args = ["eval", str(spec), "--in-process", "--no-figures"]
+    cmd = [sys.executable, "-m", "arcnav.cli.main", *args]
+    table, journal = tmp_path / "sweep.parquet", tmp_path / "sweep.parquet.journal"
+    # Ctrl-C: the handler cancels, writes the table, drops the journal, says how to go on
+    code, err = _start_and_stop(cmd, tmp_path, journal, signal.SIGINT)
+    assert code == 130, err
     assert "interrupted (SIGINT)" in err and "a valid table" in err and "Traceback" not in err
-    n = len(read_rows(tmp_path / "sweep.parquet"))
+    n = len(read_rows(table))
     assert 2 <= n < 12 and not journal.exists()
+    # kill -9 (the OOM killer, a lost session): no handler runs; the journal keeps every row that arrived
+    code, err = _start_and_stop(cmd, tmp_path, journal, signal.SIGKILL)
+    assert code == -signal.SIGKILL
+    kept = journal.read_text().count("\n")
+    assert kept >= 2 and len(read_rows(table)) <= n + kept   # the last rows may be in the journal only
     code, out, err = cli(args, capsys)   # the same command, here
     assert code == 0, err
-    assert f"{12 - n} tasks to run, {n} already in the table" in err
-    assert len(read_rows(tmp_path / "sweep.parquet")) == 12
+    assert f"{12 - n - kept} tasks to run, {n + kept} already in the table" in err
+    rows = read_rows(table)
+    assert sorted(r["seed"] for r in rows) == list(range(12)) and not journal.exists()
+    assert all(r["log_path"] and (tmp_path / r["log_path"]).exists() for r in rows)
     assert load_spec(spec).name == "sweep"
 
 
-def test_a_seeded_sweep_gives_the_same_table_on_1_and_2_workers(sweep, tmp_path, capsys):
-    """The CLI's own LocalCluster (--workers N): where a task ran changes none of its outcome."""
+def test_a_seeded_sweep_gives_the_same_table_on_1_and_2_workers(cluster, sweep, tmp_path, capsys):
+    """The CLI's own LocalCluster (--workers 1) and the 2-worker cluster: where a task ran changes none of its outcome."""
     d, tasks, alone = sweep
     spec = d / "sweep.yaml"
     spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-3\nturn_scale: [1.3]\n")
     tables = {}
-    for n in (1, 2):
+    for n, where in ((1, ["--workers", "1"]), (2, ["--scheduler", cluster.local.scheduler_address])):
         out = tmp_path / f"w{n}.parquet"
-        code, stdout, err = cli(["eval", spec, "--workers", n, "--out", out, "--no-figures", "--no-logs"], capsys)
+        code, stdout, err = cli(["eval", spec, *where, "--out", out, "--no-figures", "--no-logs"], capsys)
         assert code == 0, err
-        assert f"on a LocalCluster of {n} worker process" in err and "4 tasks to run" in err
+        assert (f"on a LocalCluster of {n} worker process" if n == 1 else "(2 workers now)") in err and "4 tasks to run" in err
         tables[n] = {r["key"]: r for r in read_rows(out)}
     assert set(tables[1]) == set(tables[2]) == set(alone)
     assert len({r["worker"] for r in tables[1].values()}) == 1 and len({r["worker"] for r in tables[2].values()}) == 2

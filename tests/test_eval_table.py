@@ -4,16 +4,12 @@ exit 2 with one line."""
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from eval_fixtures import cli, write_tiny_map
+from eval_fixtures import TINY_MAP, cli, write_tiny_map
 
 from arcnav.errors import InputError
 from arcnav.eval.table import NAMES, ResultTable, read_rows
@@ -99,26 +95,53 @@ def test_a_table_that_is_not_ours_is_exit_2_with_one_line(tmp_path, capsys):
             assert code == 2 and message in err and path.read_bytes() == before
 
 
-def test_a_sweep_killed_outright_keeps_every_finished_row_and_the_same_command_completes(tmp_path):
-    """SIGKILL (the OOM killer, a lost SSH session's kill -9): no handler runs; the journal has every row."""
-    write_tiny_map(tmp_path)
-    spec = tmp_path / "sweep.yaml"
-    spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-9\nturn_scale: [1.3]\n")
-    cmd = [sys.executable, "-m", "arcnav.cli.main", "eval", str(spec), "--in-process", "--no-figures"]
-    p = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    journal = tmp_path / "sweep.parquet.journal"
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 120 and p.poll() is None and (not journal.exists() or journal.read_text().count("\n") < 3):
-        time.sleep(0.02)
-    p.send_signal(signal.SIGKILL)
-    p.communicate(timeout=60)
-    assert p.returncode == -signal.SIGKILL
-    kept = journal.read_text().count("\n")
-    assert 3 <= kept < 10
-    done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    n = int(done.stderr.split(" already in the table")[0].rsplit(", ", 1)[1])
-    assert n >= kept and f"{10 - n} tasks to run" in done.stderr
-    rows = read_rows(tmp_path / "sweep.parquet")
-    assert sorted(r["seed"] for r in rows) == list(range(10)) and not journal.exists()
-    assert all(r["log_path"] and (tmp_path / r["log_path"]).exists() for r in rows)
+class _FakeCluster:
+    """What :class:`_Dispatch` asks of a cluster: its workers and their threads."""
+
+    def __init__(self, workers):
+        self.client = self
+        self.workers = workers
+
+    def nthreads(self):
+        return dict(self.workers)
+
+
+def test_the_tasks_of_one_planning_context_go_to_the_workers_that_built_it(tmp_path):
+    from arcnav.eval.engine import _Dispatch
+    from arcnav.eval.spec import expand, sweep_from_dict
+    from arcnav.eval.task import context_group
+
+    write_tiny_map(tmp_path, "a.yaml")
+    write_tiny_map(tmp_path, "b.yaml", TINY_MAP.replace("[3.5, 1.1]", "[3.4, 1.1]"))
+    tasks = expand(sweep_from_dict({"maps": ["a.yaml", "b.yaml"], "seeds": "0-5"}, "s", tmp_path), version="v")
+    ga, gb = context_group(tasks[0]), context_group(tasks[-1])
+    assert ga != gb and {context_group(t) for t in tasks} == {ga, gb}
+    d = _Dispatch(tasks, _FakeCluster({"w1": 1, "w2": 1}))
+    first = d.next()   # two per worker thread, each worker on a map of its own
+    assert len(first) == 4 and {w for *_, w in first} == {"w1", "w2"}
+    by = {w: {context_group(t) for t, _, ww in first if ww == w} for w in ("w1", "w2")}
+    assert by["w1"] != by["w2"] and all(len(g) == 1 for g in by.values())
+    assert d.next() == []   # every worker is full
+    inflight, done = [], []
+
+    def submit(items):
+        for t, _, w in items:
+            f = object()
+            d.where[f] = w
+            inflight.append((f, t, w))
+
+    submit(first)
+    while inflight:   # the tasks finish in the order they went out; each frees its worker's slot
+        f, t, w = inflight.pop(0)
+        d.released(f)
+        done.append((w, context_group(t)))
+        submit(d.next())
+    assert sorted(g == ga for _, g in done) == [False] * 6 + [True] * 6   # every task ran once
+    pairs = {(w, g) for w, g in done}
+    assert len(pairs) <= 3   # each map's context built by one worker (a second joins only for the last tasks)
+    assert [g for w, g in done if w == "w1"][:4] == [next(iter(by["w1"]))] * 4
+    d.again(tasks[0], 2)   # a task to try again goes first
+    assert d.next()[0][:2] == (tasks[0], 2)
+    # no worker yet (an existing cluster whose workers have not started): four tasks go out, anywhere
+    d = _Dispatch(tasks, _FakeCluster({}))
+    assert [w for *_, w in d.next()] == [None] * 4

@@ -48,7 +48,7 @@ class _Progress:
     def __init__(self) -> None:
         from rich.console import Console  # noqa: PLC0415
 
-        self.console = Console(stderr=True)
+        self.console = Console(stderr=True, soft_wrap=True)   # a log line is one line, whatever the width
         self.bar: Any = None
         self.task: Any = None
         self.counts = {"ok": 0, "failed": 0, "error": 0}
