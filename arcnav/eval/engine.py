@@ -114,7 +114,9 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
     n = int(workers) if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise InputError("--workers", f"must be at least 1, got {n}")
-    cfg = dask.config.set({"distributed.scheduler.allowed-failures": 0})   # our own bounded retry counts exactly
+    # our own bounded retry counts exactly; no statistical profiler sampling the task thread every 10 ms (it costs the
+    # pure-Python planner and executor several per cent, and nobody reads it without a dashboard)
+    cfg = dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.profile.enabled": False})
     cfg.__enter__()
     # the worker processes start with SIGINT ignored (a disposition they inherit), and IgnoreInterrupt keeps it so in
     # the ones a nanny restarts: a Ctrl-C in the terminal reaches the whole process group, but it is the sweep's
