@@ -57,6 +57,8 @@ def build_app() -> typer.Typer:
     sim_cmd.register(app)
     from arcnav.cli import eval_cmd  # noqa: PLC0415  (sweeps: imports dask and pyarrow only when run)
     eval_cmd.register(app)
+    from arcnav.cli import serve_cmd  # noqa: PLC0415  (the planning service)
+    serve_cmd.register(app)
     return app
 
 
