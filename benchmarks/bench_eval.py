@@ -6,8 +6,10 @@ Usage (from the repository root)::
 
 The sweep is closed-loop runs (``--kind run``: every map's scenario x seeds, turn scale 1.2, the sim robot)
 or lattice + OMPL plans (``--kind plan``). Each configuration runs it ``--repeats`` times into a fresh
-table, with a fresh cluster each time, so every time includes what a real sweep pays once per worker
-(reading the maps, building the planning contexts) but not the cluster's start-up (printed apart).
+table, with a fresh cluster each time, and a cold preparation cache (``ARCNAV_CACHE_DIR``) each time, so every time includes
+what a new sweep pays (reading the maps, building the planning contexts: the first worker on a map
+builds its preparation, the others on this machine read it from the disk cache) but not the
+cluster's start-up (printed apart).
 Prints the median wall time of each, the tasks per second, and the ratios: speed-up of N workers over
 1 worker and over the in-process baseline (all measured in this process, one after another). Every
 configuration must give the same outcome rows (the seeded tasks do not depend on where they ran):
@@ -59,6 +61,9 @@ def main(argv: list[str] | None = None) -> int:
         for rep in range(args.repeats):
             for cfg in configs:
                 table_path = Path(tmp) / f"{cfg.replace(' ', '_')}-{rep}.parquet"
+                # a cold preparation cache for each run (the workers inherit it): no configuration reads what an
+                # earlier one built
+                os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="cache-", dir=tmp)
                 cluster = None
                 t_start = 0.0
                 if cfg != "in-process":

@@ -26,7 +26,7 @@ def _tasks(d, **settings):
 
 def test_a_run_task_is_the_arcnav_run_of_its_command(tiny, tmp_path, capsys):
     _, d = tiny
-    tasks = _tasks(d, turn_scale=[1.3], tasks=[{"seeds": 1}, {"seeds": 4, "modes": "open"}])
+    tasks = _tasks(d, turn_scale=[1.7], tasks=[{"seeds": 1}, {"seeds": 4, "modes": "open"}])
     cache = TaskCache()
     for t in tasks:
         row = run_task(t, cache).row

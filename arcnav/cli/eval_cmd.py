@@ -167,7 +167,7 @@ def register(app: typer.Typer) -> None:
         from arcnav.eval.engine import connect, pending_tasks, run_sweep  # noqa: PLC0415
         from arcnav.eval.spec import expand, load_spec, sweep_from_dict  # noqa: PLC0415
         from arcnav.eval.table import ResultTable  # noqa: PLC0415
-        from arcnav.execution.signals import Interrupted, SignalGuard  # noqa: PLC0415
+        from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
 
         chosen = [f for f, v in (("--workers", workers), ("--scheduler", scheduler), ("--scheduler-file", scheduler_file))
                   if v is not None]

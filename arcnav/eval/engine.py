@@ -22,7 +22,8 @@ What workers must be able to read: arcnav itself (the same version: a task from 
 refused, row ``error``), and at the same absolute paths as this machine, every map file (with a ROS
 map's image), true-world file and library the sweep names, and the shipped ``primitives/`` and
 ``robots/`` files; a file that differs from the one the sweep was made with (its SHA-256) is
-refused. Workers write nothing: rows and logs come back to this process.
+refused. Workers write nothing but arcnav's preparation cache (:mod:`arcnav.cache`): rows and logs come
+back to this process.
 """
 from __future__ import annotations
 

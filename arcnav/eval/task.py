@@ -277,13 +277,25 @@ class _Lru:
 class TaskCache:
     """What the tasks of one worker share (module doc): maps, libraries, planning contexts, file digests."""
 
-    def __init__(self, max_contexts: int = 6) -> None:
+    def __init__(self, max_contexts: int = 6, disk_cache: Any = "default") -> None:
+        self._disk_arg = disk_cache   # "default": arcnav's preparation cache, as `arcnav plan/run` use it; None: none
+        self._disk: Any = None
         self._digests: dict[tuple[str, int, int], str] = {}
         self._maps = _Lru(max_contexts)
         self._libs = _Lru(4)
         self._envs = _Lru(max_contexts)
         self._ctxs = _Lru(max_contexts)
         self._version: str | None = None
+
+    @property
+    def disk(self) -> Any:
+        """The disk cache of planning preparation (swept footprints, tables, distance fields), shared by the worker
+        processes of a machine: a context built once is read back by the others (it never changes a result)."""
+        if self._disk is None:
+            from arcnav.cache import DiskCache  # noqa: PLC0415
+
+            self._disk = DiskCache.default() if self._disk_arg == "default" else (self._disk_arg or DiskCache(None))
+        return self._disk
 
     @property
     def version(self) -> str:
@@ -324,14 +336,14 @@ class TaskCache:
 
         key = (t.map.path, t.map.sha256, t.resolution_m, t.library.sha256, t.planner, t.time_limit_s, t.map.display, lib_name)
         return self._envs.get(key, lambda: ExecEnv(m, lib, PlannerOptions(time_limit_s=t.time_limit_s), t.planner,
-                                                   map_name=t.map.display, library_name=lib_name))
+                                                   map_name=t.map.display, library_name=lib_name, disk_cache=self.disk))
 
     def context(self, t: Task, m: Any, lib: Any, lib_name: str, opts: Any) -> Any:
         """A prepared planning context for (map, library, options)."""
         from arcnav.planning.problem import PlanningContext  # noqa: PLC0415
 
         def build() -> Any:
-            ctx = PlanningContext(m, lib, opts, lib_name)
+            ctx = PlanningContext(m, lib, opts, lib_name, disk_cache=self.disk)
             ctx.prepare()
             return ctx
 
