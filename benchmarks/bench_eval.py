@@ -13,8 +13,9 @@ cluster's start-up (printed apart).
 Prints the median wall time of each, the tasks per second, and the ratios: speed-up of N workers over
 1 worker and over the in-process baseline (all measured in this process, one after another). Every
 configuration must give the same outcome rows (the seeded tasks do not depend on where they ran):
-the script checks it and says so. The load average is printed before and after: on a shared machine
-the figures are only as good as the cores that were free.
+the script checks it and says so. The load average is printed before and after, and the speed-up the cores allow at that moment
+(the same pure-Python loop on 1 and on N processes): on a shared machine the sweep's ratio is only
+as good as the cores that were free.
 """
 from __future__ import annotations
 
@@ -28,6 +29,30 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _spin(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def machine_parallelism(n: int = 2, work: int = 6_000_000) -> float:
+    """How much faster ``n`` processes did ``n`` equal pure-Python loops than one process did them in turn, now:
+    the speed-up the cores allow at this moment (about n on an idle machine, less when others hold the cores)."""
+    import multiprocessing as mp
+
+    t0 = time.perf_counter()
+    for _ in range(n):
+        _spin(work)
+    serial = time.perf_counter() - t0
+    with mp.get_context("spawn").Pool(n) as pool:
+        pool.map(_spin, [work // 10] * n)   # start-up outside the timing
+        t0 = time.perf_counter()
+        pool.map(_spin, [work] * n)
+        par = time.perf_counter() - t0
+    return serial / par
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,6 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(tasks)} {args.kind} tasks ({len(args.maps)} maps x {args.seeds} seeds); {os.cpu_count()} cores; "
           f"load average {os.getloadavg()[0]:.2f}", flush=True)
 
+    par = [machine_parallelism(max(sizes))]
+    print(f"the cores allow {par[0]:.2f}x on {max(sizes)} processes now (pure-Python loops, same process)", flush=True)
     results: dict[str, list[float]] = {}
     outcomes: dict[str, dict] = {}
     configs = ([] if args.no_baseline else ["in-process"]) + [f"{n} worker{'s' if n != 1 else ''}" for n in sizes]
@@ -102,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         if base is not None and c != "in-process":
             extra.append(f"{base / m:.2f}x in-process")
         print(f"  {c:>10}: {m:7.2f} s  {len(tasks) / m:5.2f} tasks/s  " + ", ".join(extra))
+    par.append(machine_parallelism(max(sizes)))
+    print(f"the cores allowed {par[0]:.2f}x before and {par[1]:.2f}x after the sweeps on {max(sizes)} processes")
     print(f"identical outcome rows in every configuration: {'yes' if same else 'NO'}")
     print(f"load average at the end {os.getloadavg()[0]:.2f} (1 min)")
     return 0 if same else 1
