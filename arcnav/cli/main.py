@@ -55,8 +55,12 @@ def build_app() -> typer.Typer:
     run_cmd.register(app)
     from arcnav.cli import sim_cmd  # noqa: PLC0415  (the MuJoCo plant; imports mujoco only when run)
     sim_cmd.register(app)
+    from arcnav.cli import eval_cmd  # noqa: PLC0415  (sweeps: imports dask and pyarrow only when run)
+    eval_cmd.register(app)
     from arcnav.cli import serve_cmd  # noqa: PLC0415  (the planning service)
     serve_cmd.register(app)
+    from arcnav.cli import ros_cmd  # noqa: PLC0415  (ROS 2 nodes; imports rclpy only when one runs)
+    ros_cmd.register(app)
     return app
 
 
