@@ -77,8 +77,9 @@ def graph():
                                                   # a precise tracker: the run starts where the scenario does, so the
                                                   # first plan's last leg meets the hidden crate
                                                   Parameter("tracker_sigma", value=[1e-4, 1e-4, 0.01])], **kw))
-    # risk 1: one sigma of clearance keeps the antennae off the wall's end (the plain plan grazes it)
-    ex = s.add(ExecutorNode(parameter_overrides=TOL_PARAMS + [Parameter("risk", value=1.0)], **kw))
+    # the plain planner (risk 0): with the rebuilt libraries (issue 12) its route no longer grazes the wall's
+    # end, and it is the route the demo world's crate stands on (risk 1 keeps a clearance that misses the crate)
+    ex = s.add(ExecutorNode(parameter_overrides=TOL_PARAMS + [Parameter("risk", value=0.0)], **kw))
     w = Watcher(s, ns)
     assert s.spin(lambda: ex.last_status.get("state") == "ready", 60), ex.last_status
     s.spin(lambda: ex.pose is not None and ex.pose.fresh() is not None, 5)
@@ -114,7 +115,8 @@ def test_reaches_the_scenario_goal_through_a_hidden_obstacle(graph):
     # the crate is not on the planning map: the antenna topics told the executor about it
     assert fin["contacts"] >= 1 and fin["replans"] >= 1
     touched = [p for p in fin["contact_points"]]
-    assert any(math.hypot(p[0] - 9.3, p[1] - 8.0) < 0.8 for p in touched), touched
+    # every contact (its disc centre, one disc radius beyond the touch) is at the crate: 0.6 m at (9.3, 9.2)
+    assert touched and all(max(abs(p[0] - 9.3), abs(p[1] - 9.2)) < 0.3 + 0.3 for p in touched), touched
     # the driver was stopped and released at the end
     actions = [c["action"] for c in sim.commands]
     assert actions[-2:] == ["stop", "release"]
