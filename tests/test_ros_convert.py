@@ -230,3 +230,98 @@ def test_reports_of_another_run_are_dropped():
     assert not obs.completed and obs.faults[0].kind == "bus"          # the earlier run's report did not count
     assert json.loads(sent[-1])["action"] == "stop"
     assert convert.parse_gait_command(sent[0])["run"] == 2
+
+
+# -- what a cycle's observation is made of, whatever order and delay the messages come with --------------
+def _fix(x: float, stamp: float) -> convert.PoseFix:
+    return convert.PoseFix((x, 0.0, 0.0), None, stamp, 0.0, "map")
+
+
+def test_pose_lookups_go_by_stamp_not_by_arrival():
+    poses = PoseMonitor("/pose", 1.0)
+    for x, t in ((1.0, 10.0), (3.0, 10.3), (2.0, 10.1), (0.5, 9.9)):   # 10.1 overtaken by 10.3, 9.9 very late
+        poses.add(_fix(x, t))
+    assert poses.wait_stamped_after(10.05, 0.0).stamp_s == 10.1       # the first fix after the end, not the newest
+    assert poses.wait_stamped_after(10.0, 0.0).stamp_s == 10.0        # stamped at the end counts
+    assert poses.wait_stamped_after(10.4, 0.0) is None
+    assert poses.at(10.2).stamp_s == 10.1 and poses.at(10.0).stamp_s == 10.0 and poses.at(9.0) is None
+    assert poses.wait_stamped(10.1 + 2e-7, 0.0).pose[0] == 2.0         # a stamp's float rounding is the same stamp
+    assert poses.wait_stamped(10.2, 0.01) is None
+
+
+def test_a_late_sample_is_placed_by_its_stamp():
+    spec = convert.AntennaSpec("a", (0.6, 0.0), 0.0, 0.3)
+    mon = ContactMonitor([spec], contact_force_n=0.2)
+    for t, f in ((1.0, 1.0), (2.0, 0.0), (3.0, 1.0), (2.5, 0.0)):    # 2.5 arrives after 3.0
+        mon.add(0, t, f, spec.point_at(0.1))
+    assert [s.stamp_s for _, s in mon.events(2.0, 3.0)] == [3.0]       # a rising edge: 2.5 was below
+    assert mon.wait_stamped([2.0, 3.0], 0.0) and not mon.wait_stamped([2.0, 3.5], 0.01)
+    assert mon.wait_until(3.0, 0.0) and not mon.wait_until(3.5, 0.0)
+
+
+def test_a_contact_stamped_at_the_cycle_end_is_at_its_end_exactly():
+    """Absolute ROS times in float seconds resolve ~0.24 us: the phase of the end's sample must not depend on it."""
+    spec = convert.AntennaSpec("a", (0.6, 0.0), 0.0, 0.3)
+    lib = load_library(default_library_path())
+    t0, t1 = 1_797_553_460.123456, 1_797_553_460.133456    # a 10 ms cycle (time_scale 200)
+    for jitter in (0.0, 2.4e-7, -2.4e-7):
+        mon = ContactMonitor([spec], contact_force_n=0.2)
+        mon.add(0, t0, 0.0, spec.point_at(0.1))
+        mon.add(0, t1 + jitter, 1.0, spec.point_at(0.1))
+        cs = cycle_contacts(mon, None, lib, CycleCommand(0, 0.0, 0.0, "forward"), (0.0, 0.0, 0.0), t0, t1, 0.65625)
+        assert [c.phase for c in cs] == [0.65625]
+
+
+def test_driver_reports_name_the_cycle_messages():
+    text = convert.driver_report(3, "done", 1.0, 2.0, True, 1.0, (), run=0, pose_stamp=2.0, wrench_stamps=(1.0, 2.0))
+    rep = convert.parse_driver_report(text)
+    assert rep["pose_stamp"] == 2.0 and rep["wrench_stamps"] == (1.0, 2.0)
+    rep = convert.parse_driver_report(convert.driver_report(3, "done", 1.0, 2.0))
+    assert rep["pose_stamp"] is None and rep["wrench_stamps"] is None
+    with pytest.raises(InputError, match="pose_stamp must be finite"):
+        convert.parse_driver_report(text.replace('"pose_stamp": 2.0', '"pose_stamp": NaN'))
+    t = 1_797_553_460.1234567891
+    assert convert.stamp_s(convert.time_msg(convert.exact_stamp_s(t))) == convert.exact_stamp_s(t)
+
+
+def _topic_robot(poses, contacts, sent, **kw):
+    from arcnav.ros.robots import AbortFlag, TopicRobot
+
+    lib = load_library(default_library_path())
+    return TopicRobot(lib, sent.append, lambda: 0.0, AbortFlag(), poses, contacts, (0.0, 0.0, 0.0), run_id=0, **kw)
+
+
+def test_the_named_messages_are_waited_for_and_their_absence_is_a_fault():
+    import threading
+
+    spec = convert.AntennaSpec("a", (0.6, 0.0), 0.0, 0.3)
+    poses, contacts, sent = PoseMonitor("/pose", 1.0), ContactMonitor([spec], 0.2), []
+    robot = _topic_robot(poses, contacts, sent, sync_timeout_s=5.0, pose_wait_s=0.0, contact_grace_s=0.0)
+    cmd = CycleCommand(0, 0.0, 0.0, "forward")
+    robot.on_report(convert.parse_driver_report(convert.driver_report(0, "started", 1.0, run=0)))
+    robot.on_report(convert.parse_driver_report(convert.driver_report(
+        0, "done", 1.0, 2.0, False, 0.5, run=0, pose_stamp=2.0, wrench_stamps=(1.0, 2.0))))
+    poses.add(_fix(9.0, 2.5))                   # a later fix came first: not the cycle's
+    contacts.add(0, 1.0, 0.0, spec.point_at(0.1))
+
+    def late() -> None:                         # the cycle's own messages, well after any grace window
+        poses.add(_fix(7.0, 2.0))
+        contacts.add(0, 2.0, 1.0, spec.point_at(0.1))
+
+    timer = threading.Timer(0.3, late)
+    timer.start()
+    obs = robot.execute(cmd)
+    timer.join()
+    assert obs.pose[0] == 7.0 and not obs.faults
+    assert [c.phase for c in obs.contacts] == [0.5] and obs.contacts[0].pose_at_contact[0] == 7.0
+
+    poses, contacts, sent = PoseMonitor("/pose", 1.0), ContactMonitor([spec], 0.2), []
+    robot = _topic_robot(poses, contacts, sent, sync_timeout_s=0.05)
+    robot.on_report(convert.parse_driver_report(convert.driver_report(0, "started", 1.0, run=0)))
+    robot.on_report(convert.parse_driver_report(convert.driver_report(
+        0, "done", 1.0, 2.0, True, 1.0, run=0, pose_stamp=2.0, wrench_stamps=(1.0, 2.0))))
+    poses.add(_fix(9.0, 2.5))                   # a fix after the end, but not the one named
+    obs = robot.execute(cmd)
+    assert obs.pose is None and [f.kind for f in obs.faults] == ["bus"] and obs.faults[0].stop
+    assert "the pose stamped 2.000000 on /pose and the antenna samples stamped 1.000000, 2.000000 on a" \
+           in obs.faults[0].message and "did not arrive within 0.05 s" in obs.faults[0].message

@@ -33,7 +33,13 @@ node; :func:`gait_command` / :func:`parse_driver_report`):
   ``{"cycle", "run", "state": "done", "completed", "fraction", "t_start", "t_end", "faults": [...]}``
   when it ends: ``run`` echoed from the command (a report without it is matched by cycle only),
   ``t_*`` ROS time in seconds, each fault ``{"kind", "message", "servo_id", "joint", "action":
-  "stop" | "warn"}`` as in the run log.
+  "stop" | "warn"}`` as in the run log. Optionally (``arcnav ros sim`` sends them) the ``done``
+  report names the messages that belong to the cycle: ``pose_stamp``, the stamp of the pose it
+  published on the pose topic at the cycle's end, and ``wrench_stamps``, the stamps of the samples
+  it published on every antenna topic for the cycle (its start and its end). The executor then
+  waits for exactly those messages instead of a wall-clock window, so what it observes depends
+  only on the robot, not on how late the messages arrive (a driver that names them vouches
+  that it published them).
 """
 from __future__ import annotations
 
@@ -71,7 +77,7 @@ __all__ = [
     "map_from_grid", "grid_from_map", "resample_map",
     "pose_msg", "pose_from_msg", "path_msg", "path_poses", "plan_markers", "odometry_msg",
     "contact_from_wrench", "wrench_msg",
-    "gait_command", "stop_command", "parse_gait_command", "driver_report", "parse_driver_report",
+    "gait_command", "stop_command", "parse_gait_command", "driver_report", "parse_driver_report", "exact_stamp_s",
     "diagnostic_status",
 ]
 
@@ -463,10 +469,13 @@ def parse_gait_command(text: str) -> dict[str, Any]:
 
 
 def driver_report(cycle: int, state: str, t_start: float, t_end: float | None = None, completed: bool = True,
-                  fraction: float = 1.0, faults: Sequence[Fault] = (), run: int | None = None) -> str:
+                  fraction: float = 1.0, faults: Sequence[Fault] = (), run: int | None = None,
+                  pose_stamp: float | None = None, wrench_stamps: Sequence[float] | None = None) -> str:
     """The JSON a driver publishes when a cycle starts (``state="started"``) or ends (``"done"``).
 
     ``run``: the command's ``run``, echoed (so a late report of an earlier run is never taken for this one's).
+    ``pose_stamp``, ``wrench_stamps`` (``done``): the stamps of the cycle's own pose and antenna messages
+    (module doc), when the driver published them.
     """
     d: dict[str, Any] = {"cycle": int(cycle), "state": state, "t_start": float(t_start)}
     if run is not None:
@@ -474,6 +483,10 @@ def driver_report(cycle: int, state: str, t_start: float, t_end: float | None = 
     if state == "done":
         d.update(completed=bool(completed), fraction=float(fraction), t_end=float(t_end if t_end is not None else t_start),
                  faults=[f.as_dict() for f in faults])
+        if pose_stamp is not None:
+            d["pose_stamp"] = float(pose_stamp)
+        if wrench_stamps is not None:
+            d["wrench_stamps"] = [float(t) for t in wrench_stamps]
     return json.dumps(d)
 
 
@@ -489,12 +502,28 @@ def parse_driver_report(text: str) -> dict[str, Any]:
             frac = float(d.get("fraction", 1.0))
             out.update(completed=bool(d.get("completed", True)), fraction=min(max(frac, 0.0), 1.0),
                        t_end=float(d.get("t_end", math.nan)),
-                       faults=tuple(_fault(f) for f in d.get("faults") or ()))
+                       faults=tuple(_fault(f) for f in d.get("faults") or ()),
+                       pose_stamp=None if d.get("pose_stamp") is None else _finite(d["pose_stamp"], "pose_stamp"),
+                       wrench_stamps=None if d.get("wrench_stamps") is None
+                       else tuple(_finite(t, "wrench_stamps") for t in d["wrench_stamps"]))
         elif state != "started":
             raise ValueError(f"unknown state {state!r}")
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise InputError("gait_status", f"malformed driver report ({exc})") from None
     return out
+
+
+def _finite(v: Any, what: str) -> float:
+    x = float(v)
+    if not math.isfinite(x):
+        raise ValueError(f"{what} must be finite, got {v!r}")
+    return x
+
+
+def exact_stamp_s(t_s: float) -> float:
+    """``t_s`` as a message stamp reads back (:func:`stamp_s` of :func:`time_msg`): a driver that reports
+    the stamps of its messages reports these, so both sides hold the same number."""
+    return stamp_s(time_msg(t_s))
 
 
 def _fault(d: Mapping[str, Any]) -> Fault:

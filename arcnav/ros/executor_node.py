@@ -55,7 +55,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, WrenchStam
 from nav_msgs.msg import OccupancyGrid, Odometry
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -101,6 +101,11 @@ __all__ = ["ExecutorNode", "EXECUTOR_PARAMS"]
 
 log = logging.getLogger(__name__)
 
+#: The pose and antenna subscriptions: best effort (so reliable and best-effort publishers both match), as
+#: ``qos_profile_sensor_data``, but a deeper queue, so a burst while the process is busy is not dropped.
+SENSOR_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST, depth=100,
+                        durability=DurabilityPolicy.VOLATILE)
+
 EXECUTOR_PARAMS: tuple[Param, ...] = (
     Param("robot", "topic", "topic: gait commands to a driver node; dynamixel: drive the servos on 'port' directly.",
           choices=("topic", "dynamixel")),
@@ -128,6 +133,8 @@ EXECUTOR_PARAMS: tuple[Param, ...] = (
           lo=0.01, hi=600.0),
     Param("cycle_timeout_s", 0.0, "robot topic: a cycle not done after this long is a fault (s; 0: 2 gait periods + 2 s).",
           lo=0.0),
+    Param("sync_timeout_s", 10.0, "robot topic: a pose or antenna message the driver's report names (pose_stamp, "
+                                  "wrench_stamps) that has not arrived after this long is a fault (s).", lo=0.01, hi=600.0),
     Param("correction", True, "Correct A3 every cycle (false: --no-correction)."),
     Param("max_cycles", 400, "Give up after this many cycles (--max-cycles).", lo=1),
     Param("replan_xy_m", 0.25, "Deviation from the plan that triggers a replan (m).", lo=1e-3),
@@ -192,7 +199,7 @@ class ExecutorNode(Node):
         if v["pose_topic"]:
             self.pose = PoseMonitor(self.resolve_topic_name(v["pose_topic"]), v["pose_timeout_s"])
             self.create_subscription(pose_message_type(v["pose_type"]), v["pose_topic"], self._on_pose,
-                                     qos_profile_sensor_data)
+                                     SENSOR_QOS)
         self.contacts: ContactMonitor | None = None
         if v["contact_source"] == "wrench":
             self._antenna_topics = [str(t) for t in v["antenna_topics"]]
@@ -201,7 +208,7 @@ class ExecutorNode(Node):
                 raise InputError("parameter antenna_angles_deg", f"needs one angle per antenna topic "
                                  f"({len(self._antenna_topics)} topics, {len(self._antenna_angles)} angles)")
             for i, topic in enumerate(self._antenna_topics):
-                self.create_subscription(WrenchStamped, topic, lambda m, i=i: self._on_wrench(i, m), qos_profile_sensor_data)
+                self.create_subscription(WrenchStamped, topic, lambda m, i=i: self._on_wrench(i, m), SENSOR_QOS)
         self.pub_cmd = self.create_publisher(String, v["gait_command_topic"], 10)
         self._topic_robot: TopicRobot | None = None
         self.create_subscription(String, v["gait_status_topic"], self._on_report, 10)
@@ -364,7 +371,7 @@ class ExecutorNode(Node):
             robot = TopicRobot(lib, lambda text: self.pub_cmd.publish(String(data=text)), self.now_s, self.abort, self.pose,
                                self.contacts, start, start_timeout_s=float(v["start_timeout_s"]),
                                cycle_timeout_s=float(v["cycle_timeout_s"]) or None, pose_wait_s=float(v["pose_wait_s"]),
-                               command_topic=self.pub_cmd.topic_name, run_id=len(self.results))
+                               sync_timeout_s=float(v["sync_timeout_s"]), command_topic=self.pub_cmd.topic_name, run_id=len(self.results))
             self._topic_robot = robot
             return robot
         from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415

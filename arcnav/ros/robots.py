@@ -12,7 +12,13 @@
   gait cycle on the command topic, completion read back from the driver's reports
   (:mod:`arcnav.ros.convert`, "Gait commands"), the pose from the pose topic, contacts from the
   antenna topics. A driver that does not start a cycle within ``start_timeout_s`` or finish it
-  within ``cycle_timeout_s`` is a ``bus`` fault that stops the run.
+  within ``cycle_timeout_s`` is a ``bus`` fault that stops the run. A driver whose report names
+  the cycle's pose and antenna messages (``pose_stamp``, ``wrench_stamps``: the simulated one)
+  gets exactly those waited for -- so the observation depends on the robot, not on the
+  machine's load -- and one that does not come within ``sync_timeout_s`` is a ``bus`` fault;
+  without them the observation is the first pose stamped at or after the cycle's end (within
+  ``pose_wait_s``, else dead reckoning) and the antenna samples that arrived within
+  ``contact_grace_s`` of it, as a real robot's sensors give them.
 * :class:`WrenchContacts` -- any robot (``DynamixelRobot``) with the antenna topics' contacts
   added to its observations.
 """
@@ -34,9 +40,13 @@ from arcnav.robot.hardware import cycle_pose
 from arcnav.ros.convert import AntennaSpec, PoseFix
 
 __all__ = ["RunAborted", "AbortFlag", "AbortableClock", "PoseMonitor", "RobotPoseSource", "ContactMonitor",
-           "TopicRobot", "WrenchContacts", "cycle_contacts"]
+           "TopicRobot", "WrenchContacts", "cycle_contacts",
+           "STAMP_TOL_S"]
 
 log = logging.getLogger(__name__)
+
+#: Two stamps this close are the same stamp (s): a ROS time as float seconds near 1.7e9 resolves ~0.24 us.
+STAMP_TOL_S = 1e-6
 
 
 class RunAborted(Exception):
@@ -132,28 +142,53 @@ class PoseMonitor:
         return f if f is not None and time.monotonic() - f.received_s <= self.timeout_s else None
 
     def at(self, stamp_s: float) -> PoseFix | None:
-        """The newest fix stamped at or before ``stamp_s``."""
+        """The fix stamped last at or before ``stamp_s`` (by stamp, not by arrival: messages may overtake)."""
         with self._cond:
             best = None
             for f in self._fixes:
-                if f.stamp_s <= stamp_s + 1e-6:
+                if f.stamp_s <= stamp_s + STAMP_TOL_S and (best is None or f.stamp_s > best.stamp_s):
                     best = f
             return best
 
-    def wait_stamped_after(self, stamp_s: float, timeout_s: float, abort: AbortFlag | None = None) -> PoseFix | None:
-        """The first fix stamped at or after ``stamp_s``, waiting up to ``timeout_s`` (None: none came)."""
+    def _first_from(self, stamp_s: float) -> PoseFix | None:
+        best = None
+        for f in self._fixes:
+            if f.stamp_s >= stamp_s - STAMP_TOL_S and (best is None or f.stamp_s < best.stamp_s):
+                best = f
+        return best
+
+    def _stamped(self, stamp_s: float) -> PoseFix | None:
+        for f in self._fixes:
+            if abs(f.stamp_s - stamp_s) <= STAMP_TOL_S:
+                return f
+        return None
+
+    def _wait_for(self, find: Callable[[], PoseFix | None], timeout_s: float, abort: AbortFlag | None) -> PoseFix | None:
         t_end = time.monotonic() + timeout_s
         while True:
             with self._cond:
-                for f in reversed(self._fixes):
-                    if f.stamp_s >= stamp_s - 1e-6:
-                        return f
+                f = find()
+                if f is not None:
+                    return f
                 left = t_end - time.monotonic()
                 if left <= 0:
                     return None
                 self._cond.wait(min(left, 0.02))
             if abort is not None:
                 abort.raise_if_set()
+
+    def wait_stamped_after(self, stamp_s: float, timeout_s: float, abort: AbortFlag | None = None) -> PoseFix | None:
+        """The first fix stamped at or after ``stamp_s`` (the earliest stamp of those received), waiting up to
+        ``timeout_s`` for one (None: none came). A real pose source's answer to "where did the cycle end"."""
+        return self._wait_for(lambda: self._first_from(stamp_s), timeout_s, abort)
+
+    def wait_stamped(self, stamp_s: float, timeout_s: float, abort: AbortFlag | None = None) -> PoseFix | None:
+        """The fix stamped ``stamp_s`` (within :data:`STAMP_TOL_S`), waiting up to ``timeout_s`` (None: it did not come).
+
+        For a driver that names the stamp of the pose it published at a cycle's end: the executor then
+        sees exactly that fix, however late it arrives and whatever arrived before it.
+        """
+        return self._wait_for(lambda: self._stamped(stamp_s), timeout_s, abort)
 
 
 class RobotPoseSource:
@@ -194,31 +229,48 @@ class ContactMonitor:
             self._samples[index].append(_Sample(float(stamp_s), float(force_n), point_body_m))
             self._cond.notify_all()
 
-    def wait_until(self, stamp_s: float, timeout_s: float, abort: AbortFlag | None = None) -> None:
-        """Wait until every antenna has a sample stamped at or after ``stamp_s``, or ``timeout_s`` passed."""
+    def _wait(self, ready: Callable[[], bool], timeout_s: float, abort: AbortFlag | None) -> bool:
         t_end = time.monotonic() + timeout_s
         while True:
             with self._cond:
-                if all(d and d[-1].stamp_s >= stamp_s - 1e-6 for d in self._samples):
-                    return
+                if ready():
+                    return True
                 left = t_end - time.monotonic()
                 if left <= 0:
-                    return
+                    return False
                 self._cond.wait(min(left, 0.02))
             if abort is not None:
                 abort.raise_if_set()
 
+    def wait_until(self, stamp_s: float, timeout_s: float, abort: AbortFlag | None = None) -> bool:
+        """Wait until every antenna has a sample stamped at or after ``stamp_s`` (True), or ``timeout_s`` passed."""
+        return self._wait(lambda: all(any(s.stamp_s >= stamp_s - STAMP_TOL_S for s in d) for d in self._samples),
+                          timeout_s, abort)
+
+    def wait_stamped(self, stamps_s: Sequence[float], timeout_s: float, abort: AbortFlag | None = None) -> bool:
+        """Wait until every antenna has a sample at each of ``stamps_s`` (True), or ``timeout_s`` passed (False).
+
+        For a driver that names the stamps of the antenna samples it published for a cycle.
+        """
+        def ready() -> bool:
+            return all(any(abs(s.stamp_s - t) <= STAMP_TOL_S for s in d) for d in self._samples for t in stamps_s)
+
+        return self._wait(ready, timeout_s, abort)
+
     def events(self, t0_s: float, t1_s: float) -> list[tuple[int, _Sample]]:
-        """Contacts in ``[t0_s, t1_s]``: each sample whose force reaches the threshold after one below it."""
+        """Contacts in ``[t0_s, t1_s]``: each sample whose force reaches the threshold after one below it.
+
+        The samples are taken in stamp order (a late message may arrive after a later one).
+        """
         out = []
         with self._cond:
             for i, d in enumerate(self._samples):
                 above = False
-                for s in d:
-                    if s.stamp_s < t0_s - 1e-6:
+                for s in sorted(d, key=lambda s: s.stamp_s):
+                    if s.stamp_s < t0_s - STAMP_TOL_S:
                         above = s.force_n >= self.contact_force_n
                         continue
-                    if s.stamp_s > t1_s + 1e-6:
+                    if s.stamp_s > t1_s + STAMP_TOL_S:
                         break
                     hit = s.force_n >= self.contact_force_n
                     if hit and not above:
@@ -238,9 +290,15 @@ def cycle_contacts(contacts: ContactMonitor, pose: PoseMonitor | None, library: 
     out = []
     span = max(t1_s - t0_s, 1e-9)
     for _, s in contacts.events(t0_s, t1_s):
-        phase = float(min(max((s.stamp_s - t0_s) / span, 0.0), 1.0)) * float(fraction)
+        if abs(s.stamp_s - t1_s) <= STAMP_TOL_S:   # the sample of the cycle's end (where an antenna stopped it)
+            u = 1.0
+        elif abs(s.stamp_s - t0_s) <= STAMP_TOL_S:
+            u = 0.0
+        else:
+            u = float(min(max((s.stamp_s - t0_s) / span, 0.0), 1.0))
+        phase = u * float(fraction)
         fix = pose.at(s.stamp_s) if pose is not None else None
-        if fix is not None and fix.stamp_s >= t0_s - 1e-6:
+        if fix is not None and fix.stamp_s >= t0_s - STAMP_TOL_S:
             p = fix.pose
         else:
             q = se2.compose_one(tuple(float(v) for v in start_pose), tuple(cycle_pose(library, command, phase)))
@@ -284,8 +342,8 @@ class TopicRobot:
     def __init__(self, library: PrimitiveLibrary, publish: Callable[[str], None], now_s: Callable[[], float],
                  abort: AbortFlag, pose: PoseMonitor | None, contacts: ContactMonitor | None,
                  start_pose: Sequence[float], *, start_timeout_s: float = 2.0, cycle_timeout_s: float | None = None,
-                 pose_wait_s: float = 0.5, contact_grace_s: float = 0.1, command_topic: str = "gait_command",
-                 run_id: int | None = None) -> None:
+                 pose_wait_s: float = 0.5, contact_grace_s: float = 0.1, sync_timeout_s: float = 10.0,
+                 command_topic: str = "gait_command", run_id: int | None = None) -> None:
         from arcnav.ros.convert import gait_command, stop_command  # noqa: PLC0415
 
         self._gait_command, self._stop_command = gait_command, stop_command
@@ -300,6 +358,7 @@ class TopicRobot:
         self.cycle_timeout_s = float(cycle_timeout_s) if cycle_timeout_s else 2.0 * self.period_s + 2.0
         self.pose_wait_s = float(pose_wait_s)
         self.contact_grace_s = float(contact_grace_s)
+        self.sync_timeout_s = float(sync_timeout_s)
         self.command_topic = command_topic
         self.run_id = run_id
         self.reports = _Reports()
@@ -344,12 +403,30 @@ class TopicRobot:
         fraction = float(done["fraction"])
         completed = bool(done["completed"]) and fraction >= 1.0 - 1e-9
         fix = None
+        missing: list[str] = []
         if self.pose is not None:
-            fix = self.pose.wait_stamped_after(t1, self.pose_wait_s, self.abort)
+            if done.get("pose_stamp") is not None:   # the driver names its end-of-cycle fix: that one, however late
+                fix = self.pose.wait_stamped(float(done["pose_stamp"]), self.sync_timeout_s, self.abort)
+                if fix is None:
+                    missing.append(f"the pose stamped {done['pose_stamp']:.6f} on {self.pose.topic}")
+            else:
+                fix = self.pose.wait_stamped_after(t1, self.pose_wait_s, self.abort)
         contacts: tuple[Contact, ...] = ()
         if self.contacts is not None and self.contacts.specs:
-            self.contacts.wait_until(t1, self.contact_grace_s, self.abort)
+            if done.get("wrench_stamps") is not None:   # the driver names the cycle's antenna samples: all of them
+                if not self.contacts.wait_stamped(done["wrench_stamps"], self.sync_timeout_s, self.abort):
+                    missing.append("the antenna samples stamped "
+                                   + ", ".join(f"{t:.6f}" for t in done["wrench_stamps"]) + " on "
+                                   + ", ".join(sp.topic for sp in self.contacts.specs))
+            else:
+                self.contacts.wait_until(t1, self.contact_grace_s, self.abort)
             contacts = cycle_contacts(self.contacts, self.pose, self.library, command, start_pose, t0, t1, fraction)
+        if missing:
+            # never a silently different observation: the run stops and says which message never came
+            msg = (f"cycle {command.cycle}: the driver reported {' and '.join(missing)}, but "
+                   f"{'they' if len(missing) > 1 else 'it'} did not arrive within {self.sync_timeout_s:g} s")
+            return Observation(cycle=command.cycle, completed=completed, fraction=fraction, pose=None, pose_sigma=None,
+                               contacts=contacts, t_s=t1, faults=(*tuple(done.get("faults", ())), Fault("bus", msg)))
         q = se2.compose_one(start_pose, tuple(cycle_pose(self.library, command, fraction)))
         self._estimate = (float(q[0]), float(q[1]), float(se2.wrap_angle(q[2])))
         pose = sigma = None

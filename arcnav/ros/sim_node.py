@@ -18,8 +18,15 @@ against the true ``world``) or ``mujoco`` (the physics plant, :func:`arcnav.sim.
 when MuJoCo is installed). A cycle is played out in ``period_s / time_scale`` wall seconds
 (``time_scale`` 1: real time; the demo and the tests run faster): the pose moves along the
 cycle's true track. ``publish_pose: false`` (settable at run time) silences the pose topic,
-which is how the tests make a pose source fail. The tracker's error is drawn once per cycle
-from the seed, so a seeded run does the same whatever the machine's load.
+which is how the tests make a pose source fail.
+
+A seeded run does the same whatever the machine's load: the tracker's error is drawn once per
+cycle from the seed; each cycle's antenna samples begin with one below the threshold stamped
+at its start (so a contact in this cycle is a rising edge whether or not a pose tick fell
+between it and the last one) and end with the contact's, stamped at its end, with the end's
+pose; and the ``done`` report names those stamps (``pose_stamp``, ``wrench_stamps``), so the
+executor waits for exactly these messages, however late they arrive, instead of a wall-clock
+window (:mod:`arcnav.ros.convert`, "Gait commands").
 """
 from __future__ import annotations
 
@@ -174,9 +181,10 @@ class SimRobotNode(Node):
         else:
             self._queue.put(cmd)
 
-    def _publish_pose(self, stamp_s: float) -> None:
+    def _publish_pose(self, stamp_s: float) -> bool:
+        """Publish the tracked pose stamped ``stamp_s`` (False: ``publish_pose`` is off)."""
         if not bool(self.get_parameter("publish_pose").value):
-            return
+            return False
         p = self.true_pose
         # the tracker's error: one seeded draw per cycle, so a seeded run is the same whatever the timing
         err = np.random.default_rng([self.seed, 1, self.cycles_run]).normal(0.0, 1.0, 3)
@@ -191,6 +199,7 @@ class SimRobotNode(Node):
         else:
             msg = convert.pose_msg(z, frame, stamp)
         self.pub_pose.publish(msg)
+        return True
 
     def _publish_wrenches(self, stamp_s: float, contacts: dict[int, Contact] | None = None) -> None:
         stamp = convert.time_msg(stamp_s)
@@ -229,7 +238,8 @@ class SimRobotNode(Node):
             self.released = False
             self.get_logger().info("re-engaged after a release")
         start = np.array(self.true_pose)
-        t_start = self.now_s()
+        t_start = convert.exact_stamp_s(self.now_s())
+        self._publish_wrenches(t_start)   # every cycle's samples begin below the threshold (module doc)
         self.pub_status.publish(String(data=convert.driver_report(cmd.cycle, "started", t_start, run=run)))
         obs: Observation = self.robot.execute(cmd)
         true_end = np.asarray(obs.true_pose if obs.true_pose is not None else start, dtype=float)
@@ -273,11 +283,13 @@ class SimRobotNode(Node):
         else:
             for c in obs.contacts:
                 contacts[self._antenna_of(c)] = c
-        t_end = self.now_s()
+        t_end = convert.exact_stamp_s(max(self.now_s(), t_start + 1e-4))   # never the start's stamp
         self._publish_wrenches(t_end, contacts)
-        self._publish_pose(t_end)
-        self.pub_status.publish(String(data=convert.driver_report(cmd.cycle, "done", t_start, t_end, completed, fraction,
-                                                                  obs.faults, run=run)))
+        posed = self._publish_pose(t_end)
+        # the report names the cycle's own messages: the executor waits for exactly these (module doc)
+        self.pub_status.publish(String(data=convert.driver_report(
+            cmd.cycle, "done", t_start, t_end, completed, fraction, obs.faults, run=run,
+            pose_stamp=t_end if posed else None, wrench_stamps=(t_start, t_end))))
 
     def shutdown(self) -> None:
         self._stop_cycle.set()
