@@ -101,6 +101,9 @@ __all__ = ["ExecutorNode", "EXECUTOR_PARAMS"]
 
 log = logging.getLogger(__name__)
 
+#: How often the pose source's watchdog runs (s).
+WATCHDOG_PERIOD_S = 0.05
+
 #: The pose and antenna subscriptions: best effort (so reliable and best-effort publishers both match), as
 #: ``qos_profile_sensor_data``, but a deeper queue, so a burst while the process is busy is not dropped.
 SENSOR_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -212,7 +215,10 @@ class ExecutorNode(Node):
         self.pub_cmd = self.create_publisher(String, v["gait_command_topic"], 10)
         self._topic_robot: TopicRobot | None = None
         self.create_subscription(String, v["gait_status_topic"], self._on_report, 10)
-        self.create_timer(0.05, self._watchdog)
+        self._wd_last_s = time.monotonic()
+        self._wd_fix_s: float | None = None
+        self._wd_stalled_s = 0.0
+        self.create_timer(WATCHDOG_PERIOD_S, self._watchdog)
         self._status("waiting_for_map", f"waiting for an OccupancyGrid on {self.map_topic}")
         self._worker = threading.Thread(target=self._work, name="arcnav-executor", daemon=True)
         self._worker.start()
@@ -278,11 +284,27 @@ class ExecutorNode(Node):
             robot.on_report(rep)
 
     def _watchdog(self) -> None:
-        """A run whose pose source went silent is stopped (the worker sees the abort flag at once)."""
-        if not self._running or self.pose is None or self.abort.is_set:
+        """A run whose pose source went silent is stopped (the worker sees the abort flag at once).
+
+        Time this node's own callbacks could not run (a stalled process: the watchdog's timer came
+        late) does not count as the source's silence: the fixes that arrived meanwhile are still
+        queued behind this timer. Stalls count from the newest fix on; a source silent through
+        ``pose_timeout_s`` of the node's running time is lost.
+        """
+        now = time.monotonic()
+        gap, self._wd_last_s = now - self._wd_last_s, now
+        if self.pose is None:
             return
-        age = self.pose.age_s()
+        newest = self.pose.latest()
+        if newest is None or newest.received_s != self._wd_fix_s:
+            self._wd_fix_s = None if newest is None else newest.received_s
+            self._wd_stalled_s = 0.0
+        self._wd_stalled_s += max(0.0, gap - 2.0 * WATCHDOG_PERIOD_S)
+        if not self._running or self.abort.is_set:
+            return
+        age = self.pose.age_s(now) - self._wd_stalled_s
         if age > self.pose.timeout_s:
+            age = self.pose.age_s(now)
             what = "no pose yet" if math.isinf(age) else f"no pose for {age:.2f} s"
             self.abort.set(f"pose source lost: {what} on {self.pose.topic} (pose_timeout_s {self.pose.timeout_s:g})")
 
