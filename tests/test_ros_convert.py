@@ -325,3 +325,35 @@ def test_the_named_messages_are_waited_for_and_their_absence_is_a_fault():
     assert obs.pose is None and [f.kind for f in obs.faults] == ["bus"] and obs.faults[0].stop
     assert "the pose stamped 2.000000 on /pose and the antenna samples stamped 1.000000, 2.000000 on a" \
            in obs.faults[0].message and "did not arrive within 0.05 s" in obs.faults[0].message
+
+
+def test_the_watchdog_does_not_count_its_own_stall_as_the_sources_silence(monkeypatch):
+    """Unbound on a stand-in node, with a scripted clock: a 3 s stall of the node's callbacks, then the
+    timer first (the fixes of the stall still queued); then a source that is really silent."""
+    from types import SimpleNamespace
+
+    from arcnav.ros import executor_node
+    from arcnav.ros.robots import AbortFlag
+
+    clock = [100.0]
+    monkeypatch.setattr(executor_node.time, "monotonic", lambda: clock[0])
+    poses = PoseMonitor("/pose", 1.0)
+    poses.add(convert.PoseFix((0.0, 0.0, 0.0), None, 0.0, 100.0, "map"))
+    node = SimpleNamespace(_wd_last_s=100.0, _wd_fix_s=None, _wd_stalled_s=0.0, pose=poses, _running=True,
+                           abort=AbortFlag())
+
+    def tick(dt: float) -> None:
+        clock[0] += dt
+        executor_node.ExecutorNode._watchdog(node)
+
+    tick(0.05)
+    tick(3.0)                    # the stall: the watchdog's first run after it
+    tick(0.05)
+    assert not node.abort.is_set
+    poses.add(convert.PoseFix((0.0, 0.0, 0.0), None, 1.0, clock[0], "map"))   # the queued fixes come in
+    for _ in range(19):
+        tick(0.05)
+    assert not node.abort.is_set  # 0.95 s of running time without a fix
+    tick(0.05)
+    tick(0.05)
+    assert node.abort.is_set and "pose source lost: no pose for 1.05 s on /pose" in node.abort._reason
