@@ -31,7 +31,9 @@ from arcnav.ros.executor_node import ExecutorNode  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DOMAIN = 1 + (os.getpid() + 83) % 100   # one domain per test process (not the other ROS tests')
-CYCLES = 24   # covers the wall_corner run's contacts (from cycle 12 on) and the backing off after them
+# covers the contacts (the hidden crate: with the rebuilt libraries the wall_corner route no longer grazes the
+# wall's end, the crate is met from cycle 37 on) and the backing off after them
+CYCLES = 48
 
 
 def _demo(loaded: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list[dict[str, Any]], Any]:
@@ -73,7 +75,8 @@ def _demo(loaded: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list[dict[str,
         on_ready(g)
 
     try:
-        res = run_demo(str(REPO / "maps" / "wall_corner.yaml"), time_scale=200.0, seed=0, timeout_s=240.0,
+        res = run_demo(str(REPO / "maps" / "wall_corner.yaml"), str(REPO / "maps" / "worlds" / "wall_corner_hidden.yaml"),
+                       time_scale=200.0, seed=0, timeout_s=240.0,
                        domain_id=DOMAIN, on_ready=keep)
     finally:
         stop.set()
