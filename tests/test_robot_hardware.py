@@ -13,6 +13,7 @@ import pytest
 from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.execution.robot_interface import CycleCommand, Robot
+from arcnav.gm import body_shape
 from arcnav.gm.robot import gait_from_dict, robot_from_dict
 from arcnav.primitives.library import default_library_path, load_library
 from arcnav.robot.clock import ManualClock
@@ -108,7 +109,7 @@ def test_cycles_follow_the_gait(rig):
 WARN_ALL = dataclasses.replace(SMAP, fault_actions=FaultActions(False, False, False, False))
 
 
-@pytest.mark.parametrize("rig", [50.0], indirect=True)
+@pytest.mark.parametrize("rig", [30.0], indirect=True)
 def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     emu, bus, clock, writes = rig
     robot = DynamixelRobot(bus, WARN_ALL, LIB, contact_source=None, clock=clock, read_every=5)
@@ -117,17 +118,18 @@ def test_tracking_error_of_slow_servos_warns_when_configured(rig):
     obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
     rep = robot.reports[-1]
     assert rep.reads == N // 5 and obs.completed
-    # a servo moves at most 50 ticks/s * period from its zero: the error is at least the rest
+    # a servo moves at most 30 ticks/s * period from its zero: the error is at least the rest
     end = writes[-1]
-    bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 50.0 * LIB.period_s
+    bound = max(abs(end[s.id] - s.zero_ticks) for s in SMAP.gait_servos) - 30.0 * LIB.period_s
     assert bound > 0
     assert rep.tracking_error_rad >= bound * TICK_RAD
     assert rep.worst_joint
     assert bound * TICK_RAD > math.radians(SMAP.limits.max_tracking_error_deg)   # so it is a fault
     (f,) = [f for f in rep.faults if f.kind == "tracking_error"]
-    # a warning reports the cycle's worst joint, at the end of the cycle
-    assert not f.stop and rep.worst_joint in f.message and f.joint == rep.worst_joint
-    assert f"{math.degrees(rep.tracking_error_rad):.1f} deg" in f.message
+    # a warning reports the cycle's worst joint (by the lag-tolerant error), at the end of the cycle
+    assert not f.stop and rep.lag_worst_joint in f.message and f.joint == rep.lag_worst_joint
+    assert f"{math.degrees(rep.lag_tracking_error_rad):.1f} deg" in f.message
+    assert math.radians(SMAP.limits.max_tracking_error_deg) < rep.lag_tracking_error_rad <= rep.tracking_error_rad
 
 
 @pytest.mark.parametrize("rig", [50.0], indirect=True)
@@ -139,7 +141,7 @@ def test_tracking_error_stops_the_cycle_at_once(rig):
     obs = robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
     rep = robot.reports[-1]
     (f,) = obs.faults
-    assert f.kind == "tracking_error" and f.stop and f.joint == rep.worst_joint
+    assert f.kind == "tracking_error" and f.stop and f.joint == rep.lag_worst_joint
     assert not obs.completed and 0 < obs.fraction < 1
     # it stopped at the first read past the limit: nothing was written after it
     assert len(writes) == rep.ticks == 5 * rep.reads
@@ -148,25 +150,83 @@ def test_tracking_error_stops_the_cycle_at_once(rig):
 
 def test_changed_command_is_blended_not_jumped(rig):
     emu, bus, clock, writes = rig
-    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.25)
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.5)
     hi_a3 = LIB.a3_range_deg(0.0, "forward")[1]
     robot.execute(CycleCommand(0, 0.0, 0.0, "forward"))
     _, steady = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "forward"))
     max_step = np.abs(np.diff(steady, axis=0)).max()
     last = steady[-1]
-    _, blended = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    _, blended = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "forward"))
     robot.blend_fraction = 0.0
-    _, jumped = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "backward"))
+    _, jumped = robot.cycle_targets(CycleCommand(1, hi_a3, 0.0, "forward"))
     step_blend = max(np.abs(blended[0] - last).max(), np.abs(np.diff(blended, axis=0)).max())
     step_jump = np.abs(jumped[0] - last).max()
     # a blend (1 - s) old + s new moves per tick at most the gaits' own step plus |ds| |new - old|,
     # with |ds| <= 1.5 / (blend ticks) for the smoothstep
     new_step = np.abs(np.diff(np.vstack([last, jumped]), axis=0))[1:].max()
-    bound = max(max_step, new_step) + 1.5 / (0.25 * N) * np.abs(jumped - steady).max()
+    bound = max(max_step, new_step) + 1.5 / (0.5 * N) * np.abs(jumped - steady).max()
     assert step_blend <= bound
-    assert step_jump > 4 * step_blend and step_jump > 5 * max_step
+    # the blend starts on the old gait (the jump starts on the new one, step_jump from it)
+    change = np.abs(jumped - steady).max()
+    assert np.abs(blended[0] - steady[0]).max() < 0.05 * change
+    assert step_jump > 0.5 * np.abs(jumped[0] - steady[0]).max()
     # after the blend window the targets are the new gait's
-    np.testing.assert_allclose(blended[N // 4:], jumped[N // 4:], atol=1e-12)
+    np.testing.assert_allclose(blended[N // 2:], jumped[N // 2:], atol=1e-12)
+
+
+def _names(kind):
+    return np.array([s.name.startswith(kind) for s in SMAP.gait_servos])
+
+
+def test_a3_through_zero_changes_only_the_turning_wave(rig):
+    """The mirror gait runs half a cycle later: +A3 -> -A3 keeps the body wave and every leg where they were."""
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.execute(CycleCommand(0, 1.0, 0.0, "forward"))
+    _, plus = robot.cycle_targets(CycleCommand(1, 1.0, 0.0, "forward"))
+    _, minus = robot.cycle_targets(CycleCommand(1, -1.0, 0.0, "forward"))
+    legs = _names("shoulder") | _names("step")
+    np.testing.assert_allclose(minus[:, legs], plus[:, legs], atol=1e-12)
+    yaw = _names("yaw")
+    assert np.abs(minus[:, yaw] - plus[:, yaw]).max() < math.radians(3.0)   # 2 deg of turning wave
+    # the GM model's own mirror gait (phase 0 half a body wave away) would swap every leg's stance and swing
+    robot.model = dataclasses.replace(robot.model, continuous_mirror=False)
+    _, gm_minus = robot.cycle_targets(CycleCommand(1, -1.0, 0.0, "forward"))
+    assert np.abs(gm_minus[N // 2:, legs] - plus[N // 2:, legs]).max() > math.radians(20.0)
+
+
+def test_the_mirror_cycle_is_the_gm_mirror_gait_half_a_cycle_later(rig):
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock)
+    robot.execute(CycleCommand(0, -12.0, 0.2, "forward"))
+    phases, got = robot.cycle_targets(CycleCommand(1, -12.0, 0.2, "forward"))
+    by = joint_targets(robot_from_dict(LIB.robot), gait_from_dict(LIB.gait), -12.0, 0.2, "forward", phases + 0.5,
+                       SMAP.step_lift_rad).by_name()
+    np.testing.assert_allclose(got, np.stack([by[s.name] for s in SMAP.gait_servos], axis=-1), atol=1e-12)
+
+
+def test_a_cycle_from_rest_starts_with_the_joints_at_rest(rig):
+    """From standing (and on a change of walking direction) the gait's phase ramps up from zero speed."""
+    emu, bus, clock, writes = rig
+    robot = DynamixelRobot(bus, SMAP, LIB, contact_source=None, clock=clock, blend_fraction=0.5)
+    robot.prepare()
+    cmd = CycleCommand(0, 16.0, 0.0, "forward")
+    _, first = robot.cycle_targets(cmd)
+    robot._prev_control = cmd.control
+    _, steady = robot.cycle_targets(CycleCommand(1, 16.0, 0.0, "forward"))
+    held = np.array([s.to_rad(s.zero_ticks) for s in SMAP.gait_servos])
+    # the first target is the held shape, the first steps are far smaller than the gait's, and from the
+    # end of the ramp on the cycle is the steady gait in phase
+    assert np.abs(first[0] - held).max() < math.radians(1.0)
+    gait_step = np.abs(np.diff(steady, axis=0)).max()
+    assert np.abs(first[1] - first[0]).max() < 0.3 * gait_step
+    np.testing.assert_allclose(first[N // 2:], steady[N // 2:], atol=1e-12)
+    assert np.all(first[:, _names("step")] >= -1e-12)   # no foot pushed below the ground
+    # forward -> backward: the wave stops and starts the other way, from the shape the robot is in
+    robot._prev_control = cmd.control
+    _, back = robot.cycle_targets(CycleCommand(1, 0.0, 0.0, "backward"))
+    np.testing.assert_allclose(back[0], steady[-1], atol=np.abs(np.diff(steady, axis=0)).max())
+    assert np.abs(back[1] - back[0]).max() < 0.3 * gait_step
 
 
 def test_first_cycle_starts_from_the_present_shape(rig):
@@ -193,7 +253,12 @@ def test_antenna_stop_force_stops_the_cycle(rig):
     (c,) = obs.contacts
     assert c.phase == pytest.approx(obs.fraction)
     assert c.force_n == pytest.approx(0.4 * 1.4 / 0.15)
-    assert c.side == "left"
+    # the side is that of the contact point off the body axis: the antenna tip ahead of the head at that phase
+    shape = body_shape(robot_from_dict(LIB.robot), gait_from_dict(LIB.gait), 15.0, 0.0, "forward",
+                       np.array([2 * math.pi * obs.fraction]))
+    h = float(shape.seg_headings[0, 0])
+    tip = shape.seg_centers[0, 0] + (0.5 * shape.segment_length_m + SMAP.antenna.length_m) * np.array([math.cos(h), math.sin(h)])
+    assert c.side == ("left" if tip[1] > 0 else "right") and abs(tip[1]) > 0.01
     # the contact point is ahead of the body, antenna length (and side offset) from the head's front
     assert c.point_body_m[0] > LIB.body_length_m / 2
     np.testing.assert_allclose(c.pose_at_contact, cycle_pose(LIB, cmd, obs.fraction), atol=1e-12)
@@ -331,3 +396,77 @@ def test_open_default_contact_source_follows_the_map():
             robot.close()
         with pytest.raises(InputError, match="needs an 'antenna' joint"):
             DynamixelRobot.open(emu.port_name, no_antenna, LIB, contact_source="antenna", clock=ManualClock())
+
+
+
+class _LateBus:
+    """The rig's bus, but every gait servo reports the goal it was sent ``lag`` writes ago (or a stuck one)."""
+
+    def __init__(self, bus, lag, stuck_id=None):
+        self._bus, self.lag, self.stuck_id, self.sent = bus, lag, stuck_id, []
+
+    def __getattr__(self, name):
+        return getattr(self._bus, name)
+
+    def write_goal_ticks(self, goals):
+        self.sent.append(dict(goals))
+        self._bus.write_goal_ticks(goals)
+
+    def read_present_ticks(self):
+        real = self._bus.read_present_ticks()
+        if not self.sent:
+            return real
+        late = self.sent[max(0, len(self.sent) - 1 - self.lag)]
+        out = {i: late.get(i, t) for i, t in real.items()}
+        if self.stuck_id is not None:
+            out[self.stuck_id] = self.sent[0][self.stuck_id]
+        return out
+
+
+def test_a_servo_following_late_is_not_stalled_one_stuck_is(rig):
+    """The tracking fault is judged against the goals of the last ``tracking_lag_s``: servos that follow their
+    goals 0.08 s late are far behind the latest goal on a fast gait, but following; a stuck one is a fault."""
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)                      # 25 ticks per cycle at 25 Hz: the joints move fast
+    assert SMAP.limits.tracking_lag_s >= 0.1
+    late = _LateBus(bus, lag=2)                   # 2 ticks = 0.08 s late
+    robot = DynamixelRobot(late, SMAP, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    obs = robot.execute(CycleCommand(1, 20.0, 0.0, "forward"))
+    rep = robot.reports[-1]
+    assert rep.tracking_error_rad > math.radians(SMAP.limits.max_tracking_error_deg)   # far behind the latest goal
+    assert rep.lag_tracking_error_rad < math.radians(1.0) and obs.completed and not obs.faults
+
+
+def test_without_a_lag_allowance_a_late_servo_is_a_fault(rig):
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)
+    strict = dataclasses.replace(SMAP, limits=dataclasses.replace(SMAP.limits, tracking_lag_s=0.0))
+    robot = DynamixelRobot(_LateBus(bus, lag=2), strict, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    robot.execute(CycleCommand(0, 20.0, 0.0, "forward"))
+    obs = robot.execute(CycleCommand(1, 20.0, 0.0, "forward"))
+    assert any(f.kind == "tracking_error" and f.stop for f in obs.faults) and not obs.completed
+
+
+def test_a_stuck_servo_is_a_fault_with_the_lag_allowance(rig):
+    """A stuck servo is far from every recent goal."""
+    from robot_rig import short_library  # noqa: PLC0415
+
+    emu, bus, clock, writes = rig
+    lib = short_library(1.0)
+    yaw = next(sv for sv in SMAP.gait_servos if sv.name == "yaw_2")
+    robot = DynamixelRobot(_LateBus(bus, lag=2, stuck_id=yaw.id), SMAP, lib, contact_source=None, clock=clock)
+    robot.prepare()
+    faults = []
+    for c in range(3):
+        obs = robot.execute(CycleCommand(c, 20.0, 0.0, "forward"))
+        faults += list(obs.faults)
+        if not obs.completed:
+            break
+    assert any(f.kind == "tracking_error" and f.stop and f.joint == "yaw_2" for f in faults)

@@ -103,9 +103,12 @@ def test_contact_points_lie_on_the_true_obstacle_boundary(run_case):
     boundary = world.obstacles.boundary
     for p in pts:
         assert boundary.distance(shapely.Point(p)) < 0.01, p
-    # the discs' centres (what the run log's contacts_world holds) are not on it
+    # the discs' centres (what the run log's contacts_world holds) are not the touched points: each lies a
+    # disc radius beyond the nearest one (near a corner it may still be close to the boundary)
     centres = [c for r in result.records for c in r["contacts_world"]]
-    assert all(boundary.distance(shapely.Point(c)) > 0.1 for c in centres)
+    assert centres
+    r = ExecutorOptions().contact_radius_m
+    assert all(np.hypot(*(pts - np.asarray(c)).T).min() > 0.8 * r for c in centres)
 
 
 def test_contact_discs_are_the_discs_the_replanner_avoided(run_case):
@@ -220,3 +223,9 @@ def test_cycles_without_an_observation_show_none(run_case, tmp_path):
             assert np.allclose(pts[0], r["observed_pose"][:2], atol=1e-5)
     trail = rec.latest("/world/run/trace/observed", "Points2D:positions", "cycle")
     assert len(trail) == sum(r["observed_pose"] is not None for r in recs)
+
+
+def test_the_viewer_default_contact_radius_is_the_executors():
+    from arcnav.viz.run_rerun import DEFAULT_CONTACT_RADIUS_M  # noqa: PLC0415
+
+    assert ExecutorOptions().contact_radius_m == DEFAULT_CONTACT_RADIUS_M

@@ -64,6 +64,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -84,6 +85,7 @@ from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.service import Planner
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
+from arcnav.primitives.transitions import TransitionModel, transition_displacement, transition_ends, transition_model
 from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
@@ -124,7 +126,19 @@ class ExecutorOptions:
     ``goal_margin_sigma`` -- the goal counts as reached this many sigma inside the tolerance;
     ``goal_replans`` -- when the plan runs out inside the tolerance but not that surely, plan
     this many times more to the tolerance shrunk by the margin before calling it reached;
-    ``correction_step_deg`` -- A3 grid of the correction.
+    ``correction_step_deg`` -- A3 grid of the correction;
+    ``use_transitions`` -- predict the first cycle after a change of command with the library's
+    transition model when it has one (:mod:`arcnav.primitives.transitions`), in the estimate and
+    the correction; False: every cycle is the library's steady one.
+
+    The contact disc is the executor's prior on the size of an obstacle it has touched but
+    cannot see: the antennae feel only ahead of the head, so when the replanned route passes
+    beside the obstacle, the part of it the disc does not cover is met blind. 0.25 m (a 0.5 m
+    obstacle) rather than 0.2: over random hidden crates 0.3-0.8 m across on the five shipped
+    maps (``benchmarks/bench_hidden.py``, two placements x 45 runs) it gave 45/45 and 41/45
+    runs without body contact, against 38/45 and 40/45 with 0.2 m; 0.3 m blocked a narrow
+    corridor's only way on (44/45, 41/45). With issue 13's planner merged: 37/45 and 32/45,
+    against 32/45 and 34/45 with 0.2 m (README).
 
     Process noise per cycle is the library's sigma times
     ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance
@@ -140,7 +154,7 @@ class ExecutorOptions:
     replan_xy_m: float = 0.25
     replan_theta_rad: float = math.radians(25.0)
     max_replans: int = 20
-    contact_radius_m: float = 0.2
+    contact_radius_m: float = 0.25
     backoff_cycles: int = 2
     max_cycles: int = 400
     open_loop: bool = False
@@ -154,6 +168,7 @@ class ExecutorOptions:
     max_retries: int = 3
     known_contact_tol_m: float = 0.05
     replan_backward: bool = False
+    use_transitions: bool = True
 
     def __post_init__(self) -> None:
         if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
@@ -202,6 +217,11 @@ class ExecEnv:
                                                                 self.disk_cache, max_contexts=4,
                                                                 cache_map_fields=False))
 
+    @cached_property
+    def transitions(self) -> TransitionModel | None:
+        """The library's transition model (:mod:`arcnav.primitives.transitions`), None without one."""
+        return transition_model(self.library)
+
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:
         """The planning context of the working map (the map plus discs at ``contacts``).
@@ -242,6 +262,7 @@ class ExecState:
     reason: str = ""
     cycle: int = 0
     last_command: CycleCommand | None = None
+    from_control: Control | None = None
     backoff_left: int = 0
     known_streak: int = 0
     pending_replan: ReplanReason | None = None
@@ -327,11 +348,13 @@ def _send(state: ExecState, cmd: CycleCommand, last: dict[str, Any], **changes: 
 
 
 def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: Direction, target: PoseLike,
-             step_deg: float, planned_a3_deg: float, exact_tries: int = 6) -> float | None:
+             step_deg: float, planned_a3_deg: float, exact_tries: int = 6, transitions: TransitionModel | None = None,
+             previous: Control | None = None) -> float | None:
     """The continuous A3 whose predicted end pose best matches ``target`` among free cycles (None: none free).
 
     Candidates: a ``step_deg`` grid over the library's range, its entries and the planned A3, each
-    cycle's displacement by the plan format's rule (:class:`~arcnav.primitives.interpolation.DisplacementTable`).
+    cycle's displacement by the plan format's rule (:class:`~arcnav.primitives.interpolation.DisplacementTable`),
+    composed with the transition model's excess after ``previous`` when there is one.
     Free: the planner's conservative check; when no candidate passes it, the
     ``exact_tries`` best are checked exactly (python-fcl, the cycle's swept footprint).
     """
@@ -342,7 +365,7 @@ def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: D
     a_lo, a_hi = float(tab.a3_deg[0]), float(tab.a3_deg[-1])
     n = max(2, int(round((a_hi - a_lo) / step_deg)) + 1)
     a3 = np.unique(np.concatenate([np.linspace(a_lo, a_hi, n), tab.a3_deg, [min(max(planned_a3_deg, a_lo), a_hi)]]))
-    ends = se2.compose_fast(est_pose, tab.at(a3))
+    ends = se2.compose_fast(est_pose, transition_ends(lib, transitions, previous, a3, k1, direction))
     half_l = 0.5 * ctx.lib.body_length_m
     cost = (ends[:, 0] - target[0]) ** 2 + (ends[:, 1] - target[1]) ** 2 \
         + (half_l * se2.angle_diff(ends[:, 2], target[2])) ** 2
@@ -413,7 +436,7 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     opts = options or ExecutorOptions()
     if state.status != "running":
         return state, None
-    state = _estimate_phase(state, observation, env.library, opts)
+    state = _estimate_phase(state, observation, env, opts)
     last: dict[str, Any] = {"deviation": plan_deviation(state.estimate.pose, state.target_pose)}
     done = _fault_phase(state, observation, last)
     if done is not None:
@@ -437,24 +460,34 @@ def step(state: ExecState, observation: Observation | None, env: ExecEnv,
     return _replan_phase(state, env, opts, ctx, last, tighten)
 
 
-def _estimate_phase(state: ExecState, obs: Observation | None, lib: PrimitiveLibrary,
+def _estimate_phase(state: ExecState, obs: Observation | None, env: ExecEnv,
                     opts: ExecutorOptions) -> ExecState:
-    """(a) Predict with the cycle that ran (the part of it), update with the observed pose."""
+    """(a) Predict with the cycle that ran (the part of it; a transition cycle by the library's
+    transition model), update with the observed pose."""
+    lib = env.library
     est = state.estimate
     counters = dict(state.counters)
+    from_control = state.from_control
     if obs is not None and state.last_command is not None:
         c = state.last_command
         f = 1.0 if obs.completed else float(obs.fraction)
-        d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
-        sig = np.maximum(opts.process_noise_scale * cycle_sigma(lib, c.a3_deg, c.k1, c.direction),
-                         np.asarray(opts.min_process_sigma, dtype=float))
+        model = env.transitions if opts.use_transitions else None
+        d, ex_sig = transition_displacement(lib, model, state.from_control, c.control, f)
+        if ex_sig is None:
+            d = cycle_displacement(lib, c.a3_deg, c.k1, c.direction, f)
+        sig = opts.process_noise_scale * cycle_sigma(lib, c.a3_deg, c.k1, c.direction)
+        if ex_sig is not None:
+            sig = np.hypot(sig, opts.process_noise_scale * ex_sig / math.sqrt(max(f, 1e-9)))   # predict: Q = sig^2 f
+            counters = _bump(counters, transitions=1)
+        sig = np.maximum(sig, np.asarray(opts.min_process_sigma, dtype=float))
         est = predict(est, d, sig, f)
+        from_control = c.control if obs.completed else None
         if obs.pose is not None and not opts.open_loop:
             est = update(est, obs.pose, obs.pose_sigma if obs.pose_sigma is not None else opts.tracker_sigma)
             counters = _bump(counters, observed=1)
         else:
             counters = _bump(counters, dead_reckoned=1)
-    return replace(state, estimate=est, counters=counters)
+    return replace(state, estimate=est, counters=counters, from_control=from_control)
 
 
 def _fault_phase(state: ExecState, obs: Observation | None, last: dict[str, Any]) -> Step | None:
@@ -565,7 +598,8 @@ def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Pl
     if why is None:
         stp = state.plan.steps[state.index]
         if opts.correction:
-            a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg)
+            a3 = _best_a3(ctx, est.pose, stp.k1, stp.direction, stp.end_pose, opts.correction_step_deg, stp.a3_deg,
+                          transitions=env.transitions if opts.use_transitions else None, previous=state.from_control)
         elif ctx.cycles.check(est.pose, stp.control) or \
                 not ctx.exact.collides(ctx.cycles.footprint(stp.control), est.pose):
             a3 = stp.a3_deg
