@@ -65,8 +65,8 @@ def _crate_worlds(m, plan, n: int, rng: np.random.Generator):
     return out
 
 
-def _one_map(args: tuple[str, int, int, float, int]) -> list[dict]:
-    mp, n_crates, n_seeds, radius, seed0 = args
+def _one_map(args: tuple[str, int, int, float, int, tuple[float, float] | None]) -> list[dict]:
+    mp, n_crates, n_seeds, radius, seed0, checker = args
     from arcnav.execution.runner import run  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions, start  # noqa: PLC0415
     from arcnav.maps import load_map  # noqa: PLC0415
@@ -81,9 +81,13 @@ def _one_map(args: tuple[str, int, int, float, int]) -> list[dict]:
     env = ExecEnv(m, lib, PlannerOptions(), map_name=mp)
     q = Query(sc.start, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad)
     plan = plan_query(env.context(()), q)
+    route = plan   # the crates go on the default planner's route, whatever --checker says
+    if checker is not None:
+        env = ExecEnv(m, lib, PlannerOptions(field_resolution_m=checker[0], disc_spacing_m=checker[1]), map_name=mp)
+        plan = plan_query(env.context(()), q)
     rng = np.random.default_rng(seed0 + sum(map(ord, Path(mp).name)))
     rows = []
-    for ci, (world, _crate) in enumerate(_crate_worlds(m, plan, n_crates, rng)):
+    for ci, (world, _crate) in enumerate(_crate_worlds(m, route, n_crates, rng)):
         for seed in range(n_seeds):
             bot = SimulatedRobot(world, lib, np.random.default_rng(seed), sc.start)
             res = run(bot, start(plan), env, ExecutorOptions(contact_radius_m=radius))
@@ -103,8 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--contact-radius", type=float, default=0.25)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="seed of the crate placement")
+    ap.add_argument("--checker", default=None, metavar="FIELD_M,DISC_M",
+                    help="the executor plans with this search-checker resolution (crates stay on the default's route)")
     args = ap.parse_args(argv)
-    jobs = [(mp, args.crates, args.seeds, args.contact_radius, args.seed) for mp in args.maps]
+    checker = None if args.checker is None else tuple(float(v) for v in args.checker.split(","))
+    jobs = [(mp, args.crates, args.seeds, args.contact_radius, args.seed, checker) for mp in args.maps]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
         results = list(ex.map(_one_map, jobs))
     allrows = [r for rows in results for r in rows]
