@@ -102,3 +102,35 @@ def test_a_task_never_raises_for_its_own_problems(tiny, tmp_path):
     row = run_task(replace(t, code_version="0.0.1+gdeadbeef")).row
     assert row["status"] == "error" and f"runs arcnav {code_version()}" in row["reason"]
     assert row["key"] == replace(t, code_version="0.0.1+gdeadbeef").key and row["wall_s"] >= 0
+
+
+def test_a_plan_row_says_the_risk_margin_it_kept(tiny):
+    from arcnav.planning.problem import PlannerOptions, PlanningContext
+    from arcnav.primitives.library import default_library_path, load_library
+
+    _, d = tiny
+    tasks = expand(sweep_from_dict({"kind": "plan", "maps": ["tiny.yaml"], "risk": [0, 1, 2], "time_limit_s": 2}, "s", d))
+    assert [t.risk_k for t in tasks] == [0.0, 1.0, 2.0]
+    cache = TaskCache()
+    rows = [run_task(t, cache).row for t in tasks]
+    assert all(r["status"] != "error" for r in rows), [r["reason"] for r in rows]
+    m0, m1, m2 = (r["margin_m"] for r in rows)   # solved or not, the row says the margin the planner kept
+    assert m0 == 0.0 and m1 > 0.0 and m2 == pytest.approx(2.0 * m1, rel=1e-12)   # K sigma of one cycle's deviation
+    lib = load_library(default_library_path())   # the margin of a context built here, apart from the sweep
+    from arcnav.maps import load_map
+
+    ctx = PlanningContext(load_map(str(d / "tiny.yaml")), lib, PlannerOptions(risk_k=1.0))
+    assert m1 == pytest.approx(ctx.margin_m, rel=1e-12)
+
+
+def test_expand_each_gives_the_tasks_of_each_entry_and_expand_keeps_shared_ones_once(tiny):
+    from arcnav.eval.spec import expand_each
+
+    _, d = tiny
+    sw = sweep_from_dict({"kind": "plan", "maps": ["tiny.yaml"], "time_limit_s": 2,
+                          "tasks": [{"planners": ["lattice", "ompl-rrtconnect"]}, {"risk": [0, 1]}]}, "s", d)
+    a, b = expand_each(sw, version="test")
+    assert [(t.planner, t.risk_k) for t in a] == [("lattice", 0.0), ("ompl-rrtconnect", 0.0)]
+    assert [(t.planner, t.risk_k) for t in b] == [("lattice", 0.0), ("lattice", 1.0)]
+    assert a[0].key == b[0].key   # the same task in both entries ...
+    assert [t.key for t in expand(sw, version="test")] == [a[0].key, a[1].key, b[1].key]   # ... is one task of the sweep

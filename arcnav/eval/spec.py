@@ -57,7 +57,7 @@ from arcnav.errors import InputError
 from arcnav.eval.task import KINDS, MODES, ROBOTS, FileRef, Task, code_version, display_path, file_digest
 
 __all__ = ["SPEC_FORMAT", "SPEC_VERSION", "MapEntry", "Sweep", "load_spec", "sweep_from_dict", "parse_seeds",
-           "expand", "SETTINGS", "FLAGS", "flag_settings"]
+           "expand", "expand_each", "SETTINGS", "FLAGS", "flag_settings"]
 
 SPEC_FORMAT = "arcnav.eval"
 SPEC_VERSION = 1
@@ -584,12 +584,27 @@ def _queries_of(entry: MapEntry, path: Path, m: Any, lib: Any, lib_ref: FileRef,
 
 def expand(sw: Sweep, keep_logs: bool = False, version: str | None = None) -> list[Task]:
     """Every task of the sweep, in order, each once (module doc)."""
+    tasks: dict[str, Task] = {}
+    for group in expand_each(sw, keep_logs, version):
+        for t in group:
+            tasks.setdefault(t.key, t)
+    return list(tasks.values())
+
+
+def expand_each(sw: Sweep, keep_logs: bool = False, version: str | None = None) -> list[list[Task]]:
+    """The tasks of each product of the sweep (each ``tasks`` entry, or the one product), in order.
+
+    A task two entries share is in both lists (:func:`expand` keeps it once): a benchmark that
+    compares the entries of its spec (a sample of queries planned with weight 1 against the same
+    queries with the default weight) finds each entry's rows by these tasks' keys.
+    """
     from itertools import product  # noqa: PLC0415
 
     version = version or code_version()
     exp = _Expander()
-    tasks: dict[str, Task] = {}
+    groups: list[list[Task]] = []
     for p in sw.products:
+        tasks: dict[str, Task] = {}
         get = lambda k, p=p: p.get(k, SETTINGS[k][1])  # noqa: E731
         libs = [exp.library(n) for n in get("libraries")]
         if sw.kind == "run" and "mujoco" in get("robots"):
@@ -625,4 +640,5 @@ def expand(sw: Sweep, keep_logs: bool = False, version: str | None = None) -> li
                                      tracker=bool(get("tracker")), terrain=terr, friction=None if sim else get("friction"),
                                      world=world, max_cycles=int(get("max_cycles")))
                             tasks.setdefault(t.key, t)
-    return list(tasks.values())
+        groups.append(list(tasks.values()))
+    return groups

@@ -402,16 +402,16 @@ def _plan(t: Task, cache: TaskCache) -> TaskResult:
         plan = plan_query(ctx, q, t.planner, map_name=t.map.display)
     except PlanVerificationError as exc:
         return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": True,
-                           "planning_time_s": time.perf_counter() - t0})
+                           "planning_time_s": time.perf_counter() - t0, "margin_m": ctx.margin_m})
     except NoSolutionError as exc:
         return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": False,
-                           "planning_time_s": time.perf_counter() - t0})
+                           "planning_time_s": time.perf_counter() - t0, "margin_m": ctx.margin_m})
     st = plan.stats
     row.update(status="solved", success=True, reason="", verify_failed=False, cycles=plan.cycles,
                length_m=plan.length_m, planning_time_s=plan.planning_time_s, min_clearance_m=st.get("min_clearance_m"),
                direction_changes=plan.direction_changes, expansions=plan.expansions, turn_flips=st.get("turn_flips"),
                smooth_evaluations=st.get("smooth_evaluations"), smooth_stopped=st.get("smooth_stopped"),
-               plan_cost=ctx.costs.plan_cost([s.control for s in plan.steps]))
+               plan_cost=ctx.costs.plan_cost([s.control for s in plan.steps]), margin_m=ctx.margin_m)
     if opts.risk_k > 0:   # the clearance the robot's own body keeps (the K = 0 footprints)
         base = cache.context(t, m, lib, lib_name, replace(opts, risk_k=0.0))
         row["body_clearance_m"] = min((base.exact.min_distance_m(base.cycles.footprint(s.control), s.start_pose)
