@@ -1,147 +1,210 @@
-"""Benchmark of the planners on the Moving AI street maps (the issue's goals), in one run on 2 cores.
+"""Benchmark of the planners on the Moving AI street maps (the issue's goals): a spec over ``arcnav eval``.
 
 Usage (from the repository root)::
 
-    python benchmarks/bench_planner.py [--queries 50] [--time-limit 5] [--out DIR] [--workers 2]
-        [--sample 10] [--planners lattice,ompl-rrt,...]
+    python benchmarks/bench_planner.py [--queries 50] [--sample 10] [--time-limit 5] [--workers 2]
+        [--planners lattice,ompl-rrt,...] [--out DIR] [--fresh] [--no-run]
 
-What it measures, with the default robophysical library at 0.5 m/cell:
+The sweep is ``benchmarks/specs/planner.yaml`` (defaults are its values), with the default
+robophysical library at 0.5 m/cell on Berlin_0_256 and Denver_1_256; this script lays its flags over
+it, writes the result to ``DIR/planner.yaml``, runs ``arcnav eval DIR/planner.yaml --out
+DIR/planner.parquet`` (a LocalCluster of ``--workers`` processes; arcnav eval prints its own progress,
+summary and figures) and then prints, from the table:
 
-1. every planner on Berlin_0_256 and Denver_1_256 (one worker process per map),
-   ``--queries`` .scen queries each (8-connected optimal length 8-40 m, where the
-   robot fits at the start, spread evenly by length): success, planning time
-   median / IQR / p95, cycles, length, clearance, direction changes, expansions;
-   OMPL-format logs in ``--out`` (read them with ``ompl.tools.readBenchmarkLog``);
-2. on a sample (every k-th solved query, ``--sample`` per map): the cost of the
-   default weighted search against the weight-1 search with a 60 s limit;
-3. the risk margin: the default planner at ``--risk`` K = 0, 1, 2, 3 on the
-   same sample (success, margin, median minimum clearance, cycles).
+1. per map, every planner on ``--queries`` .scen queries (8-connected optimal length 8-40 m, where
+   the robot fits at the start, spread evenly by length): success, success of the queries any
+   planner solved, planning time median / IQR / p95 (of every run, solved or not, as OMPL's
+   benchmarks count it), and of the solved plans cycles, length, clearance, direction changes,
+   expansions; the fastest OMPL baseline's median as a multiple of the lattice's (both from the
+   same sweep); whether the lattice solves every query any planner solves. OMPL-format logs
+   ``DIR/planner-ompl-MAP.log`` (``ompl.tools.readBenchmarkLog`` reads them);
+2. on a sample of ``--sample`` queries per map (spread by length, as the queries are): the cost of
+   the default weighted search (weight 1.5) against the weight-1 search with a 60 s limit;
+3. the risk margin: the default planner at K = 0, 1, 2, 3 on the same sample (margin, success,
+   median minimum clearance of the robot's own body (the K = 0 footprint), median cycles).
 
-Timings are wall-clock on whatever else the machine runs; the ratios are
-within one run.
+Timings are wall-clock on whatever else the machine runs (the load average is printed before and
+after); compare the ratios within one sweep, not medians across runs. Running the script again with
+the same code and settings runs nothing (the table is resumable) and reports the rows already
+there; ``--fresh`` starts a new table.
 """
 from __future__ import annotations
 
 import argparse
-import json
-import math
+import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-REAL = ROOT.parent / "shared" / "maps-real"
-MAPS = [REAL / "Berlin_0_256.map", REAL / "Denver_1_256.map"]
-BASELINES = "lattice,ompl-rrt,ompl-kpiece,ompl-est,ompl-sst,ompl-rrtconnect,ompl-rrtstar"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from evalspec import load_line, load_template, rows_of_each, run_eval, write_spec  # noqa: E402
 
 
-def _round(v: float | None, nd: int) -> float | None:
-    return None if v is None else round(v, nd)
+def _nums(rows: Sequence[Mapping[str, Any]], col: str) -> list[float]:
+    return [float(r[col]) for r in rows if r.get(col) is not None]
 
 
-def plan_cost(plan, ctx) -> float:
-    """The search's cost of a plan (cycles, backward and switch penalties, turning, arc excess, steering change)."""
-    return ctx.costs.plan_cost([s.control for s in plan.steps])
+def _med(v: Sequence[float]) -> float:
+    return float(np.median(v)) if len(v) else float("nan")
 
 
-def _one_map(args: tuple[str, list[str], int, float, int, str]) -> dict:
-    path, planners, n_queries, time_limit, n_sample, out = args
-    from arcnav.errors import NoSolutionError
-    from arcnav.planning import bench
-    from arcnav.planning.planner import available_planners, plan_query
-    from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-    from arcnav.primitives.library import default_library_path, load_library
+def _q(v: Sequence[float], q: float) -> float:
+    return float(np.percentile(v, q)) if len(v) else float("nan")
 
-    lib_path = default_library_path()
-    lib = load_library(lib_path)
+
+def _split_entry(doc: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The spec's three entries: every planner; the weight-1 sample; the risk sample (see the spec)."""
+    tasks = doc["tasks"]
+    every = next(e for e in tasks if len(e.get("planners", [])) > 1)
+    weight1 = next(e for e in tasks if e.get("weight") in (1, 1.0, [1], [1.0]))
+    risk = next(e for e in tasks if isinstance(e.get("risk"), list) and len(e["risk"]) > 1)
+    return every, weight1, risk
+
+
+def build_spec(a: argparse.Namespace) -> dict[str, Any]:
+    """The shipped spec with this script's flags laid over it."""
+    from arcnav.planning.planner import available_planners  # noqa: PLC0415
+
+    doc = load_template("planner")
+    every, weight1, risk = _split_entry(doc)
+    if a.queries is not None:
+        doc["queries"] = a.queries
+    if a.time_limit is not None:
+        doc["time_limit_s"] = a.time_limit     # the weight-1 search keeps its own (60 s) limit
+    if a.sample is not None:
+        weight1["queries"] = risk["queries"] = a.sample
+    if a.planners is not None:
+        every["planners"] = [p.strip() for p in a.planners.split(",") if p.strip()]
     avail = set(available_planners())
-    names = [p for p in planners if p in avail]
-    opts = PlannerOptions(time_limit_s=time_limit)
-    res = bench.run_benchmark([path], names, lib, str(lib_path), opts, resolution_m=0.5, n_queries=n_queries)
-    logs = bench.write_ompl_log(res, Path(out) / f"{Path(path).stem}.log")
-    table = bench.format_table(res)
-    ms = res.sets[0]
-    # 2. weight-1 cost on a sample of queries the default solved
-    solved = [r.query for r in ms.runs if r.planner == "lattice" and r.solved]
-    step = max(1, len(solved) // max(1, n_sample))
-    sample = solved[::step][:n_sample]
-    from arcnav.maps import load_map
+    missing = [p for p in every["planners"] if p not in avail]
+    if missing:
+        print(f"not bound by the installed OMPL wheel, left out: {', '.join(missing)}")
+        every["planners"] = [p for p in every["planners"] if p in avail]
+    if "lattice" not in every["planners"]:
+        raise SystemExit("bench_planner: --planners must include lattice (the ratios are against it)")
+    return doc
 
-    m = load_map(path, resolution_m=0.5)
-    ctx_w = PlanningContext(m, lib, opts, str(lib_path))
-    ctx_1 = PlanningContext(m, lib, PlannerOptions(weight=1.0, time_limit_s=60.0), str(lib_path))
-    ctx_w.prepare()
-    ctx_1.prepare()
-    rows = []
-    for qi in sample:
-        s = ms.queries[qi]
-        q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
-        pw = plan_query(ctx_w, q)
-        try:
-            p1 = plan_query(ctx_1, q)
-            rows.append({"query": qi, "cost_w": plan_cost(pw, ctx_w), "cost_1": plan_cost(p1, ctx_w),
-                         "t_w": pw.planning_time_s, "t_1": p1.planning_time_s, "exp_w": pw.expansions, "exp_1": p1.expansions})
-        except NoSolutionError as exc:
-            rows.append({"query": qi, "cost_w": plan_cost(pw, ctx_w), "cost_1": None, "reason": exc.reason})
-    # 3. risk margin
-    risk = []
-    base = ctx_w  # K = 0 footprints: the clearance the robot itself keeps
-    for k in (0.0, 1.0, 2.0, 3.0):
-        ctx_k = PlanningContext(m, lib, PlannerOptions(risk_k=k, time_limit_s=time_limit), str(lib_path))
-        ctx_k.prepare()
-        ok, clear, cyc = 0, [], []
-        for qi in sample:
-            s = ms.queries[qi]
-            try:
-                p = plan_query(ctx_k, Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi)))
-            except NoSolutionError:
-                continue
-            ok += 1
-            clear.append(min(base.exact.min_distance_m(base.cycles.footprint(st.control), st.start_pose)
-                             for st in p.steps) if p.steps else float("nan"))
-            cyc.append(p.cycles)
-        risk.append({"k": k, "margin_m": ctx_k.margin_m, "solved": ok, "n": len(sample),
-                     "clearance_median_m": float(np.median(clear)) if clear else None,  # of the K = 0 footprint
-                     "cycles_median": float(np.median(cyc)) if cyc else None})
-    return {"map": Path(path).stem, "table": table, "logs": [str(p) for p in logs], "weight": rows, "risk": risk,
-            "result": bench.result_to_dict(res)}
+
+def planner_table(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Section 1: per map and planner, and the ratios against the fastest OMPL baseline."""
+    head = (f"{'map':<14} {'planner':<16} {'succ':>9} {'of-any':>7} {'t_med':>7} {'t_IQR':>7} {'t_p95':>7} "
+            f"{'cycles':>7} {'len_m':>7} {'clear_m':>7} {'dirchg':>6} {'expand':>7}")
+    lines = [head, "-" * len(head)]
+    maps = list(dict.fromkeys(str(r["map_name"]) for r in rows))
+    planners = list(dict.fromkeys(str(r["planner"]) for r in rows))
+    for mp in maps:
+        mr = [r for r in rows if r["map_name"] == mp and r.get("status") != "error"]
+        any_solved = {r["query"] for r in mr if r.get("success")}
+        med_t: dict[str, tuple[float, int]] = {}
+        for p in planners:
+            pr = [r for r in mr if r["planner"] == p]
+            ok = [r for r in pr if r.get("success")]
+            t = _nums(pr, "planning_time_s")
+            med_t[p] = (_med(t), len(ok))
+            of_any = 100.0 * sum(1 for r in ok if r["query"] in any_solved) / len(any_solved) if any_solved else float("nan")
+            dirchg = statistics.fmean(_nums(ok, "direction_changes")) if ok else float("nan")
+            lines.append(f"{mp[:14]:<14} {p:<16} {len(ok):>4}/{len(pr):<4} {of_any:>6.1f}% {_med(t):>7.3f} "
+                         f"{_q(t, 75) - _q(t, 25):>7.3f} {_q(t, 95):>7.3f} {_med(_nums(ok, 'cycles')):>7.1f} "
+                         f"{_med(_nums(ok, 'length_m')):>7.2f} {_med(_nums(ok, 'min_clearance_m')):>7.3f} {dirchg:>6.2f} "
+                         f"{_med(_nums(ok, 'expansions')):>7.0f}")
+        lat = [r for r in mr if r["planner"] == "lattice"]
+        lat_solved = {r["query"] for r in lat if r.get("success")}
+        base = [(p, t) for p, (t, n) in med_t.items() if p.startswith("ompl-") and n > 0]
+        if base and "lattice" in med_t:
+            bp, bt = min(base, key=lambda x: x[1])
+            ratio = bt / max(1e-9, med_t["lattice"][0])
+            solved_b = med_t[bp][1]
+            n_b = sum(1 for r in mr if r["planner"] == bp)
+            lines.append(f"{mp}: fastest OMPL baseline {bp} median {bt:.3f} s = {ratio:.1f} x the lattice median "
+                         f"{med_t['lattice'][0]:.3f} s (it solves {solved_b}/{n_b} = {100 * solved_b / max(1, n_b):.0f} %)")
+        missed = sorted(any_solved - lat_solved)
+        lines.append(f"{mp}: the lattice solves {len(lat_solved)} of the {len(any_solved)} queries any planner solves"
+                     + (" (every one)" if not missed else f"; not: {', '.join(missed[:8])}"))
+        errs = [r for r in rows if r["map_name"] == mp and r.get("status") == "error"]
+        if errs:
+            lines.append(f"{mp}: {len(errs)} task(s) could not run, e.g. {errs[0]['reason']}")
+    return lines
+
+
+def weight_lines(default: Sequence[Mapping[str, Any]], weight1: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Section 2: the default's cost over the weight-1 search's on the sample (pairs by map and query)."""
+    lines = []
+    w1 = {(r["map_name"], r["query"]): r for r in weight1}
+    for mp in dict.fromkeys(str(r["map_name"]) for r in default):
+        pairs = [(r, w1[(mp, r["query"])]) for r in default if r["map_name"] == mp and (mp, r["query"]) in w1]
+        both = [(a, b) for a, b in pairs if a.get("success") and b.get("success")]
+        unsolved = [b for a, b in pairs if not b.get("success")]
+        if not both:
+            lines.append(f"{mp}: no sampled query solved by both the default and the weight-1 search")
+            continue
+        ratio = np.array([float(a["plan_cost"]) / float(b["plan_cost"]) for a, b in both])
+        lines.append(f"{mp}: default (weight 1.5) cost / weight-1 cost over {len(both)} sampled queries: median "
+                     f"{np.median(ratio):.3f}, max {ratio.max():.3f}; weight-1 median time "
+                     f"{_med([float(b['planning_time_s']) for _, b in both]):.3f} s vs "
+                     f"{_med([float(a['planning_time_s']) for a, _ in both]):.3f} s"
+                     + (f"; weight 1 did not solve {len(unsolved)} ({unsolved[0]['reason'][:60]})" if unsolved else ""))
+    return lines
+
+
+def risk_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Section 3: per map and risk K, the margin, success, body clearance and cycles."""
+    lines = []
+    for mp in dict.fromkeys(str(r["map_name"]) for r in rows):
+        for k in sorted({float(r["risk_k"]) for r in rows if r["map_name"] == mp}):
+            kr = [r for r in rows if r["map_name"] == mp and float(r["risk_k"]) == k]
+            ok = [r for r in kr if r.get("success")]
+            margin = next((float(r["margin_m"]) for r in kr if r.get("margin_m") is not None), float("nan"))
+            lines.append(f"{mp}: risk K={k:g}: margin {margin:.3f} m, solved {len(ok)}/{len(kr)}, median min clearance "
+                         f"(K=0 body) {_med(_nums(ok, 'body_clearance_m')):.3f} m, median cycles {_med(_nums(ok, 'cycles')):.1f}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--queries", type=int, default=50)
-    ap.add_argument("--time-limit", type=float, default=5.0)
-    ap.add_argument("--sample", type=int, default=10)
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--queries", type=int, default=None, help="queries per map (the spec: 50)")
+    ap.add_argument("--sample", type=int, default=None, help="sampled queries per map for weight 1 and risk (the spec: 10)")
+    ap.add_argument("--time-limit", type=float, default=None, help="planning time limit, s (the spec: 5)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--planners", default=BASELINES)
+    ap.add_argument("--planners", default=None, help="comma-separated (the spec: lattice and the OMPL planners)")
     ap.add_argument("--out", default="/tmp/arcnav-bench")
+    ap.add_argument("--fresh", action="store_true", help="start a new table (delete DIR/planner.parquet first)")
+    ap.add_argument("--no-run", action="store_true", help="run nothing: report what the table holds for these settings")
     a = ap.parse_args(argv)
     out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    planners = [p.strip() for p in a.planners.split(",") if p.strip()]
+    spec = write_spec(build_spec(a), out / "planner.yaml")
+    table = out / "planner.parquet"
+    print(load_line() + " (before)", flush=True)
     t0 = time.perf_counter()
-    jobs = [(str(p), planners, a.queries, a.time_limit, a.sample, str(out)) for p in MAPS]
-    with ProcessPoolExecutor(max_workers=a.workers) as ex:
-        results = list(ex.map(_one_map, jobs))
-    for r in results:
-        print(r["table"])
-        print(f"OMPL logs: {', '.join(r['logs'])}")
-        w = [x for x in r["weight"] if x.get("cost_1") is not None]
-        if w:
-            ratio = np.array([x["cost_w"] / x["cost_1"] for x in w])
-            print(f"{r['map']}: default (weight 1.5) cost / weight-1 cost over {len(w)} sampled queries: "
-                  f"median {np.median(ratio):.3f}, max {ratio.max():.3f}; weight-1 median time "
-                  f"{np.median([x['t_1'] for x in w]):.3f} s vs {np.median([x['t_w'] for x in w]):.3f} s")
-        for k in r["risk"]:
-            print(f"{r['map']}: risk K={k['k']:g}: margin {k['margin_m']:.3f} m, solved {k['solved']}/{k['n']}, "
-                  f"median min clearance (K=0 body) {_round(k['clearance_median_m'], 3)} m, "
-                  f"median cycles {k['cycles_median']}")
-        print()
-    (out / "bench_planner.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
-    print(f"total {time.perf_counter() - t0:.1f} s; per-run JSON in {out / 'bench_planner.json'}")
+    if not a.no_run:
+        code = run_eval(spec, table, a.workers, a.fresh)
+        if code not in (0, 1):
+            return code
+        print(f"sweep: {time.perf_counter() - t0:.0f} s; " + load_line() + " (after)", flush=True)
+    if not table.exists():
+        print(f"{table}: no table (run without --no-run)")
+        return 2
+    every, weight1, risk = rows_of_each(spec, table)
+    print()
+    print("1. every planner (weight 1.5, risk 0): " + f"{len(every)} plans")
+    print("\n".join(planner_table(every)))
+    from arcnav.eval.report import ompl_log  # noqa: PLC0415
+
+    logs = ompl_log(every, out / "planner-ompl.log") if every else []
+    if logs:
+        print(f"OMPL logs: {', '.join(str(p) for p in logs)}")
+    print()
+    print("2. weight 1.5 against weight 1 (60 s limit) on the sample")
+    print("\n".join(weight_lines([r for r in risk if float(r["risk_k"]) == 0.0], weight1)))
+    print()
+    print("3. the risk margin on the sample")
+    print("\n".join(risk_lines(risk)))
+    span = sorted(str(r.get("finished_at")) for r in every + weight1 + risk if r.get("finished_at"))
+    if span:
+        print(f"\nrows finished {span[0]} .. {span[-1]}; table {table}")
     return 0
 
 
