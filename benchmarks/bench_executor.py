@@ -81,7 +81,7 @@ def failure_kind(r: Mapping[str, Any]) -> str:
         return "collision"
     if r.get("status") in ("reached", "finished"):
         return "true pose outside the tolerance"
-    return str(r.get("reason") or r.get("status"))[:60]
+    return str(r.get("reason") or r.get("status"))[:80]
 
 
 def report(rows: Sequence[Mapping[str, Any]]) -> list[str]:
