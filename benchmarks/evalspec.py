@@ -47,7 +47,7 @@ def absolute_paths(doc: Mapping[str, Any], base: Path) -> dict[str, Any]:
         for k in ("maps", "map"):
             if k in d:
                 items = d[k] if isinstance(d[k], list) else [d[k]]
-                out = []
+                out: list[Any] = []
                 for it in items:
                     if isinstance(it, str):
                         out.append(ab(it))
