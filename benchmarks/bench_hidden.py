@@ -65,8 +65,8 @@ def _crate_worlds(m, plan, n: int, rng: np.random.Generator):
     return out
 
 
-def _one_map(args: tuple[str, int, int, float, int, tuple[float, float] | None]) -> list[dict]:
-    mp, n_crates, n_seeds, radius, seed0, checker = args
+def _one_map(args: tuple[str, int, int, float, int, tuple[float, float] | None, float]) -> list[dict]:
+    mp, n_crates, n_seeds, radius, seed0, checker, risk = args
     from arcnav.execution.runner import run  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions, start  # noqa: PLC0415
     from arcnav.maps import load_map  # noqa: PLC0415
@@ -82,8 +82,9 @@ def _one_map(args: tuple[str, int, int, float, int, tuple[float, float] | None])
     q = Query(sc.start, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad)
     plan = plan_query(env.context(()), q)
     route = plan   # the crates go on the default planner's route, whatever --checker says
-    if checker is not None:
-        env = ExecEnv(m, lib, PlannerOptions(field_resolution_m=checker[0], disc_spacing_m=checker[1]), map_name=mp)
+    if checker is not None or risk > 0:
+        fr, ds = checker if checker is not None else (PlannerOptions().field_resolution_m, PlannerOptions().disc_spacing_m)
+        env = ExecEnv(m, lib, PlannerOptions(field_resolution_m=fr, disc_spacing_m=ds, risk_k=risk), map_name=mp)
         plan = plan_query(env.context(()), q)
     rng = np.random.default_rng(seed0 + sum(map(ord, Path(mp).name)))
     rows = []
@@ -107,11 +108,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--contact-radius", type=float, default=0.25)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0, help="seed of the crate placement")
+    ap.add_argument("--risk", type=float, default=0.0, help="the executor plans with this --risk K (crates stay put)")
     ap.add_argument("--checker", default=None, metavar="FIELD_M,DISC_M",
                     help="the executor plans with this search-checker resolution (crates stay on the default's route)")
     args = ap.parse_args(argv)
     checker = None if args.checker is None else tuple(float(v) for v in args.checker.split(","))
-    jobs = [(mp, args.crates, args.seeds, args.contact_radius, args.seed, checker) for mp in args.maps]
+    jobs = [(mp, args.crates, args.seeds, args.contact_radius, args.seed, checker, args.risk) for mp in args.maps]
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
         results = list(ex.map(_one_map, jobs))
     allrows = [r for rows in results for r in rows]
