@@ -43,7 +43,8 @@ def _lines(buf: io.StringIO) -> list[dict]:
     return [json.loads(x) for x in buf.getvalue().splitlines()]
 
 
-def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None, guard=None, emulator_speed=3000.0):
+def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None, guard=None, emulator_speed=3000.0,
+                     retries=6):
     clock = clock or ManualClock()
     now = clock.now if isinstance(clock, ManualClock) else time.monotonic
     emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=emulator_speed, time_source=now,
@@ -54,7 +55,7 @@ def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None,
         # SDK's packet timeout now and then (a real bus at 1 Mbaud answers in microseconds)
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=clock,
                                     transaction_guard=None if guard is None else guard.critical,
-                                    start_pose=plan.start, retries=6)
+                                    start_pose=plan.start, retries=retries)
         res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf,
                   hold_signals=None if guard is None else guard.holding)
         return emu, res, _lines(buf)
@@ -125,8 +126,8 @@ def test_a_silent_bus_during_torque_off_is_retried_after_the_pause():
     plan = straight_plan(lib)
     emu, res, lines = _run_with_faults(["*:silent=0.3@0.5"], smap=servo_map(25.0, fault_actions=TRACK_WARNS),
                                        lib=lib, env=env, plan=plan,
-                                       clock=MonotonicClock(), emulator_speed=FAST)
-    fin = res.final
+                                       clock=MonotonicClock(), emulator_speed=FAST, retries=2)
+    fin = res.final   # (the shipped 2 read retries: 6 would outlast the 0.3 s silence and the robot walk on)
     assert fin["status"] == "failed" and any(d["kind"] in ("bus", "servo_lost") for d in fin["fault_details"])
     assert emu.powered() == []
     assert fin["shutdown"]["may_be_powered"] == []

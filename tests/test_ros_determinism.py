@@ -77,7 +77,10 @@ def _demo(loaded: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list[dict[str,
     try:
         res = run_demo(str(REPO / "maps" / "wall_corner.yaml"), str(REPO / "maps" / "worlds" / "wall_corner_hidden.yaml"),
                        time_scale=200.0, seed=0, timeout_s=240.0,
-                       domain_id=DOMAIN, on_ready=keep)
+                       domain_id=DOMAIN, on_ready=keep,
+                       # the planner's wall-time safety stops (5 s search, half of it for smoothing) are the
+                       # one thing left that load may change; the budgets that shape a plan count work
+                       overrides={"time_limit_s": 120.0})
     finally:
         stop.set()
         for t in timers:

@@ -93,14 +93,15 @@ class DemoGraph:
 
 def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, seed: int = 0, rrd: str | None = None,
              timeout_s: float = 600.0, args: list[str] | None = None, domain_id: int | None = None,
-             on_ready: Any = None, critical: Any = None) -> DemoResult:
-    """Run the demo graph to the end of the executor's run (module doc); ``critical``: see :class:`RosSession`."""
+             on_ready: Any = None, critical: Any = None, overrides: dict[str, Any] | None = None) -> DemoResult:
+    """Run the demo graph to the end of the executor's run (module doc); ``critical``: see :class:`RosSession`;
+    ``overrides``: parameters of every arcnav node (over the scenario's goal tolerance)."""
     t0 = time.monotonic()
     with RosSession(args, domain_id, critical=critical) as session:
         sc0 = load_map(map_path).scenario
         tol = {} if sc0 is None else {"goal_tolerance_xy_m": float(sc0.goal_tol_xy_m),
                                       "goal_tolerance_deg": math.degrees(sc0.goal_tol_theta_rad)}
-        g = DemoGraph(session, map_path, world, time_scale, seed, overrides=tol)
+        g = DemoGraph(session, map_path, world, time_scale, seed, overrides={**tol, **(overrides or {})})
         try:
             if not session.spin(g.ready, timeout_s):
                 raise InputError("arcnav ros demo", f"the nodes did not prepare the map within {timeout_s:g} s")
