@@ -82,7 +82,7 @@ from arcnav.ros.params import (
     read,
     validator,
 )
-from arcnav.ros.planner_node import MAP_QOS, pose_message_type
+from arcnav.ros.planner_node import MAP_QOS, MapGoalHandover, pose_message_type
 from arcnav.ros.planning import Libraries
 from arcnav.ros.robots import (
     AbortableClock,
@@ -158,7 +158,7 @@ def _deg3(v: Any) -> tuple[float, float, float]:
     return (a[0], a[1], math.radians(a[2]))
 
 
-class ExecutorNode(Node):
+class ExecutorNode(MapGoalHandover, Node):
     """The executor node (module doc). ``shutdown(reason)`` stops a run safely and ends the worker."""
 
     def __init__(self, node_name: str = "arcnav_executor", libraries: Libraries | None = None, **kwargs: Any) -> None:
@@ -232,26 +232,6 @@ class ExecutorNode(Node):
         _deg3(v["pose_sigma"])
 
     # -- callbacks: hand over, never block ---------------------------------------------------------
-    def _on_params_set(self, params: list[Any]) -> None:
-        """A planner parameter changed: prepare the last map again with it (after the run in progress, if any)."""
-        if {p.name for p in params} & {p.name for p in PLANNER_PARAMS}:
-            with self._cond:
-                if self._map_msg is not None:
-                    self._map_seq += 1
-                    self._cond.notify_all()
-
-    def _on_map(self, msg: OccupancyGrid) -> None:
-        with self._cond:
-            self._map_msg = msg
-            self._map_seq += 1
-            self._cond.notify_all()
-
-    def _on_goal(self, msg: PoseStamped) -> None:
-        with self._cond:
-            self._goal_seq += 1
-            self._goal = (self._goal_seq, msg)
-            self._cond.notify_all()
-
     def _on_initial(self, msg: PoseWithCovarianceStamped) -> None:
         try:
             self._initial = convert.pose_from_msg(msg, self.frames, time.monotonic(), "initialpose")

@@ -53,7 +53,7 @@ from arcnav.ros.params import FRAME_PARAMS, PLANNER_PARAMS, Param, declare, fram
 from arcnav.ros.planning import Libraries, PlanningSetup
 from arcnav.ros.session import node_log
 
-__all__ = ["PlannerNode", "TOPIC_PARAMS", "MAP_QOS", "pose_message_type"]
+__all__ = ["PlannerNode", "MapGoalHandover", "TOPIC_PARAMS", "MAP_QOS", "pose_message_type"]
 
 log = logging.getLogger(__name__)
 
@@ -72,7 +72,40 @@ def pose_message_type(kind: str) -> Any:
     return {"pose": PoseStamped, "odometry": Odometry, "pose_with_covariance": PoseWithCovarianceStamped}[kind]
 
 
-class PlannerNode(Node):
+class MapGoalHandover:
+    """The map, goal and planner-parameter callbacks the planner and executor nodes share: they hand the
+    message to the node's worker thread under ``_cond`` and never block (the node sets ``_cond``,
+    ``_map_msg``, ``_map_seq``, ``_goal`` and ``_goal_seq`` before it subscribes)."""
+
+    _cond: threading.Condition
+    _map_msg: OccupancyGrid | None
+    _map_seq: int
+    _goal: tuple[int, Any] | None
+    _goal_seq: int
+
+    def _on_params_set(self, params: list[Any]) -> None:
+        """A planner parameter changed: the worker prepares the last map again with it (before the next goal or
+        run)."""
+        if {p.name for p in params} & {p.name for p in PLANNER_PARAMS}:
+            with self._cond:
+                if self._map_msg is not None:
+                    self._map_seq += 1
+                    self._cond.notify_all()
+
+    def _on_map(self, msg: OccupancyGrid) -> None:
+        with self._cond:
+            self._map_msg = msg
+            self._map_seq += 1
+            self._cond.notify_all()
+
+    def _on_goal(self, msg: PoseStamped) -> None:
+        with self._cond:
+            self._goal_seq += 1
+            self._goal = (self._goal_seq, msg)
+            self._cond.notify_all()
+
+
+class PlannerNode(MapGoalHandover, Node):
     """The planner node (module doc). ``shutdown()`` stops its worker."""
 
     def __init__(self, node_name: str = "arcnav_planner", libraries: Libraries | None = None, **kwargs: Any) -> None:
@@ -88,7 +121,7 @@ class PlannerNode(Node):
         self._map_msg: OccupancyGrid | None = None
         self._map_seq = 0
         self._map_done = 0
-        self._goal: tuple[int, PoseStamped] | None = None
+        self._goal: tuple[int, Any] | None = None
         self._goal_seq = 0
         self._start: convert.PoseFix | None = None
         self._maps: tuple[int, Map] | None = None
@@ -108,26 +141,6 @@ class PlannerNode(Node):
         self._worker.start()
 
     # -- callbacks (executor thread): parse, hand over, never block ---------------------------------
-    def _on_params_set(self, params: list[Any]) -> None:
-        """A planner parameter changed: prepare the last map again with it (the worker does, before the next goal)."""
-        if {p.name for p in params} & {p.name for p in PLANNER_PARAMS}:
-            with self._cond:
-                if self._map_msg is not None:
-                    self._map_seq += 1
-                    self._cond.notify_all()
-
-    def _on_map(self, msg: OccupancyGrid) -> None:
-        with self._cond:
-            self._map_msg = msg
-            self._map_seq += 1
-            self._cond.notify_all()
-
-    def _on_goal(self, msg: PoseStamped) -> None:
-        with self._cond:
-            self._goal_seq += 1
-            self._goal = (self._goal_seq, msg)
-            self._cond.notify_all()
-
     def _on_start(self, msg: Any) -> None:
         try:
             frames = frames_of(read(self, FRAME_PARAMS))
