@@ -33,13 +33,12 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from evalspec import load_line, load_template, rows_of_each, run_eval, write_spec  # noqa: E402
+from evalspec import load_line, load_template, sweep_rows, write_spec  # noqa: E402
 
 
 def build_spec(a: argparse.Namespace) -> dict[str, Any]:
@@ -129,16 +128,10 @@ def main(argv: list[str] | None = None) -> int:
     table = out / "executor.parquet"
     print(f"library default, turn scale {doc['turn_scale']}, noise {doc['noise']} x sigma, seeds {doc['seeds']}; "
           + load_line() + " (before)", flush=True)
-    t0 = time.perf_counter()
-    if not a.no_run:
-        code = run_eval(spec, table, a.workers, a.fresh)
-        if code not in (0, 1):
-            return code
-        print(f"sweep: {time.perf_counter() - t0:.0f} s; " + load_line() + " (after)", flush=True)
-    if not table.exists():
-        print(f"{table}: no table (run without --no-run)")
-        return 2
-    (rows,) = rows_of_each(spec, table)
+    groups = sweep_rows(spec, table, a.workers, a.fresh, a.no_run)
+    if isinstance(groups, int):
+        return groups
+    (rows,) = groups
     print()
     print("\n".join(report(rows)))
     span = sorted(str(r.get("finished_at")) for r in rows if r.get("finished_at"))

@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -41,7 +40,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from evalspec import load_line, load_template, rows_of_each, run_eval, write_spec  # noqa: E402
+from evalspec import load_line, load_template, sweep_rows, write_spec  # noqa: E402
 
 
 def _nums(rows: Sequence[Mapping[str, Any]], col: str) -> list[float]:
@@ -178,16 +177,10 @@ def main(argv: list[str] | None = None) -> int:
     spec = write_spec(build_spec(a), out / "planner.yaml")
     table = out / "planner.parquet"
     print(load_line() + " (before)", flush=True)
-    t0 = time.perf_counter()
-    if not a.no_run:
-        code = run_eval(spec, table, a.workers, a.fresh)
-        if code not in (0, 1):
-            return code
-        print(f"sweep: {time.perf_counter() - t0:.0f} s; " + load_line() + " (after)", flush=True)
-    if not table.exists():
-        print(f"{table}: no table (run without --no-run)")
-        return 2
-    every, weight1, risk = rows_of_each(spec, table)
+    groups = sweep_rows(spec, table, a.workers, a.fresh, a.no_run)
+    if isinstance(groups, int):
+        return groups
+    every, weight1, risk = groups
     print()
     print("1. every planner (weight 1.5, risk 0): " + f"{len(every)} plans")
     print("\n".join(planner_table(every)))

@@ -20,6 +20,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -134,3 +135,18 @@ def load_line() -> str:
     except OSError:
         return "load average unknown"
     return f"load average {a:.2f} {b:.2f} {c:.2f} on {os.cpu_count()} cores"
+
+
+def sweep_rows(spec: Path, table: Path, workers: int | None, fresh: bool, no_run: bool) -> list[list[dict[str, Any]]] | int:
+    """Run the sweep (unless ``no_run``), printing its time and the load after it; then each spec entry's rows
+    (:func:`rows_of_each`), or an exit code when the sweep failed or there is no table to read."""
+    t0 = time.perf_counter()
+    if not no_run:
+        code = run_eval(spec, table, workers, fresh)
+        if code not in (0, 1):
+            return code
+        print(f"sweep: {time.perf_counter() - t0:.0f} s; " + load_line() + " (after)", flush=True)
+    if not table.exists():
+        print(f"{table}: no table (run without --no-run)")
+        return 2
+    return rows_of_each(spec, table)

@@ -90,6 +90,16 @@ def calibrate_to_trials(sim: Any, trials: Any, source: str) -> tuple[Any, Any]:
     return calibrate_library(sim, meas, prov, period_s=sim.period_s, markers=mk, source=source), mk
 
 
+
+def _check_physics_flags(timestep_s: float | None, friction: float | None) -> None:
+    """``--timestep-s`` (positive, at most 0.01 s for this model) and ``--friction`` (positive), when given."""
+    if timestep_s is not None:
+        check_number("--timestep-s", timestep_s, positive=True)
+        if timestep_s > 0.01:
+            raise InputError("--timestep-s", f"must be at most 0.01 s for this model, got {timestep_s:g}")
+    if friction is not None:
+        check_number("--friction", friction, positive=True)
+
 def register(app: typer.Typer) -> None:
     """Add the ``sim`` command group to ``app``."""
     sim_app = typer.Typer(name="sim", help="The MuJoCo physics plant: experiments, physics files, the model.",
@@ -132,12 +142,7 @@ def register(app: typer.Typer) -> None:
                 raise InputError(flag, f"must be at least 1, got {v}")
         if not 0 <= seed <= MAX_SEED:
             raise InputError("--seed", f"must be an integer in 0 .. 2^63-1, got {seed}")
-        if timestep_s is not None:
-            check_number("--timestep-s", timestep_s, positive=True)
-            if timestep_s > 0.01:
-                raise InputError("--timestep-s", f"must be at most 0.01 s for this model, got {timestep_s:g}")
-        if friction is not None:
-            check_number("--friction", friction, positive=True)
+        _check_physics_flags(timestep_s, friction)
         check_outputs([("--out", out), ("--plot", plot), ("--rrd", rrd)])
         lib, lib_path, spec = _robot_and_physics(robot, physics, library)
         ter = spec.terrain(terrain, friction)
@@ -225,12 +230,7 @@ def register(app: typer.Typer) -> None:
         check_number("--blend", blend)
         if not 0.0 <= blend <= 1.0:
             raise InputError("--blend", f"must be in [0, 1], got {blend:g}")
-        if timestep_s is not None:
-            check_number("--timestep-s", timestep_s, positive=True)
-            if timestep_s > 0.01:
-                raise InputError("--timestep-s", f"must be at most 0.01 s for this model, got {timestep_s:g}")
-        if friction is not None:
-            check_number("--friction", friction, positive=True)
+        _check_physics_flags(timestep_s, friction)
         check_outputs([("--out", out)])
         lib, lib_path, spec = _robot_and_physics(None, physics, library)
         spec.terrain(terrain, friction)
