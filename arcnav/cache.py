@@ -15,6 +15,15 @@ encodes (WKB geometry, ``numpy.save`` arrays without pickle): a cache file is
 data, never code.
 
 :class:`DiskCache` ``(None)`` is a cache that stores nothing (``--no-cache``).
+
+:meth:`DiskCache.get_or_build_shared` builds a list of independent entries *cooperatively*: processes
+of one machine (the workers of a sweep, two ``arcnav plan`` at once) that need the same missing entries
+at the same time each build a different share of them instead of every one building all. Before
+building an entry a process claims it (a ``.claim`` file beside the entry, created exclusively, holding
+host, pid and time); entries another process has claimed are left to it and read back once written. A
+claim whose process has gone (same host, pid not alive) or that is older than ``stale_s`` is broken
+and the entry built here, so a killed worker never stalls the others: the worst case is the work done
+twice, never a wrong or a missing value (both would write the same bytes).
 """
 from __future__ import annotations
 
@@ -24,7 +33,9 @@ import io
 import json
 import logging
 import os
+import socket
 import struct
+import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
@@ -157,7 +168,10 @@ class DiskCache:
                 return value
         self.misses += 1
         value = build()
-        data = encode(value)
+        self._store(path, key, encode(value))
+        return value
+
+    def _store(self, path: Path, key: bytes, data: bytes) -> None:
         header = _HEADER.pack(_MAGIC, key, hashlib.sha256(data).digest(), len(data))
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -166,7 +180,91 @@ class DiskCache:
             log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
         except Exception as exc:  # noqa: BLE001  (OutputError: a read-only cache must not stop a plan)
             log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
+
+    def _lookup(self, path: Path, key: bytes, decode: Callable[[bytes], T]) -> tuple[bool, T | None]:
+        payload = self._read(path, key)
+        if payload is None:
+            return False, None
+        try:
+            return True, decode(payload)
+        except Exception as exc:  # noqa: BLE001  (a payload the decoder refuses is rebuilt, never trusted)
+            log.warning("cache entry %s does not decode (%s): rebuilding it", path, exc)
+            self.rejected += 1
+            return False, None
+
+    def get_or_build_shared(self, kind: str, version: int, items: Sequence[tuple[Any, Callable[[], T]]],
+                            encode: Callable[[T], bytes], decode: Callable[[bytes], T], *,
+                            stale_s: float = 30.0, poll_s: float = 0.01) -> list[T]:
+        """The values of ``items`` (``(material, build)`` pairs, each an entry of ``kind``), built cooperatively
+        with the other processes that need them now (module doc); in the order of ``items``.
+
+        Without a root, every ``build()`` runs here. ``stale_s`` is how old a claim may be before it is broken
+        (a claim's process on this host that is no longer alive is broken at once).
+        """
+        if self.root is None:
+            return [build() for _, build in items]
+        keys = [content_key(kind, version, material) for material, _ in items]
+        paths = [self.path_of(kind, k) for k in keys]
+        out: dict[int, T] = {}
+        waiting: list[int] = []
+        for i, (_, build) in enumerate(items):
+            found, value = self._lookup(paths[i], keys[i], decode)
+            if found:
+                self.hits += 1
+                out[i] = value  # type: ignore[assignment]
+            elif self._claim(paths[i], stale_s):
+                out[i] = self._build_claimed(paths[i], keys[i], build, encode)
+            else:
+                waiting.append(i)
+        while waiting:
+            still: list[int] = []
+            for i in waiting:
+                found, value = self._lookup(paths[i], keys[i], decode)
+                if found:
+                    self.hits += 1
+                    out[i] = value  # type: ignore[assignment]
+                elif self._claim(paths[i], stale_s):      # its claimant finished without writing, died or stalled
+                    out[i] = self._build_claimed(paths[i], keys[i], items[i][1], encode)
+                else:
+                    still.append(i)
+            waiting = still
+            if waiting:
+                time.sleep(poll_s)
+        return [out[i] for i in range(len(items))]
+
+    def _build_claimed(self, path: Path, key: bytes, build: Callable[[], T], encode: Callable[[T], bytes]) -> T:
+        self.misses += 1
+        try:
+            value = build()
+            self._store(path, key, encode(value))
+        finally:
+            with contextlib.suppress(OSError):
+                _claim_path(path).unlink()
         return value
+
+    def _claim(self, path: Path, stale_s: float) -> bool:
+        """Claim the entry at ``path`` for this process (True), or leave it to the live process that holds it."""
+        claim = _claim_path(path)
+        me = f"{socket.gethostname()} {os.getpid()} {time.time():.3f}\n".encode()
+        for _ in range(2):
+            try:
+                claim.parent.mkdir(parents=True, exist_ok=True)
+                fd = os.open(claim, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                if not _claim_is_dead(claim, stale_s):
+                    return False
+                log.debug("breaking the stale claim %s", claim)
+                with contextlib.suppress(OSError):
+                    claim.unlink()
+                continue
+            except OSError as exc:        # a read-only or full cache: build here, unshared
+                log.debug("cannot claim %s (%s): building it here", path, exc)
+                return True
+            with contextlib.suppress(OSError):
+                os.write(fd, me)
+            os.close(fd)
+            return True
+        return True
 
     def clear(self) -> int:
         """Delete every entry; return how many."""
@@ -177,4 +275,39 @@ class DiskCache:
             with contextlib.suppress(OSError):
                 p.unlink()
                 n += 1
+        for p in self.root.rglob("*.claim"):
+            with contextlib.suppress(OSError):
+                p.unlink()
         return n
+
+
+def _claim_path(entry: Path) -> Path:
+    return entry.with_suffix(".claim")
+
+
+def _claim_is_dead(claim: Path, stale_s: float) -> bool:
+    """Whether the claim at ``claim`` may be broken: its process (on this host) is gone, or it is ``stale_s`` old."""
+    try:
+        text = claim.read_text(encoding="utf-8", errors="replace").split()
+        age = time.time() - claim.stat().st_mtime
+    except FileNotFoundError:
+        return True            # released meanwhile: try again
+    except OSError:
+        return False
+    if age > stale_s:
+        return True
+    if len(text) >= 2 and text[0] == socket.gethostname():
+        try:
+            pid = int(text[1])
+        except ValueError:
+            return age > 1.0   # a claim being written, or garbage: give it a moment
+        if pid == os.getpid():
+            return False       # our own (another thread): wait for it
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        except OSError:
+            return False       # alive, another user's
+        return False
+    return len(text) < 2 and age > 1.0

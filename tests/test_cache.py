@@ -105,3 +105,105 @@ def test_concurrent_processes_never_read_a_half_written_entry(tmp_path):
     assert all(ok for ok, _ in results)
     assert sum(rej for _, rej in results) == 0
     assert not list(tmp_path.rglob("*.tmp*"))
+
+
+# -- cooperative builds (get_or_build_shared) -------------------------------------------------------------------
+
+def _shared_worker(root, n, barrier, log_dir, out):
+    import os
+    import time
+    from pathlib import Path
+
+    c = DiskCache(root)
+
+    def build(i):
+        (Path(log_dir) / f"{i}.{os.getpid()}").write_text("")   # who built what
+        time.sleep(0.05)
+        return np.full(5, float(i))
+
+    barrier.wait()
+    vals = c.get_or_build_shared("t", 1, [({"k": i}, (lambda i=i: build(i))) for i in range(n)], _arrays, _decode)
+    out.put([float(v[0]) for v in vals])
+
+
+def test_processes_that_need_the_same_entries_share_the_building(tmp_path):
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    barrier = ctx.Barrier(3)
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    n = 24
+    procs = [ctx.Process(target=_shared_worker, args=(str(tmp_path / "c"), n, barrier, str(logs), q)) for _ in range(3)]
+    for p in procs:
+        p.start()
+    results = [q.get(timeout=120) for _ in procs]
+    for p in procs:
+        p.join()
+    assert all(r == [float(i) for i in range(n)] for r in results)     # every process has every value, in order
+    built = [f.name.split(".") for f in logs.iterdir()]
+    assert sorted(int(i) for i, _ in built) == list(range(n))          # each entry built exactly once
+    per_process = {}
+    for _, pid in built:
+        per_process[pid] = per_process.get(pid, 0) + 1
+    assert len(per_process) >= 2 and max(per_process.values()) < n     # and the work was shared
+    assert not list((tmp_path / "c").rglob("*.claim"))                  # no claim left behind
+
+
+def test_a_claim_of_a_dead_process_or_a_stale_claim_is_broken(tmp_path):
+    import os
+    import socket
+    import time
+
+    from arcnav.cache import content_key
+
+    c = DiskCache(tmp_path)
+    # a claim left by a process that died (a pid that is not running on this host)
+    dead = mp.get_context("fork").Process(target=lambda: None)
+    dead.start()
+    dead.join()
+    claim = c.path_of("t", content_key("t", 1, {"k": 0})).with_suffix(".claim")
+    claim.parent.mkdir(parents=True)
+    claim.write_text(f"{socket.gethostname()} {dead.pid} {time.time()}\n")
+    t0 = time.monotonic()
+    (v,) = c.get_or_build_shared("t", 1, [({"k": 0}, lambda: np.arange(3.0))], _arrays, _decode)
+    np.testing.assert_array_equal(v, np.arange(3.0))
+    assert time.monotonic() - t0 < 5.0 and c.misses == 1 and not claim.exists()
+    # a claim of a live process on another host that never finishes: broken once it is stale_s old
+    claim2 = c.path_of("t", content_key("t", 1, {"k": 1})).with_suffix(".claim")
+    claim2.parent.mkdir(parents=True, exist_ok=True)
+    claim2.write_text(f"another-host {os.getpid()} {time.time()}\n")
+    t0 = time.monotonic()
+    (v,) = c.get_or_build_shared("t", 1, [({"k": 1}, lambda: np.arange(2.0))], _arrays, _decode, stale_s=0.3)
+    np.testing.assert_array_equal(v, np.arange(2.0))
+    assert 0.25 <= time.monotonic() - t0 < 5.0
+
+
+def test_a_build_that_fails_releases_its_claim(tmp_path):
+    c = DiskCache(tmp_path)
+
+    def boom():
+        raise RuntimeError("no")
+
+    with pytest.raises(RuntimeError):
+        c.get_or_build_shared("t", 1, [({"k": 0}, boom)], _arrays, _decode)
+    assert not list(tmp_path.rglob("*.claim"))
+    (v,) = c.get_or_build_shared("t", 1, [({"k": 0}, lambda: np.ones(2))], _arrays, _decode)
+    np.testing.assert_array_equal(v, np.ones(2))
+
+
+def test_shared_footprints_equal_the_footprints_built_here(tmp_path):
+    import shapely
+    from planning_fixtures import open_map, small_library
+
+    from arcnav.planning.problem import PlannerOptions, PlanningContext
+
+    lib = small_library()
+    here = PlanningContext(open_map(), lib, PlannerOptions(), "small", disk_cache=None).prep.footprints
+    cache = DiskCache(tmp_path)
+    built = PlanningContext(open_map(), lib, PlannerOptions(), "small", disk_cache=cache).prep.footprints
+    assert cache.misses == len(here) + 1        # one entry per footprint, and the preparation
+    (tmp_path / "planner-prep").rename(tmp_path / "old")   # the preparation again, from the footprint entries
+    again = PlanningContext(open_map(), lib, PlannerOptions(), "small", disk_cache=cache).prep.footprints
+    assert cache.hits == len(here)
+    for a, b, c in zip(here, built, again, strict=True):
+        assert shapely.equals_exact(a, b, 0.0) and shapely.equals_exact(a, c, 0.0)

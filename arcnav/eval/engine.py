@@ -36,6 +36,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any, Protocol
 
 from arcnav.errors import InputError
@@ -45,7 +46,7 @@ from arcnav.textio import atomic_write_text
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Cluster", "connect", "SweepStats", "run_sweep", "Listener", "pending_tasks", "iter_rows"]
+__all__ = ["LOCAL_CLUSTER_CONFIG", "Cluster", "connect", "SweepStats", "run_sweep", "Listener", "pending_tasks", "iter_rows"]
 
 @dataclass
 class Cluster:
@@ -77,6 +78,24 @@ class Cluster:
         if self._config is not None:
             self._config.__exit__(None, None, None)
             self._config = None
+
+
+#: The Dask settings of arcnav's own LocalCluster (an existing cluster keeps its own; the README suggests them):
+#:
+#: * ``allowed-failures: 0``: our own bounded retry counts exactly;
+#: * no statistical profiler sampling the task thread every 10 ms (it costs the pure-Python planner and executor
+#:   several per cent, and nobody reads it without a dashboard);
+#: * event-loop health checks every second, not every 20 ms, and the system monitor every 2 s, not 0.5 s: on an idle
+#:   LocalCluster of 2 workers the defaults cost 6 % of a core in the scheduler's process and 2.4 % in each worker
+#:   (measured: 1.19 s and 0.48 s of CPU in 20 s), and every such wake-up takes the GIL from a running task; with
+#:   these settings 0.2 s and 0.08 s. They only change how often Dask looks at itself (a blocked event loop is
+#:   still reported after ``tick.limit``, 3 s).
+LOCAL_CLUSTER_CONFIG: Mapping[str, Any] = MappingProxyType({
+    "distributed.scheduler.allowed-failures": 0,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+})
 
 
 def _quiet_dask(verbose: bool) -> None:
@@ -115,9 +134,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
     n = int(workers) if workers is not None else (os.cpu_count() or 1)
     if n < 1:
         raise InputError("--workers", f"must be at least 1, got {n}")
-    # our own bounded retry counts exactly; no statistical profiler sampling the task thread every 10 ms (it costs the
-    # pure-Python planner and executor several per cent, and nobody reads it without a dashboard)
-    cfg = dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.worker.profile.enabled": False})
+    cfg = dask.config.set(LOCAL_CLUSTER_CONFIG)
     cfg.__enter__()
     # the worker processes start with SIGINT ignored (a disposition they inherit), and IgnoreInterrupt keeps it so in
     # the ones a nanny restarts: a Ctrl-C in the terminal reaches the whole process group, but it is the sweep's

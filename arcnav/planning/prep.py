@@ -32,7 +32,7 @@ from shapely.geometry import Polygon
 from arcnav.cache import DiskCache, pack_arrays, unpack_arrays
 from arcnav.primitives.library import PrimitiveLibrary
 
-__all__ = ["Prep", "PREP_OPTION_FIELDS", "library_digest", "prepared"]
+__all__ = ["Prep", "PREP_OPTION_FIELDS", "library_digest", "prepared", "shared_footprints"]
 
 log = logging.getLogger(__name__)
 
@@ -128,6 +128,27 @@ def _decode(data: bytes, n_footprints: int) -> Prep:
         arr.setflags(write=False)
     return Prep(tuple(fps), a["disc_centres"], a["disc_radii"], a["disc_owner"].astype(np.int64),
                 a["pose_centres"], a["pose_radii"], ends, cost)
+
+
+def shared_footprints(lib: PrimitiveLibrary, prims: Sequence[Any], margin_m: float, build: Any,
+                      cache: DiskCache | None) -> tuple[Polygon, ...]:
+    """The swept footprints of ``prims`` (``build(p)`` each), one cache entry per footprint, built
+    cooperatively with the other processes that need them at the same time
+    (:meth:`~arcnav.cache.DiskCache.get_or_build_shared`): two workers of a sweep that start on a cold
+    cache each sweep about half of the successors, not all of them."""
+    if cache is None or not cache.enabled:
+        return tuple(build(p) for p in prims)
+    lib_digest, code = library_digest(lib), _code_digest()
+    items = [({"library": lib_digest, "code": code, "primitive": p.id, "margin_m": float(margin_m)},
+              (lambda p=p: build(p))) for p in prims]
+
+    def decode(b: bytes) -> Polygon:
+        g = shapely.from_wkb(b)
+        if not isinstance(g, Polygon) or g.is_empty or not g.is_valid:
+            raise ValueError("not a valid polygon")
+        return g
+
+    return tuple(cache.get_or_build_shared("swept-footprint", 1, items, shapely.to_wkb, decode))
 
 
 def prepared(lib: PrimitiveLibrary, successor_ids: Sequence[str], opts: Any, build: Any,

@@ -48,7 +48,7 @@ from arcnav.planning.analytic import FineTable
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
-from arcnav.planning.prep import Prep, prepared
+from arcnav.planning.prep import Prep, prepared, shared_footprints
 from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import LibraryIndex
@@ -280,7 +280,8 @@ class PlanningContext:
                         self.disk_cache)
 
     def _build_prep(self) -> Prep:
-        fps = tuple(self.library_footprint(p) for p in self.successors.primitives)
+        fps = shared_footprints(self.lib, self.successors.primitives, self.margin_m, self.library_footprint,
+                                self.disk_cache)
         centres, radii, owner = disc_covers(fps, self.opts.disc_spacing_m)
         pc, pr = pose_disc_cover(self.index, self.successors.primitives, self.margin_m, self.opts.disc_spacing_m)
         ends: dict[str, dict[int, NDArray[np.float64]]] = {}
