@@ -381,8 +381,10 @@ def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callabl
 
     def top_up() -> None:
         for t, attempt, w in plan.next():
-            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False,
-                              workers=None if w is None else [w], allow_other_workers=True)
+            # a task for a known worker may still run elsewhere (it died, another steals); one for no worker in
+            # particular (none had joined yet) takes no restriction at all (Dask refuses allow_other_workers then)
+            where = {} if w is None else {"workers": [w], "allow_other_workers": True}
+            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False, **where)
             inflight[f] = (t, attempt)
             plan.where[f] = w
             ac.add(f)
