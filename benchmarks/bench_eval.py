@@ -2,14 +2,15 @@
 
 Usage (from the repository root)::
 
-    python benchmarks/bench_eval.py [--seeds 8] [--maps maps/*.yaml] [--workers 1,2] [--repeats 3] [--kind run]
+    python benchmarks/bench_eval.py [--seeds 8] [--maps maps/*.yaml] [--workers 1,2] [--repeats 3] [--kind run] [--warm]
 
 The sweep is closed-loop runs (``--kind run``: every map's scenario x seeds, turn scale 1.2, the sim robot)
 or lattice + OMPL plans (``--kind plan``). Each configuration runs it ``--repeats`` times into a fresh
 table, with a fresh cluster each time, and a cold preparation cache (``ARCNAV_CACHE_DIR``) each time, so every time includes
-what a new sweep pays (reading the maps, building the planning contexts: the first worker on a map
-builds its preparation, the others on this machine read it from the disk cache) but not the
-cluster's start-up (printed apart).
+what a new sweep pays (reading the maps, building the planning contexts: workers that need the same
+missing preparation at once build a share each, and those that need it later read it from the disk cache) but not the
+cluster's start-up (printed apart). ``--warm`` fills one cache first (one untimed sweep in this process) and
+times every run on it: the second sweep a user runs on the same maps and libraries.
 Prints the median wall time of each, the tasks per second, and the ratios: speed-up of N workers over
 1 worker and over the in-process baseline (all measured in this process, one after another). Every
 configuration must give the same outcome rows (the seeded tasks do not depend on where they ran):
@@ -63,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", default="1,2", help="comma-separated LocalCluster sizes")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-process run")
+    ap.add_argument("--warm", action="store_true",
+                    help="a warm preparation cache (filled once before the timings, as for a user's second sweep) "
+                         "instead of a cold one per run")
     args = ap.parse_args(argv)
 
     from arcnav.eval.engine import connect, run_sweep
@@ -85,12 +89,18 @@ def main(argv: list[str] | None = None) -> int:
     outcomes: dict[str, dict] = {}
     configs = ([] if args.no_baseline else ["in-process"]) + [f"{n} worker{'s' if n != 1 else ''}" for n in sizes]
     with tempfile.TemporaryDirectory() as tmp:
+        if args.warm:
+            os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="cache-", dir=tmp)
+            with ResultTable.open(Path(tmp) / "warm-up.parquet") as tab:
+                run_sweep(tasks, tab, None)
+            print("preparation cache filled (not timed)", flush=True)
         for rep in range(args.repeats):
             for cfg in configs:
                 table_path = Path(tmp) / f"{cfg.replace(' ', '_')}-{rep}.parquet"
                 # a cold preparation cache for each run (the workers inherit it): no configuration reads what an
                 # earlier one built
-                os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="cache-", dir=tmp)
+                if not args.warm:
+                    os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="cache-", dir=tmp)
                 cluster = None
                 t_start = 0.0
                 if cfg != "in-process":
