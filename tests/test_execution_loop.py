@@ -284,6 +284,34 @@ def test_known_obstacle_contacts_that_stop_two_cycles_running_become_news(lib, t
     assert twice.counters["known_contacts"] == 1  # the second one was counted as news
 
 
+def test_the_same_contact_felt_while_backing_off_does_not_restart_the_back_off(lib, turning):
+    # a robot that cannot back away (its back-off cycles stop at once, still touching: the servo layer once stopped
+    # backward cycles on the antenna too) must not be backed off for ever: each such cycle used to restart the back-off
+    from arcnav.execution.robot_interface import Contact  # noqa: PLC0415
+
+    m, env, plan, s, _ = turning
+    opts = ExecutorOptions()
+    state, cmd = step(start(plan, opts), None, env, opts)
+    pose = (1.7, 2.0, 0.0)
+
+    def stuck(cycle):
+        c = Contact(point_body_m=(0.75, 0.0), force_n=3.0, phase=0.0, pose_at_contact=pose)
+        return Observation(cycle=cycle, completed=False, fraction=0.0, pose=pose, pose_sigma=(1e-4, 1e-4, 1e-4),
+                           contacts=(c,))
+
+    dirs = []
+    for k in range(12):
+        state, cmd = step(state, stuck(k), env, opts)
+        if cmd is None:
+            break
+        dirs.append(str(cmd.direction))
+    # the back-off ends, the replan finds nothing from where the robot is pinned, its retries back off too, and the
+    # run ends with the planner's reason (it used to back off for ever: still running after 12 cycles)
+    assert state.status == "failed" and "no gait cycle from the start pose" in state.reason, (dirs, state.reason)
+    assert len(dirs) <= opts.backoff_cycles * (1 + opts.max_retries) + 2
+    assert len(state.contacts) == 1
+
+
 def _documented_fields() -> dict[str, set[str]]:
     """First-column field names of the three tables of docs/run-format.md."""
     import re  # noqa: PLC0415

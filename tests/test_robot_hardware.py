@@ -273,6 +273,24 @@ def test_antenna_stop_force_stops_the_cycle(rig):
     assert np.abs(nxt[0] - held).max() < math.radians(2.0)
 
 
+def test_a_backward_cycle_pressed_against_an_obstacle_runs_on_and_reports_the_contact(rig):
+    # the back-off after a stop starts with the antenna still pressed: stopping it too would hold the robot against
+    # the obstacle for ever (the physics plant did, 50 cycles at fraction 0)
+    emu, bus, clock, writes = rig
+    aid = SMAP.antenna.servo.id
+    emu.set_load(aid, 400)                                           # 3.7 N from the start: above the stop force
+    robot = DynamixelRobot(bus, SMAP, LIB, clock=clock)
+    robot.prepare()
+    writes.clear()
+    obs = robot.execute(CycleCommand(0, 0.0, 0.0, "backward"))
+    assert obs.completed and obs.fraction == 1.0 and len(writes) == N
+    (c,) = obs.contacts
+    assert c.phase == 0.0 and c.force_n == pytest.approx(0.4 * 1.4 / 0.15)
+    # the same load on a forward cycle stops it at once
+    obs = robot.execute(CycleCommand(1, 0.0, 0.0, "forward"))
+    assert not obs.completed and obs.fraction == 0.0
+
+
 def test_light_contact_is_reported_without_stopping(rig):
     emu, bus, clock, writes = rig
     aid = SMAP.antenna.servo.id

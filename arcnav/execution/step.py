@@ -546,7 +546,12 @@ def _contact_phase(state: ExecState, obs: Observation | None, env: ExecEnv, opts
     new = [p for p in pts if all(math.hypot(p[0] - q0[0], p[1] - q0[1]) > 0.5 * opts.contact_radius_m
                                  for q0 in contacts)]
     counters = _bump(state.counters, contacts=len(obs.contacts), known_contacts=sum(known))
-    if pts:
+    backing = state.last_command is not None and state.last_command.direction == BACKWARD
+    if pts and backing and not new:
+        # still touching, while backing off, what the last contact already added: the back-off goes on
+        # (restarting it on every such cycle would back off for ever)
+        state = replace(state, counters=counters)
+    elif pts:
         back = opts.backoff_cycles if lib.select(env.planner_options.k1, BACKWARD) else 0
         state = replace(state, contacts=contacts + tuple(new), pending_replan=ReplanReason.CONTACT,
                         backoff_left=back, counters=counters, known_streak=0)

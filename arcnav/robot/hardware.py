@@ -67,7 +67,8 @@ only to stamp contacts) or a :class:`UdpTracker` (an external tracker sending
 ``t,x,y,theta`` lines to a localhost UDP port; the newest fix is used with a
 stated sigma). Contact source: the servo map's antenna (a present load whose
 force reaches ``contact_force_n`` is a :class:`~arcnav.execution.robot_interface.Contact`
-at the antenna tip, side from the load sign; ``stop_force_n`` stops the cycle).
+at the antenna tip, side from the load sign; ``stop_force_n`` stops a forward cycle; a backward one,
+the back-off, runs on and reports its contacts).
 """
 from __future__ import annotations
 
@@ -85,7 +86,7 @@ from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.execution.robot_interface import Contact, CycleCommand, Fault, Observation, ShutdownReport
 from arcnav.gm.body import body_shape
-from arcnav.primitives.control import Control
+from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import pose_after
 from arcnav.primitives.library import PrimitiveLibrary, load_library
 from arcnav.robot.bus import ServoBus
@@ -467,7 +468,10 @@ class DynamixelRobot:
                         if not in_contact:
                             contacts.append(self._contact(command, phase, load, force, start_pose))
                             in_contact = True
-                        if force >= self.antenna.stop_force_n:
+                        # only a forward cycle stops: a backward one is the back-off, taking the head away from
+                        # what it touched (stopping it would hold the robot against the obstacle for ever, as
+                        # the physics plant showed); its contacts are still reported
+                        if force >= self.antenna.stop_force_n and command.direction == FORWARD:
                             stopped_at = i
                             break
                     else:
