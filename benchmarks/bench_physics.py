@@ -23,7 +23,7 @@ world, the overhead-tracker stand-in) runs each scenario's plan with
 * ``KEY-closed`` / ``KEY-open`` for a library given as ``--lib KEY=PATH``;
 
 for ``--seeds`` seeds (tracker noise) on the physics file's default terrain, and ``--sweep-config``
-(default ``const-closed``) for ``--sweep-seeds`` seeds on each ``--sweep-terrains`` terrain (with the
+(default ``cal-closed``) for ``--sweep-seeds`` seeds on each ``--sweep-terrains`` terrain (with the
 carpet-calibrated library: the robot taken to another ground). One plan per scenario and library, shared
 by the seeds. The planning budget (first plan and every replan) counts work, ``--max-expansions``
 (default 300 000 search expansions), so a result does not depend on the machine's load; ``--time-limit``
@@ -32,11 +32,12 @@ for one library and not for another with the same primitives, under load). A run
 the true pose is within the goal tolerance and no segment or leg touched an obstacle (antenna
 contacts allowed). Runs stop at ``max(60, 2.5 x the plan's cycles)`` cycles.
 
-Tracking-error faults: the shipped servo map stops the robot at a 15 deg tracking error. On the
-plant the yaw servos lag up to ~36 deg when a cycle blends from one turn to the opposite one, so
-with ``--tracking-faults stop`` most closed-loop runs end there; the default ``warn`` lets them
-run, and the table counts the runs in which a stop would have happened (``trk``). Every other
-fault still stops.
+Tracking-error faults: the shipped servo map stops the robot at a 15 deg tracking error held for
+its 0.2 s lag allowance; by default (``--tracking-faults stop``) that stops the run, as on the robot.
+``warn`` lets such runs go on and the table counts the runs in which a stop would have happened
+(``trk``); every other fault still stops. (With the constant turning wave and before the half-cycle
+blend and the mirror gait, the yaw servos lagged up to ~36 deg when a cycle blended from one turn
+to the opposite one, and most closed-loop runs ended there.)
 
 Prints, per scenario and configuration: success, median final true error, median cycles, replans,
 runs with a body contact, runs with a tracking fault, runs stopped by another fault, median wall
@@ -118,8 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--sweep-seeds", type=int, default=3)
     ap.add_argument("--sweep-terrains", default="linoleum,rugose")
-    ap.add_argument("--configs", default="const-closed,const-open,cal-closed,gm-closed,default-closed,cal-open")
-    ap.add_argument("--sweep-config", default="const-closed", help="the configuration run on the sweep terrains")
+    ap.add_argument("--configs", default="cal-closed,gm-closed,default-closed,cal-open")
+    ap.add_argument("--sweep-config", default="cal-closed", help="the configuration run on the sweep terrains")
     ap.add_argument("--maps", nargs="*", default=sorted(glob.glob(str(ROOT / "maps" / "*.yaml"))))
     ap.add_argument("--cal-library", type=Path, default=ROOT / "benchmarks" / "out" / "robophysical.plant-calibrated.json")
     ap.add_argument("--lib", action="append", default=[], metavar="KEY=PATH",
@@ -127,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--time-limit", type=float, default=120.0, help="planning safety time limit, first plan and replans (s)")
     ap.add_argument("--max-expansions", type=int, default=300_000, help="planning budget (search expansions)")
-    ap.add_argument("--tracking-faults", choices=("warn", "stop"), default="warn")
+    ap.add_argument("--tracking-faults", choices=("warn", "stop"), default="stop")
     ap.add_argument("--out", type=Path, default=None, help="also write every run as a JSON line here")
     ap.add_argument("--table", type=Path, default=None, help="only print the table of the runs in this JSON-lines file")
     args = ap.parse_args(argv)
