@@ -93,7 +93,7 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(cluster, sweep, tmp_p
     assert max(r["attempts"] for r in rows.values()) == 2
     for k, r in rows.items():
         assert outcome(r) == outcome(alone[k])   # a retried task gives the same row
-    assert any("a worker died" in n for n in listener.notes)
+    assert any("its worker died" in n for n in listener.notes)
     client.wait_for_workers(2, timeout=60)   # the nanny restarted it
 
 
@@ -115,6 +115,51 @@ def test_a_task_that_kills_its_worker_every_time_is_recorded_as_failed(cluster, 
     assert rows[bad]["seed"] == tasks[1].seed and rows[bad]["command"]   # every parameter is still there
     assert outcome(rows[tasks[0].key]) == outcome(alone[tasks[0].key])
     cluster.client.wait_for_workers(2, timeout=60)
+
+
+class _SlowToArrive:
+    """A task result that takes ``delay_s`` to unpickle in the client: a result that does not arrive in time."""
+
+    def __init__(self, res, delay_s):
+        self.res, self.delay_s = res, delay_s
+
+    def __reduce__(self):
+        return (_arrive, (self.res, self.delay_s))
+
+
+def _arrive(res, delay_s):
+    time.sleep(delay_s)
+    return res
+
+
+def test_a_result_that_does_not_arrive_is_run_again_then_recorded(cluster, sweep, tmp_path):
+    # a sweep once waited for ever on a finished task's result (its worker died before it was fetched)
+    d, tasks, alone = sweep
+    marker = tmp_path / "first-attempt-done"
+
+    def late_once(t):
+        res = remote_task(t)
+        if t.key == tasks[0].key and not marker.exists():
+            marker.write_text("")
+            return _SlowToArrive(res, 4.0)
+        return res
+
+    listener = _Rows()
+    with ResultTable.open(tmp_path / "t.parquet") as tab:
+        st = run_sweep(tasks[:2], tab, cluster, retries=1, fn=late_once, listener=listener, result_timeout_s=1.0)
+    rows = {r["key"]: r for r in read_rows(tmp_path / "t.parquet")}
+    assert st.errors == 0 and st.retried == 1 and len(rows) == 2
+    assert rows[tasks[0].key]["attempts"] == 2 and outcome(rows[tasks[0].key]) == outcome(alone[tasks[0].key])
+    assert any("did not arrive within 1 s" in n for n in listener.notes)
+
+    def always_late(t):
+        return _SlowToArrive(remote_task(t), 2.5)
+
+    with ResultTable.open(tmp_path / "u.parquet") as tab:
+        st = run_sweep(tasks[2:3], tab, cluster, retries=1, fn=always_late, result_timeout_s=1.0)
+    (row,) = read_rows(tmp_path / "u.parquet")
+    assert st.errors == 1 and row["status"] == "error" and row["attempts"] == 2
+    assert "its result did not arrive within 1 s of its end, 2 times" in row["reason"]
 
 
 def test_an_interrupted_sweep_leaves_a_valid_table_that_the_same_sweep_completes(cluster, sweep, tmp_path):

@@ -231,11 +231,14 @@ def pending_tasks(tasks: Sequence[Task], table: ResultTable, retry_errors: bool 
 
 def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None, *, logs: Path | None = None,
               retries: int = 3, retry_errors: bool = False, listener: Listener | None = None,
+              result_timeout_s: float = 120.0,
               critical: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
               fn: Callable[[Task], TaskResult] | None = None) -> SweepStats:
     """Run the tasks not yet in ``table`` on ``cluster`` (``None``: here, one after another); module doc.
 
-    ``fn`` is what runs one task (:func:`remote_task`; tests pass others). A KeyboardInterrupt
+    ``fn`` is what runs one task (:func:`remote_task`; tests pass others). A finished task whose result has not
+    arrived ``result_timeout_s`` after its end is run again like one whose worker died (bounded by ``retries``).
+    A KeyboardInterrupt
     (Ctrl-C, the CLI's SIGTERM) cancels what is in flight and goes on after the table is flushed.
     """
     if fn is None:
@@ -271,7 +274,7 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
             for t in todo:
                 done(t, fn(t), 1)
         else:
-            _on_dask(todo, cluster, retries, done, st, listener, fn)
+            _on_dask(todo, cluster, retries, done, st, listener, fn, result_timeout_s)
     except KeyboardInterrupt:
         st.interrupted = True
         raise
@@ -368,7 +371,8 @@ class _Dispatch:
 
 
 def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callable[[Task, TaskResult, int], None],
-             st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult]) -> None:
+             st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult],
+             result_timeout_s: float = 120.0) -> None:
     from dask.distributed import as_completed  # noqa: PLC0415
     from distributed.client import FutureCancelledError  # noqa: PLC0415
     from distributed.scheduler import KilledWorker  # noqa: PLC0415
@@ -399,19 +403,26 @@ def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callabl
             t, attempt = inflight.pop(f)
             plan.released(f)
             try:
-                res = f.result()
-            except KilledWorker as exc:
-                f.release()
+                res = f.result(timeout=result_timeout_s)
+            except (KilledWorker, TimeoutError) as exc:
+                # a worker that died while running it, or a finished task whose result never arrived (the worker
+                # holding it died before it was fetched, and the scheduler did not bring it back: a sweep once
+                # waited for ever there)
+                lost = isinstance(exc, TimeoutError)
+                with contextlib.suppress(Exception):
+                    f.release()
+                what = (f"its result did not arrive within {result_timeout_s:g} s of its end" if lost
+                        else "its worker died while running it")
                 if attempt <= retries:
                     st.retried += 1
                     if listener is not None:
-                        listener.note(f"a worker died while running {t.map.name} {t.query} seed {t.seed}: "
+                        listener.note(f"{t.map.name} {t.query} seed {t.seed}: {what}: "
                                       f"trying again ({attempt + 1} of {retries + 1})")
                     plan.again(t, attempt + 1)
                     top_up()
                     continue
-                res = _error_row(t, f"its worker died while running it, {attempt} time{'s' if attempt != 1 else ''} "
-                                    f"({' '.join(str(exc).split())[:200]})")
+                res = _error_row(t, f"{what}, {attempt} time{'s' if attempt != 1 else ''} "
+                                    f"({' '.join(str(exc).split())[:200] or type(exc).__name__})")
             except FutureCancelledError:
                 f.release()
                 res = _error_row(t, "cancelled on the cluster")
