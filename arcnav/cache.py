@@ -156,16 +156,9 @@ class DiskCache:
             return build()
         key = content_key(kind, version, material)
         path = self.path_of(kind, key)
-        payload = self._read(path, key)
-        if payload is not None:
-            try:
-                value = decode(payload)
-            except Exception as exc:  # noqa: BLE001  (a payload the decoder refuses is rebuilt, never trusted)
-                log.warning("cache entry %s does not decode (%s): rebuilding it", path, exc)
-                self.rejected += 1
-            else:
-                self.hits += 1
-                return value
+        found, cached = self._lookup(path, key, decode)
+        if found:
+            return cached  # type: ignore[return-value]
         self.misses += 1
         value = build()
         self._store(path, key, encode(value))
@@ -176,21 +169,22 @@ class DiskCache:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(path, header + data)
-        except OSError as exc:
-            log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
-        except Exception as exc:  # noqa: BLE001  (OutputError: a read-only cache must not stop a plan)
+        except Exception as exc:  # noqa: BLE001  (OSError, OutputError: a read-only cache must not stop a plan)
             log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
 
     def _lookup(self, path: Path, key: bytes, decode: Callable[[bytes], T]) -> tuple[bool, T | None]:
+        """``(True, value)`` for a sound entry (counted as a hit), else ``(False, None)``."""
         payload = self._read(path, key)
         if payload is None:
             return False, None
         try:
-            return True, decode(payload)
+            value = decode(payload)
         except Exception as exc:  # noqa: BLE001  (a payload the decoder refuses is rebuilt, never trusted)
             log.warning("cache entry %s does not decode (%s): rebuilding it", path, exc)
             self.rejected += 1
             return False, None
+        self.hits += 1
+        return True, value
 
     def get_or_build_shared(self, kind: str, version: int, items: Sequence[tuple[Any, Callable[[], T]]],
                             encode: Callable[[T], bytes], decode: Callable[[bytes], T], *,
@@ -210,7 +204,6 @@ class DiskCache:
         for i, (_, build) in enumerate(items):
             found, value = self._lookup(paths[i], keys[i], decode)
             if found:
-                self.hits += 1
                 out[i] = value  # type: ignore[assignment]
             elif self._claim(paths[i], stale_s):
                 out[i] = self._build_claimed(paths[i], keys[i], build, encode)
@@ -221,7 +214,6 @@ class DiskCache:
             for i in waiting:
                 found, value = self._lookup(paths[i], keys[i], decode)
                 if found:
-                    self.hits += 1
                     out[i] = value  # type: ignore[assignment]
                 elif self._claim(paths[i], stale_s):      # its claimant finished without writing, died or stalled
                     out[i] = self._build_claimed(paths[i], keys[i], items[i][1], encode)

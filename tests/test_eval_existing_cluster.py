@@ -62,7 +62,7 @@ def _kill_jobs(jobs: Path) -> None:
 
 
 def test_the_readme_slurm_setup_runs_a_sweep(tmp_path, capsys):
-    pytest.importorskip("dask_jobqueue")
+    import dask_jobqueue  # noqa: F401  (the test extra installs it: a missing one fails here, never skips)
     spec, expected = _spec(tmp_path, "0-3")
     jobs = tmp_path / "jobs"
     jobs.mkdir()

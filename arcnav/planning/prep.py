@@ -109,14 +109,16 @@ def _encode(p: Prep) -> bytes:
     return pack_arrays(arrays)
 
 
+def _polygon_from_wkb(data: bytes, what: str) -> Polygon:
+    g = shapely.from_wkb(data)
+    if not isinstance(g, Polygon) or g.is_empty or not g.is_valid:
+        raise ValueError(f"{what} is not a valid polygon")
+    return g
+
+
 def _decode(data: bytes, n_footprints: int) -> Prep:
     a = unpack_arrays(data)
-    fps = []
-    for i in range(n_footprints):
-        g = shapely.from_wkb(a[f"fp{i}"].tobytes())
-        if not isinstance(g, Polygon) or g.is_empty or not g.is_valid:
-            raise ValueError(f"footprint {i} is not a valid polygon")
-        fps.append(g)
+    fps = [_polygon_from_wkb(a[f"fp{i}"].tobytes(), f"footprint {i}") for i in range(n_footprints)]
     ends: dict[str, dict[int, NDArray[np.float64]]] = {}
     cost: dict[str, dict[int, NDArray[np.float64]]] = {}
     for k, v in a.items():
@@ -142,13 +144,8 @@ def shared_footprints(lib: PrimitiveLibrary, prims: Sequence[Any], margin_m: flo
     items = [({"library": lib_digest, "code": code, "primitive": p.id, "margin_m": float(margin_m)},
               (lambda p=p: build(p))) for p in prims]
 
-    def decode(b: bytes) -> Polygon:
-        g = shapely.from_wkb(b)
-        if not isinstance(g, Polygon) or g.is_empty or not g.is_valid:
-            raise ValueError("not a valid polygon")
-        return g
-
-    return tuple(cache.get_or_build_shared("swept-footprint", 1, items, shapely.to_wkb, decode))
+    return tuple(cache.get_or_build_shared("swept-footprint", 1, items, shapely.to_wkb,
+                                           lambda b: _polygon_from_wkb(b, "the footprint")))
 
 
 def prepared(lib: PrimitiveLibrary, successor_ids: Sequence[str], opts: Any, build: Any,
