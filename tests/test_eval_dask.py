@@ -72,15 +72,15 @@ def test_killing_a_worker_mid_sweep_still_yields_every_row(cluster, sweep, tmp_p
     client = cluster.client
     killed = []
 
-    def slow(t):   # long enough that a worker is always in the middle of one
-        time.sleep(1.0)
+    def slow(t):   # seed 0 ends first; the other worker is then 1.5 s into seed 1's 2.5 s
+        time.sleep(1.0 if t.seed != 1 else 2.5)
         return remote_task(t)
 
-    def kill_one(row):
+    def kill_one(row):   # when the first row arrives: the worker that did not send it, in the middle of a task
         if killed:
             return
-        busy = [w for w, keys in client.processing().items() if keys]
-        pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+        finished_pid = int(row["worker"].rsplit(":", 1)[1])
+        (pid,) = [p for p in client.run(os.getpid).values() if p != finished_pid]
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)
 
@@ -115,6 +115,30 @@ def test_a_task_that_kills_its_worker_every_time_is_recorded_as_failed(cluster, 
     assert rows[bad]["seed"] == tasks[1].seed and rows[bad]["command"]   # every parameter is still there
     assert outcome(rows[tasks[0].key]) == outcome(alone[tasks[0].key])
     cluster.client.wait_for_workers(2, timeout=60)
+
+
+def test_a_task_queued_behind_one_that_kills_its_worker_is_not_charged_for_it(sweep, tmp_path):
+    # one worker, the poisoned task first: were the second task sent to the worker while the first ran, the
+    # scheduler would report both as killed when the worker died (every task a dead worker held), and the
+    # innocent task would use up its retries on its neighbour's crash
+    d, tasks, alone = sweep
+    bad, good = tasks[1], tasks[0]
+
+    def poison(t):
+        if t.key == bad.key:
+            os._exit(3)
+        return remote_task(t)
+
+    one = connect(workers=1)
+    try:
+        with ResultTable.open(tmp_path / "t.parquet") as tab:
+            st = run_sweep([bad, good], tab, one, retries=1, fn=poison)
+    finally:
+        one.close()
+    rows = {r["key"]: r for r in read_rows(tmp_path / "t.parquet")}
+    assert st.errors == 1 and st.retried == 1
+    assert rows[bad.key]["status"] == "error" and rows[bad.key]["attempts"] == 2
+    assert rows[good.key]["attempts"] == 1 and outcome(rows[good.key]) == outcome(alone[good.key])
 
 
 class _SlowToArrive:

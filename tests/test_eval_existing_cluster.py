@@ -27,15 +27,15 @@ SBATCH = """#!/usr/bin/env bash
 # sbatch stand-in: keep the job script (dask-jobqueue deletes it), run it in its own session, print the job id
 set -e
 d="{jobs}"
-n=$(ls "$d" | grep -c '\\.sh$' || true)
-cp "$1" "$d/job-$n.sh"
-setsid bash "$d/job-$n.sh" > "$d/job-$n.log" 2>&1 < /dev/null &
-echo $! > "$d/job-$n.pid"
+j=$(mktemp "$d/job-XXXXXX")   # unique: dask-jobqueue submits several jobs at once
+cp "$1" "$j.sh"
+setsid bash "$j.sh" > "$j.log" 2>&1 < /dev/null &
+echo $! > "$j.pid"
 echo "Submitted batch job $!"
 """
 SCANCEL = """#!/usr/bin/env bash
 # scancel stand-in: end the job's session
-for id in "$@"; do kill -TERM -- "-$id" 2>/dev/null || true; done
+for id in "$@"; do echo "$id" >> "{jobs}/cancelled"; kill -TERM -- "-$id" 2>/dev/null || true; done
 """
 
 
@@ -68,14 +68,14 @@ def test_the_readme_slurm_setup_runs_a_sweep(tmp_path, capsys):
     jobs.mkdir()
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
-    for name, body in (("sbatch", SBATCH.format(jobs=jobs)), ("scancel", SCANCEL)):
+    for name, body in (("sbatch", SBATCH.format(jobs=jobs)), ("scancel", SCANCEL.format(jobs=jobs))):
         (bin_dir / name).write_text(body)
         (bin_dir / name).chmod(0o755)
     snippet = _readme_slurm_snippet()
     # as written, except: any free port (not 8786), this environment's activate script, at most 2 jobs here
     for old, new in (('{"port": 8786}', '{"port": 0, "host": "127.0.0.1"}'),
                      ("/shared/arcnav/.venv/bin/activate", f"{sys.prefix}/bin/activate"),
-                     ("maximum_jobs=200", "maximum_jobs=2")):
+                     ("scale(jobs=200)", "scale(jobs=2)")):
         assert old in snippet, f"the README's SLURM snippet no longer has {old}"
         snippet = snippet.replace(old, new)
     script = tmp_path / "slurm_cluster.py"
@@ -95,12 +95,17 @@ def test_the_readme_slurm_setup_runs_a_sweep(tmp_path, capsys):
         assert scripts, "no batch job was submitted"
         job = scripts[0].read_text()
         assert "#SBATCH" in job and f"source {sys.prefix}/bin/activate" in job and "--nthreads 1" in job
+        proc.send_signal(signal.SIGINT)   # as the README says: Ctrl-C on the script cancels the jobs
+        proc.wait(timeout=30)
+        cancelled = (jobs / "cancelled").read_text().split() if (jobs / "cancelled").exists() else []
+        assert sorted(cancelled) == sorted(p.read_text().strip() for p in jobs.glob("job-*.pid"))
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
         _kill_jobs(jobs)
 
 

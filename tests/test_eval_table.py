@@ -117,8 +117,8 @@ def test_the_tasks_of_one_planning_context_go_to_the_workers_that_built_it(tmp_p
     ga, gb = context_group(tasks[0]), context_group(tasks[-1])
     assert ga != gb and {context_group(t) for t in tasks} == {ga, gb}
     d = _Dispatch(tasks, _FakeCluster({"w1": 1, "w2": 1}))
-    first = d.next()   # two per worker thread, each worker on a map of its own
-    assert len(first) == 4 and {w for *_, w in first} == {"w1", "w2"}
+    first = d.next()   # one per worker thread, each worker on a map of its own
+    assert len(first) == 2 and {w for *_, w in first} == {"w1", "w2"}
     by = {w: {context_group(t) for t, _, ww in first if ww == w} for w in ("w1", "w2")}
     assert by["w1"] != by["w2"] and all(len(g) == 1 for g in by.values())
     assert d.next() == []   # every worker is full
@@ -139,9 +139,43 @@ def test_the_tasks_of_one_planning_context_go_to_the_workers_that_built_it(tmp_p
     assert sorted(g == ga for _, g in done) == [False] * 6 + [True] * 6   # every task ran once
     pairs = {(w, g) for w, g in done}
     assert len(pairs) <= 3   # each map's context built by one worker (a second joins only for the last tasks)
-    assert [g for w, g in done if w == "w1"][:4] == [next(iter(by["w1"]))] * 4
+    assert [g for w, g in done if w == "w1"][:5] == [next(iter(by["w1"]))] * 5
     d.again(tasks[0], 2)   # a task to try again goes first
     assert d.next()[0][:2] == (tasks[0], 2)
-    # no worker yet (an existing cluster whose workers have not started): four tasks go out, anywhere
-    d = _Dispatch(tasks, _FakeCluster({}))
-    assert [w for *_, w in d.next()] == [None] * 4
+    # no worker yet (an existing cluster whose workers have not started): nothing goes out until one joins
+    cluster = _FakeCluster({})
+    d = _Dispatch(tasks, cluster)
+    assert d.next() == []
+    cluster.workers["w1"] = 1
+    d.at = -1e9
+    assert [w for *_, w in d.next()] == ["w1"]
+
+
+def test_a_worker_holds_one_task_per_thread_and_a_dead_worker_gets_nothing_more(tmp_path):
+    # a worker that dies takes every task the scheduler had given it as "killed": a task queued behind one that
+    # kills its worker would be charged for that crash, so no worker ever holds more tasks than it runs
+    from arcnav.eval.engine import _Dispatch
+    from arcnav.eval.spec import expand, sweep_from_dict
+
+    write_tiny_map(tmp_path, "a.yaml")
+    tasks = expand(sweep_from_dict({"maps": ["a.yaml"], "seeds": "0-9"}, "s", tmp_path), version="v")
+    cluster = _FakeCluster({"w1": 1, "w2": 3})
+    d = _Dispatch(tasks, cluster)
+    first = d.next()
+    assert sorted(w for *_, w in first) == ["w1", "w2", "w2", "w2"]
+    for f, (_, _, w) in enumerate(first):
+        d.where[f] = w
+    assert d.next() == []
+    # w1 dies running its task; the scheduler may still list it for a moment, and its nanny starts w3
+    (f1,) = [f for f, (*_, w) in enumerate(first) if w == "w1"]
+    d.released(f1)
+    d.lost("w1")
+    d.again(first[f1][0], 2)
+    assert d.next() == []          # w1 is dead and w2 is full: the retry waits (not sent, loosely, to w2)
+    cluster.workers["w3"] = 1
+    d.at = -1e9                    # (the next refresh of the worker list)
+    (retry,) = d.next()
+    assert retry[:2] == (first[f1][0], 2) and retry[2] == "w3"
+    d.where["r"] = "w3"
+    d.released(1)                  # a task of w2 finishes: w2 takes one more, w1 still nothing
+    assert [w for *_, w in d.next()] == ["w2"]

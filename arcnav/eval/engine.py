@@ -6,7 +6,7 @@ existing scheduler (``--scheduler tcp://HOST:8786``, or the scheduler file a SLU
 worker gets :class:`EvalWorkerPlugin`, which keeps a :class:`~arcnav.eval.task.TaskCache` per worker
 process, so the tasks of one map share its planning context.
 
-:func:`run_sweep` keeps two tasks per worker thread in flight, so an interrupted sweep wastes little and
+:func:`run_sweep` keeps one task per worker thread in flight, so an interrupted sweep wastes little and
 a cluster that grows (SLURM jobs starting) is used as it grows; the tasks that share a planning
 context go to the workers that have built it (:class:`_Dispatch`), so a map's context is built by
 as few workers as keep every worker busy. Each finished
@@ -288,12 +288,18 @@ class _Dispatch:
     """Which task goes to which worker next: the tasks of one planning context (:func:`context_group`) stay on the
     workers that have built it, so each context is built by as few workers as keep them all busy.
 
-    Each worker gets at most two tasks per thread at a time (one running, one waiting), submitted with a loose
-    restriction to it (``workers=[addr], allow_other_workers=True``): when it dies, or another worker is idle and
-    steals, the task runs elsewhere. A free worker takes, in order: a task of a group it has already built;
-    a task of the largest group no worker has started; a task of the largest group left (a second worker joins
-    it, so the last group does not run on one worker while the others idle). Without known workers (an
-    existing cluster whose workers have not started yet) up to four tasks go out unrestricted.
+    Each worker gets at most one task per thread at a time, submitted with a loose restriction to it
+    (``workers=[addr], allow_other_workers=True``): when it dies, or another worker is idle and steals, the task
+    runs elsewhere. One, not one running and one waiting: a worker that dies takes with it, as "killed"
+    (``KilledWorker``), every task the scheduler had given it, so a task queued behind one that kills its
+    worker would be charged for that crash and could use up its retries on a neighbour's fault. A worker
+    reported dead (:meth:`lost`) gets nothing more, and the next call asks the scheduler which workers are
+    left, so a retry is not sent to the dead worker's address (and from there, loosely, to a busy one).
+
+    A free worker takes, in order: a task of a group it has already built; a task of the largest group no worker
+    has started; a task of the largest group left (a second worker joins it, so the last group does not run on
+    one worker while the others idle). Without known workers (an existing cluster whose workers have not started
+    yet) nothing goes out: the sweep waits for one.
     """
 
     def __init__(self, todo: Sequence[Task], cluster: Cluster) -> None:
@@ -306,8 +312,9 @@ class _Dispatch:
             self.queues.setdefault(context_group(t), deque()).append((t, 1))
         self.warm: dict[str, set[Any]] = {}        # worker address -> the groups it has been given
         self.busy: dict[str, int] = {}             # worker address -> tasks of ours in flight there
-        self.where: dict[Any, str | None] = {}     # future -> the worker it was given to
+        self.where: dict[Any, str] = {}            # future -> the worker it was given to
         self.threads: dict[str, int] = {}
+        self.dead: set[str] = set()                # workers reported dead (addresses are not reused)
         self.at = -1e9
 
     def __bool__(self) -> bool:
@@ -321,12 +328,22 @@ class _Dispatch:
         if w is not None and w in self.busy:
             self.busy[w] = max(0, self.busy[w] - 1)
 
+    def lost(self, worker: str) -> None:
+        """``worker`` died (a ``KilledWorker`` named it): nothing more goes there, and the next :meth:`next` asks
+        the scheduler which workers are left (a dead worker's nanny starts a new one, under a new address)."""
+        self.dead.add(worker)
+        self.threads.pop(worker, None)
+        self.busy.pop(worker, None)
+        self.warm.pop(worker, None)
+        self.at = -1e9
+
     def _refresh(self) -> None:
         if time.monotonic() - self.at < 1.0:
             return
         self.at = time.monotonic()
         try:
-            self.threads = {str(w): int(n) for w, n in self.cluster.client.nthreads().items()}
+            self.threads = {str(w): int(n) for w, n in self.cluster.client.nthreads().items()
+                            if str(w) not in self.dead}
         except Exception:  # noqa: BLE001  (a scheduler that went away: the futures say so)
             return
         for w in list(self.busy):
@@ -334,37 +351,25 @@ class _Dispatch:
                 self.busy.pop(w)
                 self.warm.pop(w, None)
 
-    def _take(self, w: str | None) -> tuple[Task, int] | None:
+    def _take(self, w: str) -> tuple[Task, int] | None:
         live = {g: q for g, q in self.queues.items() if q}
         if not live:
             return None
-        if w is not None:
-            mine = [g for g in live if g in self.warm.get(w, ())]
-            if mine:
-                return live[max(mine, key=lambda g: len(live[g]))].popleft()
-            started = set().union(*self.warm.values()) if self.warm else set()
-            fresh = [g for g in live if g not in started]
-            if fresh:
-                g = max(fresh, key=lambda g: len(live[g]))
-                self.warm.setdefault(w, set()).add(g)
-                return live[g].popleft()
-            g = max(live, key=lambda g: len(live[g]))
-            self.warm.setdefault(w, set()).add(g)
-            return live[g].popleft()
-        return live[next(iter(live))].popleft()
+        mine = [g for g in live if g in self.warm.get(w, ())]
+        if mine:
+            return live[max(mine, key=lambda g: len(live[g]))].popleft()
+        started = set().union(*self.warm.values()) if self.warm else set()
+        fresh = [g for g in live if g not in started]
+        g = max(fresh or live, key=lambda g: len(live[g]))
+        self.warm.setdefault(w, set()).add(g)
+        return live[g].popleft()
 
-    def next(self) -> list[tuple[Task, int, str | None]]:
-        """The tasks to submit now, and the worker each is for (None: anywhere)."""
+    def next(self) -> list[tuple[Task, int, str]]:
+        """The tasks to submit now, and the worker each is for (none while no worker is known)."""
         self._refresh()
-        out: list[tuple[Task, int, str | None]] = []
-        if not self.threads:
-            free = 4 - sum(1 for w in self.where.values() if w is None)
-            while free > 0 and (item := self._take(None)) is not None:
-                out.append((*item, None))
-                free -= 1
-            return out
+        out: list[tuple[Task, int, str]] = []
         for w, n in sorted(self.threads.items(), key=lambda x: self.busy.get(x[0], 0)):
-            while self.busy.get(w, 0) < 2 * n and (item := self._take(w)) is not None:
+            while self.busy.get(w, 0) < n and (item := self._take(w)) is not None:
                 self.busy[w] = self.busy.get(w, 0) + 1
                 out.append((*item, w))
         return out
@@ -372,67 +377,87 @@ class _Dispatch:
 
 def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callable[[Task, TaskResult, int], None],
              st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult],
-             result_timeout_s: float = 120.0) -> None:
-    from dask.distributed import as_completed  # noqa: PLC0415
+             result_timeout_s: float = 120.0, poll_s: float = 1.0) -> None:
+    """Submit, collect, retry (module doc). Tasks go only to workers the scheduler lists, one per thread; every
+    ``poll_s`` without a finished task the worker list is read again, so workers that join (SLURM jobs starting)
+    get tasks at once, and a sweep that starts before any worker waits for the first."""
+    import queue  # noqa: PLC0415
+
     from distributed.client import FutureCancelledError  # noqa: PLC0415
     from distributed.scheduler import KilledWorker  # noqa: PLC0415
 
     client = cluster.client
     plan = _Dispatch(todo, cluster)
     inflight: dict[Any, tuple[Task, int]] = {}
-    ac = as_completed(loop=client.loop)
+    finished: queue.Queue[Any] = queue.Queue()   # futures, as they finish (their callbacks run in Dask's thread)
     token = os.urandom(4).hex()
+    waiting_since = time.monotonic()
+    told = False
 
     def top_up() -> None:
         for t, attempt, w in plan.next():
-            # a task for a known worker may still run elsewhere (it died, another steals); one for no worker in
-            # particular (none had joined yet) takes no restriction at all (Dask refuses allow_other_workers then)
-            where = {} if w is None else {"workers": [w], "allow_other_workers": True}
-            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False, **where)
+            # loosely bound to its worker: when that dies (or another steals it), the task runs elsewhere
+            f = client.submit(fn, t, key=f"arcnav-eval-{t.kind}-{t.key}-{token}-{attempt}", pure=False,
+                              workers=[w], allow_other_workers=True)
             inflight[f] = (t, attempt)
             plan.where[f] = w
-            ac.add(f)
+            f.add_done_callback(finished.put)
+
+    def collect(f: Any) -> None:
+        t, attempt = inflight.pop(f)
+        plan.released(f)
+        try:
+            res = f.result(timeout=result_timeout_s)
+        except (KilledWorker, TimeoutError) as exc:
+            if isinstance(exc, KilledWorker):
+                with contextlib.suppress(Exception):
+                    plan.lost(str(exc.last_worker.address))
+            # a worker that died while running it, or a finished task whose result never arrived (the worker
+            # holding it died before it was fetched, and the scheduler did not bring it back: a sweep once
+            # waited for ever there)
+            lost = isinstance(exc, TimeoutError)
+            with contextlib.suppress(Exception):
+                f.release()
+            what = (f"its result did not arrive within {result_timeout_s:g} s of its end" if lost
+                    else "its worker died while running it")
+            if attempt <= retries:
+                st.retried += 1
+                if listener is not None:
+                    listener.note(f"{t.map.name} {t.query} seed {t.seed}: {what}: "
+                                  f"trying again ({attempt + 1} of {retries + 1})")
+                plan.again(t, attempt + 1)
+                top_up()
+                return
+            res = _error_row(t, f"{what}, {attempt} time{'s' if attempt != 1 else ''} "
+                                f"({' '.join(str(exc).split())[:200] or type(exc).__name__})")
+        except FutureCancelledError:
+            f.release()
+            res = _error_row(t, "cancelled on the cluster")
+        except Exception as exc:  # noqa: BLE001  (a failure of the cluster, not of the task: recorded)
+            f.release()
+            res = _error_row(t, f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}")
+        else:
+            f.release()   # the result is ours now: a worker that dies later must not recompute it
+        top_up()          # the worker is free: its next task before this one's row is written
+        done(t, res, attempt)
 
     top_up()
     try:
-        while inflight:
+        while inflight or plan:
+            if not inflight:   # no worker yet (an existing cluster), or every one died at once: wait for one
+                if not told and listener is not None and time.monotonic() - waiting_since > 10.0:
+                    listener.note("no Dask worker is connected to the scheduler: waiting for one to join")
+                    told = True
+                time.sleep(0.25)
+                top_up()
+                continue
             try:
-                f = next(ac)
-            except StopIteration:
-                break
-            t, attempt = inflight.pop(f)
-            plan.released(f)
-            try:
-                res = f.result(timeout=result_timeout_s)
-            except (KilledWorker, TimeoutError) as exc:
-                # a worker that died while running it, or a finished task whose result never arrived (the worker
-                # holding it died before it was fetched, and the scheduler did not bring it back: a sweep once
-                # waited for ever there)
-                lost = isinstance(exc, TimeoutError)
-                with contextlib.suppress(Exception):
-                    f.release()
-                what = (f"its result did not arrive within {result_timeout_s:g} s of its end" if lost
-                        else "its worker died while running it")
-                if attempt <= retries:
-                    st.retried += 1
-                    if listener is not None:
-                        listener.note(f"{t.map.name} {t.query} seed {t.seed}: {what}: "
-                                      f"trying again ({attempt + 1} of {retries + 1})")
-                    plan.again(t, attempt + 1)
-                    top_up()
-                    continue
-                res = _error_row(t, f"{what}, {attempt} time{'s' if attempt != 1 else ''} "
-                                    f"({' '.join(str(exc).split())[:200] or type(exc).__name__})")
-            except FutureCancelledError:
-                f.release()
-                res = _error_row(t, "cancelled on the cluster")
-            except Exception as exc:  # noqa: BLE001  (a failure of the cluster, not of the task: recorded)
-                f.release()
-                res = _error_row(t, f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}")
-            else:
-                f.release()   # the result is ours now: a worker that dies later must not recompute it
-            done(t, res, attempt)
-            top_up()
+                f = finished.get(timeout=poll_s)
+            except queue.Empty:
+                top_up()   # workers that joined meanwhile
+                continue
+            if f in inflight:   # (a callback of a future already collected: ignored)
+                collect(f)
     finally:
         if inflight:
             with contextlib.suppress(Exception):

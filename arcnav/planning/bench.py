@@ -217,7 +217,7 @@ def _stats(runs: list[Run], any_solved: set[int]) -> dict[str, Any]:
         "cycles_median": med([r.cycles for r in ok]),
         "length_median_m": med([r.length_m for r in ok]),
         "min_clearance_median_m": med([r.min_clearance_m for r in ok]),
-        "direction_changes_mean": float(np.mean([r.direction_changes for r in ok])) if ok else float("nan"),
+        "direction_changes_mean": float(np.mean(np.array([r.direction_changes for r in ok], dtype=float))) if ok else float("nan"),
         "expansions_median": med([r.expansions for r in ok]),
         "verify_failures": sum(1 for r in runs if r.verify_failed),
     }
