@@ -3,6 +3,7 @@
 Usage (from the repository root)::
 
     python benchmarks/bench_eval.py [--seeds 8] [--maps maps/*.yaml] [--workers 1,2] [--repeats 3] [--kind run] [--warm]
+    python benchmarks/bench_eval.py --overhead 100 [--workers 1,2]   # the dispatch's own cost per task
 
 The sweep is closed-loop runs (``--kind run``: every map's scenario x seeds, turn scale 1.2, the sim robot)
 or lattice + OMPL plans (``--kind plan``). Each configuration runs it ``--repeats`` times into a fresh
@@ -14,9 +15,13 @@ times every run on it: the second sweep a user runs on the same maps and librari
 Prints the median wall time of each, the tasks per second, and the ratios: speed-up of N workers over
 1 worker and over the in-process baseline (all measured in this process, one after another). Every
 configuration must give the same outcome rows (the seeded tasks do not depend on where they ran):
-the script checks it and says so. The load average is printed before and after, and the speed-up the cores allow at that moment
-(the same pure-Python loop on 1 and on N processes): on a shared machine the sweep's ratio is only
-as good as the cores that were free.
+the script checks it and says so. Besides the ratio of the medians it prints the median of the
+per-repeat ratios (each repeat runs every configuration in turn, so a slow minute of the machine
+lands on all of them). ``--overhead N`` times N tasks that only sleep 50 ms on each cluster size
+instead: what the sweep's dispatch costs per task beyond the task (submit, result, row). The load
+average is printed before and after, and the speed-up the cores allow at that moment (the same
+pure-Python loop on 1 and on N processes): on a shared machine the sweep's ratio is only as good as
+the cores that were free.
 """
 from __future__ import annotations
 
@@ -28,6 +33,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,6 +62,36 @@ def machine_parallelism(n: int = 2, work: int = 6_000_000) -> float:
     return serial / par
 
 
+def _sleep_task(t: Any) -> Any:
+    from arcnav.eval.task import TaskResult
+
+    time.sleep(0.05)
+    return TaskResult({**t.params(), "status": "ok"})
+
+
+def overhead(tasks: list[Any], sizes: list[int], repeats: int) -> int:
+    """What the dispatch costs per task beyond the task: N tasks of 50 ms on each cluster size (medians)."""
+    from arcnav.eval.engine import connect, run_sweep
+    from arcnav.eval.table import ResultTable
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            walls = []
+            cluster = connect(workers=n)
+            try:
+                for rep in range(repeats):
+                    with ResultTable.open(Path(tmp) / f"o{n}-{rep}.parquet") as tab:
+                        t0 = time.perf_counter()
+                        run_sweep(tasks, tab, cluster, fn=_sleep_task)
+                        walls.append(time.perf_counter() - t0)
+            finally:
+                cluster.close()
+            wall = statistics.median(walls)
+            print(f"  {n} worker{'s' if n != 1 else ''}: {len(tasks)} tasks of 50 ms in {wall:.2f} s (median of {repeats}): "
+                  f"{1000 * (wall * n / len(tasks) - 0.05):.1f} ms per task beyond the task", flush=True)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--kind", choices=("run", "plan"), default="run")
@@ -67,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warm", action="store_true",
                     help="a warm preparation cache (filled once before the timings, as for a user's second sweep) "
                          "instead of a cold one per run")
+    ap.add_argument("--overhead", type=int, default=0, metavar="N",
+                    help="time N tasks that only sleep 50 ms instead (the dispatch's cost per task)")
     args = ap.parse_args(argv)
 
     from arcnav.eval.engine import connect, run_sweep
@@ -78,8 +116,13 @@ def main(argv: list[str] | None = None) -> int:
         spec["turn_scale"] = [1.2]
     else:
         spec["planners"] = ["lattice", "ompl-rrtconnect"]
-    tasks = expand(sweep_from_dict(spec, "bench_eval", ROOT))
     sizes = [int(x) for x in args.workers.split(",")]
+    if args.overhead:
+        maps = args.maps[:1]
+        print(f"{args.overhead} tasks of 50 ms; {os.cpu_count()} cores; load average {os.getloadavg()[0]:.2f}", flush=True)
+        return overhead(expand(sweep_from_dict({"kind": "run", "maps": maps, "seeds": f"0-{args.overhead - 1}"},
+                                               "bench_eval", ROOT)), sizes, args.repeats)
+    tasks = expand(sweep_from_dict(spec, "bench_eval", ROOT))
     print(f"{len(tasks)} {args.kind} tasks ({len(args.maps)} maps x {args.seeds} seeds); {os.cpu_count()} cores; "
           f"load average {os.getloadavg()[0]:.2f}", flush=True)
 
@@ -139,6 +182,12 @@ def main(argv: list[str] | None = None) -> int:
         if base is not None and c != "in-process":
             extra.append(f"{base / m:.2f}x in-process")
         print(f"  {c:>10}: {m:7.2f} s  {len(tasks) / m:5.2f} tasks/s  " + ", ".join(extra))
+    if "1 worker" in results:
+        for c, v in results.items():
+            if c not in ("1 worker", "in-process"):
+                ratios = [a / b for a, b in zip(results["1 worker"], v, strict=True)]
+                print(f"  {c:>10}: {statistics.median(ratios):.2f}x 1 worker, the median of the repeats' ratios "
+                      f"({', '.join(f'{r:.2f}' for r in ratios)})")
     par.append(machine_parallelism(max(sizes)))
     print(f"the cores allowed {par[0]:.2f}x before and {par[1]:.2f}x after the sweeps on {max(sizes)} processes")
     print(f"identical outcome rows in every configuration: {'yes' if same else 'NO'}")
