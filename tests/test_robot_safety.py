@@ -265,8 +265,14 @@ def test_random_signals_during_a_run_always_end_in_a_safe_stop():
                 timer = threading.Timer(delay, os.kill, (os.getpid(), signum))
                 timer.start()
                 try:
-                    with pytest.raises(Interrupted):
-                        run(robot, start(plan), env, ExecutorOptions(), log_file=buf, hold_signals=guard.holding)
+                    try:
+                        res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf, hold_signals=guard.holding)
+                    except Interrupted:
+                        pass
+                    else:   # (seen once in CI, cause unknown: say how the run ended)
+                        pytest.fail(f"trial {trial}: no Interrupted from a signal {delay:.2f} s in; the run ended "
+                                    f"{res.final.get('status')!r}: {res.final.get('reason')!r} after "
+                                    f"{res.final.get('cycles')} cycles; signals received {guard.received}")
                 finally:
                     timer.cancel()
             finally:
