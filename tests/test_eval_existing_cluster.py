@@ -72,7 +72,7 @@ def test_the_readme_slurm_setup_runs_a_sweep(tmp_path, capsys):
         (bin_dir / name).write_text(body)
         (bin_dir / name).chmod(0o755)
     snippet = _readme_slurm_snippet()
-    # as written, except: any free port (not 8786), this environment's activate script, at most 2 jobs here
+    # as written, except: any free port (not 8786), this environment's activate script, 2 jobs here
     for old, new in (('{"port": 8786}', '{"port": 0, "host": "127.0.0.1"}'),
                      ("/shared/arcnav/.venv/bin/activate", f"{sys.prefix}/bin/activate"),
                      ("scale(jobs=200)", "scale(jobs=2)")):

@@ -333,9 +333,7 @@ class _Dispatch:
         the scheduler which workers are left (a dead worker's nanny starts a new one, under a new address)."""
         self.dead.add(worker)
         self.threads.pop(worker, None)
-        self.busy.pop(worker, None)
-        self.warm.pop(worker, None)
-        self.at = -1e9
+        self.at = -1e9   # (the refresh forgets what it held and built, as for any worker that left)
 
     def _refresh(self) -> None:
         if time.monotonic() - self.at < 1.0:
