@@ -249,7 +249,7 @@ def _start_and_stop(cmd, cwd, journal, sig, lines=2):
     return p.returncode, err
 
 
-def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_completes(tmp_path, capsys):
+def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_completes(tmp_path, capsys, monkeypatch):
     write_tiny_map(tmp_path)
     spec = tmp_path / "sweep.yaml"
     spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-11\nturn_scale: [1.3]\n")
@@ -267,6 +267,7 @@ def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_comple
     assert code == -signal.SIGKILL
     kept = journal.read_text().count("\n")
     assert kept >= 2 and len(read_rows(table)) <= n + kept   # the last rows may be in the journal only
+    monkeypatch.chdir(tmp_path)   # where the stopped runs ran: a row's log_path is relative to the sweep's directory
     code, out, err = cli(args, capsys)   # the same command, here
     assert code == 0, err
     assert f"{12 - n - kept} tasks to run, {n + kept} already in the table" in err
