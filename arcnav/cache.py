@@ -206,7 +206,7 @@ class DiskCache:
             if found:
                 out[i] = value  # type: ignore[assignment]
             elif self._claim(paths[i], stale_s):
-                out[i] = self._build_claimed(paths[i], keys[i], build, encode)
+                out[i] = self._build_claimed(paths[i], keys[i], build, encode, decode)
             else:
                 waiting.append(i)
         while waiting:
@@ -216,7 +216,7 @@ class DiskCache:
                 if found:
                     out[i] = value  # type: ignore[assignment]
                 elif self._claim(paths[i], stale_s):      # its claimant finished without writing, died or stalled
-                    out[i] = self._build_claimed(paths[i], keys[i], items[i][1], encode)
+                    out[i] = self._build_claimed(paths[i], keys[i], items[i][1], encode, decode)
                 else:
                     still.append(i)
             waiting = still
@@ -224,9 +224,15 @@ class DiskCache:
                 time.sleep(poll_s)
         return [out[i] for i in range(len(items))]
 
-    def _build_claimed(self, path: Path, key: bytes, build: Callable[[], T], encode: Callable[[T], bytes]) -> T:
-        self.misses += 1
+    def _build_claimed(self, path: Path, key: bytes, build: Callable[[], T], encode: Callable[[T], bytes],
+                       decode: Callable[[bytes], T]) -> T:
         try:
+            # looked up again now that it is ours: the process that held it may have written it and let go
+            # between our first look and our claim (it writes before it lets go)
+            found, value = self._lookup(path, key, decode)
+            if found:
+                return value  # type: ignore[return-value]
+            self.misses += 1
             value = build()
             self._store(path, key, encode(value))
         finally:

@@ -149,6 +149,27 @@ def test_processes_that_need_the_same_entries_share_the_building(tmp_path):
     assert not list((tmp_path / "c").rglob("*.claim"))                  # no claim left behind
 
 
+def test_an_entry_written_between_the_first_look_and_the_claim_is_not_built_again(tmp_path, monkeypatch):
+    # another process built the entry and let go of its claim just after this one looked and missed
+    # (seen once in a fresh clone: the 3-process test above built an entry twice)
+    c = DiskCache(tmp_path)
+    c.get_or_build_shared("t", 1, [({"k": 0}, lambda: np.arange(3.0))], _arrays, _decode)
+    real, misses = c._lookup, []
+
+    def first_look_misses(path, key, decode):
+        if not misses:
+            misses.append(path)
+            return False, None
+        return real(path, key, decode)
+
+    monkeypatch.setattr(c, "_lookup", first_look_misses)
+    built = []
+    (v,) = c.get_or_build_shared("t", 1, [({"k": 0}, lambda: built.append(1) or np.arange(3.0))], _arrays, _decode)
+    np.testing.assert_array_equal(v, np.arange(3.0))
+    assert misses and built == []
+    assert not list(tmp_path.rglob("*.claim"))
+
+
 def test_a_claim_of_a_dead_process_or_a_stale_claim_is_broken(tmp_path):
     import os
     import socket
