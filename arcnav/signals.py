@@ -23,7 +23,12 @@ C code that calls back into Python (python-fcl's broad-phase callbacks, OMPL's
 validity checkers) must not receive the exception: Cython swallows an
 exception raised in a callback ("Exception ignored in ..."), so the stop would
 be lost. Such calls run inside :func:`deferred`, which holds signals for the
-block while a guard is installed (and does nothing otherwise). That one
+block while a guard is installed (and does nothing otherwise). Other code can
+swallow it too (a library's ``except BaseException`` or bare ``except:``, a
+``__del__``; seen once in CI: a Ctrl-C raised inside a module import went
+nowhere and the run reached its goal), so a loop that must stop also calls
+:meth:`SignalGuard.recheck` at its safe points (the executor: every cycle),
+which raises again for a signal that did not end the loop. That one
 registry of the installed guard is the module's only state, as process-wide
 as the signal handlers themselves.
 """
@@ -141,6 +146,21 @@ class SignalGuard:
             yield
         finally:
             self._holding -= 1
+
+    def recheck(self) -> None:
+        """Raise :class:`Interrupted` if any signal was received, even one already raised (module doc).
+
+        For a loop's safe points: the loop is still running, so a raise that
+        happened was swallowed on its way (third-party code), and the stop it
+        asked for must not be lost. Does nothing inside a critical or a holding
+        block.
+        """
+        if self.received and not self._holding and not self._depth:
+            if self._raised:
+                log.warning("a %s raised earlier did not stop the loop (swallowed on its way): raising it again",
+                            Interrupted(self.received[0]).signal_name)
+            self._raised = True
+            raise Interrupted(self.received[0])
 
     def check(self) -> None:
         """Raise :class:`Interrupted` now if a signal is pending (for loops that hold signals themselves)."""

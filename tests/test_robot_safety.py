@@ -266,10 +266,11 @@ def test_random_signals_during_a_run_always_end_in_a_safe_stop():
                 timer.start()
                 try:
                     try:
-                        res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf, hold_signals=guard.holding)
+                        res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf, hold_signals=guard.holding,
+                                  check_signals=guard.recheck)
                     except Interrupted:
                         pass
-                    else:   # (seen once in CI, cause unknown: say how the run ended)
+                    else:   # (seen in CI before check_signals: a raise swallowed by library code)
                         pytest.fail(f"trial {trial}: no Interrupted from a signal {delay:.2f} s in; the run ended "
                                     f"{res.final.get('status')!r}: {res.final.get('reason')!r} after "
                                     f"{res.final.get('cycles')} cycles; signals received {guard.received}")
@@ -280,6 +281,90 @@ def test_random_signals_during_a_run_always_end_in_a_safe_stop():
         assert emu.powered() == [], (trial, delay)
         fin = _lines(buf)[-1]
         assert fin["status"] == "interrupted" and "torque off on all" in fin["reason"], fin["reason"]
+
+
+class _SwallowsASignal:
+    """The emulated robot, but cycle ``k`` runs code that swallows whatever it raises (a library's bare
+    ``except:``): a Ctrl-C arrives there, so the guard's Interrupted goes nowhere."""
+
+    def __init__(self, robot, k: int):
+        self.robot, self.k, self.n = robot, k, 0
+
+    def execute(self, cmd):
+        self.n += 1
+        if self.n == self.k:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+            except BaseException:  # noqa: BLE001, S110  (the third-party code under test)
+                pass
+        return self.robot.execute(cmd)
+
+    def __getattr__(self, name):
+        return getattr(self.robot, name)
+
+
+@pytest.mark.parametrize("recheck", [True, False])
+def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(recheck):
+    # the CI failure of test_random_signals_...: the run reached its goal after a SIGINT whose Interrupted was
+    # raised inside a module import and never arrived; the runner asks the guard again before every cycle
+    lib = short_library(0.4)
+    env = exec_env(lib)
+    plan = straight_plan(lib)
+    smap = servo_map(50.0, fault_actions=TRACK_WARNS)
+    emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
+    buf = io.StringIO()
+    with SignalGuard() as guard:
+        try:
+            robot = _SwallowsASignal(DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None,
+                                                         clock=MonotonicClock(), transaction_guard=guard.critical,
+                                                         start_pose=plan.start), k=3)
+            kw = {"hold_signals": guard.holding, "check_signals": guard.recheck if recheck else None}
+            if recheck:
+                with pytest.raises(Interrupted) as exc:
+                    run(robot, start(plan), env, ExecutorOptions(), log_file=buf, **kw)
+                assert exc.value.exit_code == 130
+            else:   # the control: without the second look the stop is lost, as it was in CI
+                run(robot, start(plan), env, ExecutorOptions(), log_file=buf, **kw)
+        finally:
+            emu.stop()
+    assert guard.received == [signal.SIGINT]
+    assert emu.powered() == []
+    fin = _lines(buf)[-1]
+    if recheck:
+        assert fin["status"] == "interrupted" and fin["cycles"] == 3, fin   # the cycle it arrived in, no more
+        assert "torque off on all" in fin["reason"]
+    else:
+        assert fin["status"] == "reached"
+
+
+def test_a_signal_inside_a_sync_read_waits_for_every_status_packet():
+    # the SDK marks the port busy from a sync read's instruction packet until its status packets are read:
+    # a signal raised in between left it refusing every packet ("Port is in use!")
+    smap = servo_map(25.0)
+    emu = DynamixelEmulator.from_servo_map(smap, time_source=time.monotonic).start()
+    try:
+        with SignalGuard() as guard:
+            bus = DynamixelBus.open(emu.port_name, smap.ids, baud_rate=smap.baud_rate, transaction_guard=guard.critical)
+            try:
+                want = bus.read_present_ticks()
+                tx = bus._sync_read.txPacket
+
+                def tx_then_signal():
+                    out = tx()
+                    os.kill(os.getpid(), signal.SIGINT)   # held: the read is not over
+                    return out
+
+                bus._sync_read.txPacket = tx_then_signal
+                with pytest.raises(Interrupted):
+                    bus.read_present_ticks()
+                bus._sync_read.txPacket = tx
+                assert not bus._port.is_using
+                assert bus.read_present_ticks() == want   # no stale status packets on the line either
+            finally:
+                bus.close()
+    finally:
+        emu.stop()
 
 
 def test_a_loop_that_cannot_keep_its_rate_warns_once_and_keeps_the_period():

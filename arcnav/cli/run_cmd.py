@@ -277,7 +277,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         console.print(msg, highlight=False, markup=False)
 
     result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header,
-                 hold_signals=guard.holding)
+                 hold_signals=guard.holding, check_signals=guard.recheck)
     fin = result.final
     shut = fin.get("shutdown") or {}
     if shut.get("may_be_powered"):

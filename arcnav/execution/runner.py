@@ -5,8 +5,11 @@ observation -> step`` until the executor stops (reached / failed / finished),
 writing one ``arcnav.run`` JSON line per cycle as it goes (flushed), a header
 line first and a final line last (``docs/run-format.md``).
 
-The shutdown always runs, in ``finally``, inside ``hold_signals()`` (the CLI's
-signal guard: no further SIGINT/SIGTERM can cut it short): ``robot.stop()``,
+Before every cycle the runner calls ``check_signals()`` (the CLI's guard: a
+signal that reached the process but whose exception was swallowed on its way
+still stops the run there). The shutdown always runs, in ``finally``, inside
+``hold_signals()`` (the CLI's signal guard: no further SIGINT/SIGTERM can cut
+it short): ``robot.stop()``,
 then ``robot.close()`` (torque off, best effort, with a report of servos that
 may still be powered), then the final line, which says what happened
 (``interrupted`` / ``error`` when an exception ends the run, before it goes
@@ -219,7 +222,8 @@ def write_unplanned_run(log_file: LineLog | IO[str] | None, query: Query, env: E
 def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions | None = None,
         on_cycle: Callable[[Mapping[str, Any], ExecState], None] | None = None,
         log_file: LineLog | IO[str] | None = None, header_extra: Mapping[str, Any] | None = None,
-        hold_signals: Callable[[], AbstractContextManager[Any]] | None = None) -> RunResult:
+        hold_signals: Callable[[], AbstractContextManager[Any]] | None = None,
+        check_signals: Callable[[], None] | None = None) -> RunResult:
     """Run the closed loop to its end (module doc).
 
     Parameters
@@ -236,6 +240,10 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
         Receives the ``arcnav.run`` JSON lines (flushed per line).
     hold_signals : callable returning a context manager, optional
         Entered around the shutdown (the CLI's ``SignalGuard.holding``).
+    check_signals : callable, optional
+        Called before every cycle (the CLI's ``SignalGuard.recheck``): raises
+        for a signal whose first raise was swallowed by code on its way, so a
+        Ctrl-C always ends the run.
     """
     opts = options or ExecutorOptions()
     out = _Log(log_file)
@@ -249,6 +257,8 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
         out.write(header_record(state, env, opts, header_extra))
         state, cmd = step(state, None, env, opts)
         while cmd is not None:
+            if check_signals is not None:
+                check_signals()
             obs = robot.execute(cmd)
             cycles += 1
             contacts += len(obs.contacts)

@@ -16,7 +16,8 @@ servos in alert after every read (the robot reads register 70 for the cause).
 Safety: every SDK transaction runs inside ``transaction_guard()`` (a context
 manager factory; the CLI passes one that holds SIGINT/SIGTERM until the
 transaction has ended, so an interrupt never leaves the SDK's port marked
-busy); :meth:`recover` resets the port after an interrupted transaction, and
+busy; a sync read, an instruction packet and then one status packet per servo,
+is one transaction); :meth:`recover` resets the port after an interrupted transaction, and
 :meth:`torque_off_all` turns torque off on every servo it can reach, best
 effort, and says which servos may still be powered.
 
@@ -353,7 +354,18 @@ class DynamixelBus:
         Returns ``({id: field values}, {id: error byte})``. With ``partial`` the
         servos that answered are returned even if some did not; otherwise a
         missing answer raises :class:`HardwareError` (without naming the servo).
+
+        The whole read (the instruction packet and every status packet) is one
+        guarded transaction: the SDK leaves the port busy from the instruction
+        until the status packets are read, so a signal raised in between would
+        leave it refusing every packet ("Port is in use!") with stale answers on
+        the line.
         """
+        with self._guard():
+            return self._sync_rx_in_guard(group, what, fields, ids, partial)
+
+    def _sync_rx_in_guard(self, group, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None,
+                          partial: bool) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
         ids = self.ids if ids is None else tuple(int(i) for i in ids)
         if not ids:
             return {}, {}
