@@ -10,13 +10,14 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from eval_fixtures import cli, write_tiny_map
 
 from arcnav.eval.engine import connect, run_sweep
 from arcnav.eval.spec import expand, load_spec, sweep_from_dict
-from arcnav.eval.table import ResultTable, outcome, read_rows
+from arcnav.eval.table import ResultTable, log_file, outcome, read_rows
 from arcnav.eval.task import TaskCache, run_task
 from arcnav.eval.worker import remote_task
 
@@ -249,7 +250,7 @@ def _start_and_stop(cmd, cwd, journal, sig, lines=2):
     return p.returncode, err
 
 
-def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_completes(tmp_path, capsys, monkeypatch):
+def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_completes(tmp_path, capsys):
     write_tiny_map(tmp_path)
     spec = tmp_path / "sweep.yaml"
     spec.write_text("kind: run\nmaps: [tiny.yaml]\nseeds: 0-11\nturn_scale: [1.3]\n")
@@ -267,13 +268,13 @@ def test_sigint_and_sigkill_leave_every_finished_row_and_the_same_command_comple
     assert code == -signal.SIGKILL
     kept = journal.read_text().count("\n")
     assert kept >= 2 and len(read_rows(table)) <= n + kept   # the last rows may be in the journal only
-    monkeypatch.chdir(tmp_path)   # where the stopped runs ran: a row's log_path is relative to the sweep's directory
-    code, out, err = cli(args, capsys)   # the same command, here
+    code, out, err = cli(args, capsys)   # the same command, from another directory (pytest's)
     assert code == 0, err
     assert f"{12 - n - kept} tasks to run, {n + kept} already in the table" in err
     rows = read_rows(table)
     assert sorted(r["seed"] for r in rows) == list(range(12)) and not journal.exists()
-    assert all(r["log_path"] and (tmp_path / r["log_path"]).exists() for r in rows)
+    # every row's log_path is relative to the table, whichever directory wrote it
+    assert all(r["log_path"] and not Path(r["log_path"]).is_absolute() and log_file(r, table).exists() for r in rows)
     assert load_spec(spec).name == "sweep"
 
 

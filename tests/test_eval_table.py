@@ -12,7 +12,7 @@ import pytest
 from eval_fixtures import TINY_MAP, cli, write_tiny_map
 
 from arcnav.errors import InputError
-from arcnav.eval.table import NAMES, ResultTable, read_rows
+from arcnav.eval.table import NAMES, ResultTable, log_file, log_path_for, read_rows
 
 
 def _row(i: int, **kw) -> dict:
@@ -179,3 +179,18 @@ def test_a_worker_holds_one_task_per_thread_and_a_dead_worker_gets_nothing_more(
     d.where["r"] = "w3"
     d.released(1)                  # a task of w2 finishes: w2 takes one more, w1 still nothing
     assert [w for *_, w in d.next()] == ["w2"]
+
+
+def test_a_rows_log_path_is_relative_to_the_table_and_resolves_from_anywhere(tmp_path, monkeypatch):
+    table = tmp_path / "a" / "sweep.parquet"
+    inside, beside = tmp_path / "a" / "sweep.parquet.logs" / "k.jsonl", tmp_path / "b" / "k.jsonl"
+    far = tmp_path.parent / "elsewhere" / "k.jsonl"
+    table.parent.mkdir()
+    assert log_path_for(inside, table) == "sweep.parquet.logs/k.jsonl"
+    assert log_path_for(beside, table) == "../b/k.jsonl"
+    assert log_path_for(far, table) == far.resolve().as_posix()        # two levels up or more: absolute
+    for where in (tmp_path, tmp_path / "a", tmp_path.parent):            # whatever the reader's directory
+        monkeypatch.chdir(where)
+        for f in (inside, beside, far):
+            assert log_file({"log_path": log_path_for(f, table)}, table).resolve() == f.resolve()
+    assert log_file({"log_path": None}, table) is None and log_file({}, table) is None

@@ -40,8 +40,8 @@ from types import MappingProxyType
 from typing import Any, Protocol
 
 from arcnav.errors import InputError
-from arcnav.eval.table import ResultTable
-from arcnav.eval.task import Task, TaskResult, display_path
+from arcnav.eval.table import ResultTable, log_path_for
+from arcnav.eval.task import Task, TaskResult
 from arcnav.textio import atomic_write_text
 
 log = logging.getLogger(__name__)
@@ -212,7 +212,7 @@ def _record(table: ResultTable, t: Task, res: TaskResult, logs: Path | None, att
         if logs is not None and res.log_text is not None:
             f = _log_file(logs, t)
             atomic_write_text(f, res.log_text, f"the log {f}")
-            row["log_path"] = display_path(f)
+            row["log_path"] = log_path_for(f, table.path)
         table.append(row)
     return row
 

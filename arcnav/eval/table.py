@@ -13,6 +13,10 @@ folds a journal left by a sweep that was killed (SIGKILL, a power loss) into the
 anything else, so even then every row that arrived is kept. ``TABLE.parquet.lock`` (an ``flock``)
 keeps two sweeps from writing one table at once.
 
+A row's ``log_path`` is relative to the table's directory (:func:`log_path_for`; absolute when
+the log is not under the table's parent's parent), so the table and its logs can be read, moved
+or copied together from anywhere: :func:`log_file` turns it back into a path.
+
 Columns may be added in later versions, never renamed or dropped; a table written by an older
 version is read and rewritten with the current columns (absent ones empty).
 """
@@ -33,7 +37,8 @@ from arcnav.textio import LineLog, atomic_output, check_writable
 
 log = logging.getLogger(__name__)
 
-__all__ = ["COLUMNS", "TIMING_COLUMNS", "TABLE_FORMAT", "TABLE_VERSION", "ResultTable", "read_rows", "outcome"]
+__all__ = ["COLUMNS", "TIMING_COLUMNS", "TABLE_FORMAT", "TABLE_VERSION", "ResultTable", "read_rows", "outcome",
+           "log_path_for", "log_file"]
 
 TABLE_FORMAT = "arcnav.eval"
 TABLE_VERSION = 1
@@ -75,6 +80,28 @@ TIMING_COLUMNS = frozenset({"planning_time_s", "replanning_time_median_s", "step
 def outcome(row: Mapping[str, Any]) -> dict[str, Any]:
     """The row without its :data:`TIMING_COLUMNS`: what a seeded task must reproduce exactly."""
     return {k: row.get(k) for k in NAMES if k not in TIMING_COLUMNS}
+
+
+def log_path_for(log: str | os.PathLike[str], table_path: str | os.PathLike[str]) -> str:
+    """The ``log_path`` column for ``log``: relative to the table's directory (module doc), POSIX separators."""
+    log_abs = Path(log).resolve()
+    base = Path(table_path).resolve().parent
+    try:
+        rel = os.path.relpath(log_abs, base)
+    except ValueError:   # another drive
+        return log_abs.as_posix()
+    if rel.startswith(os.pardir + os.sep + os.pardir + os.sep) or rel == os.pardir + os.sep + os.pardir:
+        return log_abs.as_posix()
+    return Path(rel).as_posix()
+
+
+def log_file(row: Mapping[str, Any], table_path: str | os.PathLike[str]) -> Path | None:
+    """The run log / plan file of a row of the table at ``table_path`` (``None`` when it kept none)."""
+    lp = row.get("log_path")
+    if not lp:
+        return None
+    p = Path(str(lp))
+    return p if p.is_absolute() else Path(table_path).parent / p
 
 
 def _schema() -> Any:
