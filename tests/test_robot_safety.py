@@ -304,8 +304,11 @@ class _SwallowsASignal:
         return getattr(self.robot, name)
 
 
-@pytest.mark.parametrize("recheck", [True, False])
-def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(recheck):
+LAST = 12   # the cycles this plan takes without a signal (the control case checks it)
+
+
+@pytest.mark.parametrize("recheck, k", [(True, 3), (True, LAST), (False, 3)])
+def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(recheck, k):
     # the CI failure of test_random_signals_...: the run reached its goal after a SIGINT whose Interrupted was
     # raised inside a module import and never arrived; the runner asks the guard again before every cycle
     lib = short_library(0.4)
@@ -318,7 +321,7 @@ def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(rech
         try:
             robot = _SwallowsASignal(DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None,
                                                          clock=MonotonicClock(), transaction_guard=guard.critical,
-                                                         start_pose=plan.start), k=3)
+                                                         start_pose=plan.start), k=k)
             kw = {"hold_signals": guard.holding, "check_signals": guard.recheck if recheck else None}
             if recheck:
                 with pytest.raises(Interrupted) as exc:
@@ -332,10 +335,10 @@ def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(rech
     assert emu.powered() == []
     fin = _lines(buf)[-1]
     if recheck:
-        assert fin["status"] == "interrupted" and fin["cycles"] == 3, fin   # the cycle it arrived in, no more
+        assert fin["status"] == "interrupted" and fin["cycles"] == k, fin   # the cycle it arrived in, no more
         assert "torque off on all" in fin["reason"]
     else:
-        assert fin["status"] == "reached"
+        assert fin["status"] == "reached" and fin["cycles"] == LAST
 
 
 def test_a_signal_inside_a_sync_read_waits_for_every_status_packet():

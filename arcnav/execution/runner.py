@@ -241,7 +241,7 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
     hold_signals : callable returning a context manager, optional
         Entered around the shutdown (the CLI's ``SignalGuard.holding``).
     check_signals : callable, optional
-        Called before every cycle (the CLI's ``SignalGuard.recheck``): raises
+        Called before every cycle and after the last (the CLI's ``SignalGuard.recheck``): raises
         for a signal whose first raise was swallowed by code on its way, so a
         Ctrl-C always ends the run.
     """
@@ -274,6 +274,8 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
             if on_cycle is not None:
                 on_cycle(rec, state)
             cmd = nxt
+        if check_signals is not None:   # one swallowed in the last cycle: interrupted, as it would have been
+            check_signals()
         status, reason = state.status, state.reason
     except KeyboardInterrupt as exc:
         status, reason = "interrupted", f"interrupted ({getattr(exc, 'signal_name', 'SIGINT')})"
