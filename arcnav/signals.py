@@ -27,9 +27,9 @@ block while a guard is installed (and does nothing otherwise). Other code can
 swallow it too (a library's ``except BaseException`` or bare ``except:``, a
 ``__del__``; seen in CI: a Ctrl-C raised while a Cython extension module was
 being imported, the executor's first ``from scipy import ndimage``, went
-nowhere, since Cython's module init reports an error in its
-``collections.abc`` registration as unraisable and goes on; the run reached
-its goal), so a loop that must stop also calls
+nowhere: a Cython module with memoryviews registers its memoryview types with
+``collections.abc.Sequence`` on import inside a bare ``except: pass``
+(Cython's ``MemoryView.pyx``); the run reached its goal), so a loop that must stop also calls
 :meth:`SignalGuard.recheck` at its safe points (the executor: every cycle),
 which raises again for a signal that did not end the loop. That one
 registry of the installed guard is the module's only state, as process-wide
