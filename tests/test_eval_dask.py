@@ -18,8 +18,9 @@ from eval_fixtures import cli, write_tiny_map
 from arcnav.eval.engine import connect, run_sweep
 from arcnav.eval.spec import expand, load_spec, sweep_from_dict
 from arcnav.eval.table import ResultTable, log_file, outcome, read_rows
-from arcnav.eval.task import TaskCache, run_task
+from arcnav.eval.task import TaskCache, TaskResult, run_task
 from arcnav.eval.worker import remote_task
+from arcnav.signals import Interrupted, SignalGuard
 
 
 @pytest.fixture(scope="module")
@@ -294,3 +295,39 @@ def test_a_seeded_sweep_gives_the_same_table_on_1_and_2_workers(cluster, sweep, 
     assert len({r["worker"] for r in tables[1].values()}) == 1 and len({r["worker"] for r in tables[2].values()}) == 2
     for k in alone:
         assert outcome(tables[1][k]) == outcome(tables[2][k]) == outcome(alone[k])
+
+
+class _SwallowsASignal(_Rows):
+    """A listener that, at the first row, runs code swallowing what it raises (a library's bare ``except:``)
+    while a SIGINT arrives: the guard's Interrupted goes nowhere."""
+
+    def finished(self, row):
+        super().finished(row)
+        if len(self.rows) == 1:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+            except BaseException:  # noqa: BLE001, S110  (the third-party code under test)
+                pass
+
+
+@pytest.mark.parametrize("where, recheck", [("here", True), ("here", False), ("dask", True)])
+def test_a_signal_swallowed_on_its_way_still_stops_the_sweep(cluster, sweep, tmp_path, where, recheck):
+    d, tasks, alone = sweep
+    listener = _SwallowsASignal()
+    with SignalGuard() as guard, ResultTable.open(tmp_path / "t.parquet") as tab:
+        kw = {"listener": listener, "check": guard.recheck if recheck else None,
+              "fn": lambda t: TaskResult(alone[t.key])}
+        if recheck:
+            with pytest.raises(Interrupted):
+                run_sweep(tasks, tab, None if where == "here" else cluster, **kw)
+        else:   # the control: without the second look the stop is lost and every task runs
+            run_sweep(tasks, tab, None, **kw)
+    assert guard.received == [signal.SIGINT]
+    rows = read_rows(tmp_path / "t.parquet")
+    if not recheck:
+        assert len(rows) == 4
+    elif where == "here":
+        assert len(rows) == 1      # stopped before the next task
+    else:
+        assert 1 <= len(rows) < 4 and all(outcome(r) == outcome(alone[r["key"]]) for r in rows)

@@ -230,7 +230,7 @@ def register(app: typer.Typer) -> None:
                         try:
                             stats = run_sweep(tasks, table, cluster, logs=log_dir,
                                               retries=sw.retries if retries is None else retries, retry_errors=retry_errors,
-                                              listener=progress, critical=guard.critical)
+                                              listener=progress, critical=guard.critical, check=guard.recheck)
                         except KeyboardInterrupt as exc:
                             progress.stop()
                             with guard.holding():

@@ -233,14 +233,18 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
               retries: int = 3, retry_errors: bool = False, listener: Listener | None = None,
               result_timeout_s: float = 120.0,
               critical: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
-              fn: Callable[[Task], TaskResult] | None = None) -> SweepStats:
+              fn: Callable[[Task], TaskResult] | None = None,
+              check: Callable[[], None] | None = None) -> SweepStats:
     """Run the tasks not yet in ``table`` on ``cluster`` (``None``: here, one after another); module doc.
 
     ``fn`` is what runs one task (:func:`remote_task`; tests pass others). A finished task whose result has not
     arrived ``result_timeout_s`` after its end is run again like one whose worker died (bounded by ``retries``).
     A KeyboardInterrupt
-    (Ctrl-C, the CLI's SIGTERM) cancels what is in flight and goes on after the table is flushed.
+    (Ctrl-C, the CLI's SIGTERM) cancels what is in flight and goes on after the table is flushed. ``check``
+    (the CLI's ``SignalGuard.recheck``) is called before each task here and on every turn of the wait for a
+    cluster's results: it raises for a signal whose first raise library code swallowed.
     """
+    check_ = check if check is not None else (lambda: None)
     if fn is None:
         from arcnav.eval.task import TaskCache, run_task  # noqa: PLC0415
 
@@ -272,9 +276,11 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
     try:
         if cluster is None:
             for t in todo:
+                check_()
                 done(t, fn(t), 1)
+            check_()
         else:
-            _on_dask(todo, cluster, retries, done, st, listener, fn, result_timeout_s)
+            _on_dask(todo, cluster, retries, done, st, listener, fn, result_timeout_s, check=check_)
     except KeyboardInterrupt:
         st.interrupted = True
         raise
@@ -375,7 +381,7 @@ class _Dispatch:
 
 def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callable[[Task, TaskResult, int], None],
              st: SweepStats, listener: Listener | None, fn: Callable[[Task], TaskResult],
-             result_timeout_s: float = 120.0, poll_s: float = 1.0) -> None:
+             result_timeout_s: float = 120.0, poll_s: float = 1.0, check: Callable[[], None] = lambda: None) -> None:
     """Submit, collect, retry (module doc). Tasks go only to workers the scheduler lists, one per thread; every
     ``poll_s`` without a finished task the worker list is read again, so workers that join (SLURM jobs starting)
     get tasks at once, and a sweep that starts before any worker waits for the first."""
@@ -442,6 +448,7 @@ def _on_dask(todo: Sequence[Task], cluster: Cluster, retries: int, done: Callabl
     top_up()
     try:
         while inflight or plan:
+            check()
             if not inflight:   # no worker yet (an existing cluster), or every one died at once: wait for one
                 if not told and listener is not None and time.monotonic() - waiting_since > 10.0:
                     listener.note("no Dask worker is connected to the scheduler: waiting for one to join")
