@@ -125,9 +125,9 @@ def register(app: typer.Typer) -> None:
                 if socket_path is None:
                     write = _stdout_writer(sys.stdout)
                     write(json.dumps(ready, separators=(",", ":")) + "\n")
-                    serve_lines(sys.stdin, write, answer, guard.check)
+                    serve_lines(sys.stdin, write, answer, guard.recheck)
                 else:
-                    _serve_socket(socket_path, json.dumps(ready, separators=(",", ":")) + "\n", answer, guard.check)
+                    _serve_socket(socket_path, json.dumps(ready, separators=(",", ":")) + "\n", answer, guard.recheck)
             except Interrupted as exc:
                 print(f"arcnav: serve stopped by {exc.signal_name}", file=sys.stderr, flush=True)
                 raise typer.Exit(exc.exit_code) from None
