@@ -174,6 +174,14 @@ def test_a_bus_lost_while_preparing_is_a_one_line_hardware_error():
     assert "\n" not in str(exc.value) and name in str(exc.value)
 
 
+def _real_clock_rig(rate_hz: float):
+    """A short straight run on the emulator in real time: (library, env, plan, servo map, started emulator)."""
+    lib = short_library(0.4)
+    smap = servo_map(rate_hz, fault_actions=TRACK_WARNS)
+    emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
+    return lib, exec_env(lib), straight_plan(lib), smap, emu
+
+
 class _SignalInsideTransaction:
     """A transaction guard that sends ``signum`` to this process from inside the n-th bus transaction."""
 
@@ -205,11 +213,7 @@ class _SignalInsideTransaction:
 @pytest.mark.parametrize("n, signum, second", [(40, signal.SIGINT, None), (57, signal.SIGTERM, None),
                                                (83, signal.SIGINT, 0.002), (121, signal.SIGINT, None)])
 def test_a_signal_inside_a_bus_transaction_still_stops_safely(n, signum, second):
-    lib = short_library(0.4)
-    env = exec_env(lib)
-    plan = straight_plan(lib)
-    smap = servo_map(25.0, fault_actions=TRACK_WARNS)
-    emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
+    lib, env, plan, smap, emu = _real_clock_rig(25.0)
     buf = io.StringIO()
     with SignalGuard() as guard:
         tg = _SignalInsideTransaction(guard, n, signum, second)
@@ -311,11 +315,7 @@ LAST = 12   # the cycles this plan takes without a signal (the control case chec
 def test_a_signal_swallowed_on_its_way_still_ends_the_run_at_the_next_cycle(recheck, k):
     # the CI failure of test_random_signals_...: the run reached its goal after a SIGINT whose Interrupted was
     # raised inside a module import and never arrived; the runner asks the guard again before every cycle
-    lib = short_library(0.4)
-    env = exec_env(lib)
-    plan = straight_plan(lib)
-    smap = servo_map(50.0, fault_actions=TRACK_WARNS)
-    emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=FAST, time_source=time.monotonic).start()
+    lib, env, plan, smap, emu = _real_clock_rig(50.0)
     buf = io.StringIO()
     with SignalGuard() as guard:
         try:
