@@ -437,3 +437,60 @@ def test_emulated_shutdown_drops_torque_and_refuses_it_until_reboot():
             assert emu.powered() == []
         finally:
             bus.close()
+
+
+_CYTHON_SWALLOW = r'''
+import abc, io, json, os, signal, sys, time
+sys.path.insert(0, sys.argv[1])
+from robot_rig import exec_env, servo_map, short_library, straight_plan
+from arcnav.execution.runner import run
+from arcnav.execution.step import ExecutorOptions, start
+from arcnav.robot.clock import MonotonicClock
+from arcnav.robot.emulator import DynamixelEmulator
+from arcnav.robot.hardware import DynamixelRobot
+from arcnav.robot.servomap import FaultActions
+from arcnav.signals import Interrupted, SignalGuard
+assert "scipy.ndimage" not in sys.modules
+lib = short_library(0.4); env = exec_env(lib); plan = straight_plan(lib)
+smap = servo_map(50.0, fault_actions=FaultActions(tracking_error=False))
+emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=30000.0, time_source=time.monotonic).start()
+register, fired = abc.ABCMeta.register, []
+def reg(cls, sub):   # the run's first collections.abc registration: a SIGINT arrives there
+    if not fired:
+        fired.append(repr(sub)); os.kill(os.getpid(), signal.SIGINT)
+    return register(cls, sub)
+buf = io.StringIO()
+with SignalGuard() as guard:
+    robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=MonotonicClock(),
+                                transaction_guard=guard.critical, start_pose=plan.start)
+    abc.ABCMeta.register = reg
+    try:
+        run(robot, start(plan), env, ExecutorOptions(), log_file=buf, hold_signals=guard.holding,
+            check_signals=guard.recheck if sys.argv[2] == "1" else None)
+        out = "ran to the end"
+    except Interrupted:
+        out = "interrupted"
+emu.stop()
+print(json.dumps({"fired": fired, "out": out, "final": json.loads(buf.getvalue().splitlines()[-1])}))
+'''
+
+
+@pytest.mark.parametrize("recheck", [True, False])
+def test_a_ctrl_c_inside_a_cython_module_import_still_stops_the_run(recheck):
+    # the real path of CI's lost Ctrl-C, in a fresh interpreter: the executor's first `from scipy import ndimage`
+    # imports a Cython module whose init registers its memoryview type with collections.abc.Sequence inside a
+    # bare `except: pass` (Cython's MemoryView.pyx); a SIGINT raised there vanishes
+    import subprocess  # noqa: PLC0415
+    import sys  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    p = subprocess.run([sys.executable, "-c", _CYTHON_SWALLOW, str(Path(__file__).parent), "1" if recheck else "0"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.splitlines()[-1])
+    if not got["fired"] or "memoryview" not in got["fired"][0]:
+        pytest.skip(f"the run no longer imports a Cython module first ({got['fired']}): nothing to test")
+    if recheck:
+        assert got["out"] == "interrupted" and got["final"]["status"] == "interrupted", got
+    else:   # the control: the stop is lost, as in CI
+        assert got["out"] == "ran to the end" and got["final"]["status"] == "reached", got
