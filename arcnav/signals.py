@@ -23,15 +23,19 @@ C code that calls back into Python (python-fcl's broad-phase callbacks, OMPL's
 validity checkers) must not receive the exception: Cython swallows an
 exception raised in a callback ("Exception ignored in ..."), so the stop would
 be lost. Such calls run inside :func:`deferred`, which holds signals for the
-block while a guard is installed (and does nothing otherwise). Other code can
-swallow it too (a library's ``except BaseException`` or bare ``except:``, a
-``__del__``; seen in CI: a Ctrl-C raised while a Cython extension module was
-being imported, the executor's first ``from scipy import ndimage``, went
-nowhere: a Cython module with memoryviews registers its memoryview types with
-``collections.abc.Sequence`` on import inside a bare ``except: pass``
-(Cython's ``MemoryView.pyx``); the run reached its goal), so a loop that must stop also calls
-:meth:`SignalGuard.recheck` at its safe points (the executor: every cycle),
-which raises again for a signal that did not end the loop. That one
+block while a guard is installed (and does nothing otherwise).
+
+Other code swallows it too: a library's bare ``except:``, a ``__del__``. CI
+saw one: every Cython module with memoryviews registers its memoryview type
+with ``collections.abc.Sequence`` when it is imported, inside a bare
+``except: pass`` (Cython's ``MemoryView.pyx``), so a Ctrl-C that arrived
+during the executor's first ``from scipy import ndimage`` went nowhere and the
+run reached its goal. So a loop that must stop also calls
+:meth:`SignalGuard.recheck` at its safe points (the executor before every
+cycle, a sweep before every task, the planning service between requests),
+which raises again for any signal received while the loop is still running.
+
+That one
 registry of the installed guard is the module's only state, as process-wide
 as the signal handlers themselves.
 """
@@ -164,7 +168,3 @@ class SignalGuard:
                             Interrupted(self.received[0]).signal_name)
             self._raised = True
             raise Interrupted(self.received[0])
-
-    def check(self) -> None:
-        """Raise :class:`Interrupted` now if a signal is pending (for loops that hold signals themselves)."""
-        self._raise_pending()

@@ -41,7 +41,7 @@ def serve_lines(lines: Iterable[str], write: Callable[[str], None], answer: Call
     """Answer each non-blank line of ``lines`` with one JSON line through ``write``; return the count answered.
 
     A line that is not JSON gets an error response (``id`` null). ``check`` runs between
-    requests (the signal guard's pending-signal check).
+    requests (the signal guard's ``recheck``).
     """
     from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION  # noqa: PLC0415
 

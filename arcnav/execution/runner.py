@@ -5,13 +5,13 @@ observation -> step`` until the executor stops (reached / failed / finished),
 writing one ``arcnav.run`` JSON line per cycle as it goes (flushed), a header
 line first and a final line last (``docs/run-format.md``).
 
-Before every cycle the runner calls ``check_signals()`` (the CLI's guard: a
-signal that reached the process but whose exception was swallowed on its way
-still stops the run there). The shutdown always runs, in ``finally``, inside
-``hold_signals()`` (the CLI's signal guard: no further SIGINT/SIGTERM can cut
-it short): ``robot.stop()``,
-then ``robot.close()`` (torque off, best effort, with a report of servos that
-may still be powered), then the final line, which says what happened
+Before every cycle and after the last the runner calls ``check_signals()``
+(the CLI's guard: a signal that reached the process but whose exception was
+swallowed on its way still stops the run there). The shutdown always runs, in
+``finally``, inside ``hold_signals()`` (the CLI's signal guard: no further
+SIGINT/SIGTERM can cut it short): ``robot.stop()``, then ``robot.close()``
+(torque off, best effort, with a report of servos that may still be powered),
+then the final line, which says what happened
 (``interrupted`` / ``error`` when an exception ends the run, before it goes
 on), lists every fault the robot reported and the shutdown's outcome, and
 whether the run succeeded (for a simulator: the *true* pose's success). A log
