@@ -316,8 +316,8 @@ def test_a_signal_swallowed_on_its_way_still_stops_the_sweep(cluster, sweep, tmp
     d, tasks, alone = sweep
     listener = _SwallowsASignal()
     with SignalGuard() as guard, ResultTable.open(tmp_path / "t.parquet") as tab:
-        kw = {"listener": listener, "check": guard.recheck if recheck else None,
-              "fn": lambda t: TaskResult(alone[t.key])}
+        kw = {"listener": listener, "fn": lambda t: TaskResult(alone[t.key]),
+              **({"check": guard.recheck} if recheck else {})}
         if recheck:
             with pytest.raises(Interrupted):
                 run_sweep(tasks, tab, None if where == "here" else cluster, **kw)

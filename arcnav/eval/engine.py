@@ -234,7 +234,7 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
               result_timeout_s: float = 120.0,
               critical: Callable[[], AbstractContextManager[Any]] = contextlib.nullcontext,
               fn: Callable[[Task], TaskResult] | None = None,
-              check: Callable[[], None] | None = None) -> SweepStats:
+              check: Callable[[], None] = lambda: None) -> SweepStats:
     """Run the tasks not yet in ``table`` on ``cluster`` (``None``: here, one after another); module doc.
 
     ``fn`` is what runs one task (:func:`remote_task`; tests pass others). A finished task whose result has not
@@ -244,7 +244,6 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
     (the CLI's ``SignalGuard.recheck``) is called before each task here and on every turn of the wait for a
     cluster's results: it raises for a signal whose first raise library code swallowed.
     """
-    check_ = check if check is not None else (lambda: None)
     if fn is None:
         from arcnav.eval.task import TaskCache, run_task  # noqa: PLC0415
 
@@ -276,11 +275,11 @@ def run_sweep(tasks: Sequence[Task], table: ResultTable, cluster: Cluster | None
     try:
         if cluster is None:
             for t in todo:
-                check_()
+                check()
                 done(t, fn(t), 1)
-            check_()
+            check()
         else:
-            _on_dask(todo, cluster, retries, done, st, listener, fn, result_timeout_s, check=check_)
+            _on_dask(todo, cluster, retries, done, st, listener, fn, result_timeout_s, check=check)
     except KeyboardInterrupt:
         st.interrupted = True
         raise
