@@ -9,7 +9,7 @@ from __future__ import annotations
 from os import PathLike
 from typing import Any
 
-__all__ = ["ArcnavError", "InputError", "NoSolutionError"]
+__all__ = ["ArcnavError", "InputError", "NoSolutionError", "CoreBuildError"]
 
 
 class ArcnavError(Exception):
@@ -39,6 +39,10 @@ class InputError(ArcnavError, ValueError):
         if self.source:
             return f"{self.source}: {self.message}"
         return self.message
+
+
+class CoreBuildError(ArcnavError):
+    """The compiled planner core (``arcnav._core``) is missing or older than its source: an installation problem."""
 
 
 class NoSolutionError(ArcnavError):

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import typer
 from typer._click import exceptions as click_exc  # typer vendors click
 
-from arcnav.errors import InputError, NoSolutionError
+from arcnav.errors import CoreBuildError, InputError, NoSolutionError
 
 log = logging.getLogger("arcnav")
 
@@ -80,6 +80,8 @@ def run(argv: Sequence[str] | None = None) -> int:
         return _fail(exc.one_line(), 2)
     except NoSolutionError as exc:
         return _fail(f"no plan: {exc.reason}", 1)
+    except CoreBuildError as exc:  # an installation problem, said in one line
+        return _fail(f"arcnav: {exc}", 2)
     except click_exc.NoArgsIsHelpError as exc:  # pragma: no cover - help text
         print(exc.ctx.get_help() if exc.ctx else "", file=sys.stderr)
         return 2

@@ -273,6 +273,20 @@ class SearchChecker:
         ok = self._flat[ri * self._W + ci] >= self.radii
         return np.logical_and.reduceat(ok, self.starts)
 
+    def clearance_all(self, pose: PoseLike) -> NDArray[np.float64]:
+        """Per footprint started at ``pose``: the least field value less disc radius over its discs (m; >= 0 iff
+        :meth:`check_all` says free; -1 everywhere outside the map): the search's clearance cost reads it."""
+        x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
+        x0, y0, x1, y1 = self._inner
+        if not (x0 <= x < x1 and y0 <= y < y1):
+            return np.full(self.n, -1.0)
+        c, s = math.cos(th), math.sin(th)
+        u = (x - self._ox) * self._inv_h
+        v = (y - self._oy) * self._inv_h
+        ci = (u + c * self._cx - s * self._cy).astype(np.intp)
+        ri = (v + s * self._cx + c * self._cy).astype(np.intp)
+        return np.minimum.reduceat(self._flat[ri * self._W + ci] - self.radii, self.starts)
+
     def check_each(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Free flags ``(..., n)``: footprint ``k`` started at ``poses[..., k, :]`` (``poses (..., n, 3)``)."""
         P = np.asarray(poses, dtype=float)
@@ -339,6 +353,7 @@ class CycleChecker:
         self.shape_slack_m = float(shape_slack_m)
         self.spacing_m = float(spacing_m)
         self.batch = SearchChecker(dfield, self.footprints, spacing_m, discs)
+        self.floor_m = 0.0  # what check_chain asks of every disc beyond touching (with_floor)
         if pose_discs is not None:
             self.__dict__["_pose_discs"] = pose_discs
         self._entries: dict[tuple[float, str, float], tuple[Any, NDArray[np.float64], NDArray[np.float64]]] = {}
@@ -421,11 +436,19 @@ class CycleChecker:
         """Whether every cycle ``controls[i]`` started at world ``poses[i]`` passes :meth:`check`.
 
         The same test as calling :meth:`check` per cycle, with one
-        distance-field look-up for all the discs of all the cycles.
+        distance-field look-up for all the discs of all the cycles; with a
+        floor (:meth:`with_floor`) every disc must clear by it too.
         """
+        if not controls:
+            return True
+        return self.chain_clearance(poses, controls) >= self.floor_m
+
+    def chain_clearance(self, poses: NDArray[np.float64], controls: Sequence[Control]) -> float:
+        """The least conservative clearance (m) of the cycles ``controls[i]`` from ``poses[i]``: the least
+        distance-field lower bound less disc radius (the search's clearance cost reads the same; inf for none)."""
         n = len(controls)
         if n == 0:
-            return True
+            return math.inf
         entries = [self.entry(c) for c in controls]
         counts = np.array([len(e[2]) for e in entries])
         c = np.concatenate([e[1] for e in entries], axis=0)
@@ -433,7 +456,15 @@ class CycleChecker:
         P = np.repeat(np.asarray(poses, dtype=float)[:n], counts, axis=0)
         cs, sn = np.cos(P[:, 2]), np.sin(P[:, 2])
         xy = np.stack([P[:, 0] + cs * c[:, 0] - sn * c[:, 1], P[:, 1] + sn * c[:, 0] + cs * c[:, 1]], axis=-1)
-        return bool(np.all(self.dfield.lower_bound(xy) >= r))
+        return float(np.min(self.dfield.lower_bound(xy) - r))
+
+    def with_floor(self, floor_m: float) -> CycleChecker:
+        """This checker whose chain checks (:meth:`check_chain`, the smoothing pass's) also ask every disc to
+        clear by ``floor_m``: smoothing then keeps the clearance the search's cost bought."""
+        twin = object.__new__(CycleChecker)
+        twin.__dict__.update(self.__dict__)
+        twin.floor_m = max(0.0, float(floor_m))
+        return twin
 
     # -- the body about its centre and at one instant ------------------------------------
     @cached_property

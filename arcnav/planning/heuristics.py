@@ -17,7 +17,9 @@
   cycles, minus the goal tolerance; the curve (Reeds-Shepp with backward
   cycles, Dubins without) at the library's minimum turning radius, computed by
   OMPL through :mod:`arcnav.planning.ompl_adapter`, near the goal only (far
-  away the 2-D distance dominates anyway).
+  away the 2-D distance dominates anyway). With the motion table
+  (:mod:`arcnav.planning.motion_table`, the default) the search takes
+  ``max(2-D distance / step_m, motion table)`` and the curve term is dropped.
 """
 from __future__ import annotations
 
@@ -25,12 +27,14 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from arcnav.collision.search import DistanceField
 from arcnav.planning.gridgraph import Graph
+from arcnav.planning.motion_table import MotionQuery, MotionTable
 from arcnav.se2 import PoseLike
 
 __all__ = ["CorridorGrid", "Heuristic"]
@@ -221,13 +225,16 @@ class Heuristic:
     def __init__(self, grid: CorridorGrid, dist2d: NDArray[np.float64], goal: tuple[float, float, float],
                  step_m: float, tol_xy_m: float, tol_theta_rad: float,
                  curve_distance: Callable[[PoseLike, PoseLike], float] | None,
-                 r_min_m: float, curve_window_m: float) -> None:
+                 r_min_m: float, curve_window_m: float, motion: tuple[MotionTable, MotionQuery] | None = None) -> None:
         self.grid = grid
+        # the motion table (:mod:`.motion_table`): the search takes max(this heuristic, the table's); it
+        # replaces the Reeds-Shepp/Dubins term, which only knows the minimum radius
+        self.motion = motion
         self.goal = np.asarray(goal, dtype=float)
         self._goal_t = tuple(float(v) for v in self.goal)
         self.inv_step = 1.0 / step_m
         self.slack_m = grid.cell_m * math.sqrt(2.0) + tol_xy_m
-        self.curve = curve_distance if tol_theta_rad < math.pi else None
+        self.curve = curve_distance if (tol_theta_rad < math.pi and motion is None) else None
         self.curve_slack_m = tol_xy_m + tol_theta_rad * r_min_m
         self.window2 = curve_window_m ** 2
         # Fill non-passable cells with the distance of their passable neighbours
@@ -246,6 +253,20 @@ class Heuristic:
                                  axis=-1).reshape(Hd * Wd, 4)
         self._corner_w = Wd
         self._hi = (float(Hd - 1), float(Wd - 1))
+
+    def motion_cycles(self, x: float, y: float, th: float, ct: float, st: float, bwd: int) -> float:
+        """The motion table's heuristic (cycles) of a pose reached by a cycle of direction ``bwd`` (0 when off)."""
+        if self.motion is None:
+            return 0.0
+        table, mq = self.motion
+        return table.cycles(mq, x, y, th, ct, st, bwd)
+
+    def motion_spec(self) -> dict[str, Any] | None:
+        """The compiled core's ``motion`` entry (None without a motion table)."""
+        if self.motion is None:
+            return None
+        table, mq = self.motion
+        return table.spec(mq)
 
     def distance_m(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """Bilinearly interpolated corridor distance (m) at points ``(K, 2)``."""

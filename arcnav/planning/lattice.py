@@ -56,8 +56,8 @@ from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Lattice", "SearchLimits", "SearchResult", "ExpansionBudget", "lattice_search", "build_heuristic",
-           "GoalFlood", "GoalPocket"]
+__all__ = ["Lattice", "SearchLimits", "SearchResult", "ExpansionBudget", "lattice_search", "lattice_search_python",
+           "build_heuristic", "GoalFlood", "GoalPocket", "check_limits", "clearance_weights"]
 
 
 @dataclass(frozen=True)
@@ -144,8 +144,14 @@ def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | N
             else f"goal unreachable: no corridor wide enough for the robot (clearance {grid.radius_m:.2f} m about "
                  "the body centre) connects start and goal")
     succ = ctx.successors
+    motion = None
+    if ctx.opts.motion_heuristic:
+        aim = q.region.aimed()
+        table = ctx.motion_table
+        motion = (table, table.query(q.goal, aim.tol_xy_m, aim.tol_theta_rad, succ.step_m, aim.any_heading,
+                                     slack_m=grid.cell_m * math.sqrt(2.0)))
     h = Heuristic(grid, d2, q.goal, succ.step_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
-                  succ.r_min_m, curve_window_m=3.0 * min(succ.r_min_m, 25.0) + 2.0)
+                  succ.r_min_m, curve_window_m=3.0 * min(succ.r_min_m, 25.0) + 2.0, motion=motion)
     return h, d2
 
 
@@ -177,14 +183,55 @@ def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: lis
     """Track the Reeds-Shepp/Dubins connection to the goal with whole cycles (checked as it goes)."""
     if curve_path is None:
         return None
-    ref, dirs = curve_path(pose, np.asarray(q.goal))
-    if ref is None or len(ref) < 2:
+    maybe_free = ctx.cycles.maybe_free_centres
+    # cheap rejection (on every sixth sample first): the body centre along the curve must have room
+    ref, dirs = curve_path(pose, np.asarray(q.goal), lambda P: bool(np.all(maybe_free(P))))
+    if ref is None or dirs is None or len(ref) < 2:
         return None
-    # cheap rejection: the body centre along the curve must have room
-    if not bool(np.all(ctx.cycles.maybe_free_centres(ref))):
+    if not bool(np.all(maybe_free(ref))):
         return None
     return track_reference(pose, ref, dirs, q.region, {t.direction: t for t in tables},
                            n_final=ctx.opts.approach_cycles, cycle_ok=ctx.cycles.check)
+
+
+START_BLOCKED = ("no gait cycle from the start pose is collision-free: the swept body (body wave and legs) "
+                 "does not fit there at this heading")
+
+
+def reach_m(ctx: PlanningContext, q: Query) -> float:
+    """How near the goal (m) a node tries the one-shot connection (:func:`~arcnav.planning.analytic.one_shot`)."""
+    return (ctx.opts.approach_cycles + 0.5) * ctx.successors.step_m + q.tol_xy_m
+
+
+def curve_window_m(ctx: PlanningContext, reach: float) -> float:
+    """How near the goal (m) a node tries the Reeds-Shepp/Dubins connection."""
+    return 4.0 * min(ctx.successors.r_min_m, 25.0) + reach
+
+
+def clearance_weights(ctx: PlanningContext) -> tuple[float, float]:
+    """``(cost, clearance_m)`` of the clearance term: ``cost (1 - m / clearance_m)^2`` cycles for a cycle whose
+    conservative clearance ``m`` (the least distance-field value less disc radius) is below ``clearance_m``."""
+    o = ctx.opts
+    w, m = float(o.clearance_cost), float(o.clearance_m)
+    return (w, m) if (w > 0 and m > 0) else (0.0, 1.0)
+
+
+def check_limits(limits: SearchLimits, expansions: int, goal_flood: GoalFlood | None, start: np.ndarray) -> None:
+    """The search's checks every 64 expansions: raise when a limit or the goal flood stops it."""
+    if time.perf_counter() > limits.deadline:
+        raise NoSolutionError(
+            f"time limit {limits.time_limit_s:g} s reached after {expansions} expansions without reaching the goal")
+    if expansions > limits.max_expansions:
+        raise NoSolutionError(f"expansion limit {limits.max_expansions} reached")
+    if limits.expansion_budget is not None and expansions >= limits.expansion_budget:
+        raise ExpansionBudget(f"expansion budget {limits.expansion_budget} used", expansions)
+    if goal_flood is not None and not goal_flood.closed and goal_flood.step(64) and not goal_flood.near(start):
+        raise GoalPocket(goal_flood.reason())
+
+
+def exhausted_reason(expansions: int, lattice: Lattice) -> str:
+    return (f"search exhausted after {expansions} expansions: no sequence of the selected primitives reaches the goal "
+            f"(cell {float(lattice.cell_m):.2f} m, {int(lattice.heading_bins)} heading bins)")
 
 
 def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
@@ -201,14 +248,32 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
     reason.
     Raises :class:`NoSolutionError` (with the reason) when the goal is
     unreachable, the search space is exhausted or a limit stops it.
+
+    Runs the compiled core (:mod:`.core`) unless the options' ``search_core`` is ``python``; this
+    function's own loop is the reference both are tested against.
     """
+    if ctx.opts.search_core == "compiled" and getattr(heuristic[0], "curve", None) is None:
+        # (the compiled heuristic has no Reeds-Shepp term: with the motion table off and a goal heading, the
+        # reference search runs)
+        from arcnav.planning.core import lattice_search_compiled  # noqa: PLC0415
+
+        return lattice_search_compiled(ctx, q, heuristic, lattice, limits, curve_path=curve_path,
+                                       record_tree=record_tree, goal_flood=goal_flood)
+    return lattice_search_python(ctx, q, heuristic, lattice, limits, curve_path=curve_path, record_tree=record_tree,
+                                 goal_flood=goal_flood)
+
+
+def lattice_search_python(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
+                          limits: SearchLimits, *, curve_path: Callable | None = None, record_tree: bool = False,
+                          goal_flood: GoalFlood | None = None) -> SearchResult:
+    """:func:`lattice_search` in Python: the reference of the compiled core (the same decisions in the same order)."""
     opts = ctx.opts
     w = float(opts.weight)
     t0 = time.perf_counter()
-    t_end = limits.deadline
     h_fn, _ = heuristic
     t_h = time.perf_counter() - t0
     h_xyt = getattr(h_fn, "of_xyt", None)  # a Heuristic takes coordinate arrays (no stacking)
+    motion = getattr(h_fn, "motion", None)
     tables = list(ctx.fine_tables.values())
     region = q.region
     aim = region.aimed()
@@ -219,13 +284,17 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
     succ = ctx.successors
     cost_model = ctx.costs
     # direct connection from the start (short queries)
-    reach_m = (opts.approach_cycles + 0.5) * succ.step_m + q.tol_xy_m
+    reach = reach_m(ctx, q)
+    reach2 = reach * reach
     D = succ.displacements
     Dx, Dy, Dth = D[:, 0].copy(), D[:, 1].copy(), D[:, 2].copy()
+    cdth = [math.cos(v) for v in Dth.tolist()]
+    sdth = [math.sin(v) for v in Dth.tolist()]
     dir_change = cost_model.direction_change_cost
     steer_w = cost_model.steer_per_deg
-    check_all = ctx.cycles.batch.check_all
-    cell, B = float(lattice.cell_m), int(lattice.heading_bins)
+    clear_w, clear_m = clearance_weights(ctx)
+    checker = ctx.cycles.batch
+    check_all = checker.check_all
     key_of = _ClosedSet.of(ctx, lattice).keys
     gx, gy = q.goal[0], q.goal[1]
     # the goal test, inlined: the aimed region's tolerances
@@ -242,11 +311,14 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
     CLOSED = -1.0
     best_g: dict[int, float] = {k0: 0.0}  # CLOSED marks expanded keys
     h0 = float(h_fn(start[None, :])[0])
+    if motion is not None:
+        h0 = max(h0, h_fn.motion_cycles(float(start[0]), float(start[1]), float(start[2]),
+                                        math.cos(float(start[2])), math.sin(float(start[2])), -1))
     heap: list[tuple[float, int]] = [(w * h0, 0)]
     expansions = 0
     tree: list[tuple[float, float, float, float]] = [] if record_tree else None  # type: ignore[assignment]
     next_curve = 0
-    curve_window_m = 4.0 * min(succ.r_min_m, 25.0) + reach_m
+    window = curve_window_m(ctx, reach)
     controls_of = [succ.control(i) for i in range(len(succ))]
     a3_of = [c.a3_deg for c in controls_of]
     costs_l = cost_model.successor_costs.tolist()
@@ -275,36 +347,37 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
         best_g[kn] = CLOSED
         expansions += 1
         if (expansions & 63) == 0:
-            if time.perf_counter() > t_end:
-                raise NoSolutionError(
-                    f"time limit {limits.time_limit_s:g} s reached after {expansions} expansions without reaching the goal")
-            if expansions > limits.max_expansions:
-                raise NoSolutionError(f"expansion limit {limits.max_expansions} reached")
-            if limits.expansion_budget is not None and expansions >= limits.expansion_budget:
-                raise ExpansionBudget(f"expansion budget {limits.expansion_budget} used", expansions)
-            if goal_flood is not None and not goal_flood.closed and goal_flood.step(64) \
-                    and not goal_flood.near(start):
-                raise GoalPocket(goal_flood.reason())
-        dist_goal = math.hypot(x - gx, y - gy)
+            check_limits(limits, expansions, goal_flood, start)
+        ex, ey = x - gx, y - gy
+        d2 = ex * ex + ey * ey
         pose = np.array([x, y, th])
-        if dist_goal < reach_m:
+        if d2 < reach2:
             tail = _connect(ctx, pose, q, tables)
             if tail is not None:
                 return done(n, tail)
-        if curve_on and dist_goal < curve_window_m and expansions >= next_curve:
-            # analytic expansion, more often the closer the node (Nav2's rule)
-            tail = _curve_connect(ctx, pose, q, tables, curve_path)
-            if tail is not None:
-                return done(n, tail)
-            next_curve = expansions + max(1, int(32 * dist_goal / curve_window_m))
-        free = check_all(pose)
-        idx = np.flatnonzero(free)
+        if curve_on:
+            dist_goal = math.sqrt(d2)
+            if dist_goal < window and expansions >= next_curve:
+                # analytic expansion, more often the closer the node (Nav2's rule)
+                tail = _curve_connect(ctx, pose, q, tables, curve_path)
+                if tail is not None:
+                    return done(n, tail)
+                next_curve = expansions + max(1, int(32.0 * dist_goal / window))
+        if clear_w > 0:
+            margin = checker.clearance_all(pose)
+            idx = np.flatnonzero(margin >= 0.0)
+        else:
+            idx = np.flatnonzero(check_all(pose))
         if idx.size == 0:
             if n == 0:
-                raise NoSolutionError(
-                    "no gait cycle from the start pose is collision-free: the swept body (body wave and legs) "
-                    "does not fit there at this heading")
+                raise NoSolutionError(START_BLOCKED)
             continue
+        pen = [0.0] * len(idx)
+        if clear_w > 0:
+            for j, mj in enumerate(margin[idx].tolist()):
+                if mj < clear_m:
+                    t = 1.0 - mj / clear_m
+                    pen[j] = clear_w * t * t
         c, s = math.cos(th), math.sin(th)
         dxi, dyi = Dx[idx], Dy[idx]
         sx = x + c * dxi - s * dyi
@@ -323,6 +396,7 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
                 g2 += steer_w * abs(a3_of[i] - a3_n)
             if b_n >= 0 and b != b_n:
                 g2 += dir_change
+            g2 += pen[j]
             old = best_g.get(k)
             if old is not None and (old == CLOSED or g2 >= old):
                 continue
@@ -335,10 +409,15 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
             ddx, ddy = xj - gx, yj - gy
             if ddx * ddx + ddy * ddy <= tol2 and (theta_free or abs(se2.angle_diff(tj, heading_goal)) <= tol_theta):
                 return done(m, [])
-            heappush(heap, (g2 + w * hs[j], m))
-    raise NoSolutionError(
-        f"search exhausted after {expansions} expansions: no sequence of the selected primitives reaches the goal "
-        f"(cell {cell:.2f} m, {B} heading bins)")
+            hj = hs[j]
+            if motion is not None:
+                ct = c * cdth[i] - s * sdth[i]
+                st = s * cdth[i] + c * sdth[i]
+                hm = h_fn.motion_cycles(xj, yj, tj, ct, st, b)
+                if hm > hj:
+                    hj = hm
+            heappush(heap, (g2 + w * hj, m))
+    raise NoSolutionError(exhausted_reason(expansions, lattice))
 
 
 class GoalPocket(NoSolutionError):
@@ -362,6 +441,7 @@ class GoalFlood:
     def __init__(self, ctx: PlanningContext, q: Query, lattice: Lattice) -> None:
         self._inv = se2.inverse(ctx.successors.displacements)
         self._checker = ctx.cycles.batch
+        self._compiled = ctx.core_discs if ctx.opts.search_core == "compiled" else None
         self._grid = g = _ClosedSet.of(ctx, lattice)
         gx, gy, gth = (float(v) for v in q.goal)
         h = 0.5 * q.tol_xy_m
@@ -414,6 +494,14 @@ class GoalFlood:
         """Distinct cells x heading bins reached so far."""
         return len(self._seen)
 
+    def _check_each(self, pred: NDArray[np.float64]) -> NDArray[np.bool_]:
+        if self._compiled is None:
+            return self._checker.check_each(pred)
+        from arcnav.planning.core import load_core  # noqa: PLC0415
+
+        cs = np.stack([np.cos(pred[..., 2]), np.sin(pred[..., 2])], axis=-1)
+        return np.asarray(load_core().check_each(self._compiled, np.ascontiguousarray(pred), cs), dtype=bool)
+
     def step(self, n_poses: int, batch: int = 64) -> bool:
         """Expand up to ``n_poses`` frontier poses (``batch`` at a time); True once closed."""
         done = 0
@@ -424,7 +512,7 @@ class GoalFlood:
                 P = P[:batch]
             done += len(P)
             pred = se2.compose(P[:, None, :], self._inv[None, :, :])  # (k, n, 3): cycles ending at P
-            free = self._checker.check_each(pred)
+            free = self._check_each(pred)
             if free.any():
                 self._add(pred[free])
         self.expansions += done

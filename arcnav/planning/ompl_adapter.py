@@ -98,7 +98,13 @@ class CurvePath:
         self._o = self._space.allocState()
         self.spacing_m = float(spacing_m)
 
-    def __call__(self, a: PoseLike, b: PoseLike) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    def __call__(self, a: PoseLike, b: PoseLike, keep: Callable[[NDArray[np.float64]], bool] | None = None
+                 ) -> tuple[NDArray[np.float64] | None, NDArray[np.int64] | None]:
+        """Samples of the connection from ``a`` to ``b`` every ``spacing_m`` at most, and their directions.
+
+        ``keep`` (samples -> bool) is asked first on every sixth sample (OMPL interpolates a sample at a time,
+        the dear part): when it says no, ``(None, None)`` is returned without the dense samples.
+        """
         sp = self._space
         for s, p in ((self._a, a), (self._b, b)):
             s.setX(float(p[0]))
@@ -106,12 +112,21 @@ class CurvePath:
             s.setYaw(float(p[2]))
         length = float(sp.distance(self._a, self._b))
         n = max(2, int(math.ceil(length / self.spacing_m)) + 1)
-        out = np.empty((n, 3))
-        o = self._o
-        for i, t in enumerate(np.linspace(0.0, 1.0, n)):
-            sp.interpolate(self._a, self._b, float(t), o)
-            out[i] = (o.getX(), o.getY(), o.getYaw())
+        if keep is not None:
+            every = 6
+            n = (max(1, int(math.ceil((n - 1) / every)))) * every + 1  # the coarse samples are dense ones
+            if not keep(self._samples(np.linspace(0.0, 1.0, n)[::every])):
+                return None, None
+        out = self._samples(np.linspace(0.0, 1.0, n))
         return out, _directions(out)
+
+    def _samples(self, ts: NDArray[np.float64]) -> NDArray[np.float64]:
+        sp, o = self._space, self._o
+        out = np.empty((len(ts), 3))
+        for i, t in enumerate(ts.tolist()):
+            sp.interpolate(self._a, self._b, t, o)
+            out[i] = (o.getX(), o.getY(), o.getYaw())
+        return out
 
 
 @dataclass(frozen=True)

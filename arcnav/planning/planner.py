@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from arcnav.collision.search import CycleChecker
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning import ompl_adapter
 from arcnav.planning.analytic import track_reference
@@ -40,6 +41,7 @@ from arcnav.planning.lattice import (
     SearchLimits,
     SearchResult,
     build_heuristic,
+    clearance_weights,
     lattice_search,
 )
 from arcnav.planning.plan import Plan, make_steps, plan_path
@@ -127,6 +129,17 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
     return list(res.controls), info
 
 
+def _smoothing_checker(ctx: PlanningContext, q: Query, ctrls: list[Control]) -> CycleChecker:
+    """The smoothing pass's checker: with the clearance cost on, its cycles must keep the search plan's least
+    clearance, up to the cost's ``clearance_m`` (smoothing shortens plans and would otherwise hug walls again)."""
+    w, clear_m = clearance_weights(ctx)
+    if w <= 0:
+        return ctx.cycles
+    poses = np.array([st.start_pose for st in make_steps(ctx.index, q.start, ctrls)])
+    m0 = ctx.cycles.chain_clearance(poses, ctrls)
+    return ctx.cycles.with_floor(min(m0, clear_m))
+
+
 def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
     checker = ctx.cycles.batch
 
@@ -184,7 +197,8 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         if ctx.opts.smooth and ctrls:
             ts = time.perf_counter()
             raw_ctrls = ctrls
-            sm = smooth_controls(q.start, q.region, ctrls, costs=ctx.costs, cycles=ctx.cycles, tables=ctx.fine_tables,
+            sm = smooth_controls(q.start, q.region, ctrls, costs=ctx.costs, cycles=_smoothing_checker(ctx, q, ctrls),
+                                 tables=ctx.fine_tables,
                                  grids=ctx.run_grids, evaluations=smooth_evaluations(ctx.opts, int(info["expansions"])),
                                  time_limit_s=smooth_time_limit_s(ctx.opts))
             ctrls = sm.controls

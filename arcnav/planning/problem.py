@@ -27,10 +27,12 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +50,7 @@ from arcnav.planning.analytic import FineTable
 from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
+from arcnav.planning.motion_table import MotionTable, window_half_m
 from arcnav.planning.prep import Prep, prepared, shared_footprints
 from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
@@ -111,7 +114,7 @@ class PlannerOptions:
     time_limit_s: float = 5.0
     max_expansions: int = 5_000_000
     approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
-    fine_expansion_budget: int | None = 3000  # then retry on a coarse lattice (None: fine only)
+    fine_expansion_budget: int | None = 10000  # then retry on a coarse lattice (None: fine only)
     # the search's conservative checker (arcnav.collision.search): how finely the distance field is sampled
     # and the footprints are covered by discs. Each adds its own conservatism to every check (sqrt 2 x the
     # field's cell, up to sqrt 2 x the disc spacing); at 0.1 m / 0.08 m a 0.85 m door was shut to the 0.64 m
@@ -119,6 +122,14 @@ class PlannerOptions:
     field_resolution_m: float = 0.025
     disc_spacing_m: float = 0.05
     pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
+    # the search's loop: "compiled" (arcnav._core, C++) or "python" (the reference; the same plans, slower)
+    search_core: str = "compiled"
+    # the motion-model heuristic (arcnav.planning.motion_table): max(corridor, the library's obstacle-free cost-to-go)
+    motion_heuristic: bool = True
+    # clearance cost (Nav2's inflation, arcnav.planning.lattice.clearance_weights): clearance_cost (1 - m / clearance_m)^2
+    # cycles for a cycle whose conservative clearance m (beyond the grown footprint) is below clearance_m
+    clearance_cost: float = 1.0
+    clearance_m: float = 0.1
 
     def __post_init__(self) -> None:
         if not (self.a3_step_deg > 0):
@@ -141,12 +152,20 @@ class PlannerOptions:
             raise InputError("PlannerOptions", "field_resolution_m and disc_spacing_m must be positive")
         if self.cell_m is not None and not (self.cell_m > 0):
             raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
+        if self.search_core not in SEARCH_CORES:
+            raise InputError("PlannerOptions", f"search_core must be one of {', '.join(SEARCH_CORES)}, got {self.search_core!r}")
+        if not (self.clearance_cost >= 0 and self.clearance_m >= 0):
+            raise InputError("PlannerOptions", "clearance_cost and clearance_m must be non-negative")
 
 
 #: Options that only steer the search (limits, budgets, discretisation of its closed set), not any prepared part.
 SEARCH_ONLY_FIELDS = ("time_limit_s", "weight", "max_expansions", "fine_expansion_budget", "pocket_search",
                       "smooth_evaluations", "smooth_evaluations_per_expansion", "smooth_time_limit_s", "cell_m",
-                      "heading_bins", "approach_cycles")
+                      "heading_bins", "approach_cycles", "search_core", "motion_heuristic", "clearance_cost",
+                      "clearance_m")
+
+#: The search loops (:attr:`PlannerOptions.search_core`).
+SEARCH_CORES = ("compiled", "python")
 
 
 def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> tuple[Primitive, ...]:
@@ -318,6 +337,28 @@ class PlanningContext:
         return 0.0 if resolve_body_model(self.lib) == "bulk" else 0.005
 
     @cached_property
+    def core_discs(self) -> dict[str, Any]:
+        """The compiled core's view of the search checker (:func:`arcnav.planning.core.discs_spec`)."""
+        from arcnav.planning.core import discs_spec  # noqa: PLC0415
+
+        return discs_spec(self.cycles.batch)
+
+    @cached_property
+    def motion_table(self) -> MotionTable:
+        """The motion-model heuristic's table (:mod:`arcnav.planning.motion_table`), from the disk cache when given.
+
+        It depends on the successors and the cost weights only (cells of half the longest step, 72 heading
+        bins, a window of :func:`~arcnav.planning.motion_table.window_half_m`), so every map shares it.
+        """
+        succ = self.successors
+        t0 = time.perf_counter()
+        table = MotionTable.build(succ.displacements, self.costs.successor_costs, succ.is_backward,
+                                  self.costs.direction_change_cost, 0.5 * succ.step_m,
+                                  window_half_m(succ.r_min_m, succ.step_m), 72, self.disk_cache)
+        log.debug("motion table %d x %d x %d in %.2f s", table.n, table.n, table.bins, time.perf_counter() - t0)
+        return table
+
+    @cached_property
     def corridor(self) -> CorridorGrid:
         return CorridorGrid.build(self.dfield, self.map.resolution_m, self.cycles.inscribed_radius_m)
 
@@ -353,6 +394,10 @@ class PlanningContext:
     def prepare(self) -> None:
         """Build every per-map structure now (so query timings exclude them)."""
         _ = self.cycles, self.corridor, self.fine_tables, self.costs
+        if self.opts.motion_heuristic:
+            _ = self.motion_table
+        if self.opts.search_core == "compiled":
+            _ = self.core_discs
         if self.opts.smooth:
             _ = self.run_grids
 
