@@ -251,9 +251,10 @@ def run_map(entry: MapEntry, map_path: Path, libs: dict[str, Any], opts_kw: dict
             jobs.reverse()
         for lib, kind in jobs:
             load = os.getloadavg()[0]
+            cpu = time.process_time()
             r = run_lattice(ctxs[lib], q) if kind == "lattice" else run_ompl(ctxs[lib], q, rects[lib])
-            r.update(map=entry.name, family=entry.family, held_out=entry.held_out, query=qi, library=lib, planner=kind,
-                     load=load, start=list(q.start), goal=list(q.goal),
+            r.update(cpu_s=time.process_time() - cpu, map=entry.name, family=entry.family, held_out=entry.held_out, query=qi,
+                     library=lib, planner=kind, load=load, start=list(q.start), goal=list(q.goal),
                      distance_m=math.hypot(q.goal[0] - q.start[0], q.goal[1] - q.start[1]))
             rows.append(r)
             log(f"  {entry.name} q{qi} {lib:8s} {kind:8s} {'ok ' if r['solved'] else 'no '} {r['time_s']:6.3f} s"
@@ -282,6 +283,7 @@ def summary(rows: list[dict[str, Any]], libs: Sequence[str]) -> list[dict[str, A
         ex = [lat[k]["expansions"] for k in keys if lat[k].get("expansions")]
         ex_s = [lat[k]["expansions"] / lat[k]["time_s"] for k in keys if lat[k]["solved"] and lat[k].get("expansions")]
         loads = [r["load"] for r in rows if r["library"] == lib]
+        both = [k for k in o_ok if lat[k]["solved"]]
         out.append({
             "library": lib, "queries": len(keys),
             "lattice_solved": sum(1 for k in keys if lat[k]["solved"]), "ompl_solved": len(o_ok),
@@ -290,6 +292,10 @@ def summary(rows: list[dict[str, Any]], libs: Sequence[str]) -> list[dict[str, A
             "lattice_median_s": statistics.median(lt), "lattice_p95_s": _pct(lt, 95),
             "ompl_median_s": statistics.median(ot), "ompl_p95_s": _pct(ot, 95),
             "ratio_median": statistics.median(lt) / max(1e-9, statistics.median(ot)),
+            "both_solved": len(both),
+            "ratio_median_both": (statistics.median(lat[k]["time_s"] for k in both)
+                                  / max(1e-9, statistics.median(omp[k]["time_s"] for k in both))) if both else float("nan"),
+            "lattice_cpu_median_s": statistics.median(lat[k]["cpu_s"] for k in keys),
             "expansions_median": statistics.median(ex) if ex else float("nan"),
             "expansions_per_s": statistics.median(ex_s) if ex_s else float("nan"),
             "verify_failures": sum(1 for k in keys if lat[k].get("verify_failed")),
@@ -307,10 +313,11 @@ def format_rows(label: str, summ: list[dict[str, Any]], lib_files: dict[str, Pat
         lines.append(f"{label:14s} {lib:42s} lattice  {s['lattice_solved']:3d}/{s['queries']:<3d} "
                      f"{s['lattice_of_ompl_pct']:6.1f}% of OMPL's  median {s['lattice_median_s']:6.3f} s  p95 "
                      f"{s['lattice_p95_s']:6.3f} s  x{s['ratio_median']:6.2f} OMPL  exp {s['expansions_median']:7.0f}  "
-                     f"{s['expansions_per_s']:6.0f}/s  budget {budget}  {load}")
+                     f"{s['expansions_per_s']:6.0f}/s  cpu {s['lattice_cpu_median_s']:6.3f} s  budget {budget}  {load}"
+                     + (f"  (both solved {s['both_solved']}: x{s['ratio_median_both']:.2f})" if s["both_solved"] else ""))
         lines.append(f"{label:14s} {lib:42s} ompl-rs  {s['ompl_solved']:3d}/{s['queries']:<3d} "
                      f"{'':17s}  median {s['ompl_median_s']:6.3f} s  p95 {s['ompl_p95_s']:6.3f} s  "
-                     f"{'':31s}  budget {budget}  {load}"
+                     f"{'':46s}  budget {budget}  {load}"
                      + (f"  (lattice solved {s['lattice_only']} OMPL did not)" if s["lattice_only"] else "")
                      + (f"  VERIFY FAILURES {s['verify_failures']}" if s["verify_failures"] else ""))
     return lines
