@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shapely import affinity
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -21,7 +22,7 @@ from arcnav.maps import load_map  # noqa: E402
 from arcnav.primitives.library import save_library  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "tests"))
-from planning_fixtures import small_library  # noqa: E402
+from planning_fixtures import body_rect, small_library  # noqa: E402
 
 TINY_MAP = """type octile
 height 4
@@ -129,11 +130,11 @@ def test_a_tiny_run_on_a_generated_map_plans_and_reports(tmp_path, capsys):
     out_json = tmp_path / "out.json"
     lib = tmp_path / "small.json"   # exact arcs and a bulk body: prepared in a fraction of a second
     save_library(small_library(), lib)
-    rc = bench_unseen.main(["--manifest", str(manifest), "--queries", "1", "--time-limit", "0.5", "--libraries", str(lib),
+    rc = bench_unseen.main(["--manifest", str(manifest), "--queries", "2", "--time-limit", "0.3", "--libraries", str(lib),
                             "--work-dir", str(tmp_path / "work"), "--json", str(out_json), "--quiet"])
     assert rc == 0
     out = capsys.readouterr().out
-    assert "budget 0.5 s" in out and "load " in out and "small.json" in out
+    assert "budget 0.3 s" in out and "load " in out and "small.json" in out
     doc = json.loads(out_json.read_text())
     runs = doc["runs"]
     assert {r["planner"] for r in runs} == {"lattice", "ompl-rs"} and {r["library"] for r in runs} == {"small"}
@@ -141,8 +142,11 @@ def test_a_tiny_run_on_a_generated_map_plans_and_reports(tmp_path, capsys):
     # the query is valid: both poses free for the body, inside the map, apart, with Nav2's tolerance
     m = load_map(tmp_path / "work" / "wood.yaml")
     x0, y0, x1, y1 = m.bounds
+    body = body_rect(small_library())
     for p in (q["start"], q["goal"]):
         assert x0 < p[0] < x1 and y0 < p[1] < y1 and -math.pi <= p[2] < math.pi
+        placed = affinity.translate(affinity.rotate(body, p[2], origin=(0, 0), use_radians=True), p[0], p[1])
+        assert not placed.intersects(m.obstacles)   # an independent check: the body is free there
     assert q["distance_m"] >= 0.4 * min(40.0, 0.8 * math.hypot(x1 - x0, y1 - y0)) - 1e-9
     (s,) = doc["summaries"]["all"]
-    assert s["queries"] == 1 and s["library"] == "small"
+    assert s["queries"] == 2 and s["library"] == "small"
