@@ -484,8 +484,11 @@ class LatticeCore {
           break;
         }
         case kAfterCurve: {
+          // (the attempt failed) the next one after a while, longer after every failure: a curve that
+          // whole cycles cannot track is usually untrackable from the neighbours too
           const i64 step = static_cast<i64>(32.0 * dist_ / curve_window_);
-          next_curve_ = expansions_ + (step > 1 ? step : 1);
+          next_curve_ = expansions_ + (step > 1 ? step : 1) * (i64{1} << (curve_fails_ < 6 ? curve_fails_ : 6));
+          ++curve_fails_;
           const i64 solved = expand(cur_);
           if (solved == -2) {
             phase_ = kDone;
@@ -552,7 +555,7 @@ class LatticeCore {
   std::vector<Node> nodes_;
   KeyMap best_;
   std::priority_queue<std::pair<double, i64>, std::vector<std::pair<double, i64>>, std::greater<>> heap_;
-  i64 expansions_ = 0, next_curve_ = 0, cur_ = -1;
+  i64 expansions_ = 0, next_curve_ = 0, cur_ = -1, curve_fails_ = 0;
   double d2_ = 0, dist_ = 0;
   int phase_ = kPop;
   std::vector<double> tree_;

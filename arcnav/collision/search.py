@@ -485,6 +485,15 @@ class CycleChecker:
     def _pose_discs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return pose_disc_cover(self.index, self.successors, self.margin_m, self.spacing_m)
 
+    def poses_free(self, poses: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """:meth:`check_pose` of many world poses ``(K, 3)`` at once."""
+        c, r = self._pose_discs
+        P = np.asarray(poses, dtype=float).reshape(-1, 3)
+        cs, sn = np.cos(P[:, 2])[:, None], np.sin(P[:, 2])[:, None]
+        xy = np.stack([P[:, 0:1] + cs * c[None, :, 0] - sn * c[None, :, 1],
+                       P[:, 1:2] + sn * c[None, :, 0] + cs * c[None, :, 1]], axis=-1)
+        return np.all(self.dfield.lower_bound(xy) >= r[None, :], axis=1)
+
     def check_pose(self, pose: PoseLike) -> bool:
         """The instantaneous body (phase envelope of the straight and the two extreme forward successors,
         grown like the footprints) at one world pose (the geometric planners' state check)."""

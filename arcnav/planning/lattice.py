@@ -183,9 +183,12 @@ def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: lis
     """Track the Reeds-Shepp/Dubins connection to the goal with whole cycles (checked as it goes)."""
     if curve_path is None:
         return None
-    maybe_free = ctx.cycles.maybe_free_centres
-    # cheap rejection (on every sixth sample first): the body centre along the curve must have room
-    ref, dirs = curve_path(pose, np.asarray(q.goal), lambda P: bool(np.all(maybe_free(P))))
+    cycles = ctx.cycles
+    maybe_free = cycles.maybe_free_centres
+    # cheap rejection, on every sixth sample first: the body centre along the curve must have room, and the
+    # body itself must fit on the curve (tracking it with whole cycles costs tens of milliseconds)
+    ref, dirs = curve_path(pose, np.asarray(q.goal),
+                           lambda P: bool(np.all(maybe_free(P))) and bool(np.all(cycles.poses_free(P[1:]))))
     if ref is None or dirs is None or len(ref) < 2:
         return None
     if not bool(np.all(maybe_free(ref))):
@@ -204,8 +207,9 @@ def reach_m(ctx: PlanningContext, q: Query) -> float:
 
 
 def curve_window_m(ctx: PlanningContext, reach: float) -> float:
-    """How near the goal (m) a node tries the Reeds-Shepp/Dubins connection."""
-    return 4.0 * min(ctx.successors.r_min_m, 25.0) + reach
+    """How near the goal (m) a node tries the Reeds-Shepp/Dubins connection: two minimum radii beyond the
+    one-shot's reach (farther, tracking a curve with whole cycles rarely succeeds and costs tens of ms)."""
+    return 2.0 * min(ctx.successors.r_min_m, 25.0) + reach
 
 
 def clearance_weights(ctx: PlanningContext) -> tuple[float, float]:
@@ -225,7 +229,9 @@ def check_limits(limits: SearchLimits, expansions: int, goal_flood: GoalFlood | 
         raise NoSolutionError(f"expansion limit {limits.max_expansions} reached")
     if limits.expansion_budget is not None and expansions >= limits.expansion_budget:
         raise ExpansionBudget(f"expansion budget {limits.expansion_budget} used", expansions)
-    if goal_flood is not None and not goal_flood.closed and goal_flood.step(64) and not goal_flood.near(start):
+    # the goal flood: 64 poses every 256 expansions (a pose of the flood costs about what four expansions do)
+    if goal_flood is not None and (expansions & 255) == 0 and not goal_flood.closed and goal_flood.step(64) \
+            and not goal_flood.near(start):
         raise GoalPocket(goal_flood.reason())
 
 
@@ -243,7 +249,7 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
     set's discretisation; ``limits`` the stopping rules (:class:`SearchLimits`).
     ``curve_path`` (``pose, goal -> (reference poses, directions)``) enables the
     Reeds-Shepp/Dubins connection for a constrained goal heading.
-    ``goal_flood`` (a :class:`GoalFlood`) is advanced by 64 poses every 64
+    ``goal_flood`` (a :class:`GoalFlood`) is advanced by 64 poses every 256
     expansions; when it closes without the start, the search stops with its
     reason.
     Raises :class:`NoSolutionError` (with the reason) when the goal is
@@ -317,7 +323,7 @@ def lattice_search_python(ctx: PlanningContext, q: Query, heuristic: tuple[Heuri
     heap: list[tuple[float, int]] = [(w * h0, 0)]
     expansions = 0
     tree: list[tuple[float, float, float, float]] = [] if record_tree else None  # type: ignore[assignment]
-    next_curve = 0
+    next_curve = curve_fails = 0
     window = curve_window_m(ctx, reach)
     controls_of = [succ.control(i) for i in range(len(succ))]
     a3_of = [c.a3_deg for c in controls_of]
@@ -362,7 +368,9 @@ def lattice_search_python(ctx: PlanningContext, q: Query, heuristic: tuple[Heuri
                 tail = _curve_connect(ctx, pose, q, tables, curve_path)
                 if tail is not None:
                     return done(n, tail)
-                next_curve = expansions + max(1, int(32.0 * dist_goal / window))
+                # the next attempt after a while, longer after every failure (untrackable curves cluster)
+                next_curve = expansions + max(1, int(32.0 * dist_goal / window)) * (1 << min(curve_fails, 6))
+                curve_fails += 1
         if clear_w > 0:
             margin = checker.clearance_all(pose)
             idx = np.flatnonzero(margin >= 0.0)

@@ -103,9 +103,10 @@ class PlannerOptions:
     arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
     smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
     # smoothing work budget (evaluations, arcnav.planning.smooth): max(smooth_evaluations, per expansion x the
-    # search's expansions); about what the former 20 ms / 20 % of the search time bought on 2 cores
+    # search's expansions); per expansion 0.12 when expansions were Python's (about 20 % of the search time on
+    # 2 cores), 0.02 since the compiled core made them some 30 x cheaper than an evaluation
     smooth_evaluations: int = 48
-    smooth_evaluations_per_expansion: float = 0.12
+    smooth_evaluations_per_expansion: float = 0.02
     smooth_time_limit_s: float | None = None  # smoothing safety stop (s; None: half the time limit), reported when it fires
     weight: float = 1.5                # weighted A*: f = g + weight h
     cell_m: float | None = None        # closed-set cell; default half the longest step
