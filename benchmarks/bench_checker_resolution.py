@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the README's figures)
+
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "maps-real"
 
@@ -93,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             f = generate_floor(seed, cols=4, rows=3, door_m=(0.8, 1.05))
             m = load_map(write_ros_map(f, Path(tmp) / f"f{seed}.yaml"))
             probe = PlanningContext(m, lib, settings["fine (default)"], "default")
-            qs = [Query(s, g, 0.3, math.pi) for s, g in door_queries(f, np.random.default_rng(seed), 6, fits=probe.fits_at)]
+            qs = [Query(s, g, 0.3, ANY_HEADING_RAD) for s, g in door_queries(f, np.random.default_rng(seed), 6, fits=probe.fits_at)]
             for k, v in run(m, qs).items():
                 agg[k].extend(v)
         report("narrow doors", agg)

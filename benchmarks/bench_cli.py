@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(("plan wall_corner, --no-cache (baseline)", nc, med(nocache, 1), "", True))
 
         path, s, g = _floor_600x400(Path(tmp))
-        big = ["plan", str(path), "--start", _fmt(s), "--goal", _fmt(g), "--goal-tol", "0.3,180"]
+        big = ["plan", str(path), "--start", _fmt(s), "--goal", _fmt(g), "--goal-tol", "0.3,any"]  # any heading, asked
         _wall(big, env)   # fills the cache for this map's options (the library's footprints are shared)
         big_runs, plan_ts = [], []
         for _ in range(n):
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         b, pt = med(big_runs, 0), statistics.median(plan_ts)
         rows.append((f"plan 600x400 floor, warm (plan found in {pt:.2f} s)", b, med(big_runs, 1), "<= 1.5 s", b <= 1.5))
 
-        req = json.dumps({"start": list(s), "goal": list(g), "goal_tolerance": {"xy_m": 0.3, "theta_rad": math.pi}})
+        req = json.dumps({"start": list(s), "goal": list(g), "goal_tolerance": {"xy_m": 0.3, "any_heading": True}})
         _, out = _wall(["serve", str(path)], env, stdin="\n".join([req] * (2 * n + 1)) + "\n")
         resp = [json.loads(x) for x in out.splitlines()[1:]]
         per = statistics.median(r["wall_s"] for r in resp[1:])

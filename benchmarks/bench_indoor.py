@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the README's figures)
+
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "maps-real"
 
@@ -64,7 +66,7 @@ def _queries(kind: str, path: str, seed: int, m, ctx, n: int, doors: tuple[float
     if kind == "floors":
         cols, rows = (3, 2) if seed % 2 == 0 else (4, 3)
         f = generate_floor(seed, cols=cols, rows=rows, door_m=doors)
-        return [(s, g, 0.3, math.pi) for s, g in door_queries(f, rng, n, fits=ctx.fits_at)]
+        return [(s, g, 0.3, ANY_HEADING_RAD) for s, g in door_queries(f, rng, n, fits=ctx.fits_at)]
     if kind == "shipped" and m.scenario is not None:
         sc = m.scenario
         return [(sc.start, sc.goal, sc.goal_tol_xy_m, sc.goal_tol_theta_rad)]
@@ -78,7 +80,7 @@ def _queries(kind: str, path: str, seed: int, m, ctx, n: int, doors: tuple[float
         if math.hypot(s[0] - g[0], s[1] - g[1]) < 0.4 * math.hypot(x1 - x0, y1 - y0):
             continue
         if ctx.fits_at(s) and ctx.fits_at((g[0], g[1], 0.0)) and ctx.fits_at((g[0], g[1], math.pi / 2)):
-            out.append((s, g, 0.3, math.pi))
+            out.append((s, g, 0.3, ANY_HEADING_RAD))
     return out
 
 

@@ -69,7 +69,7 @@ def bench_planner(n_goals: int, domain: int) -> None:
                 continue
             lat.append(time.perf_counter() - t0)
             t1 = time.perf_counter()
-            p = plan_query(prep.context, Query(start, goal, 0.25, math.pi), "lattice")
+            p = plan_query(prep.context, Query(start, goal), "lattice")  # the node's default tolerance: 0.25 m, 0.25 rad
             base.append(time.perf_counter() - t1)
             cycles.append(p.cycles)
         ml, mb = statistics.median(lat), statistics.median(base)

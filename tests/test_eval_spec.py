@@ -151,3 +151,32 @@ def test_dry_run_lists_the_tasks(tmp_path, capsys):
     code, out, err = cli(["eval", p, "--out", tmp_path / "t.parquet", "--dry-run"], capsys)
     assert code == 0, err
     assert out.startswith("2 tasks (run), 0 already in") and out.count("arcnav run ") == 2
+
+
+@pytest.mark.parametrize("tol, expect", [
+    (None, (0.25, 0.25)),                                   # a goal pose means a pose
+    ("[0.3, 30]", (0.3, math.radians(30))),
+    ("[0.3, any]", (0.3, math.pi)),
+    ("[0.3, 180]", (0.3, math.pi)),
+    ("{xy_m: 0.3, any_heading: true}", (0.3, math.pi)),
+    ("{xy_m: 0.3, theta_rad: 0.1}", (0.3, 0.1)),
+])
+def test_a_custom_query_tolerance_defaults_to_a_pose(tmp_path, tol, expect):
+    extra = "" if tol is None else f", goal_tol: {tol}"
+    p = _spec(tmp_path, f"kind: plan\nmaps:\n  - {{path: tiny.yaml, start: [1.2, 2.0, 0], goal: [5.8, 2.0, 90]{extra}}}\n")
+    (t,) = expand(load_spec(p), version="test")
+    assert (t.tol_xy_m, t.tol_theta_rad) == pytest.approx(expect)
+    cmd = t.params()["command"]
+    assert ("--goal-tol 0.3,any" in cmd) == (expect[1] == math.pi)
+
+
+@pytest.mark.parametrize("tol, needle", [
+    ("[0.3, sideways]", "goal_tol"), ("[0.3]", "goal_tol"), ("{xy_m: 0.3, any_heading: 2}", "any_heading"),
+    ("{xy_m: 0.3, theta_deg: 20}", "unknown key"), ("[0.3, -4]", "positive"),
+])
+def test_a_bad_custom_query_tolerance_names_the_spec_and_key(tmp_path, tol, needle):
+    p = _spec(tmp_path, f"kind: plan\nmaps:\n  - {{path: tiny.yaml, start: [1.2, 2.0, 0], goal: [5.8, 2.0, 90], "
+                        f"goal_tol: {tol}}}\n")
+    with pytest.raises(InputError, match=needle) as ei:
+        expand(load_spec(p), version="test")
+    assert ei.value.source == str(p) and "goal_tol" in ei.value.message

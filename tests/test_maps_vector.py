@@ -97,8 +97,35 @@ def test_scenarios_list_and_defaults(tmp_path):
     )
     m = load_map(write(tmp_path, text))
     assert [s.name for s in m.scenarios] == ["0", "back"]
-    assert m.scenarios[0].goal_tol_xy_m == 0.25 and m.scenarios[0].goal_tol_theta_rad == pytest.approx(math.pi)
+    # no tolerance: the default, 0.25 m and 0.25 rad (a goal pose means a pose), not any heading
+    assert m.scenarios[0].goal_tol_xy_m == 0.25 and m.scenarios[0].goal_tol_theta_rad == 0.25
     assert m.scenarios[1].start[2] == pytest.approx(-math.pi)  # 180 deg wraps to -pi
+
+
+@pytest.mark.parametrize("tol, expect", [
+    ("{xy_m: 0.3}", (0.3, 0.25)),
+    ("{xy_m: 0.3, any_heading: true}", (0.3, math.pi)),
+    ("{any_heading: false, theta_deg: 20}", (0.25, math.radians(20))),
+    ("{theta_deg: 180, any_heading: true}", (0.25, math.pi)),
+    ("{theta_deg: 200}", (0.25, math.pi)),
+])
+def test_scenario_tolerance_any_heading_only_when_asked(tmp_path, tol, expect):
+    text = BASIC.split("scenario:")[0] + f"scenario: {{start: [-1, 4, 0], goal: [7, 4, 0], goal_tolerance: {tol}}}\n"
+    s = load_map(write(tmp_path, text)).scenario
+    assert (s.goal_tol_xy_m, s.goal_tol_theta_rad) == pytest.approx(expect)
+
+
+@pytest.mark.parametrize("tol, needle", [
+    ("{any_heading: 1}", "any_heading must be true or false"),
+    ("{any_heading: true, theta_deg: 30}", "contradicts"),
+    ("{any_heading: false, theta_deg: 180}", "contradicts"),
+])
+def test_bad_scenario_any_heading_names_the_file(tmp_path, tol, needle):
+    text = BASIC.split("scenario:")[0] + f"scenario: {{start: [-1, 4, 0], goal: [7, 4, 0], goal_tolerance: {tol}}}\n"
+    path = write(tmp_path, text)
+    with pytest.raises(InputError, match=needle) as ei:
+        load_map(path)
+    assert str(path) in ei.value.one_line()
 
 
 @pytest.mark.parametrize(

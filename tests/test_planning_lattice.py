@@ -68,7 +68,7 @@ def test_unreachable_goal_exits_with_reason(lib):
     m = wall_map(gap_lo_m=9.0, gap_hi_m=9.5)  # no gap at all inside the 8 m map
     ctx = PlanningContext(m, lib, PlannerOptions())
     with pytest.raises(NoSolutionError, match="unreachable"):
-        plan_query(ctx, Query((2.0, 2.0, 0.0), (12.0, 2.0, 0.0)))
+        plan_query(ctx, Query((2.0, 2.0, 0.0), (12.0, 2.0, 0.0), 0.25, math.pi))
     grid = ctx.corridor
     assert isinstance(grid, CorridorGrid)
 
@@ -78,7 +78,7 @@ def test_gap_narrower_than_the_body_is_unreachable(lib):
     m = wall_map(gap_lo_m=4.0, gap_hi_m=4.35)
     ctx = PlanningContext(m, lib, PlannerOptions(time_limit_s=1.0))
     with pytest.raises(NoSolutionError):
-        plan_query(ctx, Query((2.0, 4.2, 0.0), (12.0, 4.2, 0.0)))
+        plan_query(ctx, Query((2.0, 4.2, 0.0), (12.0, 4.2, 0.0), 0.25, math.pi))
 
 
 def test_start_within_goal_is_an_empty_plan(lib):
@@ -130,7 +130,7 @@ def test_heading_constrained_goal(lib, wall_ctx):
 
 def test_search_tree_is_recorded(lib):
     ctx = PlanningContext(open_map(), lib, PlannerOptions())
-    plan = plan_query(ctx, Query((1.5, 4.0, 0.0), (6.0, 4.0, 0.0)), record_tree=True)
+    plan = plan_query(ctx, Query((1.5, 4.0, 0.0), (6.0, 4.0, 0.0), 0.25, math.pi), record_tree=True)
     tree = plan.tree
     assert tree.ndim == 3 and tree.shape[1:] == (2, 2) and len(tree) >= plan.cycles
 
@@ -145,7 +145,7 @@ def test_random_cluttered_queries_are_verified(lib):
     ctx = PlanningContext(m, lib, PlannerOptions(time_limit_s=5.0))
     solved = 0
     for _ in range(4):
-        q = Query((1.0, float(rng.uniform(1.5, 6.5)), 0.0), (11.0, float(rng.uniform(1.5, 6.5)), 0.0))
+        q = Query((1.0, float(rng.uniform(1.5, 6.5)), 0.0), (11.0, float(rng.uniform(1.5, 6.5)), 0.0), 0.25, math.pi)
         try:
             plan = plan_query(ctx, q)
         except NoSolutionError:

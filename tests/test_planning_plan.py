@@ -89,7 +89,8 @@ def test_plan_dict_has_the_formats_md_fields(lib):
     assert set(d) >= FORMAT_KEYS
     assert d["format"] == "arcnav.plan" and d["version"] == 1 and d["status"] == "solved"
     assert d["cycles"] == len(d["steps"]) == 5
-    assert set(d["goal_tolerance"]) == {"xy_m", "theta_rad"}
+    assert set(d["goal_tolerance"]) == {"xy_m", "theta_rad", "any_heading"}  # formats.md's two, and the flag
+    assert d["goal_tolerance"]["any_heading"] is True and d["goal_tolerance"]["theta_rad"] == math.pi
     for s in d["steps"]:
         assert set(s) >= STEP_KEYS
         assert len(s["start_pose"]) == 3 and len(s["end_pose"]) == 3

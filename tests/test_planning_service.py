@@ -40,7 +40,7 @@ def test_a_plan_costs_one_preparation_per_map_and_equals_a_fresh_planners(lib, w
     assert svc.contexts_built == 1
     fresh = PlanningContext(wall, lib, PlannerOptions(time_limit_s=5.0))
     fresh.prepare()
-    ref = plan_query(fresh, Query(START, GOAL, 0.3, math.pi), "lattice")
+    ref = plan_query(fresh, Query(START, GOAL, 0.3), "lattice")  # the default heading tolerance, as svc.plan's
     assert _steps(p1) == _steps(p2) == _steps(ref)
     for p in (p1, p3):
         independent_check(p, lib, wall)
@@ -83,6 +83,10 @@ def test_the_serve_protocol_answers_plans_and_names_bad_requests(lib, wall):
         (_req(speed=3), "unknown key"),
         (_req(op="fly"), "op"),
         (_req(goal_tolerance={"xy_m": -1, "theta_rad": 1}), "goal_tolerance"),
+        (_req(goal_tolerance={"xy_m": 0.3, "any_heading": "yes"}), "goal_tolerance: any_heading"),
+        (_req(goal_tolerance={"xy_m": 0.3, "theta_deg": 20}), "goal_tolerance: unknown key"),
+        (_req(goal_tolerance={"any_heading": True, "theta_rad": 0.2}), "contradicts"),
+        (_req(goal_tolerance=[0.3, 0.2]), "goal_tolerance"),
         (_req(backward="yes"), "backward"),
         (_req(planner="dijkstra9"), "dijkstra9"),
         (_req(start=[-5.0, 2.0, 0.0]), "outside the map"),
@@ -115,6 +119,26 @@ def test_the_default_planner_goes_through_doors_of_generated_floors(shipped, see
     queries = door_queries(floor, np.random.default_rng(seed), 3, fits=ctx.fits_at)
     assert len(queries) == 3
     for s, g in queries:
-        p = svc.plan(m, s, g, tol_xy_m=0.4)
+        p = svc.plan(m, s, g, tol_xy_m=0.4, tol_theta_rad=math.pi)  # door queries: any heading, asked for
         independent_check(p, shipped, m)
         assert p.expansions < 20000
+
+
+@pytest.mark.parametrize("tol, expect", [
+    (None, {"xy_m": 0.25, "theta_rad": 0.25, "any_heading": False}),               # no key: a pose means a pose
+    ({"xy_m": 0.4}, {"xy_m": 0.4, "theta_rad": 0.25, "any_heading": False}),
+    ({"xy_m": 0.4, "any_heading": True}, {"xy_m": 0.4, "theta_rad": math.pi, "any_heading": True}),
+    ({"xy_m": 0.4, "theta_rad": 3.2}, {"xy_m": 0.4, "theta_rad": math.pi, "any_heading": True}),  # older clients
+])
+def test_a_serve_request_honours_the_goal_heading_by_default(lib, wall, tol, expect):
+    svc = Planner(lib, PlannerOptions(time_limit_s=10.0))
+    req = {"id": 1, "start": list(START), "goal": [12.0, 6.5, math.pi / 2]}
+    if tol is not None:
+        req["goal_tolerance"] = tol
+    r = handle_request(svc, req, {"wall": (wall, "wall.yaml")}, "wall")
+    assert r["status"] == "solved", r
+    doc = r["plan"]
+    assert doc["goal_tolerance"] == expect
+    if not expect["any_heading"]:
+        end = doc["steps"][-1]["end_pose"]
+        assert abs(math.remainder(end[2] - math.pi / 2, 2 * math.pi)) <= expect["theta_rad"] + 1e-9

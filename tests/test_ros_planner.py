@@ -152,8 +152,17 @@ def test_markers_draw_each_cycle_in_its_turn_sense(graph):
         assert math.hypot(m.points[0].x - st["start_pose"][0], m.points[0].y - st["start_pose"][1]) < 1e-6
         assert math.hypot(m.points[-1].x - st["end_pose"][0], m.points[-1].y - st["end_pose"][1]) < 1e-6
     tol = [m for m in ma.markers if m.ns.endswith("/goal_tolerance")][0]
-    r = [math.hypot(p.x - GOAL[0], p.y - GOAL[1]) for p in tol.points]
-    assert min(r) == pytest.approx(max(r), abs=1e-6) and max(r) == pytest.approx(doc["goal_tolerance"]["xy_m"], abs=1e-6)
+    pts = np.array([(p.x - GOAL[0], p.y - GOAL[1]) for p in tol.points])
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    xy = doc["goal_tolerance"]["xy_m"]
+    circle = pts[np.abs(r - xy) < 1e-6]
+    assert len(circle) >= 2 * 96                                   # the circle, as a line list
+    assert doc["goal_tolerance"]["any_heading"] is False           # the default: a goal pose means a pose
+    # the heading rays: from the goal, at goal theta +/- the heading tolerance
+    rays = pts[r > xy + 1e-6]
+    ang = sorted({round(math.remainder(math.atan2(y, x) - GOAL[2], 2 * math.pi), 6) for x, y in rays})
+    th = doc["goal_tolerance"]["theta_rad"]
+    assert ang == pytest.approx([-th, th], abs=1e-5)
 
 
 def occupied_cell_centre(grid: OccupancyGrid, near: tuple[float, float]) -> tuple[float, float]:
@@ -216,6 +225,20 @@ def test_parameters_are_declared_with_descriptions_and_checked(graph):
     assert planner.set_parameters([Parameter("weight", value=2.0)])[0].successful
     assert s.spin(lambda: (p := planner.setup.prepared) is not None and p.options.weight == 2.0, 30)
     assert planner.last_status["state"] == "ready"
+
+
+def test_the_goal_tolerance_parameters_default_to_a_pose_and_any_heading_is_asked_for():
+    from arcnav.errors import InputError
+    from arcnav.ros.params import PLANNER_PARAMS, goal_tolerance
+
+    defaults = {p.name: p.default for p in PLANNER_PARAMS}
+    assert defaults["goal_any_heading"] is False
+    assert goal_tolerance(defaults) == pytest.approx((0.25, 0.25))                  # Nav2's goal checker
+    assert goal_tolerance({**defaults, "goal_any_heading": True}) == (0.25, math.pi)
+    assert goal_tolerance({**defaults, "goal_tolerance_deg": 180.0}) == (0.25, math.pi)
+    assert goal_tolerance({**defaults, "goal_tolerance_deg": 30.0}) == pytest.approx((0.25, math.radians(30)))
+    with pytest.raises(InputError, match="goal_tolerance"):
+        goal_tolerance({**defaults, "goal_tolerance_xy_m": -1.0})
 
 
 def test_odom_goal_is_placed_by_the_fixed_transform():

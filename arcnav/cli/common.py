@@ -9,8 +9,9 @@ from typing import Any
 
 from arcnav.cli.args import parse_floats
 from arcnav.errors import InputError
+from arcnav.goal_tolerance import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, default_tolerance_text, tolerance_from_text
 
-__all__ = ["pose_flag", "tolerance_flag", "resolve_query", "library_flag", "check_planner", "check_k1", "spinner"]
+__all__ = ["pose_flag", "tolerance_flag", "GOAL_TOL_HELP", "resolve_query", "library_flag", "check_planner", "check_k1", "spinner"]
 
 
 def pose_flag(text: str, flag: str) -> tuple[float, float, float]:
@@ -19,12 +20,14 @@ def pose_flag(text: str, flag: str) -> tuple[float, float, float]:
     return x, y, math.radians(deg)
 
 
+#: The ``--goal-tol`` help of ``plan`` and ``run``: the default, and how to ask for any heading.
+GOAL_TOL_HELP = (f"Goal tolerance: position (m), heading (deg) [{default_tolerance_text()} (XY_M,any); "
+                 f"a map scenario's own when its goal is used]")
+
+
 def tolerance_flag(text: str, flag: str) -> tuple[float, float]:
-    """``XY_M,DEG`` -> ``(tol_xy_m, tol_theta_rad)`` (degrees above 180 mean any heading)."""
-    a, b = parse_floats(text, flag, 2, "XY_M,DEG")
-    if not (a > 0 and b > 0):
-        raise InputError(flag, f"tolerances must be positive, got {text!r}")
-    return a, math.radians(min(b, 180.0))
+    """``XY_M,DEG`` or ``XY_M,any`` -> ``(tol_xy_m, tol_theta_rad)`` (:func:`arcnav.goal_tolerance.tolerance_from_text`)."""
+    return tolerance_from_text(text, flag)
 
 
 def check_planner(planner: str) -> None:
@@ -48,7 +51,8 @@ def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, go
     """The planning :class:`~arcnav.planning.problem.Query` of the flags, the map's scenario filling in.
 
     ``--start`` / ``--goal`` default to the scenario's; ``--goal-tol`` to the
-    scenario's when the goal is the scenario's, else 0.25 m and any heading.
+    scenario's when the goal is the scenario's, else the default tolerance
+    (0.25 m and 0.25 rad, :mod:`arcnav.goal_tolerance`: a goal pose means a pose).
     Checks both poses against the map (:func:`arcnav.maps.validate_scenario`);
     raises :class:`InputError` naming the map or the flag.
     """
@@ -65,7 +69,7 @@ def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, go
     elif sc is not None and goal is None:
         tol_xy, tol_th = sc.goal_tol_xy_m, sc.goal_tol_theta_rad
     else:
-        tol_xy, tol_th = 0.25, math.pi
+        tol_xy, tol_th = DEFAULT_TOL_XY_M, DEFAULT_TOL_THETA_RAD
     validate_scenario(m, s, g, source=map_path)
     return Query(s, g, tol_xy, min(tol_th, math.pi))
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import typer
 
 from arcnav.cli.args import check_outputs, check_plan_flags
-from arcnav.cli.common import check_k1, check_planner, library_flag, resolve_query, spinner
+from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, library_flag, resolve_query, spinner
 from arcnav.textio import atomic_output, atomic_write_text
 
 
@@ -28,7 +28,7 @@ def register(app: typer.Typer) -> None:
         map_path: str = typer.Argument(..., metavar="MAP", help="Map file (ROS .yaml, Moving AI .map, .geojson, arcnav .yaml)."),
         start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose (m, m, deg); default: the map's scenario."),
         goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose (m, m, deg); default: the map's scenario."),
-        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg; 180 = any heading)."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help=GOAL_TOL_HELP),
         library: Path | None = typer.Option(None, "--library", metavar="FILE",
             help="Primitive library (default: the shipped robophysical one)."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME",

@@ -37,7 +37,7 @@ from typing import Any
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.common import check_planner, library_flag, resolve_query, spinner
+from arcnav.cli.common import GOAL_TOL_HELP, check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel", "mujoco")
@@ -66,7 +66,7 @@ def register(app: typer.Typer) -> None:
         map_path: str = typer.Argument(..., metavar="MAP", help="Planning map (any supported format)."),
         start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose; default: the map's scenario."),
         goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose; default: the map's scenario."),
-        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg)."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help=GOAL_TOL_HELP),
         library: Path | None = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: shipped)."),
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),

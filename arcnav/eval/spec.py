@@ -11,7 +11,7 @@ A spec is a YAML mapping (every path in it relative to the spec file; degrees on
       - maps/*.yaml                 #   arcnav / ROS / GeoJSON maps: their scenarios
       - {path: ../shared/maps-real/Berlin_0_256.map, resolution_m: 0.5, queries: 20}
       - {path: maps/wall_corner.yaml, world: maps/worlds/wall_corner_hidden.yaml}
-      - {path: my.yaml, start: [1, 1, 0], goal: [5, 4, 90], goal_tol: [0.3, 30]}
+      - {path: my.yaml, start: [1, 1, 0], goal: [5, 4, 90], goal_tol: [0.3, 30]}   # [0.3, any]: any heading
     seeds: 0-19                     # N, "A-B", or a list of both
     robots: [sim]                   # run: sim | mujoco
     libraries: [default]            # "default" (the shipped library) or files
@@ -37,6 +37,9 @@ A spec is a YAML mapping (every path in it relative to the spec file; degrees on
     tasks:                          # optional: a listed set instead of one product; each entry is a
       - {maps: [maps/forest.yaml], seeds: 0-4, turn_scale: 1.3}   # product of its own settings over the above
 
+A map entry's own ``start`` / ``goal`` query has the tolerance ``goal_tol`` (default 0.25 m and 0.25 rad, Nav2's
+goal checker: a goal pose means a pose; ``[0.3, any]`` or ``{xy_m: 0.3, any_heading: true}`` for any heading).
+
 Without ``tasks`` the spec is one product over every list; with it, each entry is a product of its
 own settings laid over the top-level ones. The flags (``--maps``, ``--seeds``, ...) lay over both.
 Tasks that come out the same (a lattice plan does not depend on the seed, a sim run not on a
@@ -55,6 +58,13 @@ from typing import Any
 
 from arcnav.errors import InputError
 from arcnav.eval.task import KINDS, MODES, ROBOTS, FileRef, Task, code_version, display_path, file_digest
+from arcnav.goal_tolerance import (
+    ANY_HEADING_WORD,
+    DEFAULT_TOL_THETA_RAD,
+    DEFAULT_TOL_XY_M,
+    tolerance_from_degrees,
+    tolerance_from_mapping,
+)
 
 __all__ = ["SPEC_FORMAT", "SPEC_VERSION", "MapEntry", "Sweep", "load_spec", "sweep_from_dict", "parse_seeds",
            "expand", "expand_each", "SETTINGS", "FLAGS", "flag_settings"]
@@ -228,11 +238,22 @@ def _pose_deg(v: Any, w: _Where) -> tuple[float, float, float]:
 
 
 def _tol_deg(v: Any, w: _Where) -> tuple[float, float]:
+    """``[xy_m, theta_deg]`` (``theta_deg`` a number or ``any``; 180 or more: any heading) or the mapping form
+    ``{xy_m, theta_rad, any_heading}`` (:mod:`arcnav.goal_tolerance`) -> ``(tol_xy_m, tol_theta_rad)``."""
+    if isinstance(v, Mapping):
+        try:
+            return tolerance_from_mapping(v, w.source)
+        except InputError as exc:
+            raise w.error(exc.message) from None
     vals = list(v) if isinstance(v, (list, tuple)) else _list(v)
     if len(vals) != 2:
-        raise w.error(f"expected [xy_m, theta_deg], got {v!r}")
-    a, b = (_num(x, w, lambda f: f > 0, "positive") for x in vals)
-    return a, math.radians(min(b, 180.0))
+        raise w.error(f"expected [xy_m, theta_deg] (theta_deg a number or 'any') or {{xy_m, theta_rad, any_heading}}, "
+                      f"got {v!r}")
+    a = _num(vals[0], w, lambda f: f > 0, "positive")
+    b = vals[1]
+    if not (isinstance(b, str) and b.strip().lower() == ANY_HEADING_WORD):
+        b = _num(b, w, lambda f: f > 0, "positive (or 'any')")
+    return tolerance_from_degrees(a, b, w.source, w.key)
 
 
 # name -> (parser, default, aliases)
@@ -549,7 +570,7 @@ def _queries_of(entry: MapEntry, path: Path, m: Any, lib: Any, lib_ref: FileRef,
 
     src = _display(path)
     if entry.start is not None and entry.goal is not None:
-        tol = entry.goal_tol or (0.25, math.pi)
+        tol = entry.goal_tol or (DEFAULT_TOL_XY_M, DEFAULT_TOL_THETA_RAD)  # a goal pose means a pose
         validate_scenario(m, entry.start, entry.goal, source=src)
         return [("custom", entry.start, entry.goal, tol[0], tol[1], False)]
     sel = s.get("queries", "all")

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from arcnav.errors import InputError, NoSolutionError
+from arcnav.goal_tolerance import ANY_HEADING_WORD, any_heading
 
 log = logging.getLogger(__name__)
 
@@ -222,7 +223,7 @@ def reproduce_command(t: Task) -> str:
     if not t.scenario_default:
         a += ["--start", ",".join([repr(t.start[0]), repr(t.start[1]), _deg(t.start[2])]),
               "--goal", ",".join([repr(t.goal[0]), repr(t.goal[1]), _deg(t.goal[2])]),
-              "--goal-tol", f"{t.tol_xy_m!r},{_deg(t.tol_theta_rad)}"]
+              "--goal-tol", f"{t.tol_xy_m!r},{ANY_HEADING_WORD if any_heading(t.tol_theta_rad) else _deg(t.tol_theta_rad)}"]
     if t.library.display != "default":
         a += ["--library", t.library.display]
     a += ["--planner", t.planner, "--time-limit", repr(float(t.time_limit_s))]

@@ -36,6 +36,7 @@ import numpy as np
 from arcnav import se2
 from arcnav.execution.robot_interface import Fault, Observation, Robot, ShutdownReport
 from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, step
+from arcnav.goal_tolerance import tolerance_to_mapping
 from arcnav.planning.goal import CHECK_SLACK
 from arcnav.planning.plan import plan_to_dict
 from arcnav.planning.problem import Query
@@ -103,7 +104,7 @@ def header_record(state: ExecState | None, env: ExecEnv, options: ExecutorOption
         "format": RUN_FORMAT, "version": RUN_VERSION, "type": "header",
         "map": env.map_name or env.map.source, "library": env.library_name, "planner": env.planner,
         "start": _f(q.start), "goal": _f(q.goal),
-        "goal_tolerance": {"xy_m": float(q.tol_xy_m), "theta_rad": float(q.tol_theta_rad)},
+        "goal_tolerance": tolerance_to_mapping(q.tol_xy_m, q.tol_theta_rad),
         "options": _f_map(options.as_dict()), "plan": plan_to_dict(state.plan) if state is not None else None,
         **(dict(extra) if extra else {}),
     }

@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.goal_tolerance import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M
+
 __all__ = ["Scenario", "Map"]
 
 
@@ -35,8 +37,8 @@ class Scenario:
 
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
-    goal_tol_xy_m: float = 0.25
-    goal_tol_theta_rad: float = float(np.pi)  # default: any heading at the goal
+    goal_tol_xy_m: float = DEFAULT_TOL_XY_M              # default: Nav2's goal checker (arcnav.goal_tolerance)
+    goal_tol_theta_rad: float = DEFAULT_TOL_THETA_RAD    # a goal pose means a pose; pi: any heading
     name: str = ""
     extra: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
+from arcnav.goal_tolerance import ANY_HEADING_RAD, DEFAULT_TOL_XY_M
 from arcnav.maps import raster
 from arcnav.maps._fields import check_resolution, read_text
 from arcnav.maps.model import Map, Scenario
@@ -195,6 +196,8 @@ def parse_scenarios(text: str, map_: Map, source: str) -> tuple[Scenario, ...]:
             Scenario(
                 start=(sxy[0], sxy[1], heading),
                 goal=(gxy[0], gxy[1], heading),
+                goal_tol_xy_m=DEFAULT_TOL_XY_M,
+                goal_tol_theta_rad=ANY_HEADING_RAD,  # a .scen goal is a cell: its heading is made up
                 name=f"b{bucket}-{index}",
                 extra={
                     "bucket": bucket,

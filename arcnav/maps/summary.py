@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from arcnav.goal_tolerance import any_heading
 from arcnav.maps.model import Map, Scenario
 from arcnav.maps.validate import scenario_to_dict
 
@@ -54,7 +55,7 @@ def _pose(p: tuple[float, float, float]) -> str:
 
 
 def _scenario_text(s: Scenario) -> str:
-    tol = "any heading" if s.goal_tol_theta_rad >= math.pi else f"{math.degrees(s.goal_tol_theta_rad):.0f} deg"
+    tol = "any heading" if any_heading(s.goal_tol_theta_rad) else f"{math.degrees(s.goal_tol_theta_rad):.0f} deg"
     name = f"'{s.name}' " if s.name else ""
     return f"{name}start {_pose(s.start)} -> goal {_pose(s.goal)}, tolerance {s.goal_tol_xy_m:g} m / {tol}"
 

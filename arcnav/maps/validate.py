@@ -14,6 +14,7 @@ import numpy as np
 import shapely
 
 from arcnav.errors import InputError
+from arcnav.goal_tolerance import ANY_HEADING_RAD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, any_heading
 from arcnav.maps._fields import check_keys, describe, get_mapping, number_list, positive
 from arcnav.maps.model import Map, Scenario
 from arcnav.se2 import PoseLike, wrap_angle
@@ -21,7 +22,7 @@ from arcnav.se2 import PoseLike, wrap_angle
 __all__ = ["validate_pose", "validate_scenario", "scenario_from_dict", "scenario_to_dict"]
 
 SCENARIO_KEYS = ("name", "start", "goal", "goal_tolerance")
-TOLERANCE_KEYS = ("xy_m", "theta_deg")
+TOLERANCE_KEYS = ("xy_m", "theta_deg", "any_heading")
 RASTER_FORMATS = ("ros", "movingai")
 
 
@@ -91,8 +92,9 @@ def _pose_deg(value: Any, source: str, where: str) -> tuple[float, float, float]
 def scenario_from_dict(doc: Any, source: str, where: str = "scenario", default_name: str = "") -> Scenario:
     """A :class:`Scenario` from ``{start: [x, y, deg], goal: [...], goal_tolerance: {xy_m, theta_deg}}``.
 
-    Degrees in the file, radians in the result. Missing tolerance: 0.25 m and
-    any heading; ``theta_deg >= 180`` also means any heading.
+    Degrees in the file, radians in the result. A missing tolerance (or key)
+    is the default, 0.25 m and 0.25 rad (:mod:`arcnav.goal_tolerance`);
+    ``any_heading: true`` or ``theta_deg >= 180`` means any heading.
     """
     d = get_mapping(doc, source, where)
     check_keys(d, SCENARIO_KEYS, source, where)
@@ -101,14 +103,24 @@ def scenario_from_dict(doc: Any, source: str, where: str = "scenario", default_n
             raise InputError(source, f"{where}: missing '{key}' ([x_m, y_m, theta_deg])")
     start = _pose_deg(d["start"], source, f"{where}.start")
     goal = _pose_deg(d["goal"], source, f"{where}.goal")
-    tol_xy, tol_th = 0.25, math.pi
+    tol_xy, tol_th = DEFAULT_TOL_XY_M, DEFAULT_TOL_THETA_RAD
     if d.get("goal_tolerance") is not None:
-        tol = get_mapping(d["goal_tolerance"], source, f"{where}.goal_tolerance")
-        check_keys(tol, TOLERANCE_KEYS, source, f"{where}.goal_tolerance")
+        tw = f"{where}.goal_tolerance"
+        tol = get_mapping(d["goal_tolerance"], source, tw)
+        check_keys(tol, TOLERANCE_KEYS, source, tw)
         if "xy_m" in tol:
-            tol_xy = positive(tol["xy_m"], source, f"{where}.goal_tolerance.xy_m")
+            tol_xy = positive(tol["xy_m"], source, f"{tw}.xy_m")
         if "theta_deg" in tol:
-            tol_th = min(math.pi, math.radians(positive(tol["theta_deg"], source, f"{where}.goal_tolerance.theta_deg")))
+            tol_th = min(ANY_HEADING_RAD, math.radians(positive(tol["theta_deg"], source, f"{tw}.theta_deg")))
+        ask = tol.get("any_heading")
+        if ask is not None:
+            if not isinstance(ask, bool):
+                raise InputError(source, f"{tw}.any_heading must be true or false, got {describe(ask)}")
+            if "theta_deg" in tol and ask != any_heading(tol_th):
+                raise InputError(source, f"{tw}: any_heading {str(ask).lower()} contradicts theta_deg "
+                                         f"{tol['theta_deg']} (leave one out)")
+            if ask:
+                tol_th = ANY_HEADING_RAD
     name = d.get("name", default_name)
     if not isinstance(name, str):
         raise InputError(source, f"{where}.name must be text, got {describe(name)}")
@@ -123,7 +135,8 @@ def scenario_to_dict(s: Scenario, degrees: bool = False) -> Mapping[str, Any]:
         "name": s.name,
         "start": [s.start[0], s.start[1], conv(s.start[2])],
         "goal": [s.goal[0], s.goal[1], conv(s.goal[2])],
-        "goal_tolerance": {"xy_m": s.goal_tol_xy_m, key: conv(s.goal_tol_theta_rad)},
+        "goal_tolerance": {"xy_m": s.goal_tol_xy_m, key: conv(s.goal_tol_theta_rad),
+                           "any_heading": any_heading(s.goal_tol_theta_rad)},
     }
     extra = {k: (list(v) if isinstance(v, tuple) else v) for k, v in s.extra.items()}
     if extra:

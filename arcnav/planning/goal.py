@@ -2,7 +2,14 @@
 
 :class:`GoalRegion` is the one goal test of arcnav: ``contains(pose)`` is the
 pose within ``tol_xy_m`` of the goal position and, unless the heading is free
-(``tol_theta_rad >= pi``), within ``tol_theta_rad`` of the goal heading.
+(``tol_theta_rad >= pi``, :attr:`GoalRegion.any_heading`), within
+``tol_theta_rad`` of the goal heading.
+
+The default tolerance (:data:`DEFAULT_TOL_XY_M`, :data:`DEFAULT_TOL_THETA_RAD`:
+0.25 m and 0.25 rad, Nav2's goal checker) and the parsers of its text and
+mapping forms that every front end uses live in the numpy-free
+:mod:`arcnav.goal_tolerance` (the map readers and the CLI's ``--help``
+import them) and are re-exported here.
 
 Two named margins, each for one reason:
 
@@ -30,9 +37,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.goal_tolerance import (
+    ANY_HEADING_RAD,
+    DEFAULT_TOL_THETA_RAD,
+    DEFAULT_TOL_XY_M,
+    any_heading,
+    tolerance_from_degrees,
+    tolerance_from_mapping,
+    tolerance_from_text,
+    tolerance_text,
+    tolerance_to_mapping,
+)
 from arcnav.se2 import PoseLike
 
-__all__ = ["SEARCH_MARGIN", "CHECK_SLACK", "GoalRegion"]
+__all__ = ["SEARCH_MARGIN", "CHECK_SLACK", "GoalRegion", "DEFAULT_TOL_XY_M", "DEFAULT_TOL_THETA_RAD",
+           "ANY_HEADING_RAD", "tolerance_from_degrees", "tolerance_from_text", "tolerance_from_mapping",
+           "tolerance_to_mapping", "tolerance_text"]
 
 SEARCH_MARGIN = 0.98  # planners aim at this fraction of the goal tolerance (module doc)
 CHECK_SLACK = 1e-9    # rounding allowance of a finished plan's goal check (m, rad)
@@ -40,15 +60,16 @@ CHECK_SLACK = 1e-9    # rounding allowance of a finished plan's goal check (m, r
 
 @dataclass(frozen=True)
 class GoalRegion:
-    """Goal ``[x, y, theta]`` (m, rad) and tolerances; ``tol_theta_rad >= pi`` means any heading."""
+    """Goal ``[x, y, theta]`` (m, rad) and tolerances (default 0.25 m, 0.25 rad); ``tol_theta_rad >= pi``: any heading."""
 
     goal: tuple[float, float, float]
-    tol_xy_m: float
-    tol_theta_rad: float = math.pi
+    tol_xy_m: float = DEFAULT_TOL_XY_M
+    tol_theta_rad: float = DEFAULT_TOL_THETA_RAD
 
     @property
     def any_heading(self) -> bool:
-        return self.tol_theta_rad >= math.pi
+        """Whether every heading is accepted (the one test: :func:`arcnav.goal_tolerance.any_heading`)."""
+        return any_heading(self.tol_theta_rad)
 
     def contains(self, pose: PoseLike, slack: float = 0.0) -> bool:
         """Whether ``pose`` is within the tolerance (plus ``slack``)."""
@@ -87,3 +108,11 @@ class GoalRegion:
 
     def as_tuple(self) -> tuple[Any, float, float]:
         return self.goal, self.tol_xy_m, self.tol_theta_rad
+
+    def tolerance_text(self) -> str:
+        """``0.25 m, 14.3 deg`` or ``0.25 m, any heading`` (:func:`arcnav.goal_tolerance.tolerance_text`)."""
+        return tolerance_text(self.tol_xy_m, self.tol_theta_rad)
+
+    def error(self, pose: PoseLike) -> tuple[float, float]:
+        """``(m, rad)``: how far ``pose`` is from the goal position, and from the goal heading (absolute)."""
+        return self.distance_m(pose), abs(float(se2.angle_diff(pose[2], self.goal[2])))

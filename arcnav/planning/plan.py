@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.arrays import readonly
+from arcnav.goal_tolerance import tolerance_to_mapping
 from arcnav.primitives.control import FORWARD, Control, Direction
 from arcnav.primitives.interpolation import (
     A3_EXACT_TOL_DEG,
@@ -175,7 +176,7 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "format": "arcnav.plan", "version": 1, "status": "solved",
         "map": plan.map, "library": plan.library, "planner": plan.planner,
         "start": [float(v) for v in plan.start], "goal": [float(v) for v in plan.goal],
-        "goal_tolerance": {"xy_m": float(plan.goal_tol_xy_m), "theta_rad": float(plan.goal_tol_theta_rad)},
+        "goal_tolerance": tolerance_to_mapping(plan.goal_tol_xy_m, plan.goal_tol_theta_rad),
         "steps": [s.as_dict() for s in plan.steps],
         "path": [[float(v) for v in p] for p in plan.path],
         "cycles": int(plan.cycles), "length_m": float(plan.length_m),

@@ -143,7 +143,7 @@ def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tup
 
 def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
     goal = np.array(q.goal, dtype=float)
-    if q.tol_theta_rad >= math.pi:  # any heading: aim along the start-goal line
+    if q.region.any_heading:  # any heading: aim along the start-goal line
         goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
     budget = max(0.01, t_end - time.perf_counter())
     cycles = ctx.cycles

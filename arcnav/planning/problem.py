@@ -46,7 +46,7 @@ from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.planning.analytic import FineTable
 from arcnav.planning.costs import CostModel
-from arcnav.planning.goal import GoalRegion
+from arcnav.planning.goal import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
 from arcnav.planning.prep import Prep, prepared, shared_footprints
 from arcnav.planning.smooth import RunGrid
@@ -63,12 +63,13 @@ __all__ = ["Query", "PlannerOptions", "Successors", "PlanningContext", "risk_mar
 
 @dataclass(frozen=True)
 class Query:
-    """Start and goal ``[x, y, theta]`` (m, rad) and the goal tolerance."""
+    """Start and goal ``[x, y, theta]`` (m, rad) and the goal tolerance (default 0.25 m and 0.25 rad: a goal
+    pose means a pose; ``tol_theta_rad = pi`` for any heading, :mod:`arcnav.goal_tolerance`)."""
 
     start: tuple[float, float, float]
     goal: tuple[float, float, float]
-    tol_xy_m: float = 0.25
-    tol_theta_rad: float = math.pi
+    tol_xy_m: float = DEFAULT_TOL_XY_M
+    tol_theta_rad: float = DEFAULT_TOL_THETA_RAD
 
     def __post_init__(self) -> None:
         s = tuple(float(v) for v in self.start)

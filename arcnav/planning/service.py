@@ -32,6 +32,7 @@ from typing import Any
 
 from arcnav.cache import DiskCache
 from arcnav.errors import InputError
+from arcnav.goal_tolerance import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, tolerance_from_mapping
 from arcnav.maps.model import Map
 from arcnav.planning.plan import Plan
 from arcnav.planning.prep import PREP_OPTION_FIELDS, Prep
@@ -122,12 +123,15 @@ class Planner:
         self._contexts.move_to_end((key, base))
         return ctx if ctx.opts == opts else ctx.with_options(opts)
 
-    def plan(self, m: Map, start: PoseLike, goal: PoseLike, tol_xy_m: float = 0.25, tol_theta_rad: float = math.pi,
+    def plan(self, m: Map, start: PoseLike, goal: PoseLike, tol_xy_m: float = DEFAULT_TOL_XY_M,
+             tol_theta_rad: float = DEFAULT_TOL_THETA_RAD,
              planner: str = "lattice", options: PlannerOptions | None = None, map_name: str = "",
              key: Hashable | None = None, **option_changes: Any) -> Plan:
         """Plan from ``start`` to ``goal`` on ``m`` (raises NoSolutionError / InputError like ``plan_query``).
 
-        ``option_changes`` override fields of the options for this request (for example ``time_limit_s``).
+        The tolerance defaults to 0.25 m and 0.25 rad (a goal pose means a pose); ``tol_theta_rad = pi``
+        for any heading. ``option_changes`` override fields of the options for this request (for example
+        ``time_limit_s``).
         """
         from arcnav.planning.planner import plan_query  # noqa: PLC0415  (imports the OMPL adapter)
 
@@ -195,13 +199,8 @@ def handle_request(planner: Planner, req: Any, maps: Mapping[str, tuple[Map, str
             raise InputError("map", f"unknown map {name!r} (this service has {', '.join(sorted(maps))})")
         m, map_name = maps[name]
         start, goal = _request_pose(req, "start"), _request_pose(req, "goal")
-        tol = req.get("goal_tolerance", {"xy_m": 0.25, "theta_rad": math.pi})
-        if not isinstance(tol, Mapping) or not {"xy_m", "theta_rad"} >= set(tol):
-            raise InputError("goal_tolerance", "must be {\"xy_m\": ..., \"theta_rad\": ...}")
-        tol_xy = float(tol.get("xy_m", 0.25))
-        tol_th = float(tol.get("theta_rad", math.pi))
-        if not (tol_xy > 0 and tol_th > 0 and math.isfinite(tol_xy) and math.isfinite(tol_th)):
-            raise InputError("goal_tolerance", f"must be positive, got {dict(tol)!r}")
+        # {"xy_m", "theta_rad", "any_heading"}, each optional: default 0.25 m and 0.25 rad
+        tol_xy, tol_th = tolerance_from_mapping(req.get("goal_tolerance"), "goal_tolerance")
         changes: dict[str, Any] = {}
         for k in ("time_limit_s", "weight", "risk_k", "k1"):
             if k in req:

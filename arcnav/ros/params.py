@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from arcnav.errors import InputError
+from arcnav.goal_tolerance import ANY_HEADING_WORD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, tolerance_from_degrees
 from arcnav.planning.problem import PlannerOptions
 
 __all__ = ["Param", "PLANNER_PARAMS", "FRAME_PARAMS", "declare", "read", "validator", "planner_options",
@@ -72,9 +73,13 @@ PLANNER_PARAMS: tuple[Param, ...] = (
           choices=("lattice", "ompl-rrt", "ompl-kpiece", "ompl-est", "ompl-sst", "ompl-rrtconnect", "ompl-rrtstar")),
     Param("resolution_m", 0.0, "Raster the planner checks against (m per cell); 0: the OccupancyGrid's own. A larger "
                                "value re-rasterises conservatively (prepares faster, plans more cautiously).", lo=0.0),
-    Param("goal_tolerance_xy_m", 0.25, "Goal position tolerance (m), as --goal-tol XY_M.", lo=1e-3),
-    Param("goal_tolerance_deg", 180.0, "Goal heading tolerance (deg; 180 = any heading), as --goal-tol ..,DEG.",
-          lo=0.1, hi=180.0),
+    Param("goal_tolerance_xy_m", DEFAULT_TOL_XY_M, "Goal position tolerance (m), as --goal-tol XY_M (default 0.25, "
+                                                  "Nav2's xy_goal_tolerance).", lo=1e-3),
+    Param("goal_tolerance_deg", math.degrees(DEFAULT_TOL_THETA_RAD),
+          "Goal heading tolerance (deg), as --goal-tol ..,DEG (default 14.3 = 0.25 rad, Nav2's yaw_goal_tolerance; "
+          "180 = any heading).", lo=0.1, hi=180.0),
+    Param("goal_any_heading", False, "Accept any heading at the goal (as --goal-tol ..,any); default false: a goal "
+                                     "pose means a pose."),
     Param("risk", 0.0, "Clearance margin of K sigma of one cycle's deviation (library sigma), as --risk.", lo=0.0),
     Param("time_limit_s", 5.0, "Planning time limit per (re)plan (s), as --time-limit.", lo=1e-3, hi=3600.0),
     Param("weight", 1.5, "Weighted A* weight (>= 1; 1 = optimal within the lattice), as --weight.", lo=1.0, hi=100.0),
@@ -127,8 +132,9 @@ def planner_options(values: Mapping[str, Any]) -> PlannerOptions:
 
 
 def goal_tolerance(values: Mapping[str, Any]) -> tuple[float, float]:
-    """``(xy_m, theta_rad)`` of the tolerance parameters (180 deg and more: any heading)."""
-    return float(values["goal_tolerance_xy_m"]), math.radians(min(float(values["goal_tolerance_deg"]), 180.0))
+    """``(xy_m, theta_rad)`` of the tolerance parameters (``goal_any_heading`` or 180 deg and more: any heading)."""
+    theta: Any = ANY_HEADING_WORD if values.get("goal_any_heading", False) else float(values["goal_tolerance_deg"])
+    return tolerance_from_degrees(float(values["goal_tolerance_xy_m"]), theta, "parameter goal_tolerance")
 
 
 def frames_of(values: Mapping[str, Any]) -> Any:

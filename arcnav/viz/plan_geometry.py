@@ -282,7 +282,7 @@ def plan_geometry(plan: Mapping[str, Any], library: PrimitiveLibrary,
         raise ValueError(f"plan 'path' must be a non-empty list of [x, y, theta], got shape {path.shape}")
     tol = plan.get("goal_tolerance") or {}
     tol_xy = float(tol.get("xy_m", 0.0))
-    tol_th = float(tol.get("theta_rad", np.pi))
+    tol_th = np.pi if tol.get("any_heading") else float(tol.get("theta_rad", np.pi))
     n = len(steps)
     try:
         step_starts = np.array([s["start_pose"] for s in steps], dtype=float).reshape(n, 3)

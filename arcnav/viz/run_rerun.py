@@ -43,7 +43,6 @@ stopped the cycle, else ``pose_at_contact``). The disc the executor added is
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -54,6 +53,7 @@ import shapely
 from numpy.typing import NDArray
 
 from arcnav import se2
+from arcnav.goal_tolerance import tolerance_text
 from arcnav.maps.model import Map
 from arcnav.planning.plan import plan_to_dict
 from arcnav.primitives.library import PrimitiveLibrary
@@ -329,7 +329,7 @@ def _legend(m: Map, true_map: Map | None, result: Any, n: int, radius_m: float, 
     err = fin.get("true_error") or fin.get("final_error") or {}
     which = "true pose" if fin.get("true_error") else "estimate"
     err_s = f"; final error {float(err['xy_m']):.2f} m ({which})" if err else ""
-    tol = f"{tol_xy_m:g} m" + (f", {math.degrees(tol_theta_rad):.0f} deg" if tol_theta_rad < math.pi else "")
+    tol = tolerance_text(tol_xy_m, tol_theta_rad)
     outcome = str(fin.get("status", "?"))
     if "success" in fin:
         outcome += " (a success)" if fin["success"] else " (not a success)"
