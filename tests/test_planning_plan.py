@@ -16,6 +16,7 @@ from arcnav.planning.plan import (
     PlanStep,
     cycle_track,
     make_steps,
+    plan_figures,
     plan_path,
     plan_summary,
     plan_to_dict,
@@ -119,3 +120,40 @@ def test_plan_is_frozen(lib):
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.planner = "x"  # type: ignore[misc]
     assert isinstance(steps[0], PlanStep)
+
+
+def test_travelled_length_is_the_sum_of_the_arc_lengths_and_the_duration_cycles_x_period(lib):
+    """Oracle: r |dtheta| of each entry's own displacement (arc_parameters' rule, computed here with the
+    chord formula), and the library's gait period; an A3 between entries is linear in A3."""
+    def arc(p):
+        chord = math.hypot(p.dx_m, p.dy_m)
+        if abs(p.dtheta_rad) < 1e-9:
+            return chord
+        return chord / (2 * abs(math.sin(p.dtheta_rad / 2))) * abs(p.dtheta_rad)
+
+    ctrls = [(12.0, 0.0, "forward")] * 3 + [(0.0, 0.0, "backward")] * 2
+    steps = make_steps(lib, (0.0, 0.0, 0.0), ctrls)
+    f = plan_figures(lib, steps)
+    expect = sum(arc(lib.by_id(st.primitive)) for st in steps)
+    assert f["travelled_m"] == pytest.approx(expect, rel=1e-9)
+    assert f["duration_s"] == 5 * lib.period_s and f["gait_period_s"] == lib.period_s
+    # between two entries: linear in A3
+    (lo, hi) = sorted((p for p in lib.select(0.0, "forward")), key=lambda p: p.a3_deg)[:2]
+    mid = make_steps(lib, (0.0, 0.0, 0.0), [(0.5 * (lo.a3_deg + hi.a3_deg), 0.0, "forward")])
+    assert plan_figures(lib, mid)["travelled_m"] == pytest.approx(0.5 * (arc(lo) + arc(hi)), rel=1e-9)
+    assert plan_figures(lib, ())["travelled_m"] == 0.0
+
+
+def test_backward_cycles_goal_error_and_the_summary_note(lib):
+    steps = make_steps(lib, (0.0, 0.0, 0.0), [(0.0, 0.0, "forward")] * 2 + [(0.0, 0.0, "backward")] * 3)
+    plan = dataclasses.replace(_plan(lib, steps), goal=(0.5, 0.2, 0.3), goal_tol_theta_rad=0.25)
+    assert plan.backward_cycles == 3
+    end = steps[-1].end_pose
+    assert plan.goal_error == pytest.approx((math.hypot(end[0] - 0.5, end[1] - 0.2), abs(end[2] - 0.3)))
+    text = plan_summary(plan)
+    assert "note: 3 of 5 cycles backward (the antennae face forward: the robot is blind walking backward)" in text
+    assert "backward cycles 3" in text and "(tolerance 0.25 m, 14.3 deg)" in text
+    d = plan_to_dict(plan)
+    assert d["backward_cycles"] == 3 and d["goal_error"]["xy_m"] == pytest.approx(plan.goal_error[0])
+    fwd = _plan(lib, steps[:2])
+    assert fwd.backward_cycles == 0 and "blind" not in plan_summary(fwd)

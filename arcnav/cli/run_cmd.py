@@ -185,8 +185,9 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
+    from arcnav.goal_tolerance import tolerance_text  # noqa: PLC0415
     from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
-    from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
+    from arcnav.planning.plan import backward_note, plan_to_dict  # noqa: PLC0415
     from arcnav.planning.planner import plan_query  # noqa: PLC0415
     from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.signals import Interrupted  # noqa: PLC0415
@@ -262,7 +263,13 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     except InputError as exc:
         unplanned("error", f"the robot could not be prepared: {exc.one_line()}")
         raise
-    typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
+    st = plan.stats
+    typer.echo(f"initial plan: {plan.cycles} cycles, travelled {float(st.get('travelled_m', math.nan)):.2f} m in "
+               f"{float(st.get('duration_s', math.nan)):.0f} s (body path {plan.length_m:.2f} m), goal tolerance "
+               f"{tolerance_text(plan.goal_tol_xy_m, plan.goal_tol_theta_rad)}, planned in {plan.planning_time_s:.3f} s")
+    note = backward_note(plan.cycles, plan.backward_cycles)
+    if note:
+        typer.echo(f"note: {note}")
 
     def on_cycle(rec: Mapping[str, Any], st: Any) -> None:
         est = rec["estimate"]

@@ -6,6 +6,16 @@ search statistics. :func:`plan_to_dict` writes exactly the ``arcnav.plan``
 version 1 document of ``../shared/docs/formats.md`` (plus a few extra fields);
 :func:`plan_summary` is the short text a person reads.
 
+Honest figures (:func:`plan_figures`, which the planner puts in ``stats``):
+``travelled_m`` is the sum of the cycles' arc lengths (each library entry's
+``arc_length_m``: ``r |dtheta|``, or the displacement of a straight cycle;
+linear in A3 between entries, like the displacement), ``duration_s`` the
+cycles times the gait period (``gait.period_s`` of the library). The length
+of the undulating body's reference-point polyline (``length_m``, the plan
+format's field) is 1.4-1.6 x that and is labelled "body path" in the
+summary. ``backward_cycles`` and the final goal error
+(:attr:`Plan.goal_error`, position m and heading rad) need only the plan.
+
 Step poses come from :func:`step_poses`: the step's start pose composed with
 the primitive's pose track over the cycle; a continuous A3 between library
 entries interpolates the two neighbouring tracks linearly (the plan format's
@@ -25,13 +35,15 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.arrays import readonly
-from arcnav.goal_tolerance import tolerance_to_mapping
-from arcnav.primitives.control import FORWARD, Control, Direction
+from arcnav.goal_tolerance import tolerance_text, tolerance_to_mapping
+from arcnav.planning.goal import GoalRegion
+from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.interpolation import (
     A3_EXACT_TOL_DEG,
     LibraryIndex,
     cycle_track,
     displacement,
+    neighbours,
 )
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.se2 import PoseLike
@@ -44,6 +56,9 @@ __all__ = [
     "plan_path",
     "plan_to_dict",
     "plan_summary",
+    "plan_figures",
+    "step_travelled_m",
+    "backward_note",
     "rle_sequence",
 ]
 
@@ -103,6 +118,21 @@ def step_poses(lib: PrimitiveLibrary | LibraryIndex, step: PlanStep) -> NDArray[
     return poses
 
 
+def step_travelled_m(lib: PrimitiveLibrary | LibraryIndex, step: PlanStep) -> float:
+    """The arc length of one cycle (m): its library entry's ``arc_length_m``; between entries linear in A3."""
+    lo, hi, t = neighbours(lib, step.a3_deg, step.k1, step.direction)
+    return float((1.0 - t) * lo.arc_length_m + t * hi.arc_length_m)
+
+
+def plan_figures(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep]) -> dict[str, float]:
+    """``travelled_m`` (the sum of the cycles' arc lengths), ``duration_s`` (cycles x the gait period) and
+    ``gait_period_s`` of ``steps`` walked with ``lib`` (module doc)."""
+    library = lib.lib if isinstance(lib, LibraryIndex) else lib
+    period_s = float(library.period_s)
+    return {"travelled_m": float(sum(step_travelled_m(lib, st) for st in steps)),
+            "duration_s": len(steps) * period_s, "gait_period_s": period_s}
+
+
 def plan_path(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep], start: PoseLike) -> NDArray[np.float64]:
     """The world path ``(N, 3)``: every step's poses, joints not repeated."""
     if not steps:
@@ -160,6 +190,21 @@ class Plan:
         return float(np.hypot(d[:, 0], d[:, 1]).sum()) if len(d) else 0.0
 
     @property
+    def backward_cycles(self) -> int:
+        """How many cycles walk backward (the antennae are on the head: backward, the robot is blind)."""
+        return sum(1 for s in self.steps if s.direction is BACKWARD)
+
+    @property
+    def end_pose(self) -> tuple[float, float, float]:
+        """The pose the plan ends at (the start when it has no step)."""
+        return self.steps[-1].end_pose if self.steps else self.start
+
+    @property
+    def goal_error(self) -> tuple[float, float]:
+        """``(m, rad)``: how far the end pose is from the goal position, and from the goal heading (absolute)."""
+        return GoalRegion(self.goal, self.goal_tol_xy_m, self.goal_tol_theta_rad).error(self.end_pose)
+
+    @property
     def direction_changes(self) -> int:
         dirs = [s.direction for s in self.steps]
         return sum(1 for a, b in itertools.pairwise(dirs) if a != b)
@@ -182,6 +227,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
         "cycles": int(plan.cycles), "length_m": float(plan.length_m),
         "planning_time_s": float(plan.planning_time_s), "expansions": int(plan.expansions),
         "direction_changes": int(plan.direction_changes),
+        "backward_cycles": int(plan.backward_cycles),
+        "goal_error": {"xy_m": plan.goal_error[0], "theta_rad": plan.goal_error[1]},
     }
     for k, v in plan.stats.items():
         if k not in out:
@@ -214,11 +261,31 @@ def rle_sequence(steps: Sequence[PlanStep]) -> str:
     return ", ".join(f"{lab} x{n}" for lab, n in runs)
 
 
+def backward_note(cycles: int, backward_cycles: int) -> str | None:
+    """The note a plan that walks backward carries (None when it walks forward only)."""
+    if backward_cycles <= 0:
+        return None
+    return (f"{backward_cycles} of {cycles} cycles backward (the antennae face forward: the robot is blind "
+            f"walking backward)")
+
+
 def plan_summary(plan: Plan) -> str:
-    """A few lines a person reads: cycles, length, time, the RLE gait sequence."""
+    """A few lines a person reads: cycles, distance travelled and duration, the body's path, the goal
+    reached and its tolerance, time, the RLE gait sequence, and a note when the plan walks backward."""
+    st = plan.stats
+    walk = f"{plan.cycles} cycles"
+    if st.get("travelled_m") is not None:
+        walk += f", travelled {float(st['travelled_m']):.2f} m"
+    if st.get("duration_s") is not None:
+        walk += f" in {float(st['duration_s']):.0f} s"
+        if st.get("gait_period_s") is not None:
+            walk += f" ({float(st['gait_period_s']):g} s per cycle)"
+    err_m, err_rad = plan.goal_error
     lines = [
-        f"planner {plan.planner}: {plan.cycles} cycles, {plan.length_m:.2f} m, "
+        f"planner {plan.planner}: {walk}; body path {plan.length_m:.2f} m; "
         f"planned in {plan.planning_time_s:.3f} s ({plan.expansions} expansions)",
+        f"goal error {err_m:.3f} m, {np.degrees(err_rad):.1f} deg "
+        f"(tolerance {tolerance_text(plan.goal_tol_xy_m, plan.goal_tol_theta_rad)})",
     ]
     extra = []
     if "min_clearance_m" in plan.stats and plan.stats["min_clearance_m"] is not None:
@@ -226,6 +293,10 @@ def plan_summary(plan: Plan) -> str:
     extra.append(f"direction changes {plan.direction_changes}")
     if "risk_k" in plan.stats:
         extra.append(f"risk {float(plan.stats['risk_k']):g} sigma (margin {float(plan.stats.get('risk_margin_m', 0.0)):.3f} m)")
+    extra.append(f"backward cycles {plan.backward_cycles}")
     lines.append(", ".join(extra))
     lines.append("gaits: " + (rle_sequence(plan.steps) or "(none: start is within the goal tolerance)"))
+    note = backward_note(plan.cycles, plan.backward_cycles)
+    if note:
+        lines.append(f"note: {note}")
     return "\n".join(lines)

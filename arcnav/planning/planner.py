@@ -42,7 +42,7 @@ from arcnav.planning.lattice import (
     build_heuristic,
     lattice_search,
 )
-from arcnav.planning.plan import Plan, make_steps, plan_path
+from arcnav.planning.plan import Plan, make_steps, plan_figures, plan_path
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
@@ -208,6 +208,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         "weight": float(ctx.opts.weight) if planner == "lattice" else None,
         "heuristic_time_s": float(info.get("heuristic_time_s", 0.0)),
         "turn_flips": turn_flips(ctrls),
+        **plan_figures(ctx.index, steps),  # travelled_m, duration_s, gait_period_s
     }
     for k in ("smooth_time_s", "smooth_evaluations", "smooth_stopped", "raw_cycles", "raw_turn_flips"):
         if k in info:
@@ -223,6 +224,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
             log.warning("smoothed plan fails verification (%s); keeping the search's plan", rep.problems[0])
             steps = make_steps(ctx.index, q.start, raw_ctrls)
             stats["turn_flips"] = turn_flips(raw_ctrls)
+            stats.update(plan_figures(ctx.index, steps))
             stats["smooth_time_s"] = None
             plan = plan.replace(steps=steps, path=plan_path(ctx.index, steps, q.start), stats=stats)
             rep = verify_plan(plan, ctx)

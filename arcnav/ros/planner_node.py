@@ -47,7 +47,7 @@ from visualization_msgs.msg import MarkerArray
 
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.maps.model import Map
-from arcnav.planning.plan import plan_to_dict
+from arcnav.planning.plan import backward_note, plan_to_dict
 from arcnav.ros import convert
 from arcnav.ros.params import FRAME_PARAMS, PLANNER_PARAMS, Param, declare, frames_of, goal_tolerance, planner_options, read, validator
 from arcnav.ros.planning import Libraries, PlanningSetup
@@ -230,10 +230,12 @@ class PlannerNode(MapGoalHandover, Node):
         self.pub_markers.publish(convert.plan_markers(doc, prep.library, frames.map, stamp,
                                                       footprints=self.setup.footprints(prep, plan)))
         self.pub_json.publish(String(data=json.dumps(doc)))
-        self._status("solved", f"goal {goal_seq}: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in "
-                               f"{plan.planning_time_s:.3f} s", goal_seq=goal_seq, goal=list(gfix.pose),
+        note = backward_note(plan.cycles, plan.backward_cycles)
+        self._status("solved", f"goal {goal_seq}: {plan.cycles} cycles, travelled {doc.get('travelled_m', 0.0):.2f} m "
+                               f"(body path {plan.length_m:.2f} m), planned in {plan.planning_time_s:.3f} s"
+                               + (f"; {note}" if note else ""), goal_seq=goal_seq, goal=list(gfix.pose),
                      start=list(start.pose), cycles=plan.cycles, planning_time_s=plan.planning_time_s,
-                     service_time_s=latency)
+                     service_time_s=latency, backward_cycles=plan.backward_cycles)
 
     # -- status ------------------------------------------------------------------------------------
     def _status(self, state: str, message: str, **extra: Any) -> None:
