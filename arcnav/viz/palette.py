@@ -50,6 +50,8 @@ TURN_STRAIGHT: RGBA = (0, 150, 105, 255)
 # -- plans --------------------------------------------------------------------
 #: The thin line under the arcs (seen only where an arc is missing).
 PATH: RGBA = (60, 60, 60, 255)
+#: The dashes laid over a cycle walked backward (the robot is blind walking backward).
+BACKWARD: RGBA = (255, 255, 255, 235)
 #: Plans the executor replaced.
 PLAN_PAST: RGBA = (150, 150, 150, 170)
 #: The body footprint a plan sweeps in a cycle.

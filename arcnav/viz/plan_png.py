@@ -18,15 +18,16 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, Patch
+from matplotlib.patches import Circle, Patch, Wedge
 from PIL import Image
 
+from arcnav.goal_tolerance import any_heading, tolerance_text
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.viz import palette as pal
 from arcnav.viz.plan_geometry import geometry_rings, plan_geometry
 
-__all__ = ["plan_figure", "render_plan_png", "occupancy_display"]
+__all__ = ["plan_figure", "render_plan_png", "occupancy_display", "BACKWARD_DASHES"]
 
 log = logging.getLogger(__name__)
 
@@ -40,6 +41,8 @@ _C_PATH = pal.hex_color(pal.PATH)
 _C_FOOT = pal.hex_color(pal.FOOTPRINT)
 _C_START = pal.hex_color(pal.START)
 _C_GOAL = pal.hex_color(pal.GOAL)
+#: The dash pattern (in line widths) of a cycle walked backward: the robot is blind walking backward.
+BACKWARD_DASHES = (0.0, (2.4, 1.4))
 _C_TURN = {sense: pal.hex_color(c) for sense, c in (("ccw", pal.TURN_CCW), ("cw", pal.TURN_CW),
                                                      ("straight", pal.TURN_STRAIGHT))}
 
@@ -73,9 +76,13 @@ def plan_figure(
     start (light; the swept footprint of the step's primitive when
     ``footprints`` maps primitive ids to shapely polygons in the start body
     frame, else the bulk rectangle), the path drawn as its cycles' arcs coloured
-    by turn sense (:mod:`arcnav.viz.palette`) with a dot at each cycle start,
-    start and goal arrows and the goal tolerance circle; axes in metres,
-    title with the cycle count and length. The one axes is ``fig.axes[0]``.
+    by turn sense (:mod:`arcnav.viz.palette`), dashed where the cycle walks
+    backward (:data:`BACKWARD_DASHES`), with a dot at each cycle start, start
+    and goal arrows, the goal tolerance circle and (unless any heading is
+    accepted) its heading wedge about the goal arrow; axes in metres, title
+    with the cycle count, the distance travelled (when the plan has
+    ``travelled_m``), the body's path length and the backward cycles. The one
+    axes is ``fig.axes[0]``.
     """
     geo = plan_geometry(plan, library, footprints)
     fig = Figure(figsize=size_in, dpi=dpi, layout="constrained")
@@ -94,7 +101,9 @@ def plan_figure(
     ax.plot(geo.path[:, 0], geo.path[:, 1], "-", color=_C_PATH, lw=0.6, zorder=4)
     senses = [pal.turn_sense(a, d, t) for a, d, t in zip(geo.a3_deg, geo.directions, geo.turn_rad, strict=True)]
     if geo.n_steps:
+        back = [d == "backward" for d in geo.directions]
         ax.add_collection(LineCollection(list(geo.arcs), colors=[_C_TURN[t] for t in senses], linewidths=2.2,
+                                         linestyles=[BACKWARD_DASHES if b else "solid" for b in back],
                                          capstyle="butt", zorder=4.5))
         ax.plot(geo.step_starts[:, 0], geo.step_starts[:, 1], "o", color=_C_PATH, ms=2.0, zorder=4.6)
     arrow_m = max(0.6 * library.body_length_m, 0.03 * max(xmax - xmin, ymax - ymin))
@@ -103,22 +112,35 @@ def plan_figure(
     if geo.goal_tol_xy_m > 0:
         ax.add_patch(Circle((geo.goal[0], geo.goal[1]), geo.goal_tol_xy_m, fill=False, ec=_C_GOAL, lw=1.0,
                             ls="--", zorder=5))
+    free_heading = any_heading(geo.goal_tol_theta_rad)
+    if not free_heading:  # the headings the goal accepts: a wedge about the goal arrow, reaching past the circle
+        th, tol = np.degrees(geo.goal[2]), np.degrees(geo.goal_tol_theta_rad)
+        ax.add_patch(Wedge((geo.goal[0], geo.goal[1]), max(geo.goal_tol_xy_m, 0.0) + 0.6 * arrow_m, th - tol, th + tol,
+                           fc=_C_GOAL, ec=_C_GOAL, alpha=0.2, lw=0.8, zorder=5))
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     name = Path(str(plan.get("map") or map.source)).name
-    ax.set_title(f"{name}: {geo.cycles} cycles, {geo.length_m:.2f} m ({plan.get('planner', 'plan')})", fontsize=10)
+    n_back = sum(1 for d in geo.directions if d == "backward")
+    walk = f"travelled {float(plan['travelled_m']):.2f} m, body path" if plan.get("travelled_m") is not None else "body path"
+    back_txt = f", {n_back} backward" if n_back else ""
+    ax.set_title(f"{name}: {geo.cycles} cycles{back_txt}, {walk} {geo.length_m:.2f} m ({plan.get('planner', 'plan')})",
+                 fontsize=10)
+    tol_txt = tolerance_text(geo.goal_tol_xy_m, geo.goal_tol_theta_rad)
     handles = [
         Patch(facecolor=str(OCCUPIED_GREY), edgecolor=_C_OBST, label="obstacle"),
         *[Line2D([], [], color=_C_TURN[t], lw=2.2, label=f"cycle: {name}") for t, name in
           (("ccw", "CCW"), ("cw", "CW"), ("straight", "straight")) if t in senses],
+        *([Line2D([], [], color=_C_PATH, lw=2.2, ls=BACKWARD_DASHES, label=f"walked backward ({n_back} cycles)")]
+          if n_back else []),
         Line2D([], [], color=_C_PATH, lw=0, marker="o", ms=2.5, label="cycle start"),
         Patch(facecolor=_C_FOOT, edgecolor="none", alpha=0.3, label="body at cycle start"),
         Line2D([], [], color=_C_START, lw=2.0, marker=">", label="start"),
         Line2D([], [], color=_C_GOAL, lw=2.0, marker=">", label="goal"),
-        Line2D([], [], color=_C_GOAL, lw=1.0, ls="--", label=f"goal tolerance {geo.goal_tol_xy_m:g} m"),
+        Line2D([], [], color=_C_GOAL, lw=1.0, ls="--", label=f"goal tolerance {tol_txt}"),
+        *([] if free_heading else [Patch(facecolor=_C_GOAL, edgecolor=_C_GOAL, alpha=0.2, label="goal headings accepted")]),
     ]
     if map.unknown.any():
         handles.insert(1, Patch(facecolor=str(UNKNOWN_GREY), edgecolor="none", label="unknown"))

@@ -20,6 +20,8 @@ Entity tree (world metres, y up)::
     world/plan/path            static LineStrips2D, the whole path (thin, under the arcs)
     world/plan/arcs            static LineStrips2D, one strip per cycle's primitive arc,
                                coloured by turn sense (palette.turn_color)
+    world/plan/backward        static LineStrips2D: white dashes over the arcs of the cycles walked
+                               backward (only when there are some)
     world/plan/cycle_starts    static Points2D, the poses where cycles meet
     world/search/tree          static LineStrips2D (edges) or Points2D (expanded poses)
     world/robot/footprint      timeline cycle (+ time): body footprint of each cycle
@@ -43,7 +45,9 @@ import numpy as np
 import rerun as rr
 
 from arcnav import se2
+from arcnav.goal_tolerance import tolerance_text
 from arcnav.maps.model import Map
+from arcnav.planning.plan import backward_note
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.viz import palette as pal
 from arcnav.viz import rerun_common as rc
@@ -80,11 +84,13 @@ PLAN_PLOTS = (
 # -- helpers ---------------------------------------------------------------
 
 def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static: bool = True) -> None:
-    """A plan's path drawn as its arcs under ``base`` (``path``, ``arcs``, ``cycle_starts``).
+    """A plan's path drawn as its arcs under ``base`` (``path``, ``arcs``, ``backward``, ``cycle_starts``).
 
     The arcs are thick and coloured by turn sense, the path a thin dark line
-    under them (visible only where an arc is missing), and small dark dots mark
-    the poses where cycles meet, so that two cycles of one sense stay apart.
+    under them (visible only where an arc is missing), the cycles walked
+    backward carry white dashes over their arc (``backward``, an entity of its
+    own, so it can be toggled), and small dark dots mark the poses where cycles
+    meet, so that two cycles of one sense stay apart.
     With ``static=False`` the entities are logged at the stream's current time
     (a run's plan in force).
     """
@@ -97,11 +103,21 @@ def log_plan_arcs(rec: rr.RecordingStream, base: str, geo: PlanGeometry, static:
                                 radii=Radius.ARC,
                                 labels=[f"{k}: {pid}" for k, pid in enumerate(geo.primitive_ids)],
                                 show_labels=False, draw_order=DrawOrder.ARCS), static=static)
+        back = [arc for arc, d in zip(geo.arcs, geo.directions, strict=True) if d == "backward"]
+        if back:
+            # about four dashes per cycle
+            dash_m = max(float(np.median([np.hypot(*np.diff(a, axis=0).T).sum() for a in back])) / 6.5, 1e-3)
+            dashes = rc.dashed_rings(back, dash_m, 0.6 * dash_m)
+            rec.log(f"{base}/backward", rr.LineStrips2D(dashes, colors=pal.BACKWARD, radii=Radius.LINE,
+                                                        draw_order=DrawOrder.ARCS + 0.25), static=static)
+        elif not static:
+            rec.log(f"{base}/backward", rr.Clear(recursive=False))
         ticks = np.vstack([geo.step_starts[:, :2], geo.step_ends[-1:, :2]])
         rec.log(f"{base}/cycle_starts", rr.Points2D(ticks, colors=pal.CYCLE_TICK, radii=Radius.DOT,
                                                     draw_order=DrawOrder.ARCS + 0.5), static=static)
     elif not static:
         rec.log(f"{base}/arcs", rr.Clear(recursive=False))
+        rec.log(f"{base}/backward", rr.Clear(recursive=False))
         rec.log(f"{base}/cycle_starts", rr.Clear(recursive=False))
 
 
@@ -112,12 +128,16 @@ def _map_legend(map: Map) -> str:
 
 
 def _plan_legend(map: Map, geo: PlanGeometry, plan: Mapping[str, Any], period_s: float) -> str:
-    tol = f"{geo.goal_tol_xy_m:g} m" + (f", {np.degrees(geo.goal_tol_theta_rad):.0f} deg"
-                                        if geo.goal_tol_theta_rad < np.pi else "")
+    tol = tolerance_text(geo.goal_tol_xy_m, geo.goal_tol_theta_rad)
+    n_back = sum(1 for d in geo.directions if d == "backward")
+    walk = f"travelled {float(plan['travelled_m']):.2f} m, " if plan.get("travelled_m") is not None else ""
+    note = backward_note(geo.cycles, n_back)
     return (
-        f"**Plan** on `{Path(map.source).name}`: {geo.cycles} cycles, {geo.length_m:.2f} m "
+        f"**Plan** on `{Path(map.source).name}`: {geo.cycles} cycles, {walk}body path {geo.length_m:.2f} m "
         f"({plan.get('status', '?')}, {plan.get('planner', '?')})\n\n"
+        + (f"**Note**: {note}\n\n" if note else "") +
         "- one arc per gait cycle: **orange** CCW, **purple** CW, **green** straight; dots where cycles meet\n"
+        "- **white dashes** over an arc: a cycle walked backward (`world/plan/backward`)\n"
         "- **blue**: the body over the cycle at the time cursor, and its start pose\n"
         f"- **black** / **red** arrows: start / goal; red circle (and rays): goal tolerance ({tol})\n"
         "- dark red outlines: obstacles; mid grey cells: unknown\n\n"
