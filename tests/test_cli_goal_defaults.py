@@ -119,3 +119,17 @@ def test_a_forward_plan_has_no_backward_note(tmp_path, capsys, open_map, lib_fil
     assert "blind" not in text
     m = re.search(r"travelled ([\d.]+) m", text)
     assert m and float(m.group(1)) == pytest.approx(4.0, abs=0.3)
+
+
+def test_run_says_the_initial_plans_figures_and_that_it_walks_backward(tmp_path, capsys, open_map, lib_file):
+    code = run(["run", str(open_map), "--library", str(lib_file), "--start", "6,4,0", "--goal", "3,4,0",
+                "--log", str(tmp_path / "run.jsonl")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    line = next(ln for ln in out.splitlines() if ln.startswith("initial plan:"))
+    m = re.match(r"initial plan: (\d+) cycles, travelled ([\d.]+) m in (\d+) s \(body path [\d.]+ m\), "
+                 r"goal tolerance 0.25 m, 14.3 deg", line)
+    assert m, line
+    n = int(m.group(1))
+    assert float(m.group(2)) == pytest.approx(3.0, abs=0.3) and int(m.group(3)) == n * load_library(lib_file).period_s
+    assert f"note: {n} of {n} cycles backward" in out
