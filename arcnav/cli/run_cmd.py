@@ -37,7 +37,7 @@ from typing import Any
 import typer
 
 from arcnav.cli.args import check_number, check_outputs, check_plan_flags
-from arcnav.cli.common import check_planner, library_flag, resolve_query, spinner
+from arcnav.cli.common import GOAL_TOL_HELP, check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
 ROBOTS = ("sim", "dynamixel", "mujoco")
@@ -66,7 +66,7 @@ def register(app: typer.Typer) -> None:
         map_path: str = typer.Argument(..., metavar="MAP", help="Planning map (any supported format)."),
         start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose; default: the map's scenario."),
         goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose; default: the map's scenario."),
-        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help="Goal tolerance (m, deg)."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="XY_M,DEG", help=GOAL_TOL_HELP),
         library: Path | None = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: shipped)."),
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
@@ -185,8 +185,9 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
     from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
+    from arcnav.goal_tolerance import tolerance_text  # noqa: PLC0415
     from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
-    from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
+    from arcnav.planning.plan import backward_note, plan_to_dict  # noqa: PLC0415
     from arcnav.planning.planner import plan_query  # noqa: PLC0415
     from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.signals import Interrupted  # noqa: PLC0415
@@ -262,7 +263,13 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     except InputError as exc:
         unplanned("error", f"the robot could not be prepared: {exc.one_line()}")
         raise
-    typer.echo(f"initial plan: {plan.cycles} cycles, {plan.length_m:.2f} m, planned in {plan.planning_time_s:.3f} s")
+    st = plan.stats
+    typer.echo(f"initial plan: {plan.cycles} cycles, travelled {float(st.get('travelled_m', math.nan)):.2f} m in "
+               f"{float(st.get('duration_s', math.nan)):.0f} s (body path {plan.length_m:.2f} m), goal tolerance "
+               f"{tolerance_text(plan.goal_tol_xy_m, plan.goal_tol_theta_rad)}, planned in {plan.planning_time_s:.3f} s")
+    note = backward_note(plan.cycles, plan.backward_cycles)
+    if note:
+        typer.echo(f"note: {note}")
 
     def on_cycle(rec: Mapping[str, Any], st: Any) -> None:
         est = rec["estimate"]

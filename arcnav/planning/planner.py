@@ -44,7 +44,7 @@ from arcnav.planning.lattice import (
     clearance_weights,
     lattice_search,
 )
-from arcnav.planning.plan import Plan, make_steps, plan_path
+from arcnav.planning.plan import Plan, make_steps, plan_figures, plan_path
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 from arcnav.planning.smooth import smooth_controls, turn_flips
 from arcnav.planning.verify import PlanVerificationError, verify_plan
@@ -156,7 +156,7 @@ def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tup
 
 def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
     goal = np.array(q.goal, dtype=float)
-    if q.tol_theta_rad >= math.pi:  # any heading: aim along the start-goal line
+    if q.region.any_heading:  # any heading: aim along the start-goal line
         goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
     budget = max(0.01, t_end - time.perf_counter())
     cycles = ctx.cycles
@@ -222,6 +222,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
         "weight": float(ctx.opts.weight) if planner == "lattice" else None,
         "heuristic_time_s": float(info.get("heuristic_time_s", 0.0)),
         "turn_flips": turn_flips(ctrls),
+        **plan_figures(ctx.index, steps),  # travelled_m, duration_s, gait_period_s
     }
     for k in ("smooth_time_s", "smooth_evaluations", "smooth_stopped", "raw_cycles", "raw_turn_flips"):
         if k in info:
@@ -237,6 +238,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
             log.warning("smoothed plan fails verification (%s); keeping the search's plan", rep.problems[0])
             steps = make_steps(ctx.index, q.start, raw_ctrls)
             stats["turn_flips"] = turn_flips(raw_ctrls)
+            stats.update(plan_figures(ctx.index, steps))
             stats["smooth_time_s"] = None
             plan = plan.replace(steps=steps, path=plan_path(ctx.index, steps, q.start), stats=stats)
             rep = verify_plan(plan, ctx)
