@@ -84,7 +84,7 @@ def test_budget_and_pocket_stop_alike(lib):
     assert _search(ctx, q, "python", budget=128) == _search(ctx, q, "compiled", budget=128) == ("budget", 128)
     lat = Lattice(0.3, 36)
     a, b = _search(ctx, q, "python", flood=True, lattice=lat), _search(ctx, q, "compiled", flood=True, lattice=lat)
-    assert a == b and a[0] == "error" and "pocket" in a[1]
+    assert a == b and a[0] == "error" and ("pocket" in a[1] or "exhausted" in a[1])  # whichever ends first, both
 
 
 def test_start_blocked_said_alike(lib):

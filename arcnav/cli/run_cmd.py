@@ -36,7 +36,7 @@ from typing import Any
 
 import typer
 
-from arcnav.cli.args import check_number, check_outputs, check_plan_flags
+from arcnav.cli.args import CLEARANCE_HELP, check_number, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
 
@@ -71,6 +71,7 @@ def register(app: typer.Typer) -> None:
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
+        clearance: float = typer.Option(0.1, "--clearance", metavar="M", help=CLEARANCE_HELP),
         robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
                                   help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
@@ -125,7 +126,7 @@ def register(app: typer.Typer) -> None:
             raise InputError("--robot", f"unknown robot {robot!r} (choose from {', '.join(ROBOTS)})")
         if max_cycles < 1:
             raise InputError("--max-cycles", f"must be at least 1, got {max_cycles}")
-        check_plan_flags(time_limit=time_limit, resolution=resolution, seed=seed)
+        check_plan_flags(time_limit=time_limit, resolution=resolution, seed=seed, clearance=clearance)
         check_number("--noise", noise, nonnegative=True)
         check_number("--turn-scale", turn_scale, positive=True)
         check_number("--drift", drift)
@@ -149,7 +150,8 @@ def register(app: typer.Typer) -> None:
                 code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
                             seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
                             log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
-                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache)
+                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache,
+                            clearance_m=clearance)
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
@@ -176,7 +178,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
          noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
          max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
          port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
-         plant: dict[str, Any] | None = None, no_cache: bool = False) -> int:
+         plant: dict[str, Any] | None = None, no_cache: bool = False, clearance_m: float = 0.1) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
@@ -219,7 +221,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         if robot in SIMULATORS and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
-        popts = PlannerOptions(time_limit_s=time_limit)
+        popts = PlannerOptions(time_limit_s=time_limit, clearance_m=clearance_m)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name,
                       disk_cache=DiskCache.default(enabled=not no_cache))
         query = q

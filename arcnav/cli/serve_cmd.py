@@ -23,7 +23,7 @@ from typing import IO, Any
 
 import typer
 
-from arcnav.cli.args import check_plan_flags
+from arcnav.cli.args import CLEARANCE_HELP, check_plan_flags
 from arcnav.cli.common import check_k1, library_flag
 from arcnav.errors import InputError
 
@@ -82,6 +82,7 @@ def register(app: typer.Typer) -> None:
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Default planning time limit (s)."),
         weight: float = typer.Option(1.5, "--weight", metavar="W", help="Default weighted A* weight (>= 1)."),
         risk: float = typer.Option(0.0, "--risk", metavar="K", help="Default risk weight (0 = nominal arcs)."),
+        clearance: float = typer.Option(0.1, "--clearance", metavar="M", help=CLEARANCE_HELP),
         no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only by default."),
         k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
         a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),
@@ -94,7 +95,8 @@ def register(app: typer.Typer) -> None:
         from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION, Planner, handle_request  # noqa: PLC0415
         from arcnav.signals import Interrupted, SignalGuard, deferred  # noqa: PLC0415
 
-        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step)
+        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step,
+                         clearance=clearance)
         if socket_path is not None:
             if sys.platform == "win32":  # pragma: no cover
                 raise InputError("--socket", "Unix-domain sockets are not available on this platform")
@@ -105,7 +107,7 @@ def register(app: typer.Typer) -> None:
         lib, lib_name = library_flag(library)
         check_k1(lib, lib_name, k1)
         opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
-                              time_limit_s=time_limit)
+                              time_limit_s=time_limit, clearance_m=clearance)
         names = _map_names(list(maps))
         loaded = {name: (load_map(p, resolution_m=resolution), str(p)) for name, p in zip(names, maps, strict=True)}
         planner = Planner(lib, opts, lib_name, DiskCache.default(enabled=not no_cache), max_contexts=max(4, len(loaded)))

@@ -2,10 +2,10 @@
 
 :func:`explain` appends to a failure's reason, cheaply (a few milliseconds; it never searches):
 
-* the **narrowest gap on the body-centre corridor** -- the route the corridor heuristic follows
-  from the start down its distance map to the goal -- and its width against the swept body's (the
-  widest straight-cycle footprint across, with the 2 cm margin): a gap narrower than the body
-  explains a flood; one wider says the trouble is turning room, not width;
+* the **narrowest gap on the body-centre corridor** -- the widest route for the body centre from
+  the start to the goal, and the narrowest gap it must cross -- and its width against the swept
+  body's (the straight cycle's footprint across, with the 2 cm margin): a gap narrower than the
+  body explains a flood; one wider says the trouble is turning room, not width;
 * "**conservative check**": the search tests cycles against disc covers on a distance field,
   which add up to about ``sqrt 2`` field cells plus ``sqrt 2`` disc spacings; where the gap is
   within that of the body's width, an exact check might find a cycle;
@@ -44,38 +44,56 @@ def nearest_fitting_pose(fits: Callable[[PoseLike], bool], pose: PoseLike, max_m
     return None
 
 
-def corridor_bottleneck(ctx: PlanningContext, q: Query, dist: np.ndarray) -> tuple[float, float, float] | None:
-    """``(x, y, width_m)`` of the narrowest point of the body-centre corridor route from the start to the goal.
+def corridor_bottleneck(ctx: PlanningContext, q: Query, dist: np.ndarray | None = None) -> tuple[float, float, float] | None:
+    """``(x, y, width_m)`` of the narrowest gap the widest body-centre route from start to goal must cross.
 
-    The route descends ``dist`` (the corridor Dijkstra's distance from the goal, per corridor cell) from the
-    start's cell; the width at a cell is twice the distance-field clearance of its centre.
+    The widest route maximises the least clearance along it: the largest ``t`` for which the start and the
+    goal are connected through corridor cells whose best clearance (the distance field's maximum in the cell)
+    is at least ``t`` (bisection over 8-connected components). The width is ``2 t``; the place, the route's cell
+    at that level nearest to both sides it joins. ``dist`` is not needed (kept for callers that have it).
     """
-    grid = ctx.corridor
+    from scipy import ndimage  # noqa: PLC0415  (only when a search failed)
+
+    grid, df = ctx.corridor, ctx.dfield
+    f = np.asarray(df.field)
     H, W = grid.passable.shape
-    r, c = (int(v) for v in grid.cell_of(np.array(q.start[:2])))
-    if not np.isfinite(dist[r, c]):
-        return None
+    b = int(round(grid.cell_m / df.h_m))
+    C = f[: H * b, : W * b].reshape(H, b, W, b).max(axis=(1, 3)).astype(float)
+    sr, sc = (int(v) for v in grid.cell_of(np.array(q.start[:2])))
     gr, gc = (int(v) for v in grid.cell_of(np.array(q.goal[:2])))
+    eight = np.ones((3, 3), dtype=bool)
+
+    def joined(t: float) -> np.ndarray | None:
+        lab, _ = ndimage.label(t <= C, structure=eight)
+        return lab if lab[sr, sc] > 0 and lab[sr, sc] == lab[gr, gc] else None
+
+    lo, hi = 0.0, float(min(C[sr, sc], C[gr, gc]))
+    if joined(lo + 1e-9) is None:
+        return None
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if joined(mid) is not None:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo < 1e-3:
+            break
+    lab = joined(lo)
+    assert lab is not None
+    # the place: a cell of the route at the bottleneck's level (between lo and hi), nearest to both the start's
+    # and the goal's side at the level above (where they part)
+    band = (lab == lab[sr, sc]) & (hi > C)
+    above, _ = ndimage.label(hi <= C, structure=eight)
+
+    def side(r0: int, c0: int) -> np.ndarray:
+        m = above == above[r0, c0] if above[r0, c0] > 0 else np.zeros_like(band)
+        m[r0, c0] = True
+        return m
+
+    d = ndimage.distance_transform_edt(~side(sr, sc)) + ndimage.distance_transform_edt(~side(gr, gc))
+    r, c = np.unravel_index(int(np.argmin(np.where(band, d, np.inf))), C.shape)
     ox, oy = grid.origin_xy_m
-    best: tuple[float, float, float] | None = None
-    for _ in range(H * W):
-        x, y = ox + (c + 0.5) * grid.cell_m, oy + (r + 0.5) * grid.cell_m
-        clear = float(ctx.dfield.lower_bound(np.array([[x, y]]))[0]) + ctx.dfield.slack_m
-        if best is None or 2 * clear < best[2]:
-            best = (x, y, 2 * clear)
-        if (r, c) == (gr, gc):
-            break
-        nxt = None
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                rr, cc = r + dr, c + dc
-                if (dr or dc) and 0 <= rr < H and 0 <= cc < W and dist[rr, cc] < dist[r, c] and \
-                        (nxt is None or dist[rr, cc] < dist[nxt]):
-                    nxt = (rr, cc)
-        if nxt is None:
-            break
-        r, c = nxt
-    return best
+    return ox + (c + 0.5) * grid.cell_m, oy + (r + 0.5) * grid.cell_m, 2.0 * lo
 
 
 def _body_width_m(ctx: PlanningContext) -> float:
@@ -114,7 +132,7 @@ def explain(ctx: PlanningContext, q: Query, reason: str, dist: np.ndarray | None
                 said += (f": it fits within the conservative check's {slack:.2f} m (an exact check might find a "
                          "cycle through)")
             else:
-                said += ": wide enough; the search ran out of room to turn (try --no-backward off, a larger time "
-                        "limit or a goal heading that needs less turning)"
+                said += (": wide enough; the search ran out of room to turn or of time (a larger time limit, "
+                         "backward cycles or a goal heading that needs less turning may help)")
             out.append(said)
     return "; ".join(out)

@@ -33,6 +33,7 @@ from arcnav.collision.search import CycleChecker
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.planning import ompl_adapter
 from arcnav.planning.analytic import track_reference
+from arcnav.planning.diagnose import explain
 from arcnav.planning.lattice import (
     ExpansionBudget,
     GoalFlood,
@@ -93,6 +94,7 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
     coarse = Lattice(1.35 * ctx.successors.step_m, 24)  # dead ends flood a fine lattice: fewer, larger bins
     limits = SearchLimits(deadline=t_end, time_limit_s=opts.time_limit_s, max_expansions=opts.max_expansions)
     used = 0
+    heur = None
     try:
         t_h = time.perf_counter()
         heur = build_heuristic(ctx, q, dist)
@@ -121,6 +123,10 @@ def _run_lattice(ctx: PlanningContext, q: Query, record_tree: bool, t_end: float
                     raise NoSolutionError(f"{exc2.reason} (after {used} expansions on the fine lattice)") from None
                 # 3. the coarse lattice is exhausted: finish the fine search with the time left
                 res = search(fine, limits, flood)
+    except NoSolutionError as exc:
+        # say where it was stuck and what would fit (arcnav.planning.diagnose)
+        kind = GoalPocket if isinstance(exc, GoalPocket) else NoSolutionError
+        raise kind(explain(ctx, q, exc.reason, heur[1] if heur is not None else None)) from None
     finally:
         dist.close()
     info: dict[str, Any] = {"expansions": used + res.expansions, "heuristic_time_s": t_h}

@@ -81,6 +81,8 @@ PLANNER_PARAMS: tuple[Param, ...] = (
     Param("goal_any_heading", False, "Accept any heading at the goal (as --goal-tol ..,any); default false: a goal "
                                      "pose means a pose."),
     Param("risk", 0.0, "Clearance margin of K sigma of one cycle's deviation (library sigma), as --risk.", lo=0.0),
+    Param("clearance_m", 0.1, "Clearance (m) kept from obstacles where there is room (a cost on nearer cycles, Nav2's "
+                              "inflation), as --clearance; 0 turns it off.", lo=0.0, hi=5.0),
     Param("time_limit_s", 5.0, "Planning time limit per (re)plan (s), as --time-limit.", lo=1e-3, hi=3600.0),
     Param("weight", 1.5, "Weighted A* weight (>= 1; 1 = optimal within the lattice), as --weight.", lo=1.0, hi=100.0),
     Param("backward", True, "Allow backward gait cycles (false: --no-backward)."),
@@ -94,7 +96,7 @@ PLANNER_PARAMS: tuple[Param, ...] = (
 
 #: Parameters whose change needs a new planning context (footprints, distance field).
 CONTEXT_PARAMS = frozenset({"library", "resolution_m", "risk", "backward", "k1", "a3_step_deg", "unknown_is_free",
-                            "occupied_threshold", "weight", "time_limit_s", "seed"})
+                            "occupied_threshold", "weight", "time_limit_s", "seed", "clearance_m"})
 
 #: REP-105 frames (no tf: see the README for bridging).
 FRAME_PARAMS: tuple[Param, ...] = (
@@ -128,7 +130,8 @@ def planner_options(values: Mapping[str, Any]) -> PlannerOptions:
     """:class:`PlannerOptions` of the planner parameters (raises the planner's :class:`InputError`)."""
     return PlannerOptions(k1=float(values["k1"]), a3_step_deg=float(values["a3_step_deg"]),
                           backward=bool(values["backward"]), weight=float(values["weight"]),
-                          risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]))
+                          risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]),
+                          clearance_m=float(values.get("clearance_m", 0.1)))
 
 
 def goal_tolerance(values: Mapping[str, Any]) -> tuple[float, float]:
