@@ -1,4 +1,4 @@
-"""Build the compiled planner core (``arcnav._core`` from ``csrc/core.cpp``); everything else is in pyproject.toml.
+"""Build the compiled planner core (``arcnav.planning._core`` from ``csrc/core.cpp``); everything else is in pyproject.toml.
 
 The extension is compiled without floating-point contraction (``-ffp-contract=off``) so that its arithmetic
 is the Python reference search's, operation for operation (``tests/test_planning_core.py`` checks the plans
@@ -17,7 +17,7 @@ _HASH = hashlib.sha256(_SRC.read_bytes()).hexdigest()
 setup(
     ext_modules=[
         Pybind11Extension(
-            "arcnav._core",
+            "arcnav.planning._core",
             ["csrc/core.cpp"],
             cxx_std=17,
             define_macros=[("ARCNAV_CORE_SOURCE_HASH", f'"{_HASH}"')],

@@ -42,7 +42,7 @@ class InputError(ArcnavError, ValueError):
 
 
 class CoreBuildError(ArcnavError):
-    """The compiled planner core (``arcnav._core``) is missing or older than its source: an installation problem."""
+    """The compiled planner core (``arcnav.planning._core``) is missing or older than its source: an installation problem."""
 
 
 class NoSolutionError(ArcnavError):

@@ -1,4 +1,4 @@
-// arcnav._core: the compiled part of the planner (issue 22).
+// arcnav.planning._core: the compiled part of the planner (issue 22).
 //
 // Three pieces, each the compiled twin of a Python reference that stays in the package and is tested
 // against it:

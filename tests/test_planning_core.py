@@ -213,3 +213,20 @@ def test_core_is_built_from_this_source():
     if not core_mod._SOURCE.is_file():
         pytest.skip("not an editable install")
     assert load_core().SOURCE_HASH != "unknown"
+
+
+def test_the_corridor_heuristic_counts_cost_per_metre_not_cycles():
+    # a library whose turning cycles travel 40 % farther than straight ones (and cost more, the arc excess):
+    # the heuristic's metres per cycle of cost is the straight cycle's, and it still bounds an optimal plan
+    from arcnav.primitives.analytic import analytic_library
+
+    lib = analytic_library(body_length_m=1.0, body_width_m=0.3, a3_deg=tuple(np.arange(-20.0, 20.5, 1.0)),
+                           step_m=lambda a: 0.3 * (1.0 + 0.4 * abs(a) / 20.0), n_poses=17)
+    ctx = _ctx(open_map(14, 8), lib, weight=1.0, steer_change_cost=0.0, clearance_cost=0.0, smooth=False,
+               fine_expansion_budget=None, motion_heuristic=False)
+    q = Query((1.5, 4.0, 0.0), (11.5, 4.0, 0.0), 0.25, math.pi)
+    h, _ = build_heuristic(ctx, q, None)
+    assert h.inv_step == pytest.approx(1.0 / 0.3, rel=1e-6)  # the straight cycle: 0.3 m for a cost of 1
+    res = _search(ctx, q, "compiled")
+    cost = sum(float(ctx.costs.cycle(c.a3_deg, c.direction)) for c in res[0])
+    assert cost >= float(h(np.array([q.start]))[0])

@@ -80,7 +80,9 @@ def _demo(loaded: bool, monkeypatch: pytest.MonkeyPatch) -> tuple[list[dict[str,
                        domain_id=DOMAIN, on_ready=keep,
                        # the planner's wall-time safety stops (5 s search, half of it for smoothing) are the
                        # one thing left that load may change; the budgets that shape a plan count work
-                       overrides={"time_limit_s": 120.0})
+                       # (no clearance cost: the plan must graze the wall for the antennae to touch it, the
+                       # contacts whose timing this test is about)
+                       overrides={"time_limit_s": 120.0, "clearance_m": 0.0})
     finally:
         stop.set()
         for t in timers:

@@ -231,6 +231,12 @@ class ExecEnv:
         opts = self.planner_options
         if backward is not None and backward != opts.backward:
             opts = replace(opts, backward=bool(backward))
+        if contacts and opts.clearance_cost > 0:
+            # after a contact, no clearance cost: it steers the replan along the unseen sides of the touched
+            # obstacle (the discs mark only the touched points), where the antenna, which senses ahead of the
+            # head, does not feel a body rubbing past (tests/test_execution_loop.py, the hidden box: 163 sampled
+            # poses in collision with the cost, none without)
+            opts = replace(opts, clearance_cost=0.0)
         key = ("contacts", round(float(radius_m), 6)) + tuple((round(float(p[0]), 6), round(float(p[1]), 6))
                                                               for p in contacts)
         service = self.planner_service

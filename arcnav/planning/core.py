@@ -1,4 +1,4 @@
-"""The compiled search core (``arcnav._core``, ``csrc/core.cpp``) and its adapter.
+"""The compiled search core (``arcnav.planning._core``, ``csrc/core.cpp``) and its adapter.
 
 :func:`lattice_search_compiled` is :func:`~arcnav.planning.lattice.lattice_search` with the
 expansion loop, the successors' collision look-ups (disc covers on the distance field), the
@@ -46,11 +46,11 @@ _SOURCE = Path(__file__).resolve().parents[2] / "csrc" / "core.cpp"
 
 
 def load_core() -> ModuleType:
-    """The compiled module ``arcnav._core``; :class:`CoreBuildError` when it is missing or stale."""
+    """The compiled module ``arcnav.planning._core``; :class:`CoreBuildError` when it is missing or stale."""
     try:
-        from arcnav import _core  # noqa: PLC0415
+        from arcnav.planning import _core  # noqa: PLC0415
     except ImportError as exc:
-        raise CoreBuildError(f"the compiled planner core arcnav._core is not built ({exc}): run `pip install -e .` "
+        raise CoreBuildError(f"the compiled planner core arcnav.planning._core is not built ({exc}): run `pip install -e .` "
                              "in the repository (it needs a C++ compiler), or plan with search_core='python'") from None
     if _SOURCE.is_file():  # an editable install: the source is beside the package
         want = hashlib.sha256(_SOURCE.read_bytes()).hexdigest()

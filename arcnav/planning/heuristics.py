@@ -214,7 +214,8 @@ class CorridorGrid:
 class Heuristic:
     """Cost-to-go estimate in gait cycles for poses ``(K, 3)``.
 
-    ``h = max(d2d, curve) / step_m - tol_cycles``, where ``d2d`` is the
+    ``h = max(d2d, curve) / step_m - tol_cycles`` (``step_m``: metres per cycle of cost at best, the
+    successors' greatest chord / cost, which the search passes), where ``d2d`` is the
     corridor-grid distance from the goal (minus the grid's cell diagonal, so
     it does not overestimate by the cell quantisation) and ``curve`` the
     Reeds-Shepp/Dubins distance to the goal pose at the minimum radius,

@@ -12,7 +12,7 @@ round in. The motion table says how many cycles the library's own lattice needs 
   whose first cycle has direction ``d`` (0 forward, 1 backward). Both directions, so three-point
   turns and reversing into place are in it;
 * **how it is built**: one backward Dijkstra from the goal over the window (``(2 k + 1)^2`` cells x
-  ``bins`` heading bins x 2), compiled (``arcnav._core.build_motion_table``); a state keeps the
+  ``bins`` heading bins x 2), compiled (``arcnav.planning._core.build_motion_table``); a state keeps the
   continuous pose it was reached with (a hybrid search, as Nav2 Smac's and SBPL's tables do), so
   many cycles of rounding do not add up. It depends on the library's successors, the cost weights
   and the window only, never on a map: built once per library and options and kept in the disk

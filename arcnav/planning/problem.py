@@ -124,7 +124,7 @@ class PlannerOptions:
     field_resolution_m: float = 0.025
     disc_spacing_m: float = 0.05
     pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
-    # the search's loop: "compiled" (arcnav._core, C++) or "python" (the reference; the same plans, slower)
+    # the search's loop: "compiled" (arcnav.planning._core, C++) or "python" (the reference; the same plans, slower)
     search_core: str = "compiled"
     # the motion-model heuristic (arcnav.planning.motion_table): max(corridor, the library's obstacle-free cost-to-go)
     motion_heuristic: bool = True
