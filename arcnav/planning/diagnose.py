@@ -132,7 +132,7 @@ def explain(ctx: PlanningContext, q: Query, reason: str, dist: np.ndarray | None
                 said += (f": it fits within the conservative check's {slack:.2f} m (an exact check might find a "
                          "cycle through)")
             else:
-                said += (": wide enough; the search ran out of room to turn or of time (a larger time limit, "
-                         "backward cycles or a goal heading that needs less turning may help)")
+                said += (": wide enough, so turning room, not width, stops the body there (backward cycles, a "
+                         "longer search or a goal heading that needs less turning may help)")
             out.append(said)
     return "; ".join(out)
