@@ -432,6 +432,7 @@ class LatticeCore {
   // done (node popped); kConnect / kCurve: the popped node is near the goal, try the connection, then
   // call run() again to go on with it; kExhausted; kStartBlocked: no free cycle from the start.
   std::pair<int, i64> run() {
+    std::pair<int, i64> ev{kTick, -1};
     while (true) {
       switch (phase_) {
         case kPop: {
@@ -471,16 +472,7 @@ class LatticeCore {
               return {kCurve, cur_};
             }
           }
-          const i64 solved = expand(cur_);
-          if (solved == -2) {
-            phase_ = kDone;
-            return {kStartBlocked, cur_};
-          }
-          if (solved >= 0) {
-            phase_ = kDone;
-            return {kSolved, solved};
-          }
-          phase_ = kPop;
+          if (expand_and_stop(ev)) return ev;
           break;
         }
         case kAfterCurve: {
@@ -489,16 +481,7 @@ class LatticeCore {
           const i64 step = static_cast<i64>(32.0 * dist_ / curve_window_);
           next_curve_ = expansions_ + (step > 1 ? step : 1) * (i64{1} << (curve_fails_ < 6 ? curve_fails_ : 6));
           ++curve_fails_;
-          const i64 solved = expand(cur_);
-          if (solved == -2) {
-            phase_ = kDone;
-            return {kStartBlocked, cur_};
-          }
-          if (solved >= 0) {
-            phase_ = kDone;
-            return {kSolved, solved};
-          }
-          phase_ = kPop;
+          if (expand_and_stop(ev)) return ev;
           break;
         }
         default:
@@ -581,6 +564,18 @@ class LatticeCore {
     if (m >= clear_m_) return 0.0;
     const double t = 1.0 - m / clear_m_;
     return clear_w_ * t * t;
+  }
+
+  // Expand the popped node; true (with the event in `ev`) when that ends the search, else on to the next pop.
+  bool expand_and_stop(std::pair<int, i64>& ev) {
+    const i64 solved = expand(cur_);
+    if (solved == -2 || solved >= 0) {
+      phase_ = kDone;
+      ev = solved == -2 ? std::pair<int, i64>{kStartBlocked, cur_} : std::pair<int, i64>{kSolved, solved};
+      return true;
+    }
+    phase_ = kPop;
+    return false;
   }
 
   // Expand node n: -2 when n is the start and no cycle is free, the index of a successor node

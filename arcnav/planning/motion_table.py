@@ -184,21 +184,27 @@ class MotionTable:
         bottom = v10 + tx * (v11 - v10)
         return top + ty * (bottom - top)
 
+    def _either(self, b: int | None, x: float, y: float, bwd: int) -> float:
+        """The lesser of the two first-cycle directions' values, a direction switch charged against ``bwd``."""
+        dc = self.direction_change_cost
+        f0, f1 = self._lerp(0, b, x, y), self._lerp(1, b, x, y)
+        if math.isnan(f0):
+            return math.nan
+        a0 = f0 + (dc if bwd == 1 else 0.0)
+        a1 = f1 + (dc if bwd == 0 else 0.0)
+        return a0 if a0 < a1 else a1
+
     def cycles(self, mq: MotionQuery, x: float, y: float, th: float, ct: float, st: float, bwd: int) -> float:
         """The heuristic (cycles) of the pose ``(x, y, th)`` (``ct, st``: its cos and sin) reached by a cycle of
         direction ``bwd`` (1 backward, 0 forward, -1 none yet): the reference of the compiled look-up."""
         dx, dy = x - mq.gx, y - mq.gy
-        dc = self.direction_change_cost
         best = math.inf
         if mq.any_heading:
             u = ct * (-dx) + st * (-dy)
             v = -st * (-dx) + ct * (-dy)
-            f0, f1 = self._lerp(0, None, u, v), self._lerp(1, None, u, v)
-            if math.isnan(f0):
+            best = self._either(None, u, v, bwd)
+            if math.isnan(best):
                 return 0.0
-            a0 = f0 + (dc if bwd == 1 else 0.0)
-            a1 = f1 + (dc if bwd == 0 else 0.0)
-            best = a0 if a0 < a1 else a1
         else:
             inv_bin = self.bins / (2.0 * math.pi)
             for c, s, gt in zip(mq.goal_cos.tolist(), mq.goal_sin.tolist(), mq.goal_theta.tolist(), strict=True):
@@ -206,12 +212,9 @@ class MotionTable:
                 ry = -s * dx + c * dy
                 rth = float(se2.wrap_angle(th - gt))
                 ib = int(math.floor((rth + math.pi) * inv_bin + 0.5)) % self.bins
-                f0, f1 = self._lerp(0, ib, rx, ry), self._lerp(1, ib, rx, ry)
-                if math.isnan(f0):
+                f = self._either(ib, rx, ry, bwd)
+                if math.isnan(f):
                     return 0.0
-                a0 = f0 + (dc if bwd == 1 else 0.0)
-                a1 = f1 + (dc if bwd == 0 else 0.0)
-                f = a0 if a0 < a1 else a1
                 if f < best:
                     best = f
         v_ = best - mq.tol_cycles
