@@ -455,6 +455,10 @@ class GoalFlood:
         self._inv = se2.inverse(ctx.successors.displacements)
         self._checker = ctx.cycles.batch
         self._compiled = ctx.core_discs if ctx.opts.search_core == "compiled" else None
+        if self._compiled is not None:
+            from arcnav.planning.core import load_core  # noqa: PLC0415
+
+            self._core: Any = load_core()  # once: load_core checks the build against its source file
         self._grid = g = _ClosedSet.of(ctx, lattice)
         gx, gy, gth = (float(v) for v in q.goal)
         h = 0.5 * q.tol_xy_m
@@ -510,10 +514,8 @@ class GoalFlood:
     def _check_each(self, pred: NDArray[np.float64]) -> NDArray[np.bool_]:
         if self._compiled is None:
             return self._checker.check_each(pred)
-        from arcnav.planning.core import load_core  # noqa: PLC0415
-
         cs = np.stack([np.cos(pred[..., 2]), np.sin(pred[..., 2])], axis=-1)
-        return np.asarray(load_core().check_each(self._compiled, np.ascontiguousarray(pred), cs), dtype=bool)
+        return np.asarray(self._core.check_each(self._compiled, np.ascontiguousarray(pred), cs), dtype=bool)
 
     def step(self, n_poses: int, batch: int = 64) -> bool:
         """Expand up to ``n_poses`` frontier poses (``batch`` at a time); True once closed."""
