@@ -446,9 +446,16 @@ class CycleChecker:
     def chain_clearance(self, poses: NDArray[np.float64], controls: Sequence[Control]) -> float:
         """The least conservative clearance (m) of the cycles ``controls[i]`` from ``poses[i]``: the least
         distance-field lower bound less disc radius (the search's clearance cost reads the same; inf for none)."""
+        if not controls:
+            return math.inf
+        return float(np.min(self.cycle_clearances(poses, controls)))
+
+    def cycle_clearances(self, poses: NDArray[np.float64], controls: Sequence[Control]) -> NDArray[np.float64]:
+        """Each cycle's conservative clearance (m), as :meth:`chain_clearance` takes their least: a lower bound
+        of the exact clearance of the cycle's :meth:`footprint` (the discs cover it), shape ``(len(controls),)``."""
         n = len(controls)
         if n == 0:
-            return math.inf
+            return np.zeros(0)
         entries = [self.entry(c) for c in controls]
         counts = np.array([len(e[2]) for e in entries])
         c = np.concatenate([e[1] for e in entries], axis=0)
@@ -456,7 +463,8 @@ class CycleChecker:
         P = np.repeat(np.asarray(poses, dtype=float)[:n], counts, axis=0)
         cs, sn = np.cos(P[:, 2]), np.sin(P[:, 2])
         xy = np.stack([P[:, 0] + cs * c[:, 0] - sn * c[:, 1], P[:, 1] + sn * c[:, 0] + cs * c[:, 1]], axis=-1)
-        return float(np.min(self.dfield.lower_bound(xy) - r))
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        return np.minimum.reduceat(self.dfield.lower_bound(xy) - r, starts)
 
     def with_floor(self, floor_m: float) -> CycleChecker:
         """This checker whose chain checks (:meth:`check_chain`, the smoothing pass's) also ask every disc to

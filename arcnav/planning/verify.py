@@ -55,6 +55,24 @@ def _close(a: PoseLike, b: PoseLike, tol: float = CHAIN_TOL) -> bool:
     return bool(np.abs(d).max() <= tol)
 
 
+def _least_clearance(plan: Plan, ctx: PlanningContext, steps: list[int]) -> float:
+    """The least exact (FCL) clearance of the footprints of ``plan.steps[k]`` for ``k in steps``.
+
+    Exact, and cheaper than one FCL distance per cycle: each cycle's conservative clearance (its disc
+    cover on the distance field) is a lower bound of its exact one, so the cycles are taken by that bound,
+    least first, and the rest are skipped once the bound reaches the least exact clearance found
+    (``tests/test_planning_verify.py`` checks the result against the distance of every cycle)."""
+    sel = [plan.steps[k] for k in steps]
+    lb = ctx.cycles.cycle_clearances(np.array([st.start_pose for st in sel]), [st.control for st in sel])
+    best = math.inf
+    for i in np.argsort(lb, kind="stable"):
+        if lb[i] >= best:
+            break
+        st = sel[int(i)]
+        best = min(best, ctx.exact.min_distance_m(ctx.cycles.footprint(st.control), st.start_pose))
+    return best
+
+
 def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, body_poses: bool = False) -> VerifyReport:
     """Re-check ``plan`` against the library and map of ``ctx`` (module doc)."""
     lib = ctx.index
@@ -76,12 +94,14 @@ def verify_plan(plan: Plan, ctx: PlanningContext, *, clearance: bool = True, bod
         problems.append(f"last pose {pose.tolist()} is not within the goal tolerance of {list(plan.goal)}")
     exact = ctx.exact
     min_clear = math.inf
+    free: list[int] = []
     for k, st in enumerate(plan.steps):
-        fp = ctx.cycles.footprint(st.control)
-        if exact.collides(fp, st.start_pose):
+        if exact.collides(ctx.cycles.footprint(st.control), st.start_pose):
             problems.append(f"step {k} ({st.primitive}, a3 {st.a3_deg:.2f} deg) collides at {list(st.start_pose)}")
-        elif clearance:
-            min_clear = min(min_clear, exact.min_distance_m(fp, st.start_pose))
+        else:
+            free.append(k)
+    if clearance and free:
+        min_clear = _least_clearance(plan, ctx, free)
     n_poses = 0
     if body_poses:
         L, W = ctx.lib.body_length_m, ctx.lib.body_width_m
