@@ -760,6 +760,47 @@ py::array_t<float> build_motion_table(const carr<double>& disp, const carr<doubl
   return out;
 }
 
+// The corridor heuristic's Dijkstra (arcnav/planning/gridgraph.py: Graph.dijkstra): distances from
+// `source` over a graph of compressed rows, a binary heap with lazy deletion; nodes farther than `limit`
+// (and unreached ones) get inf, as scipy.sparse.csgraph.dijkstra(limit=...) gives.
+py::array_t<double> dijkstra_csr(const carr<i64>& indptr, const carr<i64>& indices, const carr<double>& weights,
+                                 i64 source, double limit) {
+  const i64 n = indptr.shape(0) - 1;
+  if (n < 0 || indices.shape(0) != weights.shape(0) || (n > 0 && ptr(indptr)[n] != indices.shape(0)))
+    throw std::invalid_argument("indptr (n + 1,), indices and weights (indptr[n],)");
+  if (source < 0 || source >= n) throw std::out_of_range("source not a node of the graph");
+  const i64* ip = ptr(indptr);
+  const i64* ix = ptr(indices);
+  const double* wt = ptr(weights);
+  py::array_t<double> out(static_cast<py::ssize_t>(n));
+  double* dist = out.mutable_data();
+  std::fill(dist, dist + n, kInf);
+  using Item = std::pair<double, i64>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
+  dist[source] = 0.0;
+  pq.emplace(0.0, source);
+  {
+    py::gil_scoped_release nogil;
+    while (!pq.empty()) {
+      const auto [d, u] = pq.top();
+      pq.pop();
+      if (d > limit) break;
+      if (d > dist[u]) continue;
+      for (i64 e = ip[u]; e < ip[u + 1]; ++e) {
+        const i64 v = ix[e];
+        const double nd = d + wt[e];
+        if (nd < dist[v]) {
+          dist[v] = nd;
+          pq.emplace(nd, v);
+        }
+      }
+    }
+    for (i64 i = 0; i < n; ++i)
+      if (dist[i] > limit) dist[i] = kInf;
+  }
+  return out;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -783,4 +824,6 @@ PYBIND11_MODULE(_core, m) {
   m.def("check_each", &check_each, py::arg("discs"), py::arg("poses"), py::arg("cos_sin"));
   m.def("build_motion_table", &build_motion_table, py::arg("disp"), py::arg("cost"), py::arg("bwd"),
         py::arg("dir_change"), py::arg("cell_m"), py::arg("k"), py::arg("bins"));
+  m.def("dijkstra_csr", &dijkstra_csr, py::arg("indptr"), py::arg("indices"), py::arg("weights"), py::arg("source"),
+        py::arg("limit"));
 }

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from arcnav.planning.core import load_core
 from arcnav.planning.gridgraph import SMALL_GRAPH_NODES, Graph
 from arcnav.planning.heuristics import _dilate3, _min3
 
@@ -55,9 +56,11 @@ def test_bucket_dijkstra_equals_scipy_and_heapq(seed, h, w, p, limit):
         a = g.dijkstra_buckets(int(s), limit)
         b = g.dijkstra_scipy(int(s), limit)
         c = _heapq(g, int(s), limit)
-        assert np.array_equal(np.isinf(a), np.isinf(b)) and np.array_equal(np.isinf(a), np.isinf(c))
-        fin = np.isfinite(a)
-        assert np.allclose(a[fin], b[fin], rtol=0, atol=1e-9) and np.allclose(a[fin], c[fin], rtol=0, atol=1e-9)
+        d = g.dijkstra_compiled(load_core(), int(s), limit)
+        for other in (b, c, d):
+            assert np.array_equal(np.isinf(a), np.isinf(other))
+            fin = np.isfinite(a)
+            assert np.allclose(a[fin], other[fin], rtol=0, atol=1e-9)
 
 
 def test_the_choice_depends_on_the_graph_only():

@@ -5,7 +5,9 @@ the goal per query over a few thousand to a few hundred thousand grid cells. Sci
 ``csgraph.dijkstra`` is fast C, but importing ``scipy.sparse.csgraph`` costs about
 0.25 s of CPU, more than a whole plan on a small map; ``arcnav plan`` on a lab map
 should not pay it. :class:`Graph` holds the edges as compressed rows (numpy only) and
-:meth:`Graph.dijkstra` picks the algorithm by size:
+:meth:`Graph.dijkstra` runs the compiled core's heap Dijkstra (``csrc/core.cpp``, about 1 ms for
+the 60 000-cell corridor of a 128 m street map, where SciPy's took 7 ms with its conversions);
+without a built core it picks by size:
 
 * up to :data:`SMALL_GRAPH_NODES` nodes, a vectorised bucket Dijkstra (Dial's
   algorithm with buckets as wide as the lightest edge): every node whose tentative
@@ -14,9 +16,8 @@ should not pay it. :class:`Graph` holds the edges as compressed rows (numpy only
 * above it, ``scipy.sparse.csgraph.dijkstra`` (imported then, when the search it
   serves costs far more than the import).
 
-Both are exact and give the same distances up to rounding (the test checks them
-against each other); the choice depends only on the graph, so a plan is the same
-on every machine and in every process.
+All three are exact and give the same distances up to rounding (the test checks them
+against each other and a plain heapq Dijkstra).
 """
 from __future__ import annotations
 
@@ -63,9 +64,24 @@ class Graph:
 
     def dijkstra(self, source: int, limit: float = np.inf) -> NDArray[np.float64]:
         """Distances from ``source`` to every node; ``inf`` where unreached or farther than ``limit``."""
+        from arcnav.errors import CoreBuildError  # noqa: PLC0415
+        from arcnav.planning.core import load_core  # noqa: PLC0415  (core imports the heuristics, which import this)
+
+        try:
+            core = load_core()
+        except CoreBuildError:
+            core = None
+        if core is not None:
+            return self.dijkstra_compiled(core, source, limit)
         if self.n_nodes <= SMALL_GRAPH_NODES:
             return self.dijkstra_buckets(source, limit)
         return self.dijkstra_scipy(source, limit)
+
+    def dijkstra_compiled(self, core: Any, source: int, limit: float = np.inf) -> NDArray[np.float64]:
+        """The compiled core's heap Dijkstra (``csrc/core.cpp``: ``dijkstra_csr``) on the same graph."""
+        if not 0 <= source < self.n_nodes:
+            raise IndexError(f"source {source} not in a graph of {self.n_nodes} nodes")
+        return np.asarray(core.dijkstra_csr(self.indptr, self.indices, self.weights, int(source), float(limit)))
 
     def dijkstra_buckets(self, source: int, limit: float = np.inf) -> NDArray[np.float64]:
         """The numpy bucket search (module doc)."""
