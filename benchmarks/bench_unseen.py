@@ -59,6 +59,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MANIFEST = ROOT / "benchmarks" / "unseen_maps.yaml"
 TOL_XY_M = 0.25
 TOL_THETA_RAD = 0.25
+ROOMY_M = 0.15  # the clearance goal: this much where the corridor allows it (corridor_room_m)
 ROOM_M = 0.3   # the connected component a query's start and goal share: cells with this much room
 
 
@@ -191,6 +192,47 @@ def draw_queries(m: Any, ctxs: Sequence[Any], rects: Sequence[RectChecker], n: i
     return out
 
 
+def corridor_room_m(ctx: Any, q: Any, pool: int = 2) -> float:
+    """The clearance (m) the widest route from start to goal leaves beside the straight cycle's swept body.
+
+    The largest ``t`` such that start and goal are joined through points at least ``t`` from every obstacle
+    (the context's distance field, min-pooled ``pool`` x ``pool``, 8-connected; bisection), less half the
+    straight cycle's swept width (``diagnose._body_width_m``, with the lattice's margin). An upper bound of
+    the least clearance any plan can keep (turning sweeps wider than going straight): the plans' clearance
+    goal ("0.15 m where the corridor allows it") is judged on the queries where this is at least 0.15 m.
+    """
+    from scipy import ndimage  # noqa: PLC0415
+
+    from arcnav.planning.diagnose import _body_width_m  # noqa: PLC0415
+
+    df = ctx.dfield
+    f = np.asarray(df.field, dtype=float)
+    H, W = (f.shape[0] // pool) * pool, (f.shape[1] // pool) * pool
+    F = f[:H, :W].reshape(H // pool, pool, W // pool, pool).min(axis=(1, 3)) - math.sqrt(2.0) * pool * df.h_m
+    h = pool * df.h_m
+
+    def cell(p: Sequence[float]) -> tuple[int, int]:
+        return (min(F.shape[0] - 1, max(0, int((p[1] - df.origin_xy_m[1]) / h))),
+                min(F.shape[1] - 1, max(0, int((p[0] - df.origin_xy_m[0]) / h))))
+
+    s, g = cell(q.start), cell(q.goal)
+    eight = np.ones((3, 3), dtype=bool)
+
+    def joined(t: float) -> bool:
+        if F[s] < t or F[g] < t:
+            return False
+        lab, _ = ndimage.label(t <= F, structure=eight)
+        return bool(lab[s] == lab[g])
+
+    lo, hi = 0.0, float(min(F[s], F[g]))
+    if not joined(1e-9):
+        return 0.0
+    while hi - lo > 0.005:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if joined(mid) else (lo, mid)
+    return lo - 0.5 * _body_width_m(ctx)
+
+
 _EXPANSIONS = re.compile(r"after ([\d,]+) expansions")
 
 
@@ -253,6 +295,8 @@ def run_map(entry: MapEntry, map_path: Path, libs: dict[str, Any], opts_kw: dict
             load = os.getloadavg()[0]
             cpu = time.process_time()
             r = run_lattice(ctxs[lib], q) if kind == "lattice" else run_ompl(ctxs[lib], q, rects[lib])
+            if kind == "lattice":
+                r["room_m"] = corridor_room_m(ctxs[lib], q)
             r.update(cpu_s=time.process_time() - cpu, map=entry.name, family=entry.family, held_out=entry.held_out, query=qi,
                      library=lib, planner=kind, load=load, start=list(q.start), goal=list(q.goal),
                      distance_m=math.hypot(q.goal[0] - q.start[0], q.goal[1] - q.start[1]))
@@ -284,6 +328,9 @@ def summary(rows: list[dict[str, Any]], libs: Sequence[str]) -> list[dict[str, A
         ex_s = [lat[k]["expansions"] / lat[k]["time_s"] for k in keys if lat[k]["solved"] and lat[k].get("expansions")]
         loads = [r["load"] for r in rows if r["library"] == lib]
         both = [k for k in o_ok if lat[k]["solved"]]
+        clear = [lat[k]["min_clearance_m"] for k in keys if lat[k]["solved"] and lat[k].get("min_clearance_m") is not None]
+        roomy = [lat[k]["min_clearance_m"] for k in keys if lat[k]["solved"] and lat[k].get("min_clearance_m") is not None
+                 and (lat[k].get("room_m") or 0.0) >= ROOMY_M]
         out.append({
             "library": lib, "queries": len(keys),
             "lattice_solved": sum(1 for k in keys if lat[k]["solved"]), "ompl_solved": len(o_ok),
@@ -298,6 +345,10 @@ def summary(rows: list[dict[str, Any]], libs: Sequence[str]) -> list[dict[str, A
             "lattice_cpu_median_s": statistics.median(lat[k]["cpu_s"] for k in keys),
             "expansions_median": statistics.median(ex) if ex else float("nan"),
             "expansions_per_s": statistics.median(ex_s) if ex_s else float("nan"),
+            "clearance_median_m": statistics.median(clear) if clear else float("nan"),
+            "roomy_queries": len(roomy),
+            "clearance_roomy_median_m": statistics.median(roomy) if roomy else float("nan"),
+            "clearance_roomy_share": sum(1 for c in roomy if c >= ROOMY_M) / len(roomy) if roomy else float("nan"),
             "verify_failures": sum(1 for k in keys if lat[k].get("verify_failed")),
             "load_min": min(loads), "load_max": max(loads),
         })
@@ -314,7 +365,9 @@ def format_rows(label: str, summ: list[dict[str, Any]], lib_files: dict[str, Pat
                      f"{s['lattice_of_ompl_pct']:6.1f}% of OMPL's  median {s['lattice_median_s']:6.3f} s  p95 "
                      f"{s['lattice_p95_s']:6.3f} s  x{s['ratio_median']:6.2f} OMPL  exp {s['expansions_median']:7.0f}  "
                      f"{s['expansions_per_s']:6.0f}/s  cpu {s['lattice_cpu_median_s']:6.3f} s  budget {budget}  {load}"
-                     + (f"  (both solved {s['both_solved']}: x{s['ratio_median_both']:.2f})" if s["both_solved"] else ""))
+                     + (f"  (both solved {s['both_solved']}: x{s['ratio_median_both']:.2f})" if s["both_solved"] else "")
+                     + f"  clearance median {s['clearance_median_m']:.3f} m, {s['clearance_roomy_median_m']:.3f} m where "
+                       f"the corridor leaves {ROOMY_M:g} m ({s['roomy_queries']}; {100 * s['clearance_roomy_share']:.0f} % keep it)")
         lines.append(f"{label:14s} {lib:42s} ompl-rs  {s['ompl_solved']:3d}/{s['queries']:<3d} "
                      f"{'':17s}  median {s['ompl_median_s']:6.3f} s  p95 {s['ompl_p95_s']:6.3f} s  "
                      f"{'':46s}  budget {budget}  {load}"
@@ -413,7 +466,9 @@ def main(argv: list[str] | None = None) -> int:
     for s in summaries.get("all", []):
         ok = s["lattice_of_ompl_pct"] >= 97.0 and s["ratio_median"] <= 0.5 and s["lattice_p95_s"] < 1.0
         print(f"goals ({s['library']}): {s['lattice_of_ompl_pct']:.1f} % of OMPL's solved (>= 97), median "
-              f"x{s['ratio_median']:.2f} OMPL's (<= 0.5), p95 {s['lattice_p95_s']:.2f} s (< 1): {'met' if ok else 'NOT met'}")
+              f"x{s['ratio_median']:.2f} OMPL's (<= 0.5), p95 {s['lattice_p95_s']:.2f} s (< 1): {'met' if ok else 'NOT met'}; "
+              f"median clearance {s['clearance_roomy_median_m']:.3f} m where the corridor leaves {ROOMY_M:g} m "
+              f"(>= {ROOMY_M:g}): {'met' if s['clearance_roomy_median_m'] >= ROOMY_M else 'NOT met'}")
     if args.json:
         args.json.write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()}, "options": opts_kw,
                                          "libraries": {k: str(v) for k, v in lib_files.items()}, "maps": infos,
