@@ -372,3 +372,44 @@ def test_plan_ending_inside_but_not_surely_plans_to_the_shrunk_tolerance(lib, tu
     assert st.status == "reached" and cmd is None
     st, cmd = step(_at_end(plan, edge, sig), None, env, ExecutorOptions(goal_replans=0))
     assert st.status == "reached" and cmd is None
+
+
+def test_a_pose_the_planner_cannot_start_from_is_escaped_by_exactly_free_cycles():
+    # beside the map's edge, closer than the planner's conservative check allows but free by the exact check, with
+    # no backward gaits to back off with: the replan finds no first cycle, so the executor runs a few cycles that
+    # are free exactly to where the planner can start (escape_cycles) and plans again from there (it used to stop
+    # there, "failed")
+    from arcnav.execution.step import escape_cycles, start_room_m  # noqa: PLC0415
+
+    lib = small_library(backward=False)
+    m = open_map(12.0, 10.0)
+    env, plan = plan_on(m, lib, (1.5, 3.0, 0.0), (9.0, 3.0, 0.0))
+    ctx = env.context(())
+    succ = ctx.successors
+    ctrls = [succ.control(i) for i in range(len(succ.displacements))]
+    pose, esc = None, None
+    for y in np.arange(0.10, 0.60, 0.005):
+        p = np.array([4.0, float(y), math.radians(-3.0)])
+        if start_room_m(ctx, p) < 0.0:
+            pose, esc = p, escape_cycles(ctx, p)
+            if esc:
+                break
+    assert pose is not None and esc, "no pose blocked for the conservative check and escapable exactly"
+    # the oracle: each escape cycle free by the exact check from where the last ended, and the planner can start at the end
+    p = pose
+    for c in esc:
+        assert not ctx.exact.collides(ctx.cycles.footprint(c), p)
+        p = se2.compose(p, succ.displacements[ctrls.index(c)])
+    assert start_room_m(ctx, p) >= 0.0
+    opts = ExecutorOptions()
+    state, _ = step(start(plan, opts), None, env, opts)
+    sig = (1e-4, 1e-4, 1e-4)
+    pos = tuple(pose)
+    for k in range(len(esc) + 1):
+        state, cmd = step(state, Observation(cycle=k, completed=True, fraction=1.0, pose=pos, pose_sigma=sig), env, opts)
+        assert state.status == "running" and cmd is not None, state.reason
+        if k < len(esc):
+            assert state.plan.planner == "escape" and (cmd.a3_deg, cmd.direction) == (esc[k].a3_deg, esc[k].direction)
+        pos = tuple(se2.compose(pos, succ.displacements[ctrls.index(cmd.control)])) if cmd.control in ctrls else pos
+    # the escape ran out where the planner can start: the replan found a plan to the goal
+    assert state.counters.get("escapes") == 1 and state.plan.planner != "escape"

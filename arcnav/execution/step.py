@@ -35,15 +35,20 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    once there are contacts, unless ``replan_backward``: walking backward the
    robot is blind, its antennae are at the head); when it finds nothing,
    the robot backs off (if it can) and tries again, up to ``max_retries``
-   times in the run; then the failure ends the run (status ``failed`` with
-   the planner's reason);
+   times in the run; when it cannot back off and no first cycle passed the
+   planner's conservative check, it escapes instead: up to 6 cycles, each free
+   by the exact python-fcl check, to where the planner's check passes a cycle
+   (:func:`escape_cycles`), run as a plan of their own (``planner`` "escape")
+   whose end asks for a replan; then the failure ends the run (status
+   ``failed`` with the planner's reason);
 e. **correction** -- otherwise the next plan step is run with the one
    variable the paper corrects, A3: the continuous A3 (same ``k1`` and
    direction, 0.5 deg grid over the library's range) whose predicted end
    pose is nearest the plan's next pose (``|dxy|^2 + (L/2 dtheta)^2``, ``L``
    the body length) among the cycles that are free in the working map (the
    planner's conservative check, else an exact python-fcl check of the best
-   few); the planned A3 when correction is off.
+   few, preferring one that ends where the planner's check passes a cycle, so
+   that a replan from there can start); the planned A3 when correction is off.
 
 Status values: ``running``, ``reached``, ``failed`` (with a reason) and, for
 an open-loop replay (``ExecutorOptions(open_loop=True)``: the plan's
@@ -379,11 +384,77 @@ def _best_a3(ctx: PlanningContext, est_pose: np.ndarray, k1: float, direction: D
     for j in order:
         if ctx.cycles.check(est_pose, Control(float(a3[j]), k1, direction)):
             return float(a3[j])
-    # the conservative check finds none (a tight plan, a small deviation): the best few, checked exactly
-    for j in order[:exact_tries]:
-        if not ctx.exact.collides(ctx.cycles.footprint(Control(float(a3[j]), k1, direction)), est_pose):
+    # the conservative check finds none (a tight plan, a small deviation): the best few, checked exactly,
+    # preferring one that ends where the planner's own check passes a cycle (else a replan from there
+    # would find no free first cycle: the robot would have walked itself into a pose it cannot plan from)
+    free = [int(j) for j in order[:exact_tries]
+            if not ctx.exact.collides(ctx.cycles.footprint(Control(float(a3[j]), k1, direction)), est_pose)]
+    for j in free:
+        if start_room_m(ctx, ends[j]) >= 0.0:
             return float(a3[j])
-    return None
+    return float(a3[free[0]]) if free else None
+
+
+def _escape_plan(state: ExecState, env: ExecEnv, ctx: PlanningContext, pose: PoseLike, controls: list[Control]) -> Plan:
+    """The escape cycles (:func:`escape_cycles`) from ``pose`` as a plan toward the query's goal (not reaching it)."""
+    from arcnav.planning.plan import make_steps, plan_path  # noqa: PLC0415
+
+    q = state.query
+    steps = make_steps(ctx.index, se2.pose_tuple(pose), controls)
+    return Plan(map=env.map_name, library=state.plan.library, planner="escape", start=se2.pose_tuple(pose),
+                goal=q.goal, goal_tol_xy_m=q.tol_xy_m, goal_tol_theta_rad=q.tol_theta_rad, steps=steps,
+                path=plan_path(ctx.index, steps, se2.pose_tuple(pose)), planning_time_s=0.0, expansions=0)
+
+
+def _start_blocked(reason: str | None) -> bool:
+    """Whether a planner failure says that no first cycle from the start passes its check."""
+    from arcnav.planning.lattice import START_BLOCKED  # noqa: PLC0415
+
+    return bool(reason) and START_BLOCKED.split(":")[0] in str(reason)
+
+
+def start_room_m(ctx: PlanningContext, pose: PoseLike) -> float:
+    """The best conservative clearance (m) of a first cycle from ``pose``: the largest, over the context's
+    successors, of the planner's check's clearance (:meth:`~arcnav.collision.search.CycleChecker.cycle_clearances`).
+    At least 0 where the planner can start (it starts where one successor passes its check)."""
+    succ = ctx.successors
+    n = len(succ.displacements)
+    ctrls = [succ.control(i) for i in range(n)]
+    return float(np.max(ctx.cycles.cycle_clearances(np.repeat(np.asarray(pose, dtype=float)[None, :3], n, axis=0), ctrls)))
+
+
+def escape_cycles(ctx: PlanningContext, pose: PoseLike, depth: int = 6, beam: int = 8) -> list[Control] | None:
+    """A few cycles out of a pose the planner cannot start from (no successor passes its conservative check).
+
+    A beam search over the context's successors (forward only when the context is), each cycle's swept
+    footprint checked exactly (python-fcl) from where the previous one ends, ranked by the room it leaves for
+    the planner (:func:`start_room_m`): up to ``depth`` cycles, the ``beam`` roomiest sequences kept at each
+    depth. Returns the shortest sequence that ends where the planner can start (room >= 0), else the one
+    that ends with the most room if that is more than ``pose`` has, else None (nothing is free exactly).
+    """
+    succ = ctx.successors
+    ctrls = [succ.control(i) for i in range(len(succ.displacements))]
+    here = start_room_m(ctx, pose)
+    layer: list[tuple[float, np.ndarray, list[Control]]] = [(here, np.asarray(pose, dtype=float), [])]
+    best: tuple[float, list[Control]] | None = None
+    for _ in range(depth):
+        nxt: list[tuple[float, np.ndarray, list[Control]]] = []
+        for _, p, seq in layer:
+            ends = se2.compose_fast(p, succ.displacements)
+            for i, c in enumerate(ctrls):
+                if ctx.exact.collides(ctx.cycles.footprint(c), p):
+                    continue
+                room = start_room_m(ctx, ends[i])
+                if room >= 0.0:
+                    return [*seq, c]
+                nxt.append((room, ends[i], [*seq, c]))
+        if not nxt:
+            break
+        nxt.sort(key=lambda t: -t[0])
+        layer = nxt[:beam]
+        if best is None or layer[0][0] > best[0]:
+            best = (layer[0][0], layer[0][2])
+    return best[1] if best is not None and best[0] > here + 1e-9 else None
 
 
 def _replan(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: PlanningContext, why: ReplanReason,
@@ -634,6 +705,19 @@ def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Pl
                          counters=_bump(state.counters, retries=1, backoffs=1))
             return _send(st, _command(st, 0.0, k1, BACKWARD),
                          dict(failed.last, backoff=True, replan_failed=failed.reason))
+        esc = escape_cycles(ctx, est.pose) if (
+            failed.status != "running" and failed.replans > state.replans and _start_blocked(failed.reason)
+            and state.counters.get("retries", 0) < opts.max_retries) else None
+        if esc:
+            # no first cycle passes the planner's conservative check and the robot cannot back off: a few
+            # cycles free by the exact check, toward where the planner can start, as a plan of their own (its
+            # end asks for a replan)
+            log.info("cycle %d: %s; escaping with %d cycle(s) to retry", state.cycle, failed.reason, len(esc))
+            plan = _escape_plan(state, env, ctx, est.pose, esc)
+            st = replace(state, plan=plan, index=0, replans=failed.replans, pending_replan=None, backoff_left=0,
+                         plans=state.plans + ((state.cycle, why, plan),),
+                         counters=_bump(state.counters, retries=1, escapes=1))
+            return _run_phase(st, esc[0].a3_deg, dict(failed.last, escape=len(esc), replan_failed=failed.reason))
         state = failed
         if state.status != "running":
             return state, None
