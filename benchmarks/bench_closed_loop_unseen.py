@@ -29,7 +29,9 @@ A run succeeds, as in ``bench_executor.py``, when the executor stopped (reached 
 pose within the goal tolerance and no body collision (the table's ``success``). Prints per map and library:
 runs, successes, success %, median cycles, total replans and each failure (query, seed, its kind as
 ``bench_executor.failure_kind`` names it, the reason's first 100 characters and the run's log); then per
-library over all maps (and the held-out maps apart) against the goal (98 %), with the library, the
+library over all maps (and the held-out maps apart), also of the runs whose first plan was found (a
+query no plan reaches is the planner's failure, counted in ``bench_unseen.py``, not the closed loop's),
+against the goal (98 % of those), with the library, the
 budget and the load average at the start and at the end beside the figures. Rows the table already holds
 for these tasks are not run again (``--fresh`` starts a new table; ``--no-run`` only reports the table,
 with the queries of the last run's ``queries.json``). ``--json`` writes the queries, every run's row and
@@ -218,7 +220,11 @@ def summarise(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
               "final_error_m": r.get("final_error_m"), "log_path": r.get("log_path"), "command": r.get("command")}
              for r in ran if not r.get("success")]
     fails.sort(key=lambda f: (str(f["map"]), str(f["query"]), str(f["library"]), int(f["seed"] or 0)))
+    planned = [r for r in ran if r.get("plan_cycles") is not None]
+    ok_planned = sum(1 for r in planned if r.get("success"))
     return {"runs": len(ran), "successes": ok, "success_pct": 100.0 * ok / len(ran) if ran else float("nan"),
+            "planned_runs": len(planned), "planned_successes": ok_planned,
+            "planned_success_pct": 100.0 * ok_planned / len(planned) if planned else float("nan"),
             "cycles_median": _med([float(r["cycles"]) for r in ran if r.get("cycles") is not None]),
             "replans": int(sum(int(r["replans"]) for r in ran if r.get("replans") is not None)),
             "collisions": sum(1 for r in ran if (r.get("collisions") or 0) > 0),
@@ -268,9 +274,11 @@ def report(rows: Sequence[Mapping[str, Any]], lib_files: Mapping[str, Path], doc
             out[key][lib] = s
             nm = len({r["bench_map"] for r in sel})
             nq = len({(r["bench_map"], r["bench_query"]) for r in sel})
-            goal = ""
+            goal = (f"; of the runs with a first plan {s['planned_successes']}/{s['planned_runs']}"
+                    + (f" = {s['planned_success_pct']:.1f} %" if s["planned_runs"] else ""))
             if key == "all":
-                goal = f"  goal >= {GOAL_PCT:g} %: {'met' if s['runs'] and s['success_pct'] >= GOAL_PCT else 'NOT met'}"
+                met = s["planned_runs"] and s["planned_success_pct"] >= GOAL_PCT
+                goal += f"  goal >= {GOAL_PCT:g} % (of those): {'met' if met else 'NOT met'}"
             lines.append(summary_line(f"{label} ({nm} maps, {nq} q)", libname[lib], s,
                                       f"  {budget}; {loads[0]} (start), {loads[1]} (end){goal}"))
     fails = [f for lib in libs for f in out["all"].get(lib, {}).get("failures", [])]

@@ -64,7 +64,7 @@ def _rows(tasks, outcomes):
     rows = []
     for t in tasks:
         r = {**t.params(), "status": "reached", "success": True, "reason": "goal reached", "collisions": 0,
-             "cycles": 50, "replans": 1, "final_error_m": 0.1, "finished_at": "2026-12-25T00:00:00+00:00",
+             "cycles": 50, "plan_cycles": 48, "replans": 1, "final_error_m": 0.1, "finished_at": "2026-12-25T00:00:00+00:00",
              "log_path": f"x.logs/{t.key}.jsonl"}
         r.update(outcomes.get((t.start[0], t.start[1], t.library.display == "default", t.seed), {}))
         rows.append(r)
@@ -74,6 +74,8 @@ def _rows(tasks, outcomes):
 OUTCOMES = {
     (2.0, 3.0, True, 1): {"status": "reached", "success": False, "collisions": 2, "reason": "goal reached"},
     (2.0, 9.0, True, 2): {"status": "finished", "success": False, "reason": "plan finished", "final_error_m": 0.4},
+    (2.0, 9.0, True, 0): {"status": "failed", "success": False, "reason": "no plan: search exhausted", "cycles": 0,
+                          "plan_cycles": None},
     (2.0, 9.0, False, 0): {"status": "stopped", "success": False, "cycles": 400, "replans": 7,
                            "reason": "replanning failed: " + "x" * 300},
     (3.0, 10.0, False, 2): {"status": "error", "success": False, "reason": "its worker died while running it, 4 times"},
@@ -89,19 +91,23 @@ def test_rows_are_matched_to_their_query_and_library_and_the_summary_counts_righ
     assert {(r["bench_map"], r["bench_query"]) for r in labelled} == {("wall", 0), ("wall", 1), ("wall_held", 0)}
     by = {lib: [r for r in labelled if r["bench_library"] == lib] for lib in ("gm", "default")}
     s_def, s_gm = bclu.summarise(by["default"]), bclu.summarise(by["gm"])
-    assert (s_def["runs"], s_def["successes"], s_def["errors"], s_def["collisions"]) == (9, 7, 0, 1)
+    assert (s_def["runs"], s_def["successes"], s_def["errors"], s_def["collisions"]) == (9, 6, 0, 1)
+    # a run with no first plan is the planner's failure: left out of the closed loop's own figure
+    assert (s_def["planned_runs"], s_def["planned_successes"]) == (8, 6)
+    assert s_def["planned_success_pct"] == pytest.approx(75.0)
     assert (s_gm["runs"], s_gm["successes"], s_gm["errors"]) == (8, 7, 1)        # the error row is not a run
     assert s_gm["success_pct"] == pytest.approx(87.5) and s_gm["cycles_median"] == 50.0 and s_gm["replans"] == 7 + 7
     kinds = {(f["map"], f["query"], f["library"], f["seed"]): f["kind"] for f in s_def["failures"] + s_gm["failures"]}
     assert kinds == {("wall", 0, "default", 1): "collision", ("wall", 1, "default", 2): "true pose outside the tolerance",
+                     ("wall", 1, "default", 0): "no plan: search exhausted",
                      ("wall", 1, "gm", 0): "replanning failed: " + "x" * 61}   # an error is not a failure of the run
     assert s_gm["error_reasons"] == {"its worker died while running it, 4 times": 1}
     assert all(len(f["reason"]) <= bclu.REASON_CHARS for f in s_gm["failures"])
     lines, summ = bclu.report(labelled, lib_files, doc, ("load 1", "load 2"), Path("/tmp/t/closed_loop_unseen.parquet"))
     text = "\n".join(lines)
-    assert summ["all"]["default"]["successes"] == 7 and summ["held_out"]["gm"]["runs"] == 2
+    assert summ["all"]["default"]["successes"] == 6 and summ["held_out"]["gm"]["runs"] == 2
     assert summ["per_map"]["wall"]["gm"]["runs"] == 6 and summ["tuning_maps"]["default"]["runs"] == 6
-    assert text.count("goal >= 98 %: NOT met") == 2 and "failures (3):" in text and "could not run (1 tasks" in text
+    assert text.count("goal >= 98 % (of those): NOT met") == 2 and "failures (4):" in text and "could not run (1 tasks" in text
     assert "wall q1 gm       seed 0: 'replanning failed: xxx" in text and "/tmp/t/x.logs/" in text
     assert "wall q0 default  seed 1: collision: 'goal reached'" in text
     all_ok = bclu.summarise([{**r, "success": True, "status": "reached"} for r in by["gm"]])
