@@ -134,3 +134,27 @@ def test_expand_each_gives_the_tasks_of_each_entry_and_expand_keeps_shared_ones_
     assert [(t.planner, t.risk_k) for t in b] == [("lattice", 0.0), ("lattice", 1.0)]
     assert a[0].key == b[0].key   # the same task in both entries ...
     assert [t.key for t in expand(sw, version="test")] == [a[0].key, a[1].key, b[1].key]   # ... is one task of the sweep
+
+
+def test_the_clearance_axis_reaches_the_planner_and_the_command(tiny, tmp_path, capsys):
+    # plan and run tasks over clearances: each row's command carries --clearance, and the plan the command makes by
+    # hand is the task's (same cycles and clearance); without the key the planner's default applies (no flag)
+    _, d = tiny
+    plan_tasks = expand(sweep_from_dict({"kind": "plan", "maps": ["tiny.yaml"], "clearance": [0, 0.3],
+                                         "time_limit_s": 2}, "s", d))
+    assert [t.clearance_m for t in plan_tasks] == [0.0, 0.3]
+    cache = TaskCache()
+    for t in plan_tasks:
+        row = run_task(t, cache).row
+        assert row["status"] == "solved", row["reason"]
+        args = shlex.split(row["command"])
+        assert args[args.index("--clearance") + 1] == repr(t.clearance_m) and row["clearance_m"] == t.clearance_m
+        out = tmp_path / f"{t.key}.json"
+        code, _, err = cli([*args[1:], "--json", out], capsys)
+        assert code == 0, err
+        doc = json.loads(out.read_text())
+        assert len(doc["steps"]) == row["cycles"]
+    (default,) = expand(sweep_from_dict({"kind": "plan", "maps": ["tiny.yaml"], "time_limit_s": 2}, "s", d))
+    assert default.clearance_m is None and "--clearance" not in run_task(default, cache).row["command"]
+    (run_t,) = _tasks(d, seeds=[1], clearance=[0.25])
+    assert "--clearance 0.25" in run_task(run_t, cache).row["command"]

@@ -2,7 +2,7 @@
 
 ``arcnav eval SPEC.yaml [flags]`` or ``arcnav eval --kind plan|run --maps LIST [--seeds A-B] [--robot LIST]
 [--library LIST] [--planner LIST] [--mode LIST] [--turn-scale LIST] [--drift LIST] [--noise LIST]
-[--terrain LIST] [--weight LIST] [--risk LIST] [--resolution M] [--queries N] [--time-limit S]
+[--terrain LIST] [--weight LIST] [--risk LIST] [--clearance LIST] [--resolution M] [--queries N] [--time-limit S]
 [--max-cycles N] [--workers N | --scheduler ADDRESS | --scheduler-file FILE] --out TABLE.parquet``
 (LIST: comma-separated; the spec format is :mod:`arcnav.eval.spec`).
 
@@ -143,6 +143,8 @@ def register(app: typer.Typer) -> None:
         terrain: str | None = typer.Option(None, "--terrain", metavar="LIST", help="run, mujoco: terrains of the physics file."),
         weight: str | None = typer.Option(None, "--weight", metavar="LIST", help="plan: weighted A* weights."),
         risk: str | None = typer.Option(None, "--risk", metavar="LIST", help="plan: risk margins K."),
+        clearance: str | None = typer.Option(None, "--clearance", metavar="LIST",
+                                             help="plan, run: clearances (m) of the clearance cost (0: off)."),
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Moving AI maps' resolution."),
         queries: str | None = typer.Option(None, "--queries", metavar="N|all", help="Moving AI maps: .scen queries per map."),
         time_limit: float | None = typer.Option(None, "--time-limit", metavar="S", help="Planning time limit per (re)plan."),
@@ -183,7 +185,8 @@ def register(app: typer.Typer) -> None:
             raise InputError("--no-logs", "and --logs both given")
         flags = {"kind": kind, "name": name, "maps": maps, "seeds": seeds, "robots": robot, "libraries": library,
                  "planners": planner, "modes": mode, "turn_scale": turn_scale, "drift_m": drift, "noise": noise,
-                 "terrains": terrain, "weight": weight, "risk": risk, "resolution_m": resolution, "queries": queries,
+                 "terrains": terrain, "weight": weight, "risk": risk, "clearance": clearance,
+                 "resolution_m": resolution, "queries": queries,
                  "time_limit_s": time_limit, "max_cycles": max_cycles, "tracker": False if no_tracker else None}
         flags = {k: v for k, v in flags.items() if v is not None}
         if spec is not None:

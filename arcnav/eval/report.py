@@ -28,8 +28,8 @@ __all__ = ["GROUPS", "wilson", "summarise", "format_summary", "draw_figures", "v
 
 GROUPS = {
     "run": ("map_name", "robot", "library_name", "planner", "mode", "turn_scale", "drift_m", "noise", "terrain", "friction",
-            "tracker"),
-    "plan": ("map_name", "planner", "library_name", "weight", "risk_k", "time_limit_s"),
+            "tracker", "clearance_m"),
+    "plan": ("map_name", "planner", "library_name", "weight", "risk_k", "clearance_m", "time_limit_s"),
 }
 _CONDITION = ("robot", "turn_scale", "drift_m", "noise", "terrain", "friction", "tracker")
 
@@ -158,7 +158,7 @@ def format_summary(summary: Sequence[Mapping[str, Any]], markdown: bool = False)
 def _label(r: Mapping[str, Any], cols: Sequence[str]) -> str:
     names = {"turn_scale": "turn x", "drift_m": "drift m", "noise": "noise x", "terrain": "", "friction": "mu",
              "tracker": "tracker", "robot": "", "mode": "", "map_name": "", "planner": "", "library_name": "",
-             "weight": "w", "risk_k": "risk K"}
+             "weight": "w", "risk_k": "risk K", "clearance_m": "clearance m"}
     parts = []
     for c in cols:
         v = r.get(c)
@@ -200,7 +200,7 @@ def draw_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, title: 
         hcols = varying(rows, ("mode", "planner", "library_name")) or []
         xlab = "condition: " + (", ".join(xcols) if xcols else "all runs")
     else:
-        xcols, hcols = ["map_name"], varying(rows, ("planner", "library_name", "weight", "risk_k")) or ["planner"]
+        xcols, hcols = ["map_name"], varying(rows, ("planner", "library_name", "weight", "risk_k", "clearance_m")) or ["planner"]
         xlab = "map"
     xs = sorted({_label(r, xcols) for r in rows})
     hs = sorted({_label(r, hcols) for r in rows})

@@ -27,6 +27,7 @@ A spec is a YAML mapping (every path in it relative to the spec file; degrees on
     max_cycles: 400                 # run
     weight: [1.5]                   # plan
     risk: [0]                       # plan: the risk margin K
+    clearance: [0.1]                # plan and run: the clearance cost's clearance_m (m; 0: off; default the planner's)
     resolution_m: 0.5               # Moving AI maps (and the raster of vector maps)
     queries: 50                     # Moving AI .scen: N spread by length (usable ones), "all", or names [b3-120, ...]
     min_length_m: 8                 # .scen queries by 8-connected optimal length
@@ -274,6 +275,7 @@ SETTINGS: dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]] =
     "max_cycles": (_int(1), 400, ()),
     "weight": (_floats(lambda f: f >= 1, "at least 1"), [1.5], ("weights",)),
     "risk": (_floats(lambda f: f >= 0, "zero or positive"), [0.0], ("risk_k",)),
+    "clearance": (_floats(lambda f: 0 <= f <= 10, "between 0 and 10 (m)"), [None], ("clearance_m",)),
     "resolution_m": (_float(lambda f: f > 0, "positive", none_ok=True), None, ("resolution",)),
     "queries": (_queries, "all", ()),
     "min_length_m": (_float(lambda f: f >= 0, "zero or positive"), 8.0, ()),
@@ -284,7 +286,7 @@ _ALIAS = {a: k for k, (_, _, al) in SETTINGS.items() for a in al}
 FLAGS = {"maps": "--maps", "seeds": "--seeds", "robots": "--robot", "libraries": "--library", "planners": "--planner",
          "modes": "--mode", "turn_scale": "--turn-scale", "drift_m": "--drift", "noise": "--noise", "terrains": "--terrain",
          "tracker": "--no-tracker", "time_limit_s": "--time-limit", "max_cycles": "--max-cycles", "weight": "--weight",
-         "risk": "--risk", "resolution_m": "--resolution", "queries": "--queries"}
+         "risk": "--risk", "clearance": "--clearance", "resolution_m": "--resolution", "queries": "--queries"}
 _MAP_KEYS = {"path", "resolution_m", "queries", "min_length_m", "max_length_m", "world", "start", "goal", "goal_tol"}
 
 
@@ -648,16 +650,16 @@ def expand_each(sw: Sweep, keep_logs: bool = False, version: str | None = None) 
                               "spec": sw.name, "keep_log": keep_logs}
                     if sw.kind == "plan":
                         seeds = get("seeds") if planner.startswith("ompl-") else [None]
-                        for seed, wgt, risk in product(seeds, get("weight"), get("risk")):
-                            t = Task(**common, seed=seed, weight=wgt, risk_k=risk)
+                        for seed, wgt, risk, clr in product(seeds, get("weight"), get("risk"), get("clearance")):
+                            t = Task(**common, seed=seed, weight=wgt, risk_k=risk, clearance_m=clr)
                             tasks.setdefault(t.key, t)
                         continue
-                    for robot, mode, seed in product(get("robots"), get("modes"), get("seeds")):
+                    for robot, mode, seed, clr in product(get("robots"), get("modes"), get("seeds"), get("clearance")):
                         sim = robot == "sim"
                         errs = product(get("turn_scale"), get("drift_m"), get("noise")) if sim else [(None, None, None)]
                         terrains = [None] if sim else get("terrains")
                         for (ts, dr, nz), terr in product(list(errs), terrains):
-                            t = Task(**common, seed=seed, robot=robot, mode=mode, turn_scale=ts, drift_m=dr, noise=nz,
+                            t = Task(**common, seed=seed, clearance_m=clr, robot=robot, mode=mode, turn_scale=ts, drift_m=dr, noise=nz,
                                      tracker=bool(get("tracker")), terrain=terr, friction=None if sim else get("friction"),
                                      world=world, max_cycles=int(get("max_cycles")))
                             tasks.setdefault(t.key, t)

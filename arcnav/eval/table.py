@@ -52,6 +52,7 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("tol_xy_m", "float64"), ("tol_theta_rad", "float64"),
     ("library", "string"), ("library_name", "string"), ("library_sha256", "string"),
     ("planner", "string"), ("time_limit_s", "float64"), ("seed", "int64"), ("weight", "float64"), ("risk_k", "float64"),
+    ("clearance_m", "float64"),
     ("robot", "string"), ("mode", "string"), ("turn_scale", "float64"), ("drift_m", "float64"), ("noise", "float64"),
     ("tracker", "bool"), ("terrain", "string"), ("friction", "float64"), ("world", "string"), ("max_cycles", "int64"),
     ("command", "string"),

@@ -144,6 +144,7 @@ class Task:
     code_version: str
     weight: float | None = None         # plan: the weighted A* weight
     risk_k: float | None = None         # plan: the risk margin K
+    clearance_m: float | None = None    # plan, run: the clearance cost's clearance (m; None: the planner's default)
     robot: str | None = None            # run: sim | mujoco
     mode: str | None = None             # run: closed | open | uncorrected
     turn_scale: float | None = None     # run, sim: the robot turns F x what the library says
@@ -186,7 +187,7 @@ class Task:
             "tol_xy_m": self.tol_xy_m, "tol_theta_rad": self.tol_theta_rad,
             "library": self.library.display, "library_name": self.library.name, "library_sha256": self.library.sha256,
             "planner": self.planner, "time_limit_s": self.time_limit_s, "seed": self.seed,
-            "weight": self.weight, "risk_k": self.risk_k, "robot": self.robot, "mode": self.mode,
+            "weight": self.weight, "risk_k": self.risk_k, "clearance_m": self.clearance_m, "robot": self.robot, "mode": self.mode,
             "turn_scale": self.turn_scale, "drift_m": self.drift_m, "noise": self.noise, "tracker": self.tracker,
             "terrain": self.terrain, "friction": self.friction,
             "world": None if self.world is None else self.world.display, "max_cycles": self.max_cycles,
@@ -227,6 +228,8 @@ def reproduce_command(t: Task) -> str:
     if t.library.display != "default":
         a += ["--library", t.library.display]
     a += ["--planner", t.planner, "--time-limit", repr(float(t.time_limit_s))]
+    if t.clearance_m is not None:
+        a += ["--clearance", repr(float(t.clearance_m))]
     if t.kind == "plan":
         if t.seed is not None:
             a += ["--seed", str(t.seed)]
@@ -333,10 +336,10 @@ class TaskCache:
     def exec_env(self, t: Task, m: Any, lib: Any, lib_name: str) -> Any:
         """The executor's environment (its context cache shared by the runs of one map, library and planner)."""
         from arcnav.execution.step import ExecEnv  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
 
-        key = (t.map.path, t.map.sha256, t.resolution_m, t.library.sha256, t.planner, t.time_limit_s, t.map.display, lib_name)
-        return self._envs.get(key, lambda: ExecEnv(m, lib, PlannerOptions(time_limit_s=t.time_limit_s), t.planner,
+        key = (t.map.path, t.map.sha256, t.resolution_m, t.library.sha256, t.planner, t.time_limit_s, t.clearance_m,
+               t.map.display, lib_name)
+        return self._envs.get(key, lambda: ExecEnv(m, lib, planner_options(t), t.planner,
                                                    map_name=t.map.display, library_name=lib_name, disk_cache=self.disk))
 
     def context(self, t: Task, m: Any, lib: Any, lib_name: str, opts: Any) -> Any:
@@ -356,7 +359,16 @@ def context_group(t: Task) -> tuple[Any, ...]:
     options its context is built for (building one takes seconds). The sweep sends the tasks of one group to
     the workers that have built its context."""
     opts = (t.planner, t.time_limit_s) if t.kind == "run" else (t.time_limit_s, t.weight, t.risk_k)
-    return (t.kind, t.map.sha256, t.resolution_m, t.library.sha256, *opts)
+    return (t.kind, t.clearance_m, t.map.sha256, t.resolution_m, t.library.sha256, *opts)
+
+
+def planner_options(t: Task) -> Any:
+    """The ``PlannerOptions`` a task's (re)plans use, as ``arcnav plan/run`` builds them from its flags (time
+    limit, clearance; a plan task's weight and risk are laid over them by :func:`_plan`)."""
+    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
+
+    opts = PlannerOptions(time_limit_s=t.time_limit_s)
+    return opts if t.clearance_m is None else replace(opts, clearance_m=float(t.clearance_m))
 
 
 def _library_name(t: Task) -> str:
@@ -385,15 +397,14 @@ def _plan(t: Task, cache: TaskCache) -> TaskResult:
     from arcnav.planning import ompl_adapter  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
     from arcnav.planning.planner import plan_query  # noqa: PLC0415
-    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.planning.verify import PlanVerificationError  # noqa: PLC0415
 
     m = cache.map(t.map, t.resolution_m)
     q = _query(t, m)
     lib = cache.library(t.library)
     lib_name = _library_name(t)
-    opts = PlannerOptions(weight=float(t.weight if t.weight is not None else 1.5), risk_k=float(t.risk_k or 0.0),
-                          time_limit_s=t.time_limit_s)
+    opts = replace(planner_options(t), weight=float(t.weight if t.weight is not None else 1.5),
+                   risk_k=float(t.risk_k or 0.0))
     ctx = cache.context(t, m, lib, lib_name, opts)
     if t.planner.startswith("ompl-"):
         ompl_adapter.set_seed(int(t.seed or 0))
