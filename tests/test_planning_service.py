@@ -121,7 +121,9 @@ def test_the_default_planner_goes_through_doors_of_generated_floors(shipped, see
     for s, g in queries:
         p = svc.plan(m, s, g, tol_xy_m=0.4, tol_theta_rad=math.pi)  # door queries: any heading, asked for
         independent_check(p, shipped, m)
-        assert p.expansions < 20000
+        # (the clearance cost, arcnav.clearance, makes door crossings dearer to search: 2 812 expansions median, 20 124
+        # at most on these floors, against 1 525 and 14 012 without it)
+        assert p.expansions < 25000
 
 
 @pytest.mark.parametrize("tol, expect", [

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import typer
 
+from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, library_flag, resolve_query, spinner
 from arcnav.textio import atomic_output, atomic_write_text
@@ -44,7 +45,7 @@ def register(app: typer.Typer) -> None:
         risk: float = typer.Option(0.0, "--risk", metavar="K",
             help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
         weight: float = typer.Option(1.5, "--weight", metavar="W", help="Weighted A* weight (>= 1; 1 = optimal within the lattice)."),
-        clearance: float = typer.Option(0.1, "--clearance", metavar="M", help=CLEARANCE_HELP),
+        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
         no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only (Dubins heuristic)."),
         k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
         a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),

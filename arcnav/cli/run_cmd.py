@@ -36,6 +36,7 @@ from typing import Any
 
 import typer
 
+from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_number, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_planner, library_flag, resolve_query, spinner
 from arcnav.errors import InputError, NoSolutionError
@@ -71,7 +72,7 @@ def register(app: typer.Typer) -> None:
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
-        clearance: float = typer.Option(0.1, "--clearance", metavar="M", help=CLEARANCE_HELP),
+        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
         robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
                                   help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
@@ -178,7 +179,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
          noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
          max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
          port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
-         plant: dict[str, Any] | None = None, no_cache: bool = False, clearance_m: float = 0.1) -> int:
+         plant: dict[str, Any] | None = None, no_cache: bool = False, clearance_m: float = CLEARANCE_M) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415

@@ -23,6 +23,7 @@ from typing import IO, Any
 
 import typer
 
+from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_plan_flags
 from arcnav.cli.common import check_k1, library_flag
 from arcnav.errors import InputError
@@ -82,7 +83,7 @@ def register(app: typer.Typer) -> None:
         time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Default planning time limit (s)."),
         weight: float = typer.Option(1.5, "--weight", metavar="W", help="Default weighted A* weight (>= 1)."),
         risk: float = typer.Option(0.0, "--risk", metavar="K", help="Default risk weight (0 = nominal arcs)."),
-        clearance: float = typer.Option(0.1, "--clearance", metavar="M", help=CLEARANCE_HELP),
+        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
         no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only by default."),
         k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
         a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),

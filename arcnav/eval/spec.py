@@ -27,7 +27,7 @@ A spec is a YAML mapping (every path in it relative to the spec file; degrees on
     max_cycles: 400                 # run
     weight: [1.5]                   # plan
     risk: [0]                       # plan: the risk margin K
-    clearance: [0.1]                # plan and run: the clearance cost's clearance_m (m; 0: off; default the planner's)
+    clearance: [0.2]                # plan and run: the clearance cost's clearance_m (m; 0: off; default the planner's)
     resolution_m: 0.5               # Moving AI maps (and the raster of vector maps)
     queries: 50                     # Moving AI .scen: N spread by length (usable ones), "all", or names [b3-120, ...]
     min_length_m: 8                 # .scen queries by 8-connected optimal length

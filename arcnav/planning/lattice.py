@@ -150,11 +150,7 @@ def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | N
         table = ctx.motion_table
         motion = (table, table.query(q.goal, aim.tol_xy_m, aim.tol_theta_rad, succ.step_m, aim.any_heading,
                                      slack_m=grid.cell_m * math.sqrt(2.0)))
-    # metres per cycle of cost at best: a turning cycle that travels farther costs more (the arc excess), so
-    # the least cost per metre, not the longest step, bounds the cost of covering a distance (in the GM-built
-    # library a 20 deg cycle's chord is 1.46 x the straight one's and costs 1.83 cycles)
-    chords = np.hypot(succ.displacements[:, 0], succ.displacements[:, 1])
-    per_cost_m = float(np.max(chords / ctx.costs.successor_costs))
+    per_cost_m = ctx.metres_per_cost_m   # metres of travel per cycle of cost at best
     h = Heuristic(grid, d2, q.goal, per_cost_m, q.tol_xy_m, q.tol_theta_rad, curve_distance,
                   succ.r_min_m, curve_window_m=3.0 * min(succ.r_min_m, 25.0) + 2.0, motion=motion)
     return h, d2

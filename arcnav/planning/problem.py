@@ -41,6 +41,7 @@ from shapely.geometry import Polygon
 from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.cache import DiskCache
+from arcnav.clearance import CLEARANCE_COST, CLEARANCE_M
 from arcnav.collision.fcl_world import FclWorld
 from arcnav.collision.footprint import resolve_body_model
 from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint, disc_covers, pose_disc_cover
@@ -130,8 +131,8 @@ class PlannerOptions:
     motion_heuristic: bool = True
     # clearance cost (Nav2's inflation, arcnav.planning.lattice.clearance_weights): clearance_cost (1 - m / clearance_m)^2
     # cycles for a cycle whose conservative clearance m (beyond the grown footprint) is below clearance_m
-    clearance_cost: float = 1.0
-    clearance_m: float = 0.1
+    clearance_cost: float = CLEARANCE_COST   # arcnav.clearance: the measured defaults
+    clearance_m: float = CLEARANCE_M
 
     def __post_init__(self) -> None:
         if not (self.a3_step_deg > 0):
@@ -363,6 +364,16 @@ class PlanningContext:
     @cached_property
     def corridor(self) -> CorridorGrid:
         return CorridorGrid.build(self.dfield, self.map.resolution_m, self.cycles.inscribed_radius_m)
+
+    @cached_property
+    def metres_per_cost_m(self) -> float:
+        """Metres of travel per cycle of cost at best: the successors' greatest chord / cost (a turning cycle that
+        travels farther costs more, the arc excess, so the least cost per metre, not the longest step, bounds the
+        cost of covering a distance: in the GM-built library a 20 deg cycle's chord is 1.46 x the straight one's
+        and costs 1.83 cycles). The corridor heuristic's metres -> cycles."""
+        succ = self.successors
+        chords = np.hypot(succ.displacements[:, 0], succ.displacements[:, 1])
+        return float(np.max(chords / self.costs.successor_costs))
 
     @cached_property
     def fine_tables(self) -> Mapping[Direction, FineTable]:

@@ -21,6 +21,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from arcnav.clearance import CLEARANCE_M
 from arcnav.errors import InputError
 from arcnav.goal_tolerance import ANY_HEADING_WORD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, tolerance_from_degrees
 from arcnav.planning.problem import PlannerOptions
@@ -81,7 +82,7 @@ PLANNER_PARAMS: tuple[Param, ...] = (
     Param("goal_any_heading", False, "Accept any heading at the goal (as --goal-tol ..,any); default false: a goal "
                                      "pose means a pose."),
     Param("risk", 0.0, "Clearance margin of K sigma of one cycle's deviation (library sigma), as --risk.", lo=0.0),
-    Param("clearance_m", 0.1, "Clearance (m) kept from obstacles where there is room (a cost on nearer cycles, Nav2's "
+    Param("clearance_m", CLEARANCE_M, "Clearance (m) kept from obstacles where there is room (a cost on nearer cycles, Nav2's "
                               "inflation), as --clearance; 0 turns it off.", lo=0.0, hi=5.0),
     Param("time_limit_s", 5.0, "Planning time limit per (re)plan (s), as --time-limit.", lo=1e-3, hi=3600.0),
     Param("weight", 1.5, "Weighted A* weight (>= 1; 1 = optimal within the lattice), as --weight.", lo=1.0, hi=100.0),
@@ -131,7 +132,7 @@ def planner_options(values: Mapping[str, Any]) -> PlannerOptions:
     return PlannerOptions(k1=float(values["k1"]), a3_step_deg=float(values["a3_step_deg"]),
                           backward=bool(values["backward"]), weight=float(values["weight"]),
                           risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]),
-                          clearance_m=float(values.get("clearance_m", 0.1)))
+                          clearance_m=float(values.get("clearance_m", CLEARANCE_M)))
 
 
 def goal_tolerance(values: Mapping[str, Any]) -> tuple[float, float]:
