@@ -101,8 +101,13 @@ def make_steps(lib: PrimitiveLibrary | LibraryIndex, start: PoseLike,
     p0 = se2.as_poses(np.array(start, dtype=float))
     pose = (float(p0[0]), float(p0[1]), float(se2.wrap_angle(p0[2])))
     out = []
+    seen: dict[tuple[float, float, str], tuple[Any, Any]] = {}   # plans repeat their controls: look each up once
     for a3, k1, direction in controls:
-        d, nearest = displacement(lib, float(a3), float(k1), direction)
+        key = (float(a3), float(k1), str(direction))
+        hit = seen.get(key)
+        if hit is None:
+            hit = seen[key] = displacement(lib, float(a3), float(k1), direction)
+        d, nearest = hit
         end = se2.compose_one(pose, d)
         interp = abs(nearest.a3_deg - a3) >= A3_EXACT_TOL_DEG
         out.append(PlanStep(nearest.id, float(a3), float(k1), Direction(direction), pose, end, interp))
