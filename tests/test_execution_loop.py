@@ -413,3 +413,26 @@ def test_a_pose_the_planner_cannot_start_from_is_escaped_by_exactly_free_cycles(
         pos = tuple(se2.compose(pos, succ.displacements[ctrls.index(cmd.control)])) if cmd.control in ctrls else pos
     # the escape ran out where the planner can start: the replan found a plan to the goal
     assert state.counters.get("escapes") == 1 and state.plan.planner != "escape"
+
+
+def test_contact_discs_on_mapped_obstacles_are_forgotten_when_they_shut_the_way(lib):
+    # two contact discs against the ends of a 1 m door's wall (where a wall brushed twice running leaves them) shut
+    # the door: the replan after them fails, so the executor forgets the discs that lie on the map's own obstacles
+    # and plans again through the door (it used to stop: "replanning (contact) failed")
+    from arcnav.execution.step import ReplanReason  # noqa: PLC0415
+
+    m = wall_map(gap_lo_m=5.55, gap_hi_m=6.65)
+    env, plan = plan_on(m, lib, (4.0, 6.1, 0.0), (10.5, 6.1, 0.0))
+    opts = ExecutorOptions()
+    discs = ((7.15, 5.78), (7.15, 6.37))
+    blocked = env.context(discs, opts.contact_radius_m, backward=False)
+    with pytest.raises(Exception, match="unreachable|exhausted|no gait cycle|time limit"):
+        plan_query(blocked, Query((4.0, 6.1, 0.0), (10.5, 6.1, 0.0), 0.3, math.radians(30)))
+    state, _ = step(start(plan, opts), None, env, opts)
+    state = replace(state, contacts=discs, pending_replan=ReplanReason.CONTACT)
+    pose = (4.0, 6.1, 0.0)
+    state, cmd = step(state, Observation(cycle=0, completed=True, fraction=1.0, pose=pose, pose_sigma=(1e-4,) * 3),
+                      env, opts)
+    assert state.status == "running" and cmd is not None, state.reason
+    assert state.contacts == () and state.counters.get("forgotten_contacts") == 2
+    assert state.last.get("forgot") and "failed" in str(state.last.get("replan_failed"))

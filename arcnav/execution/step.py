@@ -696,6 +696,25 @@ def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Pl
         return _run_phase(new, new.plan.steps[0].a3_deg, dict(new.last))
     if why is not None:
         failed = _replan(state, env, opts, ctx, why, last)
+        if failed.status != "running" and failed.replans > state.replans and state.contacts \
+                and state.counters.get("retries", 0) < opts.max_retries:
+            # contact discs against the map's own obstacles (a wall brushed two cycles running becomes
+            # news, and its disc can shut the door beside it): forget them and plan again
+            keep = tuple(c for c in state.contacts
+                         if not _is_known(env.map, c, opts.contact_radius_m + opts.known_contact_tol_m))
+            if len(keep) < len(state.contacts):
+                log.info("cycle %d: %s; forgetting %d contact disc(s) on mapped obstacles to retry", state.cycle,
+                         failed.reason, len(state.contacts) - len(keep))
+                st = replace(state, contacts=keep, replans=failed.replans,
+                             counters=_bump(state.counters, retries=1, forgotten_contacts=len(state.contacts) - len(keep)))
+                ctx2 = env.context(keep, opts.contact_radius_m,
+                                   backward=None if (not keep or opts.replan_backward) else False)
+                again = _replan(st, env, opts, ctx2, why, dict(last, replan_failed=failed.reason, forgot=True))
+                if again.status == "running":
+                    if not again.plan.steps:
+                        return replace(again, status="reached", reason=_REACHED), None
+                    return _run_phase(again, again.plan.steps[0].a3_deg, dict(again.last))
+                failed, state, ctx = again, replace(state, contacts=keep, counters=st.counters), ctx2
         if failed.status != "running" and failed.replans > state.replans \
                 and state.counters.get("retries", 0) < opts.max_retries and _can_back_off(ctx, est.pose, k1):
             # the planner found nothing from here (too close to an obstacle for its conservative
