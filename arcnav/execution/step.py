@@ -33,7 +33,11 @@ d. **replanning** -- when the estimate deviates from the plan's pose by more
    estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
    plans again from the estimate on the working map (forward cycles only
    once there are contacts, unless ``replan_backward``: walking backward the
-   robot is blind, its antennae are at the head); when it finds nothing,
+   robot is blind, its antennae are at the head); when it finds nothing
+   and some contact discs lie against the planning map's own obstacles (within
+   ``contact_radius_m + known_contact_tol_m``: a wall brushed two cycles running
+   becomes news, and its disc can shut the door beside it), those discs are
+   forgotten and the planner tries again; else
    the robot backs off (if it can) and tries again, up to ``max_retries``
    times in the run; when it cannot back off and no first cycle passed the
    planner's conservative check, it escapes instead: up to 6 cycles, each free
