@@ -713,12 +713,9 @@ def _replan_phase(state: ExecState, env: ExecEnv, opts: ExecutorOptions, ctx: Pl
                              counters=_bump(state.counters, retries=1, forgotten_contacts=len(state.contacts) - len(keep)))
                 ctx2 = env.context(keep, opts.contact_radius_m,
                                    backward=None if (not keep or opts.replan_backward) else False)
-                again = _replan(st, env, opts, ctx2, why, dict(last, replan_failed=failed.reason, forgot=True))
-                if again.status == "running":
-                    if not again.plan.steps:
-                        return replace(again, status="reached", reason=_REACHED), None
-                    return _run_phase(again, again.plan.steps[0].a3_deg, dict(again.last))
-                failed, state, ctx = again, replace(state, contacts=keep, counters=st.counters), ctx2
+                # planned or not, what follows carries on from here (a failure may still back off or escape)
+                failed = _replan(st, env, opts, ctx2, why, dict(last, replan_failed=failed.reason, forgot=True))
+                state, ctx = replace(state, contacts=keep, counters=st.counters), ctx2
         if failed.status != "running" and failed.replans > state.replans \
                 and state.counters.get("retries", 0) < opts.max_retries and _can_back_off(ctx, est.pose, k1):
             # the planner found nothing from here (too close to an obstacle for its conservative
