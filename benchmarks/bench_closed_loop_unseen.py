@@ -56,8 +56,16 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_executor import failure_kind  # noqa: E402
-from bench_unseen import MANIFEST, TOL_THETA_RAD, TOL_XY_M, RectChecker, draw_queries, library_paths, select_entries  # noqa: E402
-from evalspec import load_line, load_template, run_eval, write_spec  # noqa: E402
+from bench_unseen import (  # noqa: E402
+    TOL_THETA_RAD,
+    TOL_XY_M,
+    RectChecker,
+    add_map_arguments,
+    draw_queries,
+    library_paths,
+    select_entries,
+)
+from evalspec import load_line, load_template, sweep, write_spec  # noqa: E402
 from unseen_maps import MapEntry, MapFileError, load_manifest, materialise  # noqa: E402
 
 SPEC_NAME = "closed-loop-unseen"
@@ -325,10 +333,7 @@ def table_rows(spec: Path, table: Path, doc: Mapping[str, Any], seeds: int) -> t
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    ap.add_argument("--manifest", type=Path, default=MANIFEST)
-    ap.add_argument("--maps-dir", type=Path, default=Path("/work/bench-maps"))
-    ap.add_argument("--maps", default=DEFAULT_MAPS, help="comma-separated map names or families (default: ros-real)")
-    ap.add_argument("--held-out", choices=("all", "only", "exclude"), default="all")
+    add_map_arguments(ap, DEFAULT_MAPS, "comma-separated map names or families (default: ros-real)")
     ap.add_argument("--queries", type=int, default=3, help="queries per map")
     ap.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 of every run")
     ap.add_argument("--seed", type=int, default=0, help="seed of the queries (as bench_unseen's --seed)")
@@ -402,14 +407,9 @@ def main(argv: list[str] | None = None) -> int:
     n_tasks = len(queries) * len(lib_files) * a.seeds
     print(f"libraries {', '.join(f'{n} ({p})' for n, p in lib_files.items())}; {len(queries)} queries x "
           f"{len(lib_files)} libraries x {a.seeds} seeds = {n_tasks} closed-loop runs; spec {spec}; " + load_line(), flush=True)
-    if not a.no_run:
-        code = run_eval(spec, table, a.workers, a.fresh)
-        if code not in (0, 1):
-            return code
-        print(f"sweep: {time.perf_counter() - t0:.0f} s; " + load_line() + " (after)", flush=True)
-    if not table.exists():
-        print(f"{table}: no table (run without --no-run)")
-        return 2
+    code = sweep(spec, table, a.workers, a.fresh, a.no_run)
+    if code is not None:
+        return code
     rows, how = table_rows(spec, table, doc, a.seeds)
     labelled = label_rows(rows, queries, library_digests(lib_files))
     load1 = load_line()

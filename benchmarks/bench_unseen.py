@@ -376,12 +376,17 @@ def format_rows(label: str, summ: list[dict[str, Any]], lib_files: dict[str, Pat
     return lines
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def add_map_arguments(ap: argparse.ArgumentParser, maps_default: str | None, maps_help: str) -> None:
+    """The flags that choose the manifest's maps (``--manifest``, ``--maps-dir``, ``--maps``, ``--held-out``)."""
     ap.add_argument("--manifest", type=Path, default=MANIFEST)
     ap.add_argument("--maps-dir", type=Path, default=Path("/work/bench-maps"))
-    ap.add_argument("--maps", default=None, help="comma-separated map names or families (street, maze, room, ros-real, generated)")
+    ap.add_argument("--maps", default=maps_default, help=maps_help)
     ap.add_argument("--held-out", choices=("all", "only", "exclude"), default="all")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    add_map_arguments(ap, None, "comma-separated map names or families (street, maze, room, ros-real, generated)")
     ap.add_argument("--queries", type=int, default=5, help="queries per map")
     ap.add_argument("--time-limit", type=float, default=5.0, help="seconds per query and planner")
     ap.add_argument("--libraries", default="gm,default", help="gm, default or library files, comma-separated")

@@ -137,9 +137,9 @@ def load_line() -> str:
     return f"load average {a:.2f} {b:.2f} {c:.2f} on {os.cpu_count()} cores"
 
 
-def sweep_rows(spec: Path, table: Path, workers: int | None, fresh: bool, no_run: bool) -> list[list[dict[str, Any]]] | int:
-    """Run the sweep (unless ``no_run``), printing its time and the load after it; then each spec entry's rows
-    (:func:`rows_of_each`), or an exit code when the sweep failed or there is no table to read."""
+def sweep(spec: Path, table: Path, workers: int | None, fresh: bool, no_run: bool) -> int | None:
+    """Run the sweep (unless ``no_run``), printing its time and the load after it; None when the table is there
+    to read, else an exit code (the sweep failed, or there is no table)."""
     t0 = time.perf_counter()
     if not no_run:
         code = run_eval(spec, table, workers, fresh)
@@ -149,4 +149,10 @@ def sweep_rows(spec: Path, table: Path, workers: int | None, fresh: bool, no_run
     if not table.exists():
         print(f"{table}: no table (run without --no-run)")
         return 2
-    return rows_of_each(spec, table)
+    return None
+
+
+def sweep_rows(spec: Path, table: Path, workers: int | None, fresh: bool, no_run: bool) -> list[list[dict[str, Any]]] | int:
+    """:func:`sweep`, then each spec entry's rows (:func:`rows_of_each`), or the exit code."""
+    code = sweep(spec, table, workers, fresh, no_run)
+    return code if code is not None else rows_of_each(spec, table)
