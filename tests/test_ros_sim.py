@@ -75,10 +75,18 @@ def test_mujoco_driver_node_moves_as_the_plant_does():
             done = [r for r in reports if r["state"] == "done"][k]
             assert done["cycle"] == cmd.cycle and done["run"] == 7
             assert done["t_end"] >= done["t_start"]
-            n = len(poses)
-            assert s.spin(lambda n=n: len(poses) > n, 5)
-            got = np.array(convert.pose_from_msg(poses[-1], convert.Frames(), 0.0).pose)
-            assert poses[-1].header.frame_id == "map" and poses[-1].child_frame_id == "base_link"
+            # the cycle's own end-of-cycle fix, the one the report names: a pose-rate tick read a moment
+            # before the cycle ended may arrive after it (as it may at the executor, which waits by stamp)
+            assert done.get("pose_stamp") is not None, done
+            stamp = float(done["pose_stamp"])
+
+            def fixes(stamp: float = stamp) -> list[Odometry]:
+                return [m for m in poses if convert.stamp_s(m.header.stamp) == pytest.approx(stamp, abs=1e-9)]
+
+            assert s.spin(lambda: bool(fixes()), 5)
+            fix = fixes()[-1]
+            got = np.array(convert.pose_from_msg(fix, convert.Frames(), 0.0).pose)
+            assert fix.header.frame_id == "map" and fix.child_frame_id == "base_link"
             # where the directly driven plant ended this cycle (the same physics, step for step)
             assert np.hypot(*(got[:2] - want[k][:2])) < 1e-6, (k, got, want[k])
             assert abs(math.remainder(got[2] - want[k][2], 2 * math.pi)) < 1e-6
