@@ -245,7 +245,9 @@ def run_lattice(ctx: Any, q: Any) -> dict[str, Any]:
     try:
         p = plan_query(ctx, q, "lattice")
         return {"solved": True, "time_s": p.planning_time_s, "expansions": p.expansions, "cycles": p.cycles,
-                "min_clearance_m": p.stats.get("min_clearance_m")}
+                "min_clearance_m": p.stats.get("min_clearance_m"),
+                "phases_s": {k: float(v) for k, v in p.stats.items() if k.endswith("_time_s")},
+                "smooth_evaluations": p.stats.get("smooth_evaluations")}
     except (NoSolutionError, InputError, PlanVerificationError) as exc:
         reason = str(getattr(exc, "reason", exc))
         hits = [int(v.replace(",", "")) for v in _EXPANSIONS.findall(reason)]

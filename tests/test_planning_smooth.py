@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from planning_fixtures import independent_check, open_map
 
+from arcnav import se2
 from arcnav.maps import load_map
 from arcnav.planning import smooth
 from arcnav.planning.planner import plan_query
@@ -176,3 +177,41 @@ def test_planner_reports_the_smoothing_work(default_lib, caplog):
         p = plan_query(tiny, q)
     assert p.stats["smooth_stopped"] == "time limit"
     assert any("safety limit" in r.getMessage() for r in caplog.records)
+
+
+@pytest.mark.parametrize("name", ["baffles", "cluttered_room"])
+def test_moved_cycle_bounds_agree_with_the_full_check(name, default_lib):
+    # Oracle: CycleChecker.check_chain on every moved cycle. The kept bounds may only skip look-ups: on random
+    # rigid moves of the rest of a real plan (0-0.3 m, 0-3 deg about a random cycle) free_moved says "free"
+    # exactly when the full check does, and whatever it re-looks-up carries the full check's clearance.
+    from arcnav.planning.smooth import _chain, _Clearances
+
+    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False))
+    ctrl = _ctl(plan_query(ctx, q))
+    poses = _chain(ctx.fine_tables, np.asarray(q.start, dtype=float), ctrl)
+    rng = np.random.default_rng(7)
+    verdicts = set()
+    skipped = 0
+    for floor in (0.0, 0.05):
+        cycles = ctx.cycles.with_floor(floor)
+        clear = _Clearances(cycles, poses, ctrl)
+        np.testing.assert_allclose(clear.clr, cycles.cycle_clearances(poses[:-1], ctrl))
+        for _ in range(60):
+            lo = int(rng.integers(1, len(ctrl)))
+            shift = rng.uniform(-1, 1, 2) * rng.uniform(0.0, 0.3)
+            turn = math.radians(rng.uniform(-3.0, 3.0)) * rng.integers(0, 2)
+            moved = se2.compose(se2.compose(poses[lo], np.array([shift[0], shift[1], turn])),
+                                se2.relative(poses[lo], poses[lo:-1]))
+            got = clear.free_moved(lo, moved, ctrl[lo:])
+            want = cycles.check_chain(moved, ctrl[lo:])
+            assert (got is not None) == want
+            verdicts.add(want)
+            if got is not None and got[0].size:
+                np.testing.assert_allclose(got[2], cycles.cycle_clearances(got[1], [ctrl[k] for k in got[0]]))
+            if got is not None:
+                skipped += len(ctrl) - lo - len(got[0])
+    assert verdicts == {True, False}   # both outcomes were exercised
+    assert skipped > 0                 # and the bounds did spare look-ups

@@ -141,16 +141,94 @@ def _free(cycles: CycleChecker, poses: NDArray[np.float64], controls: Sequence[C
     return cycles.check_chain(poses[:n], list(controls)[:n])
 
 
+_Rechecked = tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]
+
+
+class _Clearances:
+    """Lower bounds of the conservative clearance of each cycle of the current plan, kept through rigid moves.
+
+    A steady-run rewrite moves the rest of the plan rigidly, so every later cycle would be checked again
+    (hundreds of cycles per window on a long plan). Instead each cycle ``k`` keeps the pose ``ref[k]`` where
+    its conservative clearance ``clr[k]`` (:meth:`CycleChecker.cycle_clearances`) was last computed and the
+    reach ``reach[k]`` of its disc centres from its start pose. Moved to ``p``, a disc centre moves by at most
+    ``|p_xy - ref_xy| + 2 |sin(dtheta / 2)| reach``, and the distance field's look-up
+    (:meth:`DistanceField.lower_bound`, one sub-cell's value less its slack) drops by at most that plus one
+    slack ``sqrt(2) h``; so ``clr[k] - moved - slack >= floor`` proves that :meth:`CycleChecker.check_chain`
+    passes the moved cycle. Only the cycles this cannot prove are looked up again (and re-referenced).
+    """
+
+    def __init__(self, cycles: CycleChecker, poses: NDArray[np.float64], controls: Sequence[Control]) -> None:
+        self.cycles = cycles
+        self.slack_m = float(cycles.dfield.slack_m)
+        n = len(controls)
+        self.ref = np.array(poses[:n], dtype=float)
+        self.clr = cycles.cycle_clearances(self.ref, controls) if n else np.zeros(0)
+        self.reach = self.reaches(controls)
+
+    def reaches(self, controls: Sequence[Control]) -> NDArray[np.float64]:
+        out = np.empty(len(controls))
+        for k, c in enumerate(controls):
+            centres = self.cycles.entry(c)[1]
+            out[k] = float(np.sqrt((centres ** 2).sum(axis=1).max())) if len(centres) else 0.0
+        return out
+
+    def free_moved(self, lo: int, poses: NDArray[np.float64],
+                   controls: Sequence[Control]) -> _Rechecked | None:
+        """Whether the plan's cycles ``lo, lo + 1, ...`` (unchanged controls) moved to ``poses`` all pass the check.
+
+        Returns ``None`` when one does not, else the indices (plan numbering) of the cycles looked up again, the
+        poses they were looked up at and their clearances (for :meth:`accept`).
+        """
+        n = min(len(poses), len(controls), len(self.clr) - lo)
+        if n <= 0:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0)
+        P = poses[:n]
+        R = self.ref[lo:lo + n]
+        dth = se2.wrap_angle(P[:, 2] - R[:, 2])
+        moved = np.hypot(P[:, 0] - R[:, 0], P[:, 1] - R[:, 1]) + 2.0 * np.abs(np.sin(0.5 * dth)) * self.reach[lo:lo + n]
+        same = (P == R).all(axis=1)
+        bound = np.where(same, self.clr[lo:lo + n], self.clr[lo:lo + n] - moved - self.slack_m)
+        need = np.flatnonzero(bound < self.cycles.floor_m)
+        if need.size == 0:
+            return need, np.zeros((0, 3)), np.zeros(0)
+        exact = self.cycles.cycle_clearances(P[need], [controls[int(j)] for j in need])
+        if bool((exact < self.cycles.floor_m).any()):
+            return None
+        return need + lo, P[need], exact
+
+    def accept(self, poses: NDArray[np.float64], controls: Sequence[Control], kept: Sequence[tuple[int, int]],
+               rechecked: _Rechecked | None = None) -> None:
+        """Take the new plan (``poses``, ``controls``): the cycles in the index ranges ``kept`` are the old plan's
+        cycles of the same index (unchanged or moved; ``rechecked`` from :meth:`free_moved` re-references those
+        looked up again); every other cycle is new and is looked up now."""
+        n = len(controls)
+        ref = np.array(poses[:n], dtype=float)
+        clr = np.full(n, np.nan)
+        reach = np.full(n, np.nan)
+        for a, b in kept:
+            b = min(b, n, len(self.clr))
+            ref[a:b], clr[a:b], reach[a:b] = self.ref[a:b], self.clr[a:b], self.reach[a:b]
+        if rechecked is not None and rechecked[0].size:
+            idx = rechecked[0]
+            ref[idx], clr[idx] = rechecked[1], rechecked[2]
+        fresh = np.flatnonzero(np.isnan(clr))
+        if fresh.size:
+            sub = [controls[int(j)] for j in fresh]
+            clr[fresh] = self.cycles.cycle_clearances(ref[fresh], sub)
+            reach[fresh] = self.reaches(sub)
+        self.ref, self.clr, self.reach = ref, clr, reach
+
+
 def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction, FineTable], aim: GoalRegion,
                ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
-               max_extra: int, work: _Work, max_checks: int = 48) -> tuple[list[Control], float] | None:
+               max_extra: int, work: _Work, max_checks: int = 48) -> tuple[list[Control], float, int] | None:
     """Lowest-cost replacement of ``ctrl[k:]`` (``k >= k_min``) by ``m`` cycles of one continuous A3.
 
     Every (k, m, A3) combination is scored at once (``m <= len(ctrl) - k +
     max_extra``, the pose after ``m`` cycles from ``poses[k]`` from the fine
     tables' precomputed powers); the candidates that land in ``aim`` and cost
     less than ``cost0`` are then collision-checked, cheapest first, and the
-    first free one is returned (``None`` if none).
+    first free one is returned with its cost and ``k`` (``None`` if none).
     """
     if not work.spend():
         return None
@@ -191,7 +269,7 @@ def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction
         if not aim.contains(p[-1]) or not _free(cycles, p[:-1], cand):
             continue
         new = ctrl[:k] + cand
-        return new, costs.plan_cost(new)
+        return new, costs.plan_cost(new), k
     return None
 
 
@@ -370,14 +448,16 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
     if not aim.contains(poses[-1]):
         return SmoothResult(ctrl, 0, None)
     cost = costs.plan_cost(ctrl)
+    clear = _Clearances(cycles, poses, ctrl)
 
     def tail_move() -> bool:
         nonlocal ctrl, poses, cost
         r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work)
         if r is None:
             return False
-        ctrl, cost = r
+        ctrl, cost, k = r
         poses = _chain(tables, start_pose, ctrl)
+        clear.accept(poses, ctrl, [(0, k)])
         return True
 
     tail_move()
@@ -412,22 +492,24 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                 # the rest moves rigidly with the window's new end pose
                 rest = se2.compose(head[-1], se2.relative(poses[i + L], poses[i + L:]))
                 new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
+                end = len(new)  # the old cycles i + L .. end - 1 move rigidly; a re-landed tail replaces those after
                 if not aim.contains(new_poses[-1]):
                     r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work)
                     if r is None:
                         i += 1
                         continue
-                    new_t, c_new = r
-                    if not _free(cycles, head[:-1], new_win) or \
-                            not _free(cycles, rest[:-1], ctrl[i + L:len(ctrl)][:len(rest) - 1]):
-                        i += 1
-                        continue
-                    new = new_t
-                elif not (_free(cycles, head[:-1], new_win) and _free(cycles, rest[:-1], ctrl[i + L:])):
+                    new, c_new, end = r
+                    end = max(end, i + L)
+                if not _free(cycles, head[:-1], new_win):
+                    i += 1
+                    continue
+                rechecked = clear.free_moved(i + L, rest[:end - i - L], ctrl[i + L:end])
+                if rechecked is None:
                     i += 1
                     continue
                 ctrl, cost = new, c_new
                 poses = _chain(tables, start_pose, ctrl)
+                clear.accept(poses, ctrl, [(0, i), (i + L, end)], rechecked)
                 changed = True
                 starts = _window_starts(ctrl, L, tables)
                 i += L
