@@ -17,11 +17,11 @@ pickle); a damaged or stale entry is rebuilt (:mod:`arcnav.cache`).
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -79,19 +79,19 @@ def library_digest(lib: PrimitiveLibrary) -> str:
     return h.hexdigest()
 
 
-def _code_digest() -> str:
-    """SHA-256 of the source of the modules whose results are cached (any change invalidates the cache)."""
-    from arcnav.collision import footprint, search  # noqa: PLC0415
-    from arcnav.gm import body, chain  # noqa: PLC0415
-    from arcnav.planning import analytic, costs, smooth  # noqa: PLC0415
-    from arcnav.primitives import interpolation  # noqa: PLC0415
+_CACHED_CODE = ("collision/footprint.py", "collision/search.py", "gm/body.py", "gm/chain.py", "planning/analytic.py",
+                "planning/costs.py", "planning/smooth.py", "primitives/interpolation.py")  # under the package
 
+
+def _code_digest() -> str:
+    """SHA-256 of the source of the modules whose results are cached (any change invalidates the cache).
+
+    The files are read without importing them (``arcnav.gm`` costs 25 ms to import and a plan does not need it).
+    """
+    root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
-    for mod in (footprint, search, body, chain, analytic, costs, smooth, interpolation):
-        path = inspect.getsourcefile(mod)
-        if path is not None:
-            with open(path, "rb") as fh:
-                h.update(fh.read())
+    for rel in _CACHED_CODE:
+        h.update((root / rel).read_bytes())
     return h.hexdigest()
 
 

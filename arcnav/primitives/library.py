@@ -346,10 +346,14 @@ def _primitive_from_dict(src: str, i: int, d: Any) -> Primitive:
         raise InputError(src, f"{where}.poses has non-finite values")
     if np.abs(poses[0]).max() > 1e-6:
         raise InputError(src, f"{where}.poses must start at [0, 0, 0], got {poses[0].tolist()}")
-    end = np.array([vals["dx_m"], vals["dy_m"], vals["dtheta_rad"]])
-    err = np.abs(se2.relative(end, poses[-1]))
-    if err[:2].max() > 1e-3 * max(1.0, float(np.hypot(end[0], end[1]))) or err[2] > 1e-3:
-        raise InputError(src, f"{where}.poses must end at [dx_m, dy_m, dtheta_rad]; last pose {poses[-1].tolist()} vs {end.tolist()}")
+    # the last pose in the frame of (dx_m, dy_m, dtheta_rad): se2.relative, in scalars (246 primitives a load)
+    ex, ey, eth = vals["dx_m"], vals["dy_m"], vals["dtheta_rad"]
+    lx, ly, lth = (float(v) for v in poses[-1])
+    c, s_ = math.cos(eth), math.sin(eth)
+    rx, ry = c * (lx - ex) + s_ * (ly - ey), -s_ * (lx - ex) + c * (ly - ey)
+    if max(abs(rx), abs(ry)) > 1e-3 * max(1.0, math.hypot(ex, ey)) or abs(se2.wrap_scalar(lth - eth)) > 1e-3:
+        raise InputError(src, f"{where}.poses must end at [dx_m, dy_m, dtheta_rad]; last pose {poses[-1].tolist()} "
+                              f"vs {[ex, ey, eth]}")
     sigma = None
     if d["sigma"] is not None:
         s = d["sigma"]
