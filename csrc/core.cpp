@@ -34,6 +34,7 @@
 #include <queue>
 #include <string>
 #include <utility>
+#include <unordered_set>
 #include <vector>
 
 namespace py = pybind11;
@@ -161,6 +162,10 @@ struct Discs {
   const double *bx = nullptr, *by = nullptr, *thr = nullptr;  // per footprint: bounding point (sub-cells), fast threshold (m)
   const i64* starts = nullptr;
   double thr_all = 0;  // fast threshold at the pose itself
+  carr<double> gx_a, gy_a, gthr_a;  // per disc group (core.py discs_spec): bounding point (sub-cells), threshold (m)
+  carr<i64> gstart_a, fgroup_a;      // group g's discs gstart[g]..gstart[g+1]; footprint k's groups fgroup[k]..fgroup[k+1]
+  const double *gx = nullptr, *gy = nullptr, *gthr = nullptr;
+  const i64 *gstart = nullptr, *fgroup = nullptr;
 
   void load(const py::dict& d) {
     field_a = get<float>(d, "field");
@@ -196,6 +201,27 @@ struct Discs {
       throw std::invalid_argument("disc arrays do not match the footprints");
     if (starts[n] != cx_a.shape(0) || cy_a.shape(0) != cx_a.shape(0) || r_a.shape(0) != cx_a.shape(0))
       throw std::invalid_argument("disc arrays differ in length");
+    gx_a = get<double>(d, "gx");
+    gy_a = get<double>(d, "gy");
+    gthr_a = get<double>(d, "gthr");
+    gstart_a = get<i64>(d, "gstart");
+    fgroup_a = get<i64>(d, "fgroup");
+    gx = ptr(gx_a);
+    gy = ptr(gy_a);
+    gthr = ptr(gthr_a);
+    gstart = ptr(gstart_a);
+    fgroup = ptr(fgroup_a);
+    const i64 ng = gx_a.shape(0);
+    if (gy_a.shape(0) != ng || gthr_a.shape(0) != ng || gstart_a.shape(0) != ng + 1 || fgroup_a.shape(0) != n + 1)
+      throw std::invalid_argument("disc group arrays do not match");
+    if (fgroup[0] != 0 || fgroup[n] != ng || gstart[0] != 0 || gstart[ng] != starts[n])
+      throw std::invalid_argument("disc groups do not cover the discs");
+    for (int k = 0; k < n; ++k) {
+      if (fgroup[k] > fgroup[k + 1] || gstart[fgroup[k]] != starts[k] || gstart[fgroup[k + 1]] != starts[k + 1])
+        throw std::invalid_argument("disc groups cross a footprint's discs");
+    }
+    for (i64 g = 0; g < ng; ++g)
+      if (gstart[g] > gstart[g + 1]) throw std::invalid_argument("disc group starts must not decrease");
   }
 
   inline bool inside(double x, double y) const { return x0 <= x && x < x1 && y0 <= y && y < y1; }
@@ -214,12 +240,20 @@ struct Discs {
     const double fb = at_cells((u + c * bx[k]) - s * by[k], (v + s * bx[k]) + c * by[k]);
     if (fb - thr[k] >= need) return fb - thr[k];
     double m = kInf;
-    for (i64 i = starts[k], e = starts[k + 1]; i < e; ++i) {
-      const i64 ci = static_cast<i64>((u + c * cx[i]) - s * cy[i]);
-      const i64 ri = static_cast<i64>((v + s * cx[i]) + c * cy[i]);
-      const double d = static_cast<double>(f[ri * W + ci]) - r[i];
-      if (d < 0.0) return -1.0;
-      if (d < m) m = d;
+    for (i64 g = fgroup[k], ge = fgroup[k + 1]; g < ge; ++g) {
+      // a group whose bound clears `need` adds that bound (>= need): the minimum below `need` is the discs'
+      const double lb = at_cells((u + c * gx[g]) - s * gy[g], (v + s * gx[g]) + c * gy[g]) - gthr[g];
+      if (lb >= need) {
+        if (lb < m) m = lb;
+        continue;
+      }
+      for (i64 i = gstart[g], e = gstart[g + 1]; i < e; ++i) {
+        const i64 ci = static_cast<i64>((u + c * cx[i]) - s * cy[i]);
+        const i64 ri = static_cast<i64>((v + s * cx[i]) + c * cy[i]);
+        const double d = static_cast<double>(f[ri * W + ci]) - r[i];
+        if (d < 0.0) return -1.0;
+        if (d < m) m = d;
+      }
     }
     return m;
   }
@@ -674,6 +708,107 @@ py::array_t<bool> check_each(const py::dict& discs_spec, const carr<double>& pos
   return out;
 }
 
+// The goal flood (planning/lattice.py GoalFlood), compiled: the same batches in the same order. A frontier
+// of pose batches (a stack: the last batch first, `batch` poses at a time, the rest pushed back), each pose's
+// predecessors p * d_i^-1 checked with footprint i (the discs' verdict), the free ones added when their
+// closed-set key (cell x heading bin) is new. Only whether and when the flood closes reaches the search.
+class GoalFloodCore {
+ public:
+  GoalFloodCore(const py::dict& discs, const carr<double>& inv, const py::dict& keys, const carr<double>& seeds) {
+    discs_.load(discs);
+    if (inv.ndim() != 2 || inv.shape(0) != discs_.n || inv.shape(1) != 3)
+      throw std::invalid_argument("inverse displacements must be (n, 3), one per footprint");
+    inv_.assign(inv.data(), inv.data() + inv.size());
+    ox_ = getf(keys, "ox");
+    oy_ = getf(keys, "oy");
+    inv_cell_ = getf(keys, "inv_cell");
+    inv_bin_ = getf(keys, "inv_bin");
+    bins_ = geti(keys, "bins");
+    width_ = geti(keys, "width");
+    if (bins_ < 1 || width_ < 1) throw std::invalid_argument("bad closed-set parameters");
+    if (seeds.ndim() != 2 || seeds.shape(1) != 3) throw std::invalid_argument("seeds must be (k, 3)");
+    add(std::vector<double>(seeds.data(), seeds.data() + seeds.size()));
+  }
+
+  bool step(i64 n_poses, i64 batch) {
+    if (batch < 1) throw std::invalid_argument("batch must be positive");
+    const int n = discs_.n;
+    i64 done = 0;
+    std::vector<double> pred;
+    while (!frontier_.empty() && done < n_poses) {
+      std::vector<double> P = std::move(frontier_.back());
+      frontier_.pop_back();
+      const i64 k = static_cast<i64>(P.size() / 3);
+      if (k > batch) {
+        frontier_.emplace_back(P.begin() + 3 * batch, P.end());
+        P.resize(static_cast<std::size_t>(3 * batch));
+      }
+      const i64 m = std::min(k, batch);
+      done += m;
+      pred.clear();
+      for (i64 a = 0; a < m; ++a) {
+        const double x = P[3 * a], y = P[3 * a + 1], th = P[3 * a + 2];
+        const double c = std::cos(th), s = std::sin(th);   // se2.compose: the cos/sin of the first pose
+        for (int i = 0; i < n; ++i) {
+          const double* d = &inv_[3 * static_cast<std::size_t>(i)];
+          const double px = x + c * d[0] - s * d[1];
+          const double py = y + s * d[0] + c * d[1];
+          const double pth = wrap(th + d[2]);
+          if (!discs_.inside(px, py)) continue;
+          const double pc = std::cos(pth), ps = std::sin(pth);
+          const double u = (px - discs_.ox) * discs_.inv_h, v = (py - discs_.oy) * discs_.inv_h;
+          if (discs_.clearance(i, u, v, pc, ps, 0.0) < 0.0) continue;
+          pred.push_back(px);
+          pred.push_back(py);
+          pred.push_back(pth);
+        }
+      }
+      if (!pred.empty()) add(pred);
+    }
+    expansions_ += done;
+    return frontier_.empty();
+  }
+
+  bool near(double x, double y, double th) const {
+    // planning/lattice.py GoalFlood.near: the pose's cell x bin or one next to it
+    const double w = wrap(th);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int db = -1; db <= 1; ++db)
+          if (seen_.count(key(x + dx / inv_cell_, y + dy / inv_cell_, w + db / inv_bin_))) return true;
+    return false;
+  }
+
+  bool closed() const { return frontier_.empty(); }
+  i64 reached() const { return static_cast<i64>(seen_.size()); }
+  i64 expansions() const { return expansions_; }
+
+ private:
+  Discs discs_;
+  std::vector<double> inv_;
+  double ox_ = 0, oy_ = 0, inv_cell_ = 0, inv_bin_ = 0;
+  i64 bins_ = 1, width_ = 1, expansions_ = 0;
+  std::unordered_set<i64> seen_;
+  std::vector<std::vector<double>> frontier_;
+
+  // planning/lattice.py _ClosedSet.keys (numpy's astype truncates toward zero, Python's % is non-negative)
+  i64 key(double x, double y, double th) const {
+    const i64 ix = static_cast<i64>((x - ox_) * inv_cell_);
+    const i64 iy = static_cast<i64>((y - oy_) * inv_cell_);
+    i64 ib = static_cast<i64>((th + kPi) * inv_bin_) % bins_;
+    if (ib < 0) ib += bins_;
+    return (iy * width_ + ix) * bins_ + ib;
+  }
+
+  void add(const std::vector<double>& P) {
+    std::vector<double> fresh;
+    for (std::size_t j = 0; j + 2 < P.size(); j += 3) {
+      if (seen_.insert(key(P[j], P[j + 1], P[j + 2])).second) fresh.insert(fresh.end(), P.begin() + j, P.begin() + j + 3);
+    }
+    if (!fresh.empty()) frontier_.push_back(std::move(fresh));
+  }
+};
+
 // The motion table: cost-to-go (cycles) to the goal at the origin, per first-cycle direction.
 // State (d, bin, iy, ix) of a relative pose (x, y, theta) in the goal frame: ix = floor(x / cell + 0.5)
 // + k, bin = floor((theta + pi) / bin_width + 0.5) mod bins (heading 0 at the centre of bin bins / 2).
@@ -821,6 +956,14 @@ PYBIND11_MODULE(_core, m) {
       .def("heuristic_of", &LatticeCore::heuristic_of)
       .def_property_readonly("expansions", &LatticeCore::expansions)
       .def_property_readonly("n_nodes", &LatticeCore::n_nodes);
+  py::class_<GoalFloodCore>(m, "GoalFlood")
+      .def(py::init<const py::dict&, const carr<double>&, const py::dict&, const carr<double>&>(), py::arg("discs"),
+           py::arg("inverse_displacements"), py::arg("keys"), py::arg("seeds"))
+      .def("step", &GoalFloodCore::step, py::arg("n_poses"), py::arg("batch"))
+      .def("near", &GoalFloodCore::near, py::arg("x"), py::arg("y"), py::arg("theta"))
+      .def_property_readonly("closed", &GoalFloodCore::closed)
+      .def_property_readonly("reached", &GoalFloodCore::reached)
+      .def_property_readonly("expansions", &GoalFloodCore::expansions);
   m.def("check_each", &check_each, py::arg("discs"), py::arg("poses"), py::arg("cos_sin"));
   m.def("build_motion_table", &build_motion_table, py::arg("disp"), py::arg("cost"), py::arg("bwd"),
         py::arg("dir_change"), py::arg("cell_m"), py::arg("k"), py::arg("bins"));

@@ -63,3 +63,27 @@ def test_berlin_pocket_is_reported_within_the_time_limit():
     # from inside the pocket the forward search exhausts on its own
     with pytest.raises(NoSolutionError, match="exhausted"):
         plan_query(ctx, Query((120.0, 64.0, math.pi), (5.0, 64.0, math.pi), 0.25, math.pi))
+
+
+@pytest.mark.parametrize("case", ["pocket", "open"])
+def test_compiled_flood_is_the_python_flood(lib, case):
+    # Oracle: the Python flood (numpy batches, a set of keys). The compiled one must take the same batches in
+    # the same order: the same poses reached after every step, the same closing step, the same "near".
+    pytest.importorskip("arcnav.planning._core")
+    gap = (4.0, 4.35) if case == "pocket" else (3.0, 5.0)
+    runs = {}
+    for core in ("python", "compiled"):
+        ctx = PlanningContext(wall_map(gap_lo_m=gap[0], gap_hi_m=gap[1]), lib, PlannerOptions(search_core=core))
+        ctx.prepare()
+        q = Query((2.0, 4.2, 0.0), (12.0, 4.2, 0.0), 0.25, math.radians(30) if case == "open" else math.pi)
+        f = GoalFlood(ctx, q, Lattice(0.3, 36))
+        assert (f._flood is not None) == (core == "compiled")
+        trace = []
+        for _ in range(40):
+            closed = f.step(500)
+            trace.append((f.reached, f.expansions, closed, f.near(q.start), f.near((11.0, 4.0, 3.0))))
+            if closed:
+                break
+        runs[core] = trace
+    assert runs["compiled"] == runs["python"]
+    assert runs["python"][-1][2] == (case == "pocket")

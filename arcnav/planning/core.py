@@ -60,25 +60,57 @@ def load_core() -> ModuleType:
     return _core
 
 
-def discs_spec(checker: SearchChecker) -> dict[str, Any]:
-    """The compiled core's ``discs`` entry for a :class:`~arcnav.collision.search.SearchChecker`."""
+GROUP_M = 0.25  # side (m) of the squares a footprint's discs are grouped by (discs_spec)
+
+
+def discs_spec(checker: SearchChecker, group_m: float = GROUP_M) -> dict[str, Any]:
+    """The compiled core's ``discs`` entry for a :class:`~arcnav.collision.search.SearchChecker`.
+
+    Three levels of the same conservative test, each a lower bound of the one below: the pose's own field
+    value against the reach of every footprint (``thr_all``), one look-up per footprint at its discs' mean
+    (``bx``, ``by``, ``thr``), and one per *group* (the footprint's discs in one ``group_m`` square of its
+    start frame, contiguous; ``gx``, ``gy``, ``gthr``, footprint ``k``'s groups ``fgroup[k]:fgroup[k + 1]``,
+    group ``g``'s discs ``gstart[g]:gstart[g + 1]``). A level whose bound clears what the search needs skips
+    the levels below; near an obstacle only the groups next to it read their discs. Each bound is the field
+    at a point less the farthest disc edge from it and ``(sqrt 2 + 1) h`` (the sub-cells' rounding), as the
+    field is 1-Lipschitz between sub-cell centres: the verdicts and the clearances below the need are those
+    of the discs themselves.
+    """
     h = float(checker.dfield.h_m)
     field = checker._flat.reshape(checker._H, checker._W)
-    cx, cy = np.ascontiguousarray(checker._cx, dtype=float), np.ascontiguousarray(checker._cy, dtype=float)
-    radii = np.ascontiguousarray(checker.radii, dtype=float)
-    starts = np.append(checker.starts, len(radii)).astype(np.int64)
+    cx0, cy0 = np.asarray(checker._cx, dtype=float), np.asarray(checker._cy, dtype=float)
+    radii0 = np.asarray(checker.radii, dtype=float)
+    starts = np.append(checker.starts, len(radii0)).astype(np.int64)
     n = checker.n
     slack = (math.sqrt(2.0) + 1.0) * h + 1e-4
     bx, by, thr = np.empty(n), np.empty(n), np.empty(n)
+    order, gx, gy, gthr, gstart, fgroup = [], [], [], [], [0], [0]
+    side = max(float(group_m), h) / h   # sub-cells
     for k in range(n):
         a, b = int(starts[k]), int(starts[k + 1])
-        bx[k], by[k] = float(cx[a:b].mean()), float(cy[a:b].mean())
-        thr[k] = float(np.max(np.hypot(cx[a:b] - bx[k], cy[a:b] - by[k]) * h + radii[a:b])) + slack
-    thr_all = float(np.max(np.hypot(cx, cy) * h + radii)) + slack
+        cx, cy, rr = cx0[a:b], cy0[a:b], radii0[a:b]
+        bx[k], by[k] = float(cx.mean()), float(cy.mean())
+        thr[k] = float(np.max(np.hypot(cx - bx[k], cy - by[k]) * h + rr)) + slack
+        cell = np.floor(cx / side).astype(np.int64) * 1_000_003 + np.floor(cy / side).astype(np.int64)
+        _, grp = np.unique(cell, return_inverse=True)
+        for g in range(int(grp.max()) + 1):
+            idx = np.flatnonzero(grp == g)
+            mx, my = float(cx[idx].mean()), float(cy[idx].mean())
+            order.append(a + idx)
+            gx.append(mx)
+            gy.append(my)
+            gthr.append(float(np.max(np.hypot(cx[idx] - mx, cy[idx] - my) * h + rr[idx])) + slack)
+            gstart.append(gstart[-1] + len(idx))
+        fgroup.append(len(gx))
+    perm = np.concatenate(order) if order else np.zeros(0, dtype=np.int64)
+    thr_all = float(np.max(np.hypot(cx0, cy0) * h + radii0)) + slack
     x0, y0, x1, y1 = checker._inner
     return {"field": field, "ox": float(checker._ox), "oy": float(checker._oy), "inv_h": float(checker._inv_h),
-            "h": h, "x0": float(x0), "y0": float(y0), "x1": float(x1), "y1": float(y1), "cx": cx, "cy": cy,
-            "radii": radii, "starts": starts, "bx": bx, "by": by, "thr": thr, "thr_all": thr_all}
+            "h": h, "x0": float(x0), "y0": float(y0), "x1": float(x1), "y1": float(y1),
+            "cx": np.ascontiguousarray(cx0[perm]), "cy": np.ascontiguousarray(cy0[perm]),
+            "radii": np.ascontiguousarray(radii0[perm]), "starts": starts, "bx": bx, "by": by, "thr": thr,
+            "thr_all": thr_all, "gx": np.array(gx), "gy": np.array(gy), "gthr": np.array(gthr),
+            "gstart": np.array(gstart, dtype=np.int64), "fgroup": np.array(fgroup, dtype=np.int64)}
 
 
 def corridor_spec(h: Heuristic) -> dict[str, Any]:

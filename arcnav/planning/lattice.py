@@ -468,8 +468,15 @@ class GoalFlood:
         seeds[:, 2] = se2.wrap_angle(seeds[:, 2])
         self._seen: set[int] = set()
         self._frontier: list[NDArray] = []
-        self._add(seeds)
-        self.expansions = 0
+        self._flood: Any = None   # the compiled flood (csrc/core.cpp GoalFloodCore): the same batches, in C++
+        if self._compiled is not None:
+            keys = {"ox": g.ox, "oy": g.oy, "inv_cell": g.inv_cell, "bins": g.bins, "inv_bin": g.inv_bin,
+                    "width": g.width}
+            self._flood = self._core.GoalFlood(self._compiled, np.ascontiguousarray(self._inv, dtype=float), keys,
+                                               np.ascontiguousarray(seeds, dtype=float))
+        else:
+            self._add(seeds)
+        self._expansions = 0
 
     def _add(self, P: np.ndarray) -> None:
         keys = self._grid.keys(P[:, 0], P[:, 1], P[:, 2]).tolist()
@@ -484,10 +491,17 @@ class GoalFlood:
 
     @property
     def closed(self) -> bool:
-        return not self._frontier
+        return bool(self._flood.closed) if self._flood is not None else not self._frontier
+
+    @property
+    def expansions(self) -> int:
+        """Frontier poses expanded so far."""
+        return int(self._flood.expansions) if self._flood is not None else self._expansions
 
     def near(self, pose: PoseLike) -> bool:
         """Whether the flood reached ``pose``'s cell x bin or one next to it (the start inside the pocket)."""
+        if self._flood is not None:
+            return bool(self._flood.near(float(pose[0]), float(pose[1]), float(pose[2])))
         g = self._grid
         d = np.array([-1.0, 0.0, 1.0])
         dx, dy, db = (a.ravel() for a in np.meshgrid(d, d, d, indexing="ij"))
@@ -505,16 +519,15 @@ class GoalFlood:
     @property
     def reached(self) -> int:
         """Distinct cells x heading bins reached so far."""
-        return len(self._seen)
+        return int(self._flood.reached) if self._flood is not None else len(self._seen)
 
     def _check_each(self, pred: NDArray[np.float64]) -> NDArray[np.bool_]:
-        if self._compiled is None:
-            return self._checker.check_each(pred)
-        cs = np.stack([np.cos(pred[..., 2]), np.sin(pred[..., 2])], axis=-1)
-        return np.asarray(self._core.check_each(self._compiled, np.ascontiguousarray(pred), cs), dtype=bool)
+        return self._checker.check_each(pred)
 
     def step(self, n_poses: int, batch: int = 64) -> bool:
         """Expand up to ``n_poses`` frontier poses (``batch`` at a time); True once closed."""
+        if self._flood is not None:
+            return bool(self._flood.step(int(n_poses), int(batch)))
         done = 0
         while self._frontier and done < n_poses:
             P = self._frontier.pop()
@@ -526,6 +539,6 @@ class GoalFlood:
             free = self._check_each(pred)
             if free.any():
                 self._add(pred[free])
-        self.expansions += done
+        self._expansions += done
         return self.closed
 
