@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -76,24 +77,24 @@ def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, go
 
 @contextmanager
 def spinner(text: str, delay_s: float = 1.0) -> Iterator[None]:
-    """A rich spinner on stderr that appears only when the work takes longer than ``delay_s``."""
+    """A rich spinner on stderr that appears only when the work takes longer than ``delay_s``.
+
+    rich is imported only then (in the spinner's thread): a quick command never pays for it.
+    """
     import threading  # noqa: PLC0415
 
-    from rich.console import Console  # noqa: PLC0415
-
-    console = Console(stderr=True)
-    if not console.is_terminal:
+    if not sys.stderr.isatty():
         yield
         return
     stop = threading.Event()
-    status_holder: list = []
 
     def run() -> None:
         if stop.wait(delay_s):
             return
-        st = console.status(text)
+        from rich.console import Console  # noqa: PLC0415
+
+        st = Console(stderr=True).status(text)
         st.start()
-        status_holder.append(st)
         stop.wait()
         st.stop()
 
