@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from os import PathLike
@@ -30,6 +31,17 @@ __all__ = ["read_text_file", "read_document", "read_mapping", "OutputError", "at
 
 class OutputError(InputError):
     """An output file cannot be written (exit 2 at the CLI, one line naming the file)."""
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where the OS says it (Linux), else by setting it back."""
+    with contextlib.suppress(OSError, ValueError), open("/proc/self/status", encoding="ascii") as fh:
+        for line in fh:
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _reason(exc: BaseException) -> str:
@@ -58,6 +70,13 @@ def atomic_output(path: str | PathLike[str], source: str | None = None) -> Itera
         yield tmp
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
+        # mkstemp makes the file 0600; the output gets the mode a plain open() would give it (the umask's), or
+        # the mode of the file it replaces
+        try:
+            mode = stat.S_IMODE(os.stat(p).st_mode)
+        except OSError:
+            mode = 0o666 & ~_umask()
+        os.chmod(tmp, mode)
         os.replace(tmp, p)
         with contextlib.suppress(OSError):  # make the rename itself durable
             dfd = os.open(p.parent if str(p.parent) else ".", os.O_RDONLY)

@@ -76,6 +76,21 @@ def test_summary_per_group_against_numpy():
     assert summarise(rows, by=["mode"])[0].keys() >= {"mode", "success", "ci_low"}
 
 
+def test_maps_that_share_a_file_name_stay_apart():
+    # ROS maps are usually all called map.yaml: two of them are two rows, named by their directories
+    rows = _rows(np.random.default_rng(2))
+    for i, r in enumerate(rows):
+        r.update(map_name="map", map=("ros/depot/map.yaml", "ros/office/map.yaml", "room.yaml")[i % 3], mode="closed")
+        if r["map"] == "room.yaml":
+            r["map_name"] = "room"
+    summ = summarise(rows)
+    assert sorted(s["map_name"] for s in summ) == ["depot/map", "office/map", "room"]
+    for s in summ:
+        assert s["tasks"] == 20
+    # one map under one name keeps its plain name
+    assert {s["map_name"] for s in summarise(rows[2::3])} == {"room"}
+
+
 def _table(tmp_path, rows):
     p = tmp_path / "t.parquet"
     with ResultTable.open(p) as tab:

@@ -74,6 +74,20 @@ def test_run_reaches_the_goal_past_a_hidden_box(files, tmp_path, capsys):
     assert replans == lines[-1]["replans"]
 
 
+def test_cycle_lines_are_whole_lines_with_an_eta(files, capsys, monkeypatch):
+    # a narrow "terminal" (or none: pytest's capture is not one): every cycle is one line, whole, with the cycles
+    # left of the current plan and the time they take at the library's period
+    monkeypatch.setenv("COLUMNS", "40")
+    code = run(["run", str(files / "plan.yaml"), "--library", str(files / "lib.json")])
+    assert code == 0
+    lines = capsys.readouterr().err.splitlines()
+    cyc = [x for x in lines if x.startswith("cycle ")]
+    assert cyc and all("est (" in x and x.rstrip().endswith(")") for x in cyc), cyc[:3]
+    assert not [x for x in lines if x.startswith(" ")]   # no continuation of a wrapped line
+    left = [int(x.split(" to go")[0].rsplit(None, 1)[-1]) for x in cyc if " to go " in x]
+    assert left and left[0] > left[-1] >= 0
+
+
 def test_cycle_limit_is_exit_1_with_the_reason(files, capsys):
     code = run(["run", str(files / "plan.yaml"), "--library", str(files / "lib.json"), "--max-cycles", "3"])
     assert code == 1

@@ -107,9 +107,9 @@ def test_rle_summary(lib):
     ctrls = [(12.0, 0.0, "forward")] * 3 + [(0.0, 0.0, "forward")] * 5 + [(-20.0, 0.0, "forward")] * 2 + \
         [(0.0, 0.0, "backward")]
     steps = make_steps(lib, (0.0, 0.0, 0.0), ctrls)
-    assert rle_sequence(steps) == "CCW 12deg x3, FWD x5, CW 20deg x2, BWD x1"
+    assert rle_sequence(steps) == "CCW A3=12deg x3, FWD x5, CW A3=20deg x2, BWD x1"
     text = plan_summary(_plan(lib, steps))
-    assert "11 cycles" in text and "CCW 12deg x3" in text
+    assert "11 cycles" in text and "CCW A3=12deg x3" in text
 
 
 def test_plan_is_frozen(lib):

@@ -94,4 +94,4 @@ def test_turn_labels_come_from_the_heading_change_not_the_sign_of_a3():
     cw = _mirrored(_k1_zero(load_library(GM_LIB)))           # A3 > 0 turns CW here
     assert _select(cw, 10.0).sense == "CW" and _select(cw, -10.0).sense == "CCW"
     steps = make_steps(cw, (0.0, 0.0, 0.0), [(10.0, 0.0, "forward")] * 2 + [(-6.0, 0.0, "forward")])
-    assert rle_sequence(steps) == "CW 10deg x2, CCW 6deg x1"
+    assert rle_sequence(steps) == "CW A3=10deg x2, CCW A3=6deg x1"

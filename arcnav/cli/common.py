@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -73,6 +74,14 @@ def resolve_query(m: Any, map_path: str, start: str | None, goal: str | None, go
         tol_xy, tol_th = DEFAULT_TOL_XY_M, DEFAULT_TOL_THETA_RAD
     validate_scenario(m, s, g, source=map_path)
     return Query(s, g, tol_xy, min(tol_th, math.pi))
+
+
+def display_available() -> bool:
+    """Whether a GUI window (the Rerun viewer) can open here: always on macOS and Windows, else when DISPLAY or
+    WAYLAND_DISPLAY is set."""
+    if sys.platform == "darwin" or sys.platform.startswith("win"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 @contextmanager

@@ -17,7 +17,7 @@ import typer
 
 from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_outputs, check_plan_flags
-from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, library_flag, resolve_query, spinner
+from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, display_available, library_flag, resolve_query, spinner
 from arcnav.textio import atomic_output, atomic_write_text
 
 
@@ -103,17 +103,24 @@ def register(app: typer.Typer) -> None:
             with atomic_output(png, f"--png {png}") as tmp:
                 render_plan_png(tmp, m, d, lib, footprints=fps)
             typer.echo(f"picture: {png}")
+        if view and not display_available():
+            typer.echo("--view: no display here (DISPLAY and WAYLAND_DISPLAY are unset), so no viewer; "
+                       + ("open the recording with `rerun FILE`" if rrd is not None else
+                          "write the recording with --rrd FILE and open it with `rerun FILE` where there is one"), err=True)
+            view = False
         if rrd is not None or view:
             from arcnav.viz.rerun_log import log_plan_recording  # noqa: PLC0415
 
             tr = result.tree
             if rrd is not None:
                 with atomic_output(rrd, f"--rrd {rrd}") as tmp:
-                    log_plan_recording(str(tmp), m, d, lib, footprints=fps, tree=tr, spawn=view)
-            else:
-                log_plan_recording(None, m, d, lib, footprints=fps, tree=tr, spawn=view)
-            if rrd is not None:
+                    log_plan_recording(str(tmp), m, d, lib, footprints=fps, tree=tr)
                 typer.echo(f"recording: {rrd}")
+            if view:
+                try:
+                    log_plan_recording(None, m, d, lib, footprints=fps, tree=tr, spawn=True)
+                except Exception as exc:  # noqa: BLE001  (the plan is made and written: a viewer that cannot start is a warning)
+                    typer.echo(f"--view: the Rerun viewer could not be started ({type(exc).__name__}: {exc})", err=True)
 
     @app.command("bench")
     def bench(

@@ -230,7 +230,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         if log_fh is not None:   # the log says what happened, even for bad input
             _early_log(log_fh, map_path, library, planner, header, "error", f"bad input: {exc.one_line()}", guard)
         raise
-    console = Console(stderr=True)
+    console = Console(stderr=True, soft_wrap=True)   # a cycle's line is one line, whatever the width (or no terminal)
     try:
         with spinner("planning ..."):
             ctx = env.context(())
@@ -284,6 +284,10 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             msg += f"  replanned ({rec['replan_reason']})"
         if rec.get("faults"):
             msg += f"  FAULT x{len(rec['faults'])}"
+        left = max(0, int(st.plan.cycles) - int(st.index))   # of the current plan: the ETA if nothing changes
+        if st.status == "running":
+            eta = int(round(left * float(lib.period_s)))
+            msg += f"  {left} to go (~{eta // 60}:{eta % 60:02d})"
         console.print(msg, highlight=False, markup=False)
 
     result = run(bot, state, env, opts, on_cycle=on_cycle, log_file=log_fh, header_extra=header,

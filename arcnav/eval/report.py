@@ -57,10 +57,31 @@ def _nums(rows: Sequence[Mapping[str, Any]], col: str) -> list[float]:
     return [float(r[col]) for r in rows if r.get(col) is not None and math.isfinite(float(r[col]))]
 
 
+def distinct_map_names(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """``rows`` with ``map_name`` made unique per map file: maps that share a file name (``map.yaml``, the usual
+    ROS name) are named by as many of their trailing directories as tell them apart (``depot/map``, ``office/map``)."""
+    files: dict[str, set[str]] = {}
+    for r in rows:
+        files.setdefault(str(r.get("map_name")), set()).add(str(r.get("map")))
+    rename: dict[str, str] = {}
+    for name, displays in files.items():
+        if len(displays) < 2:
+            continue
+        parts = {d: Path(d).with_name(name).parts for d in displays}
+        for k in range(2, max(len(p) for p in parts.values()) + 1):
+            labels = {d: "/".join(p[-k:]) for d, p in parts.items()}
+            if len(set(labels.values())) == len(labels):
+                break
+        rename.update({d: labels[d] for d in displays})
+    return [dict(r, map_name=rename.get(str(r.get("map")), r.get("map_name"))) if rename else dict(r) for r in rows]
+
+
 def summarise(rows: Sequence[Mapping[str, Any]], by: Sequence[str] | None = None) -> list[dict[str, Any]]:
-    """Per-group figures (module doc); ``by`` defaults to the varying task settings (the map always)."""
+    """Per-group figures (module doc); ``by`` defaults to the varying task settings (the map always). Maps that
+    share a file name are told apart (:func:`distinct_map_names`)."""
     if not rows:
         return []
+    rows = distinct_map_names(rows)
     kind = str(rows[0].get("kind") or "run")
     if by is None:
         by = varying(rows, GROUPS.get(kind, GROUPS["run"]))
@@ -171,6 +192,7 @@ def _label(r: Mapping[str, Any], cols: Sequence[str]) -> str:
 
 def draw_figures(rows: Sequence[Mapping[str, Any]], out_dir: str | Path, title: str = "") -> list[Path]:
     """Write the report's PNGs into ``out_dir`` (module doc); returns their paths."""
+    rows = distinct_map_names(rows)
     import matplotlib  # noqa: PLC0415
 
     matplotlib.use("Agg")
@@ -280,7 +302,7 @@ def ompl_log(rows: Sequence[Mapping[str, Any]], path: str | Path) -> list[Path]:
     from arcnav.planning import bench  # noqa: PLC0415
     from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
 
-    plans = [r for r in rows if r.get("kind") == "plan" and r.get("status") != "error"]
+    plans = [r for r in distinct_map_names(rows) if r.get("kind") == "plan" and r.get("status") != "error"]
     if not plans:
         return []
     planners = list(dict.fromkeys(str(r["planner"]) for r in plans))

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from arcnav import se2
 from arcnav.arrays import readonly
+from arcnav.frozen import PicklableFrozen
 from arcnav.goal_tolerance import tolerance_text, tolerance_to_mapping
 from arcnav.planning.goal import GoalRegion
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
@@ -156,7 +157,7 @@ def plan_path(lib: PrimitiveLibrary | LibraryIndex, steps: Sequence[PlanStep], s
 
 
 @dataclass(frozen=True)
-class Plan:
+class Plan(PicklableFrozen):
     """A solved plan (see ``formats.md``, "Plan").
 
     ``path`` is ``(N, 3)`` world poses (read-only); ``stats`` holds extra
@@ -242,8 +243,9 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
 
 
 def _label(step: PlanStep) -> str:
-    """``CCW 12deg``: the turning sense from the step's own heading change (never from the sign of A3:
-    a robot may turn CW for A3 > 0), the magnitude of A3."""
+    """``CCW A3=12deg``: the turning sense from the step's own heading change (never from the sign of A3:
+    a robot may turn CW for A3 > 0), and the magnitude of the turning wave's amplitude A3 (not the turn: a
+    cycle at A3 = 12 deg turns the robot by the library's dtheta of it)."""
     a = step.a3_deg
     if abs(a) < 0.05:
         return "FWD" if step.direction is FORWARD else "BWD"
@@ -251,11 +253,11 @@ def _label(step: PlanStep) -> str:
     sense = "CCW" if turn > 0 else ("CW" if turn < 0 else ("A3+" if a > 0 else "A3-"))
     mag = f"{abs(a):.0f}" if abs(abs(a) - round(abs(a))) < 0.05 else f"{abs(a):.1f}"
     suffix = "" if step.direction is FORWARD else " BWD"
-    return f"{sense} {mag}deg{suffix}"
+    return f"{sense} A3={mag}deg{suffix}"
 
 
 def rle_sequence(steps: Sequence[PlanStep]) -> str:
-    """Run-length encoded gait sequence, e.g. ``CCW 12deg x3, FWD x5, CW 20deg x2``."""
+    """Run-length encoded gait sequence, e.g. ``CCW A3=12deg x3, FWD x5, CW A3=20deg x2``."""
     runs: list[list[Any]] = []
     for st in steps:
         lab = _label(st)

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.frozen import PicklableFrozen
 from arcnav.primitives.control import DIRECTIONS, FORWARD, Direction
 from arcnav.textio import atomic_write_text, read_document
 
@@ -61,12 +62,10 @@ _REQUIRED_GAIT = {
 }
 
 
-
-
 def _freeze(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return MappingProxyType({k: _freeze(v) for k, v in obj.items()})
-    if isinstance(obj, list):
+    if isinstance(obj, (list, tuple)) and not hasattr(obj, "_fields"):
         return tuple(_freeze(v) for v in obj)
     return obj
 
@@ -118,7 +117,7 @@ class Sigma:
 
 
 @dataclass(frozen=True)
-class Primitive:
+class Primitive(PicklableFrozen):
     """One gait cycle of one turning-wave setting.
 
     ``poses`` is ``(M, 3)``, read-only: the body pose over the cycle in the start
@@ -190,7 +189,7 @@ class Primitive:
 
 
 @dataclass(frozen=True)
-class PrimitiveLibrary:
+class PrimitiveLibrary(PicklableFrozen):
     """A primitive library (``arcnav.primitives`` v1), immutable.
 
     ``robot``, ``gait`` and ``provenance`` are read-only mappings holding the

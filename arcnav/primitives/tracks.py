@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.frozen import PicklableFrozen
 from arcnav.primitives.control import FORWARD
 from arcnav.primitives.library import DIRECTIONS
 from arcnav.textio import atomic_write_text, read_text_file
@@ -53,7 +54,7 @@ _MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
 
 
 @dataclass(frozen=True)
-class Trial:
+class Trial(PicklableFrozen):
     """One tracked run of the robot at one turning-wave setting.
 
     Attributes
