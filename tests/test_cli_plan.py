@@ -40,6 +40,14 @@ def test_plan_shipped_scenario_writes_plan_json(tmp_path, capsys, lib_file):
     assert code == 0
     assert "cycles" in text and "planned in" in text and "gaits:" in text
     d = json.loads(out.read_text())
+    # the robot's size and how tightly the library turns, where a newcomer looks (from the library itself)
+    from arcnav.primitives.library import load_library
+
+    lib = load_library(lib_file)
+    line = next(x for x in text.splitlines() if x.startswith("robot "))
+    assert f"body {lib.body_length_m:.2f} x {lib.body_width_m:.2f} m" in line and "turning radius" in line
+    turn = max(abs(p.dtheta_rad) for p in lib.primitives)
+    assert f"at most {np.degrees(turn):.1f} deg per cycle" in line
     assert d["format"] == "arcnav.plan" and d["status"] == "solved" and d["planner"] == "lattice"
     assert d["cycles"] == len(d["steps"]) > 0
     assert np.allclose(d["steps"][0]["start_pose"], d["start"])

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -19,6 +20,20 @@ from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, display_available, library_flag, resolve_query, spinner
 from arcnav.textio import atomic_output, atomic_write_text
+
+
+def robot_line(ctx: Any) -> str:
+    """What the plan was made for, where a newcomer looks: the robot's size and how tightly its library turns."""
+    import math  # noqa: PLC0415
+
+    from arcnav.collision.footprint import bulk_half_extents  # noqa: PLC0415
+
+    lib = ctx.lib
+    _, half_w = bulk_half_extents(lib, widen=True)
+    turn = max((abs(p.dtheta_rad) for p in ctx.successors.primitives), default=0.0)
+    return (f"robot {lib.robot.get('name', '?')}: body {lib.body_length_m:.2f} x {lib.body_width_m:.2f} m "
+            f"({2 * half_w:.2f} m across the legs); library {ctx.library_name}: at most {math.degrees(turn):.1f} deg per "
+            f"cycle, turning radius {ctx.successors.r_min_m:.2f} m at the largest |A3|")
 
 
 def register(app: typer.Typer) -> None:
@@ -89,6 +104,7 @@ def register(app: typer.Typer) -> None:
         if json_out is not None:
             atomic_write_text(json_out, json.dumps(d, indent=1) + "\n", f"--json {json_out}")
         typer.echo(plan_summary(result))
+        typer.echo(robot_line(ctx))
         typer.echo(f"(map/library preparation {prep_s:.2f} s, verification {float(d.get('verify_time_s', 0.0)):.2f} s)")
         if "risk_note" in d:
             typer.echo(f"note: {d['risk_note']}")
