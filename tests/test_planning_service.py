@@ -91,6 +91,8 @@ def test_the_serve_protocol_answers_plans_and_names_bad_requests(lib, wall):
         (_req(planner="dijkstra9"), "dijkstra9"),
         (_req(start=[-5.0, 2.0, 0.0]), "outside the map"),
         (_req(planner="ompl-rrtconnect", seed=-1), "seed"),
+        (_req(goal=[10.0, 2.0, 90.0]), "headings are radians"),    # degrees typed into a radian field
+        (_req(start=[1.5, 2.0, -400.0]), "would be -6.9813 rad"),
         ([1, 2, 3], "JSON object"),
     ]
     for req, word in bad:

@@ -165,6 +165,10 @@ def _request_pose(req: Mapping[str, Any], key: str) -> tuple[float, float, float
         raise InputError(key, f"must be three numbers, got {v!r}") from None
     if not all(math.isfinite(x) for x in out):
         raise InputError(key, f"must be finite numbers, got {v!r}")
+    if abs(out[2]) > 2.0 * math.pi:
+        # radians in the protocol; a heading beyond a full turn is almost surely degrees typed by a person
+        raise InputError(key, f"theta {out[2]:g} is beyond a full turn: headings are radians here "
+                              f"({out[2]:g} deg would be {math.radians(out[2]):.4f} rad)")
     return out  # type: ignore[return-value]
 
 
