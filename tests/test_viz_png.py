@@ -81,3 +81,50 @@ def test_real_street_map_png_stays_small(tmp_path):
     plan = chained_plan(lib, ids=["f+5.0_k0.0"] * 20, start=(c[0], c[1], 0.0))
     out = render_plan_png(tmp_path / "berlin.png", m, plan, lib)
     assert out.stat().st_size < 150_000
+
+
+def test_view_box_zooms_only_where_the_plan_is_small():
+    from arcnav.viz.plan_png import ZOOM_SHARE, view_box
+
+    bounds = (0.0, 0.0, 100.0, 80.0)
+    # a 10 m route with 2 m of margin: a 14 m square around its middle, inside the map
+    box = view_box(bounds, np.array([[40.0, 40.0], [50.0, 42.0]]), 2.0)
+    assert box == pytest.approx((38.0, 34.0, 52.0, 48.0))
+    # near the edge the square slides inside rather than being cut
+    box = view_box(bounds, np.array([[1.0, 1.0], [5.0, 3.0]]), 2.0)
+    assert box[0] == 0.0 and box[1] == 0.0 and box[2] - box[0] == pytest.approx(8.0)
+    # a route across most of the map: the whole map
+    assert view_box(bounds, np.array([[5.0, 5.0], [5.0 + ZOOM_SHARE * 100.0, 10.0]]), 1.0) == bounds
+    assert view_box(bounds, np.zeros((0, 2)), 1.0) == bounds
+
+
+def test_real_map_picture_zooms_to_a_short_plan(tmp_path):
+    from arcnav.maps.load import load_map
+
+    lib = library()
+    m = load_map(REAL_MAPS / "Berlin_0_256.map", resolution_m=0.5)
+    free = np.argwhere(~m.occupied)
+    c = m.cell_center(*free[len(free) // 2])
+    plan = chained_plan(lib, ids=["f+5.0_k0.0"] * 8, start=(c[0], c[1], 0.0))
+    fig = plan_figure(m, plan, lib)
+    x0, x1 = fig.axes[0].get_xlim()
+    y0, y1 = fig.axes[0].get_ylim()
+    path = np.asarray(plan["path"])[:, :2]
+    assert x1 - x0 < 0.3 * (m.bounds[2] - m.bounds[0])            # zoomed in on a 128 m map
+    assert (path[:, 0] >= x0).all() and (path[:, 0] <= x1).all() and (path[:, 1] >= y0).all() and (path[:, 1] <= y1).all()
+    assert "view:" in fig.axes[0].get_title()
+
+
+def test_cli_writes_a_picture_of_a_query_without_a_plan(tmp_path, capsys):
+    # Berlin's street at (120, 64) is a pocket the swept body cannot enter (tests/test_planning_pocket.py)
+    if not (REAL_MAPS / "Berlin_0_256.map").exists():
+        pytest.skip("../shared/maps-real is not beside the checkout")
+    from arcnav.cli.main import run
+
+    out = tmp_path / "nope.png"
+    code = run(["plan", str(REAL_MAPS / "Berlin_0_256.map"), "--resolution", "0.5", "--start", "5,64,0",
+                "--goal", "120,64,0", "--png", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and "goal unreachable" in err
+    img = Image.open(out)
+    assert img.format == "PNG" and img.size == (700, 600)

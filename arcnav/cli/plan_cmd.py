@@ -19,7 +19,25 @@ import typer
 from arcnav.clearance import CLEARANCE_M
 from arcnav.cli.args import CLEARANCE_HELP, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, display_available, library_flag, resolve_query, spinner
+from arcnav.errors import NoSolutionError
 from arcnav.textio import atomic_output, atomic_write_text
+
+
+def _failure_png(png: Path, ctx: Any, query: Any, map_path: str, planner: str, reason: str) -> None:
+    """The --png of a query without a plan: start, goal, tolerance, the reason and the corridor's narrowest gap."""
+    from arcnav.planning.diagnose import corridor_bottleneck  # noqa: PLC0415
+    from arcnav.viz.plan_png import render_plan_png  # noqa: PLC0415
+
+    try:
+        gap = corridor_bottleneck(ctx, query)
+    except Exception:  # noqa: BLE001  (the picture goes without the gap rather than not at all)
+        gap = None
+    doc = {"map": map_path, "planner": planner, "start": list(query.start), "goal": list(query.goal),
+           "goal_tolerance": {"xy_m": query.tol_xy_m, "theta_rad": query.tol_theta_rad}, "steps": [],
+           "path": [list(query.start)]}
+    with atomic_output(png, f"--png {png}") as tmp:
+        render_plan_png(tmp, ctx.map, doc, ctx.lib, failure={"reason": reason, "gap": gap})
+    typer.echo(f"picture (no plan): {png}", err=True)
 
 
 def robot_line(ctx: Any) -> str:
@@ -95,8 +113,13 @@ def register(app: typer.Typer) -> None:
             t_prep = time.perf_counter()
             ctx.prepare()
             prep_s = time.perf_counter() - t_prep
-            result = plan_query(ctx, query, planner, map_name=map_path,
-                                record_tree=tree and (rrd is not None or view))
+            try:
+                result = plan_query(ctx, query, planner, map_name=map_path,
+                                    record_tree=tree and (rrd is not None or view))
+            except NoSolutionError as exc:
+                if png is not None:   # a picture of the query and where it is stuck: what a user looks at first
+                    _failure_png(png, ctx, query, map_path, planner, exc.reason)
+                raise
         d = plan_to_dict(result)
         d["preparation_time_s"] = prep_s
         if not ctx.sigma_available and risk > 0:
