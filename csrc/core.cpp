@@ -809,6 +809,105 @@ class GoalFloodCore {
   }
 };
 
+// The smoothing pass's two hot look-ups (planning/smooth.py), with the numpy code's arithmetic in its order.
+//
+// tail_scores: smooth._best_tail's scoring of one fine table. Poses P (K, 3) (the plan's poses from k0), the
+// table's powers (>= M, A, 3): the pose after m cycles of A3 a from P[j] is compose(P[j], powers[m-1, a]); it
+// is a candidate when it lies in the goal region, m <= m_max[j], and its total head[j] + m cyc[a] + junction[j,
+// a] is below cost0 - 1e-9. Returned in np.nonzero's order (j, then m, then a): totals, j, m (1-based), a.
+py::tuple tail_scores(const carr<double>& P, const carr<double>& powers, i64 M, const carr<i64>& m_max,
+                      const carr<double>& head, const carr<double>& cyc, const carr<double>& junction,
+                      const carr<double>& goal, double tol_xy, double tol_th, bool any_heading, double cost0) {
+  if (P.ndim() != 2 || P.shape(1) != 3) throw std::invalid_argument("poses must be (k, 3)");
+  if (powers.ndim() != 3 || powers.shape(2) != 3 || powers.shape(0) < M) throw std::invalid_argument("powers must be (>= m, a, 3)");
+  const i64 K = P.shape(0), A = powers.shape(1);
+  if (m_max.size() != K || head.size() != K || cyc.size() != A || junction.ndim() != 2 || junction.shape(0) != K ||
+      junction.shape(1) != A || goal.size() != 3)
+    throw std::invalid_argument("tail_scores: inconsistent shapes");
+  const double *p = P.data(), *pw = powers.data(), *hd = head.data(), *cy = cyc.data(), *jn = junction.data();
+  const i64* mm = m_max.data();
+  const double gx = goal.data()[0], gy = goal.data()[1], gth = goal.data()[2];
+  const double thr = cost0 - 1e-9;
+  std::vector<double> tot;
+  std::vector<i64> js, ms, as;
+  for (i64 j = 0; j < K; ++j) {
+    const double x = p[3 * j], y = p[3 * j + 1], th = p[3 * j + 2];
+    const double c = std::cos(th), s = std::sin(th);
+    for (i64 m = 0; m < M; ++m) {
+      if (m + 1 > mm[j]) continue;
+      const double* row = pw + 3 * (m * A);
+      for (i64 a = 0; a < A; ++a) {
+        const double* d = row + 3 * a;
+        const double ex = (x + c * d[0]) - s * d[1];
+        const double ey = (y + s * d[0]) + c * d[1];
+        if (!(std::hypot(ex - gx, ey - gy) <= tol_xy)) continue;
+        if (!any_heading && !(std::fabs(wrap(wrap(th + d[2]) - gth)) <= tol_th)) continue;
+        const double t = (hd[j] + static_cast<double>(m + 1) * cy[a]) + jn[j * A + a];
+        if (!(t < thr)) continue;
+        tot.push_back(t);
+        js.push_back(j);
+        ms.push_back(m + 1);
+        as.push_back(a);
+      }
+    }
+  }
+  auto arr_d = [](const std::vector<double>& v) { py::array_t<double> o(static_cast<py::ssize_t>(v.size())); std::copy(v.begin(), v.end(), o.mutable_data()); return o; };
+  auto arr_i = [](const std::vector<i64>& v) { py::array_t<i64> o(static_cast<py::ssize_t>(v.size())); std::copy(v.begin(), v.end(), o.mutable_data()); return o; };
+  return py::make_tuple(arr_d(tot), arr_i(js), arr_i(ms), arr_i(as));
+}
+
+// two_runs_pick: smooth._two_runs after its target is in the window's frame (rel): the ball query of the run
+// grid's end positions (ballgrid.BallGrid's buckets over ends[:, :2]: sorted keys, their order, origin, 1 / cell,
+// width, height), the end-error filter, the junction costs, and the cheapest (ties: the lowest flat index).
+// Returns the flat index into (L, n, n), or -1 for none.
+i64 two_runs_pick(const carr<i64>& keys, const carr<i64>& order, double x0, double y0,
+                  double inv, i64 w, i64 h, const carr<double>& ends, const carr<double>& cost, const carr<double>& a3,
+                  i64 n, const carr<double>& rel, double tol, double lever, bool has_prev, double prev, bool has_nxt,
+                  double nxt, double wsteer) {
+  const i64 N = keys.size();
+  if (N == 0) return -1;
+  if (order.size() != N || ends.size() != 3 * N || cost.size() != N || a3.size() != n ||
+      rel.size() != 3)
+    throw std::invalid_argument("two_runs_pick: inconsistent shapes");
+  const double qx = rel.data()[0], qy = rel.data()[1], qth = rel.data()[2];
+  const double* pt = ends.data();   // the ball grid's points are the ends' positions
+  const i64 *ky = keys.data(), *od = order.data();
+  const i64 c0 = std::max<i64>(0, static_cast<i64>(std::floor((qx - tol - x0) * inv)));
+  const i64 c1 = std::min<i64>(w - 1, static_cast<i64>(std::floor((qx + tol - x0) * inv)));
+  const i64 r0 = std::max<i64>(0, static_cast<i64>(std::floor((qy - tol - y0) * inv)));
+  const i64 r1 = std::min<i64>(h - 1, static_cast<i64>(std::floor((qy + tol - y0) * inv)));
+  if (c0 > c1 || r0 > r1) return -1;
+  std::vector<i64> cand;
+  for (i64 r = r0; r <= r1; ++r) {
+    const i64 lo = std::lower_bound(ky, ky + N, r * w + c0) - ky;
+    const i64 hi = std::upper_bound(ky, ky + N, r * w + c1) - ky;
+    for (i64 i = lo; i < hi; ++i) {
+      const i64 k = od[i];
+      const double dx = pt[3 * k] - qx, dy = pt[3 * k + 1] - qy;
+      if (dx * dx + dy * dy <= tol * tol) cand.push_back(k);
+    }
+  }
+  std::sort(cand.begin(), cand.end());
+  const double *E = ends.data(), *C = cost.data(), *g = a3.data();
+  i64 best = -1;
+  double best_c = 0.0;
+  for (const i64 k : cand) {
+    const double* e = E + 3 * k;
+    const double err = std::hypot(e[0] - qx, e[1] - qy) + lever * std::fabs(wrap(e[2] - qth));
+    if (!(err <= tol)) continue;
+    const i64 ia = (k / n) % n, ib = k % n;
+    double c = C[k];
+    if (has_prev) c = c + wsteer * std::fabs(g[ia] - prev);
+    if (has_nxt) c = c + wsteer * std::fabs(nxt - g[ib]);
+    if (best < 0 || c < best_c) {
+      best = k;
+      best_c = c;
+    }
+  }
+  if (best < 0 || !std::isfinite(best_c)) return -1;
+  return best;
+}
+
 // The motion table: cost-to-go (cycles) to the goal at the origin, per first-cycle direction.
 // State (d, bin, iy, ix) of a relative pose (x, y, theta) in the goal frame: ix = floor(x / cell + 0.5)
 // + k, bin = floor((theta + pi) / bin_width + 0.5) mod bins (heading 0 at the centre of bin bins / 2).
@@ -964,6 +1063,13 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("closed", &GoalFloodCore::closed)
       .def_property_readonly("reached", &GoalFloodCore::reached)
       .def_property_readonly("expansions", &GoalFloodCore::expansions);
+  m.def("tail_scores", &tail_scores, py::arg("poses"), py::arg("powers"), py::arg("m"), py::arg("m_max"), py::arg("head"),
+        py::arg("cyc"), py::arg("junction"), py::arg("goal"), py::arg("tol_xy"), py::arg("tol_th"), py::arg("any_heading"),
+        py::arg("cost0"));
+  m.def("two_runs_pick", &two_runs_pick, py::arg("keys"), py::arg("order"), py::arg("x0"),
+        py::arg("y0"), py::arg("inv"), py::arg("w"), py::arg("h"), py::arg("ends"), py::arg("cost"), py::arg("a3"),
+        py::arg("n"), py::arg("rel"), py::arg("tol"), py::arg("lever"), py::arg("has_prev"), py::arg("prev"),
+        py::arg("has_nxt"), py::arg("nxt"), py::arg("wsteer"));
   m.def("check_each", &check_each, py::arg("discs"), py::arg("poses"), py::arg("cos_sin"));
   m.def("build_motion_table", &build_motion_table, py::arg("disp"), py::arg("cost"), py::arg("bwd"),
         py::arg("dir_change"), py::arg("cell_m"), py::arg("k"), py::arg("bins"));

@@ -215,3 +215,44 @@ def test_moved_cycle_bounds_agree_with_the_full_check(name, default_lib):
                 skipped += len(ctrl) - lo - len(got[0])
     assert verdicts == {True, False}   # both outcomes were exercised
     assert skipped > 0                 # and the bounds did spare look-ups
+
+
+@pytest.mark.parametrize("name", ["baffles", "cluttered_room"])
+def test_compiled_look_ups_are_the_numpy_ones(name, default_lib):
+    # Oracle: the numpy code of _best_tail and _two_runs (core=None). The compiled look-ups must give the same
+    # answers on the same inputs, to the bit: the raw plan's tails, random targets near each window's end.
+    pytest.importorskip("arcnav.planning._core")
+    from arcnav.planning.core import load_core
+    from arcnav.planning.smooth import _best_tail, _chain, _two_runs, _Work
+
+    core = load_core()
+    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False))
+    ctrl = _ctl(plan_query(ctx, q))
+    poses = _chain(ctx.fine_tables, np.asarray(q.start, dtype=float), ctrl)
+    aim = q.region.aimed()
+    cost = ctx.costs.plan_cost(ctrl)
+    rng = np.random.default_rng(3)
+    hits = 0
+    for k_min in (len(ctrl) - 16, len(ctrl) - 4, len(ctrl) - 2):
+        for cost0 in (cost, cost + 5.0):
+            a = _best_tail(ctx.costs, ctx.cycles, ctx.fine_tables, aim, ctrl, poses, k_min, cost0, 1, _Work(10, 1e6))
+            b = _best_tail(ctx.costs, ctx.cycles, ctx.fine_tables, aim, ctrl, poses, k_min, cost0, 1, _Work(10, 1e6),
+                           core=core)
+            assert a == b
+            hits += a is not None
+    for _ in range(150):
+        L = int(rng.choice([2, 4, 8, 16]))
+        i = int(rng.integers(0, len(ctrl) - L))
+        d = ctrl[i][2]
+        tgt = poses[i + L] + np.array([*rng.normal(0.0, 0.02, 2), rng.normal(0.0, 0.01)])
+        prev = None if rng.random() < 0.3 else float(rng.uniform(-20, 20))
+        nxt = None if rng.random() < 0.3 else float(rng.uniform(-20, 20))
+        lever = float(rng.uniform(1.0, 3.0))
+        a = _two_runs(ctx.costs, ctx.run_grids[d], poses[i], tgt, L, prev, nxt, lever)
+        b = _two_runs(ctx.costs, ctx.run_grids[d], poses[i], tgt, L, prev, nxt, lever, core=core)
+        assert a == b, (L, i)
+        hits += a is not None
+    assert hits > 20   # both kinds of answer were compared

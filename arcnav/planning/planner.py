@@ -66,6 +66,15 @@ def available_planners() -> tuple[str, ...]:
     return ("lattice",) + tuple(n for n, c in _CONTROL.items() if c in ctl) + tuple(_GEOMETRIC)
 
 
+def _smoothing_core(ctx: PlanningContext) -> Any:
+    """The compiled core for the smoothing pass's look-ups when the search runs compiled (else numpy)."""
+    if ctx.opts.search_core != "compiled":
+        return None
+    from arcnav.planning.core import load_core  # noqa: PLC0415
+
+    return load_core()
+
+
 def smooth_evaluations(opts: PlannerOptions, expansions: int) -> int:
     """The smoothing pass's work budget (evaluations) after a search of ``expansions``.
 
@@ -206,7 +215,7 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
             sm = smooth_controls(q.start, q.region, ctrls, costs=ctx.costs, cycles=_smoothing_checker(ctx, q, ctrls),
                                  tables=ctx.fine_tables,
                                  grids=ctx.run_grids, evaluations=smooth_evaluations(ctx.opts, int(info["expansions"])),
-                                 time_limit_s=smooth_time_limit_s(ctx.opts))
+                                 time_limit_s=smooth_time_limit_s(ctx.opts), core=_smoothing_core(ctx))
             ctrls = sm.controls
             info["smooth_time_s"] = time.perf_counter() - ts
             info["smooth_evaluations"] = sm.evaluations

@@ -221,7 +221,8 @@ class _Clearances:
 
 def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction, FineTable], aim: GoalRegion,
                ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
-               max_extra: int, work: _Work, max_checks: int = 48) -> tuple[list[Control], float, int] | None:
+               max_extra: int, work: _Work, max_checks: int = 48,
+               core: Any = None) -> tuple[list[Control], float, int] | None:
     """Lowest-cost replacement of ``ctrl[k:]`` (``k >= k_min``) by ``m`` cycles of one continuous A3.
 
     Every (k, m, A3) combination is scored at once (``m <= len(ctrl) - k +
@@ -242,12 +243,14 @@ def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction
     head_cost = cum_c[ks] + cum_p[ks]
     m_all = np.arange(1, _SHOT_MAX + 1)
     found: list[tuple[float, int, int, int, FineTable]] = []
+    m_max = (n - ks + max_extra).astype(np.int64)
     for d, tab in tables.items():
-        ends = tab.after(poses[k0:n + 1], _SHOT_MAX)                            # (K, M, A, 3)
-        ok = aim.contains_many(ends)
-        ok &= (m_all[None, :] <= (n - ks + max_extra)[:, None])[..., None]
-        if not ok.any():
-            continue
+        if core is None:
+            ends = tab.after(poses[k0:n + 1], _SHOT_MAX)                            # (K, M, A, 3)
+            ok = aim.contains_many(ends)
+            ok &= (m_all[None, :] <= m_max[:, None])[..., None]
+            if not ok.any():
+                continue
         cyc = costs.cycle(tab.a3_deg, d, np.hypot(tab.disp[:, 0], tab.disp[:, 1]))  # (A,)
         junction = np.zeros((len(ks), len(tab.a3_deg)))
         has_prev = ks > 0
@@ -256,6 +259,14 @@ def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction
             pa3 = np.array([p[0] for p in prev])
             pbwd = np.array([p[2] == BACKWARD for p in prev])
             junction[has_prev] = costs.junction(pa3[:, None], pbwd[:, None], tab.a3_deg[None, :], d == BACKWARD)
+        if core is not None:   # the same scoring, compiled (csrc/core.cpp tail_scores; tested against the numpy)
+            tot, js, ms, ais = core.tail_scores(
+                np.ascontiguousarray(poses[k0:n + 1]), tab.powers, _SHOT_MAX, m_max, np.ascontiguousarray(head_cost),
+                np.ascontiguousarray(cyc, dtype=float), junction, np.asarray(aim.goal, dtype=float), float(aim.tol_xy_m),
+                float(aim.tol_theta_rad), bool(aim.any_heading), float(cost0))
+            found.extend((t, int(ks[j]), int(mi), int(ai), tab) for t, j, mi, ai in
+                         zip(tot.tolist(), js.tolist(), ms.tolist(), ais.tolist(), strict=True))
+            continue
         total = head_cost[:, None, None] + m_all[None, :, None] * cyc[None, None, :] + junction[:, None, :]
         total = np.where(ok, total, np.inf)
         for j, mi, ai in zip(*np.nonzero(total < cost0 - 1e-9), strict=True):
@@ -339,6 +350,14 @@ class RunGrid:
         a3.setflags(write=False)
         return cls(tab.direction, float(tab.k1), a3, ends, cost, _LazyTrees(ends))
 
+    def flat_ends(self, L: int) -> NDArray[np.float64]:
+        """``ends[L]`` as ``(L n n, 3)``."""
+        return np.ascontiguousarray(self.ends[L]).reshape(-1, 3)
+
+    def flat_cost(self, L: int) -> NDArray[np.float64]:
+        """``cost[L]`` flat ``(L n n,)``."""
+        return np.ascontiguousarray(self.cost[L]).reshape(-1)
+
     @classmethod
     def from_arrays(cls, tab: FineTable, ends: Mapping[int, NDArray[np.float64]],
                     cost: Mapping[int, NDArray[np.float64]]) -> RunGrid:
@@ -353,15 +372,29 @@ class RunGrid:
 
 
 def _two_runs(costs: CostModel, g: RunGrid, p0: NDArray[np.float64], tgt: NDArray[np.float64], L: int,
-              prev: float | None, nxt: float | None, lever_m: float, tol_m: float = 0.05) -> list[Control] | None:
+              prev: float | None, nxt: float | None, lever_m: float, tol_m: float = 0.05,
+              core: Any = None) -> list[Control] | None:
     """Cheapest ``a x s, b x (L - s)`` (``a == b`` allowed) from ``p0`` that ends within ``tol_m`` of ``tgt``.
 
     End error: position distance plus ``lever_m`` times the heading error (the
-    rest of the plan moves rigidly with the window's end).
+    rest of the plan moves rigidly with the window's end). ``core``: the compiled
+    core does the look-up after the change of frame (``two_runs_pick``: the same
+    arithmetic, tested against this numpy).
     """
     c0, s0 = math.cos(p0[2]), math.sin(p0[2])       # the target in the window's start frame
     dx, dy = tgt[0] - p0[0], tgt[1] - p0[1]
     rel = (c0 * dx + s0 * dy, -s0 * dx + c0 * dy, tgt[2] - p0[2])
+    if core is not None:
+        t = g.trees[L]
+        k = core.two_runs_pick(t._keys, t._order, t._x0, t._y0, 1.0 / t.cell_m, t._w, t._h,
+                               g.flat_ends(L), g.flat_cost(L), g.a3, len(g.a3), np.array(rel, dtype=float), float(tol_m),
+                               float(lever_m), prev is not None, 0.0 if prev is None else float(prev), nxt is not None,
+                               0.0 if nxt is None else float(nxt), float(costs.steer_per_deg))
+        if k < 0:
+            return None
+        si, ia, ib = (int(v) for v in np.unravel_index(int(k), g.cost[L].shape))
+        return [Control(float(g.a3[ia]), g.k1, g.direction)] * (si + 1) + \
+            [Control(float(g.a3[ib]), g.k1, g.direction)] * (L - si - 1)
     idx = g.trees[L].query_ball_point(rel[:2], tol_m)
     if idx.size == 0:
         return None
@@ -420,7 +453,7 @@ def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.in
 
 def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Control], *, costs: CostModel,
                     cycles: CycleChecker, tables: Mapping[Direction, FineTable], grids: Mapping[Direction, RunGrid],
-                    evaluations: int = 4000, time_limit_s: float = 1.0) -> SmoothResult:
+                    evaluations: int = 4000, time_limit_s: float = 1.0, core: Any = None) -> SmoothResult:
     """A lower-cost, still collision-free and goal-reaching rewrite of ``controls`` (module doc).
 
     Parameters
@@ -437,6 +470,9 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
         Work budget (evaluations, module doc); the best sequence found so far is returned when it is used.
     time_limit_s : float
         Wall-time safety stop (s); reported in :attr:`SmoothResult.stopped` when it fires.
+    core : module, optional
+        The compiled planner core (:func:`arcnav.planning.core.load_core`): the two hot look-ups run in it with
+        the same arithmetic (the same result); ``None``: numpy.
     """
     ctrl = list(controls)
     work = _Work(evaluations, time_limit_s)
@@ -452,7 +488,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
 
     def tail_move() -> bool:
         nonlocal ctrl, poses, cost
-        r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work)
+        r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work, core=core)
         if r is None:
             return False
         ctrl, cost, k = r
@@ -476,7 +512,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                 lever = min(3.0, max(1.0, float(np.hypot(goal.goal[0] - tgt[0], goal.goal[1] - tgt[1]))))
                 prev = ctrl[i - 1][0] if i > 0 and ctrl[i - 1][2] == d else None
                 nxt = ctrl[i + L][0] if i + L < len(ctrl) and ctrl[i + L][2] == d else None
-                best = _two_runs(costs, grids[d], poses[i], tgt, L, prev, nxt, lever)
+                best = _two_runs(costs, grids[d], poses[i], tgt, L, prev, nxt, lever, core=core)
                 if best is None:
                     i += 1
                     continue
@@ -494,7 +530,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                 new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
                 end = len(new)  # the old cycles i + L .. end - 1 move rigidly; a re-landed tail replaces those after
                 if not aim.contains(new_poses[-1]):
-                    r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work)
+                    r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work, core=core)
                     if r is None:
                         i += 1
                         continue
