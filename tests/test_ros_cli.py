@@ -65,6 +65,23 @@ def test_bad_arguments_and_parameters_are_one_line_and_exit_2(capsys):
     assert "Traceback" not in r.stderr
     r = _arcnav("ros", "map", "maps/nope.yaml")
     assert r.returncode == 2 and "maps/nope.yaml" in r.stderr and "Traceback" not in r.stderr
+    # the demo's own poses: checked against the map before any node starts
+    for flags, word in ((["--goal", "1,2"], "--goal"), (["--start", "-5,3,0"], "outside the map")):
+        r = _arcnav("ros", "demo", "maps/wall_corner.yaml", *flags)
+        assert r.returncode == 2 and word in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_demo_walks_to_the_poses_it_is_given():
+    # --start / --goal instead of the map's scenario: the simulated robot starts there and ends there
+    import math
+
+    from arcnav.planning.problem import Query
+    from arcnav.ros.demo import run_demo
+
+    q = Query((2.0, 3.0, 0.0), (8.0, 4.0, 0.0), 0.4, math.radians(30))
+    res = run_demo(str(REPO / "maps" / "wall_corner.yaml"), time_scale=200.0, timeout_s=120.0, domain_id=DOMAIN, query=q)
+    assert res.success, (res.final, res.true_pose)
+    assert math.hypot(res.true_pose[0] - 8.0, res.true_pose[1] - 4.0) <= 0.4
 
 
 def test_demo_reaches_the_goal_and_writes_a_recording(tmp_path):

@@ -20,6 +20,7 @@ from typing import Any
 
 import typer
 
+from arcnav.cli.common import GOAL_TOL_HELP
 from arcnav.errors import InputError
 
 _PASS = {"allow_extra_args": True, "ignore_unknown_options": True}
@@ -130,6 +131,9 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise."),
         rrd: str | None = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the run."),
         timeout: float = typer.Option(600.0, "--timeout", metavar="S", help="Give up after S seconds."),
+        start: str | None = typer.Option(None, "--start", metavar="X,Y,DEG", help="Start pose (default: the map's scenario)."),
+        goal: str | None = typer.Option(None, "--goal", metavar="X,Y,DEG", help="Goal pose (default: the map's scenario)."),
+        goal_tol: str | None = typer.Option(None, "--goal-tol", metavar="M[,DEG|any]", help=GOAL_TOL_HELP),
     ) -> None:
         """The simulated graph in one process: map, planner, simulated robot, executor, a goal; then a summary."""
         from arcnav.cli.args import check_number, check_outputs  # noqa: PLC0415
@@ -145,10 +149,15 @@ def register(app: typer.Typer) -> None:
         extra = list(ctx.args)
         if map_path.startswith("--"):   # no MAP given: click took the first ROS argument for it
             extra, map_path = [map_path, *extra], "maps/wall_corner.yaml"
+        from arcnav.cli.common import resolve_query  # noqa: PLC0415
+        from arcnav.maps import load_map  # noqa: PLC0415
+
+        query = resolve_query(load_map(map_path), map_path, start, goal, goal_tol)   # bad poses: exit 2, one line
         args = _ros_args(extra)
         with SignalGuard() as guard:
             try:
-                res = run_demo(map_path, world, time_scale, seed, rrd, timeout, args=args, critical=guard.critical)
+                res = run_demo(map_path, world, time_scale, seed, rrd, timeout, args=args, critical=guard.critical,
+                               query=query)
             except Interrupted as exc:
                 print(f"arcnav: ros demo: interrupted ({exc.signal_name}); robot stopped and released", file=sys.stderr,
                       flush=True)

@@ -25,6 +25,7 @@ from arcnav import se2
 from arcnav.errors import InputError
 from arcnav.maps import load_map
 from arcnav.maps.model import Map
+from arcnav.planning.problem import Query
 from arcnav.ros import convert
 from arcnav.ros.executor_node import ExecutorNode
 from arcnav.ros.map_node import MapPublisherNode
@@ -57,20 +58,21 @@ class DemoGraph:
     """The demo's nodes in ``session`` (module doc); ``overrides`` go to every arcnav node."""
 
     def __init__(self, session: RosSession, map_path: str, world: str | None = None, time_scale: float = 20.0,
-                 seed: int = 0, namespace: str = "", overrides: dict[str, Any] | None = None) -> None:
+                 seed: int = 0, namespace: str = "", overrides: dict[str, Any] | None = None,
+                 query: Query | None = None) -> None:
         self.session = session
         self.map: Map = load_map(map_path)
-        if self.map.scenario is None:
-            raise InputError(map_path, "has no scenario (start, goal): the demo needs one")
+        self.query = query if query is not None else scenario_query(self.map, map_path)
         self.world: Map = load_map(world) if world else self.map
         kw: dict[str, Any] = {"context": session.context, "namespace": namespace}
         extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
         self.map_node = session.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=map_path)], **kw))
         shared = Libraries()   # the library and its swept footprints, built once for both planning nodes
         self.planner = session.add(PlannerNode(parameter_overrides=list(extra), libraries=shared, **kw))
+        start_deg = [float(self.query.start[0]), float(self.query.start[1]), math.degrees(self.query.start[2])]
         self.sim = session.add(SimRobotNode(true_map=self.world, parameter_overrides=[
             Parameter("world", value=world or map_path), Parameter("time_scale", value=float(time_scale)),
-            Parameter("seed", value=int(seed))], **kw))
+            Parameter("seed", value=int(seed)), Parameter("start", value=start_deg)], **kw))
         self.executor = session.add(ExecutorNode(parameter_overrides=list(extra), libraries=shared, **kw))
         self.client: Node = session.add(Node("arcnav_demo", **kw))
         self.pub_goal = self.client.create_publisher(PoseStamped, "goal_pose", 10)
@@ -80,28 +82,37 @@ class DemoGraph:
         return self.planner.last_status.get("state") == "ready" and self.executor.last_status.get("state") == "ready"
 
     def send_scenario(self) -> None:
-        sc = self.map.scenario
-        assert sc is not None
+        q = self.query
         stamp = self.client.get_clock().now().to_msg()
         st = PoseWithCovarianceStamped()
         st.header.frame_id, st.header.stamp = "map", stamp
-        st.pose.pose = convert.pose_msg(sc.start, "map", stamp).pose
+        st.pose.pose = convert.pose_msg(q.start, "map", stamp).pose
         self.pub_start.publish(st)
         self.session.spin(timeout_s=0.2)   # the start first: the planner plans from the newest start
-        self.pub_goal.publish(convert.pose_msg(sc.goal, "map", stamp))
+        self.pub_goal.publish(convert.pose_msg(q.goal, "map", stamp))
+
+
+def scenario_query(m: Map, map_path: str) -> Query:
+    """The map's own scenario as the demo's query (start, goal, tolerance)."""
+    sc = m.scenario
+    if sc is None:
+        raise InputError(map_path, "has no scenario (start, goal): give --start X,Y,DEG and --goal X,Y,DEG")
+    return Query(se2.pose_tuple(sc.start), se2.pose_tuple(sc.goal), float(sc.goal_tol_xy_m),
+                 min(float(sc.goal_tol_theta_rad), math.pi))
 
 
 def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, seed: int = 0, rrd: str | None = None,
              timeout_s: float = 600.0, args: list[str] | None = None, domain_id: int | None = None,
-             on_ready: Any = None, critical: Any = None, overrides: dict[str, Any] | None = None) -> DemoResult:
+             on_ready: Any = None, critical: Any = None, overrides: dict[str, Any] | None = None,
+             query: Query | None = None) -> DemoResult:
     """Run the demo graph to the end of the executor's run (module doc); ``critical``: see :class:`RosSession`;
-    ``overrides``: parameters of every arcnav node (over the scenario's goal tolerance)."""
+    ``overrides``: parameters of every arcnav node (over the query's goal tolerance); ``query``: the start, goal and
+    tolerance to send (default: the map's scenario)."""
     t0 = time.monotonic()
     with RosSession(args, domain_id, critical=critical) as session:
-        sc0 = load_map(map_path).scenario
-        tol = {} if sc0 is None else {"goal_tolerance_xy_m": float(sc0.goal_tol_xy_m),
-                                      "goal_tolerance_deg": math.degrees(sc0.goal_tol_theta_rad)}
-        g = DemoGraph(session, map_path, world, time_scale, seed, overrides={**tol, **(overrides or {})})
+        q = query if query is not None else scenario_query(load_map(map_path), map_path)
+        tol = {"goal_tolerance_xy_m": float(q.tol_xy_m), "goal_tolerance_deg": math.degrees(q.tol_theta_rad)}
+        g = DemoGraph(session, map_path, world, time_scale, seed, overrides={**tol, **(overrides or {})}, query=q)
         try:
             if not session.spin(g.ready, timeout_s):
                 raise InputError("arcnav ros demo", f"the nodes did not prepare the map within {timeout_s:g} s")
@@ -119,12 +130,8 @@ def run_demo(map_path: str, world: str | None = None, time_scale: float = 20.0, 
         final = dict(res.final) if res is not None else {"status": "error", "reason": "the run did not end"}
         if rrd and res is not None:
             g.executor.write_recording(rrd, res, true_map=g.world if g.world is not g.map else None)
-        sc = g.map.scenario
-        assert sc is not None
         tp = g.sim.true_pose
-        err = math.hypot(tp[0] - sc.goal[0], tp[1] - sc.goal[1])
-        from arcnav.planning.goal import GoalRegion  # noqa: PLC0415
-
-        reached = GoalRegion(se2.pose_tuple(sc.goal), sc.goal_tol_xy_m, sc.goal_tol_theta_rad).contains(tp)
+        err = math.hypot(tp[0] - q.goal[0], tp[1] - q.goal[1])
+        reached = q.region.contains(tp)
         return DemoResult(final=final, planner_status=dict(g.planner.last_status), true_pose=tp, true_error_m=err,
                           true_reached=reached, wall_s=time.monotonic() - t0, estimates=g.executor.estimates_published)
