@@ -10,7 +10,7 @@ The values are measured, not guessed (``python benchmarks/bench_unseen.py --held
 --option clearance_cost=C --option clearance_m=M``, 33 queries on the tuning maps, both libraries,
 2026-12-25): with 1.0 / 0.1 the median exact clearance of plans on queries whose corridor leaves 0.15 m
 beside the body was 0.126 m (GM-built library) and 0.110 m (default); with 2.0 / 0.2 it was 0.168 m and
-0.170 m, for about 1.5 x the median planning time (the README, "The search core, the motion-model
+0.170 m, for about 1.5 x the median planning time (docs/planner.md, "The search core, the motion-model
 heuristic and clearance", has the table).
 
 Pure and cheap (no imports): the CLI's ``--help`` reads it.

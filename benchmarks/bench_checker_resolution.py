@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the README's figures)
+from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the figures of docs/planner.md)
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL = ROOT.parent / "shared" / "maps-real"

@@ -22,7 +22,7 @@ What it records:
   :mod:`arcnav.planning.bench` selects them), and 3 long ones (60-80 m)
   each, where the coarse lattice and the backward goal flood run;
 * closed-loop runs (``arcnav run --log``, the run log without timings): the
-  README's hidden-crate demo, its open-loop replay, every shipped map with
+  documented hidden-crate demo (docs/closed-loop.md), its open-loop replay, every shipped map with
   ``--turn-scale 1.2`` (seeds 0 and 1), and one dead-reckoning run.
 
 Nothing here is timed, and the planning time limit (a safety stop) is

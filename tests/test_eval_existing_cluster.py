@@ -49,9 +49,9 @@ def _spec(d: Path, seeds: str) -> tuple[Path, dict[str, dict]]:
 
 
 def _readme_slurm_snippet() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "sweeps.md").read_text()
     m = re.search(r"```python\n(# slurm_cluster\.py.*?)```", text, re.S)
-    assert m, "the README's SLURM snippet (```python # slurm_cluster.py ...```) is missing"
+    assert m, "docs/sweeps.md's SLURM snippet (```python # slurm_cluster.py ...```) is missing"
     return m.group(1)
 
 

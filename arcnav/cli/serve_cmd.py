@@ -5,7 +5,7 @@ It loads the maps and the library once, prepares each map's planning context
 ``"status": "ready"`` line and then answers one JSON object per line, in order,
 on stdin/stdout (default) or on a Unix-domain socket (``--socket PATH``; one
 client at a time, each connection a stream of request lines). The protocol is
-:func:`arcnav.planning.service.handle_request` (README, "Planning service").
+:func:`arcnav.planning.service.handle_request` (docs/planner.md, "The planning service").
 
 A bad request gets an ``"status": "error"`` response and the service goes on;
 bad start-up input (a map, the library, a flag) is exit 2 like every command.

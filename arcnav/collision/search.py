@@ -18,7 +18,7 @@
 Why a disc cover and not :class:`~arcnav.collision.raster.RasterChecker`:
 the search asks "one start pose, every successor footprint" per expansion,
 which one gather over all discs answers; measured on the planner benchmark's
-queries by ``benchmarks/bench_search_checker.py`` (README, "Collision").
+queries by ``benchmarks/bench_search_checker.py`` (docs/maps-and-collision.md, "Collision").
 
 A continuous A3 (the goal shots, the smoothing pass, the executor's
 correction) uses the nearest successor's discs grown by how far any body

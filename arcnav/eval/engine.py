@@ -80,7 +80,7 @@ class Cluster:
             self._config = None
 
 
-#: The Dask settings of arcnav's own LocalCluster (an existing cluster keeps its own; the README suggests them):
+#: The Dask settings of arcnav's own LocalCluster (an existing cluster keeps its own; docs/sweeps.md suggests them):
 #:
 #: * ``allowed-failures: 0``: our own bounded retry counts exactly;
 #: * no statistical profiler sampling the task thread every 10 ms (it costs the pure-Python planner and executor

@@ -147,7 +147,7 @@ class ExecutorOptions:
     maps (``benchmarks/bench_hidden.py``, two placements x 45 runs) it gave 45/45 and 41/45
     runs without body contact, against 38/45 and 40/45 with 0.2 m; 0.3 m blocked a narrow
     corridor's only way on (44/45, 41/45). With issue 13's planner merged: 37/45 and 32/45,
-    against 32/45 and 34/45 with 0.2 m (README).
+    against 32/45 and 34/45 with 0.2 m (docs/closed-loop.md).
 
     Process noise per cycle is the library's sigma times
     ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance

@@ -3,7 +3,7 @@
 Frames (REP-105; names configurable, :class:`Frames`): plans, goals and the executor's
 estimate are in the **map** frame; a pose source may publish in the map frame or in the
 **odom** frame, which is placed in the map frame by a fixed transform (``odom_in_map``,
-default identity: there is no tf here, see the README); ``base_link`` is the body
+default identity: there is no tf here, see docs/ros2.md); ``base_link`` is the body
 reference point arcnav plans for (the centre of the robot's bulk rectangle, x forward to
 the head, y left; REP-103). Yaw is the only rotation: a quaternion with roll or pitch
 is refused, angles are wrapped to [-pi, pi).

@@ -31,7 +31,7 @@ reason, cycle, faults), ``~/run_log`` (the ``arcnav.run`` lines: header, one per
 (``diagnostic_msgs/DiagnosticArray``: the executor, the pose source, the robot's faults).
 
 A ``goal_pose`` during a run replans from the current estimate at the end of the cycle in
-progress (whole cycles only). Safe stop, as the CLI does (README "Faults and the safe stop"):
+progress (whole cycles only). Safe stop, as the CLI does (docs/robot.md, "Faults and the safe stop"):
 a fault the robot reports with ``stop``, a pose source silent for ``pose_timeout_s`` while a
 run is active (``pose source lost``), a driver that does not answer, or SIGINT/SIGTERM end the
 run: the robot is stopped and released (``Robot.stop()`` then ``Robot.close()``: torque off), the

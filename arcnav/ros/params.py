@@ -99,7 +99,7 @@ PLANNER_PARAMS: tuple[Param, ...] = (
 CONTEXT_PARAMS = frozenset({"library", "resolution_m", "risk", "backward", "k1", "a3_step_deg", "unknown_is_free",
                             "occupied_threshold", "weight", "time_limit_s", "seed", "clearance_m"})
 
-#: REP-105 frames (no tf: see the README for bridging).
+#: REP-105 frames (no tf: see docs/ros2.md for bridging).
 FRAME_PARAMS: tuple[Param, ...] = (
     Param("map_frame", "map", "The fixed frame of plans, goals and the estimate (REP-105 'map')."),
     Param("odom_frame", "odom", "The odometry frame a pose source may publish in (REP-105 'odom')."),

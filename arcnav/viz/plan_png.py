@@ -1,4 +1,4 @@
-"""A small PNG picture of a plan on its map (matplotlib, Agg; for the README and reports).
+"""A small PNG picture of a plan on its map (matplotlib, Agg; for the documentation and reports).
 
 :func:`plan_figure` builds the figure (no pyplot, no global state);
 :func:`render_plan_png` draws it and writes a palette PNG (typically a few
