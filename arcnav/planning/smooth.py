@@ -221,22 +221,25 @@ class _Clearances:
 
 def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction, FineTable], aim: GoalRegion,
                ctrl: list[Control], poses: NDArray[np.float64], k_min: int, cost0: float,
-               max_extra: int, work: _Work, max_checks: int = 48,
-               core: Any = None) -> tuple[list[Control], float, int] | None:
+               max_extra: int, work: _Work, max_checks: int = 48, core: Any = None,
+               terms: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+               cycle_costs: dict[Direction, NDArray[np.float64]] | None = None) -> tuple[list[Control], float, int] | None:
     """Lowest-cost replacement of ``ctrl[k:]`` (``k >= k_min``) by ``m`` cycles of one continuous A3.
 
     Every (k, m, A3) combination is scored at once (``m <= len(ctrl) - k +
     max_extra``, the pose after ``m`` cycles from ``poses[k]`` from the fine
     tables' precomputed powers); the candidates that land in ``aim`` and cost
     less than ``cost0`` are then collision-checked, cheapest first, and the
-    first free one is returned with its cost and ``k`` (``None`` if none).
+    first free one is returned with its cost and ``k`` (``None`` if none). ``terms``: ``costs.terms(ctrl)``
+    when the caller has it; ``cycle_costs``: a cache of each table's per-cycle costs (both elementwise, so the
+    same values however they were put together).
     """
     if not work.spend():
         return None
     n = len(ctrl)
     k0 = max(0, k_min)
     ks = np.arange(k0, n + 1)
-    c, pair = costs.terms(ctrl)
+    c, pair = costs.terms(ctrl) if terms is None else terms
     # head_cost[j] = the cost of ctrl[:ks[j]]
     cum_c = np.concatenate([[0.0], np.cumsum(c)])
     cum_p = np.concatenate([[0.0, 0.0], np.cumsum(pair)])
@@ -251,7 +254,11 @@ def _best_tail(costs: CostModel, cycles: CycleChecker, tables: Mapping[Direction
             ok &= (m_all[None, :] <= m_max[:, None])[..., None]
             if not ok.any():
                 continue
-        cyc = costs.cycle(tab.a3_deg, d, np.hypot(tab.disp[:, 0], tab.disp[:, 1]))  # (A,)
+        cyc = None if cycle_costs is None else cycle_costs.get(d)
+        if cyc is None:
+            cyc = costs.cycle(tab.a3_deg, d, np.hypot(tab.disp[:, 0], tab.disp[:, 1]))  # (A,)
+            if cycle_costs is not None:
+                cycle_costs[d] = cyc
         junction = np.zeros((len(ks), len(tab.a3_deg)))
         has_prev = ks > 0
         if has_prev.any():
@@ -485,13 +492,18 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
         return SmoothResult(ctrl, 0, None)
     cost = costs.plan_cost(ctrl)
     clear = _Clearances(cycles, poses, ctrl)
+    # the current plan's per-cycle and per-junction cost terms (elementwise: a rewrite's are spliced from them)
+    cur_c, cur_p = costs.terms(ctrl)
+    cyc_cache: dict[Direction, NDArray[np.float64]] = {}
 
     def tail_move() -> bool:
-        nonlocal ctrl, poses, cost
-        r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work, core=core)
+        nonlocal ctrl, poses, cost, cur_c, cur_p
+        r = _best_tail(costs, cycles, tables, aim, ctrl, poses, len(ctrl) - _TAIL_MAX, cost, 1, work, core=core,
+                       terms=(cur_c, cur_p), cycle_costs=cyc_cache)
         if r is None:
             return False
         ctrl, cost, k = r
+        cur_c, cur_p = costs.terms(ctrl)
         poses = _chain(tables, start_pose, ctrl)
         clear.accept(poses, ctrl, [(0, k)])
         return True
@@ -518,9 +530,12 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                     continue
                 new_win = best
                 new = ctrl[:i] + new_win + ctrl[i + L:]
-                # only the window and its two junctions change: exact cost difference on the slice
-                lo, hi = max(0, i - 1), i + L + 1
-                c_new = cost + costs.plan_cost(new[lo:hi]) - costs.plan_cost(ctrl[lo:hi])
+                # only the window and its two junctions change: exact cost difference on the slice (the old
+                # slice's sums from the current terms: the same values, summed the same way, as plan_cost's)
+                lo, hi = max(0, i - 1), min(i + L + 1, len(ctrl))
+                c_s, p_s = costs.terms(new[lo:hi])
+                c_new = cost + (float(c_s.sum()) + float(p_s.sum())) - \
+                    (float(cur_c[lo:hi].sum()) + float(cur_p[lo:hi - 1].sum()))
                 if c_new >= cost - 1e-9:
                     i += 1
                     continue
@@ -529,13 +544,18 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                 rest = se2.compose(head[-1], se2.relative(poses[i + L], poses[i + L:]))
                 new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
                 end = len(new)  # the old cycles i + L .. end - 1 move rigidly; a re-landed tail replaces those after
+                new_terms = (np.concatenate([cur_c[:lo], c_s, cur_c[hi:]]),
+                             np.concatenate([cur_p[:lo], p_s, cur_p[hi - 1:]]))
+                relanded = False
                 if not aim.contains(new_poses[-1]):
-                    r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work, core=core)
+                    r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work, core=core,
+                                   terms=new_terms, cycle_costs=cyc_cache)
                     if r is None:
                         i += 1
                         continue
                     new, c_new, end = r
                     end = max(end, i + L)
+                    relanded = True
                 if not _free(cycles, head[:-1], new_win):
                     i += 1
                     continue
@@ -544,6 +564,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                     i += 1
                     continue
                 ctrl, cost = new, c_new
+                cur_c, cur_p = costs.terms(ctrl) if relanded else new_terms
                 poses = _chain(tables, start_pose, ctrl)
                 clear.accept(poses, ctrl, [(0, i), (i + L, end)], rechecked)
                 changed = True
