@@ -136,6 +136,13 @@ def _chain(tables: Mapping[Direction, FineTable], start: PoseLike, controls: Seq
     return poses
 
 
+def _rechain(tables: Mapping[Direction, FineTable], poses: NDArray[np.float64], controls: Sequence[Control],
+             i: int) -> NDArray[np.float64]:
+    """:func:`_chain` of ``controls`` from the plan's start when only ``controls[i:]`` changed: ``poses[:i + 1]``
+    kept, the rest chained from ``poses[i]`` (the chain is sequential, so the same values as chaining it all)."""
+    return np.concatenate([poses[:i + 1], _chain(tables, poses[i], controls[i:])[1:]], axis=0)
+
+
 def _free(cycles: CycleChecker, poses: NDArray[np.float64], controls: Sequence[Control]) -> bool:
     n = min(len(poses), len(controls))
     return cycles.check_chain(poses[:n], list(controls)[:n])
@@ -504,7 +511,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
             return False
         ctrl, cost, k = r
         cur_c, cur_p = costs.terms(ctrl)
-        poses = _chain(tables, start_pose, ctrl)
+        poses = _rechain(tables, poses, ctrl, k)
         clear.accept(poses, ctrl, [(0, k)])
         return True
 
@@ -565,7 +572,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                     continue
                 ctrl, cost = new, c_new
                 cur_c, cur_p = costs.terms(ctrl) if relanded else new_terms
-                poses = _chain(tables, start_pose, ctrl)
+                poses = _rechain(tables, poses, ctrl, i)
                 clear.accept(poses, ctrl, [(0, i), (i + L, end)], rechecked)
                 changed = True
                 starts = _window_starts(ctrl, L, tables)
