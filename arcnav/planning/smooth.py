@@ -143,6 +143,13 @@ def _rechain(tables: Mapping[Direction, FineTable], poses: NDArray[np.float64], 
     return np.concatenate([poses[:i + 1], _chain(tables, poses[i], controls[i:])[1:]], axis=0)
 
 
+def _moved(new_end: NDArray[np.float64], inv_pivot: NDArray[np.float64], poses: NDArray[np.float64], a: int,
+           b: int) -> NDArray[np.float64]:
+    """Rows ``a:b`` of the plan's poses moved rigidly with a window's end (old end ``inverse(inv_pivot)`` to
+    ``new_end``): each row on its own, the same values as the whole rest at once."""
+    return se2.compose(new_end, se2.compose(inv_pivot, poses[a:b]))
+
+
 def _free(cycles: CycleChecker, poses: NDArray[np.float64], controls: Sequence[Control]) -> bool:
     n = min(len(poses), len(controls))
     return cycles.check_chain(poses[:n], list(controls)[:n])
@@ -547,14 +554,22 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                     i += 1
                     continue
                 head = _chain(tables, poses[i], new_win)
-                # the rest moves rigidly with the window's new end pose
-                rest = se2.compose(head[-1], se2.relative(poses[i + L], poses[i + L:]))
-                new_poses = np.concatenate([poses[:i], head[:-1], rest], axis=0)
+                n_c = len(ctrl)
+                # the rest moves rigidly with the window's new end pose; its rows are made as they are needed
+                # (each row on its own, the same values as the whole rest at once)
+                inv_pivot = se2.inverse(poses[i + L])
                 end = len(new)  # the old cycles i + L .. end - 1 move rigidly; a re-landed tail replaces those after
                 new_terms = (np.concatenate([cur_c[:lo], c_s, cur_c[hi:]]),
                              np.concatenate([cur_p[:lo], p_s, cur_p[hi - 1:]]))
                 relanded = False
-                if not aim.contains(new_poses[-1]):
+                if not aim.contains(_moved(head[-1], inv_pivot, poses, n_c, n_c + 1)[0]):
+                    # the re-landing reads the poses from len - 2 on: those rows of the new plan's poses
+                    k0 = max(0, n_c - 2)
+                    new_poses = np.full((n_c + 1, 3), np.nan)
+                    lo_r = max(k0, i + L)
+                    new_poses[lo_r:] = _moved(head[-1], inv_pivot, poses, lo_r, n_c + 1)
+                    for row in range(k0, lo_r):
+                        new_poses[row] = poses[row] if row < i else head[row - i]
                     r = _best_tail(costs, cycles, tables, aim, new, new_poses, len(new) - 2, cost, 1, work, core=core,
                                    terms=new_terms, cycle_costs=cyc_cache)
                     if r is None:
@@ -566,7 +581,8 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
                 if not _free(cycles, head[:-1], new_win):
                     i += 1
                     continue
-                rechecked = clear.free_moved(i + L, rest[:end - i - L], ctrl[i + L:end])
+                rechecked = clear.free_moved(i + L, _moved(head[-1], inv_pivot, poses, i + L, max(end, i + L)),
+                                             ctrl[i + L:end])
                 if rechecked is None:
                     i += 1
                     continue
