@@ -179,19 +179,26 @@ def test_planner_reports_the_smoothing_work(default_lib, caplog):
     assert any("safety limit" in r.getMessage() for r in caplog.records)
 
 
+def _raw_plan(name, lib):
+    """A shipped scenario's query, an unsmoothing context, the search's controls and their chained poses."""
+    from arcnav.planning.smooth import _chain
+
+    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
+    s = m.scenarios[0]
+    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
+    ctx = PlanningContext(m, lib, PlannerOptions(smooth=False))
+    ctrl = _ctl(plan_query(ctx, q))
+    return q, ctx, ctrl, _chain(ctx.fine_tables, np.asarray(q.start, dtype=float), ctrl)
+
+
 @pytest.mark.parametrize("name", ["baffles", "cluttered_room"])
 def test_moved_cycle_bounds_agree_with_the_full_check(name, default_lib):
     # Oracle: CycleChecker.check_chain on every moved cycle. The kept bounds may only skip look-ups: on random
     # rigid moves of the rest of a real plan (0-0.3 m, 0-3 deg about a random cycle) free_moved says "free"
     # exactly when the full check does, and whatever it re-looks-up carries the full check's clearance.
-    from arcnav.planning.smooth import _chain, _Clearances
+    from arcnav.planning.smooth import _Clearances
 
-    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
-    s = m.scenarios[0]
-    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
-    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False))
-    ctrl = _ctl(plan_query(ctx, q))
-    poses = _chain(ctx.fine_tables, np.asarray(q.start, dtype=float), ctrl)
+    q, ctx, ctrl, poses = _raw_plan(name, default_lib)
     rng = np.random.default_rng(7)
     verdicts = set()
     skipped = 0
@@ -223,15 +230,10 @@ def test_compiled_look_ups_are_the_numpy_ones(name, default_lib):
     # answers on the same inputs, to the bit: the raw plan's tails, random targets near each window's end.
     pytest.importorskip("arcnav.planning._core")
     from arcnav.planning.core import load_core
-    from arcnav.planning.smooth import _best_tail, _chain, _two_runs, _Work
+    from arcnav.planning.smooth import _best_tail, _two_runs, _Work
 
     core = load_core()
-    m = load_map(str(ROOT / "maps" / f"{name}.yaml"))
-    s = m.scenarios[0]
-    q = Query(s.start, s.goal, s.goal_tol_xy_m, min(s.goal_tol_theta_rad, math.pi))
-    ctx = PlanningContext(m, default_lib, PlannerOptions(smooth=False))
-    ctrl = _ctl(plan_query(ctx, q))
-    poses = _chain(ctx.fine_tables, np.asarray(q.start, dtype=float), ctrl)
+    q, ctx, ctrl, poses = _raw_plan(name, default_lib)
     aim = q.region.aimed()
     cost = ctx.costs.plan_cost(ctrl)
     rng = np.random.default_rng(3)

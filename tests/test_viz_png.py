@@ -71,14 +71,20 @@ def test_swept_footprints_are_drawn(case, tmp_path):
 
 
 @pytest.mark.skipif(not (REAL_MAPS / "Berlin_0_256.map").exists(), reason="shared real maps not present")
-def test_real_street_map_png_stays_small(tmp_path):
+def _berlin_straight(cycles):
+    """The test library, Berlin at 0.5 m/cell, and a straight plan of ``cycles`` from a free cell in its middle."""
     from arcnav.maps.load import load_map
 
     lib = library()
     m = load_map(REAL_MAPS / "Berlin_0_256.map", resolution_m=0.5)
     free = np.argwhere(~m.occupied)
     c = m.cell_center(*free[len(free) // 2])
-    plan = chained_plan(lib, ids=["f+5.0_k0.0"] * 20, start=(c[0], c[1], 0.0))
+    return lib, m, chained_plan(lib, ids=["f+5.0_k0.0"] * cycles, start=(c[0], c[1], 0.0))
+
+
+def test_real_street_map_png_stays_small(tmp_path):
+
+    lib, m, plan = _berlin_straight(20)
     out = render_plan_png(tmp_path / "berlin.png", m, plan, lib)
     assert out.stat().st_size < 150_000
 
@@ -99,13 +105,8 @@ def test_view_box_zooms_only_where_the_plan_is_small():
 
 
 def test_real_map_picture_zooms_to_a_short_plan(tmp_path):
-    from arcnav.maps.load import load_map
 
-    lib = library()
-    m = load_map(REAL_MAPS / "Berlin_0_256.map", resolution_m=0.5)
-    free = np.argwhere(~m.occupied)
-    c = m.cell_center(*free[len(free) // 2])
-    plan = chained_plan(lib, ids=["f+5.0_k0.0"] * 8, start=(c[0], c[1], 0.0))
+    lib, m, plan = _berlin_straight(8)
     fig = plan_figure(m, plan, lib)
     x0, x1 = fig.axes[0].get_xlim()
     y0, y1 = fig.axes[0].get_ylim()
