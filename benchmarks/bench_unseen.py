@@ -255,14 +255,14 @@ def run_lattice(ctx: Any, q: Any) -> dict[str, Any]:
                 "reason": reason[:200], "verify_failed": isinstance(exc, PlanVerificationError)}
 
 
-def run_ompl(ctx: Any, q: Any, rect: RectChecker) -> dict[str, Any]:
+def run_ompl(ctx: Any, q: Any, rect: RectChecker, seed: int = 0) -> dict[str, Any]:
     from arcnav.planning import ompl_adapter  # noqa: PLC0415
 
     r_min = ctx.successors.r_min_m
     # a goal ball in the Reeds-Shepp metric small enough that its poses are inside both tolerances
     thr = min(q.tol_xy_m, q.tol_theta_rad * r_min)
     res = ompl_adapter.solve_geometric("RRTConnect", r_min, bool(ctx.opts.backward), ctx.map.bounds, q.start, q.goal,
-                                       thr, rect, ctx.opts.time_limit_s)
+                                       thr, rect, ctx.opts.time_limit_s, seed=seed)
     solved = bool(res.solved and res.curve is not None and q.region.contains(res.curve[-1]))
     return {"solved": solved, "time_s": float(res.time_s), "status": str(res.status)}
 
@@ -296,7 +296,8 @@ def run_map(entry: MapEntry, map_path: Path, libs: dict[str, Any], opts_kw: dict
         for lib, kind in jobs:
             load = os.getloadavg()[0]
             cpu = time.process_time()
-            r = run_lattice(ctxs[lib], q) if kind == "lattice" else run_ompl(ctxs[lib], q, rects[lib])
+            r = run_lattice(ctxs[lib], q) if kind == "lattice" else run_ompl(ctxs[lib], q, rects[lib],
+                                                                                       seed=(seed + 7919 * qi) % 2**31)
             if kind == "lattice":
                 r["room_m"] = corridor_room_m(ctxs[lib], q)
             r.update(cpu_s=time.process_time() - cpu, map=entry.name, family=entry.family, held_out=entry.held_out, query=qi,
@@ -412,12 +413,10 @@ def main(argv: list[str] | None = None) -> int:
     entries = select_entries(entries, args.maps, args.held_out)
     opts_kw = {"time_limit_s": args.time_limit, **parse_options(args.option)}
 
-    from arcnav.planning import ompl_adapter  # noqa: PLC0415
     from arcnav.primitives.library import load_library  # noqa: PLC0415
 
     lib_files = library_paths(args.libraries)
     libs = {n: load_library(p) for n, p in lib_files.items()}
-    ompl_adapter.set_seed(args.seed)
     log = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
     work = Path(args.work_dir) if args.work_dir else Path(tempfile.mkdtemp(prefix="arcnav-unseen-"))
     # every fetched file first: a missing or changed one stops the run before any planning

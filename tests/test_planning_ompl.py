@@ -17,7 +17,6 @@ from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
 
 @pytest.fixture(scope="module")
 def ctx():
-    ompl_adapter.set_seed(1)
     return PlanningContext(open_map(10.0, 8.0), small_library(), PlannerOptions(time_limit_s=5.0), "small")
 
 

@@ -3,6 +3,7 @@ the ``arcnav.serve`` request protocol, and doorways on generated building floors
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from arcnav.maps import load_map
 from arcnav.maps.floorplan import door_queries, generate_floor, write_ros_map
 from arcnav.planning.planner import plan_query
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION, Planner, handle_request
+from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION, Planner, PlanRequest, handle_request
 from arcnav.primitives.library import default_library_path, load_library
 
 START, GOAL = (1.5, 2.0, 0.0), (10.0, 6.0, 0.0)
@@ -34,9 +35,10 @@ def _steps(plan):
 
 def test_a_plan_costs_one_preparation_per_map_and_equals_a_fresh_planners(lib, wall):
     svc = Planner(lib, PlannerOptions(time_limit_s=5.0))
-    p1 = svc.plan(wall, START, GOAL, tol_xy_m=0.3)
-    p2 = svc.plan(wall, START, GOAL, tol_xy_m=0.3)
-    p3 = svc.plan(wall, START, GOAL, tol_xy_m=0.3, weight=2.0)      # a search-only change: same context
+    p1 = svc.plan(wall, PlanRequest.of(START, GOAL, tol_xy_m=0.3))
+    p2 = svc.plan(wall, PlanRequest.of(START, GOAL, tol_xy_m=0.3))
+    p3 = svc.plan(wall, PlanRequest.of(START, GOAL, tol_xy_m=0.3,   # a search-only change: same context
+                                       options=replace(svc.options, weight=2.0)))
     assert svc.contexts_built == 1
     fresh = PlanningContext(wall, lib, PlannerOptions(time_limit_s=5.0))
     fresh.prepare()
@@ -44,7 +46,8 @@ def test_a_plan_costs_one_preparation_per_map_and_equals_a_fresh_planners(lib, w
     assert _steps(p1) == _steps(p2) == _steps(ref)
     for p in (p1, p3):
         independent_check(p, lib, wall)
-    svc.plan(wall, START, GOAL, tol_xy_m=0.3, backward=False)       # the footprints differ: a new context
+    svc.plan(wall, PlanRequest.of(START, GOAL, tol_xy_m=0.3,        # the footprints differ: a new context
+                                  options=replace(svc.options, backward=False)))
     assert svc.contexts_built == 2
 
 
@@ -121,7 +124,7 @@ def test_the_default_planner_goes_through_doors_of_generated_floors(shipped, see
     queries = door_queries(floor, np.random.default_rng(seed), 3, fits=ctx.fits_at)
     assert len(queries) == 3
     for s, g in queries:
-        p = svc.plan(m, s, g, tol_xy_m=0.4, tol_theta_rad=math.pi)  # door queries: any heading, asked for
+        p = svc.plan(m, PlanRequest.of(s, g, tol_xy_m=0.4, tol_theta_rad=math.pi))  # door queries: any heading, asked for
         independent_check(p, shipped, m)
         # (the clearance cost, arcnav.clearance, makes door crossings dearer to search: 2 812 expansions median, 20 124
         # at most on these floors, against 1 525 and 14 012 without it)

@@ -27,27 +27,10 @@ def check_number(flag: str, value: float, *, positive: bool = False, nonnegative
         raise InputError(flag, f"must be at least {at_least:g}, got {value:g}")
 
 
-#: --clearance's help (plan, run, serve)
-CLEARANCE_HELP = ("Keep this clearance (m) from obstacles where there is room: a cost on cycles nearer (Nav2's "
-                  "inflation); 0 turns it off.")
-
-
-def check_plan_flags(*, time_limit: float | None = None, resolution: float | None = None, risk: float | None = None,
-                     weight: float | None = None, a3_step: float | None = None, seed: int | None = None,
-                     clearance: float | None = None) -> None:
-    """The planner's numeric flags (those given)."""
-    if time_limit is not None:
-        check_number("--time-limit", time_limit, positive=True)
+def check_plan_flags(*, resolution: float | None = None, seed: int | None = None) -> None:
+    """The planning flags that are not planner knobs (those are checked by :func:`arcnav.cli.knobs.options_from_flags`)."""
     if resolution is not None:
         check_number("--resolution", resolution, positive=True)
-    if risk is not None:
-        check_number("--risk", risk, nonnegative=True)
-    if weight is not None:
-        check_number("--weight", weight, at_least=1.0)
-    if a3_step is not None:
-        check_number("--a3-step", a3_step, positive=True)
-    if clearance is not None:
-        check_number("--clearance", clearance, nonnegative=True)
     if seed is not None and not 0 <= seed <= MAX_SEED:
         raise InputError("--seed", f"must be an integer in 0 .. 2^63-1, got {seed}")
 

@@ -2,7 +2,7 @@
 
 ``arcnav plan MAP [--start X,Y,DEG] [--goal X,Y,DEG] [--goal-tol XY_M,DEG]
 [--library FILE] [--planner NAME] [--resolution M] [--time-limit S] [--json FILE]
-[--rrd FILE] [--view] [--risk K] [--weight W] [--no-backward] [--k1 K1]
+[--rrd FILE] [--view] [--risk K] [--weight W] [--backward/--no-backward] [--k1 K1]
 [--a3-step DEG] [--seed N]``
 
 Exit codes (formats.md): 0 solved; 1 no plan (reason on stderr); 2 bad input.
@@ -16,10 +16,11 @@ from typing import Any
 
 import typer
 
-from arcnav.clearance import CLEARANCE_M
-from arcnav.cli.args import CLEARANCE_HELP, check_outputs, check_plan_flags
+from arcnav.cli.args import check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_k1, check_planner, display_available, library_flag, resolve_query, spinner
+from arcnav.cli.knobs import option, options_from_flags
 from arcnav.errors import NoSolutionError
+from arcnav.planning.options import PlannerOptions
 from arcnav.textio import atomic_output, atomic_write_text
 
 
@@ -70,18 +71,17 @@ def register(app: typer.Typer) -> None:
                                          "ompl-rrtconnect, ompl-rrtstar."),
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL",
             help="Metres per cell (Moving AI maps; raster of vector maps)."),
-        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit (s)."),
+        time_limit: float = option(PlannerOptions, "time_limit_s"),
         json_out: Path | None = typer.Option(None, "--json", metavar="FILE", help="Write the plan (arcnav.plan v1) here."),
         rrd: Path | None = typer.Option(None, "--rrd", metavar="FILE", help="Write a Rerun recording of the plan here."),
         view: bool = typer.Option(False, "--view", help="Spawn the Rerun viewer with the recording."),
         png: Path | None = typer.Option(None, "--png", metavar="FILE", help="Draw the plan on the map to a PNG here."),
-        risk: float = typer.Option(0.0, "--risk", metavar="K",
-            help="Clearance margin of K sigma of one cycle's deviation (library sigma)."),
-        weight: float = typer.Option(1.5, "--weight", metavar="W", help="Weighted A* weight (>= 1; 1 = optimal within the lattice)."),
-        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
-        no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only (Dubins heuristic)."),
-        k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
-        a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),
+        risk: float = option(PlannerOptions, "risk_k"),
+        weight: float = option(PlannerOptions, "weight"),
+        clearance: float = option(PlannerOptions, "clearance_m"),
+        backward: bool = option(PlannerOptions, "backward"),
+        k1: float = option(PlannerOptions, "k1"),
+        a3_step: float = option(PlannerOptions, "a3_step_deg"),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Random seed of the sampling planners."),
         tree: bool = typer.Option(False, "--tree", help="Also log the search tree to the Rerun recording."),
         no_cache: bool = typer.Option(False, "--no-cache",
@@ -91,38 +91,33 @@ def register(app: typer.Typer) -> None:
         from arcnav.cache import DiskCache  # noqa: PLC0415
         from arcnav.maps import load_map  # noqa: PLC0415
         from arcnav.planning.plan import plan_summary, plan_to_dict  # noqa: PLC0415
-        from arcnav.planning.planner import plan_query  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions, PlanningContext  # noqa: PLC0415
+        from arcnav.planning.service import Planner, PlanRequest  # noqa: PLC0415
 
         check_planner(planner)
-        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step,
-                         seed=seed, clearance=clearance)
+        check_plan_flags(resolution=resolution, seed=seed)
+        opts = options_from_flags(PlannerOptions, k1=k1, a3_step_deg=a3_step, backward=backward, weight=weight,
+                                  risk_k=risk, time_limit_s=time_limit, clearance_m=clearance)
         check_outputs((("--json", json_out), ("--rrd", rrd), ("--png", png)))
-        opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
-                              time_limit_s=time_limit, clearance_m=clearance)
         m = load_map(map_path, resolution_m=resolution)
         query = resolve_query(m, map_path, start, goal, goal_tol)
         lib, lib_name = library_flag(library)
         check_k1(lib, lib_name, k1)
-        if planner.startswith("ompl-"):
-            from arcnav.planning import ompl_adapter  # noqa: PLC0415
-
-            ompl_adapter.set_seed(seed)
+        request = PlanRequest(query, planner, seed=seed, map_name=map_path,
+                              record_tree=tree and (rrd is not None or view), check_poses=False)
         with spinner("planning ..."):
-            ctx = PlanningContext(m, lib, opts, lib_name, disk_cache=DiskCache.default(enabled=not no_cache))
+            service = Planner(lib, opts, lib_name, disk_cache=DiskCache.default(enabled=not no_cache))
             t_prep = time.perf_counter()
-            ctx.prepare()
+            ctx = service.context(m)
             prep_s = time.perf_counter() - t_prep
             try:
-                result = plan_query(ctx, query, planner, map_name=map_path,
-                                    record_tree=tree and (rrd is not None or view))
+                result = service.plan(m, request)
             except NoSolutionError as exc:
                 if png is not None:   # a picture of the query and where it is stuck: what a user looks at first
                     _failure_png(png, ctx, query, map_path, planner, exc.reason)
                 raise
         d = plan_to_dict(result)
         d["preparation_time_s"] = prep_s
-        if not ctx.sigma_available and risk > 0:
+        if not ctx.sigma_available and opts.risk_k > 0:
             d["risk_note"] = "the library has no sigma: --risk has no effect"
         if json_out is not None:
             atomic_write_text(json_out, json.dumps(d, indent=1) + "\n", f"--json {json_out}")
@@ -172,24 +167,23 @@ def register(app: typer.Typer) -> None:
         queries: int = typer.Option(50, "--queries", metavar="N", help="Queries per Moving AI map."),
         min_length: float = typer.Option(8.0, "--min-length", metavar="M", help="Shortest .scen query used (m, 8-connected optimum)."),
         max_length: float = typer.Option(40.0, "--max-length", metavar="M", help="Longest .scen query used (m)."),
-        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S"),
+        time_limit: float = option(PlannerOptions, "time_limit_s"),
         log: Path | None = typer.Option(None, "--log", metavar="FILE",
             help="OMPL-format benchmark log (readable by ompl.tools / ompl_benchmark_statistics.py)."),
         json_out: Path | None = typer.Option(None, "--json", metavar="FILE", help="Per-run results as JSON."),
-        weight: float = typer.Option(1.5, "--weight", metavar="W"),
-        risk: float = typer.Option(0.0, "--risk", metavar="K"),
-        no_backward: bool = typer.Option(False, "--no-backward"),
+        weight: float = option(PlannerOptions, "weight"),
+        risk: float = option(PlannerOptions, "risk_k"),
+        backward: bool = option(PlannerOptions, "backward"),
         seed: int = typer.Option(0, "--seed", metavar="N"),
     ) -> None:
         """Run planners on map sets and print success, time, cycles, length, clearance, direction changes, expansions."""
         from arcnav.planning import bench as bench_mod  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
 
         names = [p.strip() for p in planners.split(",") if p.strip()]
-        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, seed=seed)
+        check_plan_flags(resolution=resolution, seed=seed)
+        opts = options_from_flags(PlannerOptions, backward=backward, weight=weight, risk_k=risk, time_limit_s=time_limit)
         check_outputs((("--log", log), ("--json", json_out)))
         lib, lib_name = library_flag(library)
-        opts = PlannerOptions(backward=not no_backward, weight=weight, risk_k=risk, time_limit_s=time_limit)
         sets = bench_mod.default_map_sets() if not maps else list(maps)
         from rich.console import Console  # noqa: PLC0415
         from rich.progress import Progress  # noqa: PLC0415

@@ -2,7 +2,7 @@
 
 ``arcnav run MAP [--start X,Y,DEG] [--goal X,Y,DEG] [--goal-tol XY_M,DEG] [--library FILE]
 [--resolution M] [--planner NAME] [--time-limit S] [--robot sim|dynamixel|mujoco] [--world TRUE_MAP]
-[--seed N] [--noise K] [--turn-scale F] [--drift M] [--tracker/--no-tracker] [--no-correction]
+[--seed N] [--noise K] [--turn-scale F] [--drift M] [--tracker/--no-tracker] [--correction/--no-correction]
 [--open-loop] [--max-cycles N] [--log RUN.jsonl] [--rrd RUN.rrd] [--json FINAL_PLAN.json]
 [--port DEV --servo-map FILE [--tracker-port N]] [--terrain NAME] [--friction MU] [--physics FILE]``
 
@@ -36,10 +36,12 @@ from typing import Any
 
 import typer
 
-from arcnav.clearance import CLEARANCE_M
-from arcnav.cli.args import CLEARANCE_HELP, check_number, check_outputs, check_plan_flags
+from arcnav.cli.args import check_number, check_outputs, check_plan_flags
 from arcnav.cli.common import GOAL_TOL_HELP, check_planner, library_flag, resolve_query, spinner
+from arcnav.cli.knobs import option, options_from_flags
 from arcnav.errors import InputError, NoSolutionError
+from arcnav.execution.options import ExecutorOptions
+from arcnav.planning.options import PlannerOptions
 
 ROBOTS = ("sim", "dynamixel", "mujoco")
 SIMULATORS = ("sim", "mujoco")
@@ -71,8 +73,8 @@ def register(app: typer.Typer) -> None:
         library: Path | None = typer.Option(None, "--library", metavar="FILE", help="Primitive library (default: shipped)."),
         resolution: float | None = typer.Option(None, "--resolution", metavar="M_PER_CELL", help="Metres per cell."),
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
-        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Planning time limit per (re)plan (s)."),
-        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
+        time_limit: float = option(PlannerOptions, "time_limit_s"),
+        clearance: float = option(PlannerOptions, "clearance_m"),
         robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
                                   help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
@@ -81,9 +83,9 @@ def register(app: typer.Typer) -> None:
         turn_scale: float = typer.Option(1.0, "--turn-scale", metavar="F", help="The sim robot turns F x what the library says."),
         drift: float = typer.Option(0.0, "--drift", metavar="M", help="Lateral drift per cycle of the sim robot (m)."),
         tracker: bool = typer.Option(True, "--tracker/--no-tracker", help="Observe the pose each cycle (else dead reckoning)."),
-        no_correction: bool = typer.Option(False, "--no-correction", help="Run the planned A3 (no per-cycle correction)."),
-        open_loop: bool = typer.Option(False, "--open-loop", help="Replay the plan's controls, ignoring every observation."),
-        max_cycles: int = typer.Option(400, "--max-cycles", metavar="N", help="Give up after N cycles."),
+        correction: bool = option(ExecutorOptions, "correction"),
+        open_loop: bool = option(ExecutorOptions, "open_loop"),
+        max_cycles: int = option(ExecutorOptions, "max_cycles"),
         log_path: Path | None = typer.Option(None, "--log", metavar="RUN.jsonl", help="Write the arcnav.run log here."),
         rrd: Path | None = typer.Option(None, "--rrd", metavar="RUN.rrd", help="Write a Rerun recording of the run."),
         json_out: Path | None = typer.Option(None, "--json", metavar="FINAL_PLAN.json", help="Write the last plan (arcnav.plan v1)."),
@@ -125,9 +127,9 @@ def register(app: typer.Typer) -> None:
         # -- flags, checked before anything is read or moves ------------------------------------
         if robot not in ROBOTS:
             raise InputError("--robot", f"unknown robot {robot!r} (choose from {', '.join(ROBOTS)})")
-        if max_cycles < 1:
-            raise InputError("--max-cycles", f"must be at least 1, got {max_cycles}")
-        check_plan_flags(time_limit=time_limit, resolution=resolution, seed=seed, clearance=clearance)
+        popts = options_from_flags(PlannerOptions, time_limit_s=time_limit, clearance_m=clearance)
+        eopts = options_from_flags(ExecutorOptions, correction=correction, max_cycles=max_cycles, open_loop=open_loop)
+        check_plan_flags(resolution=resolution, seed=seed)
         check_number("--noise", noise, nonnegative=True)
         check_number("--turn-scale", turn_scale, positive=True)
         check_number("--drift", drift)
@@ -148,11 +150,10 @@ def register(app: typer.Typer) -> None:
         with SignalGuard() as guard:
             log_fh = LineLog.open(log_path, f"--log {log_path}") if log_path is not None else None
             try:
-                code = _run(map_path, start, goal, goal_tol, library, resolution, planner, time_limit, robot, world,
-                            seed, noise, turn_scale, drift, tracker, no_correction, open_loop, max_cycles, log_path,
+                code = _run(map_path, start, goal, goal_tol, library, resolution, planner, popts, eopts, robot, world,
+                            seed, noise, turn_scale, drift, tracker, log_path,
                             log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
-                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache,
-                            clearance_m=clearance)
+                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache)
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
@@ -175,30 +176,27 @@ def register(app: typer.Typer) -> None:
 
 
 def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | None, library: Path | None,
-         resolution: float | None, planner: str, time_limit: float, robot: str, world: str | None, seed: int,
-         noise: float, turn_scale: float, drift: float, tracker: bool, no_correction: bool, open_loop: bool,
-         max_cycles: int, log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
+         resolution: float | None, planner: str, popts: PlannerOptions, opts: ExecutorOptions, robot: str,
+         world: str | None, seed: int, noise: float, turn_scale: float, drift: float, tracker: bool,
+         log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
          port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
-         plant: dict[str, Any] | None = None, no_cache: bool = False, clearance_m: float = CLEARANCE_M) -> int:
+         plant: dict[str, Any] | None = None, no_cache: bool = False) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
     import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
 
     from arcnav.cache import DiskCache  # noqa: PLC0415
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
-    from arcnav.execution.step import ExecEnv, ExecutorOptions  # noqa: PLC0415
+    from arcnav.execution.step import ExecEnv  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
     from arcnav.goal_tolerance import tolerance_text  # noqa: PLC0415
     from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
     from arcnav.planning.plan import backward_note, plan_to_dict  # noqa: PLC0415
-    from arcnav.planning.planner import plan_query  # noqa: PLC0415
-    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
     from arcnav.signals import Interrupted  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
     plant = plant or {}
     header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker, plant)
-    opts = ExecutorOptions(correction=not no_correction, max_cycles=max_cycles, open_loop=open_loop)
     query = None
     env = None
 
@@ -222,7 +220,6 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         if robot in SIMULATORS and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
-        popts = PlannerOptions(time_limit_s=time_limit, clearance_m=clearance_m)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name,
                       disk_cache=DiskCache.default(enabled=not no_cache))
         query = q
@@ -234,7 +231,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     try:
         with spinner("planning ..."):
             ctx = env.context(())
-            plan = plan_query(ctx, query, planner, map_name=map_path)
+            plan = env.plan(ctx, query)
     except NoSolutionError as exc:
         unplanned("failed", f"no plan: {exc.reason}")
         raise

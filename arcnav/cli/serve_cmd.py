@@ -23,10 +23,11 @@ from typing import IO, Any
 
 import typer
 
-from arcnav.clearance import CLEARANCE_M
-from arcnav.cli.args import CLEARANCE_HELP, check_plan_flags
+from arcnav.cli.args import check_plan_flags
 from arcnav.cli.common import check_k1, library_flag
+from arcnav.cli.knobs import option, options_from_flags
 from arcnav.errors import InputError
+from arcnav.planning.options import PlannerOptions
 
 log = logging.getLogger(__name__)
 
@@ -80,24 +81,25 @@ def register(app: typer.Typer) -> None:
                                                 help="Metres per cell for Moving AI maps."),
         socket_path: Path | None = typer.Option(None, "--socket", metavar="PATH",
                                                 help="Serve on this Unix-domain socket instead of stdin/stdout."),
-        time_limit: float = typer.Option(5.0, "--time-limit", metavar="S", help="Default planning time limit (s)."),
-        weight: float = typer.Option(1.5, "--weight", metavar="W", help="Default weighted A* weight (>= 1)."),
-        risk: float = typer.Option(0.0, "--risk", metavar="K", help="Default risk weight (0 = nominal arcs)."),
-        clearance: float = typer.Option(CLEARANCE_M, "--clearance", metavar="M", help=CLEARANCE_HELP),
-        no_backward: bool = typer.Option(False, "--no-backward", help="Forward cycles only by default."),
-        k1: float = typer.Option(0.0, "--k1", metavar="K1", help="The k1 of the primitives to use."),
-        a3_step: float = typer.Option(4.0, "--a3-step", metavar="DEG", help="A3 spacing of the search's successors (deg)."),
+        # the requests' defaults (a request's own keys override them)
+        time_limit: float = option(PlannerOptions, "time_limit_s"),
+        weight: float = option(PlannerOptions, "weight"),
+        risk: float = option(PlannerOptions, "risk_k"),
+        clearance: float = option(PlannerOptions, "clearance_m"),
+        backward: bool = option(PlannerOptions, "backward"),
+        k1: float = option(PlannerOptions, "k1"),
+        a3_step: float = option(PlannerOptions, "a3_step_deg"),
         no_cache: bool = typer.Option(False, "--no-cache", help="Do not read or write the preparation cache."),
     ) -> None:
         """Answer plan requests (JSON lines) on MAP(s), preparing each map once."""
         from arcnav.cache import DiskCache  # noqa: PLC0415
         from arcnav.maps import load_map  # noqa: PLC0415
-        from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
         from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION, Planner, handle_request  # noqa: PLC0415
         from arcnav.signals import Interrupted, SignalGuard, deferred  # noqa: PLC0415
 
-        check_plan_flags(time_limit=time_limit, resolution=resolution, risk=risk, weight=weight, a3_step=a3_step,
-                         clearance=clearance)
+        check_plan_flags(resolution=resolution)
+        opts = options_from_flags(PlannerOptions, k1=k1, a3_step_deg=a3_step, backward=backward, weight=weight,
+                                  risk_k=risk, time_limit_s=time_limit, clearance_m=clearance)
         if socket_path is not None:
             if sys.platform == "win32":  # pragma: no cover
                 raise InputError("--socket", "Unix-domain sockets are not available on this platform")
@@ -107,8 +109,6 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"--socket {socket_path}", f"directory {socket_path.parent} does not exist")
         lib, lib_name = library_flag(library)
         check_k1(lib, lib_name, k1)
-        opts = PlannerOptions(k1=k1, a3_step_deg=a3_step, backward=not no_backward, weight=weight, risk_k=risk,
-                              time_limit_s=time_limit, clearance_m=clearance)
         names = _map_names(list(maps))
         loaded = {name: (load_map(p, resolution_m=resolution), str(p)) for name, p in zip(names, maps, strict=True)}
         planner = Planner(lib, opts, lib_name, DiskCache.default(enabled=not no_cache), max_contexts=max(4, len(loaded)))

@@ -66,6 +66,7 @@ from arcnav.goal_tolerance import (
     tolerance_from_degrees,
     tolerance_from_mapping,
 )
+from arcnav.settings import coerce, default_of, front_end_names, knob_of
 
 __all__ = ["SPEC_FORMAT", "SPEC_VERSION", "MapEntry", "Sweep", "load_spec", "sweep_from_dict", "parse_seeds",
            "expand", "expand_each", "SETTINGS", "FLAGS", "flag_settings"]
@@ -206,6 +207,53 @@ def _int(lo: int) -> Callable[[Any, _Where], int]:
     return parse
 
 
+def _knob(cls: Any, name: str, listed: bool) -> Callable[[Any, _Where], Any]:
+    """The parser of a spec key declared as a knob of ``cls`` (:mod:`arcnav.settings`): its kind and range."""
+    k = knob_of(cls, name)
+
+    def one(x: Any, w: _Where) -> Any:
+        if isinstance(x, str) and k.kind in (int, float):
+            try:
+                x = int(x) if k.kind is int else float(x)
+            except ValueError:
+                raise w.error(f"expected {'a whole number' if k.kind is int else 'a number'}, got {x!r}") from None
+        try:
+            return coerce(k, x)
+        except ValueError as exc:
+            raise w.error(str(exc)) from None
+
+    def parse(v: Any, w: _Where) -> Any:
+        if not listed:
+            if isinstance(v, (list, tuple)):
+                raise w.error(f"expected one value, got a list {v!r}")
+            return one(v, w)
+        out = [one(x, w) for x in _list(v)]
+        if not out:
+            raise w.error("empty list")
+        return list(dict.fromkeys(out))
+    return parse
+
+
+def _knob_settings() -> dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]]:
+    """The spec keys that are planner or executor knobs, derived from their one declaration."""
+    from arcnav.execution.step import ExecutorOptions  # noqa: PLC0415
+    from arcnav.planning.problem import PlannerOptions  # noqa: PLC0415
+
+    out: dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]] = {}
+    for cls in (PlannerOptions, ExecutorOptions):
+        for key, name in front_end_names(cls, "spec").items():
+            listed = key in _SWEPT
+            # a swept clearance defaults to "the planner's own" (None): the task keys of older tables stay
+            default = ([None] if key == "clearance" else [default_of(cls, name)]) if listed else default_of(cls, name)
+            out[key] = (_knob(cls, name, listed), default, _KNOB_ALIASES.get(key, ()))
+    return out
+
+
+# knob keys a spec sweeps over (lists), and their other spellings
+_SWEPT = frozenset({"weight", "risk", "clearance"})
+_KNOB_ALIASES = {"time_limit_s": ("time_limit",), "weight": ("weights",), "risk": ("risk_k",), "clearance": ("clearance_m",)}
+
+
 def _queries(v: Any, w: _Where) -> int | str | list[str]:
     if v is None or v == "all":
         return "all"
@@ -271,11 +319,7 @@ SETTINGS: dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]] =
     "terrains": (_names(None, none_ok=True), [None], ("terrain",)),
     "friction": (_float(lambda f: f > 0, "positive", none_ok=True), None, ()),
     "tracker": (_bool, True, ()),
-    "time_limit_s": (_float(lambda f: f > 0, "positive"), 5.0, ("time_limit",)),
-    "max_cycles": (_int(1), 400, ()),
-    "weight": (_floats(lambda f: f >= 1, "at least 1"), [1.5], ("weights",)),
-    "risk": (_floats(lambda f: f >= 0, "zero or positive"), [0.0], ("risk_k",)),
-    "clearance": (_floats(lambda f: 0 <= f <= 10, "between 0 and 10 (m)"), [None], ("clearance_m",)),
+    **_knob_settings(),   # time_limit_s, max_cycles, weight, risk, clearance
     "resolution_m": (_float(lambda f: f > 0, "positive", none_ok=True), None, ("resolution",)),
     "queries": (_queries, "all", ()),
     "min_length_m": (_float(lambda f: f >= 0, "zero or positive"), 8.0, ()),

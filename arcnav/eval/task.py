@@ -288,7 +288,8 @@ class TaskCache:
         self._maps = _Lru(max_contexts)
         self._libs = _Lru(4)
         self._envs = _Lru(max_contexts)
-        self._ctxs = _Lru(max_contexts)
+        self._planners = _Lru(4)
+        self._max_contexts = max_contexts
         self._version: str | None = None
 
     @property
@@ -342,16 +343,18 @@ class TaskCache:
         return self._envs.get(key, lambda: ExecEnv(m, lib, planner_options(t), t.planner,
                                                    map_name=t.map.display, library_name=lib_name, disk_cache=self.disk))
 
+    def planner(self, t: Task, lib: Any, lib_name: str) -> Any:
+        """The planner service of a library (:class:`~arcnav.planning.service.Planner`): it prepares and keeps
+        the planning contexts of the plan tasks, as ``arcnav serve`` does."""
+        from arcnav.planning.service import Planner  # noqa: PLC0415
+
+        return self._planners.get((t.library.sha256, lib_name),
+                                  lambda: Planner(lib, library_name=lib_name, disk_cache=self.disk,
+                                                  max_contexts=self._max_contexts))
+
     def context(self, t: Task, m: Any, lib: Any, lib_name: str, opts: Any) -> Any:
-        """A prepared planning context for (map, library, options)."""
-        from arcnav.planning.problem import PlanningContext  # noqa: PLC0415
-
-        def build() -> Any:
-            ctx = PlanningContext(m, lib, opts, lib_name, disk_cache=self.disk)
-            ctx.prepare()
-            return ctx
-
-        return self._ctxs.get((t.map.path, t.map.sha256, t.resolution_m, t.library.sha256, opts), build)
+        """A prepared planning context for (map, library, options), from the library's planner service."""
+        return self.planner(t, lib, lib_name).context(m, opts, key=(t.map.path, t.map.sha256, t.resolution_m))
 
 
 def context_group(t: Task) -> tuple[Any, ...]:
@@ -394,24 +397,25 @@ def _median(v: list[float]) -> float | None:
 
 
 def _plan(t: Task, cache: TaskCache) -> TaskResult:
-    from arcnav.planning import ompl_adapter  # noqa: PLC0415
+    from arcnav.planning.options import PlannerOptions  # noqa: PLC0415
     from arcnav.planning.plan import plan_to_dict  # noqa: PLC0415
-    from arcnav.planning.planner import plan_query  # noqa: PLC0415
+    from arcnav.planning.service import PlanRequest  # noqa: PLC0415
     from arcnav.planning.verify import PlanVerificationError  # noqa: PLC0415
 
     m = cache.map(t.map, t.resolution_m)
     q = _query(t, m)
     lib = cache.library(t.library)
     lib_name = _library_name(t)
-    opts = replace(planner_options(t), weight=float(t.weight if t.weight is not None else 1.5),
-                   risk_k=float(t.risk_k or 0.0))
+    base = PlannerOptions()   # a plan task's weight and risk default to the planner's own
+    opts = replace(planner_options(t), weight=float(t.weight if t.weight is not None else base.weight),
+                   risk_k=float(t.risk_k if t.risk_k is not None else base.risk_k))
+    svc = cache.planner(t, lib, lib_name)
     ctx = cache.context(t, m, lib, lib_name, opts)
-    if t.planner.startswith("ompl-"):
-        ompl_adapter.set_seed(int(t.seed or 0))
+    request = PlanRequest(q, t.planner, seed=int(t.seed or 0), map_name=t.map.display, check_poses=False)
     row: dict[str, Any] = {}
     t0 = time.perf_counter()   # a failed plan's planning time: what it spent before giving up (as OMPL's benchmarks count it)
     try:
-        plan = plan_query(ctx, q, t.planner, map_name=t.map.display)
+        plan = svc.plan_in(ctx, request)
     except PlanVerificationError as exc:
         return TaskResult({"status": "failed", "success": False, "reason": exc.reason, "verify_failed": True,
                            "planning_time_s": time.perf_counter() - t0, "margin_m": ctx.margin_m})
@@ -442,7 +446,6 @@ def _run(t: Task, cache: TaskCache) -> TaskResult:
     from arcnav.execution.step import ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
     from arcnav.maps import validate_pose  # noqa: PLC0415
-    from arcnav.planning.planner import plan_query  # noqa: PLC0415
 
     m = cache.map(t.map, t.resolution_m)
     q = _query(t, m)
@@ -459,12 +462,13 @@ def _run(t: Task, cache: TaskCache) -> TaskResult:
     plant = {"terrain": t.terrain, "friction": t.friction, "physics": None}
     header = header_of(robot, None if t.world is None else t.world.display, t.map.display, seed, noise, turn_scale,
                        drift, tracker, plant)
-    opts = ExecutorOptions(correction=t.mode != "uncorrected", max_cycles=int(t.max_cycles or 400),
-                           open_loop=t.mode == "open")
+    opts = ExecutorOptions(correction=t.mode != "uncorrected", open_loop=t.mode == "open")
+    if t.max_cycles is not None:
+        opts = replace(opts, max_cycles=int(t.max_cycles))
     env = cache.exec_env(t, m, lib, lib_name)
     buf = io.StringIO()
     try:
-        plan = plan_query(env.context(()), q, t.planner, map_name=t.map.display)
+        plan = env.plan(env.context(()), q, map_name=t.map.display)
     except NoSolutionError as exc:
         write_unplanned_run(buf, q, env, opts, f"no plan: {exc.reason}", status="failed", header_extra=header)
         return TaskResult({"status": "failed", "success": False, "reason": f"no plan: {exc.reason}", "cycles": 0,

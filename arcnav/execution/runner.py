@@ -45,7 +45,7 @@ from arcnav.textio import LineLog, OutputError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "run", "header_record", "cycle_record", "final_record", "final_error",
+__all__ = ["RUN_FORMAT", "RUN_VERSION", "RunResult", "RunStopped", "run", "header_record", "cycle_record", "final_record", "final_error",
            "write_unplanned_run"]
 
 RUN_FORMAT = "arcnav.run"
@@ -149,14 +149,14 @@ def cycle_record(cmd_control: Any, obs: Observation, state: ExecState, step_s: f
 class _Log:
     """The run log: a :class:`~arcnav.textio.LineLog` (whole lines, fsynced) or any text stream."""
 
-    def __init__(self, out: LineLog | IO[str] | None) -> None:
+    def __init__(self, out: LineLog | IO[str] | Any | None) -> None:
         self.out = out
 
     def write(self, rec: Mapping[str, Any]) -> None:
         if self.out is None:
             return
         line = json.dumps(rec, allow_nan=False)
-        if isinstance(self.out, LineLog):
+        if hasattr(self.out, "write_line"):   # a LineLog, or a sink that publishes too (arcnav.ros)
             self.out.write_line(line)
         else:
             self.out.write(line + "\n")
@@ -164,7 +164,7 @@ class _Log:
 
     @property
     def broken(self) -> bool:
-        return isinstance(self.out, LineLog) and self.out.broken is not None
+        return hasattr(self.out, "write_line") and getattr(self.out, "broken", None) is not None
 
 
 def _shutdown_record(report: ShutdownReport | None) -> dict[str, Any] | None:
@@ -175,10 +175,12 @@ def _shutdown_record(report: ShutdownReport | None) -> dict[str, Any] | None:
 
 
 def _shutdown_text(report: ShutdownReport | None) -> str:
-    if report is None:
-        return "robot stopped"
+    if report is None:   # released without a report (nothing to confirm)
+        return "robot stopped and released"
     if report.may_be_powered:
         return f"robot stopped, but servo(s) {', '.join(report.may_be_powered)} may still be powered"
+    if not report.confirmed_off:   # a robot without servos of its own to confirm (a driver node, a simulator)
+        return "robot stopped and released"
     return f"robot stopped, torque off on all {report.confirmed_off} servos"
 
 
@@ -220,32 +222,56 @@ def write_unplanned_run(log_file: LineLog | IO[str] | None, query: Query, env: E
                "fault_details": [], "shutdown": None, "success": False})
 
 
-def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions | None = None,
+class RunStopped(Exception):  # noqa: N818  (a stop, not an error)
+    """Raised by a hook of :func:`run` to end the run with ``status`` and ``reason`` (a stop request: a lost
+    pose source, an operator, a node shutting down). The runner stops and releases the robot, writes the
+    final line and returns; it does not re-raise."""
+
+    def __init__(self, reason: str, status: str = "failed") -> None:
+        self.reason = " ".join(str(reason).split())
+        self.status = status
+        super().__init__(self.reason)
+
+
+def run(robot: Robot | None, state: ExecState, env: ExecEnv, options: ExecutorOptions | None = None,
         on_cycle: Callable[[Mapping[str, Any], ExecState], None] | None = None,
-        log_file: LineLog | IO[str] | None = None, header_extra: Mapping[str, Any] | None = None,
+        log_file: LineLog | IO[str] | Any | None = None, header_extra: Mapping[str, Any] | None = None,
         hold_signals: Callable[[], AbstractContextManager[Any]] | None = None,
-        check_signals: Callable[[], None] | None = None) -> RunResult:
-    """Run the closed loop to its end (module doc).
+        check_signals: Callable[[], None] | None = None,
+        open_robot: Callable[[], Robot] | None = None,
+        on_observation: Callable[[ExecState, Observation], ExecState] | None = None) -> RunResult:
+    """Run the closed loop to its end (module doc): the one run loop of the CLI, ``eval`` and the ROS executor.
 
     Parameters
     ----------
-    robot : Robot
-        Runs the cycles; stopped and closed at the end whatever happens.
+    robot : Robot, optional
+        Runs the cycles; stopped and closed at the end whatever happens. ``None`` with ``open_robot``.
     state : ExecState
         From :func:`arcnav.execution.step.start`.
     env : ExecEnv
     options : ExecutorOptions
     on_cycle : callable(record, state), optional
-        Called after every cycle with its log record (progress display, Rerun).
+        Called after every cycle with its log record (progress display, Rerun, ROS topics).
     log_file : LineLog or text stream, optional
-        Receives the ``arcnav.run`` JSON lines (flushed per line).
+        Receives the ``arcnav.run`` JSON lines (flushed per line); anything with ``write_line(text)``
+        (and a ``broken`` attribute) will do, such as a sink that also publishes each line.
     hold_signals : callable returning a context manager, optional
         Entered around the shutdown (the CLI's ``SignalGuard.holding``).
     check_signals : callable, optional
-        Called before every cycle and after the last (the CLI's ``SignalGuard.recheck``): raises
-        for a signal whose first raise was swallowed by code on its way, so a
-        Ctrl-C always ends the run.
+        Called before every cycle and after the last (the CLI's ``SignalGuard.recheck``, the ROS node's
+        stop request): raises for a signal whose first raise was swallowed by code on its way, so a
+        Ctrl-C always ends the run, or :class:`RunStopped` for a requested stop.
+    open_robot : callable, optional
+        Opens the robot after the header line is written (a robot that cannot be prepared, an
+        :class:`~arcnav.errors.InputError`, ends the run as an ``error`` with the reason in the log).
+    on_observation : callable(state, observation) -> state, optional
+        Called with each cycle's observation before the executor's step (the ROS node takes a new
+        goal here).
     """
+    from arcnav.errors import InputError  # noqa: PLC0415
+
+    if (robot is None) == (open_robot is None):
+        raise TypeError("run() takes a robot or open_robot, not both")
     opts = options or ExecutorOptions()
     out = _Log(log_file)
     records: list[Mapping[str, Any]] = []
@@ -254,8 +280,15 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
     cycles = 0
     contacts = 0
     status, reason = "error", "not started"
+    stopped = False   # ended by a stop request (RunStopped): the final line says how the robot was left
     try:
         out.write(header_record(state, env, opts, header_extra))
+        if open_robot is not None:
+            try:
+                robot = open_robot()
+            except InputError as exc:
+                raise RunStopped(f"the robot could not be prepared: {exc.one_line()}", "error") from None
+        assert robot is not None
         state, cmd = step(state, None, env, opts)
         while cmd is not None:
             if check_signals is not None:
@@ -266,6 +299,8 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
             faults.extend(obs.faults)
             if obs.true_pose is not None:
                 true_pose = obs.true_pose
+            if on_observation is not None:
+                state = on_observation(state, obs)
             t0 = time.perf_counter()
             state, nxt = step(state, obs, env, opts)
             dt = time.perf_counter() - t0
@@ -278,6 +313,8 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
         if check_signals is not None:   # one swallowed in the last cycle: interrupted, as it would have been
             check_signals()
         status, reason = state.status, state.reason
+    except RunStopped as exc:
+        status, reason, stopped = exc.status, exc.reason, True
     except KeyboardInterrupt as exc:
         status, reason = "interrupted", f"interrupted ({getattr(exc, 'signal_name', 'SIGINT')})"
         raise
@@ -289,21 +326,23 @@ def run(robot: Robot, state: ExecState, env: ExecEnv, options: ExecutorOptions |
         raise
     finally:
         with hold_signals() if hold_signals is not None else contextlib.nullcontext():
-            try:
-                robot.stop()
-            except Exception as exc:  # noqa: BLE001  (the shutdown goes on: torque off matters more)
-                log.warning("stopping the robot failed: %s", exc)
             report: ShutdownReport | None = None
-            try:
-                report = robot.close()
-            except Exception as exc:  # noqa: BLE001
-                log.warning("releasing the robot failed: %s", exc)
-                report = ShutdownReport(may_be_powered=("all (release failed)",), notes=(str(exc),))
-            if status in ("interrupted", "error") or (report is not None and not report.ok):
-                reason = f"{reason}; {_shutdown_text(report)}"
+            if robot is not None:
+                try:
+                    robot.stop()
+                except Exception as exc:  # noqa: BLE001  (the shutdown goes on: torque off matters more)
+                    log.warning("stopping the robot failed: %s", exc)
+                try:
+                    report = robot.close()
+                except Exception as exc:  # noqa: BLE001
+                    log.warning("releasing the robot failed: %s", exc)
+                    report = ShutdownReport(may_be_powered=("all (release failed)",), notes=(str(exc),))
+                if stopped or status in ("interrupted", "error") or (report is not None and not report.ok):
+                    reason = f"{reason}; {_shutdown_text(report)}"
             final = final_record(state, status, reason, cycles, contacts, true_pose, robot, faults, report)
             pending = sys.exc_info()[1]
-            if pending is not None:   # the CLI reports the outcome of the shutdown with the exception
+            if pending is not None and not isinstance(pending, RunStopped):
+                # the CLI reports the outcome of the shutdown with the exception
                 with contextlib.suppress(AttributeError, TypeError):
                     setattr(pending, "run_final", final)  # noqa: B010  (any exception type, maybe read-only)
             if not out.broken:

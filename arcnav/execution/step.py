@@ -30,7 +30,7 @@ c. **contacts** -- a contact within ``known_contact_tol_m`` of an obstacle
 d. **replanning** -- when the estimate deviates from the plan's pose by more
    than ``replan_xy_m`` / ``replan_theta_rad``, when the plan ran out without
    reaching the goal, or when the next cycle is no longer free from the
-   estimate, the normal planner (:func:`~arcnav.planning.planner.plan_query`)
+   estimate, the normal planner (:meth:`ExecEnv.plan`, the planner service's request path)
    plans again from the estimate on the working map (forward cycles only
    once there are contacts, unless ``replan_backward``: walking backward the
    robot is blind, its antennae are at the head); when it finds nothing
@@ -84,6 +84,7 @@ from arcnav import se2
 from arcnav.cache import DiskCache
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate, cycle_displacement, cycle_sigma, predict, update
+from arcnav.execution.options import ExecutorOptions
 from arcnav.execution.robot_interface import CycleCommand, Observation
 from arcnav.maps import raster
 from arcnav.maps.arcnav_yaml import circle_polygon
@@ -91,7 +92,7 @@ from arcnav.maps.model import Map
 from arcnav.planning.goal import CHECK_SLACK, GoalRegion
 from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
-from arcnav.planning.service import Planner
+from arcnav.planning.service import Planner, PlanRequest
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.primitives.transitions import TransitionModel, transition_displacement, transition_ends, transition_model
@@ -118,81 +119,6 @@ class ReplanReason(StrEnum):
     PLAN_ENDED = "plan ended"        # the plan ran out short of the goal
     GOAL_NOT_SURE = "goal not sure"  # the plan ran out inside the tolerance but not surely
     NEW_GOAL = "new goal"            # the goal changed during the run (arcnav ros executor: a new goal_pose)
-
-
-@dataclass(frozen=True)
-class ExecutorOptions:
-    """Knobs of the closed loop (SI units, radians).
-
-    ``correction`` -- pick the best continuous A3 each cycle (else the planned one);
-    ``replan_xy_m``, ``replan_theta_rad`` -- deviation from the plan that triggers a replan;
-    ``max_replans`` -- replans allowed in a run; ``max_retries`` -- back-off-and-retry
-    after replans that found nothing; ``contact_radius_m`` -- the disc added per contact;
-    ``backoff_cycles`` -- straight backward cycles after a contact; ``max_cycles`` --
-    give up after this many cycles; ``open_loop`` -- replay the plan, ignore observations;
-    ``known_contact_tol_m`` -- contacts this close to the planning map's obstacles are
-    expected; ``replan_backward`` -- allow backward cycles in plans made after contacts;
-    ``goal_margin_sigma`` -- the goal counts as reached this many sigma inside the tolerance;
-    ``goal_replans`` -- when the plan runs out inside the tolerance but not that surely, plan
-    this many times more to the tolerance shrunk by the margin before calling it reached;
-    ``correction_step_deg`` -- A3 grid of the correction;
-    ``use_transitions`` -- predict the first cycle after a change of command with the library's
-    transition model when it has one (:mod:`arcnav.primitives.transitions`), in the estimate and
-    the correction; False: every cycle is the library's steady one.
-
-    The contact disc is the executor's prior on the size of an obstacle it has touched but
-    cannot see: the antennae feel only ahead of the head, so when the replanned route passes
-    beside the obstacle, the part of it the disc does not cover is met blind. 0.25 m (a 0.5 m
-    obstacle) rather than 0.2: over random hidden crates 0.3-0.8 m across on the five shipped
-    maps (``benchmarks/bench_hidden.py``, two placements x 45 runs) it gave 45/45 and 41/45
-    runs without body contact, against 38/45 and 40/45 with 0.2 m; 0.3 m blocked a narrow
-    corridor's only way on (44/45, 41/45). With issue 13's planner merged: 37/45 and 32/45,
-    against 32/45 and 34/45 with 0.2 m (docs/closed-loop.md).
-
-    Process noise per cycle is the library's sigma times
-    ``process_noise_scale``, but at least ``min_process_sigma`` (an allowance
-    for model error the library's spread does not show: without it a filter
-    fed a systematically wrong model trusts its prediction too much and says
-    "reached" a few centimetres early).
-
-    ``tracker_sigma`` is used for observations that carry a pose but no
-    sigma; ``initial_sigma`` is the start pose's standard deviation.
-    """
-
-    correction: bool = True
-    replan_xy_m: float = 0.25
-    replan_theta_rad: float = math.radians(25.0)
-    max_replans: int = 20
-    contact_radius_m: float = 0.25
-    backoff_cycles: int = 2
-    max_cycles: int = 400
-    open_loop: bool = False
-    process_noise_scale: float = 1.0
-    min_process_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(2.0))
-    tracker_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
-    initial_sigma: tuple[float, float, float] = (0.01, 0.01, math.radians(1.0))
-    correction_step_deg: float = 0.5
-    goal_margin_sigma: float = 2.0
-    goal_replans: int = 2
-    max_retries: int = 3
-    known_contact_tol_m: float = 0.05
-    replan_backward: bool = False
-    use_transitions: bool = True
-
-    def __post_init__(self) -> None:
-        if not (self.replan_xy_m > 0 and self.replan_theta_rad > 0):
-            raise InputError("ExecutorOptions", "replanning thresholds must be positive")
-        if self.goal_replans < 0:
-            raise InputError("ExecutorOptions", f"goal_replans must be >= 0, got {self.goal_replans}")
-        if self.max_cycles < 1 or self.max_replans < 0 or self.backoff_cycles < 0:
-            raise InputError("ExecutorOptions", "max_cycles >= 1, max_replans >= 0, backoff_cycles >= 0")
-        if not (self.contact_radius_m > 0):
-            raise InputError("ExecutorOptions", f"contact_radius_m must be positive, got {self.contact_radius_m}")
-        if not (self.correction_step_deg > 0):
-            raise InputError("ExecutorOptions", "correction_step_deg must be positive")
-
-    def as_dict(self) -> dict[str, Any]:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
 def map_with_contacts(m: Map, points: Sequence[Sequence[float]], radius_m: float) -> Map:
@@ -230,6 +156,16 @@ class ExecEnv:
     def transitions(self) -> TransitionModel | None:
         """The library's transition model (:mod:`arcnav.primitives.transitions`), None without one."""
         return transition_model(self.library)
+
+    def plan(self, ctx: PlanningContext, q: Query, map_name: str | None = None) -> Plan:
+        """A plan for ``q`` in ``ctx`` (one of :meth:`context`'s) with this environment's planner: its one request path.
+
+        ``map_name`` names the map in the plan (default: this environment's ``map_name``).
+        """
+        service = self.planner_service
+        assert service is not None
+        name = self.map_name if map_name is None else map_name
+        return service.plan_in(ctx, PlanRequest(q, self.planner, map_name=name, check_poses=False))
 
     def context(self, contacts: Sequence[Sequence[float]] = (), radius_m: float = 0.2,
                 backward: bool | None = None) -> PlanningContext:
@@ -496,9 +432,7 @@ def _can_back_off(ctx: PlanningContext, pose: PoseLike, k1: float) -> bool:
 
 
 def _plan(ctx: PlanningContext, q: Query, env: ExecEnv) -> Plan:
-    from arcnav.planning.planner import plan_query  # noqa: PLC0415  (planner imports ompl)
-
-    return plan_query(ctx, q, env.planner, map_name=env.map_name)
+    return env.plan(ctx, q)
 
 
 Step = tuple["ExecState", CycleCommand | None]

@@ -140,7 +140,6 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
     (progress display).
     """
     from arcnav.maps import load_map  # noqa: PLC0415
-    from arcnav.planning import ompl_adapter  # noqa: PLC0415
     from arcnav.planning.planner import PLANNERS, available_planners  # noqa: PLC0415
 
     avail = set(available_planners())
@@ -148,7 +147,6 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
         if p not in PLANNERS:
             raise InputError("--planners", f"unknown planner {p!r} (choose from {', '.join(PLANNERS)})")
     planners = [p for p in planners if p in avail]
-    ompl_adapter.set_seed(seed)
     t_all = time.perf_counter()
     res = BenchResult(list(planners), [], opts, library_name, opts.time_limit_s,
                       datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S"),
@@ -179,7 +177,8 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
             for p in planners:
                 t1 = time.perf_counter()
                 try:
-                    plan = plan_query(ctx, q, p, map_name=str(path))
+                    # each query its own seed: a sampling planner's result does not depend on what ran before it
+                    plan = plan_query(ctx, q, p, map_name=str(path), seed=seed + qi)
                     ms.runs.append(Run(p, qi, True, plan.planning_time_s, plan.cycles, plan.length_m,
                                        plan.stats.get("min_clearance_m"), plan.direction_changes, plan.expansions))
                 except PlanVerificationError as exc:

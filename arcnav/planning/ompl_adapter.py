@@ -16,9 +16,11 @@ no "nanobind: leaked ..." lines appear at exit.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,9 +50,36 @@ def _ompl() -> tuple[Any, Any, Any, Any]:
 
 
 def set_seed(seed: int) -> None:
-    """Seed OMPL's RNG (takes effect only before the first sampling in the process)."""
+    """Seed OMPL's seed generator: the RNGs OMPL creates from now on draw from ``seed``.
+
+    Front ends do not call this: a request carries its seed (:class:`arcnav.planning.service.PlanRequest`)
+    and :func:`solve_control` / :func:`solve_geometric` seed their own solve with it.
+    """
     _, _, _, ou = _ompl()
-    ou.RNG.setSeed(int(seed))
+    # OMPL ignores a seed of 0 (it warns and keeps drawing from the clock): 0 is mapped to a fixed other seed
+    ou.RNG.setSeed(int(seed) if int(seed) != 0 else _SEED_FOR_ZERO)
+
+
+_SEED_FOR_ZERO = 0x9E3779B9   # what seed 0 means to OMPL here (any fixed non-zero value would do)
+
+
+class _SeedLock:
+    """OMPL's seed generator is one per process (C++ static): one seeded solve at a time holds it.
+
+    A solve seeds the generator, then builds its planner and samplers (each takes its RNG's seed from the
+    generator) and runs; a second thread's solve would draw from the same generator and make both
+    irreproducible, so solves are serialised. This is the one process-wide thing of the adapter, and it
+    exists because OMPL's is.
+    """
+
+    lock = threading.Lock()
+
+    @classmethod
+    @contextlib.contextmanager
+    def seeded(cls, seed: int) -> Iterator[None]:
+        with cls.lock:
+            set_seed(seed)
+            yield
 
 
 def _curve_space(radius_m: float, reverse: bool) -> Any:
@@ -186,12 +215,21 @@ def _se2_bounds(ob: Any, bounds: tuple[float, float, float, float]) -> Any:
 def solve_control(planner: str, bounds: tuple[float, float, float, float], start: PoseLike,
                   goal: PoseLike, tol_xy_m: float, tol_theta_rad: float,
                   displacements: NDArray[np.float64], cycle_free: Callable[[NDArray[np.float64], int], bool],
-                  time_limit_s: float) -> OmplResult:
-    """Control-based planning with one primitive per control.
+                  time_limit_s: float, seed: int = 0) -> OmplResult:
+    """Control-based planning with one primitive per control, seeded with ``seed`` (the same seed, the same plan).
 
     ``cycle_free(pose, k)`` says whether primitive ``k`` started at ``pose`` is
     collision-free; a colliding cycle is propagated to an invalid state.
     """
+    with _SeedLock.seeded(seed):
+        return _solve_control(planner, bounds, start, goal, tol_xy_m, tol_theta_rad, displacements, cycle_free,
+                              time_limit_s)
+
+
+def _solve_control(planner: str, bounds: tuple[float, float, float, float], start: PoseLike,
+                   goal: PoseLike, tol_xy_m: float, tol_theta_rad: float,
+                   displacements: NDArray[np.float64], cycle_free: Callable[[NDArray[np.float64], int], bool],
+                   time_limit_s: float) -> OmplResult:
     import time  # noqa: PLC0415
 
     ob, oc, _, _ = _ompl()
@@ -278,13 +316,22 @@ def solve_control(planner: str, bounds: tuple[float, float, float, float], start
 def solve_geometric(planner: str, radius_m: float, reverse: bool, bounds: tuple[float, float, float, float],
                     start: PoseLike, goal: PoseLike, goal_threshold_m: float,
                     pose_free: Callable[[float, float, float], bool], time_limit_s: float,
-                    resolution_m: float = 0.05) -> OmplResult:
-    """RRTConnect / RRT* in the Reeds-Shepp (``reverse``) or Dubins space.
+                    resolution_m: float = 0.05, seed: int = 0) -> OmplResult:
+    """RRTConnect / RRT* in the Reeds-Shepp (``reverse``) or Dubins space, seeded with ``seed``.
 
     ``pose_free(x, y, theta)`` checks the body footprint at one pose; motions
     are checked every ``resolution_m`` along the curve. Returns the solution
     as a dense curve ``(N, 3)`` with its driving directions.
     """
+    with _SeedLock.seeded(seed):
+        return _solve_geometric(planner, radius_m, reverse, bounds, start, goal, goal_threshold_m, pose_free,
+                                time_limit_s, resolution_m)
+
+
+def _solve_geometric(planner: str, radius_m: float, reverse: bool, bounds: tuple[float, float, float, float],
+                     start: PoseLike, goal: PoseLike, goal_threshold_m: float,
+                     pose_free: Callable[[float, float, float], bool], time_limit_s: float,
+                     resolution_m: float) -> OmplResult:
     import time  # noqa: PLC0415
 
     ob, _, og, _ = _ompl()

@@ -155,7 +155,8 @@ def _smoothing_checker(ctx: PlanningContext, q: Query, ctrls: list[Control]) -> 
     return ctx.cycles.with_floor(min(m0, clear_m))
 
 
-def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
+def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float,
+                 seed: int) -> tuple[list[Control], dict[str, Any]]:
     checker = ctx.cycles.batch
 
     def cycle_free(pose: np.ndarray, k: int) -> bool:
@@ -163,13 +164,14 @@ def _run_control(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tup
 
     succ = ctx.successors
     res = ompl_adapter.solve_control(_CONTROL[name], ctx.map.bounds, q.start, q.goal, q.tol_xy_m, q.tol_theta_rad,
-                                     succ.displacements, cycle_free, max(0.01, t_end - time.perf_counter()))
+                                     succ.displacements, cycle_free, max(0.01, t_end - time.perf_counter()), seed=seed)
     if not res.solved:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
     return [succ.control(i) for i in res.primitive_indices], {"expansions": 0}
 
 
-def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> tuple[list[Control], dict[str, Any]]:
+def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float,
+                   seed: int) -> tuple[list[Control], dict[str, Any]]:
     goal = np.array(q.goal, dtype=float)
     if q.region.any_heading:  # any heading: aim along the start-goal line
         goal[2] = math.atan2(q.goal[1] - q.start[1], q.goal[0] - q.start[0])
@@ -180,7 +182,8 @@ def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> t
     straight = Control(0.0, ctx.opts.k1, FORWARD)
     res = ompl_adapter.solve_geometric(_GEOMETRIC[name], ctx.successors.r_min_m, _reverse(ctx), ctx.map.bounds,
                                        q.start, goal, 0.5 * q.tol_xy_m,
-                                       lambda x, y, th: cycles.check((x, y, th), straight), 0.8 * budget)
+                                       lambda x, y, th: cycles.check((x, y, th), straight), 0.8 * budget,
+                                       seed=seed)
     if not res.solved or res.curve is None or res.curve_dirs is None:
         raise NoSolutionError(f"{name}: no exact solution within the time limit ({res.status})")
     ctrls = track_reference(q.start, res.curve, res.curve_dirs, q.region, ctx.fine_tables,
@@ -194,8 +197,12 @@ def _run_geometric(ctx: PlanningContext, q: Query, name: str, t_end: float) -> t
 
 
 def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_name: str = "",
-               record_tree: bool = False, verify: bool = True) -> Plan:
-    """Plan ``q`` with ``planner``; verified. Raises NoSolutionError / InputError."""
+               record_tree: bool = False, verify: bool = True, seed: int = 0) -> Plan:
+    """Plan ``q`` with ``planner``; verified. Raises NoSolutionError / InputError.
+
+    ``seed`` seeds the sampling (OMPL) planners' solve (the lattice is deterministic). Outside this
+    package, plan through :meth:`arcnav.planning.service.Planner.plan` (a :class:`PlanRequest`).
+    """
     if planner not in PLANNERS:
         raise InputError("planner", f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
     if planner == "ompl-sst" and "SST" not in ompl_adapter.control_planners():
@@ -226,9 +233,9 @@ def plan_query(ctx: PlanningContext, q: Query, planner: str = "lattice", *, map_
             info["raw_cycles"] = len(raw_ctrls)
             info["raw_turn_flips"] = turn_flips(raw_ctrls)
     elif planner in _CONTROL:
-        ctrls, info = _run_control(ctx, q, planner, t_end)
+        ctrls, info = _run_control(ctx, q, planner, t_end, seed)
     else:
-        ctrls, info = _run_geometric(ctx, q, planner, t_end)
+        ctrls, info = _run_geometric(ctx, q, planner, t_end, seed)
     steps = make_steps(ctx.index, q.start, ctrls)
     t_plan = time.perf_counter() - t0
     path = plan_path(ctx.index, steps, q.start)

@@ -41,7 +41,6 @@ from shapely.geometry import Polygon
 from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.cache import DiskCache
-from arcnav.clearance import CLEARANCE_COST, CLEARANCE_M
 from arcnav.collision.fcl_world import FclWorld
 from arcnav.collision.footprint import resolve_body_model
 from arcnav.collision.search import CycleChecker, DistanceField, cycle_footprint, disc_covers, pose_disc_cover
@@ -52,6 +51,7 @@ from arcnav.planning.costs import CostModel
 from arcnav.planning.goal import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, GoalRegion
 from arcnav.planning.heuristics import CorridorGrid
 from arcnav.planning.motion_table import MotionTable, window_half_m
+from arcnav.planning.options import SEARCH_ONLY_FIELDS, PlannerOptions
 from arcnav.planning.prep import Prep, prepared, shared_footprints
 from arcnav.planning.smooth import RunGrid
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
@@ -89,86 +89,6 @@ class Query:
     def region(self) -> GoalRegion:
         """The goal region (the goal and the tolerances)."""
         return GoalRegion(self.goal, self.tol_xy_m, self.tol_theta_rad)
-
-
-@dataclass(frozen=True)
-class PlannerOptions:
-    """Knobs of the planners (defaults are the shipped configuration)."""
-
-    k1: float = 0.0
-    a3_step_deg: float = 4.0           # successor A3 values: 0, every a3_step_deg, and the extremes
-    backward: bool = True
-    backward_cost: float = 1.5         # cycles charged per backward cycle
-    direction_change_cost: float = 3.0  # cycles charged per forward/backward switch
-    turn_cost: float = 0.05            # extra cycles at the largest |A3|, linear in |A3|
-    steer_change_cost: float = 0.1     # extra cycles per change of A3 by the largest |A3| between cycles
-    arc_excess_cost: float = 1.5       # x (chord / straight chord - 1) for cycles that travel farther than straight
-    smooth: bool = True                # lattice: post-search smoothing (arcnav.planning.smooth)
-    # smoothing work budget (evaluations, arcnav.planning.smooth): max(smooth_evaluations, per expansion x the
-    # search's expansions); per expansion 0.12 when expansions were Python's (about 20 % of the search time on
-    # 2 cores), 0.02 since the compiled core made them some 30 x cheaper than an evaluation
-    smooth_evaluations: int = 48
-    smooth_evaluations_per_expansion: float = 0.02
-    smooth_time_limit_s: float | None = None  # smoothing safety stop (s; None: half the time limit), reported when it fires
-    weight: float = 1.5                # weighted A*: f = g + weight h
-    cell_m: float | None = None        # closed-set cell; default half the longest step
-    heading_bins: int = 72
-    risk_k: float = 0.0
-    time_limit_s: float = 5.0
-    max_expansions: int = 5_000_000
-    approach_cycles: int = 2           # final approach: up to this many cycles of one continuous A3
-    fine_expansion_budget: int | None = 10000  # then retry on a coarse lattice (None: fine only)
-    # the search's conservative checker (arcnav.collision.search): how finely the distance field is sampled
-    # and the footprints are covered by discs. Each adds its own conservatism to every check (sqrt 2 x the
-    # field's cell, up to sqrt 2 x the disc spacing); at 0.1 m / 0.08 m a 0.85 m door was shut to the 0.64 m
-    # wide swept body, at 0.05 m / 0.025 m it is open (benchmarks/bench_indoor.py)
-    field_resolution_m: float = 0.025
-    disc_spacing_m: float = 0.05
-    pocket_search: bool = True         # lattice, past the fine budget: search backward from the goal too (GoalFlood)
-    # the search's loop: "compiled" (arcnav.planning._core, C++) or "python" (the reference; the same plans, slower)
-    search_core: str = "compiled"
-    # the motion-model heuristic (arcnav.planning.motion_table): max(corridor, the library's obstacle-free cost-to-go)
-    motion_heuristic: bool = True
-    # clearance cost (Nav2's inflation, arcnav.planning.lattice.clearance_weights): clearance_cost (1 - m / clearance_m)^2
-    # cycles for a cycle whose conservative clearance m (beyond the grown footprint) is below clearance_m
-    clearance_cost: float = CLEARANCE_COST   # arcnav.clearance: the measured defaults
-    clearance_m: float = CLEARANCE_M
-
-    def __post_init__(self) -> None:
-        if not (self.a3_step_deg > 0):
-            raise InputError("PlannerOptions", f"a3_step_deg must be positive, got {self.a3_step_deg}")
-        if not (self.weight >= 1.0):
-            raise InputError("PlannerOptions", f"weight must be at least 1, got {self.weight}")
-        if self.risk_k < 0:
-            raise InputError("PlannerOptions", f"risk_k must be non-negative, got {self.risk_k}")
-        if not (self.time_limit_s > 0):
-            raise InputError("PlannerOptions", f"time_limit_s must be positive, got {self.time_limit_s}")
-        if self.steer_change_cost < 0 or self.turn_cost < 0:
-            raise InputError("PlannerOptions", "turn_cost and steer_change_cost must be non-negative")
-        if self.heading_bins < 8:
-            raise InputError("PlannerOptions", f"heading_bins must be at least 8, got {self.heading_bins}")
-        if self.smooth_evaluations < 0 or self.smooth_evaluations_per_expansion < 0:
-            raise InputError("PlannerOptions", "smooth_evaluations and smooth_evaluations_per_expansion must be non-negative")
-        if self.smooth_time_limit_s is not None and not (self.smooth_time_limit_s > 0):
-            raise InputError("PlannerOptions", f"smooth_time_limit_s must be positive, got {self.smooth_time_limit_s}")
-        if not (self.field_resolution_m > 0 and self.disc_spacing_m > 0):
-            raise InputError("PlannerOptions", "field_resolution_m and disc_spacing_m must be positive")
-        if self.cell_m is not None and not (self.cell_m > 0):
-            raise InputError("PlannerOptions", f"cell_m must be positive, got {self.cell_m}")
-        if self.search_core not in SEARCH_CORES:
-            raise InputError("PlannerOptions", f"search_core must be one of {', '.join(SEARCH_CORES)}, got {self.search_core!r}")
-        if not (self.clearance_cost >= 0 and self.clearance_m >= 0):
-            raise InputError("PlannerOptions", "clearance_cost and clearance_m must be non-negative")
-
-
-#: Options that only steer the search (limits, budgets, discretisation of its closed set), not any prepared part.
-SEARCH_ONLY_FIELDS = ("time_limit_s", "weight", "max_expansions", "fine_expansion_budget", "pocket_search",
-                      "smooth_evaluations", "smooth_evaluations_per_expansion", "smooth_time_limit_s", "cell_m",
-                      "heading_bins", "approach_cycles", "search_core", "motion_heuristic", "clearance_cost",
-                      "clearance_m")
-
-#: The search loops (:attr:`PlannerOptions.search_core`).
-SEARCH_CORES = ("compiled", "python")
 
 
 def select_successors(lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "") -> tuple[Primitive, ...]:

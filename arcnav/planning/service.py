@@ -14,7 +14,11 @@ exact world), so a plan request costs only the search::
 
     planner = Planner(load_library(default_library_path()))
     m = load_map("maps/wall_corner.yaml")
-    plan = planner.plan(m, (2.0, 3.0, 0.0), (11.0, 9.0, 0.0), tol_xy_m=0.4)
+    plan = planner.plan(m, PlanRequest.of((2.0, 3.0, 0.0), (11.0, 9.0, 0.0), tol_xy_m=0.4))
+
+:meth:`Planner.plan` with a :class:`PlanRequest` is the one way the front ends plan (``arcnav plan``,
+``serve``, the ROS nodes, ``eval``, the executor's replans): the request carries the query, the planner,
+its options and its own seed, so no front end seeds OMPL for the process.
 
 ``arcnav serve MAP`` (:mod:`arcnav.cli.serve_cmd`) puts one in front of
 JSON lines on stdin/stdout; the executor's :class:`~arcnav.execution.step.ExecEnv`
@@ -27,7 +31,7 @@ import math
 import time
 from collections import OrderedDict
 from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 from arcnav.cache import DiskCache
@@ -39,10 +43,41 @@ from arcnav.planning.prep import PREP_OPTION_FIELDS, Prep
 from arcnav.planning.problem import SEARCH_ONLY_FIELDS, PlannerOptions, PlanningContext, Query
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.se2 import PoseLike
+from arcnav.settings import changes_from_mapping, front_end_names
 
-__all__ = ["Planner", "handle_request", "SERVE_FORMAT", "SERVE_VERSION"]
+__all__ = ["Planner", "PlanRequest", "handle_request", "SERVE_FORMAT", "SERVE_VERSION"]
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One plan request: the query, the planner, the options, the seed and how the plan is named.
+
+    ``options`` are the request's own (``None``: the :class:`Planner`'s); ``seed`` seeds this request's
+    sampling (OMPL) planners and nothing else (the lattice is deterministic); ``map_name`` names the map
+    in the plan and in errors; ``record_tree`` keeps the lattice's search tree (for Rerun);
+    ``check_poses`` checks start and goal against the map first (:func:`arcnav.maps.validate_scenario`:
+    inside it, not in an obstacle), as every front end does.
+    """
+
+    query: Query
+    planner: str = "lattice"
+    options: PlannerOptions | None = None
+    seed: int = 0
+    map_name: str = ""
+    record_tree: bool = False
+    check_poses: bool = True
+
+    def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**63:
+            raise InputError("seed", f"must be an integer in 0 .. 2^63-1, got {self.seed!r}")
+
+    @classmethod
+    def of(cls, start: PoseLike, goal: PoseLike, tol_xy_m: float = DEFAULT_TOL_XY_M,
+           tol_theta_rad: float = DEFAULT_TOL_THETA_RAD, **kw: Any) -> PlanRequest:
+        """A request from poses ``[x_m, y_m, theta_rad]`` and a tolerance (``tol_theta_rad >= pi``: any heading)."""
+        return cls(Query(_pose(start), _pose(goal), float(tol_xy_m), min(float(tol_theta_rad), math.pi)), **kw)
 
 
 class Planner:
@@ -123,23 +158,30 @@ class Planner:
         self._contexts.move_to_end((key, base))
         return ctx if ctx.opts == opts else ctx.with_options(opts)
 
-    def plan(self, m: Map, start: PoseLike, goal: PoseLike, tol_xy_m: float = DEFAULT_TOL_XY_M,
-             tol_theta_rad: float = DEFAULT_TOL_THETA_RAD,
-             planner: str = "lattice", options: PlannerOptions | None = None, map_name: str = "",
-             key: Hashable | None = None, **option_changes: Any) -> Plan:
-        """Plan from ``start`` to ``goal`` on ``m`` (raises NoSolutionError / InputError like ``plan_query``).
+    def plan(self, m: Map, request: PlanRequest, key: Hashable | None = None) -> Plan:
+        """Plan ``request`` on ``m`` (``key`` names the map in the context cache: :meth:`context`).
 
-        The tolerance defaults to 0.25 m and 0.25 rad (a goal pose means a pose); ``tol_theta_rad = pi``
-        for any heading. ``option_changes`` override fields of the options for this request (for example
-        ``time_limit_s``).
+        Raises :class:`~arcnav.errors.NoSolutionError` (no plan) and :class:`~arcnav.errors.InputError`
+        (a bad pose, planner or option), as ``plan_query`` does.
+        """
+        q = request.query
+        if request.check_poses:
+            from arcnav.maps.validate import validate_scenario  # noqa: PLC0415
+
+            validate_scenario(m, q.start, q.goal, source=request.map_name or None)
+        return self.plan_in(self.context(m, request.options or self.options, key), request)
+
+    def plan_in(self, ctx: PlanningContext, request: PlanRequest) -> Plan:
+        """Plan ``request`` in a context this planner prepared (:meth:`context`; the executor's working maps).
+
+        ``request.options`` may differ from the context's only in search-only fields (a time limit, a weight).
         """
         from arcnav.planning.planner import plan_query  # noqa: PLC0415  (imports the OMPL adapter)
 
-        opts = options or self.options
-        if option_changes:
-            opts = replace(opts, **option_changes)
-        q = Query(_pose(start), _pose(goal), float(tol_xy_m), min(float(tol_theta_rad), math.pi))
-        return plan_query(self.context(m, opts, key), q, planner, map_name=map_name)
+        if request.options is not None and request.options != ctx.opts:
+            ctx = ctx.with_options(request.options)
+        return plan_query(ctx, request.query, request.planner, map_name=request.map_name,
+                          record_tree=request.record_tree, seed=request.seed)
 
 
 def _pose(p: Sequence[float] | PoseLike) -> tuple[float, float, float]:
@@ -151,8 +193,9 @@ def _pose(p: Sequence[float] | PoseLike) -> tuple[float, float, float]:
 
 SERVE_FORMAT = "arcnav.serve"
 SERVE_VERSION = 1
-_REQUEST_KEYS = {"id", "op", "start", "goal", "goal_tolerance", "planner", "time_limit_s", "weight", "risk_k",
-                 "backward", "k1", "map", "seed"}
+#: The request keys: these, and the serve names of the planner's knobs (arcnav.settings)
+_PROTOCOL_KEYS = {"id", "op", "start", "goal", "goal_tolerance", "planner", "map", "seed"}
+_REQUEST_KEYS = _PROTOCOL_KEYS | set(front_end_names(PlannerOptions, "serve"))
 
 
 def _request_pose(req: Mapping[str, Any], key: str) -> tuple[float, float, float]:
@@ -205,30 +248,17 @@ def handle_request(planner: Planner, req: Any, maps: Mapping[str, tuple[Map, str
         start, goal = _request_pose(req, "start"), _request_pose(req, "goal")
         # {"xy_m", "theta_rad", "any_heading"}, each optional: default 0.25 m and 0.25 rad
         tol_xy, tol_th = tolerance_from_mapping(req.get("goal_tolerance"), "goal_tolerance")
-        changes: dict[str, Any] = {}
-        for k in ("time_limit_s", "weight", "risk_k", "k1"):
-            if k in req:
-                v = float(req[k])
-                if not math.isfinite(v):
-                    raise InputError(k, f"must be finite, got {req[k]!r}")
-                changes[k] = v
-        if "backward" in req:
-            if not isinstance(req["backward"], bool):
-                raise InputError("backward", f"must be true or false, got {req['backward']!r}")
-            changes["backward"] = req["backward"]
-        from arcnav.maps import validate_scenario  # noqa: PLC0415
-
-        validate_scenario(m, start, goal, source=map_name)
-        planner_name = str(req.get("planner", "lattice"))
-        if planner_name.startswith("ompl-"):
-            seed = req.get("seed", 0)
-            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
-                raise InputError("seed", f"must be an integer in [0, 2^31), got {seed!r}")
-            from arcnav.planning import ompl_adapter  # noqa: PLC0415
-
-            ompl_adapter.set_seed(seed)
-        plan = planner.plan(m, start, goal, tol_xy, tol_th, planner=planner_name,
-                            options=replace(planner.options, **changes), map_name=map_name, key=("map", name))
+        # the option keys are the knobs' serve names (arcnav.settings), checked against their ranges
+        changes = changes_from_mapping(PlannerOptions, req, "serve", "request")
+        planner_name = req.get("planner", "lattice")
+        if not isinstance(planner_name, str):
+            raise InputError("planner", f"must be a planner name, got {planner_name!r}")
+        seed = req.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+            raise InputError("seed", f"must be an integer in [0, 2^31), got {seed!r}")
+        request = PlanRequest(Query(start, goal, tol_xy, min(tol_th, math.pi)), planner_name,
+                              replace(planner.options, **changes), seed=seed, map_name=map_name)
+        plan = planner.plan(m, request, key=("map", name))
         out.update(status="solved", plan=plan_to_dict(plan))
     except NoSolutionError as exc:
         out.update(status="no_plan", reason=exc.reason)

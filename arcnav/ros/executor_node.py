@@ -62,9 +62,9 @@ from visualization_msgs.msg import MarkerArray
 from arcnav import se2
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.estimator import Estimate
-from arcnav.execution.robot_interface import Fault, Robot
-from arcnav.execution.runner import RunResult, cycle_record, final_record, header_record
-from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, ReplanReason, step
+from arcnav.execution.robot_interface import Robot
+from arcnav.execution.runner import RunResult, run
+from arcnav.execution.step import ExecEnv, ExecState, ExecutorOptions, ReplanReason
 from arcnav.execution.step import start as exec_start
 from arcnav.maps.validate import validate_pose, validate_scenario
 from arcnav.planning.plan import Plan, plan_to_dict
@@ -78,6 +78,8 @@ from arcnav.ros.params import (
     declare,
     frames_of,
     goal_tolerance,
+    knob_params,
+    options_of,
     planner_options,
     read,
     validator,
@@ -90,7 +92,6 @@ from arcnav.ros.robots import (
     ContactMonitor,
     PoseMonitor,
     RobotPoseSource,
-    RunAborted,
     TopicRobot,
     WrenchContacts,
 )
@@ -138,14 +139,7 @@ EXECUTOR_PARAMS: tuple[Param, ...] = (
           lo=0.0),
     Param("sync_timeout_s", 10.0, "robot topic: a pose or antenna message the driver's report names (pose_stamp, "
                                   "wrench_stamps) that has not arrived after this long is a fault (s).", lo=0.01, hi=600.0),
-    Param("correction", True, "Correct A3 every cycle (false: --no-correction)."),
-    Param("max_cycles", 400, "Give up after this many cycles (--max-cycles).", lo=1),
-    Param("replan_xy_m", 0.25, "Deviation from the plan that triggers a replan (m).", lo=1e-3),
-    Param("replan_deg", 25.0, "Heading deviation that triggers a replan (deg).", lo=0.1, hi=180.0),
-    Param("max_replans", 20, "Replans allowed in a run.", lo=0),
-    Param("contact_radius_m", 0.2, "Radius of the obstacle disc added per antenna contact (m).", lo=1e-3),
-    Param("backoff_cycles", 2, "Straight backward cycles after a contact.", lo=0),
-    Param("goal_margin_sigma", 2.0, "The goal counts as reached this many sigma inside the tolerance.", lo=0.0),
+    *knob_params(ExecutorOptions),   # correction, replan_xy_m, replan_deg, max_replans, contact_radius_m, ...
     Param("log_path", "", "Also write each run's arcnav.run log (JSON lines) to this file (each run replaces it); empty: none."),
     Param("rrd_path", "", "Write a Rerun recording of each run here when it ends; empty: none."),
 )
@@ -156,6 +150,24 @@ def _deg3(v: Any) -> tuple[float, float, float]:
     if len(a) != 3 or not all(math.isfinite(x) and x > 0 for x in a):
         raise InputError("parameter pose_sigma", f"must be three positive numbers [x_m, y_m, theta_deg], got {a}")
     return (a[0], a[1], math.radians(a[2]))
+
+
+class _LogSink:
+    """The run loop's log for the node: each line published on the log topic, and written to ``log_path``
+    when there is one (a file that breaks is reported and left; the run and the topic go on)."""
+
+    broken = None
+
+    def __init__(self, node: Any, fh: LineLog | None) -> None:
+        self.node, self.fh = node, fh
+
+    def write_line(self, line: str) -> None:
+        self.node.pub_log.publish(String(data=line))
+        if self.fh is not None and self.fh.broken is None:
+            try:
+                self.fh.write_line(line)
+            except OutputError as exc:
+                self.node.get_logger().error(exc.one_line())
 
 
 class ExecutorNode(MapGoalHandover, Node):
@@ -347,11 +359,8 @@ class ExecutorNode(MapGoalHandover, Node):
 
     def _exec_options(self, v: Mapping[str, Any]) -> ExecutorOptions:
         sig = _deg3(v["pose_sigma"])
-        return ExecutorOptions(correction=bool(v["correction"]), max_cycles=int(v["max_cycles"]),
-                               replan_xy_m=float(v["replan_xy_m"]), replan_theta_rad=math.radians(float(v["replan_deg"])),
-                               max_replans=int(v["max_replans"]), contact_radius_m=float(v["contact_radius_m"]),
-                               backoff_cycles=int(v["backoff_cycles"]), goal_margin_sigma=float(v["goal_margin_sigma"]),
-                               tracker_sigma=sig, initial_sigma=sig)
+        opts: ExecutorOptions = options_of(ExecutorOptions, v, base=ExecutorOptions(tracker_sigma=sig, initial_sigma=sig))
+        return opts
 
     def _start_pose(self, sigma: tuple[float, float, float]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """Where the run starts: a fresh pose from the pose topic, else initialpose, else the last estimate."""
@@ -408,9 +417,7 @@ class ExecutorNode(MapGoalHandover, Node):
         query = Query(start, gfix.pose, tol[0], min(tol[1], math.pi))
         self._status("planning", f"goal {goal_seq}: planning from ({start[0]:.2f}, {start[1]:.2f})", goal_seq=goal_seq)
         try:
-            from arcnav.planning.planner import plan_query  # noqa: PLC0415
-
-            plan = plan_query(env.context(()), query, env.planner, map_name=self.map_topic)
+            plan = env.plan(env.context(()), query, map_name=self.map_topic)
         except InputError as exc:
             self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}", goal_seq=goal_seq)
             return
@@ -453,81 +460,63 @@ class ExecutorNode(MapGoalHandover, Node):
             except (InputError, OutputError) as exc:
                 self._status("bad_input", f"goal {goal_seq}: {exc.one_line()}")
                 return
-        records: list[dict[str, Any]] = []
-        faults: list[Fault] = []
-        cycles = contacts = 0
-        status, reason = "error", "not started"
-        robot: Robot | None = None
-        self._running = True
-        try:
-            self._emit_log(log_fh, header_record(state, env, opts, header_extra))
-            robot = self._open_robot(v, env.library, tuple(float(x) for x in est0.pose))  # type: ignore[arg-type]
+        records: list[Mapping[str, Any]] = []
+        seen: dict[str, Any] = {"plans": 0, "estimate": state.estimate}
+
+        def open_robot() -> Robot:
+            bot = self._open_robot(v, env.library, tuple(float(x) for x in est0.pose))  # type: ignore[arg-type]
             self._publish_plan(env, plan)
             self._publish_estimate(state.estimate, None)
             self._status("running", f"goal {goal_seq}: running {plan.cycles} cycles", goal_seq=goal_seq, cycle=0)
-            state, cmd = step(state, None, env, opts)
-            plans_seen = len(state.plans)
-            while cmd is not None:
-                self.abort.raise_if_set()
-                prev = state.estimate
-                obs = robot.execute(cmd)
-                cycles += 1
-                contacts += len(obs.contacts)
-                faults.extend(obs.faults)
-                newer = self._take_goal()
-                if newer is not None and state.status == "running":
-                    state = self._retarget(state, env, *newer)
-                t0 = time.perf_counter()
-                state, nxt = step(state, obs, env, opts)
-                rec = cycle_record(cmd.control, obs, state, time.perf_counter() - t0)
-                records.append(rec)
-                self._emit_log(log_fh, rec)
-                self._publish_estimate(state.estimate, prev, obs.fraction)
-                if len(state.plans) != plans_seen:
-                    plans_seen = len(state.plans)
-                    self._publish_plan(env, state.plan)
-                self._status("running", f"cycle {rec['cycle']}: estimate ({rec['estimate'][0]:.2f}, "
-                                        f"{rec['estimate'][1]:.2f})" + (f", replanned ({rec['replan_reason']})"
-                                                                        if rec["replanned"] else ""),
-                             goal_seq=goal_seq, cycle=rec["cycle"], faults=rec.get("faults", []))
-                cmd = nxt
-            status, reason = state.status, state.reason
-        except RunAborted as exc:
-            status, reason = exc.status, exc.reason
-        except InputError as exc:   # the robot could not be prepared (port, servo map, servos)
-            status, reason = "error", f"the robot could not be prepared: {exc.one_line()}"
-        except Exception as exc:  # noqa: BLE001
+            seen["plans"] = 1
+            return bot
+
+        def on_observation(st: ExecState, obs: Any) -> ExecState:
+            newer = self._take_goal()
+            if newer is not None and st.status == "running":
+                st = self._retarget(st, env, *newer)
+            return st
+
+        def on_cycle(rec: Mapping[str, Any], st: ExecState) -> None:
+            records.append(rec)
+            self._publish_estimate(st.estimate, seen["estimate"], float(rec["fraction"]))
+            seen["estimate"] = st.estimate
+            if len(st.plans) != seen["plans"]:
+                seen["plans"] = len(st.plans)
+                self._publish_plan(env, st.plan)
+            self._status("running", f"cycle {rec['cycle']}: estimate ({rec['estimate'][0]:.2f}, "
+                                    f"{rec['estimate'][1]:.2f})" + (f", replanned ({rec['replan_reason']})"
+                                                                    if rec["replanned"] else ""),
+                         goal_seq=goal_seq, cycle=rec["cycle"], faults=rec.get("faults", []))
+
+        self._running = True
+        result: RunResult | None = None
+        try:
+            # the one run loop (arcnav.execution.runner.run), with the node's hooks: the stop request is
+            # checked before every cycle, a new goal taken after each observation, topics published per cycle
+            result = run(None, state, env, opts, on_cycle=on_cycle, log_file=_LogSink(self, log_fh),
+                         header_extra=header_extra, check_signals=self.abort.raise_if_set, open_robot=open_robot,
+                         on_observation=on_observation)
+        except Exception as exc:  # noqa: BLE001  (the loop wrote its final line; the node stays up)
             log.exception("run")
-            status, reason = "error", f"{type(exc).__name__}: {exc}"
+            final = getattr(exc, "run_final", None) or {"status": "error", "reason": f"{type(exc).__name__}: {exc}",
+                                                          "cycles": len(records), "replans": 0}
+            result = RunResult(state=state, records=tuple(records), final=final)
         finally:
             self._running = False
-            report = None
-            if robot is not None:
-                try:
-                    robot.stop()
-                except Exception as exc:  # noqa: BLE001  (the release matters more)
-                    log.warning("stopping the robot failed: %s", exc)
-                try:
-                    report = robot.close()
-                except Exception as exc:  # noqa: BLE001
-                    log.warning("releasing the robot failed: %s", exc)
-                if status not in ("reached",):
-                    reason = f"{reason}; robot stopped and released"
-                    if report is not None and not report.ok:
-                        reason += f", but servo(s) {', '.join(report.may_be_powered)} may still be powered"
             self._topic_robot = None
-            final = final_record(state, status, reason, cycles, contacts, None, robot, faults, report)
-            self._emit_log(log_fh, final)
             if log_fh is not None:
                 log_fh.close()
-            result = RunResult(state=state, records=tuple(records), final=final)
-            self.results.append(result)
-            fin_err = final.get("final_error") or {}
-            self._status(status, f"goal {goal_seq}: {status}: {final['reason']}", goal_seq=goal_seq, cycles=cycles,
-                         replans=int(state.replans), final_error_m=fin_err.get("xy_m"),
-                         faults=final.get("faults", []))
-            if v["rrd_path"]:
-                self.write_recording(str(v["rrd_path"]), result)
+        self.results.append(result)
+        final = result.final
+        status = str(final["status"])
+        reason = str(final["reason"])
+        fin_err = final.get("final_error") or {}
+        self._status(status, f"goal {goal_seq}: {status}: {reason}", goal_seq=goal_seq, cycles=int(final.get("cycles", 0)),
+                     replans=int(final.get("replans", 0)), final_error_m=fin_err.get("xy_m"),
+                     faults=final.get("faults", []))
+        if v["rrd_path"]:
+            self.write_recording(str(v["rrd_path"]), result)
 
     def write_recording(self, path: str, result: RunResult | None = None, true_map: Any = None) -> None:
         """A Rerun recording (``arcnav run --rrd``'s) of ``result`` (default the last run)."""
@@ -545,15 +534,6 @@ class ExecutorNode(MapGoalHandover, Node):
             self.get_logger().error(exc.one_line())
 
     # -- publishing ----------------------------------------------------------------------------------
-    def _emit_log(self, fh: LineLog | None, rec: Mapping[str, Any]) -> None:
-        line = json.dumps(rec, allow_nan=False)
-        self.pub_log.publish(String(data=line))
-        if fh is not None and fh.broken is None:
-            try:
-                fh.write_line(line)
-            except OutputError as exc:
-                self.get_logger().error(exc.one_line())
-
     def _publish_estimate(self, est: Estimate, prev: Estimate | None, fraction: float = 1.0) -> None:
         twist = None
         if prev is not None:

@@ -21,18 +21,22 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from arcnav.clearance import CLEARANCE_M
 from arcnav.errors import InputError
 from arcnav.goal_tolerance import ANY_HEADING_WORD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, tolerance_from_degrees
-from arcnav.planning.problem import PlannerOptions
+from arcnav.planning.options import PlannerOptions
+from arcnav.settings import Knob, default_of, knob_problem, knobs
 
 __all__ = ["Param", "PLANNER_PARAMS", "FRAME_PARAMS", "declare", "read", "validator", "planner_options",
-           "goal_tolerance", "frames_of", "CONTEXT_PARAMS"]
+           "goal_tolerance", "frames_of", "CONTEXT_PARAMS", "knob_params", "options_of"]
 
 
 @dataclass(frozen=True)
 class Param:
-    """One ROS parameter: name, default (its type is the parameter's), description, optional range."""
+    """One ROS parameter: name, default (its type is the parameter's), description, optional range.
+
+    ``knob`` is set for a parameter derived from an options field (:func:`knob_params`): its value is
+    checked against the knob (in the unit a person types, converted by the knob).
+    """
 
     name: str
     default: Any
@@ -40,6 +44,8 @@ class Param:
     lo: float | None = None
     hi: float | None = None
     choices: tuple[str, ...] = ()
+    knob: Knob | None = None
+    field: str = ""
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(name=self.name, description=self.description)
@@ -62,7 +68,47 @@ class Param:
             return f"{self.name}: {value!r} is not one of {', '.join(self.choices)}"
         if isinstance(value, float) and not math.isfinite(value):
             return f"{self.name}: must be finite, got {value}"
+        if self.knob is not None:
+            v = self.knob.from_person(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+            if self.knob.kind is float and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            why = knob_problem(self.knob, v)
+            if why:
+                shown = self.knob.range_text(person=True)
+                return f"{self.name}: {why if not self.knob.person else f'must be {shown}, got {value!r}'}"
         return None
+
+
+def knob_params(cls: Any) -> tuple[Param, ...]:
+    """The ROS parameters of the knobs of ``cls`` that have a ROS name (:mod:`arcnav.settings`): default,
+    description and range from the one declaration, in the unit a person types (degrees for angles)."""
+    out = []
+    for name, k in knobs(cls).items():
+        if k.ros is None:
+            continue
+        default = k.to_person(default_of(cls, name))
+        lo = None if k.lo is None or k.lo_open else k.to_person(k.lo)   # an open bound is checked by the knob
+        hi = None if k.hi is None else k.to_person(k.hi)
+        if k.kind is bool or k.kind is str:
+            lo = hi = None
+        out.append(Param(k.ros, default, k.help_text(person=True), lo=lo, hi=hi, choices=k.choices, knob=k, field=name))
+    return tuple(out)
+
+
+def options_of(cls: Any, values: Mapping[str, Any], base: Any = None) -> Any:
+    """``cls`` (or ``base`` with fields replaced) from ROS parameter values, by the knobs' ROS names
+    (converted from the person's unit; raises the options' own :class:`InputError` for a bad value)."""
+    from dataclasses import replace  # noqa: PLC0415
+
+    fields: dict[str, Any] = {}
+    for p in knob_params(cls):
+        if p.name in values:
+            assert p.knob is not None
+            v = values[p.name]
+            if p.knob.kind is float and isinstance(v, (int, float)) and not isinstance(v, bool):
+                v = float(v)
+            fields[p.field] = p.knob.from_person(v)
+    return replace(base, **fields) if base is not None else cls(**fields)
 
 
 #: Everything ``arcnav plan`` takes (the map comes from the topic).
@@ -81,14 +127,7 @@ PLANNER_PARAMS: tuple[Param, ...] = (
           "180 = any heading).", lo=0.1, hi=180.0),
     Param("goal_any_heading", False, "Accept any heading at the goal (as --goal-tol ..,any); default false: a goal "
                                      "pose means a pose."),
-    Param("risk", 0.0, "Clearance margin of K sigma of one cycle's deviation (library sigma), as --risk.", lo=0.0),
-    Param("clearance_m", CLEARANCE_M, "Clearance (m) kept from obstacles where there is room (a cost on nearer cycles, Nav2's "
-                              "inflation), as --clearance; 0 turns it off.", lo=0.0, hi=5.0),
-    Param("time_limit_s", 5.0, "Planning time limit per (re)plan (s), as --time-limit.", lo=1e-3, hi=3600.0),
-    Param("weight", 1.5, "Weighted A* weight (>= 1; 1 = optimal within the lattice), as --weight.", lo=1.0, hi=100.0),
-    Param("backward", True, "Allow backward gait cycles (false: --no-backward)."),
-    Param("k1", 0.0, "The k1 of the primitives to use, as --k1."),
-    Param("a3_step_deg", 4.0, "A3 spacing of the search's successors (deg), as --a3-step.", lo=0.1, hi=40.0),
+    *knob_params(PlannerOptions),   # risk, clearance_m, time_limit_s, weight, backward, k1, a3_step_deg
     Param("seed", 0, "Random seed of the sampling (OMPL) planners, as --seed.", lo=0),
     Param("unknown_is_free", False, "Treat unknown cells (-1) as free (default: blocked, as map info --unknown-free)."),
     Param("occupied_threshold", 100, "OccupancyGrid value from which a cell is an obstacle (Nav2's lethal_cost_threshold; "
@@ -129,10 +168,8 @@ def read(node: Node, table: Sequence[Param]) -> dict[str, Any]:
 
 def planner_options(values: Mapping[str, Any]) -> PlannerOptions:
     """:class:`PlannerOptions` of the planner parameters (raises the planner's :class:`InputError`)."""
-    return PlannerOptions(k1=float(values["k1"]), a3_step_deg=float(values["a3_step_deg"]),
-                          backward=bool(values["backward"]), weight=float(values["weight"]),
-                          risk_k=float(values["risk"]), time_limit_s=float(values["time_limit_s"]),
-                          clearance_m=float(values.get("clearance_m", CLEARANCE_M)))
+    out: PlannerOptions = options_of(PlannerOptions, values)
+    return out
 
 
 def goal_tolerance(values: Mapping[str, Any]) -> tuple[float, float]:

@@ -2,7 +2,8 @@
 
 :class:`PlanningSetup` holds them and rebuilds only what a change needs: the library once
 per library file, the planning context (footprints, distance field, heuristic grids) once
-per map message and planner options, never per goal. No rclpy here: the nodes feed it
+per map message and planner options, never per goal (in the planner service's cache,
+:class:`~arcnav.planning.service.Planner`), and plans through its one request path. No rclpy here: the nodes feed it
 values read from messages and parameters, from their worker threads.
 """
 from __future__ import annotations
@@ -21,6 +22,7 @@ from arcnav.maps.model import Map
 from arcnav.maps.validate import validate_scenario
 from arcnav.planning.plan import Plan
 from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
+from arcnav.planning.service import Planner, PlanRequest
 from arcnav.primitives.library import PrimitiveLibrary, default_library_path, load_library
 
 __all__ = ["Libraries", "PlanningSetup", "Prepared", "load_library_param"]
@@ -47,6 +49,7 @@ class Prepared:
     library_name: str
     map_seq: int
     preparation_time_s: float
+    planner: Planner
 
 
 class Libraries:
@@ -82,12 +85,26 @@ class Libraries:
 
 
 class PlanningSetup:
-    """Library, map and options -> a :class:`Prepared` context (module doc). Thread-safe."""
+    """Library, map and options -> a :class:`Prepared` context (module doc). Thread-safe.
+
+    The contexts are prepared and kept by one :class:`~arcnav.planning.service.Planner` per library (the
+    planner service's cache, the same as ``arcnav serve`` and the executor use), keyed by the map message.
+    """
 
     def __init__(self, libraries: Libraries | None = None) -> None:
         self._lock = threading.Lock()
         self.libraries = libraries if libraries is not None else Libraries()
         self._prepared: Prepared | None = None
+        self._planners: dict[str, Planner] = {}
+
+    def _planner(self, lib: PrimitiveLibrary, name: str) -> Planner:
+        with self._lock:
+            svc = self._planners.get(name)
+            if svc is None or svc.library is not lib:
+                svc = Planner(lib, library_name=name, max_contexts=2, cache_map_fields=False,
+                              footprint_cache=self.libraries.footprints(name))
+                self._planners[name] = svc
+            return svc
 
     def library(self, path: str) -> tuple[PrimitiveLibrary, str]:
         return self.libraries.library(path)
@@ -99,11 +116,11 @@ class PlanningSetup:
             cur = self._prepared
         if cur is not None and cur.map_seq == map_seq and cur.options == options and cur.library is lib:
             return cur
+        svc = self._planner(lib, name)
         t0 = time.perf_counter()
         with self.libraries.building(name):
-            ctx = PlanningContext(m, lib, options, name, footprint_cache=self.libraries.footprints(name))
-            ctx.prepare()
-        prep = Prepared(ctx, m, options, lib, name, map_seq, time.perf_counter() - t0)
+            ctx = svc.context(m, options, key=("map message", map_seq))
+        prep = Prepared(ctx, m, options, lib, name, map_seq, time.perf_counter() - t0, svc)
         log.info("planning context for map %d prepared in %.2f s", map_seq, prep.preparation_time_s)
         with self._lock:
             self._prepared = prep
@@ -118,17 +135,12 @@ class PlanningSetup:
     def plan(prep: Prepared, start: Sequence[float], goal: Sequence[float], tol: tuple[float, float], planner: str,
              map_name: str, seed: int = 0) -> Plan:
         """A verified plan from ``start`` to ``goal`` (InputError: bad start/goal; NoSolutionError: none)."""
-        from arcnav.planning.planner import plan_query  # noqa: PLC0415  (imports ompl)
-
         s = (float(start[0]), float(start[1]), float(start[2]))
         g = (float(goal[0]), float(goal[1]), float(goal[2]))
         validate_scenario(prep.map, s, g, source=map_name)
         q = Query(s, g, float(tol[0]), min(float(tol[1]), math.pi))
-        if planner.startswith("ompl-"):
-            from arcnav.planning import ompl_adapter  # noqa: PLC0415
-
-            ompl_adapter.set_seed(int(seed))
-        return plan_query(prep.context, q, planner, map_name=map_name)
+        return prep.planner.plan_in(prep.context, PlanRequest(q, planner, seed=int(seed), map_name=map_name,
+                                                              check_poses=False))
 
     @staticmethod
     def footprints(prep: Prepared, plan: Plan) -> Mapping[str, Any]:

@@ -35,6 +35,7 @@ from typing import Any
 
 from arcnav import se2
 from arcnav.execution.robot_interface import Contact, CycleCommand, Fault, Observation, Robot, ShutdownReport
+from arcnav.execution.runner import RunStopped
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.robot.hardware import cycle_pose
 from arcnav.ros.convert import AntennaSpec, PoseFix
@@ -49,13 +50,9 @@ log = logging.getLogger(__name__)
 STAMP_TOL_S = 1e-6
 
 
-class RunAborted(Exception):
-    """A stop was requested while the robot ran (lost pose source, shutdown signal, operator)."""
-
-    def __init__(self, reason: str, status: str = "failed") -> None:
-        self.reason = " ".join(reason.split())
-        self.status = status
-        super().__init__(self.reason)
+class RunAborted(RunStopped):
+    """A stop was requested while the robot ran (lost pose source, shutdown signal, operator): the run
+    loop (:func:`arcnav.execution.runner.run`) stops the robot and ends the run with its status."""
 
 
 class AbortFlag:
