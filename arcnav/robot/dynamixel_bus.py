@@ -36,6 +36,7 @@ from typing import Any
 
 from arcnav.errors import InputError
 from arcnav.robot.bus import TorqueOffReport
+from arcnav.robot.xl430 import HARDWARE_ERROR_BITS
 
 __all__ = ["ADDR_OPERATING_MODE", "ADDR_TORQUE_ENABLE", "ADDR_HARDWARE_ERROR", "ADDR_GOAL_POSITION",
            "ADDR_PRESENT_LOAD", "ADDR_PRESENT_POSITION", "ADDR_PRESENT_VOLTAGE", "ADDR_PRESENT_TEMPERATURE",
@@ -54,8 +55,6 @@ ADDR_PRESENT_TEMPERATURE = 146
 POSITION_MODE = 3
 BROADCAST_ID = 0xFE
 ALERT_BIT = 0x80
-HARDWARE_ERROR_BITS = {0x01: "input voltage", 0x04: "overheating", 0x08: "motor encoder",
-                       0x10: "electrical shock", 0x20: "overload"}
 
 
 def describe_hardware_error(bits: int) -> str:

@@ -43,6 +43,20 @@ import tty
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 
+from arcnav.robot import xl430
+from arcnav.robot.xl430 import (
+    ADDR,
+    ERROR_INPUT_VOLTAGE,
+    ERROR_OVERHEATING,
+    ERROR_OVERLOAD,
+    MAX_VOLTAGE_V,
+    MIN_VOLTAGE_V,
+    MODEL_NUMBERS,
+    SHUTDOWN_DEFAULT,
+    STALL_OVERLOAD_S,
+    TEMPERATURE_LIMIT_C,
+)
+
 __all__ = ["ADDR", "INST", "FAULT_KINDS", "FaultSpec", "crc16", "stuff", "unstuff", "build_packet", "EmulatedServo",
            "DynamixelEmulator"]
 
@@ -51,25 +65,14 @@ log = logging.getLogger(__name__)
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE
 TABLE_SIZE = 147
-# XL430 / 2XL430 control table (address, size) of what arcnav uses.
-ADDR = {
-    "model_number": (0, 2), "firmware_version": (6, 1), "id": (7, 1), "baud_rate": (8, 1),
-    "operating_mode": (11, 1), "temperature_limit": (31, 1), "max_voltage_limit": (32, 2),
-    "min_voltage_limit": (34, 2), "max_position_limit": (48, 4), "min_position_limit": (52, 4),
-    "shutdown": (63, 1), "torque_enable": (64, 1), "led": (65, 1), "status_return_level": (68, 1), "hardware_error_status": (70, 1),
-    "goal_position": (116, 4), "moving": (122, 1), "present_load": (126, 2), "present_velocity": (128, 4),
-    "present_position": (132, 4), "present_input_voltage": (144, 2), "present_temperature": (146, 1),
-}
 INST = {"ping": 0x01, "read": 0x02, "write": 0x03, "status": 0x55, "sync_read": 0x82, "sync_write": 0x83}
 ERR_INSTRUCTION, ERR_CRC, ERR_DATA_RANGE, ERR_DATA_LENGTH, ERR_DATA_LIMIT, ERR_ACCESS = 0x02, 0x03, 0x04, 0x05, 0x06, 0x07
 ERR_ALERT = 0x80
 _EEPROM_END = 64       # addresses below are EEPROM: writable only with torque off
 # writable RAM (70..75, hardware error status etc., and 120.. present values are read-only)
 _RW_RAM = set(range(64, 70)) | set(range(76, 120))
-MODEL_NUMBERS = {"XL430": 1060, "2XL430": 1090}
-SHUTDOWN_DEFAULT = 0x34          # overheating, electrical shock, overload (XL430 factory value)
-STALL_OVERLOAD_S = 2.0           # a stalled motor with torque on latches an overload error after this long
-FAULT_KINDS = ("overheat", "undervoltage", "overload", "stall", "drop", "silent")
+#: The faults a :class:`FaultSpec` injects: the XL430's (:mod:`arcnav.robot.xl430`) and a bus gone silent.
+FAULT_KINDS = (*xl430.FAULT_KINDS, "silent")
 
 
 @dataclass(frozen=True)
@@ -200,10 +203,10 @@ class EmulatedServo:
         self.set("id", self.servo_id)
         self.set("baud_rate", 3)
         self.set("operating_mode", 3)
-        self.set("temperature_limit", 72)
+        self.set("temperature_limit", TEMPERATURE_LIMIT_C)
         self.set("shutdown", SHUTDOWN_DEFAULT)
-        self.set("max_voltage_limit", 140)
-        self.set("min_voltage_limit", 60)
+        self.set("max_voltage_limit", round(MAX_VOLTAGE_V * 10))
+        self.set("min_voltage_limit", round(MIN_VOLTAGE_V * 10))
         self.set("max_position_limit", 4095)
         self.set("min_position_limit", 0)
         self.set("status_return_level", 2)
@@ -239,7 +242,7 @@ class EmulatedServo:
             self.set("moving", 0)
             self.stalled_for_s += dt
             if self.stalled_for_s >= STALL_OVERLOAD_S:
-                self.latch_error(0x20)
+                self.latch_error(ERROR_OVERLOAD)
             return
         step = self.speed_ticks_per_s * dt
         d = goal - self.position
@@ -282,12 +285,12 @@ class EmulatedServo:
     def latch_error(self, bits: int) -> None:
         """Set hardware error bits; bits in the Shutdown register drop the torque (as an XL430 does)."""
         self.table[70] |= int(bits) & 0xFF
-        if self.table[70] & self.table[63]:
+        if not xl430.torque_allowed(self.table[70], self.table[63]):
             self.table[64] = 0
 
     @property
     def shut_down(self) -> bool:
-        return bool(self.table[70] & self.table[63])
+        return not xl430.torque_allowed(self.table[70], self.table[63])
 
     @property
     def error_flag(self) -> int:
@@ -416,13 +419,13 @@ class DynamixelEmulator:
             s = self.servos[int(f.servo_id)]
             if f.kind == "overheat":
                 s.set("present_temperature", 85)
-                s.latch_error(0x04)
+                s.latch_error(ERROR_OVERHEATING)
             elif f.kind == "undervoltage":
                 s.set("present_input_voltage", 85)
-                s.latch_error(0x01)
+                s.latch_error(ERROR_INPUT_VOLTAGE)
             elif f.kind == "overload":
                 s.set("present_load", 1000)
-                s.latch_error(0x20)
+                s.latch_error(ERROR_OVERLOAD)
             elif f.kind == "stall":
                 s.stalled = True
             elif f.kind == "drop":

@@ -383,7 +383,13 @@ class DynamixelRobot:
         return phases, out
 
     def execute(self, command: CycleCommand) -> Observation:
-        """Run one gait cycle (streamed at the control rate); stop early on an antenna stop force or a fault."""
+        """Run one gait cycle (streamed at the control rate); stop early on an antenna stop force or a fault.
+
+        Three parts: :meth:`_stream` writes the goals tick by tick and reads the antenna; the fault
+        check (:class:`_CycleWatch`) reads the servos back every ``read_every`` ticks and their status
+        every ``status_every``; :meth:`_finish` turns what happened into the :class:`Observation` and
+        keeps where the robot was left.
+        """
         if self._closed:
             raise HardwareError(self.bus.port_name, None, "the robot is closed")
         cycle_pose(self.library, command, 1.0)  # validates the command before anything moves
@@ -396,70 +402,36 @@ class DynamixelRobot:
             ticks = np.concatenate([ticks, np.full((len(ticks), 1), a_tick)], axis=1)
         if n_clamped:
             log.warning("cycle %d: %d joint targets clamped to the servo limits", command.cycle, n_clamped)
-        ids = self._ids
         assert self._last_goal is not None
-        goal_prev = self._last_goal
-        t0 = self.clock.now()
-        max_err, worst, reads = 0.0, "", 0
-        lag_err, lag_worst = 0.0, ""
         n_hist = 1 + max(0, int(round(self.servo_map.limits.tracking_lag_s / self.dt_s)))
         # the goals written over the tracking lag, latest last (across cycles: a late servo may still be
         # following the previous cycle's last goals)
-        history: list[NDArray[np.int64]] = self._goal_history[-n_hist:] or [goal_prev]
+        watch = _CycleWatch(self, self._last_goal, self._goal_history[-n_hist:] or [self._last_goal], n_hist)
+        t0 = self.clock.now()
+        stopped_at, contacts, skipped = self._stream(command, ticks, start_pose, watch, t0)
+        return self._finish(command, angles, watch, stopped_at, contacts, skipped, n_clamped, start_pose, t0)
+
+    def _stream(self, command: CycleCommand, ticks: NDArray[np.int64], start_pose: NDArray[np.float64],
+                watch: _CycleWatch, t0: float) -> tuple[int | None, list[Contact], int]:
+        """Write the cycle's goals at the control rate, checking faults and the antenna between writes.
+
+        Returns the tick the cycle stopped at (``None``: it ran to its end), its contacts and the ticks
+        skipped by a late loop. A servo or bus that stops answering is a fault that stops the cycle.
+        """
         contacts: list[Contact] = []
-        faults: list[Fault] = []
         in_contact = False
         stopped_at: int | None = None
         skipped = 0
-        max_track = math.radians(self.servo_map.limits.max_tracking_error_deg)
-        stops = self.servo_map.fault_actions.stops
-
-        def tracking_fault(stop: bool) -> Fault:
-            sid = ids[self._names.index(lag_worst)]
-            lim = self.servo_map.limits
-            within = f" of every goal of the last {lim.tracking_lag_s:g} s" if n_hist > 1 else ""
-            return Fault("tracking_error", f"servo {sid} ({lag_worst}): tracking error {math.degrees(lag_err):.1f} deg"
-                         f"{within} above {lim.max_tracking_error_deg:g} deg (stalled or blocked)",
-                         servo_id=sid, joint=lag_worst, stop=stop)
-
-        def read_back() -> bool:
-            """Read positions; True when a fault stops the cycle."""
-            nonlocal max_err, worst, reads, lag_err, lag_worst
-            present = self.bus.read_present_ticks()
-            now = np.array([present[i] for i in ids])
-            err = np.abs(goal_prev - now)
-            reads += 1
-            k = int(np.argmax(err))
-            if err[k] * _TICK_RAD > max_err:
-                max_err, worst = float(err[k] * _TICK_RAD), self._names[k]
-            lagged = np.min(np.abs(np.stack(history) - now[None, :]), axis=0) if n_hist > 1 else err
-            k = int(np.argmax(lagged))
-            if lagged[k] * _TICK_RAD > lag_err:
-                lag_err, lag_worst = float(lagged[k] * _TICK_RAD), self._names[k]
-            halt = False
-            if lag_err > max_track and stops("tracking_error"):   # (a warning is reported at the cycle's end)
-                faults.append(tracking_fault(True))
-                halt = True
-            alerts = self.bus.alerts
-            if alerts:
-                new = self._status_faults(only=alerts, seen=faults)
-                faults.extend(new)
-                halt = halt or any(f.stop for f in new)
-            return halt
-
         i = 0
         try:
             while i < self.n_ticks:
                 self.clock.sleep_until(t0 + i * self.dt_s)
-                if i > 0 and i % self.read_every == 0 and read_back():
+                if i > 0 and i % self.read_every == 0 and watch.read_back():
                     stopped_at = i
                     break
-                if i > 0 and i % self.status_every == 0:
-                    new = self._status_faults(seen=faults)
-                    faults.extend(new)
-                    if any(f.stop for f in new):
-                        stopped_at = i
-                        break
+                if i > 0 and i % self.status_every == 0 and watch.status_stops():
+                    stopped_at = i
+                    break
                 if self.antenna is not None:
                     load = self.bus.read_load_permille(self.antenna.servo.id)
                     force = self.antenna.force_n(load)
@@ -476,11 +448,8 @@ class DynamixelRobot:
                             break
                     else:
                         in_contact = False
-                self.bus.write_goal_ticks(dict(zip(ids, ticks[i].tolist(), strict=True)))
-                goal_prev = ticks[i]
-                if n_hist > 1:
-                    history.append(goal_prev)
-                    del history[:-n_hist]
+                self.bus.write_goal_ticks(dict(zip(self._ids, ticks[i].tolist(), strict=True)))
+                watch.wrote(ticks[i])
                 # the next tick is due at t0 + (i + 1) dt; a loop more than a tick late skips to the current one
                 late = int((self.clock.now() - t0) / self.dt_s) - (i + 1)
                 if late >= 1:
@@ -491,18 +460,24 @@ class DynamixelRobot:
                     i += 1
             if stopped_at is None:
                 self.clock.sleep_until(t0 + self.n_ticks * self.dt_s)
-                if read_back():
+                if watch.read_back():
                     stopped_at = self.n_ticks
                 else:
-                    new = self._status_faults(seen=faults)
-                    faults.extend(new)
+                    watch.status_stops()
         except HardwareError as exc:
             # a servo or the whole bus stopped answering mid-cycle: a fault that stops the robot
-            faults.append(self._lost_fault(exc))
+            watch.faults.append(self._lost_fault(exc))
             stopped_at = i
+        return stopped_at, contacts, skipped
+
+    def _finish(self, command: CycleCommand, angles: NDArray[np.float64], watch: _CycleWatch, stopped_at: int | None,
+                contacts: list[Contact], skipped: int, n_clamped: int, start_pose: NDArray[np.float64],
+                t0: float) -> Observation:
+        """The cycle's observation: how much of it ran, the faults, the pose; and where the robot was left."""
+        faults = watch.faults
         duration = self.clock.now() - t0
-        if lag_err > max_track and not any(f.kind == "tracking_error" for f in faults):
-            faults.append(tracking_fault(False))
+        if watch.lag_err > watch.max_track and not any(f.kind == "tracking_error" for f in faults):
+            faults.append(watch.tracking_fault(False))
         if skipped and not self._rate_warned:
             self._rate_warned = True
             msg = (f"the control loop cannot keep {self.servo_map.control_rate_hz:g} Hz: {skipped} of {self.n_ticks} "
@@ -523,8 +498,8 @@ class DynamixelRobot:
             elif self._prev_control is not None:  # stopped before the first write: still at the old cycle's end
                 self._held_rad = self._angles(self._prev_control, np.array([1.0]))[0]
             self._prev_control = None
-        self._last_goal = np.asarray(goal_prev, dtype=np.int64)
-        self._goal_history = history[-n_hist:] if stopped_at is None else []
+        self._last_goal = np.asarray(watch.goal_prev, dtype=np.int64)
+        self._goal_history = watch.history[-watch.n_hist:] if stopped_at is None else []
         for f in faults:
             log.warning("cycle %d: %s%s", command.cycle, f.message, "" if f.stop else " (warning)")
         self._estimate = se2.compose(start_pose, cycle_pose(self.library, command, fraction))
@@ -536,12 +511,13 @@ class DynamixelRobot:
                 pose = se2.pose_tuple(p)
                 self._estimate = np.array(pose)
         n_run = self.n_ticks if completed else int(stopped_at or 0)
-        report = CycleReport(cycle=command.cycle, ticks=n_run, reads=reads, fraction=fraction, tracking_error_rad=max_err,
-                             worst_joint=worst, n_clamped=n_clamped, faults=tuple(faults), skipped_ticks=skipped,
-                             duration_s=float(duration), lag_tracking_error_rad=lag_err, lag_worst_joint=lag_worst)
+        report = CycleReport(cycle=command.cycle, ticks=n_run, reads=watch.reads, fraction=fraction,
+                             tracking_error_rad=watch.max_err, worst_joint=watch.worst, n_clamped=n_clamped,
+                             faults=tuple(faults), skipped_ticks=skipped, duration_s=float(duration),
+                             lag_tracking_error_rad=watch.lag_err, lag_worst_joint=watch.lag_worst)
         self.reports.append(report)
         log.info("cycle %d: %.0f %% done, tracking error %.2f deg (%s), %d faults, %d ticks skipped", command.cycle,
-                 100 * fraction, math.degrees(max_err), worst or "-", len(faults), skipped)
+                 100 * fraction, math.degrees(watch.max_err), watch.worst or "-", len(faults), skipped)
         return Observation(cycle=command.cycle, completed=completed, fraction=float(fraction),
                            pose=pose, pose_sigma=sigma, contacts=tuple(contacts), t_s=float(self.clock.now()),
                            faults=tuple(faults))
@@ -673,3 +649,73 @@ class DynamixelRobot:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _CycleWatch:
+    """The fault check of one cycle on the bus (:meth:`DynamixelRobot.execute`): what was written, what the
+    servos did, the faults so far.
+
+    ``read_back`` reads the present positions and stops the cycle on a tracking error beyond the servo map's
+    limit, measured against every goal written over the tracking lag (a servo may lag its goal that long),
+    or on a hardware alert that the fault actions say stops; ``status_stops`` reads the servos' status.
+    """
+
+    def __init__(self, robot: DynamixelRobot, goal_prev: NDArray[np.int64], history: list[NDArray[np.int64]],
+                 n_hist: int) -> None:
+        self.robot = robot
+        self.goal_prev = goal_prev
+        self.history = list(history)
+        self.n_hist = n_hist
+        self.faults: list[Fault] = []
+        self.max_err, self.worst, self.reads = 0.0, "", 0
+        self.lag_err, self.lag_worst = 0.0, ""
+        self.max_track = math.radians(robot.servo_map.limits.max_tracking_error_deg)
+        self.stops = robot.servo_map.fault_actions.stops
+
+    def wrote(self, goal: NDArray[np.int64]) -> None:
+        """A goal was written: it is the one the next read is measured against."""
+        self.goal_prev = goal
+        if self.n_hist > 1:
+            self.history.append(goal)
+            del self.history[:-self.n_hist]
+
+    def tracking_fault(self, stop: bool) -> Fault:
+        r = self.robot
+        sid = r._ids[r._names.index(self.lag_worst)]
+        lim = r.servo_map.limits
+        within = f" of every goal of the last {lim.tracking_lag_s:g} s" if self.n_hist > 1 else ""
+        return Fault("tracking_error", f"servo {sid} ({self.lag_worst}): tracking error {math.degrees(self.lag_err):.1f} deg"
+                     f"{within} above {lim.max_tracking_error_deg:g} deg (stalled or blocked)",
+                     servo_id=sid, joint=self.lag_worst, stop=stop)
+
+    def read_back(self) -> bool:
+        """Read positions; True when a fault stops the cycle."""
+        r = self.robot
+        present = r.bus.read_present_ticks()
+        now = np.array([present[i] for i in r._ids])
+        err = np.abs(self.goal_prev - now)
+        self.reads += 1
+        k = int(np.argmax(err))
+        if err[k] * _TICK_RAD > self.max_err:
+            self.max_err, self.worst = float(err[k] * _TICK_RAD), r._names[k]
+        lagged = np.min(np.abs(np.stack(self.history) - now[None, :]), axis=0) if self.n_hist > 1 else err
+        k = int(np.argmax(lagged))
+        if lagged[k] * _TICK_RAD > self.lag_err:
+            self.lag_err, self.lag_worst = float(lagged[k] * _TICK_RAD), r._names[k]
+        halt = False
+        if self.lag_err > self.max_track and self.stops("tracking_error"):   # (a warning is reported at the cycle's end)
+            self.faults.append(self.tracking_fault(True))
+            halt = True
+        alerts = r.bus.alerts
+        if alerts:
+            new = r._status_faults(only=alerts, seen=self.faults)
+            self.faults.extend(new)
+            halt = halt or any(f.stop for f in new)
+        return halt
+
+    def status_stops(self) -> bool:
+        """Read every servo's status; True when a new fault stops the cycle."""
+        new = self.robot._status_faults(seen=self.faults)
+        self.faults.extend(new)
+        return any(f.stop for f in new)
+

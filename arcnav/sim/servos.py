@@ -47,19 +47,22 @@ import numpy as np
 from arcnav.robot.bus import TorqueOffReport
 from arcnav.robot.dynamixel_bus import HardwareError
 from arcnav.robot.servomap import MODELS, TICKS_PER_TURN, ServoMap
+from arcnav.robot.xl430 import (
+    ERROR_INPUT_VOLTAGE,
+    ERROR_OVERHEATING,
+    ERROR_OVERLOAD,
+    FAULT_KINDS,
+    SHUTDOWN_DEFAULT,
+    torque_allowed,
+    voltage_error,
+)
 from arcnav.sim.mjcf import joint_kind
 from arcnav.sim.plant import Plant
 
 __all__ = ["MujocoBus", "ERROR_INPUT_VOLTAGE", "ERROR_OVERHEATING", "ERROR_OVERLOAD", "FAULT_KINDS"]
 
-ERROR_INPUT_VOLTAGE = 0x01
-ERROR_OVERHEATING = 0x04
-ERROR_OVERLOAD = 0x20
-_SHUTDOWN = ERROR_OVERHEATING | ERROR_OVERLOAD | 0x10   # the XL430's default Shutdown register (0x34)
+_SHUTDOWN = SHUTDOWN_DEFAULT   # the XL430's default Shutdown register (0x34: arcnav.robot.xl430)
 _K = TICKS_PER_TURN / (2.0 * math.pi)
-FAULT_KINDS = ("overheat", "overload", "undervoltage", "stall", "drop")
-SERVO_MIN_VOLTAGE_V = 6.0    # XL430 control table 34/32 defaults (min / max voltage limit)
-SERVO_MAX_VOLTAGE_V = 14.0
 
 
 class MujocoBus:
@@ -143,7 +146,7 @@ class MujocoBus:
         return np.rint(self._zero + self._sign * q * _K).astype(np.int64)
 
     def _on(self) -> np.ndarray:
-        return self._torque & ((self._errors & _SHUTDOWN) == 0)
+        return self._torque & torque_allowed(self._errors, _SHUTDOWN)
 
     def _apply(self) -> None:
         """Push torque state and voltage into the model (force range, back-EMF damping)."""
@@ -182,8 +185,7 @@ class MujocoBus:
             self._errors |= np.where(self._temp >= th.shutdown_temperature_c, ERROR_OVERHEATING, 0)
         if self._sat_s.max() >= ph.overload_time_s:
             self._errors |= np.where(self._sat_s >= ph.overload_time_s, ERROR_OVERLOAD, 0)
-        if not SERVO_MIN_VOLTAGE_V <= self._voltage <= SERVO_MAX_VOLTAGE_V:
-            self._errors |= ERROR_INPUT_VOLTAGE
+        self._errors |= voltage_error(self._voltage)
         if (self._errors != before).any() or abs(self._voltage - self._applied_v) > 0.05:
             self._apply()   # the force limit follows the voltage; a new shutdown error drops the torque
 
@@ -236,7 +238,7 @@ class MujocoBus:
             if on and not self._torque[k]:
                 self._goal[k] = self._present_ticks_array()[k]   # enabling torque holds the present position
                 self._ctrl[self._act[k]] = self._to_rad(k, self._goal[k])
-            self._torque[k] = bool(on) and (self._errors[k] & _SHUTDOWN) == 0
+            self._torque[k] = bool(on) and bool(torque_allowed(self._errors[k], _SHUTDOWN))
         self._apply()
 
     def torque_off_all(self) -> TorqueOffReport:
@@ -299,7 +301,7 @@ class MujocoBus:
     def read_load_permille(self, servo_id: int) -> int:
         self._check([servo_id])
         k = self._col[servo_id]
-        if not self._torque[k] or self._errors[k] & _SHUTDOWN:
+        if not self._torque[k] or not torque_allowed(self._errors[k], _SHUTDOWN):
             return 0
         tau = float(self._force[self._act[k]]) - float(self._kb[k]) * float(self._qvel[self._dadr[k]])
         return int(min(1000, max(-1000, round(self._sign[k] * tau / self._stall[k] * 1000.0))))
@@ -307,7 +309,7 @@ class MujocoBus:
     def read_torque_enabled(self, servo_id: int) -> bool:
         self._check([servo_id])
         k = self._col[servo_id]
-        return bool(self._torque[k] and (self._errors[k] & _SHUTDOWN) == 0)
+        return bool(self._torque[k] and torque_allowed(self._errors[k], _SHUTDOWN))
 
     # -- extras (not in ServoBus) ----------------------------------------------------------
     def goal_ticks(self) -> dict[int, int]:
