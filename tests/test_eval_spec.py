@@ -112,7 +112,7 @@ BAD = [
     ("maps: [tiny.yaml]\nturn_scale: [0]\n", "turn_scale: must be positive"),
     ("kind: plan\nmaps: [tiny.yaml]\nturn_scale: [1.2]\n", "turn_scale is for kind run"),
     ("kind: run\nmaps: [tiny.yaml]\nweight: [2]\n", "weight is for kind plan"),
-    ("maps: [tiny.yaml]\nterrains: [carpet]\n", "terrains are for the mujoco robot"),
+    ("maps: [tiny.yaml]\nterrains: [carpet]\n", "terrains is for the mujoco robot"),
     ("maps: [tiny.yaml]\nrobots: [mujoco]\nterrains: [lava]\n", "unknown terrain 'lava'"),
     ("format: arcnav.map\nmaps: [tiny.yaml]\n", "format: must be 'arcnav.eval'"),
     ("maps: [{path: tiny.yaml, start: [1, 2]}]\n", "expected [x_m, y_m, heading_deg]"),

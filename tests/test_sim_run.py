@@ -104,4 +104,4 @@ def test_arcnav_run_robot_mujoco_end_to_end(tmp_path, capsys):
     assert cli(["run", str(mp), "--robot", "mujoco", "--terrain", "mud"]) == 2
     assert "unknown terrain 'mud'" in capsys.readouterr().err
     assert cli(["run", str(mp), "--robot", "sim", "--terrain", "carpet"]) == 2
-    assert "--terrain, --friction and --physics are for --robot mujoco" in capsys.readouterr().err
+    assert "--terrain is for --robot mujoco" in capsys.readouterr().err

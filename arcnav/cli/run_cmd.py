@@ -42,23 +42,7 @@ from arcnav.cli.knobs import option, options_from_flags
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.execution.options import ExecutorOptions
 from arcnav.planning.options import PlannerOptions
-
-ROBOTS = ("sim", "dynamixel", "mujoco")
-SIMULATORS = ("sim", "mujoco")
-
-
-def _dynamixel(port: str | None, servo_map: Path | None, lib: Any, start: Any, tracker_port: int | None,
-               transaction_guard: Any) -> Any:
-    if port is None or servo_map is None:
-        raise InputError("--robot", "dynamixel needs --port DEV and --servo-map FILE")
-    try:
-        from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
-        from arcnav.robot.udp_tracker import UdpTracker  # noqa: PLC0415
-    except ImportError as exc:
-        raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
-    source = UdpTracker(tracker_port) if tracker_port is not None else None  # None: dead reckoning
-    return DynamixelRobot.open(port, servo_map, lib, pose_source=source, close_pose_source=True,
-                               start_pose=tuple(start), transaction_guard=transaction_guard)
+from arcnav.robot.registry import RobotOptions, RobotSpec, robot_names, robot_spec, robot_specs, simulated_robot_names
 
 
 def register(app: typer.Typer) -> None:
@@ -75,13 +59,15 @@ def register(app: typer.Typer) -> None:
         planner: str = typer.Option("lattice", "--planner", metavar="NAME", help="Planner (as in 'arcnav plan')."),
         time_limit: float = option(PlannerOptions, "time_limit_s"),
         clearance: float = option(PlannerOptions, "clearance_m"),
-        robot: str = typer.Option("sim", "--robot", metavar="sim|dynamixel|mujoco",
-                                  help="The robot to run (mujoco: DynamixelRobot on the MuJoCo physics plant)."),
+        robot: str = typer.Option(robot_names()[0], "--robot", metavar="|".join(robot_names()),
+                                  help="The robot to run: " + "; ".join(f"{s.name}: {s.summary}" for s in robot_specs()) + "."),
         world: str | None = typer.Option(None, "--world", metavar="TRUE_MAP", help="The simulated robot's true world (default: MAP)."),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the simulation's noise (0 .. 2^63-1)."),
-        noise: float = typer.Option(1.0, "--noise", metavar="K", help="Per-cycle noise: K x the library's sigma (sim)."),
-        turn_scale: float = typer.Option(1.0, "--turn-scale", metavar="F", help="The sim robot turns F x what the library says."),
-        drift: float = typer.Option(0.0, "--drift", metavar="M", help="Lateral drift per cycle of the sim robot (m)."),
+        noise: float | None = typer.Option(None, "--noise", metavar="K",
+                                           help="sim: per-cycle noise, K x the library's sigma [default 1]."),
+        turn_scale: float | None = typer.Option(None, "--turn-scale", metavar="F",
+                                                help="sim: the robot turns F x what the library says [default 1]."),
+        drift: float | None = typer.Option(None, "--drift", metavar="M", help="sim: lateral drift per cycle (m) [default 0]."),
         tracker: bool = typer.Option(True, "--tracker/--no-tracker", help="Observe the pose each cycle (else dead reckoning)."),
         correction: bool = option(ExecutorOptions, "correction"),
         open_loop: bool = option(ExecutorOptions, "open_loop"),
@@ -115,53 +101,46 @@ def register(app: typer.Typer) -> None:
         from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
         from arcnav.textio import LineLog  # noqa: PLC0415
 
-        if robot == "sim":
-            import arcnav.robot.simulated  # noqa: F401, PLC0415
-        elif robot == "dynamixel":
-            import arcnav.robot.hardware  # noqa: F401, PLC0415
-        elif robot == "mujoco":
-            import arcnav.sim  # noqa: F401, PLC0415
+        spec = robot_spec(robot)   # an unknown robot is bad input (exit 2) before anything is read
+        spec.import_modules()
         if rrd is not None:
             import arcnav.viz.run_rerun  # noqa: F401, PLC0415
 
         # -- flags, checked before anything is read or moves ------------------------------------
-        if robot not in ROBOTS:
-            raise InputError("--robot", f"unknown robot {robot!r} (choose from {', '.join(ROBOTS)})")
         popts = options_from_flags(PlannerOptions, time_limit_s=time_limit, clearance_m=clearance)
         eopts = options_from_flags(ExecutorOptions, correction=correction, max_cycles=max_cycles, open_loop=open_loop)
         check_plan_flags(resolution=resolution, seed=seed)
-        check_number("--noise", noise, nonnegative=True)
-        check_number("--turn-scale", turn_scale, positive=True)
-        check_number("--drift", drift)
+        if noise is not None:
+            check_number("--noise", noise, nonnegative=True)
+        if turn_scale is not None:
+            check_number("--turn-scale", turn_scale, positive=True)
+        if drift is not None:
+            check_number("--drift", drift)
         if tracker_port is not None and not 1 <= tracker_port <= 65535:
             raise InputError("--tracker-port", f"must be a UDP port in 1..65535, got {tracker_port}")
-        if robot not in SIMULATORS and world is not None:
-            raise InputError("--world", "a true world is for the simulated robots only (--robot sim or mujoco)")
-        if robot == "sim" and (port is not None or servo_map is not None or tracker_port is not None):
-            raise InputError("--robot", "--port, --servo-map and --tracker-port are for --robot dynamixel")
-        if robot == "mujoco" and (port is not None or tracker_port is not None):
-            raise InputError("--robot", "--port and --tracker-port are for --robot dynamixel (mujoco has its own bus and tracker)")
-        if robot != "mujoco" and (terrain is not None or friction is not None or physics is not None):
-            raise InputError("--robot", "--terrain, --friction and --physics are for --robot mujoco")
+        if not spec.simulated and world is not None:
+            sims = " or ".join(simulated_robot_names())
+            raise InputError("--world", f"a true world is for the simulated robots only (--robot {sims})")
         if friction is not None:
             check_number("--friction", friction, positive=True)
+        ropts = RobotOptions(seed=seed, tracker=tracker, noise=noise, turn_scale=turn_scale, drift_m=drift,
+                             terrain=terrain, friction=friction, physics=physics, servo_map=servo_map, port=port,
+                             tracker_port=tracker_port, record_rate_hz=10.0 if rrd is not None
+                             else None)
+        spec.check(ropts)
         check_outputs((("--log", log_path), ("--rrd", rrd), ("--json", json_out)))
 
         with SignalGuard() as guard:
             log_fh = LineLog.open(log_path, f"--log {log_path}") if log_path is not None else None
             try:
-                code = _run(map_path, start, goal, goal_tol, library, resolution, planner, popts, eopts, robot, world,
-                            seed, noise, turn_scale, drift, tracker, log_path,
-                            log_fh, rrd, json_out, port, servo_map, tracker_port, guard,
-                            plant={"terrain": terrain, "friction": friction, "physics": physics}, no_cache=no_cache)
+                code = _run(map_path, start, goal, goal_tol, library, resolution, planner, popts, eopts, spec, ropts,
+                            world, log_path, log_fh, rrd, json_out, guard, no_cache=no_cache)
             except KeyboardInterrupt as exc:   # Interrupted (SIGINT / SIGTERM via the guard) or a bare Ctrl-C
                 name = exc.signal_name if isinstance(exc, Interrupted) else "SIGINT"
                 final = getattr(exc, "run_final", None)
                 what = final["reason"] if final else f"interrupted ({name})"
                 if log_fh is not None and log_fh.lines == 0:   # interrupted before anything was logged
-                    _early_log(log_fh, map_path, library, planner, header_of(robot, world, map_path, seed, noise,
-                                                                               turn_scale, drift, tracker,
-                                                                               {"terrain": terrain, "friction": friction}),
+                    _early_log(log_fh, map_path, library, planner, spec.header(world, map_path, ropts),
                                "interrupted", f"interrupted ({name}) before the run started", guard)
                 where = f"; {log_path} ends with the 'interrupted' line" if log_fh is not None else ""
                 print(f"arcnav: run: {what}{where}", file=sys.stderr, flush=True)
@@ -176,13 +155,10 @@ def register(app: typer.Typer) -> None:
 
 
 def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | None, library: Path | None,
-         resolution: float | None, planner: str, popts: PlannerOptions, opts: ExecutorOptions, robot: str,
-         world: str | None, seed: int, noise: float, turn_scale: float, drift: float, tracker: bool,
-         log_path: Path | None, log_fh: Any, rrd: Path | None, json_out: Path | None,
-         port: str | None, servo_map: Path | None, tracker_port: int | None, guard: Any,
-         plant: dict[str, Any] | None = None, no_cache: bool = False) -> int:
+         resolution: float | None, planner: str, popts: PlannerOptions, opts: ExecutorOptions, spec: RobotSpec,
+         ropts: RobotOptions, world: str | None, log_path: Path | None, log_fh: Any, rrd: Path | None,
+         json_out: Path | None, guard: Any, no_cache: bool = False) -> int:
     """The run after the flags are checked and the log is open; returns the exit code (0 or 1)."""
-    import numpy as np  # noqa: PLC0415
     from rich.console import Console  # noqa: PLC0415
 
     from arcnav.cache import DiskCache  # noqa: PLC0415
@@ -195,8 +171,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
     from arcnav.signals import Interrupted  # noqa: PLC0415
     from arcnav.textio import atomic_output, atomic_write_text  # noqa: PLC0415
 
-    plant = plant or {}
-    header = header_of(robot, world, map_path, seed, noise, turn_scale, drift, tracker, plant)
+    header = spec.header(world, map_path, ropts)
     query = None
     env = None
 
@@ -217,7 +192,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         s = q.start
         lib, lib_name = library_flag(library)
         true_map = m
-        if robot in SIMULATORS and world is not None:
+        if spec.simulated and world is not None:
             true_map = load_map(world, resolution_m=resolution)
             validate_pose(true_map, s, "start", source=world)
         env = ExecEnv(m, lib, popts, planner, map_name=map_path, library_name=lib_name,
@@ -243,20 +218,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         raise
     state = exec_start(plan, opts)
     try:
-        bot: Any
-        if robot == "sim":
-            from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
-
-            bot = SimulatedRobot(true_map, lib, np.random.default_rng(seed), s, noise=noise, turn_scale=turn_scale,
-                                 drift_m_per_cycle=drift, tracker=tracker)
-        elif robot == "mujoco":
-            from arcnav.sim import open_mujoco_robot  # noqa: PLC0415
-
-            bot = open_mujoco_robot(lib, physics=plant.get("physics"), world=true_map, terrain=plant.get("terrain"),
-                                    friction=plant.get("friction"), start_pose=s, seed=seed, tracker=tracker,
-                                    servo_map=servo_map, record_rate_hz=10.0 if rrd is not None else None)
-        else:
-            bot = _dynamixel(port, servo_map, lib, s, tracker_port, guard.critical)
+        bot = spec.open(lib, true_map, s, ropts, transaction_guard=guard.critical)
     except Interrupted as exc:
         unplanned("interrupted", f"interrupted ({exc.signal_name}) while preparing the robot; robot released")
         raise
@@ -300,7 +262,7 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         from arcnav.viz.run_rerun import log_run_recording  # noqa: PLC0415
 
         extra = None
-        if robot == "mujoco" and getattr(bot, "recorder", None) is not None:
+        if getattr(bot, "recorder", None) is not None:   # a robot that recorded its body (the physics plant)
             from arcnav.viz.physics_rerun import log_physics_body  # noqa: PLC0415
 
             frames = bot.recorder.frames()
@@ -309,25 +271,11 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
             log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None,
                               contact_radius_m=opts.contact_radius_m, extra=extra)
-    _summary(fin, robot)
+    _summary(fin, spec)
     if fin.get("success"):
         return 0
     print(f"arcnav: run: goal not reached: {_why(fin)}", file=sys.stderr, flush=True)
     return 1
-
-
-def header_of(robot: str, world: str | None, map_path: str, seed: int, noise: float, turn_scale: float, drift: float,
-              tracker: bool, plant: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The CLI's part of the log header (``robot``, ``world``, ``sim``)."""
-    if robot == "mujoco":
-        p = plant or {}
-        return {"robot": robot, "world": world or map_path,
-                "sim": {"seed": seed, "tracker": tracker, "plant": "mujoco", "terrain": p.get("terrain"),
-                        "friction": p.get("friction"),
-                        "physics": None if p.get("physics") is None else str(p["physics"])}}
-    return {"robot": robot, "world": (world or map_path) if robot == "sim" else None,
-            "sim": {"seed": seed, "noise": noise, "turn_scale": turn_scale, "drift_m_per_cycle": drift,
-                    "tracker": tracker} if robot == "sim" else None}
 
 
 def _early_log(log_fh: Any, map_path: str, library: Path | None, planner: str, header: dict, status: str,
@@ -368,7 +316,7 @@ def _why(fin: Mapping[str, Any]) -> str:
     return "; ".join(parts) or fin["reason"]
 
 
-def _summary(fin: Mapping[str, Any], robot: str) -> None:
+def _summary(fin: Mapping[str, Any], spec: RobotSpec) -> None:
     err = fin.get("final_error") or {}
     lines = [f"status: {fin['status']} ({fin['reason']})",
              f"cycles: {fin['cycles']}, replans: {fin['replans']}, contacts: {fin['contacts']}"]
@@ -377,10 +325,8 @@ def _summary(fin: Mapping[str, Any], robot: str) -> None:
     if fin.get("true_error"):
         te = fin["true_error"]
         lines.append(f"final error (true pose): {te['xy_m']:.3f} m, {math.degrees(te['theta_rad']):.1f} deg")
-    if robot == "sim":
-        lines.append(f"collisions (sim, sampled poses): {fin.get('collisions', 0)}")
-    elif robot == "mujoco":
-        lines.append(f"body-obstacle contact (plant, {fin.get('collisions', 0)} monitor samples)")
+    if spec.contact_text:
+        lines.append(spec.contact_text.format(n=fin.get("collisions", 0)))
     if fin.get("faults"):
         lines.append(f"faults: {len(fin['faults'])}: " + "; ".join(fin["faults"][:5])
                      + (" ..." if len(fin["faults"]) > 5 else ""))

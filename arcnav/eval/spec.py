@@ -66,6 +66,7 @@ from arcnav.goal_tolerance import (
     tolerance_from_degrees,
     tolerance_from_mapping,
 )
+from arcnav.robot.registry import robot_spec, robot_specs
 from arcnav.settings import coerce, default_of, front_end_names, knob_of
 
 __all__ = ["SPEC_FORMAT", "SPEC_VERSION", "MapEntry", "Sweep", "load_spec", "sweep_from_dict", "parse_seeds",
@@ -249,6 +250,8 @@ def _knob_settings() -> dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple
     return out
 
 
+# spec keys -> the RobotOptions field they set (arcnav.robot.registry)
+_ROBOT_FIELD = {"terrains": "terrain"}
 # knob keys a spec sweeps over (lists), and their other spellings
 _SWEPT = frozenset({"weight", "risk", "clearance"})
 _KNOB_ALIASES = {"time_limit_s": ("time_limit",), "weight": ("weights",), "risk": ("risk_k",), "clearance": ("clearance_m",)}
@@ -309,7 +312,7 @@ def _tol_deg(v: Any, w: _Where) -> tuple[float, float]:
 SETTINGS: dict[str, tuple[Callable[[Any, _Where], Any], Any, tuple[str, ...]]] = {
     "maps": (lambda v, w: v, None, ("map",)),
     "seeds": (parse_seeds, [0], ("seed",)),
-    "robots": (_names(ROBOTS), ["sim"], ("robot",)),
+    "robots": (_names(ROBOTS), [ROBOTS[0]], ("robot",)),
     "libraries": (_names(None), ["default"], ("library",)),
     "planners": (_planners, ["lattice"], ("planner",)),
     "modes": (_names(MODES), ["closed"], ("mode",)),
@@ -513,14 +516,15 @@ def _check_kind(kind: str, p: Mapping[str, Any], w: _Where) -> None:
     bad = [k for k in _PLAN_ONLY if k in p]
     if bad:
         raise w.error(f"{bad[0]} is for kind plan ('arcnav run' has no --{bad[0]})")
-    robots = p.get("robots", ["sim"])
-    if "terrains" in p and p["terrains"] != [None] and "mujoco" not in robots:
-        raise w.error("terrains are for the mujoco robot (add it to robots)")
-    if "friction" in p and p["friction"] is not None and "mujoco" not in robots:
-        raise w.error("friction is for the mujoco robot (add it to robots)")
-    errs = [k for k in ("turn_scale", "drift_m", "noise") if k in p and p[k] != SETTINGS[k][1]]
-    if errs and "sim" not in robots:
-        raise w.error(f"{errs[0]} is an error model of the sim robot (the mujoco plant has its own physics)")
+    robots = [robot_spec(r) for r in p.get("robots", SETTINGS["robots"][1])]
+    # each robot's own settings (arcnav.robot.registry): a setting no robot of the sweep takes is a mistake
+    given = [k for k in ("terrains", "friction", "turn_scale", "drift_m", "noise")
+             if k in p and p[k] != SETTINGS[k][1] and p[k] not in ([None], None)]
+    for k in given:
+        field = _ROBOT_FIELD.get(k, k)
+        if not any(field in r.own for r in robots):
+            owners = [r.name for r in robot_specs() if field in r.own]
+            raise w.error(f"{k} is for the {' or '.join(owners)} robot (add it to robots)")
 
 
 def load_spec(path: str | os.PathLike[str], flags: Mapping[str, Any] | None = None) -> Sweep:
@@ -674,7 +678,7 @@ def expand_each(sw: Sweep, keep_logs: bool = False, version: str | None = None) 
         tasks: dict[str, Task] = {}
         get = lambda k, p=p: p.get(k, SETTINGS[k][1])  # noqa: E731
         libs = [exp.library(n) for n in get("libraries")]
-        if sw.kind == "run" and "mujoco" in get("robots"):
+        if sw.kind == "run" and any("terrain" in robot_spec(r).own for r in get("robots")):
             for lib, ref in libs:
                 exp.check_terrains(lib, ref, get("terrains"), get("friction"), sw.source)
         for entry in p["maps"]:
@@ -699,12 +703,14 @@ def expand_each(sw: Sweep, keep_logs: bool = False, version: str | None = None) 
                             tasks.setdefault(t.key, t)
                         continue
                     for robot, mode, seed, clr in product(get("robots"), get("modes"), get("seeds"), get("clearance")):
-                        sim = robot == "sim"
-                        errs = product(get("turn_scale"), get("drift_m"), get("noise")) if sim else [(None, None, None)]
-                        terrains = [None] if sim else get("terrains")
+                        own = robot_spec(robot).own   # the settings this robot takes (the others stay None)
+                        errs = (product(get("turn_scale"), get("drift_m"), get("noise")) if "noise" in own
+                                else [(None, None, None)])
+                        terrains = get("terrains") if "terrain" in own else [None]
                         for (ts, dr, nz), terr in product(list(errs), terrains):
                             t = Task(**common, seed=seed, clearance_m=clr, robot=robot, mode=mode, turn_scale=ts, drift_m=dr, noise=nz,
-                                     tracker=bool(get("tracker")), terrain=terr, friction=None if sim else get("friction"),
+                                     tracker=bool(get("tracker")), terrain=terr,
+                                     friction=get("friction") if "friction" in own else None,
                                      world=world, max_cycles=int(get("max_cycles")))
                             tasks.setdefault(t.key, t)
         groups.append(list(tasks.values()))

@@ -44,6 +44,7 @@ from typing import Any
 
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.goal_tolerance import ANY_HEADING_WORD, any_heading
+from arcnav.robot.registry import RobotOptions, robot_names, robot_spec, simulated_robot_names
 
 log = logging.getLogger(__name__)
 
@@ -51,7 +52,7 @@ __all__ = ["FileRef", "Task", "TaskResult", "TaskCache", "code_version", "file_d
            "KINDS", "ROBOTS", "MODES", "display_path", "context_group"]
 
 KINDS = ("plan", "run")
-ROBOTS = ("sim", "mujoco")
+ROBOTS = simulated_robot_names()   # a sweep runs the robots that walk a true world (arcnav.robot.registry)
 MODES = ("closed", "open", "uncorrected")   # closed loop; open-loop replay (--open-loop); no A3 correction (--no-correction)
 _DATA_DIRS = ("arcnav", "primitives", "robots")   # what a result depends on besides its inputs
 
@@ -238,12 +239,13 @@ def reproduce_command(t: Task) -> str:
         if t.risk_k:
             a += ["--risk", repr(float(t.risk_k))]
         return shlex.join(a)
-    if t.robot != "sim":
-        a += ["--robot", str(t.robot)]
+    spec = robot_spec(str(t.robot))
+    if spec.name != robot_names()[0]:
+        a += ["--robot", spec.name]
     if t.world is not None:
         a += ["--world", t.world.display]
     a += ["--seed", str(t.seed)]
-    if t.robot == "sim":
+    if "noise" in spec.own:
         a += ["--noise", repr(float(t.noise or 0.0)), "--turn-scale", repr(float(t.turn_scale or 1.0)),
               "--drift", repr(float(t.drift_m or 0.0))]
     if t.terrain is not None:
@@ -439,9 +441,6 @@ def _plan(t: Task, cache: TaskCache) -> TaskResult:
 
 
 def _run(t: Task, cache: TaskCache) -> TaskResult:
-    import numpy as np  # noqa: PLC0415
-
-    from arcnav.cli.run_cmd import header_of  # noqa: PLC0415  (the log header `arcnav run` writes)
     from arcnav.execution.runner import run, write_unplanned_run  # noqa: PLC0415
     from arcnav.execution.step import ExecutorOptions  # noqa: PLC0415
     from arcnav.execution.step import start as exec_start  # noqa: PLC0415
@@ -455,13 +454,15 @@ def _run(t: Task, cache: TaskCache) -> TaskResult:
     if t.world is not None:
         true_map = cache.map(t.world, t.resolution_m)
         validate_pose(true_map, q.start, "start", source=t.world.display)
-    robot = str(t.robot)
-    seed = int(t.seed or 0)
-    tracker = bool(t.tracker if t.tracker is not None else True)
-    noise, turn_scale, drift = float(t.noise or 0.0), float(t.turn_scale or 1.0), float(t.drift_m or 0.0)
-    plant = {"terrain": t.terrain, "friction": t.friction, "physics": None}
-    header = header_of(robot, None if t.world is None else t.world.display, t.map.display, seed, noise, turn_scale,
-                       drift, tracker, plant)
+    spec = robot_spec(str(t.robot))
+    own = spec.own
+    ropts = RobotOptions(seed=int(t.seed or 0), tracker=bool(t.tracker if t.tracker is not None else True),
+                         noise=float(t.noise or 0.0) if "noise" in own else None,
+                         turn_scale=float(t.turn_scale or 1.0) if "turn_scale" in own else None,
+                         drift_m=float(t.drift_m or 0.0) if "drift_m" in own else None,
+                         terrain=t.terrain if "terrain" in own else None,
+                         friction=t.friction if "friction" in own else None)
+    header = spec.header(None if t.world is None else t.world.display, t.map.display, ropts)
     opts = ExecutorOptions(correction=t.mode != "uncorrected", open_loop=t.mode == "open")
     if t.max_cycles is not None:
         opts = replace(opts, max_cycles=int(t.max_cycles))
@@ -473,17 +474,7 @@ def _run(t: Task, cache: TaskCache) -> TaskResult:
         write_unplanned_run(buf, q, env, opts, f"no plan: {exc.reason}", status="failed", header_extra=header)
         return TaskResult({"status": "failed", "success": False, "reason": f"no plan: {exc.reason}", "cycles": 0,
                            "replans": 0}, buf.getvalue() if t.keep_log else None)
-    bot: Any
-    if robot == "sim":
-        from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
-
-        bot = SimulatedRobot(true_map, lib, np.random.default_rng(seed), q.start, noise=noise, turn_scale=turn_scale,
-                             drift_m_per_cycle=drift, tracker=tracker)
-    else:
-        from arcnav.sim import open_mujoco_robot  # noqa: PLC0415
-
-        bot = open_mujoco_robot(lib, physics=None, world=true_map, terrain=t.terrain, friction=t.friction,
-                                start_pose=q.start, seed=seed, tracker=tracker, servo_map=None, record_rate_hz=None)
+    bot = spec.open(lib, true_map, q.start, ropts)
     res = run(bot, exec_start(plan, opts), env, opts, log_file=buf, header_extra=header)
     fin = res.final
     te, fe = fin.get("true_error") or {}, fin.get("final_error") or {}
