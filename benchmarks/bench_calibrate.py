@@ -21,13 +21,10 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from arcnav.primitives.analytic import analytic_library  # noqa: E402
 from arcnav.primitives.calibration import calibrate_library, measure_library  # noqa: E402

@@ -53,8 +53,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_executor import failure_kind  # noqa: E402
 from bench_unseen import (  # noqa: E402
     TOL_THETA_RAD,

@@ -29,10 +29,8 @@ import zlib
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_unseen as bu  # noqa: E402
+import numpy as np
 from unseen_maps import MapFileError, load_manifest, materialise  # noqa: E402
 
 

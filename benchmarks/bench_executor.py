@@ -37,7 +37,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from evalspec import load_line, load_template, sweep_rows, write_spec  # noqa: E402
 
 

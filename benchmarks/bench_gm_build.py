@@ -20,13 +20,9 @@ import argparse
 import math
 import os
 import statistics
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from arcnav.gm import default_gait, get_robot  # noqa: E402
 from arcnav.gm.forces import solve_body_velocity, solve_body_velocity_scipy  # noqa: E402

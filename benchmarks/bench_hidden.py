@@ -23,10 +23,11 @@ import glob
 import math
 import statistics
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+
+from arcnav.eval.pool import process_map
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,8 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     checker = None if args.checker is None else tuple(float(v) for v in args.checker.split(","))
     jobs = [(mp, args.crates, args.seeds, args.contact_radius, args.seed, checker, args.risk) for mp in args.maps]
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
-        results = list(ex.map(_one_map, jobs))
+    results = process_map(_one_map, jobs, max(1, args.workers))
     allrows = [r for rows in results for r in rows]
     print(f"hidden crates: {args.crates} per map x {args.seeds} seeds, contact disc radius {args.contact_radius} m")
     print(f"{'map':18s} {'success':>9s} {'collided':>9s} {'contacts':>9s} {'replans':>8s} {'cycles':>7s}")

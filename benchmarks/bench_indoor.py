@@ -35,11 +35,11 @@ import os
 import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from arcnav.eval.pool import process_map
 from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the figures of docs/planner.md)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -170,8 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         if (REAL / "warehouse.yaml").exists():
             jobs.append(("warehouse", str(REAL / "warehouse.yaml"), 0, planners, args.queries, args.time_limit, doors))
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as ex:
-        rows = [r for rs in ex.map(_one_map, jobs) for r in rs]
+    rows = [r for rs in process_map(_one_map, jobs, max(1, args.workers)) for r in rs]
     wall = time.perf_counter() - t0
     (args.out / "results.json").write_text(json.dumps(rows, indent=1) + "\n")
     lines, fig = _table(rows, planners)

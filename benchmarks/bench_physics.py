@@ -55,8 +55,9 @@ import statistics
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from arcnav.eval.pool import process_map
 
 ROOT = Path(__file__).resolve().parents[1]
 _JOBS: list[dict] = []          # filled before the worker processes fork (they inherit it)
@@ -222,15 +223,7 @@ def main(argv: list[str] | None = None) -> int:
             out.write(json.dumps(r) + "\n")
             out.flush()
 
-    if args.jobs <= 1:
-        for k in jobs:
-            done(_run_one(k))
-    else:
-        import multiprocessing as mp_
-
-        with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp_.get_context("fork")) as ex:
-            for r in ex.map(_run_one, jobs):
-                done(r)
+    process_map(_run_one, jobs, args.jobs, on_result=done, start_method="fork")
     if out is not None:
         out.close()
     print(f"\nall runs: {time.perf_counter() - t_all:.0f} s wall; load average now {os.getloadavg()[0]:.1f}\n")

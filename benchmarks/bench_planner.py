@@ -38,8 +38,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from evalspec import load_line, load_template, sweep_rows, write_spec  # noqa: E402
 
 

@@ -24,22 +24,23 @@ import argparse
 import math
 import os
 import statistics
-import sys
 import time
 from pathlib import Path
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))
+WAREHOUSE = REPO.parent / "shared" / "maps-real" / "warehouse.yaml"
 
 
 def bench_planner(n_goals: int, domain: int) -> None:
     import numpy as np
-    from test_ros_planner import WAREHOUSE, Client, map_server_grid
 
+    from arcnav.maps import load_map
     from arcnav.planning.planner import plan_query
     from arcnav.planning.problem import Query
+    from arcnav.ros.client import PlannerClient
+    from arcnav.ros.convert import grid_from_map
     from arcnav.ros.planner_node import PlannerNode
     from arcnav.ros.session import RosSession
 
@@ -47,8 +48,8 @@ def bench_planner(n_goals: int, domain: int) -> None:
               (3.0, 2.0, 0.0), (-12.0, 0.0, math.pi / 2)]
     with RosSession(domain_id=domain) as s:
         planner = s.add(PlannerNode(namespace="/bench", context=s.context))
-        c = Client(s, "/bench")
-        c.pub_map.publish(map_server_grid(WAREHOUSE))
+        c = PlannerClient(s, "/bench")
+        c.pub_map.publish(grid_from_map(load_map(WAREHOUSE)))
         s.spin(lambda: planner.last_status.get("state") == "ready", 120)
         prep = planner.setup.prepared
         assert prep is not None

@@ -51,8 +51,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 from unseen_maps import MapEntry, MapFileError, fetch_help, load_manifest, materialise  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,13 +4,11 @@ are matched back to their map, query and library; the summary counts successes, 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_closed_loop_unseen as bclu  # noqa: E402
 from bench_unseen import library_paths  # noqa: E402
 from evalspec import write_spec  # noqa: E402

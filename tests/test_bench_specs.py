@@ -3,13 +3,11 @@ writes from them (every path absolute, elsewhere) has the same tasks, so `bench_
 `arcnav eval benchmarks/specs/NAME.yaml` by their keys."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from arcnav.eval.spec import expand_each, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 from evalspec import load_template, write_spec  # noqa: E402
 
 

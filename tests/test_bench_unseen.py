@@ -6,7 +6,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,15 +13,12 @@ import pytest
 from shapely import affinity
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_unseen  # noqa: E402
 import unseen_maps  # noqa: E402
+from planning_fixtures import body_rect, small_library  # noqa: E402
 
 from arcnav.maps import load_map  # noqa: E402
 from arcnav.primitives.library import save_library  # noqa: E402
-
-sys.path.insert(0, str(ROOT / "tests"))
-from planning_fixtures import body_rect, small_library  # noqa: E402
 
 TINY_MAP = """type octile
 height 4

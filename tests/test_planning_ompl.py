@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,7 +56,6 @@ def test_baselines_solve_an_open_map(ctx, planner):
 def test_no_nanobind_leak_lines():
     code = textwrap.dedent("""
         import math, sys
-        sys.path.insert(0, 'tests')
         from planning_fixtures import open_map, small_library
         from arcnav.planning.planner import plan_query
         from arcnav.planning.problem import PlannerOptions, PlanningContext, Query
@@ -63,7 +64,8 @@ def test_no_nanobind_leak_lines():
             plan_query(ctx, Query((1.5, 3.0, 0.0), (6.0, 3.5, 0.0), 0.3, math.pi), name)
         print("done")
     """)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "done" in proc.stdout
     assert "leaked" not in proc.stderr and "leaked" not in proc.stdout

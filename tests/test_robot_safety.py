@@ -441,7 +441,6 @@ def test_emulated_shutdown_drops_torque_and_refuses_it_until_reboot():
 
 _CYTHON_SWALLOW = r'''
 import abc, io, json, os, signal, sys, time
-sys.path.insert(0, sys.argv[1])
 from robot_rig import exec_env, servo_map, short_library, straight_plan
 from arcnav.execution.runner import run
 from arcnav.execution.step import ExecutorOptions, start
@@ -484,8 +483,9 @@ def test_a_ctrl_c_inside_a_cython_module_import_still_stops_the_run(recheck):
     import sys  # noqa: PLC0415
     from pathlib import Path  # noqa: PLC0415
 
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parent), os.environ.get("PYTHONPATH", "")])}
     p = subprocess.run([sys.executable, "-c", _CYTHON_SWALLOW, str(Path(__file__).parent), "1" if recheck else "0"],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=120, env=env)
     assert p.returncode == 0, p.stderr[-2000:]
     got = json.loads(p.stdout.splitlines()[-1])
     if not got["fired"] or "memoryview" not in got["fired"][0]:

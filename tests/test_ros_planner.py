@@ -22,19 +22,16 @@ rclpy = pytest.importorskip("rclpy")  # skipped only where the ROS extra is trul
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"   # before any context exists
 
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid  # noqa: E402
-from nav_msgs.msg import Path as PathMsg  # noqa: E402
 from PIL import Image  # noqa: E402
-from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
-from visualization_msgs.msg import Marker, MarkerArray  # noqa: E402
+from visualization_msgs.msg import Marker  # noqa: E402
 
 from arcnav.cli.main import run as cli  # noqa: E402
 from arcnav.maps.ros import occupancy_values  # noqa: E402
 from arcnav.ros import convert  # noqa: E402
-from arcnav.ros.planner_node import MAP_QOS, PlannerNode  # noqa: E402
+from arcnav.ros.client import PlannerClient  # noqa: E402
+from arcnav.ros.planner_node import PlannerNode  # noqa: E402
 from arcnav.ros.session import RosSession  # noqa: E402
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "maps-real"
@@ -66,35 +63,7 @@ def map_server_grid(yaml_path: Path, frame: str = "map") -> OccupancyGrid:
     return msg
 
 
-class Client:
-    """A node that talks to the planner: publishes map, start, goals; keeps what comes back."""
-
-    def __init__(self, session: RosSession, ns: str) -> None:
-        self.node = session.add(Node("client", namespace=ns, context=session.context))
-        self.paths: list[PathMsg] = []
-        self.docs: list[dict] = []
-        self.markers: list[MarkerArray] = []
-        self.status: list[dict] = []
-        n = self.node
-        n.create_subscription(PathMsg, "plan", self.paths.append, 10)
-        n.create_subscription(String, "plan_json", lambda m: self.docs.append(json.loads(m.data)), 10)
-        n.create_subscription(MarkerArray, "plan_markers", self.markers.append, 10)
-        n.create_subscription(String, "arcnav_planner/status", lambda m: self.status.append(json.loads(m.data)), 50)
-        self.pub_map = n.create_publisher(OccupancyGrid, "map", MAP_QOS)
-        self.pub_goal = n.create_publisher(PoseStamped, "goal_pose", 10)
-        self.pub_start = n.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
-
-    def start(self, pose: tuple[float, float, float]) -> None:
-        m = PoseWithCovarianceStamped()
-        m.header.frame_id = "map"
-        m.pose.pose = convert.pose_msg(pose, "map", m.header.stamp).pose
-        self.pub_start.publish(m)
-
-    def goal(self, pose: tuple[float, float, float], frame: str = "map") -> None:
-        self.pub_goal.publish(convert.pose_msg(pose, frame, self.node.get_clock().now().to_msg()))
-
-    def states(self) -> list[str]:
-        return [s["state"] for s in self.status]
+Client = PlannerClient   # the package's client of the planner node (arcnav.ros.client)
 
 
 @pytest.fixture(scope="module")

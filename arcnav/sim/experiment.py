@@ -24,12 +24,12 @@ import logging
 import math
 import zlib
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from arcnav.eval.pool import process_map
 from arcnav.execution.robot_interface import CycleCommand
 from arcnav.primitives.control import Direction
 from arcnav.primitives.library import PrimitiveLibrary
@@ -216,11 +216,7 @@ def run_experiment(library: PrimitiveLibrary, physics: PhysicsSpec, protocol: Ex
                 progress(i + 1, len(sel))
     else:
         args = [(str(library_path), physics.source, (protocol, s, terrain, friction, timestep_s, record_rate_hz)) for s in sel]
-        with ProcessPoolExecutor(max_workers=int(jobs)) as ex:
-            for i, r in enumerate(ex.map(_worker, args)):
-                results.append(r)
-                if progress is not None:
-                    progress(i + 1, len(sel))
+        results.extend(process_map(_worker, args, int(jobs), progress))
     records = tuple(r for rs, _ in results for r in rs)
     bodies = tuple(b for _, bs in results for b in bs)
     if bodies:   # one timeline: the trials one after another

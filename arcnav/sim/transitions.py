@@ -26,7 +26,6 @@ import logging
 import math
 import zlib
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from datetime import date
 from typing import Any
@@ -34,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from arcnav import se2
+from arcnav.eval.pool import process_map
 from arcnav.execution.robot_interface import CycleCommand
 from arcnav.primitives.control import BACKWARD, FORWARD, Control, Direction
 from arcnav.primitives.library import PrimitiveLibrary
@@ -190,11 +190,7 @@ def measure_transitions(library: PrimitiveLibrary, physics: PhysicsSpec, protoco
                 progress(i + 1, len(pairs))
     else:
         args = [(str(library_path), physics.source, (protocol, p, c, terrain, friction, timestep_s)) for p, c in pairs]
-        with ProcessPoolExecutor(max_workers=int(jobs)) as ex:
-            for i, r in enumerate(ex.map(_worker, args)):
-                results.append(r)
-                if progress is not None:
-                    progress(i + 1, len(pairs))
+        results.extend(process_map(_worker, args, int(jobs), progress))
     trials = [t for rs in results for t in rs]
     ter = physics.terrain(terrain, friction)
     prov = {"tool": "arcnav sim transitions", "created": date.today().isoformat(),
