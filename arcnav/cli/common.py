@@ -17,9 +17,11 @@ __all__ = ["pose_flag", "tolerance_flag", "GOAL_TOL_HELP", "resolve_query", "lib
 
 
 def pose_flag(text: str, flag: str) -> tuple[float, float, float]:
-    """``X,Y,DEG`` -> ``(x, y, theta_rad)``."""
+    """``X,Y,DEG`` -> ``(x, y, theta_rad)`` (a heading that looks like radians is warned about: :mod:`arcnav.fields`)."""
+    from arcnav.fields import angle_rad  # noqa: PLC0415
+
     x, y, deg = parse_floats(text, flag, 3, "X,Y,DEG")
-    return x, y, math.radians(deg)
+    return x, y, angle_rad(deg, flag, "the heading", "deg")
 
 
 #: The ``--goal-tol`` help of ``plan`` and ``run``: the default, and how to ask for any heading.

@@ -59,6 +59,7 @@ from typing import Any
 
 from arcnav.errors import InputError
 from arcnav.eval.task import KINDS, MODES, ROBOTS, FileRef, Task, code_version, display_path, file_digest
+from arcnav.fields import angle_rad
 from arcnav.goal_tolerance import (
     ANY_HEADING_WORD,
     DEFAULT_TOL_THETA_RAD,
@@ -286,7 +287,7 @@ def _pose_deg(v: Any, w: _Where) -> tuple[float, float, float]:
     if len(vals) != 3:
         raise w.error(f"expected [x_m, y_m, heading_deg], got {v!r}")
     x, y, deg = (_num(a, w) for a in vals)
-    return x, y, math.radians(deg)
+    return x, y, angle_rad(deg, w.source, f"{w.key} heading_deg" if w.key else "heading_deg", "deg")
 
 
 def _tol_deg(v: Any, w: _Where) -> tuple[float, float]:

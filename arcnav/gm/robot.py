@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
+from arcnav.fields import number as read_number
 from arcnav.gm.loads import GRAVITY_M_S2, LOAD_MODELS, LoadTable
 from arcnav.textio import read_mapping
 
@@ -502,16 +503,7 @@ def _get_num(src: str, d: Mapping[str, Any], key: str, default: Any = None, kind
         if required:
             raise InputError(src, f"'{key}' is missing")
         return default
-    v = d[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(src, f"'{key}' must be a number, got {v!r}")
-    if kind is int:
-        if float(v) != int(v):
-            raise InputError(src, f"'{key}' must be an integer, got {v!r}")
-        return int(v)
-    if not math.isfinite(float(v)):
-        raise InputError(src, f"'{key}' must be finite, got {v!r}")
-    return float(v)
+    return read_number(d[key], src, f"'{key}'", kind=kind)   # the reader toolkit's check
 
 
 def robot_from_dict(d: Mapping[str, Any], source: str = "robot") -> Robot:

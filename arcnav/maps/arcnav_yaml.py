@@ -35,8 +35,7 @@ import shapely
 from shapely import affinity
 
 from arcnav.errors import InputError
-from arcnav.maps import raster
-from arcnav.maps._fields import (
+from arcnav.fields import (
     check_keys,
     check_resolution,
     describe,
@@ -48,6 +47,7 @@ from arcnav.maps._fields import (
     positive,
     read_text,
 )
+from arcnav.maps import raster
 from arcnav.maps.model import Map, Scenario
 from arcnav.maps.validate import scenario_from_dict, validate_scenario
 

@@ -23,7 +23,7 @@ from typing import Any
 import shapely
 
 from arcnav.errors import InputError
-from arcnav.maps._fields import describe, get_mapping, load_json, number, read_text
+from arcnav.fields import describe, get_mapping, load_json, number, read_text
 from arcnav.maps.arcnav_yaml import build_vector_map, parse_bounds, vector_resolution
 from arcnav.maps.model import Map
 from arcnav.maps.validate import scenario_from_dict

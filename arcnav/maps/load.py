@@ -21,7 +21,7 @@ from pathlib import Path
 import shapely
 
 from arcnav.errors import InputError
-from arcnav.maps._fields import check_resolution, describe, load_json, load_yaml, read_text
+from arcnav.fields import check_resolution, describe, load_json, load_yaml, read_text
 from arcnav.maps.arcnav_yaml import FORMAT, read_arcnav_map
 from arcnav.maps.geojson import read_geojson_map
 from arcnav.maps.model import Map

@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 
 from arcnav.errors import InputError
+from arcnav.fields import check_resolution, read_text
 from arcnav.goal_tolerance import ANY_HEADING_RAD, DEFAULT_TOL_XY_M
 from arcnav.maps import raster
-from arcnav.maps._fields import check_resolution, read_text
 from arcnav.maps.model import Map, Scenario
 from arcnav.se2 import wrap_angle
 

@@ -46,8 +46,8 @@ import shapely
 from numpy.typing import NDArray
 
 from arcnav.errors import InputError
+from arcnav.fields import describe, get_mapping, load_yaml, number, number_list, positive, read_text
 from arcnav.maps import raster
-from arcnav.maps._fields import describe, get_mapping, load_yaml, number, number_list, positive, read_text
 from arcnav.maps.model import Map
 
 __all__ = ["read_ros_map", "occupancy_values", "grid_map", "ROS_KEYS"]

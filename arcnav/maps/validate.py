@@ -14,8 +14,8 @@ import numpy as np
 import shapely
 
 from arcnav.errors import InputError
+from arcnav.fields import angle_rad, check_keys, describe, get_mapping, number_list, positive
 from arcnav.goal_tolerance import ANY_HEADING_RAD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, any_heading
-from arcnav.maps._fields import check_keys, describe, get_mapping, number_list, positive
 from arcnav.maps.model import Map, Scenario
 from arcnav.se2 import PoseLike, wrap_angle
 
@@ -86,7 +86,7 @@ def validate_scenario(map_: Map, start: PoseLike, goal: PoseLike, source: str | 
 
 def _pose_deg(value: Any, source: str, where: str) -> tuple[float, float, float]:
     x, y, t = number_list(value, 3, source, f"{where} [x_m, y_m, theta_deg]")
-    return (x, y, wrap_angle(math.radians(t)))
+    return (x, y, wrap_angle(angle_rad(t, source, f"{where} theta_deg", "deg")))
 
 
 def scenario_from_dict(doc: Any, source: str, where: str = "scenario", default_name: str = "") -> Scenario:

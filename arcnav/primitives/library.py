@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from arcnav import se2
 from arcnav.arrays import readonly
 from arcnav.errors import InputError
+from arcnav.fields import number as read_number
 from arcnav.frozen import PicklableFrozen
 from arcnav.primitives.control import DIRECTIONS, FORWARD, Direction
 from arcnav.textio import atomic_write_text, read_document
@@ -285,17 +286,7 @@ class PrimitiveLibrary(PicklableFrozen):
 # -- file IO --------------------------------------------------------------
 
 def _num(src: str, where: str, value: Any, kind: type = float, allow_none: bool = False) -> Any:
-    if value is None and allow_none:
-        return None
-    if kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(src, f"{where} must be an integer, got {value!r}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(src, f"{where} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise InputError(src, f"{where} must be finite, got {value!r}")
-    return float(value)
+    return read_number(value, src, where, kind=kind, allow_none=allow_none)   # the reader toolkit's check
 
 
 def _section(src: str, data: Mapping[str, Any], name: str, required: Mapping[str, type]) -> dict[str, Any]:

@@ -46,6 +46,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from arcnav.errors import InputError
+from arcnav.fields import mapping as read_mapping
+from arcnav.fields import number as read_number
 from arcnav.robot.joints import joint_names
 from arcnav.textio import read_document
 
@@ -249,28 +251,11 @@ class ServoMap:
 
 def _num(src: str, where: str, v: Any, kind: type = float, lo: float | None = None, hi: float | None = None,
          positive: bool = False) -> Any:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InputError(src, f"{where} must be a number, got {v!r}")
-    if kind is int:
-        if float(v) != int(v):
-            raise InputError(src, f"{where} must be an integer, got {v!r}")
-        v = int(v)
-    else:
-        v = float(v)
-    if positive and v <= 0:
-        raise InputError(src, f"{where} must be positive, got {v!r}")
-    if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise InputError(src, f"{where} must be in [{lo}, {hi}], got {v!r}")
-    return v
+    return read_number(v, src, where, kind=kind, lo=lo, hi=hi, positive=positive)   # the reader toolkit's check
 
 
 def _mapping(src: str, where: str, v: Any, allowed: set[str]) -> Mapping[str, Any]:
-    if not isinstance(v, Mapping):
-        raise InputError(src, f"{where} must be a mapping, got {type(v).__name__}")
-    unknown = sorted(str(k) for k in v if k not in allowed)
-    if unknown:
-        raise InputError(src, f"{where} has unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
-    return v
+    return read_mapping(v, src, where, allowed)
 
 
 def _servo(src: str, i: int, d: Any) -> tuple[Servo, Mapping[str, Any]]:

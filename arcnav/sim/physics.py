@@ -44,6 +44,8 @@ from types import MappingProxyType
 from typing import Any
 
 from arcnav.errors import InputError
+from arcnav.fields import mapping as read_mapping
+from arcnav.fields import number as read_number
 from arcnav.textio import read_text_file
 
 __all__ = ["FORMAT", "VERSION", "JOINT_KINDS", "Body", "JointGains", "ServoModel", "Electrical", "Thermal",
@@ -225,30 +227,12 @@ class PhysicsSpec:
 # -- validation -------------------------------------------------------------------------
 
 def _mapping(src: str, where: str, v: Any, allowed: set[str] | None = None, required: set[str] | None = None) -> Mapping[str, Any]:
-    if not isinstance(v, Mapping):
-        raise InputError(src, f"{where} must be a mapping, got {type(v).__name__}")
-    if allowed is not None:
-        unknown = sorted(str(k) for k in v if k not in allowed)
-        if unknown:
-            raise InputError(src, f"{where} has unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(allowed))})")
-    for k in sorted(required or ()):
-        if k not in v:
-            raise InputError(src, f"{where} is missing '{k}'")
-    return v
+    return read_mapping(v, src, where, allowed, required)   # the reader toolkit's check
 
 
 def _num(src: str, where: str, v: Any, lo: float | None = None, hi: float | None = None, positive: bool = False,
          integer: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InputError(src, f"{where} must be a finite number, got {v!r}")
-    x = float(v)
-    if integer and x != int(x):
-        raise InputError(src, f"{where} must be an integer, got {v!r}")
-    if positive and x <= 0:
-        raise InputError(src, f"{where} must be positive, got {v!r}")
-    if (lo is not None and x < lo) or (hi is not None and x > hi):
-        raise InputError(src, f"{where} must be in [{lo:g}, {hi:g}], got {v!r}")
-    return x
+    return float(read_number(v, src, where, kind=int if integer else float, lo=lo, hi=hi, positive=positive))
 
 
 def _vec(src: str, where: str, v: Any, n: int) -> tuple[float, ...]:

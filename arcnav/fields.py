@@ -1,16 +1,27 @@
-"""Checked reading of the small documents map files are made of.
+"""The reader toolkit: checked reading of the small documents every arcnav file format is made of.
 
-Every helper raises :class:`~arcnav.errors.InputError` naming the file and
-the field (``where``) so that a user can fix the file from the one-line
-message alone. Nothing here builds Python objects from YAML tags: YAML goes
-through :func:`yaml.safe_load` only.
+Map files (:mod:`arcnav.maps`), primitive libraries (:mod:`arcnav.primitives.library`), servo maps
+(:mod:`arcnav.robot.servomap`), physics files (:mod:`arcnav.sim.physics`), the robot section of a
+library (:mod:`arcnav.gm.robot`) and sweep specs read their fields through these helpers, so a
+field is checked, and a bad one described, the same way in every format.
+
+Every helper raises :class:`~arcnav.errors.InputError` naming the file and the field (``where``), so
+that a user can fix the file from the one-line message alone. Nothing here builds Python objects from
+YAML tags: YAML goes through :func:`yaml.safe_load` only.
+
+**One unit rule for angles:** degrees where a person types (flags, ``_deg`` fields of the documents a
+person writes: a map's scenario, a sweep spec), radians in the documents programs exchange (plans,
+run logs, serve requests, ``_rad`` fields). A value that looks like the other unit is warned about
+(:func:`angle_rad`): a "degrees" heading of 1.5708 is probably radians, a "radians" heading of 90 is
+surely degrees (refused where a program's input is checked strictly, ``arcnav serve``).
 """
 from __future__ import annotations
 
 import json
+import logging
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +30,12 @@ import yaml
 from arcnav.errors import InputError
 from arcnav.textio import read_text_file
 
+log = logging.getLogger(__name__)
+
 __all__ = [
+    "mapping",
+    "angle_rad",
+    "looks_like_other_unit",
     "read_text",
     "load_yaml",
     "load_json",
@@ -116,14 +132,73 @@ def check_keys(doc: Mapping[str, Any], allowed: Sequence[str], source: str, wher
         )
 
 
-def number(value: Any, source: str, where: str) -> float:
-    """A finite real number (ints and floats; not bools, not strings)."""
+def mapping(value: Any, source: str, where: str, allowed: Iterable[str] | None = None,
+            required: Iterable[str] | None = None) -> Mapping[str, Any]:
+    """``value`` as a mapping with string keys, only ``allowed`` keys (all of them when None) and every
+    ``required`` one, else InputError naming the first problem."""
+    d = get_mapping(value, source, where)
+    if allowed is not None:
+        ok = set(allowed)
+        unknown = sorted(str(k) for k in d if k not in ok)
+        if unknown:
+            raise InputError(source, f"{where} has unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(ok))})")
+    for k in sorted(required or ()):
+        if k not in d:
+            raise InputError(source, f"{where} is missing '{k}'")
+    return d
+
+
+def number(value: Any, source: str, where: str, *, kind: type = float, lo: float | None = None,
+           hi: float | None = None, positive: bool = False, allow_none: bool = False) -> Any:
+    """A finite real number (ints and floats; not bools, not strings), as ``kind`` (``float`` or ``int``:
+    a whole number), optionally ``> 0`` (``positive``) and in ``[lo, hi]``; ``None`` when ``allow_none``."""
+    if value is None and allow_none:
+        return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(source, f"{where} must be a number, got {describe(value)}")
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:
+        raise InputError(source, f"{where} is out of range, got a {len(str(value))}-digit number") from None
     if not math.isfinite(out):
         raise InputError(source, f"{where} must be finite, got {value!r}")
-    return out
+    if kind is int:
+        if out != int(out):
+            raise InputError(source, f"{where} must be an integer, got {value!r}")
+        res: Any = int(value)
+    else:
+        res = out
+    if positive and not out > 0:
+        raise InputError(source, f"{where} must be positive, got {value!r}")
+    if (lo is not None and out < lo) or (hi is not None and out > hi):
+        if lo is not None and hi is not None:
+            raise InputError(source, f"{where} must be in [{lo:g}, {hi:g}], got {value!r}")
+        raise InputError(source, f"{where} must be at {'least' if lo is not None else 'most'} "
+                                 f"{lo if lo is not None else hi:g}, got {value!r}")
+    return res
+
+
+#: Headings a person typing radians writes (multiples of pi/4), which are odd as degrees
+_RADIAN_LOOKING = tuple(k * math.pi / 4 for k in range(-8, 9) if k)
+
+
+def looks_like_other_unit(value: float, unit: str) -> bool:
+    """Whether an angle given in ``unit`` (``"deg"`` or ``"rad"``) looks like the other unit: radians beyond a
+    full turn (surely degrees), or degrees within 0.001 of a non-zero multiple of pi/4 (1.5708, 3.1416: radians)."""
+    if unit == "rad":
+        return abs(value) > 2.0 * math.pi + 1e-9
+    return any(abs(value - r) < 1e-3 for r in _RADIAN_LOOKING)
+
+
+def angle_rad(value: Any, source: str, where: str, unit: str) -> float:
+    """An angle in ``unit`` (``"deg"``: a person's, ``"rad"``: a program's) as radians, with a warning (logged,
+    naming the file and field) when it looks like the other unit (:func:`looks_like_other_unit`)."""
+    v = number(value, source, where)
+    if looks_like_other_unit(v, unit):
+        other = "degrees" if unit == "rad" else "radians"
+        log.warning("%s: %s %g looks like %s (the field is in %s)", source, where, v, other,
+                    "radians" if unit == "rad" else "degrees")
+    return v if unit == "rad" else math.radians(v)
 
 
 def positive(value: Any, source: str, where: str) -> float:
