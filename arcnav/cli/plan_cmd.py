@@ -50,7 +50,7 @@ def robot_line(ctx: Any) -> str:
     lib = ctx.lib
     _, half_w = bulk_half_extents(lib, widen=True)
     turn = max((abs(p.dtheta_rad) for p in ctx.successors.primitives), default=0.0)
-    return (f"robot {lib.robot.get('name', '?')}: body {lib.body_length_m:.2f} x {lib.body_width_m:.2f} m "
+    return (f"robot {lib.robot_name or '?'}: body {lib.body_length_m:.2f} x {lib.body_width_m:.2f} m "
             f"({2 * half_w:.2f} m across the legs); library {ctx.library_name}: at most {math.degrees(turn):.1f} deg per "
             f"cycle, turning radius {ctx.successors.r_min_m:.2f} m at the largest |A3|")
 

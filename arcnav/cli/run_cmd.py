@@ -266,8 +266,9 @@ def _run(map_path: str, start: str | None, goal: str | None, goal_tol: str | Non
             from arcnav.viz.physics_rerun import log_physics_body  # noqa: PLC0415
 
             frames = bot.recorder.frames()
-            extra = lambda rec: log_physics_body(rec, frames, float(lib.robot["segment_length_m"]),  # noqa: E731
-                                                 float(lib.robot["segment_width_m"]))
+            model = lib.robot_model
+            extra = lambda rec: log_physics_body(rec, frames, float(model.segment_length_m),  # noqa: E731
+                                                 float(model.segment_width_m))
         with atomic_output(rrd, f"--rrd {rrd}") as tmp:
             log_run_recording(tmp, m, lib, result, true_map=true_map if true_map is not m else None,
                               contact_radius_m=opts.contact_radius_m, extra=extra)

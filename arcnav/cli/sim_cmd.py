@@ -56,7 +56,7 @@ def _robot_and_physics(robot: str | None, physics: Path | None, library: Path | 
             raise InputError("--library", f"robot {name!r} has no shipped library: give --library FILE (a GM library of it)")
         lib_path = default_library_path(name, calibrated=False)
     lib = load_library(lib_path)
-    lib_robot = str(lib.robot.get("name", ""))
+    lib_robot = lib.robot_name
     if robot is not None and not robot_is_file and robot != lib_robot:
         raise InputError(lib_path, f"is a library of robot {lib_robot!r}, not {robot!r}")
     phys_path = Path(physics) if physics is not None else physics_path_for(lib_robot)

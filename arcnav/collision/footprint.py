@@ -235,13 +235,13 @@ def resolve_body_model(lib: PrimitiveLibrary, body_model: str | None = None) -> 
     if usable:
         assert gm is not None
         try:
-            gm.robot_from_dict(lib.robot)
+            lib.robot_model   # noqa: B018  (parsed once by the library; raises without a GM morphology)
             gm.gait_from_dict(lib.gait)
         except Exception as exc:  # the robot has no (valid) GM morphology: fall back
-            log.debug("library robot %r has no GM morphology (%s): bulk body model", lib.robot.get("name"), exc)
+            log.debug("library robot %r has no GM morphology (%s): bulk body model", lib.robot_name, exc)
             usable = False
     if model == "gm" and not usable:
-        raise ValueError(f"robot {lib.robot.get('name')!r} has no GM morphology (or arcnav.gm.body_shape is missing)")
+        raise ValueError(f"robot {lib.robot_name!r} has no GM morphology (or arcnav.gm.body_shape is missing)")
     return "gm" if usable else "bulk"
 
 
@@ -257,7 +257,7 @@ def gm_body_parts(lib: PrimitiveLibrary, prim: Primitive,
     gm = _gm_module()
     if gm is None:
         raise ValueError("arcnav.gm is not available")
-    robot = gm.robot_from_dict(lib.robot)
+    robot = lib.robot_model
     gait = gm.gait_from_dict(lib.gait)
     rects, legs = gm.body_shape(robot, gait, prim.a3_deg, prim.k1, prim.direction, phases_rad).parts()
     radius = float(lib.robot.get("foot_radius_m", _DEFAULT_FOOT_RADIUS_M))

@@ -597,7 +597,7 @@ class _Expander:
         """Every terrain is one of the physics file of the library's robot (the mujoco plant's)."""
         from arcnav.sim.physics import load_physics, physics_path_for  # noqa: PLC0415
 
-        phys = load_physics(physics_path_for(str(lib.robot.get("name", ""))))
+        phys = load_physics(physics_path_for(lib.robot_name))
         for t in terrains:
             try:
                 phys.terrain(t, friction)

@@ -18,10 +18,12 @@ file.
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,10 @@ __all__ = [
     "TurningProfile",
     "Gait",
     "ROBOTS",
+    "ROBOTS_DIR",
+    "RobotFile",
+    "read_robot_file",
+    "shipped_robot_files",
     "DEFAULT_ROBOT",
     "get_robot",
     "default_gait",
@@ -379,29 +385,73 @@ class Gait:
 
 
 # -- the shipped robots -----------------------------------------------------------
-# Geometry: the seed gives N = 5 and the total lengths (robophysical model about
-# 1.2 m, Major Tom 1.8 m); widths, hip width and leg length are assumed
-# (hip width 0.5 Ls, leg length 0.6 Ls as in ../shared/docs/gm-model.md's
-# prototype). Markers: at the centres of the head and the last segment.
-# Loads (the `static` model only): 25 % of the mass in the legs and a foot stiffness of
-# kp / l^2 = 40 N m/rad / (0.144 m)^2 = 1929 N/m, a leg held up by a position-servoed
-# stepping joint (the MuJoCo study of ../shared/docs/mujoco-plant.md: 25 % legs, 40 N m/rad);
-# Major Tom: the same relative sink W / (k l), k = 1929 * 5 / 1.5 = 6430 N/m, so that its
-# library stays the robophysical one scaled by 1.5. All assumed (docs/gm-analysis.md).
-ROBOTS: Mapping[str, Robot] = {
-    "robophysical": Robot(
-        name="robophysical", n_segments=5, segment_length_m=0.24, segment_width_m=0.10,
-        hip_width_m=0.12, leg_length_m=0.144, mass_kg=2.0, leg_mass_fraction=0.25, foot_stiffness_n_per_m=1929.0,
-        description="5-segment robophysical model of the seed paper (about 1.2 m, 2 kg); widths, legs, leg mass and "
-                    "foot stiffness assumed",
-    ),
-    "major_tom": Robot(
-        name="major_tom", n_segments=5, segment_length_m=0.36, segment_width_m=0.15,
-        hip_width_m=0.18, leg_length_m=0.216, mass_kg=10.0, leg_mass_fraction=0.25, foot_stiffness_n_per_m=6430.0,
-        description="Ground Control Robotics' Major Tom (5 links, 1.8 m, 10 kg); widths, legs, leg mass and foot "
-                    "stiffness assumed",
-    ),
-}
+# Each shipped robot is a robot file, robots/<name>.robot.yaml (format arcnav.robot v1, docs/robot.md),
+# beside its physics file (robots/<name>.physics.yaml) and servo map: its morphology, the gait period,
+# and where every assumed value comes from. Nothing of a robot's description is written in Python.
+
+#: The folder of the shipped robot, physics and servo-map files.
+ROBOTS_DIR = Path(__file__).resolve().parents[2] / "robots"
+ROBOT_FORMAT = "arcnav.robot"
+ROBOT_VERSION = 1
+_ROBOT_FILE_KEYS = ("format", "version", "robot", "default_gait", "physics", "servo_map", "sources")
+
+
+@dataclass(frozen=True)
+class RobotFile:
+    """A robot file (``arcnav.robot`` v1): the robot, what it lays over the default gait, its other files."""
+
+    robot: Robot
+    default_gait: Mapping[str, Any]
+    physics_path: Path | None
+    servo_map_path: Path | None
+    source: Path
+
+
+def read_robot_file(path: str | Path) -> RobotFile:
+    """Read an ``arcnav.robot`` v1 file (an :class:`InputError` naming the file and the field otherwise).
+
+    ``physics`` and ``servo_map`` name files relative to this one; ``default_gait`` holds gait fields
+    (``period_s``) laid over :func:`default_gait`'s derived ones.
+    """
+    p = Path(path)
+    src = str(p)
+    data = _read_mapping(p)
+    fmt, ver = data.get("format"), data.get("version")
+    if fmt != ROBOT_FORMAT or ver != ROBOT_VERSION:
+        raise InputError(src, f"not an {ROBOT_FORMAT} v{ROBOT_VERSION} file (format {fmt!r}, version {ver!r})")
+    unknown = sorted(str(k) for k in data if k not in _ROBOT_FILE_KEYS)
+    if unknown:
+        raise InputError(src, f"unknown key(s) {', '.join(unknown)} (allowed: {', '.join(_ROBOT_FILE_KEYS)})")
+    if "robot" not in data:
+        raise InputError(src, "is missing 'robot' (the morphology)")
+    robot = robot_from_dict(data["robot"], source=src)
+    dg = data.get("default_gait") or {}
+    if not isinstance(dg, Mapping) or any(k != "period_s" for k in dg):
+        raise InputError(src, f"'default_gait' may set period_s only, got {dg!r}")
+    if "period_s" in dg:
+        read_number(dg["period_s"], src, "'default_gait.period_s'", positive=True)
+
+    def rel(key: str) -> Path | None:
+        v = data.get(key)
+        if v is None:
+            return None
+        if not isinstance(v, str) or not v:
+            raise InputError(src, f"'{key}' must be a file name, got {v!r}")
+        return p.parent / v
+
+    return RobotFile(robot, MappingProxyType(dict(dg)), rel("physics"), rel("servo_map"), p)
+
+
+@functools.lru_cache(maxsize=4)
+def shipped_robot_files(folder: Path = ROBOTS_DIR) -> Mapping[str, RobotFile]:
+    """The robot files in ``folder`` (``*.robot.yaml``) by robot name (read once: they are shipped data)."""
+    out: dict[str, RobotFile] = {}
+    for f in sorted(folder.glob("*.robot.yaml")):
+        rf = read_robot_file(f)
+        out[rf.robot.name] = rf
+    return MappingProxyType(out)
+
+
 DEFAULT_ROBOT = "robophysical"
 
 # The library's gait, derived by `arcnav gm analyze` (docs/gm-analysis.md; the
@@ -414,10 +464,6 @@ DEFAULT_ROBOT = "robophysical"
 #   strictly increasing under equal and static loads (gm.robust.robust_profile_search; docs sec. 4);
 # * cycle start phases: the straight cycle has no lateral offset under the static loads
 #   (gm.calibrate.straight_start_phase, 384 steps).
-_DEFAULT_GAITS: Mapping[str, Mapping[str, Any]] = {
-    "robophysical": {"period_s": 4.0},
-    "major_tom": {"period_s": 4.0},
-}
 PROFILE_BETA_DEG = 20.0
 
 
@@ -479,7 +525,8 @@ def default_gait(robot: Robot | str) -> Gait:
     a robot file without a gait).
     """
     name = robot if isinstance(robot, str) else robot.name
-    extra = dict(_DEFAULT_GAITS.get(name, {}))
+    rf = shipped_robot_files().get(name)
+    extra = dict(rf.default_gait) if rf is not None else {}
     return Gait(turning_profile=DEFAULT_TURNING_PROFILE, body_leg_phase_rad=DEFAULT_BODY_LEG_PHASE_RAD,
                 start_phase_rad=DEFAULT_START_PHASE_RAD, backward_start_phase_rad=DEFAULT_BACKWARD_START_PHASE_RAD,
                 normal_load=DEFAULT_NORMAL_LOAD,
@@ -680,3 +727,7 @@ def load_gait_file(path: str | Path) -> Gait:
     """Read a YAML/JSON gait file: ``{gait: {...}}`` or the gait fields alone."""
     data = _read_mapping(path)
     return gait_from_dict(data.get("gait", data), source=str(path))
+
+
+#: The shipped robots by name (from their robot files, read when this module is imported).
+ROBOTS: Mapping[str, Robot] = MappingProxyType({n: f.robot for n, f in shipped_robot_files().items()})

@@ -14,6 +14,7 @@ import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -220,6 +221,38 @@ class PrimitiveLibrary(PicklableFrozen):
 
     def __iter__(self):
         return iter(self.primitives)
+
+    @property
+    def robot_name(self) -> str:
+        """The robot's name (``robot.name``; empty when the file has none)."""
+        return str(self.robot.get("name", ""))
+
+    @cached_property
+    def _robot_model(self) -> Any:
+        from arcnav.gm.robot import robot_from_dict  # noqa: PLC0415  (gm imports the library: not at module level)
+
+        try:
+            return robot_from_dict(self.robot, source=f"library robot {self.robot_name!r}")
+        except InputError as exc:
+            return exc
+
+    @property
+    def robot_model(self) -> Any:
+        """The robot as a typed :class:`arcnav.gm.robot.Robot` (its GM morphology), parsed once.
+
+        Raises the :class:`~arcnav.errors.InputError` of the robot section when it has no GM
+        morphology (a bulk-only robot: name, segments and the bulk rectangle); :attr:`has_morphology`
+        says which.
+        """
+        m = self._robot_model
+        if isinstance(m, InputError):
+            raise m
+        return m
+
+    @property
+    def has_morphology(self) -> bool:
+        """Whether the robot section is a whole GM morphology (:attr:`robot_model` exists)."""
+        return not isinstance(self._robot_model, InputError)
 
     @property
     def body_length_m(self) -> float:

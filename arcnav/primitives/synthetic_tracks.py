@@ -115,7 +115,7 @@ def marker_model_for(library: PrimitiveLibrary, prefer_gm: bool = True) -> Marke
             from arcnav import gm  # noqa: PLC0415
 
             body_shape = gm.body_shape
-            robot = gm.robot_from_dict(dict(library.robot))
+            robot = library.robot_model
             gait = gm.gait_from_dict(dict(library.gait))
             return _GMMarkers(body_shape, robot, gait)
         except (ImportError, AttributeError, KeyError, TypeError, ValueError):
@@ -324,7 +324,7 @@ def synthetic_trials(
     T = library.period_s if period_s is None else float(period_s)
     mk = markers if markers is not None else RigidMarkers.for_length(library.body_length_m, spread.wobble_m,
                                                                       tail_phase_rad=math.pi + 0.6)
-    label = f"synthetic:{library.robot.get('name', 'library')}"
+    label = f"synthetic:{library.robot_name or 'library'}"
     out: list[Trial] = []
     for a in a3_deg:
         base = primitive_at(library, float(a), k1, direction)

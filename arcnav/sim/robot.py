@@ -23,7 +23,6 @@ import numpy as np
 
 from arcnav.errors import InputError
 from arcnav.execution.robot_interface import CycleCommand, Observation
-from arcnav.gm.robot import robot_from_dict
 from arcnav.maps.model import Map
 from arcnav.primitives.library import PrimitiveLibrary
 from arcnav.robot.hardware import DynamixelRobot
@@ -96,7 +95,7 @@ def build_plant(library: PrimitiveLibrary, physics: PhysicsSpec, *, world: Map |
 
     ``extent`` ``(xmin, ymin, xmax, ymax)`` sizes the height field when there is no world (default +-6 m).
     """
-    robot = robot_from_dict(library.robot, source=str(library.source if hasattr(library, "source") else "library"))
+    robot = library.robot_model   # the library's typed robot (an InputError without a GM morphology)
     if physics.robot != robot.name:
         raise InputError(physics.source, f"is for robot {physics.robot!r}, the library's robot is {robot.name!r}")
     wiring = wiring if wiring is not None else load_servo_map(physics.servo_map_path)
@@ -157,7 +156,7 @@ def open_mujoco_robot(library: PrimitiveLibrary, *, physics: str | Path | Physic
     **robot_kwargs
         ``read_every``, ``blend_fraction`` for ``DynamixelRobot``.
     """
-    robot_name = str(library.robot.get("name", ""))
+    robot_name = library.robot_name
     spec = resolve_physics(physics, robot_name)
     rng = np.random.default_rng(int(seed))
     ter_rng, trk_rng = rng.spawn(2)

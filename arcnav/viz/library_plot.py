@@ -48,7 +48,7 @@ def plot_library(lib: PrimitiveLibrary, out: str | Path, title: str = "") -> Pat
         ax.axvline(0, color="k", lw=0.5)
     axes[0, 0].legend(fontsize=7)
     prov = lib.provenance
-    fig.suptitle(f"{title or lib.robot.get('name', '')}  [{prov.get('source')}, "
+    fig.suptitle(f"{title or lib.robot_name}  [{prov.get('source')}, "
                  f"{lib.gait.get('turning_formula', lib.gait.get('turning_profile'))}, {lib.gait.get('leg_template')}]",
                  fontsize=9)
     fig.tight_layout()

@@ -47,7 +47,7 @@ def physical_fit(sim: PrimitiveLibrary, measurements: Sequence[Measurement], pla
     from arcnav.primitives.build import build_library  # noqa: PLC0415
 
     try:
-        robot = gm.robot_from_dict(dict(sim.robot))
+        robot = sim.robot_model
         gait0 = gm.gait_from_dict(dict(sim.gait))
     except (InputError, KeyError, TypeError, ValueError) as exc:
         raise InputError("library", f"the physical fit needs a GM-simulated library (robot and gait sections): {exc}") from None
