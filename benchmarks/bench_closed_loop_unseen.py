@@ -66,6 +66,8 @@ from bench_unseen import (  # noqa: E402
 from evalspec import load_line, load_template, sweep, write_spec  # noqa: E402
 from unseen_maps import MapEntry, MapFileError, load_manifest, materialise  # noqa: E402
 
+from arcnav.eval.table import write_result_rows
+
 SPEC_NAME = "closed-loop-unseen"
 STEM = "closed_loop_unseen"
 GOAL_PCT = 98.0
@@ -419,11 +421,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{len(labelled)} runs ({how}){', finished ' + span[0] + ' .. ' + span[-1] if span else ''}; table {table}; "
           f"total {time.perf_counter() - t0:.0f} s")
     if a.json:
-        a.json.write_text(json.dumps({"args": {k: str(v) for k, v in vars(a).items()}, "spec": doc,
-                                      "libraries": {k: str(v) for k, v in lib_files.items()},
-                                      "queries": [asdict(q) for q in queries], "load_start": load0, "load_end": load1,
-                                      "wall_s": time.perf_counter() - t0, "summaries": summ, "runs": labelled},
-                                     indent=1, default=str) + "\n")
+        write_result_rows(a.json, labelled, args={k: str(v) for k, v in vars(a).items()}, spec=doc,
+                          libraries={k: str(v) for k, v in lib_files.items()}, queries=[asdict(q) for q in queries],
+                          load_start=load0, load_end=load1, wall_s=time.perf_counter() - t0, summaries=summ)
     return 0
 
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import math
 import os
 import statistics
@@ -40,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from arcnav.eval.pool import process_map
+from arcnav.eval.table import write_result_rows
 from arcnav.goal_tolerance import ANY_HEADING_RAD  # door queries: any heading, asked for (the figures of docs/planner.md)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     rows = [r for rs in process_map(_one_map, jobs, max(1, args.workers)) for r in rs]
     wall = time.perf_counter() - t0
-    (args.out / "results.json").write_text(json.dumps(rows, indent=1) + "\n")
+    write_result_rows(args.out / "results.json", rows, "--out")
     lines, fig = _table(rows, planners)
     print(f"indoor benchmark: {args.floors} floors x {args.queries} door-crossing queries, shipped maps, warehouse; "
           f"{args.time_limit:g} s limit; {len(planners)} planners; {wall:.0f} s wall on {args.workers} workers")

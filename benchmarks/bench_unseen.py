@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import re
@@ -51,7 +50,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from unseen_maps import MapEntry, MapFileError, fetch_help, load_manifest, materialise  # noqa: E402
+from unseen_maps import MapEntry, MapFileError, fetch_help, load_manifest, materialise
+
+from arcnav.eval.table import write_result_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 MANIFEST = ROOT / "benchmarks" / "unseen_maps.yaml"
@@ -474,10 +475,9 @@ def main(argv: list[str] | None = None) -> int:
               f"median clearance {s['clearance_roomy_median_m']:.3f} m where the corridor leaves {ROOMY_M:g} m "
               f"(>= {ROOMY_M:g}): {'met' if s['clearance_roomy_median_m'] >= ROOMY_M else 'NOT met'}")
     if args.json:
-        args.json.write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()}, "options": opts_kw,
-                                         "libraries": {k: str(v) for k, v in lib_files.items()}, "maps": infos,
-                                         "load_start": load0, "load_end": load1, "wall_s": wall,
-                                         "summaries": summaries, "runs": rows}, indent=1, default=str) + "\n")
+        write_result_rows(args.json, rows, args={k: str(v) for k, v in vars(args).items()}, options=opts_kw,
+                          libraries={k: str(v) for k, v in lib_files.items()}, maps=infos, load_start=load0,
+                          load_end=load1, wall_s=wall, summaries=summaries)
     return 0
 
 

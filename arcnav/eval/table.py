@@ -37,7 +37,8 @@ from arcnav.textio import LineLog, atomic_output, check_writable
 
 log = logging.getLogger(__name__)
 
-__all__ = ["COLUMNS", "TIMING_COLUMNS", "TABLE_FORMAT", "TABLE_VERSION", "ResultTable", "read_rows", "outcome",
+__all__ = ["write_result_rows", "BENCH_FORMAT",
+           "COLUMNS", "TIMING_COLUMNS", "TABLE_FORMAT", "TABLE_VERSION", "ResultTable", "read_rows", "outcome",
            "log_path_for", "log_file"]
 
 TABLE_FORMAT = "arcnav.eval"
@@ -285,3 +286,56 @@ def _journal_rows(path: Path) -> Iterator[dict[str, Any]]:
             r = json.loads(line)
             if isinstance(r, dict):
                 yield r
+
+
+# -- benchmark results -------------------------------------------------------------------
+
+BENCH_FORMAT = "arcnav.bench"
+BENCH_VERSION = 1
+
+
+def _deep_clean(v: Any) -> Any:
+    """:func:`_clean` through dicts, lists, tuples and numpy arrays."""
+    if isinstance(v, Mapping):
+        return {str(k): _deep_clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_deep_clean(x) for x in v]
+    if hasattr(v, "tolist") and not hasattr(v, "is_integer"):   # a numpy array (not a numpy float)
+        return _deep_clean(v.tolist())
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    return _clean(v)
+
+
+def write_result_rows(path: str | os.PathLike[str], rows: Iterable[Mapping[str, Any]], what: str = "--json",
+                      **meta: Any) -> None:
+    """Write a benchmark's result rows, the one writer of the benchmarks' tables (atomically: a reader sees the
+    old file or the new one).
+
+    ``*.parquet``: one row per result (the columns are the union of the rows' keys; nested values as JSON text;
+    ``meta`` in the schema's metadata under ``arcnav.bench``). Anything else: one JSON document
+    ``{"format": "arcnav.bench", "version": 1, ...meta, "runs": [rows]}``. Non-finite numbers are written as null.
+    ``what`` names the output in errors (the flag).
+    """
+    out = Path(path)
+    data = [{str(k): _deep_clean(v) for k, v in r.items()} for r in rows]
+    meta_c = {str(k): _deep_clean(v) for k, v in meta.items()}
+    if out.suffix.lower() == ".parquet":
+        import pyarrow as pa  # noqa: PLC0415
+        import pyarrow.parquet as pq  # noqa: PLC0415
+
+        cols: dict[str, None] = {}
+        for r in data:
+            cols.update(dict.fromkeys(r))
+        flat = [{c: (json.dumps(r.get(c), default=str) if isinstance(r.get(c), (dict, list)) else r.get(c))
+                 for c in cols} for r in data]
+        table = pa.Table.from_pylist(flat) if flat else pa.table({})
+        doc = {"format": BENCH_FORMAT, "version": BENCH_VERSION, **meta_c}
+        table = table.replace_schema_metadata({b"arcnav.bench": json.dumps(doc, default=str).encode()})
+        with atomic_output(out, f"{what} {out}") as tmp:
+            pq.write_table(table, str(tmp))
+        return
+    from arcnav.textio import atomic_write_text  # noqa: PLC0415
+
+    doc = {"format": BENCH_FORMAT, "version": BENCH_VERSION, **meta_c, "runs": data}
+    atomic_write_text(out, json.dumps(doc, indent=1, default=str, allow_nan=False) + "\n", f"{what} {out}")
