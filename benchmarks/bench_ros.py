@@ -4,8 +4,9 @@ Usage (from the repository root, the '.[ros]' extra installed)::
 
     python benchmarks/bench_ros.py [--goals 10] [--time-scale 200] [--runs 3]
 
-1. **Planner.** The warehouse map (``../shared/maps-real/warehouse.yaml``) is published as
-   map_server publishes it; ``--goals`` goals (aisle to aisle) are sent one at a time on
+1. **Planner.** The warehouse map (``../shared/maps-real/warehouse.yaml``) is published as an
+   OccupancyGrid (``arcnav.ros.convert.grid_from_map``, what ``arcnav ros map`` publishes) through the
+   package's planner client (``arcnav.ros.client.PlannerClient``); ``--goals`` goals (aisle to aisle) are sent one at a time on
    ``goal_pose``. Per goal: the latency from publishing the goal to receiving the
    ``nav_msgs/Path`` (parse, plan, verify, markers, JSON, transport), and the time
    ``plan_query`` takes for the same query on the same prepared context in this process (the
