@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from shapely.geometry import Polygon
 
 from arcnav.errors import InputError, NoSolutionError
 from arcnav.maps.model import Map, Scenario
@@ -153,7 +154,7 @@ def run_benchmark(map_paths: Sequence[str], planners: Sequence[str], lib: Primit
                       seed=int(seed), selection=f".scen queries with 8-connected optimal length in [{min_length_m:g}, {max_length_m:g}] m "
                                 f"at {resolution_m:g} m/cell where the robot fits at the start, {n_queries} per map "
                                 "spread evenly by length")
-    fp_cache: dict = {}
+    fp_cache: dict[tuple[int, str, float], Polygon] = {}
     for path in map_paths:
         is_movingai = str(path).endswith(".map")
         m: Map = load_map(path, resolution_m=resolution_m if is_movingai else None)

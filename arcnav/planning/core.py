@@ -25,10 +25,9 @@ import hashlib
 import logging
 import math
 import time
-from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +36,9 @@ from arcnav.errors import CoreBuildError, NoSolutionError
 from arcnav.planning.heuristics import Heuristic
 from arcnav.planning.problem import PlanningContext, Query
 from arcnav.primitives.control import Control
+
+if TYPE_CHECKING:  # annotations only: lattice imports this module
+    from arcnav.planning.lattice import CurvePathFn, GoalFlood, Lattice, SearchLimits, SearchResult
 
 log = logging.getLogger(__name__)
 
@@ -121,9 +123,9 @@ def corridor_spec(h: Heuristic) -> dict[str, Any]:
             "hi_v": float(hi_v), "slack_m": float(h.slack_m), "inv_step": float(h.inv_step)}
 
 
-def lattice_search_compiled(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Any,
-                            limits: Any, *, curve_path: Callable | None = None, record_tree: bool = False,
-                            goal_flood: Any = None) -> Any:
+def lattice_search_compiled(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
+                            limits: SearchLimits, *, curve_path: CurvePathFn | None = None, record_tree: bool = False,
+                            goal_flood: GoalFlood | None = None) -> SearchResult:
     """:func:`~arcnav.planning.lattice.lattice_search`, compiled (module doc): the same arguments, result and errors."""
     from arcnav.planning import lattice as L  # noqa: PLC0415  (lattice imports this module)
 
@@ -164,7 +166,7 @@ def lattice_search_compiled(ctx: PlanningContext, q: Query, heuristic: tuple[Heu
     search = core.LatticeCore(spec)
     controls_of = [succ.control(i) for i in range(len(succ))]
 
-    def done(n: int, tail: list[Control]) -> Any:
+    def done(n: int, tail: list[Control]) -> SearchResult:
         tr = None
         if record_tree:
             t = np.asarray(search.tree())

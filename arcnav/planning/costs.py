@@ -90,16 +90,18 @@ class CostModel:
 
     def base(self, backward: Any) -> NDArray[np.float64]:
         """1 per forward cycle, ``backward_cost`` per backward one; ``backward (...)`` bool."""
-        return np.where(backward, self.backward_cost, 1.0)
+        out: NDArray[np.float64] = np.where(backward, self.backward_cost, 1.0)
+        return out
 
     def turn(self, a3_deg: Any) -> NDArray[np.float64]:
         """The turning term ``turn_cost x |A3| / max|A3|`` (|A3| clipped to max|A3|)."""
-        return self.turn_cost * np.minimum(np.abs(a3_deg), self.a3_max_deg) / self.a3_max_deg
+        out: NDArray[np.float64] = self.turn_cost * np.minimum(np.abs(a3_deg), self.a3_max_deg) / self.a3_max_deg
+        return out
 
     def arc_excess(self, chord_m: Any, direction: Direction) -> NDArray[np.float64]:
         """The arc-excess term (module doc) of cycles of ``direction`` with chords ``chord_m (...)``."""
         ref = self.straight_chord_m.get(direction)
-        c = np.asarray(chord_m, dtype=float)
+        c: NDArray[np.float64] = np.asarray(chord_m, dtype=float)
         if not ref or self.arc_excess_cost <= 0:
             return 0.0 * c
         return self.arc_excess_cost * np.maximum(0.0, c / ref - 1.0)
@@ -107,7 +109,8 @@ class CostModel:
     def chord_m(self, a3_deg: Any, direction: Direction) -> NDArray[np.float64]:
         """Chord (m) of cycles of a continuous ``a3_deg (...)`` (the chord table, linear)."""
         a, c = self.chord_tables[direction]
-        return np.interp(np.asarray(a3_deg, dtype=float), a, c)
+        out: NDArray[np.float64] = np.interp(np.asarray(a3_deg, dtype=float), a, c)
+        return out
 
     def cycle(self, a3_deg: Any, direction: Direction, chord_m: Any = None) -> NDArray[np.float64]:
         """Per-cycle costs of cycles of one direction at ``a3_deg (...)`` (chords from the table unless given)."""
@@ -117,8 +120,9 @@ class CostModel:
 
     def junction(self, a3_prev: Any, backward_prev: Any, a3_next: Any, backward_next: Any) -> NDArray[np.float64]:
         """Junction costs between cycles (broadcasting): steering change plus direction switch."""
-        return self.steer_per_deg * np.abs(np.asarray(a3_next) - np.asarray(a3_prev)) + \
+        out: NDArray[np.float64] = self.steer_per_deg * np.abs(np.asarray(a3_next) - np.asarray(a3_prev)) + \
             self.direction_change_cost * (np.asarray(backward_prev) != np.asarray(backward_next))
+        return out
 
     def terms(self, controls: Sequence[Control]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Per-cycle terms ``(N,)`` and per-junction terms ``(N - 1,)`` of ``controls``."""

@@ -86,7 +86,7 @@ def corridor_bottleneck(ctx: PlanningContext, q: Query, dist: np.ndarray | None 
     above, _ = ndimage.label(hi <= C, structure=eight)
 
     def side(r0: int, c0: int) -> np.ndarray:
-        m = above == above[r0, c0] if above[r0, c0] > 0 else np.zeros_like(band)
+        m: np.ndarray = above == above[r0, c0] if above[r0, c0] > 0 else np.zeros_like(band)
         m[r0, c0] = True
         return m
 

@@ -286,7 +286,8 @@ class Heuristic:
         q = self._corners[r * self._corner_w + c]
         top = q[..., 0] + fc * q[..., 1]
         bottom = q[..., 2] + fc * q[..., 3]
-        return top + fr * (bottom - top)
+        d: NDArray[np.float64] = top + fr * (bottom - top)
+        return d
 
     def __call__(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         p = np.asarray(poses, dtype=float).reshape(-1, 3)

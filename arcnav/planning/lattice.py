@@ -56,6 +56,11 @@ from arcnav.se2 import PoseLike
 
 log = logging.getLogger(__name__)
 
+# the Reeds-Shepp/Dubins connection (:class:`~arcnav.planning.ompl_adapter.CurvePath`):
+# ``(pose, goal, keep) -> (reference poses, directions)``, ``(None, None)`` when there is none or ``keep`` says no
+CurvePathFn = Callable[[PoseLike, PoseLike, Callable[[NDArray[np.float64]], bool]],
+                       tuple[NDArray[np.float64] | None, NDArray[np.int64] | None]]
+
 __all__ = ["Lattice", "SearchLimits", "SearchResult", "ExpansionBudget", "lattice_search", "lattice_search_python",
            "build_heuristic", "GoalFlood", "GoalPocket", "check_limits", "clearance_weights"]
 
@@ -130,7 +135,8 @@ class _ClosedSet:
         return (iy * self.width + ix) * self.bins + ib
 
 
-def build_heuristic(ctx: PlanningContext, q: Query, curve_distance: Callable | None) -> tuple[Heuristic, np.ndarray]:
+def build_heuristic(ctx: PlanningContext, q: Query,
+                    curve_distance: Callable[[PoseLike, PoseLike], float] | None) -> tuple[Heuristic, np.ndarray]:
     """The query's heuristic and its 2-D distance map (raises NoSolutionError when unreachable)."""
     grid = ctx.corridor
     d2 = grid.distance_from(q.goal[:2], q.start[:2])
@@ -175,12 +181,13 @@ def _disp(tables: list[FineTable], a3: float, direction: Direction) -> np.ndarra
     for t in tables:
         if t.direction == direction:
             i = int(np.argmin(np.abs(t.a3_deg - a3)))
-            return t.disp[i]
+            d: np.ndarray = t.disp[i]
+            return d
     raise KeyError(direction)
 
 
 def _curve_connect(ctx: PlanningContext, pose: np.ndarray, q: Query, tables: list[FineTable],
-                   curve_path: Callable | None) -> list[Control] | None:
+                   curve_path: CurvePathFn | None) -> list[Control] | None:
     """Track the Reeds-Shepp/Dubins connection to the goal with whole cycles (checked as it goes)."""
     if curve_path is None:
         return None
@@ -242,7 +249,7 @@ def exhausted_reason(expansions: int, lattice: Lattice) -> str:
 
 
 def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
-                   limits: SearchLimits, *, curve_path: Callable | None = None, record_tree: bool = False,
+                   limits: SearchLimits, *, curve_path: CurvePathFn | None = None, record_tree: bool = False,
                    goal_flood: GoalFlood | None = None) -> SearchResult:
     """Weighted A* over gait cycles from ``q.start`` to the goal region (its aimed part, :mod:`.goal`).
 
@@ -271,7 +278,7 @@ def lattice_search(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, n
 
 
 def lattice_search_python(ctx: PlanningContext, q: Query, heuristic: tuple[Heuristic, np.ndarray], lattice: Lattice,
-                          limits: SearchLimits, *, curve_path: Callable | None = None, record_tree: bool = False,
+                          limits: SearchLimits, *, curve_path: CurvePathFn | None = None, record_tree: bool = False,
                           goal_flood: GoalFlood | None = None) -> SearchResult:
     """:func:`lattice_search` in Python: the reference of the compiled core (the same decisions in the same order)."""
     opts = ctx.opts
@@ -467,7 +474,7 @@ class GoalFlood:
                           for t in headings])
         seeds[:, 2] = se2.wrap_angle(seeds[:, 2])
         self._seen: set[int] = set()
-        self._frontier: list[NDArray] = []
+        self._frontier: list[NDArray[np.float64]] = []
         self._flood: Any = None   # the compiled flood (csrc/core.cpp GoalFloodCore): the same batches, in C++
         if self._compiled is not None:
             keys = {"ox": g.ox, "oy": g.oy, "inv_cell": g.inv_cell, "bins": g.bins, "inv_bin": g.inv_bin,

@@ -248,7 +248,8 @@ def _solve_control(planner: str, bounds: tuple[float, float, float, float], star
 
     def valid(s: Any) -> bool:
         x, y = s.getX(), s.getY()
-        return xmin <= x < xmax and ymin <= y < ymax
+        inside: bool = xmin <= x < xmax and ymin <= y < ymax
+        return inside
 
     def propagate(s: Any, control: Any, duration: float, result: Any) -> None:
         k = min(K - 1, max(0, int(control[0])))
@@ -272,7 +273,7 @@ def _solve_control(planner: str, bounds: tuple[float, float, float, float], star
     gx, gy, gth = (float(v) for v in goal)
     free_heading = tol_theta_rad >= math.pi
 
-    class _Goal(ob.GoalRegion):  # type: ignore[name-defined]  # ob (OMPL) is untyped: its classes are not types to mypy
+    class _Goal(ob.GoalRegion):  # type: ignore[name-defined, misc]  # OMPL (nanobind) is untyped: ob.GoalRegion is an Any base to mypy
         def __init__(self, si_: Any) -> None:
             super().__init__(si_)
             self.setThreshold(SEARCH_MARGIN * tol_xy_m)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -148,7 +148,7 @@ def shared_footprints(lib: PrimitiveLibrary, prims: Sequence[Any], margin_m: flo
                                            lambda b: _polygon_from_wkb(b, "the footprint")))
 
 
-def prepared(lib: PrimitiveLibrary, successor_ids: Sequence[str], opts: Any, build: Any,
+def prepared(lib: PrimitiveLibrary, successor_ids: Sequence[str], opts: Any, build: Callable[[], Prep],
              cache: DiskCache | None) -> Prep:
     """The preparation for ``lib`` and ``opts``: ``build()`` (a callable returning a :class:`Prep`), or the cache's copy."""
     if cache is None or not cache.enabled:

@@ -173,7 +173,7 @@ class PlanningContext:
     """Everything reusable for one (map, library, options): the named parts (module doc)."""
 
     def __init__(self, m: Map, lib: PrimitiveLibrary, opts: PlannerOptions, library_name: str = "",
-                 footprint_cache: dict | None = None, disk_cache: DiskCache | None = None,
+                 footprint_cache: dict[tuple[int, str, float], Polygon] | None = None, disk_cache: DiskCache | None = None,
                  prep: Prep | None = None, cache_map_fields: bool = True) -> None:
         self.map = m
         self.lib = lib

@@ -48,7 +48,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Container, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -441,7 +441,7 @@ def _two_runs(costs: CostModel, g: RunGrid, p0: NDArray[np.float64], tgt: NDArra
     return [Control(float(g.a3[ia[k]]), g.k1, g.direction)] * s_ + [Control(float(g.a3[ib[k]]), g.k1, g.direction)] * (L - s_)
 
 
-def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.int64]:
+def _window_starts(ctrl: Sequence[Control], L: int, directions: Container[Direction]) -> NDArray[np.int64]:
     """Starts ``i`` of the windows ``ctrl[i:i + L]`` worth rewriting, ascending.
 
     A window qualifies when all its cycles share one direction (one of
@@ -469,7 +469,8 @@ def _window_starts(ctrl: Sequence[Control], L: int, directions) -> NDArray[np.in
     np.add.at(mark, lo[keep], 1)
     np.add.at(mark, hi[keep], -1)
     has_flip = np.cumsum(mark)[:n - L + 1] > 0
-    return i[same & has_flip]
+    starts: NDArray[np.int64] = i[same & has_flip]
+    return starts
 
 
 def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Control], *, costs: CostModel,

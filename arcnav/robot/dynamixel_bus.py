@@ -168,8 +168,10 @@ class DynamixelBus:
     # -- helpers ---------------------------------------------------------------------
     def _text(self, result: int, error: int = 0) -> str:
         if result != self._sdk_mod.COMM_SUCCESS:
-            return self._ph.getTxRxResult(result)
-        return self._ph.getRxPacketError(error)
+            comm: str = self._ph.getTxRxResult(result)   # dynamixel_sdk is untyped
+            return comm
+        packet: str = self._ph.getRxPacketError(error)
+        return packet
 
     def _check_open(self) -> None:
         if not self._open:
@@ -200,7 +202,7 @@ class DynamixelBus:
                 self._port.clearPort()
             time.sleep(0.002)
 
-    def _call(self, what: str, servo_id: int, fn, *args):
+    def _call(self, what: str, servo_id: int, fn: Callable[..., Any], *args: Any) -> Any:
         """Run an SDK TxRx call with retries; return its value (without result/error)."""
         self._check_open()
         last = ""
@@ -346,7 +348,7 @@ class DynamixelBus:
         if result != self._sdk_mod.COMM_SUCCESS:
             raise HardwareError(self.port_name, None, f"sync write of goal positions failed: {self._ph.getTxRxResult(result)}")
 
-    def _sync_rx(self, group, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None = None,
+    def _sync_rx(self, group: Any, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None = None,
                  partial: bool = False) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
         """One sync read of ``group`` (its parameters set to ``ids``), keeping each status packet's error byte.
 
@@ -363,7 +365,7 @@ class DynamixelBus:
         with self._guard():
             return self._sync_rx_in_guard(group, what, fields, ids, partial)
 
-    def _sync_rx_in_guard(self, group, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None,
+    def _sync_rx_in_guard(self, group: Any, what: str, fields: Sequence[tuple[int, int, bool]], ids: Sequence[int] | None,
                           partial: bool) -> tuple[dict[int, tuple[int, ...]], dict[int, int]]:
         ids = self.ids if ids is None else tuple(int(i) for i in ids)
         if not ids:
@@ -397,7 +399,7 @@ class DynamixelBus:
         self._port.is_using = False
         return out, errors
 
-    def _sync(self, group, what: str, fields: Sequence[tuple[int, int, bool]]) -> dict[int, tuple[int, ...]]:
+    def _sync(self, group: Any, what: str, fields: Sequence[tuple[int, int, bool]]) -> dict[int, tuple[int, ...]]:
         """Sync read ``group`` (retried); ``{id: (value of each (address, size, signed) field)}``.
 
         Sets :attr:`alerts` to the servos whose status packets carried the alert bit.

@@ -42,6 +42,7 @@ import time
 import tty
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from arcnav.robot import xl430
 from arcnav.robot.xl430 import (
@@ -56,6 +57,9 @@ from arcnav.robot.xl430 import (
     STALL_OVERLOAD_S,
     TEMPERATURE_LIMIT_C,
 )
+
+if TYPE_CHECKING:  # annotations only (no import at run time)
+    from arcnav.robot.servomap import ServoMap
 
 __all__ = ["ADDR", "INST", "FAULT_KINDS", "FaultSpec", "crc16", "stuff", "unstuff", "build_packet", "EmulatedServo",
            "DynamixelEmulator"]
@@ -372,7 +376,7 @@ class DynamixelEmulator:
         self.stop()
 
     @classmethod
-    def from_servo_map(cls, servo_map, speed_ticks_per_s: float = 3000.0,
+    def from_servo_map(cls, servo_map: ServoMap, speed_ticks_per_s: float = 3000.0,
                        time_source: Callable[[], float] | None = None,
                        faults: Iterable[FaultSpec] = ()) -> DynamixelEmulator:
         """Every servo of a :class:`~arcnav.robot.servomap.ServoMap`, each resting at its zero."""

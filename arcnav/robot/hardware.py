@@ -108,7 +108,8 @@ MAX_TICKS_PER_CYCLE = 200_000    # nor is a cycle of more than this many (a wron
 def smoothstep(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """``3 x^2 - 2 x^3`` on ``x`` clipped to [0, 1] (zero slope at both ends)."""
     x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
+    out: NDArray[np.float64] = x * x * (3.0 - 2.0 * x)
+    return out
 
 
 def start_warp(phases: NDArray[np.float64], ramp: float) -> NDArray[np.float64]:

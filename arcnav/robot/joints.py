@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +53,9 @@ from arcnav.arrays import readonly
 from arcnav.gm.chain import leg_phase, shoulder_angle
 from arcnav.gm.robot import Gait, Robot, gait_from_dict, robot_from_dict
 from arcnav.gm.shape import shape_bases, three_wave_path
+
+if TYPE_CHECKING:  # annotations only (no import at run time)
+    from arcnav.primitives.library import PrimitiveLibrary
 
 __all__ = ["SIDES", "JointTargets", "GaitModel", "joint_targets", "joint_names", "swing_lift"]
 
@@ -173,13 +177,13 @@ class GaitModel:
     continuous_mirror: bool = True
 
     @classmethod
-    def from_dicts(cls, robot: Mapping, gait: Mapping, lift_rad: float = 0.0,
+    def from_dicts(cls, robot: Mapping[str, Any], gait: Mapping[str, Any], lift_rad: float = 0.0,
                    source: str = "library", continuous_mirror: bool = True) -> GaitModel:
         return cls(robot=robot_from_dict(robot, source=source), gait=gait_from_dict(gait, source=source),
                    lift_rad=float(lift_rad), continuous_mirror=bool(continuous_mirror))
 
     @classmethod
-    def from_library(cls, library, lift_rad: float = 0.0, continuous_mirror: bool = True) -> GaitModel:
+    def from_library(cls, library: PrimitiveLibrary, lift_rad: float = 0.0, continuous_mirror: bool = True) -> GaitModel:
         """From a :class:`~arcnav.primitives.library.PrimitiveLibrary` (its robot and gait sections)."""
         return cls.from_dicts(dict(library.robot), dict(library.gait), lift_rad=lift_rad,
                               continuous_mirror=continuous_mirror)

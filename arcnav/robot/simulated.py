@@ -68,7 +68,7 @@ log = logging.getLogger(__name__)
 def true_track(track: NDArray[np.float64], turn_scale: float = 1.0, drift_m: float = 0.0,
                eps: PoseLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
     """The simulated body track ``(M, 3)`` (start frame) of a library track with model error and noise."""
-    t = np.asarray(track, dtype=float)
+    t: NDArray[np.float64] = np.asarray(track, dtype=float)
     if turn_scale != 1.0:
         rel = se2.relative(t[:-1], t[1:])  # sub-step motions in the moving body frame
         rel[:, 2] = rel[:, 2] * float(turn_scale)
@@ -77,7 +77,7 @@ def true_track(track: NDArray[np.float64], turn_scale: float = 1.0, drift_m: flo
             out[i + 1] = se2.compose(out[i], rel[i])
         t = out
     u = np.linspace(0.0, 1.0, t.shape[0])[:, None]
-    add = u * (np.asarray(eps, dtype=float)[None, :] + np.array([[0.0, float(drift_m), 0.0]]))
+    add: NDArray[np.float64] = u * (np.asarray(eps, dtype=float)[None, :] + np.array([[0.0, float(drift_m), 0.0]]))
     out = t + add
     out[:, 2] = se2.wrap_angle(out[:, 2])
     return out
