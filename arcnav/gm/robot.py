@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -729,5 +729,25 @@ def load_gait_file(path: str | Path) -> Gait:
     return gait_from_dict(data.get("gait", data), source=str(path))
 
 
-#: The shipped robots by name (from their robot files, read when this module is imported).
-ROBOTS: Mapping[str, Robot] = MappingProxyType({n: f.robot for n, f in shipped_robot_files().items()})
+class _ShippedRobots(Mapping[str, Robot]):
+    """The shipped robots by name, read from their robot files on first use (not at import: ``arcnav plan``
+    imports this module and needs no robot file)."""
+
+    def _files(self) -> Mapping[str, RobotFile]:
+        return shipped_robot_files()
+
+    def __getitem__(self, name: str) -> Robot:
+        return self._files()[name].robot
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._files())
+
+    def __len__(self) -> int:
+        return len(self._files())
+
+    def __repr__(self) -> str:
+        return f"ROBOTS({', '.join(self)})"
+
+
+#: The shipped robots by name (from their robot files).
+ROBOTS: Mapping[str, Robot] = _ShippedRobots()
