@@ -48,9 +48,9 @@ def test_a_dynamixel_robot_without_its_port_is_bad_input():
 
 
 def test_no_robot_kind_is_chosen_by_string_outside_the_registry():
-    """The CLI and eval pick robots through the registry. (The ROS executor's own drivers, ``topic`` and
-    ``dynamixel``, and the ROS sim node's models are ROS parameters with their own choices.)"""
-    allowed = {"robot/registry.py", "ros/executor_node.py", "ros/sim_node.py"}
+    """The CLI, eval and the ROS nodes pick robots through the registry (the ROS executor's ``topic`` robot,
+    gait commands to a driver node, is its own)."""
+    allowed = {"robot/registry.py"}
     hits = []
     for p in sorted(PKG.rglob("*.py")):
         rel = p.relative_to(PKG).as_posix()

@@ -46,12 +46,17 @@ class RobotOptions:
     port: str | None = None
     tracker_port: int | None = None
     record_rate_hz: float | None = None
+    antenna_length_m: float | None = None
+    antenna_angles_rad: tuple[float, ...] | None = None
+    clock: Any = None
+    contact_source: str | None = None
 
 
 #: The flag of each RobotOptions field (for messages).
 FLAGS = {"noise": "--noise", "turn_scale": "--turn-scale", "drift_m": "--drift", "terrain": "--terrain",
          "friction": "--friction", "physics": "--physics", "servo_map": "--servo-map", "port": "--port",
-         "tracker_port": "--tracker-port"}
+         "tracker_port": "--tracker-port", "antenna_length_m": "antenna_length_m",
+         "antenna_angles_rad": "antenna_angles_deg", "clock": "clock", "contact_source": "contact_source"}
 _COMMON = frozenset({"seed", "tracker", "record_rate_hz"})
 
 
@@ -116,9 +121,14 @@ def _open_sim(spec: RobotSpec, lib: Any, world: Any, start: tuple[float, float, 
 
     from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
 
+    antenna: dict[str, Any] = {}
+    if o.antenna_length_m is not None:
+        antenna["antenna_length_m"] = float(o.antenna_length_m)
+    if o.antenna_angles_rad is not None:
+        antenna["antenna_angles_rad"] = tuple(o.antenna_angles_rad)
     return SimulatedRobot(world, lib, np.random.default_rng(o.seed), start, noise=float(_or(o.noise, 1.0)),
                           turn_scale=float(_or(o.turn_scale, 1.0)), drift_m_per_cycle=float(_or(o.drift_m, 0.0)),
-                          tracker=o.tracker)
+                          tracker=o.tracker, **antenna)
 
 
 def _open_mujoco(spec: RobotSpec, lib: Any, world: Any, start: tuple[float, float, float], o: RobotOptions,
@@ -140,18 +150,25 @@ def _open_dynamixel(spec: RobotSpec, lib: Any, world: Any, start: tuple[float, f
     except ImportError as exc:
         raise InputError("--robot", f"dynamixel: the hardware layer arcnav.robot.hardware is not available ({exc})") from None
     source = UdpTracker(o.tracker_port) if o.tracker_port is not None else None  # None: dead reckoning
+    extra: dict[str, Any] = {}
+    if o.clock is not None:
+        extra["clock"] = o.clock
+    if o.contact_source is not None:
+        extra["contact_source"] = o.contact_source
     return DynamixelRobot.open(o.port, o.servo_map, lib, pose_source=source, close_pose_source=True,
-                               start_pose=tuple(start), transaction_guard=guard)
+                               start_pose=tuple(start), transaction_guard=guard, **extra)
 
 
 def robot_specs() -> tuple[RobotSpec, ...]:
     """Every robot kind, the default (``sim``) first."""
     return (
         RobotSpec("sim", "the library's motion with noise and model error in a true world", True,
-                  frozenset({"noise", "turn_scale", "drift_m"}), ("arcnav.robot.simulated",), _open_sim,
+                  frozenset({"noise", "turn_scale", "drift_m", "antenna_length_m", "antenna_angles_rad"}),
+                  ("arcnav.robot.simulated",), _open_sim,
                   "collisions (sim, sampled poses): {n}"),
         RobotSpec("dynamixel", "DynamixelRobot on a real servo bus", False,
-                  frozenset({"port", "servo_map", "tracker_port"}), ("arcnav.robot.hardware",), _open_dynamixel),
+                  frozenset({"port", "servo_map", "tracker_port", "clock", "contact_source"}), ("arcnav.robot.hardware",),
+                  _open_dynamixel),
         RobotSpec("mujoco", "DynamixelRobot on the MuJoCo physics plant", True,
                   frozenset({"terrain", "friction", "physics", "servo_map"}), ("arcnav.sim",), _open_mujoco,
                   "body-obstacle contact (plant, {n} monitor samples)"),

@@ -70,6 +70,7 @@ from arcnav.maps.validate import validate_pose, validate_scenario
 from arcnav.planning.plan import Plan, plan_to_dict
 from arcnav.planning.problem import Query
 from arcnav.planning.service import Planner
+from arcnav.robot.registry import robot_specs
 from arcnav.ros import convert
 from arcnav.ros.params import (
     FRAME_PARAMS,
@@ -110,9 +111,15 @@ WATCHDOG_PERIOD_S = 0.05
 SENSOR_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST, depth=100,
                         durability=DurabilityPolicy.VOLATILE)
 
+#: The executor's own robot: gait commands to a driver node on topics (the others are the registry's bus robots)
+TOPIC_ROBOT = "topic"
+#: The registry's robots the node drives on a servo bus itself (arcnav.robot.registry: not simulated)
+_BUS_ROBOTS = tuple(s.name for s in robot_specs() if not s.simulated)
+
 EXECUTOR_PARAMS: tuple[Param, ...] = (
-    Param("robot", "topic", "topic: gait commands to a driver node; dynamixel: drive the servos on 'port' directly.",
-          choices=("topic", "dynamixel")),
+    Param("robot", TOPIC_ROBOT, f"{TOPIC_ROBOT}: gait commands to a driver node; "
+          + "; ".join(f"{s.name}: {s.summary} on 'port'" for s in robot_specs() if not s.simulated) + ".",
+          choices=(TOPIC_ROBOT, *_BUS_ROBOTS)),
     Param("port", "", "dynamixel: serial port of the servo bus (U2D2, or an emulator's pty)."),
     Param("servo_map", "", "dynamixel: the servo map file (robots/robophysical.servos.yaml)."),
     Param("contact_source", "wrench", "wrench: the antenna topics; servo: the servo map's antenna load (dynamixel); "
@@ -237,10 +244,10 @@ class ExecutorNode(MapGoalHandover, Node):
 
     @staticmethod
     def _check_static(v: Mapping[str, Any]) -> None:
-        if v["robot"] == "dynamixel" and not (v["port"] and v["servo_map"]):
-            raise InputError("parameter robot", "dynamixel needs the 'port' and 'servo_map' parameters")
-        if v["contact_source"] == "servo" and v["robot"] != "dynamixel":
-            raise InputError("parameter contact_source", "servo (the servo map's antenna) needs robot dynamixel")
+        if v["robot"] != TOPIC_ROBOT and not (v["port"] and v["servo_map"]):
+            raise InputError("parameter robot", f"{v['robot']} needs the 'port' and 'servo_map' parameters")
+        if v["contact_source"] == "servo" and v["robot"] == TOPIC_ROBOT:
+            raise InputError("parameter contact_source", f"servo (the servo map's antenna) needs robot {' or '.join(_BUS_ROBOTS)}")
         _deg3(v["pose_sigma"])
 
     # -- callbacks: hand over, never block ---------------------------------------------------------
@@ -378,20 +385,22 @@ class ExecutorNode(MapGoalHandover, Node):
         raise InputError("initialpose", "no start pose: publish initialpose (RViz 2D Pose Estimate) or set pose_topic")
 
     def _open_robot(self, v: Mapping[str, Any], lib: Any, start: tuple[float, float, float]) -> Robot:
-        if v["robot"] == "topic":
+        if v["robot"] == TOPIC_ROBOT:
             robot = TopicRobot(lib, lambda text: self.pub_cmd.publish(String(data=text)), self.now_s, self.abort, self.pose,
                                self.contacts, start, start_timeout_s=float(v["start_timeout_s"]),
                                cycle_timeout_s=float(v["cycle_timeout_s"]) or None, pose_wait_s=float(v["pose_wait_s"]),
                                sync_timeout_s=float(v["sync_timeout_s"]), command_topic=self.pub_cmd.topic_name, run_id=len(self.results))
             self._topic_robot = robot
             return robot
-        from arcnav.robot.hardware import DynamixelRobot  # noqa: PLC0415
+        from arcnav.robot.registry import RobotOptions, robot_spec  # noqa: PLC0415
 
-        dxl = DynamixelRobot.open(str(v["port"]), str(v["servo_map"]), lib, pose_source=None,
-                                  contact_source="antenna" if v["contact_source"] == "servo" else None,
-                                  clock=AbortableClock(self.abort), start_pose=start)
+        # a robot of the registry (arcnav.robot.registry) on its own bus, with the node's stop request in its clock
+        dxl = robot_spec(str(v["robot"]), "parameter robot").open(
+            lib, None, start, RobotOptions(tracker=False, port=str(v["port"]), servo_map=str(v["servo_map"]),
+                                           clock=AbortableClock(self.abort),
+                                           contact_source="antenna" if v["contact_source"] == "servo" else None))
         if self.pose is not None:   # the pose topic is its pose source (what open() makes of "udp:PORT")
-            dxl.pose_source = RobotPoseSource(self.pose, _deg3(v["pose_sigma"]))  # type: ignore[assignment]
+            dxl.pose_source = RobotPoseSource(self.pose, _deg3(v["pose_sigma"]))
         bot: Robot = dxl
         if self.contacts is not None:
             bot = WrenchContacts(bot, self.contacts, self.pose, lib, self.now_s, start)

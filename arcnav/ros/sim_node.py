@@ -55,13 +55,16 @@ __all__ = ["SimRobotNode", "SIM_PARAMS"]
 
 log = logging.getLogger(__name__)
 
+#: The ``model`` parameter's values -> the robot registry's simulated robots (arcnav.robot.registry)
+_SIM_MODELS = {"kinematic": "sim", "mujoco": "mujoco"}
+
 SIM_PARAMS: tuple[Param, ...] = (
     Param("world", "", "The true world (any map file arcnav reads); it may hold obstacles the planning map lacks."),
     Param("resolution_m", 0.0, "Metres per cell for a Moving AI world; 0: the file's.", lo=0.0),
     Param("library", "", "Primitive library of the robot model; empty: the shipped default."),
     Param("start", [math.nan, math.nan, math.nan], "Start pose [x_m, y_m, theta_deg]; NaN: the world's scenario start."),
     Param("model", "kinematic", "kinematic (library motion, noise, model error) or mujoco (the physics plant).",
-          choices=("kinematic", "mujoco")),
+          choices=tuple(_SIM_MODELS)),
     Param("seed", 0, "Seed of the noise.", lo=0),
     Param("noise", 1.0, "Per-cycle noise: K x the library's sigma (kinematic).", lo=0.0),
     Param("turn_scale", 1.0, "The robot turns F x what the library says (kinematic).", lo=1e-3),
@@ -142,15 +145,18 @@ class SimRobotNode(Node):
                                f"cycles {self.time_scale:g} x real time")
 
     def _model(self, v: Any, pose0: tuple[float, ...]) -> Any:
-        if v["model"] == "mujoco":
-            from arcnav.sim import open_mujoco_robot  # noqa: PLC0415
+        """The simulated robot, from the registry (arcnav.robot.registry): ``kinematic`` is its ``sim``."""
+        from arcnav.robot.registry import RobotOptions, robot_spec  # noqa: PLC0415
 
-            return open_mujoco_robot(self.library, world=self.world, start_pose=pose0, seed=int(v["seed"]), tracker=False)
-        from arcnav.robot.simulated import SimulatedRobot  # noqa: PLC0415
-
-        return SimulatedRobot(self.world, self.library, self.rng, pose0, noise=float(v["noise"]),
-                              turn_scale=float(v["turn_scale"]), drift_m_per_cycle=float(v["drift_m"]), tracker=False,
-                              antenna_length_m=float(v["antenna_length_m"]), antenna_angles_rad=tuple(self.angles))
+        spec = robot_spec(_SIM_MODELS[str(v["model"])], "parameter model")
+        own = spec.own
+        o = RobotOptions(seed=int(v["seed"]), tracker=False,
+                         noise=float(v["noise"]) if "noise" in own else None,
+                         turn_scale=float(v["turn_scale"]) if "turn_scale" in own else None,
+                         drift_m=float(v["drift_m"]) if "drift_m" in own else None,
+                         antenna_length_m=float(v["antenna_length_m"]) if "antenna_length_m" in own else None,
+                         antenna_angles_rad=tuple(self.angles) if "antenna_angles_rad" in own else None)
+        return spec.open(self.library, self.world, tuple(pose0), o)   # type: ignore[arg-type]
 
     @property
     def true_pose(self) -> tuple[float, float, float]:
