@@ -24,6 +24,7 @@ Pure and cheap: nothing but the standard library and :mod:`arcnav.errors` (the C
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import MISSING, Field, dataclass, field, fields
@@ -130,9 +131,15 @@ def _knob_fields(cls: Any) -> list[Field[Any]]:
     return [f for f in fields(cls) if KNOB_KEY in f.metadata]
 
 
+@functools.lru_cache(maxsize=64)
+def _knob_items(cls: type) -> tuple[tuple[str, Knob], ...]:
+    # a class's declarations do not change: read them once (options are built in every replan's hot path)
+    return tuple((f.name, f.metadata[KNOB_KEY]) for f in _knob_fields(cls))
+
+
 def knobs(cls: Any) -> dict[str, Knob]:
     """The knobs of an options dataclass (or instance), by field name, in declaration order."""
-    return {f.name: f.metadata[KNOB_KEY] for f in _knob_fields(cls)}
+    return dict(_knob_items(cls if isinstance(cls, type) else type(cls)))
 
 
 def knob_of(cls: Any, name: str) -> Knob:
@@ -164,6 +171,13 @@ def front_end_names(cls: Any, front_end: str) -> dict[str, str]:
 
 def knob_problem(k: Knob, value: Any) -> str | None:
     """Why ``value`` is not a value of ``k`` (in the field's unit), or ``None``: type, finiteness, range, choices."""
+    tv = type(value)
+    if (tv is float and k.kind is float) or (tv is int and k.kind in (int, float) and abs(value) < 2**53):
+        # the common case, fast (options are built in the executor's hot path): a finite number in range
+        v = float(value)
+        if math.isfinite(v) and not ((k.lo is not None and (v <= k.lo if k.lo_open else v < k.lo))
+                                     or (k.hi is not None and v > k.hi)):
+            return None
     if value is None:
         return None if k.optional else "must be given (not null)"
     if k.kind is bool:
@@ -203,11 +217,11 @@ def coerce(k: Knob, value: Any) -> Any:
 
 def check_knobs(obj: Any, source: str | None = None) -> None:
     """Raise :class:`InputError` (naming ``source``, default the class) for the first field out of its knob's range."""
-    src = source or type(obj).__name__
-    for name, k in knobs(obj).items():
+    cls: Any = type(obj)
+    for name, k in _knob_items(cls):
         why = knob_problem(k, getattr(obj, name))
         if why:
-            raise InputError(src, f"{name} {why}")
+            raise InputError(source or type(obj).__name__, f"{name} {why}")
 
 
 def changes_from_mapping(cls: Any, mapping: Mapping[str, Any], front_end: str, source: str,

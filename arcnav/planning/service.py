@@ -26,12 +26,14 @@ plans through one.
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
 from collections import OrderedDict
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 from typing import Any
 
 from arcnav.cache import DiskCache
@@ -78,6 +80,13 @@ class PlanRequest:
            tol_theta_rad: float = DEFAULT_TOL_THETA_RAD, **kw: Any) -> PlanRequest:
         """A request from poses ``[x_m, y_m, theta_rad]`` and a tolerance (``tol_theta_rad >= pi``: any heading)."""
         return cls(Query(_pose(start), _pose(goal), float(tol_xy_m), min(float(tol_theta_rad), math.pi)), **kw)
+
+
+@functools.lru_cache(maxsize=1)
+def _search_defaults() -> Mapping[str, Any]:
+    """The default of each search-only option (the key of a prepared context leaves them out)."""
+    d = PlannerOptions()
+    return MappingProxyType({f: getattr(d, f) for f in SEARCH_ONLY_FIELDS})
 
 
 class Planner:
@@ -127,7 +136,7 @@ class Planner:
         """
         opts = options or self.options
         mk: Hashable = ("id", id(m)) if key is None else key
-        base = replace(opts, **{f: getattr(PlannerOptions(), f) for f in SEARCH_ONLY_FIELDS})
+        base = replace(opts, **_search_defaults())
         ck = (mk, base)
         ctx = self._contexts.get(ck)
         if ctx is not None:
@@ -151,7 +160,7 @@ class Planner:
     def lookup(self, key: Hashable, options: PlannerOptions | None = None) -> PlanningContext | None:
         """The context prepared under ``key`` for these options, or ``None`` (nothing is built)."""
         opts = options or self.options
-        base = replace(opts, **{f: getattr(PlannerOptions(), f) for f in SEARCH_ONLY_FIELDS})
+        base = replace(opts, **_search_defaults())
         ctx = self._contexts.get((key, base))
         if ctx is None:
             return None
