@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import os
-import re
 from pathlib import Path
+
+from source_scan import matching_lines, package_files
 
 from arcnav.eval.pool import process_map
 
@@ -33,15 +34,8 @@ def test_no_other_process_pool_in_the_package_or_the_benchmarks():
     allowed = {"arcnav/eval/pool.py",
                # measures the machine's raw parallel speed-up (a pool's start-up kept out of the timing)
                "benchmarks/bench_eval.py"}
-    hits = []
-    for p in sorted([*(ROOT / "arcnav").rglob("*.py"), *(ROOT / "benchmarks").glob("*.py")]):
-        rel = p.relative_to(ROOT).as_posix()
-        if rel in allowed:
-            continue
-        for i, line in enumerate(p.read_text().splitlines(), 1):
-            if re.search(r"ProcessPoolExecutor|multiprocessing|\bPool\(", line.split("#")[0]):
-                hits.append(f"{rel}:{i}: {line.strip()}")
-    assert hits == []
+    files = [*package_files(), *(ROOT / "benchmarks").glob("*.py")]
+    assert matching_lines(r"ProcessPoolExecutor|multiprocessing|\bPool\(", files, allowed) == []
 
 
 def test_no_sys_path_edits_anywhere():

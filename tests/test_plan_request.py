@@ -7,7 +7,6 @@ front end outside the planning package calls ``plan_query`` or seeds OMPL.
 from __future__ import annotations
 
 import math
-import re
 import threading
 from dataclasses import replace
 from pathlib import Path
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from planning_fixtures import independent_check, open_map, small_library
+from source_scan import matching_lines, package_files
 
 from arcnav.errors import InputError
 from arcnav.planning.options import PlannerOptions
@@ -89,20 +89,8 @@ def test_a_request_carries_its_options_and_checks_its_poses(svc, world):
             PlanRequest.of((1.5, 4.0, 0.0), (7.5, 5.0, 0.0), seed=bad)
 
 
-def _calls(pattern: str, allowed: set[str]) -> list[str]:
-    out = []
-    for p in sorted(PKG.rglob("*.py")):
-        rel = p.relative_to(PKG).as_posix()
-        if rel in allowed:
-            continue
-        for i, line in enumerate(p.read_text().splitlines(), 1):
-            code = line.split("#")[0]
-            if re.search(pattern, code) and not code.lstrip().startswith(("def ", "from ", "import ")):
-                out.append(f"{rel}:{i}: {line.strip()}")
-    return out
-
-
 def test_no_front_end_plans_around_the_request_path_or_seeds_ompl():
-    planning = {p.relative_to(PKG).as_posix() for p in (PKG / "planning").glob("*.py")}
-    assert _calls(r"\bplan_query\(", planning) == []
-    assert _calls(r"\bset_seed\(", {"planning/ompl_adapter.py"}) == []
+    planning = {f"arcnav/planning/{p.name}" for p in (PKG / "planning").glob("*.py")}
+    assert matching_lines(r"\bplan_query\(", package_files(), planning, skip_definitions=True) == []
+    assert matching_lines(r"\bset_seed\(", package_files(), {"arcnav/planning/ompl_adapter.py"},
+                          skip_definitions=True) == []

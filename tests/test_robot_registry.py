@@ -1,15 +1,11 @@
 """The robot registry (arcnav.robot.registry): one spec per robot kind, and no string dispatch outside it."""
 from __future__ import annotations
 
-import re
-from pathlib import Path
-
 import pytest
+from source_scan import matching_lines, package_files
 
 from arcnav.errors import InputError
 from arcnav.robot.registry import RobotOptions, robot_names, robot_spec, robot_specs, simulated_robot_names
-
-PKG = Path(__file__).resolve().parents[1] / "arcnav"
 
 
 def test_every_robot_kind_has_one_spec_and_the_default_comes_first():
@@ -50,14 +46,8 @@ def test_a_dynamixel_robot_without_its_port_is_bad_input():
 def test_no_robot_kind_is_chosen_by_string_outside_the_registry():
     """The CLI, eval and the ROS nodes pick robots through the registry (the ROS executor's ``topic`` robot,
     gait commands to a driver node, is its own)."""
-    allowed = {"robot/registry.py"}
-    hits = []
-    for p in sorted(PKG.rglob("*.py")):
-        rel = p.relative_to(PKG).as_posix()
-        if rel in allowed:
-            continue
-        for i, line in enumerate(p.read_text().splitlines(), 1):
-            if re.search(r"""[=!]=\s*["'](sim|mujoco|dynamixel)["']|["'](sim|mujoco|dynamixel)["']\s*(not\s+)?in\b""", line):
-                hits.append(f"{rel}:{i}: {line.strip()}")
+    kind = r"""["'](sim|mujoco|dynamixel)["']"""
+    hits = matching_lines(rf"[=!]=\s*{kind}|{kind}\s*(not\s+)?in\b", package_files(), {"arcnav/robot/registry.py"},
+                          code_only=False)
     assert hits == []
     assert all(s.summary for s in robot_specs())
