@@ -67,7 +67,8 @@ class RobotSpec:
     ``simulated``: it walks a true world (``--world``) and reports the true pose; ``own``: the
     :class:`RobotOptions` fields it takes; ``modules``: imported before a run's signal guard is
     installed (a signal inside an import would leave a half-initialised module); ``opener`` builds the
-    robot; ``contact_text`` names what its collision counter counts, in a run's summary.
+    robot; ``contact_text`` names what its collision counter counts, in a run's summary; ``sim_header`` says
+    how a simulated robot is simulated, in the run log's header (``None``: a real robot).
     """
 
     name: str
@@ -77,6 +78,7 @@ class RobotSpec:
     modules: tuple[str, ...]
     opener: Callable[[RobotSpec, Any, Any, tuple[float, float, float], RobotOptions, Any], Any]
     contact_text: str = ""
+    sim_header: Callable[[RobotOptions], dict[str, Any]] | None = None
 
     def check(self, options: RobotOptions, flag: str = "--robot") -> None:
         """Refuse options given for another robot (an :class:`InputError` naming their flags)."""
@@ -98,21 +100,30 @@ class RobotSpec:
         return self.opener(self, library, world, start, options, transaction_guard)
 
     def header(self, world: str | None, map_path: str, options: RobotOptions) -> dict[str, Any]:
-        """The run log header's ``robot``, ``world`` and ``sim`` (``docs/run-format.md``)."""
-        o = options
-        if self.name == "mujoco":
-            return {"robot": self.name, "world": world or map_path,
-                    "sim": {"seed": o.seed, "tracker": o.tracker, "plant": "mujoco", "terrain": o.terrain,
-                            "friction": o.friction, "physics": None if o.physics is None else str(o.physics)}}
-        if self.name == "sim":
-            return {"robot": self.name, "world": world or map_path,
-                    "sim": {"seed": o.seed, "noise": _or(o.noise, 1.0), "turn_scale": _or(o.turn_scale, 1.0),
-                            "drift_m_per_cycle": _or(o.drift_m, 0.0), "tracker": o.tracker}}
-        return {"robot": self.name, "world": None, "sim": None}
+        """The run log header's ``robot``, ``world`` and ``sim`` (``docs/run-format.md``): a simulated robot
+        walks ``world`` (default the planning map) and says how it is simulated; a real one neither."""
+        if self.sim_header is None:
+            return {"robot": self.name, "world": None, "sim": None}
+        return {"robot": self.name, "world": world or map_path, "sim": self.sim_header(options)}
 
 
-def _or(v: Any, default: Any) -> Any:
-    return default if v is None else v
+#: The sim robot's error model when a front end does not give it (no noise scale change, no turn error, no drift)
+_SIM_DEFAULTS = {"noise": 1.0, "turn_scale": 1.0, "drift_m": 0.0}
+
+
+def _sim(o: RobotOptions, name: str) -> float:
+    v = getattr(o, name)
+    return float(_SIM_DEFAULTS[name] if v is None else v)
+
+
+def _sim_header(o: RobotOptions) -> dict[str, Any]:
+    return {"seed": o.seed, "noise": _sim(o, "noise"), "turn_scale": _sim(o, "turn_scale"),
+            "drift_m_per_cycle": _sim(o, "drift_m"), "tracker": o.tracker}
+
+
+def _mujoco_header(o: RobotOptions) -> dict[str, Any]:
+    return {"seed": o.seed, "tracker": o.tracker, "plant": "mujoco", "terrain": o.terrain, "friction": o.friction,
+            "physics": None if o.physics is None else str(o.physics)}
 
 
 def _open_sim(spec: RobotSpec, lib: Any, world: Any, start: tuple[float, float, float], o: RobotOptions,
@@ -126,8 +137,8 @@ def _open_sim(spec: RobotSpec, lib: Any, world: Any, start: tuple[float, float, 
         antenna["antenna_length_m"] = float(o.antenna_length_m)
     if o.antenna_angles_rad is not None:
         antenna["antenna_angles_rad"] = tuple(o.antenna_angles_rad)
-    return SimulatedRobot(world, lib, np.random.default_rng(o.seed), start, noise=float(_or(o.noise, 1.0)),
-                          turn_scale=float(_or(o.turn_scale, 1.0)), drift_m_per_cycle=float(_or(o.drift_m, 0.0)),
+    return SimulatedRobot(world, lib, np.random.default_rng(o.seed), start, noise=_sim(o, "noise"),
+                          turn_scale=_sim(o, "turn_scale"), drift_m_per_cycle=_sim(o, "drift_m"),
                           tracker=o.tracker, **antenna)
 
 
@@ -165,13 +176,13 @@ def robot_specs() -> tuple[RobotSpec, ...]:
         RobotSpec("sim", "the library's motion with noise and model error in a true world", True,
                   frozenset({"noise", "turn_scale", "drift_m", "antenna_length_m", "antenna_angles_rad"}),
                   ("arcnav.robot.simulated",), _open_sim,
-                  "collisions (sim, sampled poses): {n}"),
+                  "collisions (sim, sampled poses): {n}", _sim_header),
         RobotSpec("dynamixel", "DynamixelRobot on a real servo bus", False,
                   frozenset({"port", "servo_map", "tracker_port", "clock", "contact_source"}), ("arcnav.robot.hardware",),
                   _open_dynamixel),
         RobotSpec("mujoco", "DynamixelRobot on the MuJoCo physics plant", True,
                   frozenset({"terrain", "friction", "physics", "servo_map"}), ("arcnav.sim",), _open_mujoco,
-                  "body-obstacle contact (plant, {n} monitor samples)"),
+                  "body-obstacle contact (plant, {n} monitor samples)", _mujoco_header),
     )
 
 
