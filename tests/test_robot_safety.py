@@ -48,7 +48,7 @@ def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None,
     clock = clock or ManualClock()
     now = clock.now if isinstance(clock, ManualClock) else time.monotonic
     emu = DynamixelEmulator.from_servo_map(smap, speed_ticks_per_s=emulator_speed, time_source=now,
-                                           faults=[FaultSpec.parse(f) for f in faults]).start()
+                                           faults=[FaultSpec.parse(f) for f in faults], faults_wait=True).start()
     buf = io.StringIO()
     try:
         # retries=6: the emulator is a thread of this process, and on a loaded machine it can miss the
@@ -56,6 +56,7 @@ def _run_with_faults(faults, smap=SMAP, lib=LIB, env=ENV, plan=PLAN, clock=None,
         robot = DynamixelRobot.open(emu.port_name, smap, lib, contact_source=None, clock=clock,
                                     transaction_guard=None if guard is None else guard.critical,
                                     start_pose=plan.start, retries=retries)
+        emu.start_fault_clock()   # the faults' times count from the run's start, not from opening the bus
         res = run(robot, start(plan), env, ExecutorOptions(), log_file=buf,
                   hold_signals=None if guard is None else guard.holding)
         return emu, res, _lines(buf)

@@ -313,13 +313,18 @@ class DynamixelEmulator:
         Speed at which a torqued servo moves toward its goal (ticks/s).
     time_source : callable returning seconds, optional
         Clock of the motor model (default ``time.monotonic``).
+    faults : iterable of :class:`FaultSpec`
+        Faults to inject, each at its time counted from the first packet.
+    faults_wait : bool
+        Count the faults' times from :meth:`start_fault_clock` instead (none fires before it is called).
 
     Use as a context manager, or ``start()`` / ``stop()``; ``port_name`` is
     the device for ``PortHandler`` / ``--port``.
     """
 
     def __init__(self, servos: Mapping[int, str] | Iterable[int], speed_ticks_per_s: float = 3000.0,
-                 time_source: Callable[[], float] | None = None, faults: Iterable[FaultSpec] = ()) -> None:
+                 time_source: Callable[[], float] | None = None, faults: Iterable[FaultSpec] = (),
+                 faults_wait: bool = False) -> None:
         models = dict(servos) if isinstance(servos, Mapping) else {int(i): "XL430" for i in servos}
         self._lock = threading.Lock()
         self._time = time_source or time.monotonic
@@ -339,6 +344,7 @@ class DynamixelEmulator:
         self.fired: list[tuple[float, FaultSpec]] = []   # (time since the first packet, fault), as they fire
         self._pending = list(self.faults)
         self._t_first: float | None = None
+        self._faults_wait = bool(faults_wait)
         self._silent_until = -math.inf
         self.on_fault: Callable[[float, FaultSpec], None] | None = None
 
@@ -378,9 +384,10 @@ class DynamixelEmulator:
     @classmethod
     def from_servo_map(cls, servo_map: ServoMap, speed_ticks_per_s: float = 3000.0,
                        time_source: Callable[[], float] | None = None,
-                       faults: Iterable[FaultSpec] = ()) -> DynamixelEmulator:
+                       faults: Iterable[FaultSpec] = (), faults_wait: bool = False) -> DynamixelEmulator:
         """Every servo of a :class:`~arcnav.robot.servomap.ServoMap`, each resting at its zero."""
-        emu = cls({s.id: s.model for s in servo_map.all_servos}, speed_ticks_per_s, time_source, faults)
+        emu = cls({s.id: s.model for s in servo_map.all_servos}, speed_ticks_per_s, time_source, faults,
+                  faults_wait)
         for s in servo_map.all_servos:
             emu.set_position(s.id, s.zero_ticks)
         return emu
@@ -437,7 +444,19 @@ class DynamixelEmulator:
         if self.on_fault is not None:
             self.on_fault(elapsed, f)
 
+    def start_fault_clock(self) -> None:
+        """Count the scheduled faults' times from now (with ``faults_wait``, nothing fired before).
+
+        A test that wants a fault mid-run calls this once the robot is open: on a loaded machine opening
+        the bus (ping, mode, torque on) can take longer than the fault's delay, and the fault would then
+        hit the set-up instead of the run."""
+        with self._lock:
+            self._faults_wait = False
+            self._t_first = self._time()
+
     def _fire_due(self, now: float) -> None:
+        if self._faults_wait:
+            return
         if self._t_first is None:
             self._t_first = now
         elapsed = now - self._t_first
