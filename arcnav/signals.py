@@ -35,6 +35,13 @@ run reached its goal. So a loop that must stop also calls
 cycle, a sweep before every task, the planning service between requests),
 which raises again for any signal received while the loop is still running.
 
+Threads: Python runs signal handlers in the main thread, and only the main
+thread can be interrupted by the raise. So :meth:`SignalGuard.critical` (and
+:func:`deferred`) only count in the main thread; in any other thread (the
+planning service's connection threads) they do nothing, and that thread is
+stopped by the main thread's code (``arcnav serve --socket`` lets each
+connection finish the answer under way).
+
 That one
 registry of the installed guard is the module's only state, as process-wide
 as the signal handlers themselves.
@@ -44,6 +51,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import signal
+import threading
 from collections.abc import Iterator, Sequence
 from types import FrameType
 from typing import Any
@@ -137,7 +145,13 @@ class SignalGuard:
     # -- blocks -----------------------------------------------------------------------
     @contextlib.contextmanager
     def critical(self) -> Iterator[None]:
-        """A block no signal interrupts; a signal that arrived in it is raised when it ends normally."""
+        """A block no signal interrupts; a signal that arrived in it is raised when it ends normally.
+
+        Outside the main thread it does nothing (module doc: the signal cannot interrupt that thread).
+        """
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
         self._depth += 1
         try:
             yield

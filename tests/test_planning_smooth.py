@@ -140,7 +140,7 @@ def test_smoothing_counts_work_not_seconds(wall_corner_raw, monkeypatch):
     fast = _smooth(ctx, q, raw, evaluations=60, time_limit_s=1e6)
     assert fast.stopped == "budget" and fast.evaluations == 60
     clock = iter(np.arange(0.0, 1e6, 0.005))
-    monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
+    monkeypatch.setattr(smooth.time, "thread_time", lambda: float(next(clock)))
     slow = _smooth(ctx, q, raw, evaluations=60, time_limit_s=1e6)
     assert slow.controls == fast.controls and slow.evaluations == 60 and slow.stopped == "budget"
     assert plan_cost(ctx, fast.controls) < plan_cost(ctx, raw)
@@ -157,7 +157,7 @@ def test_smoothing_runs_to_convergence_within_a_large_budget(wall_corner_raw):
 def test_smoothing_safety_stop_is_reported(wall_corner_raw, monkeypatch):
     ctx, q, raw = wall_corner_raw
     clock = iter(np.arange(0.0, 1e6, 1.0))  # 1 s per clock read: the 2.5 s stop fires after two evaluations
-    monkeypatch.setattr(smooth.time, "perf_counter", lambda: float(next(clock)))
+    monkeypatch.setattr(smooth.time, "thread_time", lambda: float(next(clock)))
     res = _smooth(ctx, q, raw, evaluations=10**6, time_limit_s=2.5)
     assert res.stopped == "time limit" and res.evaluations <= 2
     assert plan_cost(ctx, res.controls) <= plan_cost(ctx, raw) + 1e-9

@@ -3,21 +3,23 @@
 It loads the maps and the library once, prepares each map's planning context
 (:class:`~arcnav.planning.service.Planner`), announces itself with one
 ``"status": "ready"`` line and then answers one JSON object per line, in order,
-on stdin/stdout (default) or on a Unix-domain socket (``--socket PATH``; one
-client at a time, each connection a stream of request lines). The protocol is
-:func:`arcnav.planning.service.handle_request` (docs/planner.md, "The planning service").
+on stdin/stdout (default) or on a Unix-domain socket (``--socket PATH``; many
+clients at once, each connection a stream of request lines: :mod:`arcnav.cli.serve_socket`).
+The protocol is :func:`arcnav.planning.service.handle_request` (docs/planner.md, "The planning
+service"); :mod:`arcnav.planning.serve_protocol` is what stands between it and a hostile client.
 
-A bad request gets an ``"status": "error"`` response and the service goes on;
-bad start-up input (a map, the library, a flag) is exit 2 like every command.
-EOF on stdin ends the service with exit 0; SIGINT/SIGTERM end it with
-130/143 after the response under way (if any) is written.
+Every request line, however malformed or large, gets one answer (an ``"status": "error"``
+response for a bad one) and the service goes on; bad start-up input (a map, the library, a
+flag) is exit 2 like every command. EOF on stdin ends the service with exit 0; SIGINT/SIGTERM
+end it with 130/143 after the response under way (if any) is written.
 """
 from __future__ import annotations
 
 import json
 import logging
 import sys
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import IO, Any
 
@@ -28,6 +30,7 @@ from arcnav.cli.common import check_k1, library_flag
 from arcnav.cli.knobs import option, options_from_flags
 from arcnav.errors import InputError
 from arcnav.planning.options import PlannerOptions
+from arcnav.planning.serve_protocol import ServeLimits, answer_line, read_line
 
 log = logging.getLogger(__name__)
 
@@ -38,30 +41,35 @@ def _map_names(paths: list[Path]) -> list[str]:
     return [s if stems.count(s) == 1 else str(p) for s, p in zip(stems, paths, strict=True)]
 
 
-def serve_lines(lines: Iterable[str], write: Callable[[str], None], answer: Callable[[Any], dict[str, Any]],
-                check: Callable[[], None] = lambda: None) -> int:
-    """Answer each non-blank line of ``lines`` with one JSON line through ``write``; return the count answered.
+def serve_lines(stream: IO[bytes], write: Callable[[str], None], answer: Callable[[Any], dict[str, Any]],
+                check: Callable[[], None] = lambda: None,
+                critical: Callable[[], AbstractContextManager[None]] = nullcontext,
+                limits: ServeLimits | None = None) -> int:
+    """Answer each non-blank line of a binary ``stream`` with one JSON line through ``write``; return the count.
 
-    A line that is not JSON gets an error response (``id`` null). ``check`` runs between
-    requests (the signal guard's ``recheck``).
+    Every line gets an answer, whatever its size or bytes (:func:`~arcnav.planning.serve_protocol.answer_line`).
+    ``check`` runs between requests (the signal guard's ``recheck``); each answer is computed and written
+    inside ``critical()`` (the guard's critical block), so a signal stops the service after the answer
+    under way is written, not before.
     """
-    from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION  # noqa: PLC0415
-
+    limits = limits or ServeLimits()
     n = 0
-    for line in lines:
+    while True:
         check()
-        if not line.strip():
-            continue
-        try:
-            req = json.loads(line)
-        except json.JSONDecodeError as exc:
-            resp: dict[str, Any] = {"format": SERVE_FORMAT, "version": SERVE_VERSION, "id": None, "status": "error",
-                                    "error": f"request: not JSON ({exc.msg} at column {exc.colno})"}
-        else:
-            resp = answer(req)
-        write(json.dumps(resp, separators=(",", ":")) + "\n")
-        n += 1
-    return n
+        line = read_line(stream, limits.max_line_bytes)
+        if line is None:
+            return n
+        with critical():
+            out = answer_line(line, answer, limits)
+            if out is not None:
+                write(out)
+                n += 1
+
+
+def _positive_int(flag: str, value: int) -> int:
+    if not 1 <= value <= 1 << 30:
+        raise InputError(flag, f"must be in 1 .. {1 << 30}, got {value}")
+    return value
 
 
 def _stdout_writer(stream: IO[str]) -> Callable[[str], None]:
@@ -90,16 +98,27 @@ def register(app: typer.Typer) -> None:
         k1: float = option(PlannerOptions, "k1"),
         a3_step: float = option(PlannerOptions, "a3_step_deg"),
         no_cache: bool = typer.Option(False, "--no-cache", help="Do not read or write the preparation cache."),
+        max_clients: int = typer.Option(64, "--max-clients", metavar="N",
+                                        help="--socket: clients served at once (one more is told 'busy')."),
+        idle_timeout: float = typer.Option(120.0, "--idle-timeout", metavar="S",
+                                           help="--socket: close a connection idle for S seconds."),
+        max_line: int = typer.Option(ServeLimits().max_line_bytes, "--max-line-bytes", metavar="BYTES",
+                                     help="Longest request line (a longer one is answered with an error)."),
     ) -> None:
         """Answer plan requests (JSON lines) on MAP(s), preparing each map once."""
         from arcnav.cache import DiskCache  # noqa: PLC0415
+        from arcnav.cli.serve_socket import SocketOptions, serve_socket  # noqa: PLC0415
         from arcnav.maps import load_map  # noqa: PLC0415
         from arcnav.planning.service import SERVE_FORMAT, SERVE_VERSION, Planner, handle_request  # noqa: PLC0415
         from arcnav.signals import Interrupted, SignalGuard, deferred  # noqa: PLC0415
 
         check_plan_flags(resolution=resolution)
+        limits = ServeLimits(max_line_bytes=_positive_int("--max-line-bytes", max_line))
         opts = options_from_flags(PlannerOptions, k1=k1, a3_step_deg=a3_step, backward=backward, weight=weight,
                                   risk_k=risk, time_limit_s=time_limit, clearance_m=clearance)
+        sock_opts = SocketOptions(max_clients=_positive_int("--max-clients", max_clients),
+                                  idle_timeout_s=float(idle_timeout),
+                                  drain_timeout_s=max(60.0, 2.0 * opts.time_limit_s + 10.0))
         if socket_path is not None:
             if sys.platform == "win32":  # pragma: no cover
                 raise InputError("--socket", "Unix-domain sockets are not available on this platform")
@@ -122,45 +141,18 @@ def register(app: typer.Typer) -> None:
                          "maps": sorted(loaded), "library": lib_name}
 
                 def answer(req: Any) -> dict[str, Any]:
-                    with guard.critical():   # a signal during a plan ends the service after its response
-                        return handle_request(planner, req, loaded, names[0])
+                    return handle_request(planner, req, loaded, names[0])
 
+                ready_line = json.dumps(ready, separators=(",", ":")) + "\n"
                 if socket_path is None:
                     write = _stdout_writer(sys.stdout)
-                    write(json.dumps(ready, separators=(",", ":")) + "\n")
-                    serve_lines(sys.stdin, write, answer, guard.recheck)
+                    write(ready_line)
+                    serve_lines(sys.stdin.buffer, write, answer, guard.recheck, guard.critical, limits)
                 else:
-                    _serve_socket(socket_path, json.dumps(ready, separators=(",", ":")) + "\n", answer, guard.recheck)
+                    serve_socket(socket_path, ready_line, lambda line: answer_line(line, answer, limits),
+                                 guard.recheck, limits, sock_opts, announce=_stdout_writer(sys.stdout))
             except Interrupted as exc:
                 print(f"arcnav: serve stopped by {exc.signal_name}", file=sys.stderr, flush=True)
                 raise typer.Exit(exc.exit_code) from None
             except BrokenPipeError:
                 return
-
-
-def _serve_socket(path: Path, ready_line: str, answer: Callable[[Any], dict[str, Any]],
-                  check: Callable[[], None]) -> None:
-    """Accept clients on a Unix-domain socket at ``path``, one at a time; remove the socket at exit."""
-    import socket  # noqa: PLC0415
-
-    if path.exists():
-        path.unlink()   # a stale socket of an earlier service (checked to be a socket by the caller)
-    srv = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    try:
-        srv.bind(str(path))
-        srv.listen(4)
-        print(ready_line, end="", file=sys.stdout, flush=True)
-        while True:
-            check()
-            conn, _ = srv.accept()
-            with conn, conn.makefile("r", encoding="utf-8", newline="\n") as rf, \
-                    conn.makefile("w", encoding="utf-8", newline="\n") as wf:
-                conn_write = _stdout_writer(wf)
-                try:
-                    conn_write(ready_line)
-                    serve_lines(rf, conn_write, answer, check)
-                except (BrokenPipeError, ConnectionResetError):
-                    log.info("client went away")
-    finally:
-        srv.close()
-        path.unlink(missing_ok=True)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Hashable, Mapping, Sequence
@@ -127,6 +128,8 @@ class Planner:
         self._contexts: OrderedDict[tuple[Hashable, PlannerOptions], PlanningContext] = OrderedDict()
         self._maps: dict[Hashable, Map] = {}   # keeps a map alive while its key (its id) is in use
         self.contexts_built = 0
+        self._lock = threading.Lock()   # the caches above: a Planner serves threads (arcnav serve --socket)
+        self._building: dict[tuple[Hashable, PlannerOptions], threading.Lock] = {}
 
     def context(self, m: Map, options: PlannerOptions | None = None, key: Hashable | None = None) -> PlanningContext:
         """The prepared planning context of ``m`` (built on first use, then reused).
@@ -138,33 +141,46 @@ class Planner:
         mk: Hashable = ("id", id(m)) if key is None else key
         base = replace(opts, **_search_defaults())
         ck = (mk, base)
+        with self._lock:
+            ctx = self._cached(ck)
+            if ctx is not None:
+                return ctx if ctx.opts == opts else ctx.with_options(opts)
+            building = self._building.setdefault(ck, threading.Lock())
+        with building:   # one thread builds a context; others asking for the same one wait for it
+            with self._lock:
+                ctx = self._cached(ck)
+                pk = tuple(getattr(opts, f) for f in PREP_OPTION_FIELDS)
+                prep = self._preps.get(pk)
+            if ctx is None:
+                ctx = PlanningContext(m, self.library, base, self.library_name, footprint_cache=self._footprints,
+                                      disk_cache=self.disk_cache, prep=prep, cache_map_fields=self.cache_map_fields)
+                ctx.prepare()
+                with self._lock:
+                    self._preps[pk] = ctx.prep
+                    self.contexts_built += 1
+                    self._contexts[ck] = ctx
+                    self._maps[mk] = m
+                    while len(self._contexts) > self.max_contexts:
+                        (old_mk, _), _ = self._contexts.popitem(last=False)
+                        if not any(k[0] == old_mk for k in self._contexts):
+                            self._maps.pop(old_mk, None)
+                    self._building.pop(ck, None)
+        return ctx if ctx.opts == opts else ctx.with_options(opts)
+
+    def _cached(self, ck: tuple[Hashable, PlannerOptions]) -> PlanningContext | None:
         ctx = self._contexts.get(ck)
         if ctx is not None:
             self._contexts.move_to_end(ck)
-            return ctx if ctx.opts == opts else ctx.with_options(opts)
-        pk = tuple(getattr(opts, f) for f in PREP_OPTION_FIELDS)
-        ctx = PlanningContext(m, self.library, base, self.library_name, footprint_cache=self._footprints,
-                              disk_cache=self.disk_cache, prep=self._preps.get(pk),
-                              cache_map_fields=self.cache_map_fields)
-        self._preps[pk] = ctx.prep
-        ctx.prepare()
-        self.contexts_built += 1
-        self._contexts[ck] = ctx
-        self._maps[mk] = m
-        while len(self._contexts) > self.max_contexts:
-            (old_mk, _), _ = self._contexts.popitem(last=False)
-            if not any(k[0] == old_mk for k in self._contexts):
-                self._maps.pop(old_mk, None)
-        return ctx if ctx.opts == opts else ctx.with_options(opts)
+        return ctx
 
     def lookup(self, key: Hashable, options: PlannerOptions | None = None) -> PlanningContext | None:
         """The context prepared under ``key`` for these options, or ``None`` (nothing is built)."""
         opts = options or self.options
         base = replace(opts, **_search_defaults())
-        ctx = self._contexts.get((key, base))
+        with self._lock:
+            ctx = self._cached((key, base))
         if ctx is None:
             return None
-        self._contexts.move_to_end((key, base))
         return ctx if ctx.opts == opts else ctx.with_options(opts)
 
     def plan(self, m: Map, request: PlanRequest, key: Hashable | None = None) -> Plan:

@@ -38,8 +38,11 @@ Budget: the pass counts its work in *evaluations* (one per window whose
 two-run rewrite is looked up, one per final-approach scoring, one per
 candidate whose cycles are collision-checked) and stops when its budget of
 evaluations is used, so a seeded plan is the same whatever the machine's
-load. A wall-time limit is kept only as a safety stop; when it fires, the
-result says so (:attr:`SmoothResult.stopped`) and the planner logs it.
+load. A time limit is kept only as a safety stop; when it fires, the
+result says so (:attr:`SmoothResult.stopped`) and the planner logs it. It
+counts the CPU time of the planning thread (:func:`time.thread_time`), not
+the wall clock: a busy machine, or other requests planned beside it in the
+same process (``arcnav serve --socket``), does not make it fire sooner.
 
 The caller re-verifies the result exactly and keeps the raw plan if that fails.
 """
@@ -72,12 +75,12 @@ _SHOT_MAX = min(12, MAX_POWER)  # cycles of one A3 the final-approach move may u
 
 
 class _Work:
-    """Evaluations left for one smoothing call, and the wall-time safety stop (see the module doc)."""
+    """Evaluations left for one smoothing call, and the thread-CPU-time safety stop (see the module doc)."""
 
     def __init__(self, evaluations: int, time_limit_s: float) -> None:
         self.limit = int(evaluations)
         self.used = 0
-        self.t_stop = time.perf_counter() + float(time_limit_s)
+        self.t_stop = time.thread_time() + float(time_limit_s)
         self.stopped: str | None = None  # "budget" or "time limit" once work has been refused
 
     def spend(self) -> bool:
@@ -87,7 +90,7 @@ class _Work:
         if self.used >= self.limit:
             self.stopped = "budget"
             return False
-        if time.perf_counter() > self.t_stop:
+        if time.thread_time() > self.t_stop:
             self.stopped = "time limit"
             return False
         self.used += 1
@@ -100,8 +103,8 @@ class SmoothResult:
 
     ``stopped`` is ``None`` when the pass ran until nothing lowered the cost,
     ``"budget"`` when its evaluation budget ran out first, ``"time limit"``
-    when the wall-time safety stop fired (the result then depends on the
-    machine's load: the planner logs a warning).
+    when the CPU-time safety stop fired (the result then depends on the
+    machine's speed: the planner logs a warning).
     """
 
     controls: list[Control]
@@ -491,7 +494,7 @@ def smooth_controls(start: PoseLike, goal: GoalRegion, controls: Sequence[Contro
     evaluations : int
         Work budget (evaluations, module doc); the best sequence found so far is returned when it is used.
     time_limit_s : float
-        Wall-time safety stop (s); reported in :attr:`SmoothResult.stopped` when it fires.
+        Safety stop (s of this thread's CPU time); reported in :attr:`SmoothResult.stopped` when it fires.
     core : module, optional
         The compiled planner core (:func:`arcnav.planning.core.load_core`): the two hot look-ups run in it with
         the same arithmetic (the same result); ``None``: numpy.
