@@ -7,7 +7,9 @@ version and the caller's key material (the library content, the settings).
 Nothing is trusted: an entry is used only when its header (magic, format, the
 same key) and the SHA-256 of its payload check out and the caller's ``decode``
 accepts it; anything else (a truncated file, a flipped byte, an entry of an
-older format) is logged, rebuilt and replaced. Entries are written atomically
+older format, a FIFO or a device where an entry should be: such paths are
+opened non-blocking and refused unless they are regular files) is logged,
+rebuilt and replaced. Entries are written atomically
 (a temporary file in the same directory, fsync, rename), so processes that
 build the same entry at the same time never read a half-written one; the last
 rename wins and both wrote the same bytes. Payloads are bytes the caller
@@ -34,6 +36,7 @@ import json
 import logging
 import os
 import socket
+import stat
 import struct
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -130,8 +133,12 @@ class DiskCache:
 
     def _read(self, path: Path, key: bytes) -> bytes | None:
         try:
-            raw = path.read_bytes()
+            raw = _read_regular(path)
         except FileNotFoundError:
+            return None
+        except _NotRegular as exc:
+            log.warning("cache entry %s is not a regular file (%s): ignoring it, rebuilding the entry", path, exc)
+            self.rejected += 1
             return None
         except OSError as exc:
             log.warning("cache entry %s cannot be read (%s): rebuilding it", path, exc)
@@ -168,6 +175,12 @@ class DiskCache:
         header = _HEADER.pack(_MAGIC, key, hashlib.sha256(data).digest(), len(data))
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
+            # the write goes to a new temporary file renamed over the entry: a FIFO or device at the entry's
+            # path is replaced, never opened (nothing here can block on it)
+            with contextlib.suppress(FileNotFoundError):
+                mode = path.lstat().st_mode
+                if not stat.S_ISREG(mode):
+                    log.info("cache entry %s is %s: replacing it", path, _file_kind(mode))
             atomic_write_bytes(path, header + data)
         except Exception as exc:  # noqa: BLE001  (OSError, OutputError: a read-only cache must not stop a plan)
             log.warning("cannot write the cache entry %s (%s): going on without it", path, exc)
@@ -279,6 +292,41 @@ class DiskCache:
         return n
 
 
+class _NotRegular(OSError):
+    """A cache path that is a FIFO, a device, a socket or a directory: never opened for reading."""
+
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of the regular file at ``path``; :class:`_NotRegular` for anything else, without blocking.
+
+    Opened with ``O_NONBLOCK`` (a FIFO opens at once instead of waiting for a writer; the flag does not
+    change reads of a regular file) and checked with ``fstat`` on the open descriptor, so a FIFO or a
+    device put in the cache directory (by accident, or to hang ``arcnav plan``) is refused, never read.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_BINARY", 0)
+    fd = os.open(path, flags)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _NotRegular(f"{_file_kind(st.st_mode)}")
+        chunks: list[bytes] = []
+        while True:
+            chunk = os.read(fd, max(1 << 16, st.st_size + 1))
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
+    finally:
+        os.close(fd)
+
+
+def _file_kind(mode: int) -> str:
+    for test, name in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISDIR, "a directory")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
 def _claim_path(entry: Path) -> Path:
     return entry.with_suffix(".claim")
 
@@ -286,10 +334,13 @@ def _claim_path(entry: Path) -> Path:
 def _claim_is_dead(claim: Path, stale_s: float) -> bool:
     """Whether the claim at ``claim`` may be broken: its process (on this host) is gone, or it is ``stale_s`` old."""
     try:
-        text = claim.read_text(encoding="utf-8", errors="replace").split()
+        text = _read_regular(claim).decode("utf-8", errors="replace").split()
         age = time.time() - claim.stat().st_mtime
     except FileNotFoundError:
         return True            # released meanwhile: try again
+    except _NotRegular as exc:
+        log.warning("cache claim %s is not a regular file (%s): breaking it", claim, exc)
+        return True            # not a claim any process made (a FIFO would hang whoever read it)
     except OSError:
         return False
     if age > stale_s:

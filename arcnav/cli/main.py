@@ -2,14 +2,19 @@
 
 Exit codes (``../shared/docs/formats.md``): 0 success; 1 a well-formed problem
 with no solution (:class:`~arcnav.errors.NoSolutionError`); 2 bad input
-(:class:`~arcnav.errors.InputError`, a bad flag), always as one line on stderr
+(:class:`~arcnav.errors.InputError`, a bad flag); 3 out of memory (a
+``MemoryError``, e.g. under a ``ulimit -v`` or a container's memory cap:
+``arcnav: out of memory while running arcnav plan ...``, with the failed
+allocation and the address-space limit when known); each as one line on stderr
 and never a traceback.
 
 Each command group lives in its own module with a ``register(app)`` function.
 """
 from __future__ import annotations
 
+import gc
 import logging
+import shlex
 import sys
 from collections.abc import Sequence
 
@@ -70,6 +75,36 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+#: The exit code of a command that ran out of memory (a ``MemoryError``).
+EXIT_OUT_OF_MEMORY = 3
+
+
+def _out_of_memory(exc: MemoryError, args: Sequence[str]) -> int:
+    """One line for a ``MemoryError`` (what ran, what failed to allocate, the limit) and exit 3."""
+    exc.__traceback__ = None          # let the frames (and whatever they held) go before formatting anything
+    gc.collect()
+    command = shlex.join(["arcnav", *args])
+    if len(command) > 160:
+        command = command[:157] + "..."
+    detail = " ".join(str(exc).split())
+    if len(detail) > 200:
+        detail = detail[:197] + "..."
+    limit = ""
+    try:
+        import resource  # noqa: PLC0415  (POSIX only)
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            limit = f"address-space limit {soft / 2**20:.0f} MiB"
+    except (ImportError, OSError, ValueError):
+        pass
+    extra = "; ".join(x for x in (detail, limit) if x)
+    sys.stdout.flush()
+    print(f"arcnav: out of memory while running {command}" + (f" ({extra})" if extra else ""),
+          file=sys.stderr, flush=True)
+    return EXIT_OUT_OF_MEMORY
+
+
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the CLI on ``argv``; return the exit code (never raises for user errors)."""
     app = build_app()
@@ -96,6 +131,8 @@ def run(argv: Sequence[str] | None = None) -> int:
         return int(exc.exit_code or 0)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
+    except MemoryError as exc:
+        return _out_of_memory(exc, args)
     except BrokenPipeError:  # pragma: no cover
         return 0
     if isinstance(rv, int):

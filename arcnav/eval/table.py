@@ -11,7 +11,10 @@ Between two rewrites each arriving row is first appended, whole and fsynced, to 
 ``TABLE.parquet.journal`` (JSON lines, :class:`arcnav.textio.LineLog`); :meth:`ResultTable.open`
 folds a journal left by a sweep that was killed (SIGKILL, a power loss) into the table before
 anything else, so even then every row that arrived is kept. ``TABLE.parquet.lock`` (an ``flock``)
-keeps two sweeps from writing one table at once.
+keeps two sweeps from writing one table at once: the sweep that holds it unlinks it before it lets
+go, and a sweep that acquires it checks that the file it locked is still the one at that path (else
+it opens the path again), so a sweep that opened the file just before another's close never shares
+the table with a third.
 
 A row's ``log_path`` is relative to the table's directory (:func:`log_path_for`; absolute when
 the log is not under the table's parent's parent), so the table and its logs can be read, moved
@@ -175,15 +178,7 @@ class ResultTable:
         p = Path(path)
         check_writable(p, str(path))
         lock = p.with_name(p.name + ".lock")
-        try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            raise InputError(str(path), f"cannot be locked ({exc.strerror or exc})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise InputError(str(path), f"another arcnav eval is writing this table (it holds {lock})") from None
+        fd = _lock(lock, str(path), fcntl)
         try:
             rows: dict[str, dict[str, Any]] = {}
             if p.exists():
@@ -254,7 +249,12 @@ class ResultTable:
         self.flush_s = max(self.flush_s, 10.0 * (self._last - t0))
 
     def close(self) -> None:
-        """Write the table, drop the journal (every row is in the table now), release the lock."""
+        """Write the table, drop the journal (every row is in the table now), release the lock.
+
+        The lock file is unlinked while the lock is still held, and only then is its descriptor closed:
+        a sweep that opened the old file meanwhile and gets its lock after the close finds that the
+        path no longer names the file it locked, and starts again (:func:`_lock`).
+        """
         try:
             if self._journal is not None:
                 self.flush(force=True)
@@ -265,14 +265,50 @@ class ResultTable:
         finally:
             if self._lock_fd is not None:
                 with contextlib.suppress(OSError):
-                    self.path.with_name(self.path.name + ".lock").unlink()
+                    self.path.with_name(self.path.name + ".lock").unlink()   # still holding the lock
                 with contextlib.suppress(OSError):
-                    os.close(self._lock_fd)
+                    os.close(self._lock_fd)                                  # releases it
                 self._lock_fd = None
 
     def select(self, keys: Iterable[str]) -> list[dict[str, Any]]:
         """The rows of ``keys`` that are in the table, in the order given."""
         return [self.rows[k] for k in keys if k in self.rows]
+
+
+_LOCK_ATTEMPTS = 20
+
+
+def _lock(lock: Path, source: str, fcntl: Any) -> int:
+    """An open descriptor of ``lock`` holding its ``flock``; :class:`InputError` when another sweep holds it.
+
+    A lock file is unlinked by the sweep that holds it when it closes (:meth:`ResultTable.close`), so a
+    lock taken on a descriptor opened before that names a file that is gone: after acquiring, the
+    descriptor's file must still be the one at ``lock`` (same device and inode), else it is closed and
+    the path opened again (a new file, or the one another sweep has just created and locked).
+    """
+    for _ in range(_LOCK_ATTEMPTS):
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(source, f"cannot be locked ({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(source, f"another arcnav eval is writing this table (it holds {lock})") from None
+        try:
+            held = os.fstat(fd)
+            now = os.stat(lock)
+        except FileNotFoundError:
+            now = None
+        except OSError:
+            os.close(fd)
+            raise
+        if now is not None and (held.st_dev, held.st_ino) == (now.st_dev, now.st_ino):
+            return fd
+        log.debug("%s: the lock file was replaced while it was being locked: locking it again", lock)
+        os.close(fd)
+    raise InputError(source, f"cannot be locked ({lock} keeps being replaced)")
 
 
 def _journal_rows(path: Path) -> Iterator[dict[str, Any]]:

@@ -19,7 +19,9 @@ transaction has ended, so an interrupt never leaves the SDK's port marked
 busy; a sync read, an instruction packet and then one status packet per servo,
 is one transaction); :meth:`recover` resets the port after an interrupted transaction, and
 :meth:`torque_off_all` turns torque off on every servo it can reach, best
-effort, and says which servos may still be powered.
+effort, retrying for :data:`TORQUE_OFF_BUDGET_S` (3 s) on the robot's clock
+with a back-off (the port is closed and opened again after a serial-level
+error), and says which servos may still be powered.
 
 The only module (with :mod:`arcnav.robot.emulator`) that knows control-table
 addresses.
@@ -36,11 +38,13 @@ from typing import Any
 
 from arcnav.errors import InputError
 from arcnav.robot.bus import TorqueOffReport
+from arcnav.robot.clock import Clock, MonotonicClock
 from arcnav.robot.xl430 import HARDWARE_ERROR_BITS
 
 __all__ = ["ADDR_OPERATING_MODE", "ADDR_TORQUE_ENABLE", "ADDR_HARDWARE_ERROR", "ADDR_GOAL_POSITION",
            "ADDR_PRESENT_LOAD", "ADDR_PRESENT_POSITION", "ADDR_PRESENT_VOLTAGE", "ADDR_PRESENT_TEMPERATURE",
-           "POSITION_MODE", "HARDWARE_ERROR_BITS", "HardwareError", "DynamixelBus", "describe_hardware_error"]
+           "POSITION_MODE", "HARDWARE_ERROR_BITS", "TORQUE_OFF_BUDGET_S", "TORQUE_OFF_FIRST_PAUSE_S",
+           "TORQUE_OFF_MAX_PAUSE_S", "HardwareError", "DynamixelBus", "describe_hardware_error"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +59,14 @@ ADDR_PRESENT_TEMPERATURE = 146
 POSITION_MODE = 3
 BROADCAST_ID = 0xFE
 ALERT_BIT = 0x80
+#: How long a torque off keeps retrying the servos it has not confirmed (s, on the robot's clock). A USB
+#: adapter that resets, or a bus that stalls, is back within a second or two; longer than this the servos are
+#: reported as possibly powered (and the operator told to switch the power off).
+TORQUE_OFF_BUDGET_S = 3.0
+#: The pause after the first round of a torque off that left servos unconfirmed (s); doubled after each round
+#: up to :data:`TORQUE_OFF_MAX_PAUSE_S` (0.05, 0.1, 0.2, 0.4, 0.5, 0.5, ... s).
+TORQUE_OFF_FIRST_PAUSE_S = 0.05
+TORQUE_OFF_MAX_PAUSE_S = 0.5
 
 
 def describe_hardware_error(bits: int) -> str:
@@ -265,26 +277,47 @@ class DynamixelBus:
         """Torque enable (64) of one servo."""
         return bool(self.read(servo_id, ADDR_TORQUE_ENABLE, 1, "read torque enable"))
 
-    def torque_off_all(self, rounds: int = 3, pause_s: float = 0.05) -> TorqueOffReport:
-        """Turn torque off on every servo it can reach; never raises.
+    def torque_off_all(self, budget_s: float = TORQUE_OFF_BUDGET_S, clock: Clock | None = None) -> TorqueOffReport:
+        """Turn torque off on every servo it can reach, retrying for ``budget_s`` on ``clock``; never raises.
 
-        Each round: recover the port, a broadcast write and a sync write of
-        torque enable = 0 to the servos not yet confirmed, then a sync read of
-        torque enable (servos reading 0 are confirmed), then a plain write and
-        read of each servo still unconfirmed. Rounds repeat after ``pause_s``
-        (doubling) until every servo is confirmed or ``rounds`` are done.
+        Each round: recover the port (closed and opened again first when the
+        last round hit a serial-level error, as a USB adapter that reset
+        leaves it), a broadcast write and a sync write of torque enable = 0 to
+        the servos not yet confirmed, then a sync read of torque enable
+        (servos reading 0 are confirmed), then a plain write and read of each
+        servo still unconfirmed. While servos are unconfirmed, rounds repeat
+        after a pause of :data:`TORQUE_OFF_FIRST_PAUSE_S` doubling up to
+        :data:`TORQUE_OFF_MAX_PAUSE_S`, as long as ``clock`` (default: wall
+        time; the robot passes its own) has not passed ``budget_s`` from the
+        start: the first round always runs whole, a later one starts at the
+        latest at the deadline and skips its one-by-one writes once the
+        deadline has passed, so the whole torque off lasts about ``budget_s``
+        plus one transaction on a bus that never answers. Servos not confirmed
+        by then are :attr:`~arcnav.robot.bus.TorqueOffReport.may_be_powered`.
         """
+        clock = clock or MonotonicClock()
         pending = list(self.ids)
         notes: list[str] = []
-        attempts = 0
         if not self._open:
             return TorqueOffReport((), tuple(pending), 0, ("the port is closed",))
-        for r in range(rounds):
-            attempts = r + 1
+        budget_s = max(0.0, float(budget_s))
+        t_start = clock.now()
+        deadline = t_start + budget_s
+        pause = TORQUE_OFF_FIRST_PAUSE_S
+        attempts = 0
+        port_failed = False
+        while True:
+            attempts += 1
+            if port_failed and not self._reopen():
+                notes.append("the serial port could not be opened again")
+            port_failed = False
             self.recover()
-            with contextlib.suppress(HardwareError):
+            round_notes: list[str] = []
+            try:
                 self._sdk("broadcast torque off", None, self._ph.write1ByteTxOnly, self._port, BROADCAST_ID,
                           ADDR_TORQUE_ENABLE, 0)
+            except HardwareError as exc:
+                port_failed = "serial port error" in exc.message
             try:
                 g = self._sync_torque
                 g.clearParam()
@@ -293,6 +326,7 @@ class DynamixelBus:
                 self._sdk("sync torque off", None, g.txPacket)
             except HardwareError as exc:
                 notes.append(exc.message)
+                port_failed = port_failed or "serial port error" in exc.message
             confirmed: set[int] = set()
             try:
                 got, _ = self._sync_rx(self._sync_read_torque, "torque enable", [(ADDR_TORQUE_ENABLE, 1, False)],
@@ -300,22 +334,40 @@ class DynamixelBus:
                 confirmed = {i for i, v in got.items() if v[0] == 0}
             except HardwareError as exc:
                 notes.append(exc.message)
+                port_failed = port_failed or "serial port error" in exc.message
             for i in [i for i in pending if i not in confirmed]:
+                if attempts > 1 and clock.now() > deadline:
+                    break
                 try:
                     self._plain_write1(i, ADDR_TORQUE_ENABLE, 0)
                     if self._plain_read1(i, ADDR_TORQUE_ENABLE) == 0:
                         confirmed.add(i)
                 except HardwareError as exc:
-                    if r == rounds - 1:
-                        notes.append(exc.message)
+                    round_notes.append(exc.message)
+                    port_failed = port_failed or "serial port error" in exc.message
             pending = [i for i in pending if i not in confirmed]
-            if not pending:
+            now = clock.now()
+            if not pending or now >= deadline:
+                notes.extend(round_notes)   # the one-by-one failures of the last round only
                 break
-            time.sleep(pause_s * (2 ** r))
+            clock.sleep_until(min(now + pause, deadline))
+            pause = min(2.0 * pause, TORQUE_OFF_MAX_PAUSE_S)
         off = tuple(i for i in self.ids if i not in pending)
         if pending:
+            notes.append(f"not confirmed after {attempts} round(s) in {clock.now() - t_start:.2f} s "
+                         f"(budget {budget_s:g} s)")
             log.warning("%s: torque off not confirmed for servo(s) %s", self.port_name, ", ".join(map(str, pending)))
         return TorqueOffReport(off, tuple(pending), attempts, tuple(dict.fromkeys(notes)))
+
+    def _reopen(self) -> bool:
+        """Close the serial port and open it again (after a serial-level error); False when it cannot be opened."""
+        with contextlib.suppress(Exception):
+            self._port.closePort()
+        try:
+            return bool(self._port.openPort())
+        except Exception as exc:  # noqa: BLE001  (the device may not be back yet: the next round tries again)
+            log.info("%s: opening the port again failed: %s", self.port_name, exc)
+            return False
 
     def _plain_write1(self, servo_id: int, address: int, value: int) -> None:
         """One write attempt (no retries); raise :class:`HardwareError` unless the servo acknowledged it."""

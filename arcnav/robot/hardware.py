@@ -53,7 +53,9 @@ the robot writes nothing more, and the :class:`Observation` carries the
 :class:`~arcnav.execution.robot_interface.Fault` objects (``warn`` faults are only
 carried and logged). The executor then ends the run and the runner releases
 the robot: :meth:`DynamixelRobot.close` turns torque off best effort on every
-servo (:meth:`~arcnav.robot.bus.ServoBus.torque_off_all`) and reports which
+servo (:meth:`~arcnav.robot.bus.ServoBus.torque_off_all`; on the Dynamixel bus
+the unconfirmed ones are retried with a back-off for 3 s on the robot's clock,
+:data:`~arcnav.robot.dynamixel_bus.TORQUE_OFF_BUDGET_S`) and reports which
 servos may still be powered.
 
 Timing: ticks are due at ``t0 + i dt``; a loop that falls more than one tick
@@ -89,9 +91,9 @@ from arcnav.gm.body import body_shape
 from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import pose_after
 from arcnav.primitives.library import PrimitiveLibrary, load_library
-from arcnav.robot.bus import ServoBus
+from arcnav.robot.bus import ServoBus, TorqueOffReport
 from arcnav.robot.clock import Clock, MonotonicClock
-from arcnav.robot.dynamixel_bus import DynamixelBus, HardwareError, describe_hardware_error
+from arcnav.robot.dynamixel_bus import TORQUE_OFF_BUDGET_S, DynamixelBus, HardwareError, describe_hardware_error
 from arcnav.robot.joints import GaitModel
 from arcnav.robot.servomap import TICKS_PER_TURN, Antenna, ServoMap, load_servo_map
 from arcnav.robot.udp_tracker import UdpTracker
@@ -201,6 +203,9 @@ class DynamixelRobot:
     start_pose : (3,)
         Initial world pose of the dead-reckoned estimate (:meth:`set_pose` resets it).
     """
+
+    torque_off_budget_s: float = TORQUE_OFF_BUDGET_S
+    """How long :meth:`close` retries the torque off of servos it has not confirmed (s, on :attr:`clock`)."""
 
     def __init__(self, bus: ServoBus, servo_map: ServoMap, library: PrimitiveLibrary,
                  pose_source: UdpTracker | None = None, contact_source: str | Antenna | None = "antenna",
@@ -618,7 +623,11 @@ class DynamixelRobot:
     def close(self) -> ShutdownReport:
         """Torque off on every servo (best effort, retried; never raises) and close the port (idempotent).
 
-        Returns which servos may still be powered (also in :attr:`shutdown_report`).
+        On a :class:`~arcnav.robot.dynamixel_bus.DynamixelBus` the servos not yet confirmed off are
+        retried with a back-off for :attr:`torque_off_budget_s` (3 s) on the robot's clock, so a bus that
+        stalls or a USB adapter that resets for a second or two still ends with every servo released.
+        Run it inside the CLI's ``SignalGuard.holding`` (the runner does): signals are then only recorded
+        while it retries. Returns which servos may still be powered (also in :attr:`shutdown_report`).
         """
         if self._closed:
             return self._shutdown or ShutdownReport()
@@ -626,7 +635,7 @@ class DynamixelRobot:
         report = ShutdownReport()
         try:
             if self.bus.is_open and self._torque_may_be_on:
-                r = self.bus.torque_off_all()
+                r = self._torque_off()
                 names = {s.id: s.name for s in self._servos}
                 report = ShutdownReport(may_be_powered=tuple(f"{i} ({names.get(i, '?')})" for i in r.may_be_powered),
                                         confirmed_off=len(r.confirmed_off), notes=r.notes)
@@ -644,6 +653,13 @@ class DynamixelRobot:
                 self.pose_source.close()
         self._shutdown = report
         return report
+
+    def _torque_off(self) -> TorqueOffReport:
+        """The bus's best-effort torque off; a Dynamixel bus retries for :attr:`torque_off_budget_s` on the
+        robot's clock (a manual clock in tests moves with its pauses)."""
+        if isinstance(self.bus, DynamixelBus):
+            return self.bus.torque_off_all(budget_s=self.torque_off_budget_s, clock=self.clock)
+        return self.bus.torque_off_all()
 
     def __enter__(self) -> DynamixelRobot:
         return self
