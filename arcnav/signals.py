@@ -56,11 +56,16 @@ from collections.abc import Iterator, Sequence
 from types import FrameType
 from typing import Any
 
-__all__ = ["Interrupted", "SignalGuard", "deferred"]
+__all__ = ["Interrupted", "SignalGuard", "deferred", "installed_guard"]
 
 log = logging.getLogger(__name__)
 
 _INSTALLED: list[SignalGuard] = []   # the guard whose handlers are installed (innermost last)
+
+
+def installed_guard() -> SignalGuard | None:
+    """The guard whose handlers are installed now, or ``None`` (library use, no CLI command running)."""
+    return _INSTALLED[-1] if _INSTALLED else None
 
 
 def deferred() -> contextlib.AbstractContextManager[None]:

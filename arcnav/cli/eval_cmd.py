@@ -227,10 +227,12 @@ def register(app: typer.Typer) -> None:
             if not todo:
                 progress.note(f"all {len(tasks)} tasks are already in {table_path}: nothing to run")
             else:
-                cluster = None if in_process else connect(workers, scheduler, scheduler_file, connect_timeout, _verbose())
+                cluster = None
                 try:
-                    with SignalGuard() as guard:
+                    with SignalGuard() as guard:   # from before the cluster starts: no moment of the sweep loses a signal
                         try:
+                            if not in_process:
+                                cluster = connect(workers, scheduler, scheduler_file, connect_timeout, _verbose())
                             stats = run_sweep(tasks, table, cluster, logs=log_dir,
                                               retries=sw.retries if retries is None else retries, retry_errors=retry_errors,
                                               listener=progress, critical=guard.critical, check=guard.recheck)

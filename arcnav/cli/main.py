@@ -17,6 +17,7 @@ import logging
 import shlex
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import typer
 from typer._click import exceptions as click_exc  # typer vendors click
@@ -105,12 +106,49 @@ def _out_of_memory(exc: MemoryError, args: Sequence[str]) -> int:
     return EXIT_OUT_OF_MEMORY
 
 
+class _CtrlC:
+    """Notes a Ctrl-C that no command's own signal guard handled (the imports, the reading of inputs).
+
+    typer turns a ``KeyboardInterrupt`` into a silent exit 130; this handler (installed for the command,
+    in the main thread, when SIGINT has Python's default handler) raises it as before and remembers it,
+    so :func:`run` can say ``interrupted``. A command's :class:`~arcnav.signals.SignalGuard` replaces it
+    while installed and reports its own stops.
+    """
+
+    def __init__(self) -> None:
+        self.hit = False
+        self._old: Any = None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.hit = True
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> _CtrlC:
+        import signal  # noqa: PLC0415
+        import threading  # noqa: PLC0415
+
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal  # noqa: PLC0415
+
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the CLI on ``argv``; return the exit code (never raises for user errors)."""
-    app = build_app()
     args = list(sys.argv[1:] if argv is None else argv)
+    ctrl_c = _CtrlC()
     try:
-        rv = app(args=args, prog_name="arcnav", standalone_mode=False)
+        with ctrl_c:
+            rv = build_app()(args=args, prog_name="arcnav", standalone_mode=False)
+        if ctrl_c.hit:   # typer turned it into a silent Exit(130); say what happened
+            return _fail("interrupted", 130)
     except InputError as exc:
         return _fail(exc.one_line(), 2)
     except NoSolutionError as exc:

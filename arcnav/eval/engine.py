@@ -115,6 +115,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
     from dask.distributed import Client, LocalCluster  # noqa: PLC0415
 
     from arcnav.eval.worker import PLUGIN_NAME, EvalWorkerPlugin, IgnoreInterrupt  # noqa: PLC0415
+    from arcnav.signals import Interrupted, deferred, installed_guard  # noqa: PLC0415
 
     _quiet_dask(verbose)
     if scheduler is not None or scheduler_file is not None:
@@ -136,20 +137,35 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
         raise InputError("--workers", f"must be at least 1, got {n}")
     cfg = dask.config.set(LOCAL_CLUSTER_CONFIG)
     cfg.__enter__()
-    # the worker processes start with SIGINT ignored (a disposition they inherit), and IgnoreInterrupt keeps it so in
-    # the ones a nanny restarts: a Ctrl-C in the terminal reaches the whole process group, but it is the sweep's
-    old = _ignore_sigint()
+    # A Ctrl-C in the terminal reaches the whole process group, but it is the sweep's: the workers ignore SIGINT
+    # (IgnoreInterrupt, also in the ones a nanny restarts). While the cluster starts:
+    # * under the CLI's signal guard, a signal is held (deferred) and raised once the start is complete, or instead
+    #   of the start's own error if it made the start fail (a worker killed by the Ctrl-C): never lost. A worker
+    #   started in that window has not ignored SIGINT yet, so a terminal Ctrl-C may end it (the sweep stops anyway);
+    # * without a guard (library use), SIGINT is ignored for the start, a disposition the workers inherit.
+    guard = installed_guard()
+    old = _ignore_sigint() if guard is None else None
+    made: list[Any] = []   # what has started (closed again if the start fails or is interrupted)
     try:
-        # no dashboard; the scheduler's small HTTP server (health, metrics) on a free port of 127.0.0.1, not on 8787 of
-        # every interface (a second sweep, or a dashboard of another cluster, would hold that)
-        local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             dashboard_address=None, scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                             silence_logs=logging.CRITICAL if not verbose else logging.INFO)
-        client = Client(local, set_as_default=False)
-        client.register_plugin(IgnoreInterrupt(), name=IgnoreInterrupt.name)
-        client.register_plugin(EvalWorkerPlugin(), name=PLUGIN_NAME)
-    except BaseException:
+        with deferred():
+            # no dashboard; the scheduler's small HTTP server (health, metrics) on a free port of 127.0.0.1, not on
+            # 8787 of every interface (a second sweep, or a dashboard of another cluster, would hold that)
+            local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                 dashboard_address=None,
+                                 scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                                 silence_logs=logging.CRITICAL if not verbose else logging.INFO)
+            made.append(local)
+            client = Client(local, set_as_default=False)
+            made.insert(0, client)
+            client.register_plugin(IgnoreInterrupt(), name=IgnoreInterrupt.name)
+            client.register_plugin(EvalWorkerPlugin(), name=PLUGIN_NAME)
+    except BaseException as exc:
+        for part in made:
+            with contextlib.suppress(Exception):
+                part.close(timeout=10)
         cfg.__exit__(None, None, None)
+        if guard is not None and guard.first is not None and not isinstance(exc, KeyboardInterrupt):
+            raise Interrupted(guard.first) from None
         raise
     finally:
         _restore_sigint(old)
