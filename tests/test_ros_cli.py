@@ -61,7 +61,7 @@ def test_bad_arguments_and_parameters_are_one_line_and_exit_2(capsys):
     r = _arcnav("ros", "executor", "--ros-args", "-p", "robot:=dynamixel")
     assert r.returncode == 2, r.stderr
     err = [ln for ln in r.stderr.splitlines() if ln.startswith("arcnav:")]
-    assert err == ["arcnav: error: parameter robot: dynamixel needs the 'port' and 'servo_map' parameters"], r.stderr
+    assert err == ["arcnav: error: ros executor: parameter robot: dynamixel needs the 'port' and 'servo_map' parameters"], r.stderr
     assert "Traceback" not in r.stderr
     r = _arcnav("ros", "map", "maps/nope.yaml")
     assert r.returncode == 2 and "maps/nope.yaml" in r.stderr and "Traceback" not in r.stderr

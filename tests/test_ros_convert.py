@@ -86,12 +86,13 @@ def test_grid_with_a_yawed_origin_reads_as_the_yawed_map_file(tmp_path):
 
 
 def test_values_thresholds_and_unknown():
-    v = np.array([[-1, 0, 49, 50, 100, 101 - 128]], dtype=np.int16)   # -27: another negative, counted unknown
+    v = np.array([[-1, 0, 49, 50, 100, 101 - 128]], dtype=np.int16)   # -27: outside -1..100, lethal (not unknown)
     m = convert.map_from_grid(grid_of(v, 1.0, (0, 0, 0)), "/map", occupied_threshold=50)
     assert m.occupied.tolist() == [[True, False, False, True, True, True]]
-    assert m.unknown.tolist() == [[True, False, False, False, False, True]]
+    assert m.unknown.tolist() == [[True, False, False, False, False, False]]
     m = convert.map_from_grid(grid_of(v, 1.0, (0, 0, 0)), "/map", unknown_is_free=True)   # threshold 100
-    assert m.occupied.tolist() == [[False, False, False, False, True, False]]
+    assert m.occupied.tolist() == [[False, False, False, False, True, True]]
+    assert m.meta["out_of_range_cells"] == 1
 
 
 def test_malformed_grids_are_one_line_errors_naming_the_topic():

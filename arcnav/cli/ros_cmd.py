@@ -8,14 +8,20 @@ Everything after the command is handed to ROS (``--ros-args -p name:=value``,
 rclpy is imported only when one of these runs (``arcnav --help`` stays fast and works without
 the extra; without it each command is one line and exit 2). SIGINT and SIGTERM stop safely as
 in ``arcnav run`` (the executor stops and releases the robot first): exit 130 / 143. A bad
-parameter or file: one line naming it, exit 2. ``demo`` exits 0 when the simulated robot's true
-pose reached the goal, else 1.
+parameter (a wrong type, NaN, out of its range, an unknown planner), a library or map that does
+not load, a serial port that does not exist: one line naming the command and the parameter
+(``arcnav: error: ros planner: parameter goal_tolerance_xy_m: must be at least 0.001, got -1``),
+exit 2, before the node spins. ``demo`` exits 0 when the simulated robot's true pose reached the
+goal, else 1.
 """
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import sys
-from collections.abc import Callable
+import tempfile
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import typer
@@ -41,13 +47,65 @@ def _session(args: list[str]) -> Any:
 
     from arcnav.ros.session import RosSession  # noqa: PLC0415
 
+    with _stderr_held() as held:
+        try:
+            return RosSession(args)
+        except RCLError as exc:
+            held.drop()   # rcl logged "Failed to parse global arguments" itself: the one line below says it all
+            raise InputError("--ros-args", f"ROS could not start: {str(exc).splitlines()[0]}") from None
+
+
+class _Held:
+    def __init__(self) -> None:
+        self.dropped = False
+
+    def drop(self) -> None:
+        self.dropped = True
+
+
+@contextlib.contextmanager
+def _stderr_held() -> Iterator[_Held]:
+    """Hold what C code writes on stderr (fd 2) meanwhile, and write it out afterwards unless ``drop()`` was
+    called: rcl logs its own line before it raises on malformed ROS arguments (a second line and no news)."""
+    held = _Held()
     try:
-        return RosSession(args)
-    except RCLError as exc:
-        raise InputError("--ros-args", f"ROS could not start: {str(exc).splitlines()[0]}") from None
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):   # no real stderr (embedded): nothing to hold
+        yield held
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield held
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not held.dropped:
+                tmp.seek(0)
+                data = tmp.read()
+                if data:
+                    os.write(2, data)
 
 
-def _serve(args: list[str], make: Callable[[Any], list[Any]]) -> None:
+def _started(command: str, session: Any, make: Callable[[Any], list[Any]]) -> list[Any]:
+    """``make(session)``: the nodes, each of which checks its parameters, files and devices before it spins.
+
+    A refusal is one :class:`InputError` naming the command and the parameter (the CLI: one line, exit 2):
+    the nodes' own, and whatever rclpy raises while a node is made (a parameter's type or range, a topic,
+    node or namespace name), never a traceback.
+    """
+    from rclpy.exceptions import NameValidationException, ParameterException  # noqa: PLC0415
+
+    try:
+        return make(session)
+    except InputError as exc:
+        raise InputError(f"ros {command}", exc.one_line()) from None
+    except (ParameterException, NameValidationException) as exc:
+        raise InputError(f"ros {command}", str(exc).splitlines()[0]) from None
+
+
+def _serve(command: str, args: list[str], make: Callable[[Any], list[Any]]) -> None:
     """Start the nodes ``make(session)`` builds and spin until SIGINT/SIGTERM (then stop safely)."""
     from arcnav.signals import Interrupted, SignalGuard  # noqa: PLC0415
 
@@ -56,7 +114,7 @@ def _serve(args: list[str], make: Callable[[Any], list[Any]]) -> None:
     with SignalGuard() as guard:
         session.critical = guard.critical   # signals are raised between spin slices, never inside rclpy
         try:
-            nodes = make(session)
+            nodes = _started(command, session, make)
             session.spin()
         except Interrupted as exc:
             with guard.holding():
@@ -85,7 +143,7 @@ def register(app: typer.Typer) -> None:
 
             return [s.add(PlannerNode(context=s.context))]
 
-        _serve(list(ctx.args), make)
+        _serve("planner", list(ctx.args), make)
 
     @ros.command("executor", context_settings=_PASS)
     def executor(ctx: typer.Context) -> None:
@@ -95,7 +153,7 @@ def register(app: typer.Typer) -> None:
 
             return [s.add(ExecutorNode(context=s.context))]
 
-        _serve(list(ctx.args), make)
+        _serve("executor", list(ctx.args), make)
 
     @ros.command("sim", context_settings=_PASS)
     def sim(ctx: typer.Context) -> None:
@@ -105,7 +163,7 @@ def register(app: typer.Typer) -> None:
 
             return [s.add(SimRobotNode(context=s.context))]
 
-        _serve(list(ctx.args), make)
+        _serve("sim", list(ctx.args), make)
 
     @ros.command("map", context_settings=_PASS)
     def map_(ctx: typer.Context, map_file: str = typer.Argument(..., metavar="MAP", help="Map file to publish.")) -> None:
@@ -119,7 +177,7 @@ def register(app: typer.Typer) -> None:
             load_map(map_file)   # bad input: one line, exit 2, before anything is published
             return [s.add(MapPublisherNode(context=s.context, parameter_overrides=[Parameter("map_file", value=map_file)]))]
 
-        _serve(list(ctx.args), make)
+        _serve("map", list(ctx.args), make)
 
     @ros.command("demo", context_settings=_PASS)
     def demo(

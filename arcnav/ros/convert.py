@@ -11,10 +11,12 @@ is refused, angles are wrapped to [-pi, pi).
 OccupancyGrid -> :class:`~arcnav.maps.model.Map` by the ROS map reader's own rules
 (:func:`arcnav.maps.ros.grid_map`): value -1 unknown (blocked unless ``unknown_is_free``),
 a value of at least ``occupied_threshold`` (100, Nav2's ``lethal_cost_threshold``)
-occupied, anything else free; other negative values count as unknown, values above 100
-as 100; data row 0 is the bottom row (the message's own order); the origin's yaw is
-honoured. Map -> OccupancyGrid writes 100 / 0 / -1 (occupied / free / unknown), so the
-round trip gives back the same map.
+occupied, anything else free; a value outside -1..100 (-7; a uint8 costmap's 254, lethal,
+cast to int8 is -2; 101) is not a probability, so it is lethal, as Nav2 treats it: an obstacle
+whatever ``unknown_is_free`` says (:func:`map_from_grid` counts them in the map's
+``meta["out_of_range_cells"]``, :class:`GridNotes` says so once per map); data row 0 is the
+bottom row (the message's own order); the origin's yaw is honoured. Map -> OccupancyGrid
+writes 100 / 0 / -1 (occupied / free / unknown), so the round trip gives back the same map.
 
 Antenna contacts (``geometry_msgs/WrenchStamped``, one topic per antenna): the wrench of
 the obstacle on the antenna in the antenna's base frame (x along the antenna, y to its
@@ -46,6 +48,7 @@ from __future__ import annotations
 import array
 import json
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -74,7 +77,7 @@ from arcnav.viz.plan_geometry import circle_ring, plan_geometry
 __all__ = [
     "Frames", "PoseFix", "POSE_TYPES", "AntennaSpec",
     "yaw_to_quaternion", "quaternion_to_yaw", "stamp_s", "time_msg",
-    "map_from_grid", "grid_from_map", "resample_map",
+    "map_from_grid", "GridNotes", "grid_from_map", "resample_map",
     "pose_msg", "pose_from_msg", "path_msg", "path_poses", "plan_markers", "odometry_msg",
     "contact_from_wrench", "wrench_msg",
     "gait_command", "stop_command", "parse_gait_command", "driver_report", "parse_driver_report", "exact_stamp_s",
@@ -165,9 +168,45 @@ def map_from_grid(msg: OccupancyGrid, source: str, unknown_is_free: bool = False
     yaw = quaternion_to_yaw(o.orientation, f"{source}: origin")
     values = np.frombuffer(bytes(msg.data), dtype=np.int8).reshape(h, w).astype(np.int16) \
         if isinstance(msg.data, (array.array, bytes)) else np.asarray(msg.data, dtype=np.int16).reshape(h, w)
-    values = np.where(values < 0, -1, np.minimum(values, 100))
-    meta = {"frame_id": msg.header.frame_id, "stamp_s": stamp_s(msg.header.stamp), "occupied_threshold": int(occupied_threshold)}
+    bad = (values < -1) | (values > 100)
+    n_bad = int(np.count_nonzero(bad))
+    meta: dict[str, Any] = {"frame_id": msg.header.frame_id, "stamp_s": stamp_s(msg.header.stamp),
+                            "occupied_threshold": int(occupied_threshold), "out_of_range_cells": n_bad}
+    if n_bad:   # not a probability: lethal (Nav2), never unknown or free
+        meta["out_of_range_values"] = [int(v) for v in np.unique(values[bad])[:8]]   # the first few, sorted
+        values = np.where(bad, 100, values)
     return grid_map(values, res, (ox, oy, yaw), source, unknown_is_free, meta, occupied_threshold=occupied_threshold)
+
+
+class GridNotes:
+    """The warning about an OccupancyGrid's out-of-range cells, said once per map (module doc).
+
+    :meth:`note` gives the warning's text for a map read by :func:`map_from_grid` the first time a map
+    with such cells arrives, and ``None`` again while the same map (the same size, frame and count of
+    bad cells) keeps arriving: a costmap republished at 10 Hz is one warning, not one a message.
+    Thread-safe; :attr:`said` counts the warnings given.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._last: tuple[Any, ...] | None = None
+        self.said = 0
+
+    def note(self, m: Map) -> str | None:
+        n = int(m.meta.get("out_of_range_cells", 0))
+        key = (m.meta.get("frame_id"), tuple(m.meta.get("image_shape", m.shape)), n,
+               tuple(m.meta.get("out_of_range_values", ())))
+        with self._lock:
+            if n == 0 or key == self._last:
+                if n == 0:
+                    self._last = None
+                return None
+            self._last = key
+            self.said += 1
+        vals = list(m.meta.get("out_of_range_values", ()))
+        hint = "; a uint8 costmap's 254 cast to int8 is -2" if -2 in vals else ""
+        return (f"{m.source}: {n} cell{'s' if n != 1 else ''} of the OccupancyGrid outside -1..100 (values "
+                f"{', '.join(str(v) for v in vals)}{hint}): taken as lethal (occupied)")
 
 
 def grid_from_map(m: Map, frame_id: str = "map", stamp: TimeMsg | None = None) -> OccupancyGrid:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.node import Node
@@ -35,6 +35,8 @@ from arcnav.ros.session import RosSession
 from arcnav.ros.sim_node import SimRobotNode
 
 __all__ = ["DemoResult", "DemoGraph", "run_demo"]
+
+N = TypeVar("N", bound=Node)
 
 
 @dataclass(frozen=True)
@@ -66,14 +68,28 @@ class DemoGraph:
         self.world: Map = load_map(world) if world else self.map
         kw: dict[str, Any] = {"context": session.context, "namespace": namespace}
         extra = [Parameter(k, value=v) for k, v in (overrides or {}).items()]
-        self.map_node = session.add(MapPublisherNode(parameter_overrides=[Parameter("map_file", value=map_path)], **kw))
         shared = Libraries()   # the library and its swept footprints, built once for both planning nodes
-        self.planner = session.add(PlannerNode(parameter_overrides=list(extra), libraries=shared, **kw))
-        start_deg = [float(self.query.start[0]), float(self.query.start[1]), math.degrees(self.query.start[2])]
-        self.sim = session.add(SimRobotNode(true_map=self.world, parameter_overrides=[
-            Parameter("world", value=world or map_path), Parameter("time_scale", value=float(time_scale)),
-            Parameter("seed", value=int(seed)), Parameter("start", value=start_deg)], **kw))
-        self.executor = session.add(ExecutorNode(parameter_overrides=list(extra), libraries=shared, **kw))
+        # made with the executor first: it checks the planner's parameters and its own, so a bad one ends the demo
+        # before any node has said anything (one line); the map last (transient local: the others still get it).
+        # Added to the session in the order it closes them backwards: the executor releases the robot first.
+        made: list[Node] = []
+        try:
+            self.executor = _made(made, ExecutorNode(parameter_overrides=list(extra), libraries=shared, **kw))
+            self.planner = _made(made, PlannerNode(parameter_overrides=list(extra), libraries=shared, **kw))
+            start_deg = [float(self.query.start[0]), float(self.query.start[1]), math.degrees(self.query.start[2])]
+            self.sim = _made(made, SimRobotNode(true_map=self.world, parameter_overrides=[
+                Parameter("world", value=world or map_path), Parameter("time_scale", value=float(time_scale)),
+                Parameter("seed", value=int(seed)), Parameter("start", value=start_deg)], **kw))
+            self.map_node = _made(made, MapPublisherNode(parameter_overrides=[Parameter("map_file", value=map_path)], **kw))
+        except BaseException:
+            for node in reversed(made):   # their workers stop with them
+                stop = getattr(node, "shutdown", None)
+                if callable(stop):
+                    stop()
+                node.destroy_node()
+            raise
+        for node in (self.map_node, self.planner, self.sim, self.executor):
+            session.add(node)
         self.client: Node = session.add(Node("arcnav_demo", **kw))
         self.pub_goal = self.client.create_publisher(PoseStamped, "goal_pose", 10)
         self.pub_start = self.client.create_publisher(PoseWithCovarianceStamped, "initialpose", 10)
@@ -90,6 +106,11 @@ class DemoGraph:
         self.pub_start.publish(st)
         self.session.spin(timeout_s=0.2)   # the start first: the planner plans from the newest start
         self.pub_goal.publish(convert.pose_msg(q.goal, "map", stamp))
+
+
+def _made(made: list[Node], node: N) -> N:
+    made.append(node)
+    return node
 
 
 def scenario_query(m: Map, map_path: str) -> Query:

@@ -36,12 +36,19 @@ a fault the robot reports with ``stop``, a pose source silent for ``pose_timeout
 run is active (``pose source lost``), a driver that does not answer, or SIGINT/SIGTERM end the
 run: the robot is stopped and released (``Robot.stop()`` then ``Robot.close()``: torque off), the
 final status says why, and the node waits for the next goal (after a signal: exits).
+
+Before it spins the node checks every parameter (:func:`arcnav.ros.params.declare`), the library and
+the planner (:func:`arcnav.ros.params.check_planning`) and, for a bus robot, that ``port`` exists and
+``servo_map`` loads (:meth:`ExecutorNode._check_robot`): a problem is an :class:`InputError` from the
+constructor naming the parameter. The same checks refuse a change at run time, with the reason.
 """
 from __future__ import annotations
 
 import json
 import logging
 import math
+import os
+import stat
 import threading
 import time
 from collections.abc import Mapping
@@ -76,6 +83,7 @@ from arcnav.ros.params import (
     FRAME_PARAMS,
     PLANNER_PARAMS,
     Param,
+    check_planning,
     declare,
     frames_of,
     goal_tolerance,
@@ -123,23 +131,31 @@ EXECUTOR_PARAMS: tuple[Param, ...] = (
     Param("port", "", "dynamixel: serial port of the servo bus (U2D2, or an emulator's pty)."),
     Param("servo_map", "", "dynamixel: the servo map file (robots/robophysical.servos.yaml)."),
     Param("contact_source", "wrench", "wrench: the antenna topics; servo: the servo map's antenna load (dynamixel); "
-                                      "none.", choices=("wrench", "servo", "none")),
-    Param("map_topic", "map", "OccupancyGrid topic (transient local)."),
-    Param("goal_topic", "goal_pose", "Goal topic (PoseStamped); a new goal during a run replans."),
-    Param("initialpose_topic", "initialpose", "Start pose when there is no pose topic (PoseWithCovarianceStamped)."),
-    Param("pose_topic", "pose", "The pose source (motion capture, localisation); empty: dead reckoning only."),
-    Param("pose_type", "pose", "Message type of pose_topic.", choices=convert.POSE_TYPES),
+                                      "none.", choices=("wrench", "servo", "none"), static=True),
+    Param("map_topic", "map", "OccupancyGrid topic (transient local).", topic=True, static=True),
+    Param("goal_topic", "goal_pose", "Goal topic (PoseStamped); a new goal during a run replans.", topic=True,
+          static=True),
+    Param("initialpose_topic", "initialpose", "Start pose when there is no pose topic (PoseWithCovarianceStamped).",
+          topic=True, static=True),
+    Param("pose_topic", "pose", "The pose source (motion capture, localisation); empty: dead reckoning only.",
+          topic=True, optional=True, static=True),
+    Param("pose_type", "pose", "Message type of pose_topic.", choices=convert.POSE_TYPES, static=True),
     Param("pose_timeout_s", 1.0, "A pose source silent this long during a run is lost: the robot stops safely (s).",
-          lo=0.05, hi=600.0),
+          lo=0.05, hi=600.0, static=True),
     Param("pose_wait_s", 0.5, "After a cycle, wait this long for a pose stamped after its end (s); else dead reckoning.",
           lo=0.0, hi=60.0),
-    Param("pose_sigma", [0.01, 0.01, 1.0], "Standard deviation of a pose without covariance [x_m, y_m, theta_deg]."),
-    Param("antenna_topics", ["antenna/left", "antenna/right"], "WrenchStamped topic of each antenna (contact_source wrench)."),
-    Param("antenna_angles_deg", [30.0, -30.0], "Angle of each antenna to the body axis, from the head (deg, CCW positive)."),
+    Param("pose_sigma", [0.01, 0.01, 1.0], "Standard deviation of a pose without covariance [x_m, y_m, theta_deg].",
+          size=3, lo=0.0, lo_open=True),
+    Param("antenna_topics", ["antenna/left", "antenna/right"], "WrenchStamped topic of each antenna (contact_source wrench).",
+          topic=True, static=True),
+    Param("antenna_angles_deg", [30.0, -30.0], "Angle of each antenna to the body axis, from the head (deg, CCW positive).",
+          lo=-180.0, hi=180.0, static=True),
     Param("antenna_length_m", 0.3, "Length of the antennae (m).", lo=0.01, hi=10.0),
     Param("contact_force_n", 0.2, "An antenna force from which a wrench sample is a contact (N).", lo=1e-6),
-    Param("gait_command_topic", "gait_command", "robot topic: where the gait commands go (std_msgs/String JSON)."),
-    Param("gait_status_topic", "gait_status", "robot topic: the driver's start/completion reports."),
+    Param("gait_command_topic", "gait_command", "robot topic: where the gait commands go (std_msgs/String JSON).",
+          topic=True, static=True),
+    Param("gait_status_topic", "gait_status", "robot topic: the driver's start/completion reports.", topic=True,
+          static=True),
     Param("start_timeout_s", 2.0, "robot topic: a driver that does not start a cycle this fast is a fault (s).",
           lo=0.01, hi=600.0),
     Param("cycle_timeout_s", 0.0, "robot topic: a cycle not done after this long is a fault (s; 0: 2 gait periods + 2 s).",
@@ -150,6 +166,12 @@ EXECUTOR_PARAMS: tuple[Param, ...] = (
     Param("log_path", "", "Also write each run's arcnav.run log (JSON lines) to this file (each run replaces it); empty: none."),
     Param("rrd_path", "", "Write a Rerun recording of each run here when it ends; empty: none."),
 )
+
+
+_PLANNER_NAMES = frozenset(p.name for p in PLANNER_PARAMS)
+#: What :meth:`ExecutorNode._check_robot` reads (a change of another parameter does not look at the port again).
+_ROBOT_NAMES = frozenset({"library", "robot", "port", "servo_map", "contact_source", "pose_sigma", "antenna_topics",
+                          "antenna_angles_deg", "log_path", "rrd_path"})
 
 
 def _deg3(v: Any) -> tuple[float, float, float]:
@@ -184,13 +206,16 @@ class ExecutorNode(MapGoalHandover, Node):
         """``libraries``: libraries and their footprints, to share with other nodes of the process (the demo)."""
         super().__init__(node_name, **kwargs)
         tables = (PLANNER_PARAMS, FRAME_PARAMS, EXECUTOR_PARAMS)
-        for t in tables:
-            declare(self, t)
-        self.add_on_set_parameters_callback(validator(self, tables))
+        # every parameter, the library, the planner, the port and the servo map are checked before anything is
+        # made: one InputError naming the parameter (the CLI: one line, exit 2)
+        values = {k: x for t in tables for k, x in declare(self, t).items()}
+        self.libraries = libraries if libraries is not None else Libraries()
+        self._check_values(values)
+        self.add_on_set_parameters_callback(validator(self, tables, check=self._check_values))
         self.add_post_set_parameters_callback(self._on_params_set)
         v = read(self, EXECUTOR_PARAMS)
-        self._check_static(v)
         self.frames = frames_of(read(self, FRAME_PARAMS))
+        self._grid_notes = convert.GridNotes()
         self._cond = threading.Condition()
         self._stop = False
         self._map_msg: OccupancyGrid | None = None
@@ -201,7 +226,6 @@ class ExecutorNode(MapGoalHandover, Node):
         self._initial: convert.PoseFix | None = None
         self._running = False
         self.abort = AbortFlag()
-        self.libraries = libraries if libraries is not None else Libraries()
         self.last_status: dict[str, Any] = {}
         self.results: list[RunResult] = []
         self.estimates_published = 0
@@ -226,9 +250,6 @@ class ExecutorNode(MapGoalHandover, Node):
         if v["contact_source"] == "wrench":
             self._antenna_topics = [str(t) for t in v["antenna_topics"]]
             self._antenna_angles = [math.radians(float(a)) for a in v["antenna_angles_deg"]]
-            if len(self._antenna_topics) != len(self._antenna_angles):
-                raise InputError("parameter antenna_angles_deg", f"needs one angle per antenna topic "
-                                 f"({len(self._antenna_topics)} topics, {len(self._antenna_angles)} angles)")
             for i, topic in enumerate(self._antenna_topics):
                 self.create_subscription(WrenchStamped, topic, lambda m, i=i: self._on_wrench(i, m), SENSOR_QOS)
         self.pub_cmd = self.create_publisher(String, v["gait_command_topic"], 10)
@@ -242,13 +263,45 @@ class ExecutorNode(MapGoalHandover, Node):
         self._worker = threading.Thread(target=self._work, name="arcnav-executor", daemon=True)
         self._worker.start()
 
+    def _check_values(self, v: Mapping[str, Any], changed: set[str] | None = None) -> None:
+        """What the node needs of its parameters (``v``: every table's values), at start-up and before a change
+        of ``changed`` is accepted (None: all): the planner's (:func:`check_planning`: the library loads, the
+        planner exists) and :meth:`_check_robot`'s. Raises :class:`InputError` naming the parameter."""
+        frames_of(v)
+        if changed is None or changed & _PLANNER_NAMES:
+            check_planning(v, self.libraries.library)
+        if changed is None or changed & _ROBOT_NAMES:
+            self._check_robot(v, self.libraries.library(str(v["library"]))[0])
+
     @staticmethod
-    def _check_static(v: Mapping[str, Any]) -> None:
+    def _check_robot(v: Mapping[str, Any], lib: Any) -> None:
+        """The robot's parameters: a bus robot's serial port exists and its servo map loads and fits the library's
+        robot; the contact source suits the robot; one angle per antenna topic; the output files can be written."""
         if v["robot"] != TOPIC_ROBOT and not (v["port"] and v["servo_map"]):
             raise InputError("parameter robot", f"{v['robot']} needs the 'port' and 'servo_map' parameters")
         if v["contact_source"] == "servo" and v["robot"] == TOPIC_ROBOT:
             raise InputError("parameter contact_source", f"servo (the servo map's antenna) needs robot {' or '.join(_BUS_ROBOTS)}")
         _deg3(v["pose_sigma"])
+        if v["contact_source"] == "wrench" and len(v["antenna_topics"]) != len(v["antenna_angles_deg"]):
+            raise InputError("parameter antenna_angles_deg", f"needs one angle per antenna topic "
+                             f"({len(v['antenna_topics'])} topics, {len(v['antenna_angles_deg'])} angles)")
+        if v["robot"] != TOPIC_ROBOT:
+            port = str(v["port"])
+            if not os.path.exists(port):
+                raise InputError("parameter port", f"{port}: no such serial device (is the adapter plugged in?)")
+            if os.name == "posix" and not stat.S_ISCHR(os.stat(port).st_mode):
+                raise InputError("parameter port", f"{port}: is not a serial device (not a character device)")
+            from arcnav.robot.servomap import load_servo_map  # noqa: PLC0415
+
+            try:
+                load_servo_map(str(v["servo_map"])).check_robot(int(lib.robot["n_segments"]))
+            except InputError as exc:
+                raise InputError("parameter servo_map", exc.one_line()) from None
+        for name in ("log_path", "rrd_path"):
+            out = str(v[name])
+            if out and (os.path.isdir(out) or not os.path.isdir(os.path.dirname(os.path.abspath(out)))):
+                why = "is a directory" if os.path.isdir(out) else "its directory does not exist"
+                raise InputError(f"parameter {name}", f"{out}: {why}")
 
     # -- callbacks: hand over, never block ---------------------------------------------------------
     def _on_initial(self, msg: PoseWithCovarianceStamped) -> None:
@@ -340,6 +393,9 @@ class ExecutorNode(MapGoalHandover, Node):
         t0 = time.perf_counter()
         try:
             m = convert.map_from_grid(msg, self.map_topic, bool(values["unknown_is_free"]), int(values["occupied_threshold"]))
+            note = self._grid_notes.note(m)
+            if note:
+                node_log(self, "warning", note)
             if values["resolution_m"] > 0:
                 m = convert.resample_map(m, float(values["resolution_m"]))
             lib, lib_name = self.libraries.library(str(values["library"]))

@@ -10,6 +10,7 @@ one line on the log and on ``~/status``; the node keeps the map it had.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 from nav_msgs.msg import OccupancyGrid
@@ -21,7 +22,7 @@ from std_msgs.msg import String
 from arcnav.errors import InputError
 from arcnav.maps.model import Map
 from arcnav.ros import convert
-from arcnav.ros.params import Param, declare, read
+from arcnav.ros.params import Param, declare, validator
 from arcnav.ros.planner_node import MAP_QOS
 from arcnav.ros.session import node_log
 
@@ -31,8 +32,8 @@ MAP_PARAMS: tuple[Param, ...] = (
     Param("map_file", "", "The map file to publish (any format arcnav reads)."),
     Param("resolution_m", 0.0, "Metres per cell for Moving AI maps, the raster of vector maps; 0: the file's.", lo=0.0),
     Param("unknown_is_free", False, "ROS maps: publish unknown cells as free."),
-    Param("map_frame", "map", "frame_id of the published grid."),
-    Param("map_topic", "map", "Topic of the OccupancyGrid."),
+    Param("map_frame", "map", "frame_id of the published grid.", required=True),
+    Param("map_topic", "map", "Topic of the OccupancyGrid.", topic=True, static=True),
 )
 
 
@@ -41,13 +42,13 @@ class MapPublisherNode(Node):
 
     def __init__(self, node_name: str = "arcnav_map", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        declare(self, MAP_PARAMS)
-        v = read(self, MAP_PARAMS)
+        v = declare(self, MAP_PARAMS)   # every value checked: InputError naming the parameter (the CLI: exit 2)
         self.pub = self.create_publisher(OccupancyGrid, v["map_topic"], MAP_QOS)
         self.pub_status = self.create_publisher(String, "~/status", 10)
         self.map: Map | None = None
         self.published = 0
-        self.add_on_set_parameters_callback(self._on_params)
+        checked = validator(self, (MAP_PARAMS,))
+        self.add_on_set_parameters_callback(lambda params: _first_refusal(checked(params), lambda: self._on_params(params)))
         if v["map_file"]:
             self.publish_file(v["map_file"], v["resolution_m"], v["unknown_is_free"])
 
@@ -81,6 +82,15 @@ class MapPublisherNode(Node):
         if "map_file" in new and new["map_file"]:
             res = float(new.get("resolution_m", self.get_parameter("resolution_m").value))
             unk = bool(new.get("unknown_is_free", self.get_parameter("unknown_is_free").value))
-            if self.publish_file(str(new["map_file"]), res, unk) is None:
+            try:
+                m = self.publish_file(str(new["map_file"]), res, unk)
+            except Exception as exc:  # noqa: BLE001  (a set request never takes the node down: it is refused)
+                return SetParametersResult(successful=False, reason=f"{new['map_file']}: {type(exc).__name__}: {exc}")
+            if m is None:
                 return SetParametersResult(successful=False, reason=f"{new['map_file']}: does not load (see ~/status)")
         return SetParametersResult(successful=True)
+
+
+def _first_refusal(result: SetParametersResult, then: Callable[[], SetParametersResult]) -> SetParametersResult:
+    """``result`` when it refuses, else ``then()``: the values are checked before a new file is published."""
+    return result if not result.successful else then()

@@ -26,7 +26,9 @@ Publishes
 
 Planning runs on a worker thread; a goal that arrives while it plans replaces any goal still
 waiting (the newest wins). Parameters: :data:`arcnav.ros.params.PLANNER_PARAMS`, the frames,
-and the topic names.
+and the topic names, all checked before the node spins (a bad value, a library that does not load,
+an unknown planner: :class:`~arcnav.errors.InputError` from the constructor) and at every change
+(refused with the reason). OccupancyGrid values outside -1..100 are lethal, with one warning per map.
 """
 from __future__ import annotations
 
@@ -49,7 +51,18 @@ from arcnav.errors import InputError, NoSolutionError
 from arcnav.maps.model import Map
 from arcnav.planning.plan import backward_note, plan_to_dict
 from arcnav.ros import convert
-from arcnav.ros.params import FRAME_PARAMS, PLANNER_PARAMS, Param, declare, frames_of, goal_tolerance, planner_options, read, validator
+from arcnav.ros.params import (
+    FRAME_PARAMS,
+    PLANNER_PARAMS,
+    Param,
+    check_planning,
+    declare,
+    frames_of,
+    goal_tolerance,
+    planner_options,
+    read,
+    validator,
+)
 from arcnav.ros.planning import Libraries, PlanningSetup
 from arcnav.ros.session import node_log
 
@@ -60,11 +73,13 @@ log = logging.getLogger(__name__)
 #: map_server's QoS: late joiners still get the map.
 MAP_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
+#: Read once at start-up (the subscriptions are made from them): a change at run time is refused.
 TOPIC_PARAMS: tuple[Param, ...] = (
-    Param("map_topic", "map", "OccupancyGrid topic (transient local)."),
-    Param("goal_topic", "goal_pose", "Goal topic (geometry_msgs/PoseStamped; RViz 2D Goal Pose)."),
-    Param("start_topic", "initialpose", "Start pose topic (RViz 2D Pose Estimate by default)."),
-    Param("start_type", "pose_with_covariance", "Message type of start_topic.", choices=convert.POSE_TYPES),
+    Param("map_topic", "map", "OccupancyGrid topic (transient local).", topic=True, static=True),
+    Param("goal_topic", "goal_pose", "Goal topic (geometry_msgs/PoseStamped; RViz 2D Goal Pose).", topic=True,
+          static=True),
+    Param("start_topic", "initialpose", "Start pose topic (RViz 2D Pose Estimate by default).", topic=True, static=True),
+    Param("start_type", "pose_with_covariance", "Message type of start_topic.", choices=convert.POSE_TYPES, static=True),
 )
 
 
@@ -111,12 +126,16 @@ class PlannerNode(MapGoalHandover, Node):
     def __init__(self, node_name: str = "arcnav_planner", libraries: Libraries | None = None, **kwargs: Any) -> None:
         """``libraries``: libraries and their footprints, to share with other nodes of the process (the demo)."""
         super().__init__(node_name, **kwargs)
-        for table in (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS):
-            declare(self, table)
-        self.add_on_set_parameters_callback(validator(self, (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS)))
+        # every parameter checked before anything is made: one InputError naming it (the CLI: one line, exit 2)
+        values = {k: v for table in (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS) for k, v in declare(self, table).items()}
+        frames_of(values)
+        self.setup = PlanningSetup(libraries)
+        check_planning(values, self.setup.library)   # the library loads, the planner exists, before the node spins
+        self.add_on_set_parameters_callback(validator(self, (PLANNER_PARAMS, FRAME_PARAMS, TOPIC_PARAMS),
+                                                      check=self._check_change))
         self.add_post_set_parameters_callback(self._on_params_set)
         topics = read(self, TOPIC_PARAMS)
-        self.setup = PlanningSetup(libraries)
+        self._grid_notes = convert.GridNotes()
         self._cond = threading.Condition()
         self._map_msg: OccupancyGrid | None = None
         self._map_seq = 0
@@ -139,6 +158,11 @@ class PlannerNode(MapGoalHandover, Node):
         self._status("waiting_for_map", f"waiting for an OccupancyGrid on {self.map_topic}")
         self._worker = threading.Thread(target=self._work, name="arcnav-planner", daemon=True)
         self._worker.start()
+
+    def _check_change(self, values: dict[str, Any], changed: set[str]) -> None:
+        """A change of planner parameters is checked as at start-up (the library loads, the planner exists)."""
+        if changed & {p.name for p in PLANNER_PARAMS}:
+            check_planning(values, self.setup.library)
 
     # -- callbacks (executor thread): parse, hand over, never block ---------------------------------
     def _on_start(self, msg: Any) -> None:
@@ -180,6 +204,9 @@ class PlannerNode(MapGoalHandover, Node):
         try:
             m = convert.map_from_grid(msg, self.map_topic, bool(values["unknown_is_free"]),
                                       int(values["occupied_threshold"]))
+            note = self._grid_notes.note(m)
+            if note:
+                node_log(self, "warning", note)
             if values["resolution_m"] > 0:
                 m = convert.resample_map(m, float(values["resolution_m"]))
             self._maps = (seq, m)

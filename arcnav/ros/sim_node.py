@@ -35,6 +35,7 @@ import math
 import queue
 import threading
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -48,7 +49,7 @@ from arcnav.errors import InputError
 from arcnav.execution.robot_interface import Contact, CycleCommand, Observation
 from arcnav.maps.model import Map
 from arcnav.ros import convert
-from arcnav.ros.params import Param, declare, read
+from arcnav.ros.params import Param, declare, validator
 from arcnav.ros.planning import load_library_param
 
 __all__ = ["SimRobotNode", "SIM_PARAMS"]
@@ -62,7 +63,8 @@ SIM_PARAMS: tuple[Param, ...] = (
     Param("world", "", "The true world (any map file arcnav reads); it may hold obstacles the planning map lacks."),
     Param("resolution_m", 0.0, "Metres per cell for a Moving AI world; 0: the file's.", lo=0.0),
     Param("library", "", "Primitive library of the robot model; empty: the shipped default."),
-    Param("start", [math.nan, math.nan, math.nan], "Start pose [x_m, y_m, theta_deg]; NaN: the world's scenario start."),
+    Param("start", [math.nan, math.nan, math.nan], "Start pose [x_m, y_m, theta_deg]; NaN: the world's scenario start.",
+          size=3, nan_ok=True),
     Param("model", "kinematic", "kinematic (library motion, noise, model error) or mujoco (the physics plant).",
           choices=tuple(_SIM_MODELS)),
     Param("seed", 0, "Seed of the noise.", lo=0),
@@ -71,18 +73,23 @@ SIM_PARAMS: tuple[Param, ...] = (
     Param("drift_m", 0.0, "Lateral drift per cycle (m, kinematic)."),
     Param("time_scale", 1.0, "Wall-clock speed-up of a gait cycle (1: real time).", lo=1e-3, hi=1e6),
     Param("pose_rate_hz", 30.0, "Rate of the pose topic (Hz).", lo=0.1, hi=1000.0),
-    Param("pose_topic", "pose", "Where the tracked pose is published."),
+    Param("pose_topic", "pose", "Where the tracked pose is published.", topic=True),
     Param("pose_type", "pose", "pose (PoseStamped) or odometry (nav_msgs/Odometry).", choices=("pose", "odometry")),
-    Param("tracker_sigma", [0.01, 0.01, 1.0], "Tracker noise [x_m, y_m, theta_deg] (also the published covariance)."),
+    Param("tracker_sigma", [0.01, 0.01, 1.0], "Tracker noise [x_m, y_m, theta_deg] (also the published covariance).",
+          size=3, lo=0.0),
     Param("publish_pose", True, "Publish the pose (false: the pose source falls silent)."),
-    Param("antenna_topics", ["antenna/left", "antenna/right"], "WrenchStamped topic of each antenna."),
-    Param("antenna_angles_deg", [30.0, -30.0], "Angle of each antenna to the body axis (deg, CCW positive)."),
+    Param("antenna_topics", ["antenna/left", "antenna/right"], "WrenchStamped topic of each antenna.", topic=True),
+    Param("antenna_angles_deg", [30.0, -30.0], "Angle of each antenna to the body axis (deg, CCW positive).",
+          lo=-180.0, hi=180.0),
     Param("antenna_length_m", 0.3, "Length of the antennae (m).", lo=0.01, hi=10.0),
-    Param("gait_command_topic", "gait_command", "Gait commands in."),
-    Param("gait_status_topic", "gait_status", "Driver reports out."),
-    Param("map_frame", "map", "Frame of the published pose."),
-    Param("base_frame", "base_link", "child_frame_id of a published Odometry."),
+    Param("gait_command_topic", "gait_command", "Gait commands in.", topic=True),
+    Param("gait_status_topic", "gait_status", "Driver reports out.", topic=True),
+    Param("map_frame", "map", "Frame of the published pose.", required=True),
+    Param("base_frame", "base_link", "child_frame_id of a published Odometry.", required=True),
 )
+#: The parameters read while the node runs; the others are read once at start-up (a change at run time is refused).
+_SIM_LIVE = frozenset({"publish_pose", "map_frame", "base_frame"})
+SIM_PARAMS = tuple(replace(p, static=p.name not in _SIM_LIVE) for p in SIM_PARAMS)
 
 
 class SimRobotNode(Node):
@@ -90,16 +97,22 @@ class SimRobotNode(Node):
 
     def __init__(self, node_name: str = "arcnav_sim", true_map: Map | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        declare(self, SIM_PARAMS)
-        v = read(self, SIM_PARAMS)
+        v = declare(self, SIM_PARAMS)   # every value checked: InputError naming the parameter (the CLI: exit 2)
+        self.add_on_set_parameters_callback(validator(self, (SIM_PARAMS,)))
         from arcnav.maps import load_map, validate_pose  # noqa: PLC0415
 
         if true_map is None:
             if not v["world"]:
                 raise InputError("parameter world", "the simulated robot needs its true world (a map file)")
-            true_map = load_map(str(v["world"]), resolution_m=float(v["resolution_m"]) or None)
+            try:
+                true_map = load_map(str(v["world"]), resolution_m=float(v["resolution_m"]) or None)
+            except InputError as exc:
+                raise InputError("parameter world", exc.one_line()) from None
         self.world = true_map
-        self.library, self.library_name = load_library_param(str(v["library"]))
+        try:
+            self.library, self.library_name = load_library_param(str(v["library"]))
+        except InputError as exc:
+            raise InputError("parameter library", exc.one_line()) from None
         start = [float(x) for x in v["start"]]
         if len(start) != 3:
             raise InputError("parameter start", f"must be [x_m, y_m, theta_deg], got {start}")
