@@ -47,11 +47,21 @@ __all__ = [
     "number_list",
     "check_keys",
     "check_resolution",
+    "resolution",
+    "MIN_RESOLUTION_M",
+    "MAX_RESOLUTION_M",
 ]
 
 #: Largest map document read (bytes): a map description is a few kB; a
 #: multi-hundred-MB file is a mistake (or an attack on the YAML parser).
 MAX_DOCUMENT_BYTES = 64 * 1024 * 1024
+
+#: The cell sizes a map may have (metres per cell), in every map format and for ``--resolution``:
+#: from 1 mm (finer is no robot's map, and the search's distance field pads the grid by the robot's
+#: reach in cells) to 100 m (coarser has no room for a robot of a metre; ``1e9`` is a typo, and
+#: the search's checker subdivides a cell into ``resolution / 2.5 cm`` sub-cells).
+MIN_RESOLUTION_M = 1e-3
+MAX_RESOLUTION_M = 100.0
 
 
 def describe(value: Any) -> str:
@@ -224,8 +234,19 @@ def point(value: Any, source: str, where: str) -> tuple[float, float]:
     return (x, y)
 
 
+def resolution(value: Any, source: str, where: str) -> float:
+    """A map's cell size (metres per cell) read from a file's field ``where``: a finite number > 0 in
+    [:data:`MIN_RESOLUTION_M`, :data:`MAX_RESOLUTION_M`]."""
+    res = number(value, source, where, positive=True)
+    if not MIN_RESOLUTION_M <= res <= MAX_RESOLUTION_M:
+        raise InputError(source, f"{where} must be in [{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] metres per cell, "
+                                 f"got {value!r}")
+    return res
+
+
 def check_resolution(value: Any, source: str) -> float | None:
-    """``--resolution`` (metres per cell): None, or a finite number > 0.
+    """``--resolution`` (metres per cell): None, or a finite number > 0 in
+    [:data:`MIN_RESOLUTION_M`, :data:`MAX_RESOLUTION_M`].
 
     The message names the map file (``source``) and the flag.
     """
@@ -233,8 +254,11 @@ def check_resolution(value: Any, source: str) -> float | None:
         return None
     try:
         res = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(source, f"--resolution must be a number of metres per cell, got {value!r}") from None
     if not (math.isfinite(res) and res > 0):
         raise InputError(source, f"--resolution must be a positive number of metres per cell, got {value!r}")
+    if not MIN_RESOLUTION_M <= res <= MAX_RESOLUTION_M:
+        raise InputError(source, f"--resolution must be in [{MIN_RESOLUTION_M:g}, {MAX_RESOLUTION_M:g}] metres per "
+                                 f"cell, got {value!r}")
     return res

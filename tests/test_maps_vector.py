@@ -160,7 +160,8 @@ def test_geojson_polygons_with_holes_and_bbox(tmp_path):
         "bbox": [-1, -1, 10, 6],
         "features": [
             feature({"type": "Polygon", "coordinates": [outer, hole]}),
-            feature({"type": "MultiPolygon", "coordinates": [[[[6, 0], [7, 0], [7, 1]]], [[[8, 2], [9, 2], [9, 3], [8, 3]]]]}),
+            feature({"type": "MultiPolygon", "coordinates": [[[[6, 0], [7, 0], [7, 1], [6, 0]]],
+                                                               [[[8, 2], [9, 2], [9, 3], [8, 3], [8, 2]]]]}),
             {"type": "Feature", "properties": {"note": "no geometry"}, "geometry": None},
         ],
         "scenario": {"start": [2.0, 2.0, 0.0], "goal": [9.5, 5.0, 90.0]},
@@ -178,7 +179,7 @@ def test_geojson_polygons_with_holes_and_bbox(tmp_path):
 
 def test_geojson_bare_geometry_gets_a_margin(tmp_path):
     p = tmp_path / "g.json"
-    p.write_text(json.dumps({"type": "Polygon", "coordinates": [[[0, 0], [20, 0], [20, 5], [0, 5]]]}))
+    p.write_text(json.dumps({"type": "Polygon", "coordinates": [[[0, 0], [20, 0], [20, 5], [0, 5], [0, 0]]]}))
     m = load_map(p)
     assert m.bounds[0] == pytest.approx(-2.0) and m.bounds[2] == pytest.approx(22.0)
     assert m.resolution_m == 0.05

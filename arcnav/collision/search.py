@@ -51,6 +51,7 @@ log = logging.getLogger(__name__)
 
 __all__ = [
     "DistanceField",
+    "field_subdivision",
     "disc_cover",
     "disc_covers",
     "pose_disc_cover",
@@ -80,6 +81,19 @@ def pose_footprint(lib: PrimitiveLibrary | LibraryIndex, primitives: Sequence[Pr
     parts = [instantaneous_body(lib, p, grow) for p in primitives]
     u: Any = shapely.union_all(parts)
     return Polygon(u.exterior) if u.geom_type == "Polygon" else Polygon(u.convex_hull.exterior)
+
+
+def field_subdivision(resolution_m: float, h: int, w: int, max_h_m: float, max_cells: int) -> int:
+    """Sub-cells per map cell side of :class:`DistanceField`: the fewest that make them at most ``max_h_m``,
+    reduced until the padded fine grid ``(h + 2) s x (w + 2) s`` holds at most ``max_cells`` (never below 1).
+
+    Computed directly (``s^2 (h + 2)(w + 2) <= max_cells`` iff ``s <= isqrt(max_cells // ((h + 2)(w + 2)))``),
+    so any resolution, however large, costs the same.
+    """
+    fits = math.isqrt(max(0, int(max_cells)) // ((int(h) + 2) * (int(w) + 2)))
+    ratio = float(resolution_m) / float(max_h_m) if max_h_m > 0 else math.inf
+    want = math.ceil(ratio) if math.isfinite(ratio) else fits
+    return max(1, min(want, fits))
 
 
 @dataclass(frozen=True)
@@ -126,10 +140,8 @@ class DistanceField:
         from scipy import ndimage  # noqa: PLC0415  (costs 0.3 s to import: only on a cache miss)
 
         res = m.resolution_m
-        s = max(1, int(math.ceil(res / max_h_m)))
         h, w = m.shape
-        while s > 1 and (h * s + 2 * s) * (w * s + 2 * s) > max_cells:
-            s -= 1
+        s = field_subdivision(res, h, w, max_h_m, max_cells)
         occ = np.pad(m.occupied, 1, constant_values=True)
         fine = np.repeat(np.repeat(occ, s, axis=0), s, axis=1)
         hs = res / s

@@ -22,6 +22,10 @@ obstacle geometry is the union of all obstacles, clipped to the bounds; the
 raster is its conservative rasterisation (:func:`arcnav.maps.raster.rasterize`).
 If the bounds are not a whole number of cells, the raster is one cell larger
 and the strip beyond the declared bounds is an obstacle.
+
+Limits (:mod:`arcnav.maps.model`): ``resolution_m`` (and ``--resolution``) in [0.001, 100] m per
+cell, at most 25 M raster cells, the bounds and every coordinate within +/-1e6 m, radii and box
+sides at most 2e6 m.
 """
 from __future__ import annotations
 
@@ -46,9 +50,10 @@ from arcnav.fields import (
     point,
     positive,
     read_text,
+    resolution,
 )
 from arcnav.maps import raster
-from arcnav.maps.model import Map, Scenario
+from arcnav.maps.model import MAX_COORDINATE_M, MAX_GRID_CELLS, Map, Scenario, check_grid
 from arcnav.maps.validate import scenario_from_dict, validate_scenario
 
 __all__ = ["read_arcnav_map", "FORMAT", "VERSION", "circle_polygon", "DEFAULT_RESOLUTION_M", "MAX_CELLS"]
@@ -56,7 +61,8 @@ __all__ = ["read_arcnav_map", "FORMAT", "VERSION", "circle_polygon", "DEFAULT_RE
 FORMAT = "arcnav.map"
 VERSION = 1
 DEFAULT_RESOLUTION_M = 0.05
-MAX_CELLS = 25_000_000
+MAX_CELLS = MAX_GRID_CELLS  # the raster limit of every map format (arcnav.maps.model)
+MAX_LENGTH_M = 2.0 * MAX_COORDINATE_M  # a radius or a box side: no longer than the widest map
 CIRCLE_QUAD_SEGS = 16  # 64 vertices
 TOP_KEYS = ("format", "version", "name", "description", "bounds", "resolution_m", "obstacles", "scenario", "scenarios")
 OBSTACLE_KEYS = ("polygons", "circles", "boxes")
@@ -71,13 +77,30 @@ def circle_polygon(centre: tuple[float, float], radius_m: float, quad_segs: int 
     return shapely.Point(centre).buffer(r_out, quad_segs=quad_segs)
 
 
+def map_point(value: Any, source: str, where: str) -> tuple[float, float]:
+    """An ``[x, y]`` point (metres) within +/- :data:`~arcnav.maps.model.MAX_COORDINATE_M`."""
+    x, y = point(value, source, where)
+    for v, name in ((x, "x"), (y, "y")):
+        if not -MAX_COORDINATE_M <= v <= MAX_COORDINATE_M:
+            raise InputError(source, f"{where}: {name} {v:g} m is beyond the +/-{MAX_COORDINATE_M:g} m of a local "
+                                     "metric map")
+    return (x, y)
+
+
+def _length(value: Any, source: str, where: str) -> float:
+    out = positive(value, source, where)
+    if out > MAX_LENGTH_M:
+        raise InputError(source, f"{where} must be at most {MAX_LENGTH_M:g} m, got {value!r}")
+    return out
+
+
 def _centre(d: Any, source: str, where: str) -> tuple[float, float]:
     if "centre" in d and "center" in d:
         raise InputError(source, f"{where}: give 'centre' or 'center', not both")
     key = "centre" if "centre" in d else "center"
     if key not in d:
         raise InputError(source, f"{where}: missing 'centre' ([x, y] in metres)")
-    return point(d[key], source, f"{where}.{key}")
+    return map_point(d[key], source, f"{where}.{key}")
 
 
 def _list(doc: Any, key: str, source: str) -> list[Any]:
@@ -99,7 +122,7 @@ def _obstacles(doc: Any, source: str) -> list[Any]:
         where = f"obstacles.polygons[{i}]"
         if not isinstance(poly, list) or len(poly) < 3:
             raise InputError(source, f"{where} must be a list of at least 3 [x, y] points, got {describe(poly)}")
-        pts = [point(p, source, f"{where}[{j}]") for j, p in enumerate(poly)]
+        pts = [map_point(p, source, f"{where}[{j}]") for j, p in enumerate(poly)]
         g = shapely.Polygon(pts)
         if not g.is_valid:
             reason = shapely.is_valid_reason(g)
@@ -114,7 +137,7 @@ def _obstacles(doc: Any, source: str) -> list[Any]:
         centre = _centre(c, source, where)
         if "radius_m" not in c:
             raise InputError(source, f"{where}: missing 'radius_m'")
-        geoms.append(circle_polygon(centre, positive(c["radius_m"], source, f"{where}.radius_m")))
+        geoms.append(circle_polygon(centre, _length(c["radius_m"], source, f"{where}.radius_m")))
     for i, b in enumerate(_list(d, "boxes", source)):
         where = f"obstacles.boxes[{i}]"
         b = get_mapping(b, source, where)
@@ -125,6 +148,8 @@ def _obstacles(doc: Any, source: str) -> list[Any]:
         sx, sy = number_list(b["size"], 2, source, f"{where}.size")
         if not (sx > 0 and sy > 0):
             raise InputError(source, f"{where}.size must be two positive lengths, got [{sx}, {sy}]")
+        if max(sx, sy) > MAX_LENGTH_M:
+            raise InputError(source, f"{where}.size must be at most {MAX_LENGTH_M:g} m a side, got [{sx:g}, {sy:g}]")
         yaw = number(b.get("yaw_deg", 0.0), source, f"{where}.yaw_deg")
         g = shapely.box(cx - sx / 2, cy - sy / 2, cx + sx / 2, cy + sy / 2)
         geoms.append(affinity.rotate(g, yaw, origin=(cx, cy)) if yaw else g)
@@ -150,7 +175,7 @@ def vector_resolution(resolution_m: Any, doc: Mapping[str, Any], source: str) ->
     if res is not None:
         return res
     if doc.get("resolution_m") is not None:
-        return positive(doc["resolution_m"], source, "'resolution_m'")
+        return resolution(doc["resolution_m"], source, "'resolution_m'")
     return DEFAULT_RESOLUTION_M
 
 
@@ -167,11 +192,7 @@ def build_vector_map(
     xmin, ymin, xmax, ymax = bounds
     res = float(resolution_m)
     shape = (raster.grid_shape(ymax - ymin, res), raster.grid_shape(xmax - xmin, res))
-    if shape[0] * shape[1] > MAX_CELLS:
-        raise InputError(
-            source,
-            f"the raster would be {shape[1]} x {shape[0]} cells at {res:g} m; use a coarser resolution (at most {MAX_CELLS} cells)",
-        )
+    check_grid(source, shape, res, (xmin, ymin))
     declared = shapely.box(xmin, ymin, xmax, ymax)
     frame = shapely.box(xmin, ymin, xmin + shape[1] * res, ymin + shape[0] * res)
     parts = [shapely.intersection(g, declared) for g in geoms]
@@ -197,6 +218,9 @@ def parse_bounds(value: Any, source: str, where: str = "'bounds'") -> tuple[floa
     xmin, ymin, xmax, ymax = number_list(value, 4, source, f"{where} [xmin, ymin, xmax, ymax]")
     if not (xmin < xmax and ymin < ymax):
         raise InputError(source, f"{where} must have xmin < xmax and ymin < ymax, got {[xmin, ymin, xmax, ymax]}")
+    if max(abs(xmin), abs(ymin), abs(xmax), abs(ymax)) > MAX_COORDINATE_M:
+        raise InputError(source, f"{where} {[xmin, ymin, xmax, ymax]} reaches beyond the +/-{MAX_COORDINATE_M:g} m "
+                                 "of a local metric map")
     return (xmin, ymin, xmax, ymax)
 
 

@@ -4,6 +4,10 @@ Accepted: a FeatureCollection, a Feature, or a bare geometry, whose
 geometries are Polygon, MultiPolygon or GeometryCollections of them
 (features with a null geometry are skipped; points and lines are rejected:
 they have no area to avoid). Polygons must be valid (no self-intersection).
+Every linear ring is closed, as RFC 7946 (sec. 3.1.6) has it: at least four
+positions, the last equal to the first; an open ring is an error naming the
+feature (its index in ``features``) and the ring. Coordinates are within
++/-1e6 m (:mod:`arcnav.maps.model`).
 
 Extent: the top-level ``bbox`` member (``[xmin, ymin, xmax, ymax]``, or the
 6-number 3-D form) if present, else the obstacles' bounds grown by 10 % of the
@@ -25,7 +29,7 @@ import shapely
 from arcnav.errors import InputError
 from arcnav.fields import describe, get_mapping, load_json, number, read_text
 from arcnav.maps.arcnav_yaml import build_vector_map, parse_bounds, vector_resolution
-from arcnav.maps.model import Map
+from arcnav.maps.model import MAX_COORDINATE_M, Map
 from arcnav.maps.validate import scenario_from_dict
 
 __all__ = ["read_geojson_map"]
@@ -36,18 +40,22 @@ GEOMETRY_TYPES = ("Polygon", "MultiPolygon", "GeometryCollection", "Point", "Mul
 def _position(p: Any, source: str, where: str) -> tuple[float, float]:
     if not isinstance(p, list) or len(p) < 2:
         raise InputError(source, f"{where} must be a position [x, y], got {describe(p)}")
-    return (number(p[0], source, f"{where}[0]"), number(p[1], source, f"{where}[1]"))
+    lim = MAX_COORDINATE_M
+    return (number(p[0], source, f"{where}[0]", lo=-lim, hi=lim), number(p[1], source, f"{where}[1]", lo=-lim, hi=lim))
 
 
 def _ring(r: Any, source: str, where: str) -> list[tuple[float, float]]:
+    """A linear ring (RFC 7946 sec. 3.1.6: >= 4 positions, the last equal to the first), without its closing position."""
     if not isinstance(r, list):
         raise InputError(source, f"{where} must be a list of positions, got {describe(r)}")
     pts = [_position(p, source, f"{where}[{i}]") for i, p in enumerate(r)]
-    if len(pts) >= 2 and pts[0] == pts[-1]:
-        pts = pts[:-1]
-    if len(pts) < 3:
-        raise InputError(source, f"{where} needs at least 3 distinct positions, got {len(pts)}")
-    return pts
+    if len(pts) < 4:
+        raise InputError(source, f"{where} is a linear ring of {len(pts)} position(s); RFC 7946 asks for at least 4, "
+                                 "the last equal to the first")
+    if pts[0] != pts[-1]:
+        raise InputError(source, f"{where} is not closed: its last position {list(pts[-1])} differs from its first "
+                                 f"{list(pts[0])} (RFC 7946: a linear ring ends where it starts)")
+    return pts[:-1]
 
 
 def _polygon(coords: Any, source: str, where: str) -> shapely.Polygon:

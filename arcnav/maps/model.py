@@ -15,9 +15,18 @@ Frames and grids (read this once, it holds everywhere in arcnav):
 * ``obstacles`` is the obstacle geometry in world metres as a shapely geometry
   (exact polygons for vector maps; merged cell boxes for raster maps), empty
   when there are none. Bounds outside the map count as blocked for planning.
+
+Limits every reader enforces before it allocates a grid (:func:`check_grid`), so that a wrong
+number is one line naming the file, never a hang or an allocation failure: a cell of
+:data:`~arcnav.fields.MIN_RESOLUTION_M` to :data:`~arcnav.fields.MAX_RESOLUTION_M` (1 mm to 100 m),
+at most :data:`MAX_GRID_CELLS` cells (25 M: 5000 x 5000, a 250 m square at 5 cm; the planner's
+distance field and checker hold a few float copies of it), and the whole map (and every
+coordinate a file gives) within :data:`MAX_COORDINATE_M` (1000 km) of the origin: a local metric
+frame, not geographic coordinates.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -26,9 +35,38 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from arcnav.errors import InputError
 from arcnav.goal_tolerance import DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M
 
-__all__ = ["Scenario", "Map"]
+__all__ = ["Scenario", "Map", "MAX_GRID_CELLS", "MAX_COORDINATE_M", "check_grid", "check_extent"]
+
+#: Most cells of a map's raster (every format; the module doc).
+MAX_GRID_CELLS = 25_000_000
+#: Largest |x| or |y| (m) of a map's extent and of any coordinate in a map file (the module doc).
+MAX_COORDINATE_M = 1.0e6
+
+
+def check_extent(source: str, bounds: tuple[float, float, float, float], what: str = "the map") -> None:
+    """InputError unless ``bounds`` ``(xmin, ymin, xmax, ymax)`` lie within +/- :data:`MAX_COORDINATE_M`."""
+    lim = MAX_COORDINATE_M
+    if not all(math.isfinite(v) and -lim <= v <= lim for v in bounds):
+        xmin, ymin, xmax, ymax = bounds
+        raise InputError(source, f"{what} spans x [{xmin:g}, {xmax:g}], y [{ymin:g}, {ymax:g}] m: beyond the "
+                                 f"+/-{lim:g} m a local metric map may reach (check the resolution, origin and size)")
+
+
+def check_grid(source: str, shape: tuple[int, int], resolution_m: float, origin_xy_m: tuple[float, float]) -> None:
+    """InputError unless a raster of ``shape`` ``(H, W)`` cells of ``resolution_m`` with its lower-left corner at
+    ``origin_xy_m`` has at most :data:`MAX_GRID_CELLS` cells and lies within :func:`check_extent`'s bounds.
+
+    Readers call it before they allocate the raster (the module doc's limits).
+    """
+    h, w = int(shape[0]), int(shape[1])
+    if h * w > MAX_GRID_CELLS:
+        raise InputError(source, f"the raster would be {w} x {h} cells at {resolution_m:g} m per cell, more than "
+                                 f"{MAX_GRID_CELLS} (use a coarser resolution or a smaller map)")
+    x0, y0 = float(origin_xy_m[0]), float(origin_xy_m[1])
+    check_extent(source, (x0, y0, x0 + w * resolution_m, y0 + h * resolution_m))
 
 
 @dataclass(frozen=True)

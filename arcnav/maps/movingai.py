@@ -12,7 +12,9 @@
 swamp). Cells have no physical size: the user gives ``resolution_m``. Text
 row 0 is the top row; cell ``(col, row)`` of the file has its centre at
 ``((col + 0.5) res, (H - row - 0.5) res)`` in the world, i.e. the map's
-lower-left corner is the world origin.
+lower-left corner is the world origin. The resolution must be in [0.001, 100] m per cell, the
+grid at most 25 M cells and the map within 1e6 m of the origin (:mod:`arcnav.maps.model`): both
+are checked from the header, before the grid is read.
 
 ``.scen`` (``version 1``): one query per line, tab-separated: bucket, map
 name, map width, map height, start col, start row, goal col, goal row,
@@ -34,7 +36,7 @@ from arcnav.errors import InputError
 from arcnav.fields import check_resolution, read_text
 from arcnav.goal_tolerance import ANY_HEADING_RAD, DEFAULT_TOL_XY_M
 from arcnav.maps import raster
-from arcnav.maps.model import Map, Scenario
+from arcnav.maps.model import Map, Scenario, check_grid
 from arcnav.se2 import wrap_angle
 
 __all__ = ["read_movingai_map", "load_scenarios", "parse_scenarios", "BLOCKED", "FREE"]
@@ -109,6 +111,7 @@ def read_movingai_map(path: str | Path, resolution_m: float | None, attach_scena
             raise InputError(source, f"header has no '{key}' line")
     h = _header_int(header["height"], "height", source, header_line["height"])
     w = _header_int(header["width"], "width", source, header_line["width"])
+    check_grid(source, (h, w), res, (0.0, 0.0))
     rows = lines[i:]
     while rows and not rows[-1].strip():
         rows.pop()

@@ -32,6 +32,10 @@ the conservative rasterisation of that geometry; cells of the new raster not
 entirely inside the rotated image are outside the map (occupied and
 unknown). ``meta["origin_yaw_rad"]`` records the yaw and
 ``meta["image_shape"]`` the file's own grid size.
+
+Limits (:mod:`arcnav.maps.model`): ``resolution`` in [0.001, 100] m per cell, the origin's x and
+y within +/-1e6 m and its yaw within +/-4 pi rad, at most 25 M pixels (and 25 M cells after a
+yawed grid is resampled), the whole map within +/-1e6 m.
 """
 from __future__ import annotations
 
@@ -46,9 +50,9 @@ import shapely
 from numpy.typing import NDArray
 
 from arcnav.errors import InputError
-from arcnav.fields import describe, get_mapping, load_yaml, number, number_list, positive, read_text
+from arcnav.fields import describe, get_mapping, load_yaml, number, number_list, read_text, resolution
 from arcnav.maps import raster
-from arcnav.maps.model import Map
+from arcnav.maps.model import MAX_COORDINATE_M, MAX_GRID_CELLS, Map, check_extent, check_grid
 
 __all__ = ["read_ros_map", "occupancy_values", "grid_map", "ROS_KEYS"]
 
@@ -56,8 +60,10 @@ log = logging.getLogger(__name__)
 
 ROS_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh", "mode")
 MODES = ("trinary", "scale", "raw")
-#: Largest image accepted (pixels); Pillow's own decompression-bomb guard is larger.
-MAX_PIXELS = 80_000_000
+#: Largest image accepted (pixels): the raster limit of every map (Pillow's own decompression-bomb guard is larger).
+MAX_PIXELS = MAX_GRID_CELLS
+#: Largest |origin yaw| (rad): two turns; a larger number is degrees or a typo.
+MAX_ORIGIN_YAW_RAD = 4.0 * math.pi
 
 
 def _image_channels(path: Path, source: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
@@ -160,8 +166,11 @@ def _parse(doc: Any, source: str) -> dict[str, Any]:
     image = doc["image"]
     if not isinstance(image, str) or not image.strip():
         raise InputError(source, f"'image' must be a file name, got {describe(image)}")
-    res = positive(doc["resolution"], source, "'resolution'")
+    res = resolution(doc["resolution"], source, "'resolution'")
     origin = number_list(doc["origin"], 3, source, "'origin'")
+    for k, name in ((0, "x"), (1, "y")):
+        number(origin[k], source, f"'origin' {name}", lo=-MAX_COORDINATE_M, hi=MAX_COORDINATE_M)
+    number(origin[2], source, "'origin' yaw (radians)", lo=-MAX_ORIGIN_YAW_RAD, hi=MAX_ORIGIN_YAW_RAD)
     negate = doc["negate"]
     if negate not in (0, 1) or isinstance(negate, float):  # True/False compare equal to 1/0
         raise InputError(source, f"'negate' must be 0 or 1 (or true/false), got {describe(negate)}")
@@ -246,12 +255,15 @@ def grid_map(
     bridge's OccupancyGrid reader (``arcnav.ros``).
     """
     values = np.asarray(values)
+    res = resolution(float(resolution_m), source, "the resolution")
+    ox, oy, yaw = (float(v) for v in origin)
+    if values.ndim != 2:
+        raise InputError(source, f"the grid must be 2-D, got shape {values.shape}")
+    check_grid(source, values.shape, res, (ox, oy))
     unknown = values == -1
     occupied = values >= int(occupied_threshold)
     if not unknown_is_free:
         occupied = occupied | unknown
-    res = float(resolution_m)
-    ox, oy, yaw = (float(v) for v in origin)
     h, w = values.shape
     meta = dict(meta or {})
     meta.update({
@@ -285,8 +297,10 @@ def _rotated(
     unk_w = shapely.affinity.affine_transform(raster.cells_to_geometry(unknown, (0.0, 0.0), res), T)
     rect_w = shapely.affinity.affine_transform(shapely.box(0.0, 0.0, w * res, h * res), T)
     xmin, ymin, xmax, ymax = rect_w.bounds
+    check_extent(source, (xmin, ymin, xmax, ymax), "the rotated map")
     x0, y0 = math.floor(xmin / res + 1e-9) * res, math.floor(ymin / res + 1e-9) * res
     shape = (raster.grid_shape(ymax - y0, res), raster.grid_shape(xmax - x0, res))
+    check_grid(source, shape, res, (x0, y0))
     frame = shapely.box(x0, y0, x0 + shape[1] * res, y0 + shape[0] * res)
     outside = frame.difference(rect_w)
     out_cells = raster.rasterize(outside, (x0, y0), res, shape)

@@ -7,9 +7,17 @@ A :class:`PrimitiveLibrary` is a set of them plus the robot, the gait and where
 the numbers came from. The file format is ``arcnav.primitives`` version 1
 (``../shared/docs/formats.md``); :func:`load_library` validates a file and raises
 :class:`arcnav.errors.InputError` naming the file and the problem.
+
+Beyond each field's type and range the reader checks what the format's consumers rely on:
+the A3 values of one ``(k1, direction)`` are distinct (more than
+:data:`~arcnav.primitives.interpolation.A3_EXACT_TOL_DEG` apart: the plan format interpolates
+linearly between neighbouring entries, sorted by A3, and an A3 that close to an entry *is* that
+entry; the file's order is free), and a ``gait.poses_per_cycle`` the file gives is the number of
+poses every primitive carries.
 """
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -28,6 +36,7 @@ from arcnav.errors import InputError
 from arcnav.fields import number as read_number
 from arcnav.frozen import PicklableFrozen
 from arcnav.primitives.control import DIRECTIONS, FORWARD, Direction
+from arcnav.primitives.interpolation import A3_EXACT_TOL_DEG
 from arcnav.textio import atomic_write_text, read_document
 
 __all__ = [
@@ -400,6 +409,40 @@ def _primitive_from_dict(src: str, i: int, d: Any) -> Primitive:
     )
 
 
+def _check_a3(src: str, prims: Sequence[Primitive]) -> None:
+    """The A3 values of each ``(k1, direction)`` are distinct: sorted, each more than ``A3_EXACT_TOL_DEG`` above
+    the one before (the module doc); the message names both entries (index and id)."""
+    groups: dict[tuple[float, str], list[int]] = {}
+    for i, p in enumerate(prims):
+        groups.setdefault((round(p.k1, 9), str(p.direction)), []).append(i)
+    for (_, direction), members in groups.items():
+        order = sorted(members, key=lambda i: (prims[i].a3_deg, i))
+        for i, j in itertools.pairwise(order):
+            a, b = prims[i], prims[j]
+            if b.a3_deg - a.a3_deg > A3_EXACT_TOL_DEG:
+                continue
+            first, second = sorted((i, j))
+            pa, pb = prims[first], prims[second]
+            what = (f"both a3_deg {pa.a3_deg:g}" if pa.a3_deg == pb.a3_deg else
+                    f"a3_deg {pa.a3_deg!r} and {pb.a3_deg!r}, closer than {A3_EXACT_TOL_DEG:g} deg,")
+            raise InputError(src, f"primitives[{first}] ({pa.id!r}) and primitives[{second}] ({pb.id!r}) are {what} "
+                                  f"at k1 {pa.k1:g}, {direction}: each (a3_deg, k1, direction) must appear once "
+                                  f"(A3 values of one k1 and direction more than {A3_EXACT_TOL_DEG:g} deg apart)")
+
+
+def _check_poses_per_cycle(src: str, gait: Mapping[str, Any], prims: Sequence[Primitive]) -> None:
+    """``gait.poses_per_cycle``, when given, is a whole number >= 2 and every primitive's pose count."""
+    if gait.get("poses_per_cycle") is None:
+        return
+    n = _num(src, "'gait.poses_per_cycle'", gait["poses_per_cycle"], int)
+    if n < 2:
+        raise InputError(src, f"'gait.poses_per_cycle' must be at least 2, got {n}")
+    for i, p in enumerate(prims):
+        if len(p.poses) != n:
+            raise InputError(src, f"primitives[{i}] ({p.id!r}) has {len(p.poses)} poses, but 'gait.poses_per_cycle' "
+                                  f"says {n}: the poses of every primitive sample one cycle at poses_per_cycle phases")
+
+
 def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
     """Validate a parsed ``arcnav.primitives`` document; raise :class:`InputError`."""
     src = source
@@ -442,13 +485,8 @@ def library_from_dict(data: Any, source: str = "<library>") -> PrimitiveLibrary:
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise InputError(src, f"primitive ids must be unique ({dup!r} appears {ids.count(dup)} times)")
-    seen: dict[tuple[float, float, str], str] = {}
-    for p in prims:
-        setting = (round(p.a3_deg, 9), round(p.k1, 9), str(p.direction))
-        if setting in seen:
-            raise InputError(src, f"primitives {seen[setting]!r} and {p.id!r} are both a3_deg {p.a3_deg:g}, k1 {p.k1:g}, "
-                                  f"{p.direction}: each (a3_deg, k1, direction) must appear once")
-        seen[setting] = p.id
+    _check_a3(src, prims)
+    _check_poses_per_cycle(src, gait, prims)
     extra = {k: v for k, v in data.items() if k not in ("format", "version", "robot", "gait", "provenance", "primitives")}
     if "transitions" in extra:   # the transition-cycle extension (arcnav.primitives.transitions): checked on load
         from arcnav.primitives.transitions import model_from_dict  # noqa: PLC0415

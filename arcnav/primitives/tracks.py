@@ -17,7 +17,9 @@ text (the synthetic generator writes ``source``). Lines starting with ``#``
 and blank lines are ignored.
 
 Malformed input raises :class:`arcnav.errors.InputError` naming the file and
-the line. Gaps, lost markers and outliers are *not* errors: they are
+the line. The header may have at most :data:`MAX_COLUMNS` columns (a tracks file has a
+dozen; millions are a broken export or an attack, refused before any row is read).
+Gaps, lost markers and outliers are *not* errors: they are
 represented as NaN and handled by :mod:`arcnav.primitives.measure`.
 """
 from __future__ import annotations
@@ -26,6 +28,7 @@ import csv
 import io
 import logging
 import math
+from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,13 +45,15 @@ from arcnav.primitives.control import FORWARD
 from arcnav.primitives.library import DIRECTIONS
 from arcnav.textio import atomic_write_text, read_text_file
 
-__all__ = ["REQUIRED_COLUMNS", "Trial", "read_tracks", "parse_tracks", "write_tracks"]
+__all__ = ["REQUIRED_COLUMNS", "MAX_COLUMNS", "Trial", "read_tracks", "parse_tracks", "write_tracks"]
 
 log = logging.getLogger(__name__)
 
 REQUIRED_COLUMNS = ("trial", "a3_deg", "k1", "t_s", "head_x_m", "head_y_m", "tail_x_m", "tail_y_m")
 _MARKER_COLUMNS = REQUIRED_COLUMNS[4:]
 _MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
+#: Most columns a tracks header may have.
+MAX_COLUMNS = 4096
 
 
 
@@ -158,8 +163,12 @@ def parse_tracks(text: str, source: str = "<tracks>") -> tuple[Trial, ...]:
         header = next(csv.reader([lines[body_start]], delimiter=delim))
     except csv.Error as exc:
         raise InputError(src, f"line {header_line}: cannot parse the header: {exc}") from None
+    if len(header) > MAX_COLUMNS:
+        raise InputError(src, f"line {header_line}: the header has {len(header)} columns, more than {MAX_COLUMNS} "
+                              "(a tracks file needs " + ", ".join(REQUIRED_COLUMNS) + " and a few more)")
     header = [h.strip().lstrip("\ufeff") for h in header]
-    dup = sorted({h for h in header if header.count(h) > 1 and h})
+    counts = Counter(h for h in header if h)
+    dup = sorted(h for h, n in counts.items() if n > 1)
     if dup:
         raise InputError(src, f"line {header_line}: duplicate column(s) {', '.join(dup)}")
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
