@@ -50,7 +50,9 @@ def rig(request):
     speed = getattr(request, "param", 3000.0)
     clock = TriggerClock()
     emu = DynamixelEmulator.from_servo_map(SMAP, speed_ticks_per_s=speed, time_source=clock.now).start()
-    bus = DynamixelBus.open(emu.port_name, SMAP.ids)
+    # retries=6: the emulator is a thread of this process, and on a loaded machine (CI with other jobs) it can
+    # miss the SDK's packet timeout now and then; these tests are about the gait, contacts and faults, not that
+    bus = DynamixelBus.open(emu.port_name, SMAP.ids, retries=6)
     writes = []
     real = bus.write_goal_ticks
 
