@@ -8,6 +8,9 @@
   accepting, closes the reading side of every connection (a blocked read sees end of stream) and
   waits for each thread to write the answer it is working on, then the service exits 130/143.
 
+Memory: glibc's malloc arenas are capped at two (:func:`limit_malloc_arenas`), so a thread per
+connection does not make the RSS grow with every new thread's arena.
+
 Requests are answered concurrently: :class:`~arcnav.planning.service.Planner` is safe for threads, and
 the compiled search releases the GIL.
 """
@@ -26,7 +29,7 @@ from pathlib import Path
 from arcnav.errors import InputError
 from arcnav.planning.serve_protocol import ServeLimits, encode_response, error_response, read_line
 
-__all__ = ["SocketOptions", "serve_socket"]
+__all__ = ["SocketOptions", "serve_socket", "limit_malloc_arenas"]
 
 log = logging.getLogger(__name__)
 
@@ -108,6 +111,30 @@ def _serve_client(c: _Connection, ready_line: str, answer_line: Callable[[bytes]
             conn.close()
 
 
+def limit_malloc_arenas(arenas: int = 2) -> bool:
+    """Cap glibc's malloc arenas for this process (``mallopt(M_ARENA_MAX)``); ``False`` where there is no glibc.
+
+    glibc gives each new thread an arena of its own (up to eight per core), and memory freed in one is not
+    reused by another: with a thread per connection the service's RSS grew 29 MB over 15 000 requests from
+    20 clients, and 5.5 MB with two arenas (``benchmarks/bench_serve_soak.py``). Call it before the
+    connection threads start; it changes nothing for the planning, which releases the GIL in one thread
+    per request either way.
+    """
+    import ctypes  # noqa: PLC0415
+    import ctypes.util  # noqa: PLC0415
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    m_arena_max = -8   # <malloc.h>
+    return bool(mallopt(ctypes.c_int(m_arena_max), ctypes.c_int(int(arenas))))
+
+
 def serve_socket(path: Path, ready_line: str, answer_line: Callable[[bytes], str | None],
                  check: Callable[[], None], limits: ServeLimits | None = None,
                  opts: SocketOptions | None = None, announce: Callable[[str], None] | None = None) -> None:
@@ -119,6 +146,8 @@ def serve_socket(path: Path, ready_line: str, answer_line: Callable[[bytes], str
     """
     limits = limits or ServeLimits()
     opts = opts or SocketOptions()
+    if not limit_malloc_arenas():
+        log.info("malloc arenas not capped (no glibc): RSS may grow with many connection threads")
     if path.exists():
         path.unlink()   # a stale socket of an earlier service (checked to be a socket by the caller)
     srv = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
+from collections import OrderedDict
 from typing import Any
 
 import fcl
@@ -47,6 +49,7 @@ log = logging.getLogger(__name__)
 _Z_HALF = 1.0
 _OBSTACLE_SOUP_Z = 0.0
 _BODY_SOUP_Z = 0.5
+_MAX_BODIES = 64   # bodies a world keeps (FclWorld.body)
 
 
 def _triangles(poly: Polygon) -> NDArray[np.float64]:
@@ -163,7 +166,11 @@ class FclWorld:
         if objs:
             self.manager.registerObjects(objs)
         self.manager.setup()
-        self._bodies: dict[int, tuple[Polygon, FclBody]] = {}
+        # the bodies of the polygons asked about, by geometry (WKB): a caller that builds the same polygon per
+        # query shares one body; at most _MAX_BODIES are kept (least recently used first out), so a caller
+        # that builds new ones forever does not grow this (arcnav serve: 5 KB per request before)
+        self._bodies: OrderedDict[bytes, FclBody] = OrderedDict()
+        self._bodies_lock = threading.Lock()
         log.debug("FclWorld: %d boxes, %d meshes", self.n_boxes, self.n_meshes)
 
     def _obstacle_object(self, p: Polygon) -> fcl.CollisionObject:
@@ -177,14 +184,20 @@ class FclWorld:
 
     # -- bodies -----------------------------------------------------------------
     def body(self, shape: Polygon | FclBody) -> FclBody:
-        """The :class:`FclBody` of a polygon (cached per polygon object)."""
+        """The :class:`FclBody` of a polygon (cached per geometry, a bounded number of them)."""
         if isinstance(shape, FclBody):
             return shape
-        hit = self._bodies.get(id(shape))
-        if hit is not None and hit[0] is shape:
-            return hit[1]
+        key = shape.wkb
+        with self._bodies_lock:   # a world may serve threads (arcnav serve --socket)
+            hit = self._bodies.get(key)
+            if hit is not None:
+                self._bodies.move_to_end(key)
+                return hit
         b = FclBody(shape)
-        self._bodies[id(shape)] = (shape, b)
+        with self._bodies_lock:
+            self._bodies[key] = b
+            while len(self._bodies) > _MAX_BODIES:
+                self._bodies.popitem(last=False)
         return b
 
     # -- queries ------------------------------------------------------------------

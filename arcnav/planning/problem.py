@@ -334,12 +334,17 @@ class PlanningContext:
         if self.opts.smooth:
             _ = self.run_grids
 
+    @cached_property
+    def _bulk_rect(self) -> Polygon:
+        """The robot's bulk rectangle in its own frame (the start and goal check's)."""
+        L, W = self.lib.body_length_m, self.lib.body_width_m
+        return Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
+
     def validate_query(self, q: Query, source: str | None = None) -> None:
         """Raise InputError when the robot's bulk rectangle at the start or goal overlaps an obstacle or the map edge."""
         L, W = self.lib.body_length_m, self.lib.body_width_m
-        rect = Polygon([(L / 2, W / 2), (-L / 2, W / 2), (-L / 2, -W / 2), (L / 2, -W / 2)])
         for what, pose in (("start", q.start), ("goal", q.goal)):
-            if self.exact.collides(rect, pose):
+            if self.exact.collides(self._bulk_rect, pose):
                 raise InputError(source or self.map.source,
                                  f"{what} ({pose[0]:.3f}, {pose[1]:.3f}, {math.degrees(pose[2]):.1f} deg): the robot's body "
                                  f"({L:g} x {W:g} m) overlaps an obstacle or the map edge there")
