@@ -51,13 +51,23 @@ def any_heading(tol_theta_rad: float) -> bool:
     return tol_theta_rad >= ANY_HEADING_RAD
 
 
-def _positive(value: Any, what: str) -> float:
-    """A finite number > 0 (not a bool, not text), else ``ValueError`` saying what was received."""
+#: The largest position tolerance (m): the maps' coordinates are bounded at 1e6 m (arcnav.fields), so a larger
+#: one is a typo, not a goal.
+MAX_TOL_XY_M = 1e6
+
+
+def _positive(value: Any, what: str, hi: float = math.inf) -> float:
+    """A finite number in (0, ``hi``] (not a bool, not text), else ``ValueError`` saying what was received."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{what} must be a positive number, got {value!r}")
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:   # an integer too large for a float
+        out = math.inf
     if not (math.isfinite(out) and out > 0):
         raise ValueError(f"{what} must be a positive number, got {value!r}")
+    if out > hi:
+        raise ValueError(f"{what} must be at most {hi:g}, got {value!r}")
     return out
 
 
@@ -69,7 +79,7 @@ def tolerance_from_degrees(xy_m: Any, theta_deg: Any, source: str, where: str = 
     """
     pre = f"{where}: " if where else ""
     try:
-        xy = _positive(xy_m, "the position tolerance (m)")
+        xy = _positive(xy_m, "the position tolerance (m)", MAX_TOL_XY_M)
         if isinstance(theta_deg, str) and theta_deg.strip().lower() == ANY_HEADING_WORD:
             return xy, ANY_HEADING_RAD
         deg = _positive(theta_deg, f"the heading tolerance (degrees or {ANY_HEADING_WORD!r})")
@@ -118,7 +128,7 @@ def tolerance_from_mapping(value: Any, source: str,
     if ask is not None and not isinstance(ask, bool):
         raise InputError(source, f"any_heading must be true or false, got {ask!r}")
     try:
-        xy = _positive(value["xy_m"], "xy_m") if "xy_m" in value else float(default[0])
+        xy = _positive(value["xy_m"], "xy_m", MAX_TOL_XY_M) if "xy_m" in value else float(default[0])
         th = _positive(value["theta_rad"], "theta_rad") if "theta_rad" in value else None
     except ValueError as exc:
         raise InputError(source, str(exc)) from None

@@ -76,6 +76,8 @@ def test_a_good_request_is_solved(service):
     (b"{", "not JSON"),
     (OVERLONG, "longer than"),
     (b'{"start":[2,3,0],"goal":[4,3,0],"time_limit_s":-1}', "time_limit_s"),
+    (b'{"start":[2,3,0],"goal":[4,3,0],"goal_tolerance":{"xy_m":1e308}}', "at most"),
+    (b'{"start":[2,3,0],"goal":[4,3,0],"seed":' + b"9" * 25 + b"}", "seed"),
     (b'{"start":[1.5,2,0],"goal":[4,2,0],"planner":"nonesuch"}', "nonesuch"),
 ])
 def test_a_hostile_line_gets_an_error_answer(service, line, text):
