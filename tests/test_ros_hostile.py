@@ -85,7 +85,9 @@ def _cases(tmp: Path) -> dict[str, tuple[list[str], str]]:
         "sim list length": (["ros", "sim", "--ros-args", "-p", f"world:={world}", "-p", "tracker_sigma:=[1.0]"],
                             f"{ERR}ros sim: parameter tracker_sigma: must be a list of 3 items, got 1: [1.0]"),
         "map negative resolution": (["ros", "map", world, "--ros-args", "-p", "resolution_m:=-1.0"],
-                                    f"{ERR}ros map: parameter resolution_m: must be zero or positive, got -1"),
+                                    f"{ERR}ros map: parameter resolution_m: must be between 0 and 100, got -1"),
+        "map resolution 1e9": (["ros", "map", world, "--ros-args", "-p", "resolution_m:=1.0e9"],
+                               f"{ERR}ros map: parameter resolution_m: must be between 0 and 100, got 1e+09"),
     }
 
 
@@ -94,7 +96,7 @@ REPROS = ("negative tolerance", "NaN tolerance", "text for a number", "knob out 
           "missing library", "library not JSON", "no serial port")
 #: The other cases: the same CLI in this process (``cli()``, stderr read at the file descriptor), faster
 IN_PROCESS = ("integer for a double", "params file, wrong type", "params file, not YAML", "executor NaN knob",
-              "sim list length", "map negative resolution")
+              "sim list length", "map negative resolution", "map resolution 1e9")
 
 
 @pytest.fixture(scope="module")

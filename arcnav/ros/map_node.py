@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from arcnav.errors import InputError
+from arcnav.fields import MAX_RESOLUTION_M
 from arcnav.maps.model import Map
 from arcnav.ros import convert
 from arcnav.ros.params import Param, declare, validator
@@ -30,7 +31,8 @@ __all__ = ["MapPublisherNode", "MAP_PARAMS"]
 
 MAP_PARAMS: tuple[Param, ...] = (
     Param("map_file", "", "The map file to publish (any format arcnav reads)."),
-    Param("resolution_m", 0.0, "Metres per cell for Moving AI maps, the raster of vector maps; 0: the file's.", lo=0.0),
+    Param("resolution_m", 0.0, "Metres per cell for Moving AI maps, the raster of vector maps; 0: the file's.", lo=0.0,
+          hi=MAX_RESOLUTION_M),
     Param("unknown_is_free", False, "ROS maps: publish unknown cells as free."),
     Param("map_frame", "map", "frame_id of the published grid.", required=True),
     Param("map_topic", "map", "Topic of the OccupancyGrid.", topic=True, static=True),

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from arcnav.errors import InputError
+from arcnav.fields import MAX_RESOLUTION_M
 from arcnav.goal_tolerance import ANY_HEADING_WORD, DEFAULT_TOL_THETA_RAD, DEFAULT_TOL_XY_M, tolerance_from_degrees
 from arcnav.planning.options import PlannerOptions
 from arcnav.settings import Knob, default_of, knob_problem, knobs
@@ -250,7 +251,8 @@ PLANNER_PARAMS: tuple[Param, ...] = (
                                 "ompl-rrtconnect, ompl-rrtstar (checked against arcnav.planning.planner.PLANNERS "
                                 "and the installed OMPL).", required=True),
     Param("resolution_m", 0.0, "Raster the planner checks against (m per cell); 0: the OccupancyGrid's own. A larger "
-                               "value re-rasterises conservatively (prepares faster, plans more cautiously).", lo=0.0),
+                               "value re-rasterises conservatively (prepares faster, plans more cautiously).", lo=0.0,
+          hi=MAX_RESOLUTION_M),
     Param("goal_tolerance_xy_m", DEFAULT_TOL_XY_M, "Goal position tolerance (m), as --goal-tol XY_M (default 0.25, "
                                                   "Nav2's xy_goal_tolerance).", lo=1e-3),
     Param("goal_tolerance_deg", math.degrees(DEFAULT_TOL_THETA_RAD),
