@@ -19,6 +19,6 @@ def sweep_dir():
 
 @pytest.mark.parametrize("delay_s", [0.3, 1.2, 2.5, 4.0, 6.0])
 def test_a_sigint_early_in_a_two_worker_sweep_stops_it(sweep_dir, delay_s):
-    ok, code, last = trial(sweep_dir, delay_s)
-    assert ok, (code, last)
+    ok, code, last, traceback = trial(sweep_dir, delay_s)
+    assert ok and not traceback, (code, last)
     assert last.startswith("arcnav: ") and "interrupted" in last

@@ -12,23 +12,21 @@ Each command group lives in its own module with a ``register(app)`` function.
 """
 from __future__ import annotations
 
-import gc
-import logging
-import shlex
 import sys
-from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import typer
-from typer._click import exceptions as click_exc  # typer vendors click
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
-from arcnav.errors import CoreBuildError, InputError, NoSolutionError
+    import typer
 
-log = logging.getLogger("arcnav")
+# Nothing else is imported at the top: a Ctrl-C during the imports is inside run()'s handling (see run).
 
 
 def build_app() -> typer.Typer:
     """A fresh Typer app with every command group registered."""
+    import typer  # noqa: PLC0415  (imported in run's Ctrl-C handling: see run)
+
     app = typer.Typer(
         name="arcnav",
         help="Plan and navigate elongate multi-legged robots that steer with body-wave arcs.",
@@ -42,6 +40,8 @@ def build_app() -> typer.Typer:
     def _root(
         verbose: int = typer.Option(0, "--verbose", "-v", count=True, help="More log output (-v info, -vv debug)."),
     ) -> None:
+        import logging  # noqa: PLC0415
+
         level = logging.WARNING - 10 * min(verbose, 2)
         logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr, force=True)
 
@@ -83,6 +83,9 @@ EXIT_OUT_OF_MEMORY = 3
 def _out_of_memory(exc: MemoryError, args: Sequence[str]) -> int:
     """One line for a ``MemoryError`` (what ran, what failed to allocate, the limit) and exit 3."""
     exc.__traceback__ = None          # let the frames (and whatever they held) go before formatting anything
+    import gc  # noqa: PLC0415
+    import shlex  # noqa: PLC0415
+
     gc.collect()
     command = shlex.join(["arcnav", *args])
     if len(command) > 160:
@@ -141,12 +144,28 @@ class _CtrlC:
 
 
 def run(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI on ``argv``; return the exit code (never raises for user errors)."""
+    """Run the CLI on ``argv``; return the exit code (never raises for user errors).
+
+    Everything but this module's few standard-library imports happens in here, inside the Ctrl-C
+    handling, so a Ctrl-C at any moment after the interpreter started is ``interrupted`` and exit 130.
+    """
     args = list(sys.argv[1:] if argv is None else argv)
     ctrl_c = _CtrlC()
     try:
         with ctrl_c:
-            rv = build_app()(args=args, prog_name="arcnav", standalone_mode=False)
+            return _run(args, ctrl_c)
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+
+
+def _run(args: list[str], ctrl_c: _CtrlC) -> int:
+    import typer  # noqa: PLC0415
+    from typer._click import exceptions as click_exc  # noqa: PLC0415  (typer vendors click)
+
+    from arcnav.errors import CoreBuildError, InputError, NoSolutionError  # noqa: PLC0415
+
+    try:
+        rv = build_app()(args=args, prog_name="arcnav", standalone_mode=False)
         if ctrl_c.hit:   # typer turned it into a silent Exit(130); say what happened
             return _fail("interrupted", 130)
     except InputError as exc:
@@ -166,6 +185,8 @@ def run(argv: Sequence[str] | None = None) -> int:
     except typer.Abort:
         return _fail("aborted", 130)
     except typer.Exit as exc:
+        if ctrl_c.hit:
+            return _fail("interrupted", 130)
         return int(exc.exit_code or 0)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
