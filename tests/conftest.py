@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
@@ -23,3 +24,15 @@ if "ARCNAV_CACHE_DIR" not in os.environ:
     import tempfile
 
     os.environ["ARCNAV_CACHE_DIR"] = tempfile.mkdtemp(prefix="arcnav-test-cache-")
+
+
+@pytest.fixture(scope="session")
+def lib_file(tmp_path_factory):
+    """The small test library (planning_fixtures.small_library) as a library file, for the CLI tests."""
+    from planning_fixtures import small_library
+
+    from arcnav.primitives.library import save_library
+
+    p = tmp_path_factory.mktemp("lib") / "small.json"
+    save_library(small_library(), p)
+    return p

@@ -8,22 +8,14 @@ import re
 from pathlib import Path
 
 import pytest
-from planning_fixtures import small_library
 
 from arcnav import se2
 from arcnav.cli.main import run
-from arcnav.primitives.library import load_library, save_library
+from arcnav.primitives.library import load_library
 
 ROOT = Path(__file__).resolve().parents[1]
 OPEN_MAP = ("format: arcnav.map\nversion: 1\nname: open\nbounds: [0, 0, 12, 8]\nresolution_m: 0.05\n"
             "obstacles:\n  boxes:\n    - {centre: [10.5, 1.0], size: [0.4, 0.4], yaw_deg: 0}\n")
-
-
-@pytest.fixture(scope="module")
-def lib_file(tmp_path_factory):
-    p = tmp_path_factory.mktemp("lib") / "small.json"
-    save_library(small_library(), p)
-    return p
 
 
 @pytest.fixture(scope="module")

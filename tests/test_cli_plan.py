@@ -9,21 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from planning_fixtures import small_library
 
 from arcnav import se2
 from arcnav.cli.main import run
-from arcnav.primitives.library import save_library
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ROOT / "maps"
-
-
-@pytest.fixture(scope="module")
-def lib_file(tmp_path_factory):
-    p = tmp_path_factory.mktemp("lib") / "small.json"
-    save_library(small_library(), p)
-    return p
 
 
 def _one_line_error(capsys):

@@ -12,20 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
-from planning_fixtures import small_library
 
 from arcnav.cli.main import run
-from arcnav.primitives.library import save_library
 
 REPO = Path(__file__).resolve().parents[1]
 MAP = REPO / "maps" / "wall_corner.yaml"
-
-
-@pytest.fixture(scope="module")
-def lib_file(tmp_path_factory):
-    p = tmp_path_factory.mktemp("lib") / "small.json"
-    save_library(small_library(), p)
-    return p
 
 
 def _serve(args, **kw):

@@ -27,7 +27,6 @@ from arcnav.cli.serve_cmd import serve_lines
 from arcnav.planning.options import PlannerOptions
 from arcnav.planning.serve_protocol import OVERLONG, ServeLimits, answer_line, read_line
 from arcnav.planning.service import Planner, handle_request
-from arcnav.primitives.library import save_library
 
 REPO = Path(__file__).resolve().parents[1]
 MAP = REPO / "maps" / "wall_corner.yaml"
@@ -168,13 +167,6 @@ def test_fuzz_every_line_gets_one_strict_json_answer(service, req, raw, mode):
 
 
 # -- the service as a process --------------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def lib_file(tmp_path_factory):
-    p = tmp_path_factory.mktemp("lib") / "small.json"
-    save_library(small_library(), p)
-    return p
 
 
 def _serve(args):
