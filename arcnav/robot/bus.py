@@ -15,7 +15,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from arcnav.robot.clock import Clock
 
 __all__ = ["ServoBus", "TorqueOffReport"]
 
@@ -68,8 +71,12 @@ class ServoBus(Protocol):
         """Torque enable on or off (raises at the first servo that fails)."""
         ...
 
-    def torque_off_all(self) -> TorqueOffReport:
-        """Best-effort torque off of every servo: never raises; says which may still be powered."""
+    def torque_off_all(self, budget_s: float | None = None, clock: Clock | None = None) -> TorqueOffReport:
+        """Best-effort torque off of every servo: never raises; says which may still be powered.
+
+        ``budget_s`` is how long servos not yet confirmed off may be retried, on ``clock`` (``None``: the
+        bus's own default); a bus whose torque off is immediate (the physics plant's) ignores both.
+        """
         ...
 
     def recover(self) -> None:

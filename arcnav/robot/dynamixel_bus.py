@@ -277,7 +277,7 @@ class DynamixelBus:
         """Torque enable (64) of one servo."""
         return bool(self.read(servo_id, ADDR_TORQUE_ENABLE, 1, "read torque enable"))
 
-    def torque_off_all(self, budget_s: float = TORQUE_OFF_BUDGET_S, clock: Clock | None = None) -> TorqueOffReport:
+    def torque_off_all(self, budget_s: float | None = None, clock: Clock | None = None) -> TorqueOffReport:
         """Turn torque off on every servo it can reach, retrying for ``budget_s`` on ``clock``; never raises.
 
         Each round: recover the port (closed and opened again first when the
@@ -300,7 +300,7 @@ class DynamixelBus:
         notes: list[str] = []
         if not self._open:
             return TorqueOffReport((), tuple(pending), 0, ("the port is closed",))
-        budget_s = max(0.0, float(budget_s))
+        budget_s = max(0.0, float(TORQUE_OFF_BUDGET_S if budget_s is None else budget_s))
         t_start = clock.now()
         deadline = t_start + budget_s
         pause = TORQUE_OFF_FIRST_PAUSE_S

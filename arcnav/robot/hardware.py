@@ -91,7 +91,7 @@ from arcnav.gm.body import body_shape
 from arcnav.primitives.control import FORWARD, Control
 from arcnav.primitives.interpolation import pose_after
 from arcnav.primitives.library import PrimitiveLibrary, load_library
-from arcnav.robot.bus import ServoBus, TorqueOffReport
+from arcnav.robot.bus import ServoBus
 from arcnav.robot.clock import Clock, MonotonicClock
 from arcnav.robot.dynamixel_bus import TORQUE_OFF_BUDGET_S, DynamixelBus, HardwareError, describe_hardware_error
 from arcnav.robot.joints import GaitModel
@@ -635,7 +635,7 @@ class DynamixelRobot:
         report = ShutdownReport()
         try:
             if self.bus.is_open and self._torque_may_be_on:
-                r = self._torque_off()
+                r = self.bus.torque_off_all(budget_s=self.torque_off_budget_s, clock=self.clock)
                 names = {s.id: s.name for s in self._servos}
                 report = ShutdownReport(may_be_powered=tuple(f"{i} ({names.get(i, '?')})" for i in r.may_be_powered),
                                         confirmed_off=len(r.confirmed_off), notes=r.notes)
@@ -653,13 +653,6 @@ class DynamixelRobot:
                 self.pose_source.close()
         self._shutdown = report
         return report
-
-    def _torque_off(self) -> TorqueOffReport:
-        """The bus's best-effort torque off; a Dynamixel bus retries for :attr:`torque_off_budget_s` on the
-        robot's clock (a manual clock in tests moves with its pauses)."""
-        if isinstance(self.bus, DynamixelBus):
-            return self.bus.torque_off_all(budget_s=self.torque_off_budget_s, clock=self.clock)
-        return self.bus.torque_off_all()
 
     def __enter__(self) -> DynamixelRobot:
         return self

@@ -241,7 +241,8 @@ class MujocoBus:
             self._torque[k] = bool(on) and bool(torque_allowed(self._errors[k], _SHUTDOWN))
         self._apply()
 
-    def torque_off_all(self) -> TorqueOffReport:
+    def torque_off_all(self, budget_s: float | None = None, clock: object = None) -> TorqueOffReport:
+        """Torque off at once (the plant's servos answer every packet): ``budget_s`` and ``clock`` are not needed."""
         if not self._open:
             return TorqueOffReport(confirmed_off=(), may_be_powered=self.ids, attempts=0, notes=("the port is closed",))
         self._torque[:] = False
