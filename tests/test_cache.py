@@ -228,3 +228,21 @@ def test_shared_footprints_equal_the_footprints_built_here(tmp_path):
     assert cache.hits == len(here)
     for a, b, c in zip(here, built, again, strict=True):
         assert shapely.equals_exact(a, b, 0.0) and shapely.equals_exact(a, c, 0.0)
+
+
+def test_the_preparation_entry_holds_the_run_grids_whichever_command_wrote_first(tmp_path):
+    from dataclasses import replace
+
+    from planning_fixtures import open_map, small_library
+
+    from arcnav.planning.problem import PlannerOptions, PlanningContext
+
+    lib = small_library()
+    cache = DiskCache(tmp_path)
+    plain = PlanningContext(open_map(), lib, replace(PlannerOptions(), smooth=False), "small", disk_cache=cache)
+    assert not plain.prep.run_ends                       # written first, without the run grids
+    smooth = PlanningContext(open_map(), lib, PlannerOptions(), "small", disk_cache=cache)
+    assert smooth.prep.run_ends                          # its own entry, not the one without them
+    again = PlanningContext(open_map(), lib, PlannerOptions(), "small", disk_cache=cache)
+    hits = cache.hits
+    assert set(again.prep.run_ends) == set(smooth.prep.run_ends) and cache.hits == hits + 1

@@ -153,7 +153,11 @@ def prepared(lib: PrimitiveLibrary, successor_ids: Sequence[str], opts: Any, bui
     """The preparation for ``lib`` and ``opts``: ``build()`` (a callable returning a :class:`Prep`), or the cache's copy."""
     if cache is None or not cache.enabled:
         return build()
+    # ``smooth`` decides whether the entry holds the run grids (the smoothing pass's): it is part of the key,
+    # or the entry's content would depend on which command wrote it first (a 0.15 MB entry without them,
+    # which every smoothed plan then rebuilds them beside, or a 21.6 MB one with them)
     material = {"library": library_digest(lib), "code": _code_digest(), "successors": list(successor_ids),
-                "options": {f: getattr(opts, f) for f in PREP_OPTION_FIELDS}}
+                "options": {f: getattr(opts, f) for f in PREP_OPTION_FIELDS},
+                "run_grids": bool(getattr(opts, "smooth", True))}
     n = len(successor_ids)
     return cache.get_or_build("planner-prep", _VERSION, material, build, _encode, lambda b: _decode(b, n))
