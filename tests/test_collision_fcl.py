@@ -130,3 +130,16 @@ def test_invalid_and_nested_obstacle_geometry_is_handled():
                          ((7.5, 7.5, 0.3), True), ((5.0, 2.0, 0.0), False)]:
         assert fw.collides(BODY, pose) is expect
         assert bool(st.check([pose], 0)[0]) is (not expect)
+
+
+def test_bodies_are_kept_per_geometry_and_bounded(world):
+    _, world, _ = world
+    # a caller that builds the same polygon for every query (the start/goal check did, per request) shares
+    # one body, and one that builds new ones forever does not grow the world (arcnav serve leaked 5 KB a request)
+    from arcnav.collision import fcl_world
+
+    a, b = shapely.box(-0.3, -0.1, 0.3, 0.1), shapely.box(-0.3, -0.1, 0.3, 0.1)
+    assert a is not b and world.body(a) is world.body(b)
+    for i in range(3 * fcl_world._MAX_BODIES):
+        world.collides(shapely.box(0.0, 0.0, 0.1 + 0.001 * i, 0.1), (1.5, 0.5, 0.0))
+    assert len(world._bodies) <= fcl_world._MAX_BODIES and len(world._keys) <= fcl_world._MAX_BODIES

@@ -170,6 +170,7 @@ class FclWorld:
         # query shares one body; at most _MAX_BODIES are kept (least recently used first out), so a caller
         # that builds new ones forever does not grow this (arcnav serve: 5 KB per request before)
         self._bodies: OrderedDict[bytes, FclBody] = OrderedDict()
+        self._keys: OrderedDict[int, tuple[Polygon, bytes]] = OrderedDict()   # id -> (the polygon, its WKB)
         self._bodies_lock = threading.Lock()
         log.debug("FclWorld: %d boxes, %d meshes", self.n_boxes, self.n_meshes)
 
@@ -187,8 +188,15 @@ class FclWorld:
         """The :class:`FclBody` of a polygon (cached per geometry, a bounded number of them)."""
         if isinstance(shape, FclBody):
             return shape
-        key = shape.wkb
         with self._bodies_lock:   # a world may serve threads (arcnav serve --socket)
+            known = self._keys.get(id(shape))   # the same polygon object again: its key without re-encoding it
+            if known is not None and known[0] is shape:
+                key = known[1]
+            else:
+                key = shape.wkb
+                self._keys[id(shape)] = (shape, key)
+                while len(self._keys) > _MAX_BODIES:
+                    self._keys.popitem(last=False)
             hit = self._bodies.get(key)
             if hit is not None:
                 self._bodies.move_to_end(key)
